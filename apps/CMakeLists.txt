@@ -1,0 +1,12 @@
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+
+add_executable(locus_tool
+  locus/main.cpp
+  locus/app.cpp
+  locus/cmd_info.cpp)
+set_target_properties(locus_tool PROPERTIES OUTPUT_NAME locus
+                                            RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/bin")
+target_link_libraries(locus_tool PRIVATE locus::locus CLI11::CLI11 nlohmann_json::nlohmann_json)
+locus_set_warnings(locus_tool)
+install(TARGETS locus_tool RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

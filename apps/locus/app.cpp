@@ -1,0 +1,135 @@
+#include "app.h"
+
+#include <pcl/console/print.h>
+
+#include <omp.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <unistd.h>
+
+namespace locus {
+namespace app {
+
+void
+addCommonOptions(CLI::App& cmd, Common& common)
+{
+  cmd.add_option("--threads", common.threads, "worker threads (0 = all cores)")
+      ->check(CLI::NonNegativeNumber)
+      ->default_val(0);
+  cmd.add_option("--report", common.report, "write a machine-readable summary (JSON)");
+  cmd.add_flag("--quiet,-q", common.quiet, "no progress on stderr");
+  cmd.add_flag("--verbose", common.verbose, "also print PCL's own messages");
+}
+
+void
+applyCommon(const Common& common)
+{
+  pcl::console::setVerbosityLevel(common.verbose ? pcl::console::L_INFO
+                                                 : pcl::console::L_ALWAYS);
+  if (common.threads > 0)
+    omp_set_num_threads(common.threads);
+  if (!common.report.empty()) {
+    const std::filesystem::path p(common.report);
+    const auto dir = p.has_parent_path() ? p.parent_path() : std::filesystem::path(".");
+    std::error_code ec;
+    if (!std::filesystem::is_directory(dir, ec))
+      throw Error("--report " + common.report + ": folder " + dir.string() +
+                  " does not exist");
+  }
+}
+
+void
+writeReport(const Common& common, const nlohmann::json& report)
+{
+  if (common.report.empty())
+    return;
+  const std::string tmp = common.report + ".locus-tmp";
+  {
+    std::ofstream out(tmp);
+    if (!out)
+      throw Error(common.report + ": cannot write the report");
+    out << report.dump(2) << "\n";
+    if (!out)
+      throw Error(common.report + ": cannot write the report");
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, common.report, ec);
+  if (ec)
+    throw Error(common.report + ": cannot write the report (" + ec.message() + ")");
+}
+
+io::CloudData
+readInput(const std::string& path)
+{
+  io::CloudData data;
+  std::string error;
+  if (!io::readCloud(path, data, &error))
+    throw Error(error);
+  return data;
+}
+
+double
+secondsSince(std::chrono::steady_clock::time_point start)
+{
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+Progress::Progress(const Common& common, std::string label) :
+    enabled_(!common.quiet),
+    tty_(::isatty(STDERR_FILENO) != 0),
+    label_(std::move(label)),
+    start_(std::chrono::steady_clock::now())
+{}
+
+Progress::~Progress()
+{
+  if (!finished_ && enabled_ && tty_ && last_percent_ >= 0)
+    std::fprintf(stderr, "\n");
+}
+
+bool
+Progress::operator()(double fraction)
+{
+  if (!enabled_ || !tty_)
+    return true;
+  const int percent = static_cast<int>(100.0 * std::min(std::max(fraction, 0.0), 1.0));
+  if (percent == last_percent_)
+    return true;
+  last_percent_ = percent;
+  constexpr int width = 30;
+  const int fill = percent * width / 100;
+  std::fprintf(stderr,
+               "\r%-12s [%.*s%*s] %3d%%",
+               label_.c_str(),
+               fill,
+               "##############################",
+               width - fill,
+               "",
+               percent);
+  std::fflush(stderr);
+  return true;
+}
+
+void
+Progress::done()
+{
+  if (finished_)
+    return;
+  finished_ = true;
+  if (!enabled_)
+    return;
+  if (tty_)
+    (*this)(1.0), std::fprintf(stderr, "\n");
+  std::fprintf(stderr, "%s: done in %.2f s\n", label_.c_str(), secondsSince(start_));
+}
+
+std::function<bool(double)>
+Progress::callback()
+{
+  return [this](double f) { return (*this)(f); };
+}
+
+} // namespace app
+} // namespace locus

@@ -1,0 +1,44 @@
+// locus: the LOCUS command-line tool. Each subcommand runs one stage's class
+// on files; see README.md.
+#include "app.h"
+
+#include <locus/version.h>
+
+#include <cstdio>
+#include <exception>
+
+int
+main(int argc, char** argv)
+{
+  CLI::App root{"locus: robust curvature, outlier removal, denoising, lines of "
+                "curvature and quad-dominant meshes on point clouds (LOCUS " LOCUS_VERSION_STRING
+                ")"};
+  root.set_version_flag("--version", LOCUS_VERSION_STRING);
+  root.require_subcommand(1);
+  root.fallthrough(false);
+  locus::app::Action action;
+  locus::app::registerInfo(root, action);
+  try {
+    root.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return root.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return root.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return root.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::fprintf(stderr, "locus: error: %s (see --help)\n", e.what());
+    return 2;
+  }
+  try {
+    if (action)
+      action();
+  } catch (const locus::app::Error& e) {
+    std::fprintf(stderr, "locus: error: %s\n", e.what());
+    return 1;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "locus: error: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,41 @@
+/// \file spacing.h
+/// \brief The cloud spacing `h` (mean nearest-neighbour distance) and bounds.
+/// \ingroup common
+#pragma once
+
+#include <locus/common/export.h>
+
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+
+#include <Eigen/Geometry>
+
+#include <cstddef>
+
+namespace locus {
+
+/// \brief Mean distance from each finite point to its nearest distinct
+/// neighbour: the spacing `h`, the unit of every LOCUS length option.
+/// \details Exact duplicates (distance 0) are skipped so that they do not pull
+/// `h` to zero. With `max_samples > 0` only an evenly strided subset of the
+/// points is queried (the k-d tree still holds every point), which keeps
+/// `locus info` fast on large scans. Returns NaN when fewer than two finite
+/// distinct points exist.
+/// \code
+/// double h = locus::meanSpacing(*cloud);  // about 0.014 on the reference torus
+/// \endcode
+template <typename PointT>
+LOCUS_EXPORTS double
+meanSpacing(const pcl::PointCloud<PointT>& cloud, std::size_t max_samples = 0);
+
+/// Bounds of the finite points (an empty box when there are none).
+template <typename PointT>
+LOCUS_EXPORTS Eigen::AlignedBox3f
+finiteBounds(const pcl::PointCloud<PointT>& cloud);
+
+/// Number of points whose x, y and z are all finite.
+template <typename PointT>
+LOCUS_EXPORTS std::size_t
+countFinite(const pcl::PointCloud<PointT>& cloud);
+
+} // namespace locus

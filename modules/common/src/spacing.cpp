@@ -1,0 +1,87 @@
+#include <locus/common/point_types.h>
+#include <locus/common/spacing.h>
+
+#include <pcl/kdtree/kdtree_flann.h>
+
+#include <cmath>
+#include <limits>
+#include <vector>
+
+namespace locus {
+
+namespace {
+template <typename PointT>
+bool
+isFinitePoint(const PointT& p)
+{
+  return std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z);
+}
+} // namespace
+
+template <typename PointT>
+std::size_t
+countFinite(const pcl::PointCloud<PointT>& cloud)
+{
+  std::size_t n = 0;
+  for (const auto& p : cloud.points)
+    n += isFinitePoint(p) ? 1 : 0;
+  return n;
+}
+
+template <typename PointT>
+Eigen::AlignedBox3f
+finiteBounds(const pcl::PointCloud<PointT>& cloud)
+{
+  Eigen::AlignedBox3f box;
+  for (const auto& p : cloud.points)
+    if (isFinitePoint(p))
+      box.extend(Eigen::Vector3f(p.x, p.y, p.z));
+  return box;
+}
+
+template <typename PointT>
+double
+meanSpacing(const pcl::PointCloud<PointT>& cloud, std::size_t max_samples)
+{
+  auto xyz = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+  xyz->reserve(cloud.size());
+  for (const auto& p : cloud.points)
+    if (isFinitePoint(p))
+      xyz->push_back(pcl::PointXYZ(p.x, p.y, p.z));
+  if (xyz->size() < 2)
+    return std::numeric_limits<double>::quiet_NaN();
+  pcl::KdTreeFLANN<pcl::PointXYZ> tree(false);
+  tree.setInputCloud(xyz);
+  const std::size_t n = xyz->size();
+  const std::size_t stride =
+      (max_samples > 0 && n > max_samples) ? (n + max_samples - 1) / max_samples : 1;
+  constexpr int k = 8;
+  pcl::Indices idx(k);
+  std::vector<float> d2(k);
+  double sum = 0.0;
+  std::size_t count = 0;
+  for (std::size_t i = 0; i < n; i += stride) {
+    const int found = tree.nearestKSearch((*xyz)[i], k, idx, d2);
+    for (int j = 0; j < found; ++j) {
+      if (d2[j] > 0.f) {
+        sum += std::sqrt(static_cast<double>(d2[j]));
+        ++count;
+        break;
+      }
+    }
+  }
+  return count ? sum / static_cast<double>(count)
+               : std::numeric_limits<double>::quiet_NaN();
+}
+
+#define LOCUS_INSTANTIATE_SPACING(T)                                                   \
+  template LOCUS_EXPORTS double meanSpacing<T>(const pcl::PointCloud<T>&, std::size_t); \
+  template LOCUS_EXPORTS Eigen::AlignedBox3f finiteBounds<T>(const pcl::PointCloud<T>&); \
+  template LOCUS_EXPORTS std::size_t countFinite<T>(const pcl::PointCloud<T>&);
+
+LOCUS_INSTANTIATE_SPACING(pcl::PointXYZ)
+LOCUS_INSTANTIATE_SPACING(pcl::PointNormal)
+LOCUS_INSTANTIATE_SPACING(pcl::PointXYZRGBNormal)
+LOCUS_INSTANTIATE_SPACING(locus::PointCurvature)
+
+} // namespace locus

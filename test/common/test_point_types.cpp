@@ -1,0 +1,71 @@
+#include <locus/common/point_types.h>
+#include <locus/common/spacing.h>
+
+#include <pcl/common/io.h>
+#include <pcl/conversions.h>
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+TEST(PointTypes, FieldNamesFollowTheContract)
+{
+  pcl::PCLPointCloud2 blob;
+  pcl::PointCloud<locus::PointCurvature> cloud(1, 1);
+  pcl::toPCLPointCloud2(cloud, blob);
+  std::vector<std::string> names;
+  for (const auto& f : blob.fields)
+    names.push_back(f.name);
+  const std::vector<std::string> expected = {
+      "x", "y", "z", "normal_x", "normal_y", "normal_z", "k1", "k2", "d1_x", "d1_y",
+      "d1_z", "d2_x", "d2_y", "d2_z", "confidence", "flags"};
+  EXPECT_EQ(names, expected);
+  EXPECT_EQ(blob.fields.back().datatype, pcl::PCLPointField::UINT32);
+}
+
+TEST(PointTypes, FlagBits)
+{
+  EXPECT_EQ(locus::FLAG_BOUNDARY, 1u);
+  EXPECT_EQ(locus::FLAG_UMBILIC, 2u);
+  EXPECT_EQ(locus::FLAG_OUTLIER, 4u);
+  EXPECT_EQ(locus::FLAG_NOT_ESTIMATED, 8u);
+}
+
+TEST(PointTypes, DirectionMaps)
+{
+  locus::PointCurvature p;
+  p.getD1Vector3fMap() = Eigen::Vector3f(1, 2, 3);
+  p.getD2Vector3fMap() = Eigen::Vector3f(4, 5, 6);
+  EXPECT_EQ(p.d1_y, 2.f);
+  EXPECT_EQ(p.d2_z, 6.f);
+  EXPECT_EQ(p.flags, 0u);
+}
+
+TEST(Spacing, RegularGrid)
+{
+  pcl::PointCloud<pcl::PointXYZ> grid;
+  for (int i = 0; i < 30; ++i)
+    for (int j = 0; j < 30; ++j)
+      grid.push_back(pcl::PointXYZ(0.1f * i, 0.1f * j, 0.f));
+  EXPECT_NEAR(locus::meanSpacing(grid), 0.1, 1e-5);
+  // Duplicates do not pull the spacing to zero; NaN points are skipped.
+  auto with_dups = grid;
+  with_dups += grid;
+  with_dups.push_back(pcl::PointXYZ(NAN, 0.f, 0.f));
+  EXPECT_NEAR(locus::meanSpacing(with_dups), 0.1, 1e-5);
+  EXPECT_EQ(locus::countFinite(with_dups), 1800u);
+  const auto box = locus::finiteBounds(with_dups);
+  EXPECT_NEAR(box.max().x(), 2.9f, 1e-5);
+  // Subsampled queries agree on a regular grid.
+  EXPECT_NEAR(locus::meanSpacing(grid, 100), 0.1, 1e-5);
+}
+
+TEST(Spacing, TooFewPoints)
+{
+  pcl::PointCloud<pcl::PointXYZ> one;
+  one.push_back(pcl::PointXYZ(0, 0, 0));
+  EXPECT_TRUE(std::isnan(locus::meanSpacing(one)));
+  pcl::PointCloud<pcl::PointXYZ> empty;
+  EXPECT_TRUE(std::isnan(locus::meanSpacing(empty)));
+  EXPECT_TRUE(locus::finiteBounds(empty).isEmpty());
+}
