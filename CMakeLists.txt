@@ -49,9 +49,7 @@ install(FILES "${CMAKE_CURRENT_BINARY_DIR}/include/locus/version.h"
 
 add_subdirectory(modules/common)
 add_subdirectory(modules/io)
-if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/modules/synth/src/metrics.cpp")  # TEMP gate
-  add_subdirectory(modules/synth)
-endif()
+add_subdirectory(modules/synth)
 
 # The umbrella target: everything.
 add_library(locus INTERFACE)

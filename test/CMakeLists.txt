@@ -4,10 +4,8 @@ include(GoogleTest)
 locus_add_test(test_point_types SOURCES common/test_point_types.cpp
                DEPENDS locus::common LABELS common)
 locus_add_test(test_io SOURCES io/test_io.cpp DEPENDS locus::io LABELS io)
-if(TARGET locus_synth AND EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/synth/test_metrics.cpp")
 locus_add_test(test_synth SOURCES synth/test_shapes.cpp synth/test_generator.cpp
                synth/test_metrics.cpp DEPENDS locus::synth LABELS synth)
-endif()
 
 if(LOCUS_BUILD_APPS)
   add_subdirectory(apps)

@@ -73,7 +73,8 @@ readInput(const std::string& path)
 double
 secondsSince(std::chrono::steady_clock::time_point start)
 {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+      .count();
 }
 
 Progress::Progress(const Common& common, std::string label) :

@@ -16,48 +16,44 @@ namespace locus {
 namespace app {
 
 /// A user-facing failure: printed as one line, exit code 1.
-class Error : public std::runtime_error {
+class Error : public std::runtime_error
+{
 public:
   using std::runtime_error::runtime_error;
 };
 
 /// Options every subcommand has.
-struct Common {
-  int threads{0};          ///< 0 = all cores
-  std::string report;      ///< --report FILE.json
-  bool quiet{false};       ///< no progress
-  bool verbose{false};     ///< let PCL print its own messages
+struct Common
+{
+  int threads{0};      ///< 0 = all cores
+  std::string report;  ///< --report FILE.json
+  bool quiet{false};   ///< no progress
+  bool verbose{false}; ///< let PCL print its own messages
 };
 
 /// Adds --threads, --report, --quiet, --verbose to a subcommand.
-void
-addCommonOptions(CLI::App& cmd, Common& common);
+void addCommonOptions(CLI::App& cmd, Common& common);
 
 /// Applies the common options (thread count, PCL verbosity).
-void
-applyCommon(const Common& common);
+void applyCommon(const Common& common);
 
 /// Writes the JSON report when --report was given (atomically).
-void
-writeReport(const Common& common, const nlohmann::json& report);
+void writeReport(const Common& common, const nlohmann::json& report);
 
 /// Reads a cloud or throws Error with the reader's one-line message.
-io::CloudData
-readInput(const std::string& path);
+io::CloudData readInput(const std::string& path);
 
 /// A progress bar on stderr when it is a terminal; otherwise one line at the
 /// end of each stage. Silent with --quiet. Usable as a library callback
 /// (`std::function<bool(double)>`, true = go on).
-class Progress {
+class Progress
+{
 public:
   Progress(const Common& common, std::string label);
   ~Progress();
-  bool
-  operator()(double fraction);
-  void
-  done();
-  std::function<bool(double)>
-  callback();
+  bool operator()(double fraction);
+  void done();
+  std::function<bool(double)> callback();
 
 private:
   bool enabled_;
@@ -69,13 +65,11 @@ private:
 };
 
 /// Seconds since `start`.
-double
-secondsSince(std::chrono::steady_clock::time_point start);
+double secondsSince(std::chrono::steady_clock::time_point start);
 
 /// Registers a subcommand: `setup` declares its options and returns the action.
 using Action = std::function<void()>;
-void
-registerInfo(CLI::App& root, Action& action);
+void registerInfo(CLI::App& root, Action& action);
 
 } // namespace app
 } // namespace locus

@@ -12,7 +12,8 @@ namespace app {
 void
 registerInfo(CLI::App& root, Action& action)
 {
-  struct Options {
+  struct Options
+  {
     std::string input;
     Common common;
   };
@@ -106,7 +107,8 @@ registerInfo(CLI::App& root, Action& action)
         report["bounds_max"] = {box.max().x(), box.max().y(), box.max().z()};
         report["diagonal"] = box.diagonal().norm();
       }
-      report["spacing"] = std::isfinite(h) ? nlohmann::json(h) : nlohmann::json(nullptr);
+      report["spacing"] =
+          std::isfinite(h) ? nlohmann::json(h) : nlohmann::json(nullptr);
       report["viewpoint"] = {o[0], o[1], o[2], q.w(), q.x(), q.y(), q.z()};
       writeReport(opt->common, report);
     };

@@ -10,9 +10,10 @@
 int
 main(int argc, char** argv)
 {
-  CLI::App root{"locus: robust curvature, outlier removal, denoising, lines of "
-                "curvature and quad-dominant meshes on point clouds (LOCUS " LOCUS_VERSION_STRING
-                ")"};
+  CLI::App root{
+      "locus: robust curvature, outlier removal, denoising, lines of "
+      "curvature and quad-dominant meshes on point clouds (LOCUS " LOCUS_VERSION_STRING
+      ")"};
   root.set_version_flag("--version", LOCUS_VERSION_STRING);
   root.require_subcommand(1);
   root.fallthrough(false);

@@ -16,9 +16,22 @@ TEST(PointTypes, FieldNamesFollowTheContract)
   std::vector<std::string> names;
   for (const auto& f : blob.fields)
     names.push_back(f.name);
-  const std::vector<std::string> expected = {
-      "x", "y", "z", "normal_x", "normal_y", "normal_z", "k1", "k2", "d1_x", "d1_y",
-      "d1_z", "d2_x", "d2_y", "d2_z", "confidence", "flags"};
+  const std::vector<std::string> expected = {"x",
+                                             "y",
+                                             "z",
+                                             "normal_x",
+                                             "normal_y",
+                                             "normal_z",
+                                             "k1",
+                                             "k2",
+                                             "d1_x",
+                                             "d1_y",
+                                             "d1_z",
+                                             "d2_x",
+                                             "d2_y",
+                                             "d2_z",
+                                             "confidence",
+                                             "flags"};
   EXPECT_EQ(names, expected);
   EXPECT_EQ(blob.fields.back().datatype, pcl::PCLPointField::UINT32);
 }

@@ -74,9 +74,11 @@ meanSpacing(const pcl::PointCloud<PointT>& cloud, std::size_t max_samples)
                : std::numeric_limits<double>::quiet_NaN();
 }
 
-#define LOCUS_INSTANTIATE_SPACING(T)                                                   \
-  template LOCUS_EXPORTS double meanSpacing<T>(const pcl::PointCloud<T>&, std::size_t); \
-  template LOCUS_EXPORTS Eigen::AlignedBox3f finiteBounds<T>(const pcl::PointCloud<T>&); \
+#define LOCUS_INSTANTIATE_SPACING(T)                                      \
+  template LOCUS_EXPORTS double meanSpacing<T>(const pcl::PointCloud<T>&, \
+                                               std::size_t);              \
+  template LOCUS_EXPORTS Eigen::AlignedBox3f finiteBounds<T>(             \
+      const pcl::PointCloud<T>&);                                         \
   template LOCUS_EXPORTS std::size_t countFinite<T>(const pcl::PointCloud<T>&);
 
 LOCUS_INSTANTIATE_SPACING(pcl::PointXYZ)

@@ -2,8 +2,8 @@
 #include <locus/io/cloud_io.h>
 
 #include <pcl/common/io.h>
-#include <pcl/conversions.h>
 #include <pcl/console/print.h>
+#include <pcl/conversions.h>
 #include <pcl/io/obj_io.h>
 #include <pcl/io/pcd_io.h>
 #include <pcl/io/ply_io.h>
@@ -199,11 +199,13 @@ blobToCloudData(const pcl::PCLPointCloud2& blob_in,
     p.y = static_cast<float>(readAsDouble(row + fy->offset, fy->datatype));
     p.z = static_cast<float>(readAsDouble(row + fz->offset, fz->datatype));
     if (data.has_normals) {
-      p.normal_x = static_cast<float>(readAsDouble(row + fn[0]->offset, fn[0]->datatype));
-      p.normal_y = static_cast<float>(readAsDouble(row + fn[1]->offset, fn[1]->datatype));
-      p.normal_z = static_cast<float>(readAsDouble(row + fn[2]->offset, fn[2]->datatype));
-    }
-    else {
+      p.normal_x =
+          static_cast<float>(readAsDouble(row + fn[0]->offset, fn[0]->datatype));
+      p.normal_y =
+          static_cast<float>(readAsDouble(row + fn[1]->offset, fn[1]->datatype));
+      p.normal_z =
+          static_cast<float>(readAsDouble(row + fn[2]->offset, fn[2]->datatype));
+    } else {
       p.normal_x = p.normal_y = p.normal_z = qnan;
     }
     p.curvature = 0.f;
@@ -248,7 +250,8 @@ bool
 isBlank(const std::string& line)
 {
   const std::string s = line.substr(0, line.find('#'));
-  return std::all_of(s.begin(), s.end(), [](unsigned char c) { return std::isspace(c); });
+  return std::all_of(
+      s.begin(), s.end(), [](unsigned char c) { return std::isspace(c); });
 }
 
 std::string
@@ -295,7 +298,7 @@ readXyz(const std::string& path, CloudData& data, std::string* error)
   std::string line, bad;
   std::vector<double> v;
   std::size_t line_no = 0, columns = 0;
-  bool first = true;
+  bool first = true, count_line_allowed = true;
   auto& cloud = *data.cloud;
   cloud.clear();
   std::vector<std::vector<float>> extra_cols;
@@ -306,18 +309,23 @@ readXyz(const std::string& path, CloudData& data, std::string* error)
     if (isBlank(line))
       continue;
     if (!parseNumbers(line, v, bad))
-      return fail(error, lineRef(path, line_no) + ": '" + bad + "' is not a finite number");
+      return fail(error,
+                  lineRef(path, line_no) + ": '" + bad + "' is not a finite number");
     if (first) {
-      first = false;
       // A .pts file may start with the point count alone.
-      if (v.size() == 1 && v[0] >= 0 && std::floor(v[0]) == v[0])
+      if (count_line_allowed && v.size() == 1 && v[0] >= 0 &&
+          std::floor(v[0]) == v[0]) {
+        count_line_allowed = false;
         continue;
+      }
+      first = false;
       columns = v.size();
       if (columns != 3 && columns != 4 && columns != 6 && columns != 7)
         return fail(error,
-                    lineRef(path, line_no) + ": expected 3 (x y z), 4 (x y z intensity), "
-                                             "6 (x y z nx ny nz) or 7 (x y z intensity r g "
-                                             "b) columns, found " +
+                    lineRef(path, line_no) +
+                        ": expected 3 (x y z), 4 (x y z intensity), "
+                        "6 (x y z nx ny nz) or 7 (x y z intensity r g "
+                        "b) columns, found " +
                         std::to_string(columns));
       data.has_normals = columns == 6;
       if (columns == 4)
@@ -338,8 +346,7 @@ readXyz(const std::string& path, CloudData& data, std::string* error)
       p.normal_x = static_cast<float>(v[3]);
       p.normal_y = static_cast<float>(v[4]);
       p.normal_z = static_cast<float>(v[5]);
-    }
-    else {
+    } else {
       p.normal_x = p.normal_y = p.normal_z = qnan;
     }
     p.curvature = 0.f;
@@ -395,15 +402,15 @@ readObj(const std::string& path, CloudData& data, std::string* error)
     std::getline(ls, rest);
     if (tag == "v" || tag == "vn") {
       if (!parseNumbers(rest, v, bad))
-        return fail(error, lineRef(path, line_no) + ": '" + bad + "' is not a finite number");
+        return fail(error,
+                    lineRef(path, line_no) + ": '" + bad + "' is not a finite number");
       if (v.size() < 3)
-        return fail(error, lineRef(path, line_no) + ": '" + tag + "' needs 3 coordinates");
-      const Eigen::Vector3f q(static_cast<float>(v[0]),
-                              static_cast<float>(v[1]),
-                              static_cast<float>(v[2]));
+        return fail(error,
+                    lineRef(path, line_no) + ": '" + tag + "' needs 3 coordinates");
+      const Eigen::Vector3f q(
+          static_cast<float>(v[0]), static_cast<float>(v[1]), static_cast<float>(v[2]));
       (tag == "v" ? positions : normals_in).push_back(q);
-    }
-    else if (tag == "f") {
+    } else if (tag == "f") {
       std::istringstream fs_(rest);
       std::string corner;
       pcl::Vertices face;
@@ -411,7 +418,8 @@ readObj(const std::string& path, CloudData& data, std::string* error)
         const std::string vi = corner.substr(0, corner.find('/'));
         long idx = 0;
         if (!objIndex(vi, positions.size(), idx))
-          return fail(error, lineRef(path, line_no) + ": bad vertex index '" + vi + "'");
+          return fail(error,
+                      lineRef(path, line_no) + ": bad vertex index '" + vi + "'");
         face.vertices.push_back(static_cast<pcl::index_t>(idx));
         const auto s2 = corner.rfind('/');
         if (s2 != std::string::npos && corner.find('/') != s2 + 0 &&
@@ -441,8 +449,8 @@ readObj(const std::string& path, CloudData& data, std::string* error)
   cloud.height = 1;
   cloud.is_dense = true;
   const float qnan = std::numeric_limits<float>::quiet_NaN();
-  data.has_normals = face_normals || (!normals_in.empty() &&
-                                      normals_in.size() == positions.size());
+  data.has_normals =
+      face_normals || (!normals_in.empty() && normals_in.size() == positions.size());
   normal_of_vertex.resize(positions.size(), -1);
   for (std::size_t i = 0; i < positions.size(); ++i) {
     auto& p = cloud[i];
@@ -513,7 +521,8 @@ readOff(const std::string& path, CloudData& data, std::string* error)
     if (isBlank(line))
       continue;
     if (!parseNumbers(line, v, bad))
-      return fail(error, lineRef(path, line_no) + ": '" + bad + "' is not a finite number");
+      return fail(error,
+                  lineRef(path, line_no) + ": '" + bad + "' is not a finite number");
     if (v.size() < need)
       return fail(error,
                   lineRef(path, line_no) + ": a vertex needs " + std::to_string(need) +
@@ -527,8 +536,7 @@ readOff(const std::string& path, CloudData& data, std::string* error)
       p.normal_x = static_cast<float>(v[3]);
       p.normal_y = static_cast<float>(v[4]);
       p.normal_z = static_cast<float>(v[5]);
-    }
-    else {
+    } else {
       p.normal_x = p.normal_y = p.normal_z = qnan;
     }
     p.curvature = 0.f;
@@ -567,8 +575,297 @@ readOff(const std::string& path, CloudData& data, std::string* error)
   return true;
 }
 
+// ---------------------------------------------------------------------------
+// PLY validation. PCL's PLY reader can loop forever on some malformed or
+// truncated files, so the header and the amount of data are checked first.
+
+int
+plyTypeSize(const std::string& t)
+{
+  if (t == "char" || t == "uchar" || t == "int8" || t == "uint8")
+    return 1;
+  if (t == "short" || t == "ushort" || t == "int16" || t == "uint16")
+    return 2;
+  if (t == "int" || t == "uint" || t == "int32" || t == "uint32" || t == "float" ||
+      t == "float32")
+    return 4;
+  if (t == "double" || t == "float64")
+    return 8;
+  return 0;
+}
+
 bool
-writeXyzText(const std::string& path, const pcl::PCLPointCloud2& blob, std::string* error)
+validatePly(const std::string& path, std::string* error)
+{
+  std::ifstream in(path, std::ios::binary);
+  if (!in)
+    return fail(error, path + ": cannot open");
+  const std::string bytes((std::istreambuf_iterator<char>(in)), {});
+  struct Property
+  {
+    bool list{false};
+    int size{0};       // scalar size, or list item size
+    int count_size{0}; // list count size
+    std::string count_type;
+  };
+  struct Element
+  {
+    std::string name;
+    std::size_t count{0};
+    std::vector<Property> properties;
+  };
+  std::vector<Element> elements;
+  std::string format;
+  std::size_t pos = 0, line_no = 0;
+  bool ended = false;
+  while (pos < bytes.size() && pos < (1u << 20)) {
+    const std::size_t eol = bytes.find('\n', pos);
+    if (eol == std::string::npos)
+      break;
+    std::string line = bytes.substr(pos, eol - pos);
+    pos = eol + 1;
+    ++line_no;
+    if (!line.empty() && line.back() == '\r')
+      line.pop_back();
+    std::istringstream ls(line);
+    std::string word;
+    ls >> word;
+    if (line_no == 1) {
+      if (word != "ply")
+        return fail(error, lineRef(path, 1) + ": not a PLY file (no 'ply' magic)");
+      continue;
+    }
+    if (word == "format") {
+      std::string version;
+      ls >> format >> version;
+      if (format != "ascii" && format != "binary_little_endian" &&
+          format != "binary_big_endian")
+        return fail(error,
+                    lineRef(path, line_no) + ": unknown PLY format '" + format + "'");
+    } else if (word == "element") {
+      Element e;
+      long long count = -1;
+      ls >> e.name >> count;
+      if (e.name.empty() || count < 0)
+        return fail(error, lineRef(path, line_no) + ": bad element line");
+      e.count = static_cast<std::size_t>(count);
+      elements.push_back(e);
+    } else if (word == "property") {
+      if (elements.empty())
+        return fail(error, lineRef(path, line_no) + ": property before any element");
+      Property p;
+      std::string type;
+      ls >> type;
+      if (type == "list") {
+        std::string ctype, itype;
+        ls >> ctype >> itype;
+        p.list = true;
+        p.count_type = ctype;
+        p.count_size = plyTypeSize(ctype);
+        p.size = plyTypeSize(itype);
+        if (!p.count_size || !p.size)
+          return fail(error, lineRef(path, line_no) + ": unknown list type");
+      } else {
+        p.size = plyTypeSize(type);
+        if (!p.size)
+          return fail(
+              error, lineRef(path, line_no) + ": unknown property type '" + type + "'");
+      }
+      elements.back().properties.push_back(p);
+    } else if (word == "end_header") {
+      ended = true;
+      break;
+    } else if (word != "comment" && word != "obj_info" && !word.empty()) {
+      return fail(error,
+                  lineRef(path, line_no) + ": unexpected header line '" + word + "'");
+    }
+  }
+  if (!ended)
+    return fail(error, path + ": PLY header has no end_header");
+  if (format.empty())
+    return fail(error, path + ": PLY header has no format line");
+  const Element* vertex = nullptr;
+  for (const auto& e : elements)
+    if (e.name == "vertex")
+      vertex = &e;
+  if (!vertex || vertex->count == 0)
+    return fail(error, path + ": the file holds no vertices");
+  if (format == "ascii") {
+    std::istringstream body(bytes.substr(pos));
+    std::string token;
+    for (const auto& e : elements)
+      for (std::size_t i = 0; i < e.count; ++i)
+        for (const auto& p : e.properties) {
+          if (!(body >> token))
+            return fail(error,
+                        path + ": truncated: element '" + e.name + "' ends at item " +
+                            std::to_string(i) + " of " + std::to_string(e.count));
+          if (p.list) {
+            char* end = nullptr;
+            const long n = std::strtol(token.c_str(), &end, 10);
+            if (*end != '\0' || n < 0)
+              return fail(error, path + ": bad list count '" + token + "'");
+            for (long k = 0; k < n; ++k)
+              if (!(body >> token))
+                return fail(error, path + ": truncated list in '" + e.name + "'");
+          }
+        }
+    return true;
+  }
+  const bool big = format == "binary_big_endian";
+  for (const auto& e : elements)
+    for (std::size_t i = 0; i < e.count; ++i)
+      for (const auto& p : e.properties) {
+        if (!p.list) {
+          pos += static_cast<std::size_t>(p.size);
+          if (pos > bytes.size())
+            return fail(error,
+                        path + ": truncated: element '" + e.name + "' ends at item " +
+                            std::to_string(i) + " of " + std::to_string(e.count));
+          continue;
+        }
+        if (pos + static_cast<std::size_t>(p.count_size) > bytes.size())
+          return fail(error, path + ": truncated list in '" + e.name + "'");
+        unsigned char raw[8] = {0};
+        for (int b = 0; b < p.count_size; ++b)
+          raw[b] = static_cast<unsigned char>(
+              bytes[pos + static_cast<std::size_t>(big ? p.count_size - 1 - b : b)]);
+        std::uint64_t n = 0;
+        for (int b = p.count_size - 1; b >= 0; --b)
+          n = (n << 8) | raw[b];
+        pos += static_cast<std::size_t>(p.count_size) +
+               n * static_cast<std::size_t>(p.size);
+        if (pos > bytes.size())
+          return fail(error, path + ": truncated list in '" + e.name + "'");
+      }
+  return true;
+}
+
+// ---------------------------------------------------------------------------
+// PCD validation. PCL's reader accepts some garbage headers and then crashes
+// in read(), so the header keywords and the data size are checked first.
+
+bool
+validatePcd(const std::string& path, std::string* error)
+{
+  std::ifstream in(path, std::ios::binary);
+  if (!in)
+    return fail(error, path + ": cannot open");
+  std::string line, data_kind;
+  std::size_t line_no = 0, n_fields = 0, point_step = 0;
+  long long points = -1, width = -1, height = 1;
+  std::vector<long long> sizes, counts;
+  bool have_fields = false, have_size = false, have_type = false;
+  std::streamoff data_offset = 0;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (line_no > 100)
+      break;
+    if (!line.empty() && line.back() == '\r')
+      line.pop_back();
+    if (line.empty() || line[0] == '#')
+      continue;
+    std::istringstream ls(line);
+    std::string key;
+    ls >> key;
+    std::vector<std::string> values;
+    for (std::string v; ls >> v;)
+      values.push_back(v);
+    auto numbers = [&](std::vector<long long>& out) {
+      out.clear();
+      for (const auto& v : values) {
+        char* end = nullptr;
+        const long long x = std::strtoll(v.c_str(), &end, 10);
+        if (*end != '\0')
+          return false;
+        out.push_back(x);
+      }
+      return true;
+    };
+    if (key == "VERSION")
+      continue;
+    if (key == "FIELDS" || key == "COLUMNS") {
+      have_fields = true;
+      n_fields = values.size();
+    } else if (key == "SIZE") {
+      have_size = numbers(sizes);
+      if (!have_size)
+        return fail(error, lineRef(path, line_no) + ": bad SIZE line");
+    } else if (key == "TYPE")
+      have_type = true;
+    else if (key == "COUNT") {
+      if (!numbers(counts))
+        return fail(error, lineRef(path, line_no) + ": bad COUNT line");
+    } else if (key == "WIDTH" && values.size() == 1)
+      width = std::atoll(values[0].c_str());
+    else if (key == "HEIGHT" && values.size() == 1)
+      height = std::atoll(values[0].c_str());
+    else if (key == "VIEWPOINT")
+      continue;
+    else if (key == "POINTS" && values.size() == 1)
+      points = std::atoll(values[0].c_str());
+    else if (key == "DATA" && values.size() == 1) {
+      data_kind = values[0];
+      data_offset = in.tellg();
+      break;
+    } else
+      return fail(error,
+                  lineRef(path, line_no) + ": not a valid PCD header ('" + key + "')");
+  }
+  if (!have_fields || !have_size || !have_type || data_kind.empty() || points < 0)
+    return fail(error,
+                path + ": not a valid PCD header (FIELDS, SIZE, TYPE, POINTS "
+                       "and DATA are required)");
+  if (sizes.size() != n_fields || (!counts.empty() && counts.size() != n_fields))
+    return fail(error, path + ": not a valid PCD header (field counts disagree)");
+  for (std::size_t i = 0; i < n_fields; ++i) {
+    const long long c = counts.empty() ? 1 : counts[i];
+    if (sizes[i] <= 0 || c <= 0)
+      return fail(error, path + ": not a valid PCD header (bad SIZE or COUNT)");
+    point_step += static_cast<std::size_t>(sizes[i] * c);
+  }
+  if (width >= 0 && width * height != points)
+    return fail(error, path + ": not a valid PCD header (WIDTH x HEIGHT != POINTS)");
+  if (points == 0)
+    return fail(error, path + ": the file holds no points");
+  if (data_kind != "ascii" && data_kind != "binary" && data_kind != "binary_compressed")
+    return fail(error, path + ": unknown PCD DATA kind '" + data_kind + "'");
+  std::error_code ec;
+  const auto file_size = static_cast<std::streamoff>(fs::file_size(path, ec));
+  if (data_kind == "binary") {
+    const auto need = static_cast<std::streamoff>(point_step) * points;
+    if (file_size - data_offset < need)
+      return fail(error,
+                  path + ": truncated: binary data needs " + std::to_string(need) +
+                      " bytes, the file has " +
+                      std::to_string(file_size - data_offset));
+  } else if (data_kind == "binary_compressed") {
+    std::uint32_t sizes2[2] = {0, 0};
+    in.clear();
+    in.seekg(data_offset);
+    if (!in.read(reinterpret_cast<char*>(sizes2), 8))
+      return fail(error, path + ": truncated: no compressed data");
+    if (file_size - data_offset - 8 < static_cast<std::streamoff>(sizes2[0]))
+      return fail(error, path + ": truncated compressed data");
+    if (sizes2[1] != point_step * static_cast<std::size_t>(points))
+      return fail(error, path + ": corrupt compressed data (size mismatch)");
+  } else {
+    long long rows = 0;
+    while (std::getline(in, line))
+      if (line.find_first_not_of(" \t\r") != std::string::npos)
+        ++rows;
+    if (rows < points)
+      return fail(error,
+                  path + ": truncated: " + std::to_string(rows) + " of " +
+                      std::to_string(points) + " ASCII rows");
+  }
+  return true;
+}
+
+bool
+writeXyzText(const std::string& path,
+             const pcl::PCLPointCloud2& blob,
+             std::string* error)
 {
   CloudData tmp;
   if (!blobToCloudData(blob, path, tmp, error))
@@ -676,13 +973,8 @@ readCloud(const std::string& path, CloudData& data, std::string* error)
     Eigen::Quaternionf orientation;
     int version = 0;
     pcl::PCDReader reader;
-    // Validate the header first: PCL's reader is lenient about some defects.
-    pcl::PCLPointCloud2 header_only;
-    int data_type = 0;
-    unsigned int data_idx = 0;
-    if (reader.readHeader(path, header_only, origin, orientation, version, data_type,
-                          data_idx) < 0)
-      return fail(error, path + ": not a valid PCD header");
+    if (!validatePcd(path, error))
+      return false;
     if (reader.read(path, blob, origin, orientation, version) < 0)
       return fail(error, path + ": cannot read PCD data (truncated or corrupt)");
     if (!blobToCloudData(blob, path, data, error))
@@ -696,6 +988,8 @@ readCloud(const std::string& path, CloudData& data, std::string* error)
     Eigen::Vector4f origin = Eigen::Vector4f::Zero();
     Eigen::Quaternionf orientation = Eigen::Quaternionf::Identity();
     int version = 0;
+    if (!validatePly(path, error))
+      return false;
     pcl::PLYReader reader;
     if (reader.read(path, mesh, origin, orientation, version) < 0)
       return fail(error, path + ": cannot read PLY (bad header, truncated or corrupt)");
@@ -823,14 +1117,16 @@ writeBlob(const std::string& path,
     return false;
   const std::string tmp = temporaryPath(path);
   bool ok = false;
+  // Packed, without padding fields: PCL's typed-to-blob conversion of some
+  // types (PointXYZRGBNormal) yields padding with negative counts otherwise.
+  pcl::PCLPointCloud2 packed;
+  dropFields(blob, {}, packed);
   if (format == Format::Pcd) {
     pcl::PCDWriter writer;
-    ok = (binary ? writer.writeBinary(tmp, blob, origin, orientation)
-                 : writer.writeASCII(tmp, blob, origin, orientation, 8)) == 0;
-  }
-  else if (format == Format::Ply) {
-    pcl::PCLPointCloud2 renamed;
-    dropFields(blob, {}, renamed); // packed, no padding
+    ok = (binary ? writer.writeBinary(tmp, packed, origin, orientation)
+                 : writer.writeASCII(tmp, packed, origin, orientation, 8)) == 0;
+  } else if (format == Format::Ply) {
+    pcl::PCLPointCloud2& renamed = packed;
     for (auto& f : renamed.fields) {
       if (f.name == "normal_x")
         f.name = "nx";
@@ -841,8 +1137,7 @@ writeBlob(const std::string& path,
     }
     pcl::PLYWriter writer;
     ok = writer.write(tmp, renamed, origin, orientation, binary, false) == 0;
-  }
-  else {
+  } else {
     ok = writeXyzText(tmp, blob, error);
   }
   if (!ok && (!error || error->empty()))
@@ -858,17 +1153,22 @@ toBlob(const pcl::PointCloud<PointT>& cloud,
        std::string* error)
 {
   pcl::PCLPointCloud2 own;
-  pcl::toPCLPointCloud2(cloud, own);
+  {
+    pcl::PCLPointCloud2 raw;
+    pcl::toPCLPointCloud2(cloud, raw);
+    dropFields(raw, {}, own); // packed, no padding
+    own.header = raw.header;
+  }
   if (!extra || extra->fields.empty()) {
     blob = own;
     return true;
   }
   if (static_cast<std::size_t>(extra->width) * extra->height != cloud.size())
-    return fail(error,
-                "extra fields have " +
-                    std::to_string(static_cast<std::size_t>(extra->width) *
-                                   extra->height) +
-                    " rows for " + std::to_string(cloud.size()) + " points");
+    return fail(
+        error,
+        "extra fields have " +
+            std::to_string(static_cast<std::size_t>(extra->width) * extra->height) +
+            " rows for " + std::to_string(cloud.size()) + " points");
   pcl::PCLPointCloud2 extra_only;
   dropFields(*extra, fieldNames(own), extra_only);
   if (extra_only.fields.empty()) {
@@ -898,14 +1198,15 @@ writeCloud(const std::string& path,
       path, blob, error, binary, cloud.sensor_origin_, cloud.sensor_orientation_);
 }
 
-#define LOCUS_INSTANTIATE_IO(T)                                                        \
-  template LOCUS_EXPORTS bool toBlob<T>(                                               \
-      const pcl::PointCloud<T>&, const pcl::PCLPointCloud2*, pcl::PCLPointCloud2&,     \
-      std::string*);                                                                   \
-  template LOCUS_EXPORTS bool writeCloud<T>(const std::string&,                        \
-                                            const pcl::PointCloud<T>&,                 \
-                                            const pcl::PCLPointCloud2*,                \
-                                            std::string*,                              \
+#define LOCUS_INSTANTIATE_IO(T)                                         \
+  template LOCUS_EXPORTS bool toBlob<T>(const pcl::PointCloud<T>&,      \
+                                        const pcl::PCLPointCloud2*,     \
+                                        pcl::PCLPointCloud2&,           \
+                                        std::string*);                  \
+  template LOCUS_EXPORTS bool writeCloud<T>(const std::string&,         \
+                                            const pcl::PointCloud<T>&,  \
+                                            const pcl::PCLPointCloud2*, \
+                                            std::string*,               \
                                             bool);
 
 LOCUS_INSTANTIATE_IO(pcl::PointXYZ)
@@ -1027,8 +1328,8 @@ readField(const pcl::PCLPointCloud2& blob,
     return false;
   values.resize(n);
   for (std::size_t i = 0; i < n; ++i)
-    values[i] = readAsDouble(blob.data.data() + i * blob.point_step + f->offset,
-                             f->datatype);
+    values[i] =
+        readAsDouble(blob.data.data() + i * blob.point_step + f->offset, f->datatype);
   return true;
 }
 

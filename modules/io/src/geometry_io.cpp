@@ -121,8 +121,9 @@ writePolylines(const std::string& path,
   for (const auto& l : lines)
     if (l.points.size() >= 2)
       for (std::size_t i = 0; i < l.points.size(); ++i) {
-        const float c = i < l.curvature.size() ? l.curvature[i]
-                                               : std::numeric_limits<float>::quiet_NaN();
+        const float c = i < l.curvature.size()
+                            ? l.curvature[i]
+                            : std::numeric_limits<float>::quiet_NaN();
         if (std::isfinite(c))
           std::fprintf(f, "%.9g\n", c);
         else
@@ -173,8 +174,7 @@ readPolylines(const std::string& path, std::vector<Polyline>& lines, std::string
       for (auto& p : points)
         if (!(in >> p.x() >> p.y() >> p.z()))
           return fail(error, path + ": truncated POINTS");
-    }
-    else if (word == "LINES") {
+    } else if (word == "LINES") {
       std::size_t n, size;
       if (!(in >> n >> size))
         return fail(error, path + ": bad LINES");
@@ -188,11 +188,9 @@ readPolylines(const std::string& path, std::vector<Polyline>& lines, std::string
           if (!(in >> i) || i >= points.size())
             return fail(error, path + ": bad LINES index");
       }
-    }
-    else if (word == "POLYGONS") {
+    } else if (word == "POLYGONS") {
       return fail(error, path + ": holds POLYGONS, not LINES");
-    }
-    else if (word == "SCALARS") {
+    } else if (word == "SCALARS") {
       std::string name, type, lut, lut_name;
       int comps = 1;
       in >> name >> type;

@@ -15,12 +15,13 @@
 namespace locus {
 
 /// \brief Bits of the `flags` field.
-enum PointFlag : std::uint32_t {
+enum PointFlag : std::uint32_t
+{
   FLAG_NONE = 0u,
-  FLAG_BOUNDARY = 1u,      ///< boundary point (two or more contiguous empty sectors)
-  FLAG_UMBILIC = 2u,       ///< umbilic (equal principal curvatures, or flat)
-  FLAG_OUTLIER = 4u,       ///< rejected as an outlier
-  FLAG_NOT_ESTIMATED = 8u  ///< no estimate (too little support, bad input)
+  FLAG_BOUNDARY = 1u,     ///< boundary point (two or more contiguous empty sectors)
+  FLAG_UMBILIC = 2u,      ///< umbilic (equal principal curvatures, or flat)
+  FLAG_OUTLIER = 4u,      ///< rejected as an outlier
+  FLAG_NOT_ESTIMATED = 8u ///< no estimate (too little support, bad input)
 };
 
 /// \brief A point with its normal and its principal curvatures.
@@ -35,7 +36,8 @@ enum PointFlag : std::uint32_t {
 /// pcl::io::loadPCDFile("torus_curvature.pcd", cloud);
 /// bool umbilic = cloud[0].flags & locus::FLAG_UMBILIC;
 /// \endcode
-struct EIGEN_ALIGN16 PointCurvature {
+struct EIGEN_ALIGN16 PointCurvature
+{
   PCL_ADD_POINT4D;  // x y z (+ padding)
   PCL_ADD_NORMAL4D; // normal_x normal_y normal_z (+ padding)
   float k1;
@@ -49,8 +51,8 @@ struct EIGEN_ALIGN16 PointCurvature {
   float confidence;
   std::uint32_t flags;
 
-  PointCurvature() :
-      x(0.f), y(0.f), z(0.f), normal_x(0.f), normal_y(0.f), normal_z(0.f) {
+  PointCurvature() : x(0.f), y(0.f), z(0.f), normal_x(0.f), normal_y(0.f), normal_z(0.f)
+  {
     data[3] = 1.f;
     data_n[3] = 0.f;
     k1 = k2 = 0.f;
@@ -61,15 +63,23 @@ struct EIGEN_ALIGN16 PointCurvature {
   }
 
   /// Principal direction d1 as an Eigen map.
-  Eigen::Map<Eigen::Vector3f>
-  getD1Vector3fMap() { return Eigen::Map<Eigen::Vector3f>(&d1_x); }
-  Eigen::Map<const Eigen::Vector3f>
-  getD1Vector3fMap() const { return Eigen::Map<const Eigen::Vector3f>(&d1_x); }
+  Eigen::Map<Eigen::Vector3f> getD1Vector3fMap()
+  {
+    return Eigen::Map<Eigen::Vector3f>(&d1_x);
+  }
+  Eigen::Map<const Eigen::Vector3f> getD1Vector3fMap() const
+  {
+    return Eigen::Map<const Eigen::Vector3f>(&d1_x);
+  }
   /// Principal direction d2 as an Eigen map.
-  Eigen::Map<Eigen::Vector3f>
-  getD2Vector3fMap() { return Eigen::Map<Eigen::Vector3f>(&d2_x); }
-  Eigen::Map<const Eigen::Vector3f>
-  getD2Vector3fMap() const { return Eigen::Map<const Eigen::Vector3f>(&d2_x); }
+  Eigen::Map<Eigen::Vector3f> getD2Vector3fMap()
+  {
+    return Eigen::Map<Eigen::Vector3f>(&d2_x);
+  }
+  Eigen::Map<const Eigen::Vector3f> getD2Vector3fMap() const
+  {
+    return Eigen::Map<const Eigen::Vector3f>(&d2_x);
+  }
 
   PCL_MAKE_ALIGNED_OPERATOR_NEW
 };

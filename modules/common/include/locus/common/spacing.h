@@ -25,17 +25,15 @@ namespace locus {
 /// double h = locus::meanSpacing(*cloud);  // about 0.014 on the reference torus
 /// \endcode
 template <typename PointT>
-LOCUS_EXPORTS double
-meanSpacing(const pcl::PointCloud<PointT>& cloud, std::size_t max_samples = 0);
+LOCUS_EXPORTS double meanSpacing(const pcl::PointCloud<PointT>& cloud,
+                                 std::size_t max_samples = 0);
 
 /// Bounds of the finite points (an empty box when there are none).
 template <typename PointT>
-LOCUS_EXPORTS Eigen::AlignedBox3f
-finiteBounds(const pcl::PointCloud<PointT>& cloud);
+LOCUS_EXPORTS Eigen::AlignedBox3f finiteBounds(const pcl::PointCloud<PointT>& cloud);
 
 /// Number of points whose x, y and z are all finite.
 template <typename PointT>
-LOCUS_EXPORTS std::size_t
-countFinite(const pcl::PointCloud<PointT>& cloud);
+LOCUS_EXPORTS std::size_t countFinite(const pcl::PointCloud<PointT>& cloud);
 
 } // namespace locus

@@ -32,19 +32,27 @@ namespace locus {
 namespace io {
 
 /// File formats known by extension.
-enum class Format { Unknown, Pcd, Ply, Xyz, Obj, Off, Vtk };
+enum class Format
+{
+  Unknown,
+  Pcd,
+  Ply,
+  Xyz,
+  Obj,
+  Off,
+  Vtk
+};
 
 /// The format of `path` by its (case-insensitive) extension; `.pts` and `.txt`
 /// are Xyz.
-LOCUS_EXPORTS Format
-formatFromPath(const std::string& path);
+LOCUS_EXPORTS Format formatFromPath(const std::string& path);
 
 /// Name of a format ("pcd", "ply", ...).
-LOCUS_EXPORTS const char*
-formatName(Format format);
+LOCUS_EXPORTS const char* formatName(Format format);
 
 /// \brief A cloud as read from a file.
-struct CloudData {
+struct CloudData
+{
   /// Positions and normals, in file order; organized clouds keep width/height.
   /// Normals are NaN when the file had none.
   pcl::PointCloud<pcl::PointNormal>::Ptr cloud{new pcl::PointCloud<pcl::PointNormal>};
@@ -83,11 +91,10 @@ writeBlob(const std::string& path,
 /// names the cloud does not already have (row counts must match; pass nullptr
 /// for none). Fails when the row counts differ.
 template <typename PointT>
-LOCUS_EXPORTS bool
-toBlob(const pcl::PointCloud<PointT>& cloud,
-       const pcl::PCLPointCloud2* extra,
-       pcl::PCLPointCloud2& blob,
-       std::string* error = nullptr);
+LOCUS_EXPORTS bool toBlob(const pcl::PointCloud<PointT>& cloud,
+                          const pcl::PCLPointCloud2* extra,
+                          pcl::PCLPointCloud2& blob,
+                          std::string* error = nullptr);
 
 /// \brief Writes a typed cloud with optional extra fields (see toBlob and
 /// writeBlob); the VIEWPOINT is the cloud's sensor origin and orientation.
@@ -98,31 +105,28 @@ toBlob(const pcl::PointCloud<PointT>& cloud,
 /// locus::io::writeCloud("scan_curvature.pcd", out, &in.extra, &err); // rgb kept
 /// \endcode
 template <typename PointT>
-LOCUS_EXPORTS bool
-writeCloud(const std::string& path,
-           const pcl::PointCloud<PointT>& cloud,
-           const pcl::PCLPointCloud2* extra = nullptr,
-           std::string* error = nullptr,
-           bool binary = true);
+LOCUS_EXPORTS bool writeCloud(const std::string& path,
+                              const pcl::PointCloud<PointT>& cloud,
+                              const pcl::PCLPointCloud2* extra = nullptr,
+                              std::string* error = nullptr,
+                              bool binary = true);
 
 /// Names of the fields of a blob, padding excluded.
-LOCUS_EXPORTS std::vector<std::string>
-fieldNames(const pcl::PCLPointCloud2& blob);
+LOCUS_EXPORTS std::vector<std::string> fieldNames(const pcl::PCLPointCloud2& blob);
 
 /// \brief A copy of `in` with only the named fields that exist in it, packed.
-LOCUS_EXPORTS void
-selectFields(const pcl::PCLPointCloud2& in,
-             const std::vector<std::string>& names,
-             pcl::PCLPointCloud2& out);
+LOCUS_EXPORTS void selectFields(const pcl::PCLPointCloud2& in,
+                                const std::vector<std::string>& names,
+                                pcl::PCLPointCloud2& out);
 
 /// \brief A copy of `in` without the named fields (and without padding), packed.
-LOCUS_EXPORTS void
-dropFields(const pcl::PCLPointCloud2& in,
-           const std::vector<std::string>& names,
-           pcl::PCLPointCloud2& out);
+LOCUS_EXPORTS void dropFields(const pcl::PCLPointCloud2& in,
+                              const std::vector<std::string>& names,
+                              pcl::PCLPointCloud2& out);
 
 /// \brief One polyline with per-sample attributes.
-struct Polyline {
+struct Polyline
+{
   std::vector<Eigen::Vector3f> points;
   /// 1 follows d1, 2 follows d2.
   int family{1};
@@ -135,22 +139,19 @@ struct Polyline {
 /// \brief Writes polylines as legacy ASCII VTK 4.2 polydata: POINTS, LINES
 /// cells (never POLYGONS), POINT_DATA arrays `family`, `curvature`, `line_id`.
 /// Lines with fewer than two points are skipped.
-LOCUS_EXPORTS bool
-writePolylines(const std::string& path,
-               const std::vector<Polyline>& lines,
-               std::string* error = nullptr);
+LOCUS_EXPORTS bool writePolylines(const std::string& path,
+                                  const std::vector<Polyline>& lines,
+                                  std::string* error = nullptr);
 
 /// \brief Reads polylines written by writePolylines (for tests and tools).
-LOCUS_EXPORTS bool
-readPolylines(const std::string& path,
-              std::vector<Polyline>& lines,
-              std::string* error = nullptr);
+LOCUS_EXPORTS bool readPolylines(const std::string& path,
+                                 std::vector<Polyline>& lines,
+                                 std::string* error = nullptr);
 
 /// \brief Writes a mesh as `.ply`, `.obj` or `.vtk` by extension.
-LOCUS_EXPORTS bool
-writeMesh(const std::string& path,
-          const pcl::PolygonMesh& mesh,
-          std::string* error = nullptr);
+LOCUS_EXPORTS bool writeMesh(const std::string& path,
+                             const pcl::PolygonMesh& mesh,
+                             std::string* error = nullptr);
 
 /// \brief Builds a blob with arbitrary named scalar fields, row by row.
 /// \details For files whose fields no registered point type has (the ground
@@ -161,32 +162,28 @@ writeMesh(const std::string& path,
 /// for (std::size_t i = 0; i < n; ++i) b.set(i, fk, k1[i]);
 /// pcl::PCLPointCloud2 blob = b.release();
 /// \endcode
-class LOCUS_EXPORTS BlobBuilder {
+class LOCUS_EXPORTS BlobBuilder
+{
 public:
   explicit BlobBuilder(std::size_t rows);
   /// Adds a field (all rows zero) and returns its handle.
-  int
-  addField(const std::string& name, std::uint8_t datatype);
+  int addField(const std::string& name, std::uint8_t datatype);
   /// Sets a value, converted to the field's type.
-  void
-  set(std::size_t row, int field, double value);
+  void set(std::size_t row, int field, double value);
   /// The finished blob (the builder is empty afterwards).
-  pcl::PCLPointCloud2
-  release();
+  pcl::PCLPointCloud2 release();
 
 private:
-  void
-  layout();
+  void layout();
   std::size_t rows_;
   pcl::PCLPointCloud2 blob_;
   bool laid_out_{false};
 };
 
 /// \brief Reads one field of every row as double; false if the field is absent.
-LOCUS_EXPORTS bool
-readField(const pcl::PCLPointCloud2& blob,
-          const std::string& name,
-          std::vector<double>& values);
+LOCUS_EXPORTS bool readField(const pcl::PCLPointCloud2& blob,
+                             const std::string& name,
+                             std::vector<double>& values);
 
 } // namespace io
 } // namespace locus

@@ -14,7 +14,8 @@ namespace locus {
 namespace synth {
 
 /// Per-point estimate to score; NaN k1 means "no estimate".
-struct CurvatureEstimate {
+struct CurvatureEstimate
+{
   double k1{0.0};
   double k2{0.0};
   Eigen::Vector3d d1{Eigen::Vector3d::UnitX()};
@@ -25,7 +26,8 @@ struct CurvatureEstimate {
 /// points with a valid estimate; d1 error = mean angle in degrees modulo 180
 /// between estimated and true d1, skipping points where
 /// k1* - k2* < 0.1 max(|k1*|, |k2*|).
-struct CurvatureErrors {
+struct CurvatureErrors
+{
   double rel_rms{0.0};
   double d1_error_deg{0.0};
   double valid_fraction{0.0};
@@ -43,7 +45,8 @@ curvatureErrors(const std::vector<SurfacePoint>& truth,
 
 /// \brief Outlier-removal scores. Outliers closer than `ignore_distance`
 /// (3 sigma + 2 h) to the true surface count neither way.
-struct OutlierScores {
+struct OutlierScores
+{
   double precision{1.0};
   double recall{1.0};
   double f1{1.0};
@@ -55,19 +58,18 @@ struct OutlierScores {
 
 /// `removed[i]` the method's verdict, `is_outlier[i]` the truth,
 /// `distance[i]` the point's distance to the true surface.
-LOCUS_EXPORTS OutlierScores
-outlierScores(const std::vector<bool>& removed,
-              const std::vector<bool>& is_outlier,
-              const std::vector<double>& distance,
-              double ignore_distance);
+LOCUS_EXPORTS OutlierScores outlierScores(const std::vector<bool>& removed,
+                                          const std::vector<bool>& is_outlier,
+                                          const std::vector<double>& distance,
+                                          double ignore_distance);
 
 /// RMS of the distances of the positions to the shape.
-LOCUS_EXPORTS double
-rmsDistance(const Shape& shape, const std::vector<Eigen::Vector3d>& positions);
+LOCUS_EXPORTS double rmsDistance(const Shape& shape,
+                                 const std::vector<Eigen::Vector3d>& positions);
 
 /// Angle in degrees in [0, 90] between two lines (directions modulo 180).
-LOCUS_EXPORTS double
-lineAngleDegrees(const Eigen::Vector3d& a, const Eigen::Vector3d& b);
+LOCUS_EXPORTS double lineAngleDegrees(const Eigen::Vector3d& a,
+                                      const Eigen::Vector3d& b);
 
 } // namespace synth
 } // namespace locus
