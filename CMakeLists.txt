@@ -50,6 +50,9 @@ install(FILES "${CMAKE_CURRENT_BINARY_DIR}/include/locus/version.h"
 add_subdirectory(modules/common)
 add_subdirectory(modules/io)
 add_subdirectory(modules/synth)
+if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/features/src/normal_orientation.cpp")
+  add_subdirectory(features)
+endif()
 
 # The umbrella target: everything.
 add_library(locus INTERFACE)

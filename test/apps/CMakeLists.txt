@@ -1,1 +1,3 @@
-
+locus_add_test(test_cli SOURCES test_cli.cpp DEPENDS locus::io LABELS apps)
+target_compile_definitions(test_cli PRIVATE LOCUS_TOOL="$<TARGET_FILE:locus_tool>")
+add_dependencies(test_cli locus_tool)

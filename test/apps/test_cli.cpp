@@ -1,0 +1,111 @@
+// The locus tool as users run it: exit codes, messages, reports.
+#include "cli_runner.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+namespace fs = std::filesystem;
+
+namespace {
+const std::string kData = std::string(LOCUS_SOURCE_DIR) + "/data/";
+
+fs::path
+scratch(const std::string& name)
+{
+  const fs::path p = fs::temp_directory_path() / ("locus_cli_" + name);
+  fs::remove_all(p);
+  fs::create_directories(p);
+  return p;
+}
+} // namespace
+
+TEST(Cli, HelpAndVersion)
+{
+  auto r = runLocus("--help");
+  EXPECT_EQ(r.code, 0);
+  EXPECT_NE(r.out.find("info"), std::string::npos);
+  r = runLocus("info --help");
+  EXPECT_EQ(r.code, 0);
+  EXPECT_NE(r.out.find("--threads"), std::string::npos);
+  EXPECT_NE(r.out.find("--report"), std::string::npos);
+  r = runLocus("--version");
+  EXPECT_EQ(r.code, 0);
+  EXPECT_FALSE(r.out.empty());
+}
+
+TEST(Cli, UsageErrorsExitTwoWithOneLine)
+{
+  for (const std::string args :
+       {"", "frobnicate", "info", "info a b c", "info --threads -3 x.pcd"}) {
+    const auto r = runLocus(args);
+    EXPECT_EQ(r.code, 2) << args;
+    EXPECT_EQ(lineCount(r.err), 1) << args << ": " << r.err;
+    EXPECT_EQ(r.err.rfind("locus: error:", 0), 0u) << r.err;
+  }
+}
+
+TEST(Cli, InfoOnEveryBundledFile)
+{
+  struct Expect
+  {
+    std::string file, points, normals;
+  };
+  for (const auto& e :
+       std::vector<Expect>{{"kitten.xyz", "5210", "yes"},
+                           {"fandisk.off", "6475", "no"},
+                           {"cow.off", "2904", "no"},
+                           {"sphere_20k.xyz", "21000", "no"},
+                           {"stanford-bunny.obj", "35947", "no"},
+                           {"table_scene_lms400.pcd", "460400", "no"}}) {
+    const auto r = runLocus("info '" + kData + e.file + "'");
+    EXPECT_EQ(r.code, 0) << e.file << r.err;
+    EXPECT_NE(r.out.find("points:    " + e.points), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("normals:   " + e.normals), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("spacing h:"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("bounds:"), std::string::npos) << r.out;
+  }
+  const auto r = runLocus("info '" + kData + "table_scene_lms400.pcd'");
+  EXPECT_NE(r.out.find("intensity"), std::string::npos) << r.out;
+}
+
+TEST(Cli, InfoReport)
+{
+  const auto dir = scratch("report");
+  const std::string report = (dir / "r.json").string();
+  const auto r = runLocus("info '" + kData + "kitten.xyz' --report '" + report + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string json = slurp(report);
+  EXPECT_NE(json.find("\"points\": 5210"), std::string::npos) << json;
+  EXPECT_NE(json.find("\"has_normals\": true"), std::string::npos) << json;
+  EXPECT_NE(json.find("\"spacing\""), std::string::npos) << json;
+  const auto bad =
+      runLocus("info '" + kData + "kitten.xyz' --report /nonexistent/dir/r.json");
+  EXPECT_EQ(bad.code, 1);
+  EXPECT_EQ(lineCount(bad.err), 1) << bad.err;
+}
+
+TEST(Cli, BadInputsExitOneWithOneLine)
+{
+  const auto dir = scratch("bad");
+  std::ofstream(dir / "nan.xyz") << "0 0 0\n1 nan 0\n";
+  std::ofstream(dir / "empty.pcd");
+  std::ofstream(dir / "x.las") << "0 0 0\n";
+  std::ofstream(dir / "garbage.ply") << "hello\n";
+  struct Case
+  {
+    std::string file, expect;
+  };
+  for (const auto& c :
+       std::vector<Case>{{(dir / "nan.xyz").string(), "nan.xyz:2"},
+                         {(dir / "empty.pcd").string(), "empty file"},
+                         {(dir / "x.las").string(), "unknown input extension"},
+                         {(dir / "garbage.ply").string(), "not a PLY file"},
+                         {(dir / "missing.pcd").string(), "no such file"}}) {
+    const auto r = runLocus("info '" + c.file + "'");
+    EXPECT_EQ(r.code, 1) << c.file;
+    EXPECT_EQ(lineCount(r.err), 1) << r.err;
+    EXPECT_EQ(r.err.rfind("locus: error:", 0), 0u) << r.err;
+    EXPECT_NE(r.err.find(c.expect), std::string::npos) << r.err;
+  }
+}
