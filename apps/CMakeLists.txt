@@ -4,7 +4,8 @@ find_package(nlohmann_json 3 REQUIRED)
 add_executable(locus_tool
   locus/main.cpp
   locus/app.cpp
-  locus/cmd_info.cpp)
+  locus/cmd_info.cpp
+  locus/cmd_synth.cpp)
 set_target_properties(locus_tool PROPERTIES OUTPUT_NAME locus
                                             RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/bin")
 target_link_libraries(locus_tool PRIVATE locus::locus CLI11::CLI11 nlohmann_json::nlohmann_json)

@@ -70,6 +70,8 @@ double secondsSince(std::chrono::steady_clock::time_point start);
 /// Registers a subcommand: `setup` declares its options and returns the action.
 using Action = std::function<void()>;
 void registerInfo(CLI::App& root, Action& action);
+void registerSynth(CLI::App& root, Action& action);
+void registerEval(CLI::App& root, Action& action);
 
 } // namespace app
 } // namespace locus

@@ -19,6 +19,8 @@ main(int argc, char** argv)
   root.fallthrough(false);
   locus::app::Action action;
   locus::app::registerInfo(root, action);
+  locus::app::registerSynth(root, action);
+  locus::app::registerEval(root, action);
   try {
     root.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -109,3 +109,38 @@ TEST(Cli, BadInputsExitOneWithOneLine)
     EXPECT_NE(r.err.find(c.expect), std::string::npos) << r.err;
   }
 }
+
+TEST(Cli, SynthThenEval)
+{
+  const auto dir = scratch("synth");
+  const std::string gt = (dir / "torus.pcd").string();
+  auto r = runLocus("synth torus '" + gt +
+                    "' --points 2000 --noise 0.25h --outliers 0.05 -q");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("2100 points (100 outliers)"), std::string::npos) << r.out;
+  EXPECT_TRUE(fs::exists(gt + ".json"));
+  // The input scored against itself: no curvature fields, positions unchanged.
+  r = runLocus("eval '" + gt + "' '" + gt + "' --report '" + (dir / "e.json").string() +
+               "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("0.0% reduction"), std::string::npos) << r.out;
+  EXPECT_NE(slurp((dir / "e.json").string()).find("\"rms_before\""), std::string::npos);
+  // Removing every point listed as an outlier... here: the first ten points.
+  std::ofstream(dir / "removed.txt") << "0\n1\n2\n3\n4\n5\n6\n7\n8\n9\n";
+  r = runLocus("eval '" + gt + "' '" + gt + "' --removed-indices '" +
+               (dir / "removed.txt").string() + "'");
+  EXPECT_EQ(r.code, 1); // the estimate still has every point: sizes disagree
+  EXPECT_EQ(lineCount(r.err), 1) << r.err;
+  // Bad shape, bad parameter, bad noise unit.
+  for (const std::string args : {"synth blob x.pcd",
+                                 "synth torus x.pcd --param R=0.1",
+                                 "synth torus x.pcd --noise 3parsecs",
+                                 "synth torus x.pcd --param Q=1"}) {
+    r = runLocus(args + " -q");
+    EXPECT_EQ(r.code, 1) << args;
+    EXPECT_EQ(lineCount(r.err), 1) << args << r.err;
+  }
+  r = runLocus("eval '" + gt + "' /nonexistent.pcd");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("sidecar"), std::string::npos) << r.err;
+}
