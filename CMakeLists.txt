@@ -50,9 +50,7 @@ install(FILES "${CMAKE_CURRENT_BINARY_DIR}/include/locus/version.h"
 add_subdirectory(modules/common)
 add_subdirectory(modules/io)
 add_subdirectory(modules/synth)
-if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/features/src/normal_orientation.cpp")
-  add_subdirectory(features)
-endif()
+add_subdirectory(features)
 
 # The umbrella target: everything.
 add_library(locus INTERFACE)

@@ -1,0 +1,340 @@
+/// \file robust_curvature_estimation.hpp
+/// \brief Template definitions of RobustCurvatureEstimation.
+#pragma once
+
+#include <locus/common/spacing.h>
+#include <locus/features/robust_curvature_estimation.h>
+
+#include <pcl/common/point_tests.h>
+
+#include <atomic>
+#include <cmath>
+#include <limits>
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+namespace locus {
+
+namespace detail {
+
+/// At most this many operating-region points (the nearest) enter a fit: a
+/// safeguard that bounds the O(m^2) pairs on pathological inputs (heavy
+/// duplication, a huge region factor); far above a 3 h_i region's ~40 points.
+constexpr std::size_t kMaxRegionPoints = 512;
+
+inline void
+writeCurvatureOutput(const CurvatureRecord& r,
+                     const Eigen::Vector3f& /*xyz*/,
+                     const Eigen::Vector3f& /*normal*/,
+                     bool /*corrected*/,
+                     pcl::PrincipalCurvatures& out)
+{
+  out.principal_curvature_x = r.d1.x();
+  out.principal_curvature_y = r.d1.y();
+  out.principal_curvature_z = r.d1.z();
+  out.pc1 = r.k1;
+  out.pc2 = r.k2;
+}
+
+inline void
+writeCurvatureOutput(const CurvatureRecord& r,
+                     const Eigen::Vector3f& xyz,
+                     const Eigen::Vector3f& normal,
+                     bool corrected,
+                     locus::PointCurvature& out)
+{
+  out.getVector3fMap() = xyz;
+  Eigen::Vector3f n = normal;
+  Eigen::Vector3f d1 = r.d1, d2 = r.d2;
+  if (corrected && r.estimated()) {
+    n = r.corrected_normal;
+    // Keep d1 tangent to the written normal: re-project it.
+    d1 = (r.d1 - r.d1.dot(n) * n).normalized();
+    d2 = n.cross(d1);
+  }
+  out.getNormalVector3fMap() = n;
+  out.k1 = r.k1;
+  out.k2 = r.k2;
+  out.getD1Vector3fMap() = d1;
+  out.getD2Vector3fMap() = d2;
+  out.confidence =
+      r.estimated() ? r.confidence : std::numeric_limits<float>::quiet_NaN();
+  out.flags = r.flags;
+}
+
+} // namespace detail
+
+template <typename PointInT, typename PointNT, typename PointOutT>
+void
+RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::setNumberOfThreads(
+    unsigned int nr_threads)
+{
+#ifdef _OPENMP
+  threads_ =
+      nr_threads == 0 ? static_cast<unsigned int>(omp_get_num_procs()) : nr_threads;
+#else
+  (void)nr_threads;
+  threads_ = 1;
+#endif
+}
+
+template <typename PointInT, typename PointNT, typename PointOutT>
+bool
+RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::initCompute()
+{
+  // The class's own default: k-NN candidates of the minimum neighbourhood.
+  if (k_ == 0 && search_radius_ == 0.0)
+    k_ = options_.candidates;
+  if (options_.region_factor <= 0 || options_.boundary_radius <= 0 ||
+      options_.max_iterations < 1 || !(options_.trim > 0) || passes_ < 1) {
+    PCL_ERROR("[locus::%s::initCompute] invalid options (region factor, boundary "
+              "radius, iterations, trim and passes must be positive)\n",
+              this->getClassName().c_str());
+    return false;
+  }
+  if (!pcl::FeatureFromNormals<PointInT, PointNT, PointOutT>::initCompute())
+    return false;
+  if (surface_->size() > std::numeric_limits<std::uint32_t>::max()) {
+    PCL_ERROR("[locus::%s::initCompute] more than 2^32 points\n",
+              this->getClassName().c_str());
+    return false;
+  }
+  return true;
+}
+
+template <typename PointInT, typename PointNT, typename PointOutT>
+bool
+RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computePointCurvature(
+    std::size_t index,
+    const std::vector<Eigen::Vector3d>& normals,
+    CurvatureRecord& record,
+    std::vector<std::uint32_t>& minimum,
+    std::vector<std::uint32_t>& region,
+    std::vector<float>& weights,
+    detail::CurvatureWorkspace& ws,
+    std::vector<detail::Neighbour>& candidates,
+    std::vector<detail::Neighbour>& region_points) const
+{
+  record = CurvatureRecord();
+  minimum.clear();
+  region.clear();
+  weights.clear();
+  const PointInT& q = (*input_)[index];
+  if (!pcl::isXYZFinite(q))
+    return false;
+  const bool same_surface = input_ == surface_;
+  const Eigen::Vector3d centre(q.x, q.y, q.z);
+  pcl::Indices nn;
+  std::vector<float> d2;
+  const int found = k_ > 0 ? tree_->nearestKSearch(q, k_ + 1, nn, d2)
+                           : tree_->radiusSearch(q, search_radius_, nn, d2);
+  if (found <= 0)
+    return false;
+  Eigen::Vector3d normal =
+      same_surface ? normals[index] : normals[static_cast<std::size_t>(nn[0])];
+  candidates.clear();
+  for (int c = 0; c < found; ++c) {
+    const auto j = static_cast<std::size_t>(nn[static_cast<std::size_t>(c)]);
+    if (same_surface && j == index)
+      continue;
+    const auto& s = (*surface_)[j];
+    if (!pcl::isXYZFinite(s) || !normals[j].allFinite())
+      continue;
+    candidates.push_back(detail::Neighbour{Eigen::Vector3d(s.x, s.y, s.z) - centre,
+                                           normals[j],
+                                           static_cast<std::uint32_t>(j)});
+    if (k_ > 0 && static_cast<int>(candidates.size()) >= k_)
+      break;
+  }
+  // The boundary test needs every point within its radius: extend the k-NN
+  // candidates when they stop short of it.
+  const double threshold = options_.boundary_radius * used_spacing_;
+  if (k_ > 0 && !d2.empty() && static_cast<double>(d2.back()) < threshold * threshold) {
+    pcl::Indices ri;
+    std::vector<float> rd2;
+    tree_->radiusSearch(q, threshold, ri, rd2);
+    if (ri.size() > candidates.size() + 1) {
+      candidates.clear();
+      for (std::size_t c = 0; c < ri.size(); ++c) {
+        const auto j = static_cast<std::size_t>(ri[c]);
+        if (same_surface && j == index)
+          continue;
+        const auto& s = (*surface_)[j];
+        if (!pcl::isXYZFinite(s) || !normals[j].allFinite())
+          continue;
+        candidates.push_back(detail::Neighbour{Eigen::Vector3d(s.x, s.y, s.z) - centre,
+                                               normals[j],
+                                               static_cast<std::uint32_t>(j)});
+      }
+    }
+  }
+  auto region_of = [&](double radius, std::vector<detail::Neighbour>& out) {
+    out.clear();
+    // The centre first, at the origin of the relative frame.
+    out.push_back(
+        detail::Neighbour{Eigen::Vector3d::Zero(),
+                          normal.normalized(),
+                          static_cast<std::uint32_t>(same_surface ? index : nn[0])});
+    pcl::Indices ri;
+    std::vector<float> rd2;
+    tree_->radiusSearch(q, radius, ri, rd2);
+    for (std::size_t c = 0; c < ri.size() && out.size() < detail::kMaxRegionPoints;
+         ++c) {
+      const auto j = static_cast<std::size_t>(ri[c]);
+      if (j == out[0].index)
+        continue;
+      const auto& s = (*surface_)[j];
+      if (!pcl::isXYZFinite(s) || !normals[j].allFinite())
+        continue;
+      out.push_back(detail::Neighbour{Eigen::Vector3d(s.x, s.y, s.z) - centre,
+                                      normals[j],
+                                      static_cast<std::uint32_t>(j)});
+    }
+  };
+  return detail::estimatePoint(normal,
+                               static_cast<std::uint32_t>(same_surface ? index : nn[0]),
+                               candidates,
+                               region_of,
+                               used_spacing_,
+                               options_,
+                               ws,
+                               region_points,
+                               record,
+                               minimum,
+                               region,
+                               weights);
+}
+
+template <typename PointInT, typename PointNT, typename PointOutT>
+void
+RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computeFeature(
+    PointCloudOut& output)
+{
+  cancelled_ = false;
+  const std::size_t n_out = indices_->size();
+  const std::size_t n_surf = surface_->size();
+  used_spacing_ = spacing_ > 0 ? spacing_ : meanSpacing(*surface_);
+  model_ = std::make_shared<CurvatureModel>();
+  model_->reset(n_out, CurvatureModel::fingerprint(*input_), used_spacing_);
+  output.is_dense = true;
+  const float qnan = std::numeric_limits<float>::quiet_NaN();
+
+  // Normal field of the search surface: unit, or NaN when unusable.
+  std::vector<Eigen::Vector3d> normals(n_surf);
+  for (std::size_t j = 0; j < n_surf; ++j) {
+    const auto& nj = (*normals_)[j];
+    const Eigen::Vector3d v(nj.normal_x, nj.normal_y, nj.normal_z);
+    const double len = v.norm();
+    normals[j] =
+        (std::isfinite(len) && len > 1e-12)
+            ? Eigen::Vector3d(v / len)
+            : Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+  }
+  if (!std::isfinite(used_spacing_) || used_spacing_ <= 0) {
+    PCL_ERROR("[locus::%s::compute] the search surface has fewer than two distinct "
+              "finite points\n",
+              this->getClassName().c_str());
+    for (std::size_t i = 0; i < n_out; ++i)
+      detail::writeCurvatureOutput(CurvatureRecord(),
+                                   Eigen::Vector3f::Constant(qnan),
+                                   Eigen::Vector3f::Constant(qnan),
+                                   false,
+                                   output[i]);
+    output.is_dense = false;
+    return;
+  }
+
+  std::vector<std::vector<std::uint32_t>> minimum(n_out), region(n_out);
+  std::vector<std::vector<float>> weights(n_out);
+  const bool same_surface = input_ == surface_;
+  const int passes = same_surface ? passes_ : 1;
+  std::atomic<bool> cancel{false};
+  std::atomic<std::size_t> done{0};
+  const std::size_t total_work = n_out * static_cast<std::size_t>(passes);
+  for (int pass = 0; pass < passes && !cancel.load(); ++pass) {
+#pragma omp parallel num_threads(threads_)
+    {
+      detail::CurvatureWorkspace ws;
+      std::vector<detail::Neighbour> candidates, region_points;
+#pragma omp for schedule(dynamic, 64)
+      for (std::ptrdiff_t i = 0; i < static_cast<std::ptrdiff_t>(n_out); ++i) {
+        if (cancel.load(std::memory_order_relaxed))
+          continue;
+        const auto idx = static_cast<std::size_t>(i);
+        CurvatureRecord& rec = model_->record(idx);
+        if (!computePointCurvature(static_cast<std::size_t>((*indices_)[idx]),
+                                   normals,
+                                   rec,
+                                   minimum[idx],
+                                   region[idx],
+                                   weights[idx],
+                                   ws,
+                                   candidates,
+                                   region_points)) {
+          rec = CurvatureRecord();
+          minimum[idx].clear();
+          region[idx].clear();
+          weights[idx].clear();
+        }
+        const std::size_t d = done.fetch_add(1, std::memory_order_relaxed) + 1;
+#ifdef _OPENMP
+        const bool master = omp_get_thread_num() == 0;
+#else
+        const bool master = true;
+#endif
+        if (progress_ && master && (d % 256 == 0))
+          if (!progress_(static_cast<double>(d) / static_cast<double>(total_work)))
+            cancel.store(true);
+      }
+    }
+    if (pass + 1 < passes) {
+      // The next pass differentiates the corrected normals.
+      for (std::size_t i = 0; i < n_out; ++i) {
+        const auto& rec = (*model_)[i];
+        if (rec.estimated())
+          normals[static_cast<std::size_t>((*indices_)[i])] =
+              rec.corrected_normal.template cast<double>();
+      }
+    }
+  }
+  if (cancel.load()) {
+    cancelled_ = true;
+    PCL_WARN("[locus::%s::compute] cancelled\n", this->getClassName().c_str());
+    model_->reset(n_out, CurvatureModel::fingerprint(*input_), used_spacing_);
+    for (std::size_t i = 0; i < n_out; ++i)
+      detail::writeCurvatureOutput(CurvatureRecord(),
+                                   Eigen::Vector3f::Constant(qnan),
+                                   Eigen::Vector3f::Constant(qnan),
+                                   false,
+                                   output[i]);
+    output.is_dense = false;
+    return;
+  }
+  if (progress_)
+    progress_(1.0);
+  model_->setRows(minimum, region, weights);
+  for (std::size_t i = 0; i < n_out; ++i) {
+    const auto index = static_cast<std::size_t>((*indices_)[i]);
+    const auto& q = (*input_)[index];
+    Eigen::Vector3f normal = Eigen::Vector3f::Constant(qnan);
+    if (same_surface) {
+      const auto& nq = (*normals_)[index];
+      normal = Eigen::Vector3f(nq.normal_x, nq.normal_y, nq.normal_z);
+    }
+    const CurvatureRecord& rec = (*model_)[i];
+    detail::writeCurvatureOutput(rec,
+                                 Eigen::Vector3f(q.x, q.y, q.z),
+                                 normal,
+                                 output_corrected_normals_,
+                                 output[i]);
+    if (!rec.estimated())
+      output.is_dense = false;
+  }
+}
+
+} // namespace locus
+
+#define PCL_INSTANTIATE_RobustCurvatureEstimation(T, NT, OutT) \
+  template class locus::RobustCurvatureEstimation<T, NT, OutT>;

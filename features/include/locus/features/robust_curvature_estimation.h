@@ -1,0 +1,178 @@
+/// \file robust_curvature_estimation.h
+/// \brief RobustCurvatureEstimation: the paper's IRLS M-estimation of the
+/// curvature tensor with Geman-McClure weights.
+/// \ingroup features
+#pragma once
+
+#include <locus/common/curvature_model.h>
+#include <locus/common/point_types.h>
+#include <locus/features/robust_curvature_core.h>
+
+#include <pcl/features/feature.h>
+
+#include <functional>
+
+namespace locus {
+
+/// \brief Robust statistical estimation of curvature on point clouds
+/// (Kalogerakis, Nowrouzezahrai, Simari, McCrae, Singh, "Extracting lines of
+/// curvature from noisy point clouds", CAD 2009, section 3; Kalogerakis et al.,
+/// SGP 2007).
+/// \details Per point `p_i` with normal `n_i` (frame `u, v, w = n_i`):
+///  1. **Minimum neighbourhood**: the k-NN candidates projected on the tangent
+///     plane, six 60-degree sectors, the closest point of each sector within the
+///     boundary radius (3 h); two or more contiguous empty sectors make `p_i` a
+///     boundary point (flag 1; it is still estimated from the sectors it has).
+///     `h_i` = mean distance to the chosen points.
+///  2. **Sample equation**: every pair `(p_j, p_k)` gives `dp`, `dn`; the paper's
+///     three rows `G [dp.u, dp.v]^T = [dn.u, dn.v, dn.w]^T` in the six unknowns of
+///     the 3x2 normal-derivative matrix `G` (S = its symmetrised top block), or,
+///     as an option, the symmetric two-row reduction in `(e, f, g)`.
+///  3. **Initial guess**: least squares over every pair of the minimum
+///     neighbourhood (the centre included).
+///  4. **Operating region**: the ball of radius `3 h_i` (factor settable); all
+///     its pairs (or at most `max_pairs`, evenly strided), geometric weight
+///     `1 / (dbar^2 + h_i^2)` with `dbar^2` the pair's mean squared distance to
+///     `p_i` (the paper's quadratic variance model, floored by `h_i^2`).
+///  5. **IRLS** with Geman-McClure weights `w(x) = 2 / (1 + x^2)^2`, `x = r /
+///     sigma`, `sigma = 1.4826 median(r)` floored at `1e-3 median |dn|`; samples
+///     with `r > 2 sigma` dropped; stop when S changes by less than the tolerance
+///     (relative Frobenius) or at the iteration cap.
+///  6. **Corrected normal** `n_i' = unit(sum_j W_j (n_j + G (p_i - p_j)))` with
+///     the final weights `W_j = w_i[p_j]`.
+///  7. `k1 >= k2`, `d1`, `d2 = n x d1` from S; umbilic when `k1 k2 > 0` and
+///     `min/max |k| > 0.95`, or flat (`max |k| < c / h`); confidence = the mean
+///     Geman-McClure weight of the samples over its maximum.
+/// Optional further passes re-run everything on the corrected normals.
+///
+/// **Neighbourhoods.** The paper's neighbourhood is not PCL's k/radius:
+/// `setKSearch(k)` sets the number of k-NN *candidates* of the minimum
+/// neighbourhood (default 24, used when neither is set); `setRadiusSearch(r)`
+/// instead takes every point within `r` as a candidate. The operating region is
+/// always the paper's `3 h_i` ball.
+///
+/// **Output.** `pcl::PrincipalCurvatures`: `principal_curvature_x/y/z` = `d1`,
+/// `pc1 = k1`, `pc2 = k2`, signed curvatures in 1/length (dN = S dp; a sphere
+/// with outward normals has `+1/r`). This is a drop-in for
+/// `pcl::PrincipalCurvaturesEstimation`, whose pc1/pc2 are eigenvalues of the
+/// normal-variation covariance (unsigned, not curvatures). With
+/// `locus::PointCurvature` every field is written (xyz copied from the input,
+/// the input normal or, with `setOutputCorrectedNormals(true)`, the corrected
+/// one). Points that cannot be estimated (non-finite input, zero normal, too
+/// few neighbours, degenerate geometry) get NaN and flag 8, and
+/// `output.is_dense` is false. The centre normal is `normals[index]` (the
+/// normals are those of the search surface, as in PCL; with a separate
+/// search surface the centre takes the normal of its nearest surface point).
+///
+/// **Threads.** OpenMP over points; results are bit-identical for any count.
+///
+/// \code
+/// locus::RobustCurvatureEstimation<pcl::PointXYZ, pcl::Normal,
+///                                  pcl::PrincipalCurvatures> est;
+/// est.setInputCloud(cloud);
+/// est.setInputNormals(normals);
+/// pcl::PointCloud<pcl::PrincipalCurvatures> curvatures;
+/// est.compute(curvatures);                  // k1 = pc1, k2 = pc2, d1
+/// locus::CurvatureModel::ConstPtr model = est.getModel();  // for later stages
+/// \endcode
+template <typename PointInT, typename PointNT, typename PointOutT>
+class RobustCurvatureEstimation
+    : public pcl::FeatureFromNormals<PointInT, PointNT, PointOutT>
+{
+public:
+  using Ptr = std::shared_ptr<RobustCurvatureEstimation<PointInT, PointNT, PointOutT>>;
+  using ConstPtr =
+      std::shared_ptr<const RobustCurvatureEstimation<PointInT, PointNT, PointOutT>>;
+  using PointCloudOut = typename pcl::Feature<PointInT, PointOutT>::PointCloudOut;
+  using ProgressCallback = std::function<bool(double)>;
+
+  using pcl::Feature<PointInT, PointOutT>::feature_name_;
+  using pcl::Feature<PointInT, PointOutT>::input_;
+  using pcl::Feature<PointInT, PointOutT>::indices_;
+  using pcl::Feature<PointInT, PointOutT>::surface_;
+  using pcl::Feature<PointInT, PointOutT>::tree_;
+  using pcl::Feature<PointInT, PointOutT>::k_;
+  using pcl::Feature<PointInT, PointOutT>::search_radius_;
+  using pcl::FeatureFromNormals<PointInT, PointNT, PointOutT>::normals_;
+
+  explicit RobustCurvatureEstimation(unsigned int nr_threads = 0)
+  {
+    feature_name_ = "RobustCurvatureEstimation";
+    setNumberOfThreads(nr_threads);
+  }
+
+  /// Threads (0 = all cores).
+  void setNumberOfThreads(unsigned int nr_threads);
+  unsigned int getNumberOfThreads() const { return threads_; }
+
+  /// All options at once (see RobustCurvatureOptions).
+  void setOptions(const RobustCurvatureOptions& options) { options_ = options; }
+  const RobustCurvatureOptions& getOptions() const { return options_; }
+  /// Sector-emptiness radius of the boundary test, in h (default 3).
+  void setBoundaryRadius(double h_multiple) { options_.boundary_radius = h_multiple; }
+  /// Operating region radius in multiples of h_i (default 3, the paper's).
+  void setRegionFactor(double factor) { options_.region_factor = factor; }
+  /// Sample equation form (default ThreeRow, the paper's).
+  void setSampleEquation(SampleEquation equation) { options_.equation = equation; }
+  /// IRLS iteration cap (default 20) and tolerance (default 1e-6).
+  void setMaxIterations(int n) { options_.max_iterations = n; }
+  void setTolerance(double tol) { options_.tolerance = tol; }
+  /// Umbilic ratio (default 0.95) and flat constant c in 1/h (default 0.01).
+  void setUmbilicThresholds(double ratio, double flat_curvature)
+  {
+    options_.umbilic_ratio = ratio;
+    options_.flat_curvature = flat_curvature;
+  }
+  /// Passes: 1 = the paper; more re-estimate on the corrected normals.
+  void setPasses(int passes) { passes_ = passes; }
+  int getPasses() const { return passes_; }
+  /// Write the corrected normals into PointCurvature outputs (default false:
+  /// the input normals are kept).
+  void setOutputCorrectedNormals(bool on) { output_corrected_normals_ = on; }
+  /// The cloud spacing h; 0 (default) = computed from the search surface.
+  void setSpacing(double h) { spacing_ = h; }
+  /// Progress in [0, 1]; return false to cancel (the output is then all NaN).
+  void setProgressCallback(ProgressCallback callback)
+  {
+    progress_ = std::move(callback);
+  }
+  /// True when the last compute() was cancelled.
+  bool wasCancelled() const { return cancelled_; }
+
+  /// The model of the last compute(): one record per output point (per input
+  /// point when no indices are set), neighbour indices into the search surface.
+  CurvatureModel::ConstPtr getModel() const { return model_; }
+
+  /// \brief The per-point kernel: estimates the surface point `index` with the
+  /// given normal field (one normal per surface point). Public for tests.
+  bool computePointCurvature(std::size_t index,
+                             const std::vector<Eigen::Vector3d>& normals,
+                             CurvatureRecord& record,
+                             std::vector<std::uint32_t>& minimum,
+                             std::vector<std::uint32_t>& region,
+                             std::vector<float>& weights,
+                             detail::CurvatureWorkspace& ws,
+                             std::vector<detail::Neighbour>& candidates,
+                             std::vector<detail::Neighbour>& region_points) const;
+
+protected:
+  bool initCompute() override;
+  void computeFeature(PointCloudOut& output) override;
+
+private:
+  RobustCurvatureOptions options_;
+  unsigned int threads_{1};
+  int passes_{1};
+  bool output_corrected_normals_{false};
+  double spacing_{0.0};
+  double used_spacing_{0.0};
+  ProgressCallback progress_;
+  bool cancelled_{false};
+  CurvatureModel::Ptr model_;
+};
+
+} // namespace locus
+
+#ifdef PCL_NO_PRECOMPILE
+#include <locus/features/impl/robust_curvature_estimation.hpp>
+#endif

@@ -1,0 +1,149 @@
+/// \file curvature_model.h
+/// \brief The state the paper's stages share: per-point frames, shape
+/// operators, principal curvatures, corrected normals and the final IRLS
+/// weights.
+/// \ingroup common
+#pragma once
+
+#include <locus/common/export.h>
+#include <locus/common/point_types.h>
+
+#include <pcl/point_cloud.h>
+
+#include <Eigen/Core>
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+namespace locus {
+
+/// \brief Per-point state of the robust curvature estimate.
+/// \details Frame `(u, v, w)`: `w` the unit normal the estimate was made in
+/// (the input normal), `u, v` an orthonormal tangent basis. The shape operator
+/// `S = [s_uu s_uv; s_uv s_vv]` in that frame follows dN = S dp (a sphere with
+/// outward normals has `S = I / r`). `k1 >= k2` its eigenvalues, `d1`, `d2 = w x
+/// d1` the directions (3D, tangent). NaN everywhere when not estimated.
+struct CurvatureRecord
+{
+  Eigen::Vector3f u{Eigen::Vector3f::Constant(NAN)};
+  Eigen::Vector3f v{Eigen::Vector3f::Constant(NAN)};
+  Eigen::Vector3f w{Eigen::Vector3f::Constant(NAN)};
+  float s_uu{NAN};
+  float s_uv{NAN};
+  float s_vv{NAN};
+  float k1{NAN};
+  float k2{NAN};
+  Eigen::Vector3f d1{Eigen::Vector3f::Constant(NAN)};
+  Eigen::Vector3f d2{Eigen::Vector3f::Constant(NAN)};
+  /// The robustly corrected normal n_i' (paper section 3).
+  Eigen::Vector3f corrected_normal{Eigen::Vector3f::Constant(NAN)};
+  /// Local base h_i: mean distance to the minimum-neighbourhood points.
+  float h{NAN};
+  /// In [0, 1]: the share of the operating region's samples the robust fit
+  /// kept, weighted by their Geman-McClure weights (1 = every sample fits).
+  float confidence{0.f};
+  std::uint32_t flags{FLAG_NOT_ESTIMATED};
+  /// Robust scale of the final fit (1.4826 median residual, floored).
+  float sigma{NAN};
+  /// IRLS iterations run.
+  std::uint16_t iterations{0};
+
+  bool estimated() const { return !(flags & FLAG_NOT_ESTIMATED); }
+};
+
+/// \brief The model of one cloud: what stage 1 computes and every later stage
+/// reads (through `setCurvatureModel()`).
+/// \details One record per point of the cloud it was computed on. Two sparse
+/// rows per point in compressed-sparse-row form (32-bit indices into the
+/// cloud):
+///  - the minimum neighbourhood (up to six points, one per 60-degree sector);
+///  - the final weights `w_i[p_j] = sum_k w^i_jk` of every point `p_j` of the
+///    operating region in the fit at `p_i` (the centre included), normalised
+///    so that the row sums to 1; points dropped by the robust fit are listed
+///    with weight 0, so "inside the region but rejected" is visible.
+/// A model remembers the size and a fingerprint of its cloud; `matches()`
+/// tells whether it belongs to a given cloud.
+class LOCUS_EXPORTS CurvatureModel
+{
+public:
+  using Ptr = std::shared_ptr<CurvatureModel>;
+  using ConstPtr = std::shared_ptr<const CurvatureModel>;
+
+  /// A read-only view of one sparse row.
+  template <typename T>
+  struct Span
+  {
+    const T* first{nullptr};
+    std::size_t count{0};
+    const T* begin() const { return first; }
+    const T* end() const { return first + count; }
+    std::size_t size() const { return count; }
+    bool empty() const { return count == 0; }
+    const T& operator[](std::size_t i) const { return first[i]; }
+  };
+
+  std::size_t size() const { return records_.size(); }
+  const CurvatureRecord& operator[](std::size_t i) const { return records_[i]; }
+  const std::vector<CurvatureRecord>& records() const { return records_; }
+
+  /// Minimum neighbourhood of point i.
+  Span<std::uint32_t> minimumNeighbourhood(std::size_t i) const;
+  /// Points of the operating region of point i (indices into the cloud).
+  Span<std::uint32_t> regionIndices(std::size_t i) const;
+  /// Their final weights w_i[p_j], same order as regionIndices(i).
+  Span<float> regionWeights(std::size_t i) const;
+  /// w_i[p_j], or 0 when p_j is not in i's operating region.
+  float weight(std::size_t i, std::uint32_t j) const;
+
+  /// Spacing h of the cloud (mean nearest-neighbour distance).
+  double spacing() const { return spacing_; }
+  /// Points with FLAG_NOT_ESTIMATED.
+  std::size_t countFlag(std::uint32_t flag) const;
+
+  /// True when the model was computed on a cloud of this size and content.
+  template <typename PointT>
+  bool matches(const pcl::PointCloud<PointT>& cloud) const
+  {
+    return cloud.size() == records_.size() && fingerprint(cloud) == fingerprint_;
+  }
+  /// Fingerprint of a cloud's coordinates (FNV-1a over the xyz bits).
+  template <typename PointT>
+  static std::uint64_t fingerprint(const pcl::PointCloud<PointT>& cloud)
+  {
+    std::uint64_t h = 1469598103934665603ull;
+    for (const auto& p : cloud.points) {
+      const float xyz[3] = {p.x, p.y, p.z};
+      const auto* bytes = reinterpret_cast<const unsigned char*>(xyz);
+      for (int b = 0; b < 12; ++b) {
+        h ^= bytes[b];
+        h *= 1099511628211ull;
+      }
+    }
+    return h;
+  }
+
+  /// Memory held, in bytes.
+  std::size_t memoryBytes() const;
+
+  // ---- Building (used by the estimator) -----------------------------------
+  /// Resets to `n` not-estimated records.
+  void reset(std::size_t n, std::uint64_t fingerprint, double spacing);
+  CurvatureRecord& record(std::size_t i) { return records_[i]; }
+  /// Sets every row at once from per-point lists (sizes must equal size()).
+  void setRows(const std::vector<std::vector<std::uint32_t>>& minimum,
+               const std::vector<std::vector<std::uint32_t>>& region,
+               const std::vector<std::vector<float>>& weights);
+
+private:
+  std::vector<CurvatureRecord> records_;
+  std::vector<std::uint64_t> min_offsets_{0};
+  std::vector<std::uint32_t> min_indices_;
+  std::vector<std::uint64_t> region_offsets_{0};
+  std::vector<std::uint32_t> region_indices_;
+  std::vector<float> region_weights_;
+  std::uint64_t fingerprint_{0};
+  double spacing_{0.0};
+};
+
+} // namespace locus

@@ -1,0 +1,105 @@
+#include <locus/common/curvature_model.h>
+
+#include <algorithm>
+#include <stdexcept>
+
+namespace locus {
+
+CurvatureModel::Span<std::uint32_t>
+CurvatureModel::minimumNeighbourhood(std::size_t i) const
+{
+  const auto b = min_offsets_[i], e = min_offsets_[i + 1];
+  return {min_indices_.data() + b, static_cast<std::size_t>(e - b)};
+}
+
+CurvatureModel::Span<std::uint32_t>
+CurvatureModel::regionIndices(std::size_t i) const
+{
+  const auto b = region_offsets_[i], e = region_offsets_[i + 1];
+  return {region_indices_.data() + b, static_cast<std::size_t>(e - b)};
+}
+
+CurvatureModel::Span<float>
+CurvatureModel::regionWeights(std::size_t i) const
+{
+  const auto b = region_offsets_[i], e = region_offsets_[i + 1];
+  return {region_weights_.data() + b, static_cast<std::size_t>(e - b)};
+}
+
+float
+CurvatureModel::weight(std::size_t i, std::uint32_t j) const
+{
+  const auto idx = regionIndices(i);
+  const auto w = regionWeights(i);
+  for (std::size_t k = 0; k < idx.size(); ++k)
+    if (idx[k] == j)
+      return w[k];
+  return 0.f;
+}
+
+std::size_t
+CurvatureModel::countFlag(std::uint32_t flag) const
+{
+  return static_cast<std::size_t>(
+      std::count_if(records_.begin(), records_.end(), [flag](const CurvatureRecord& r) {
+        return (r.flags & flag) != 0;
+      }));
+}
+
+std::size_t
+CurvatureModel::memoryBytes() const
+{
+  return records_.capacity() * sizeof(CurvatureRecord) +
+         (min_offsets_.capacity() + region_offsets_.capacity()) *
+             sizeof(std::uint64_t) +
+         (min_indices_.capacity() + region_indices_.capacity()) *
+             sizeof(std::uint32_t) +
+         region_weights_.capacity() * sizeof(float);
+}
+
+void
+CurvatureModel::reset(std::size_t n, std::uint64_t fingerprint, double spacing)
+{
+  records_.assign(n, CurvatureRecord());
+  min_offsets_.assign(n + 1, 0);
+  region_offsets_.assign(n + 1, 0);
+  min_indices_.clear();
+  region_indices_.clear();
+  region_weights_.clear();
+  fingerprint_ = fingerprint;
+  spacing_ = spacing;
+}
+
+void
+CurvatureModel::setRows(const std::vector<std::vector<std::uint32_t>>& minimum,
+                        const std::vector<std::vector<std::uint32_t>>& region,
+                        const std::vector<std::vector<float>>& weights)
+{
+  const std::size_t n = records_.size();
+  if (minimum.size() != n || region.size() != n || weights.size() != n)
+    throw std::invalid_argument("CurvatureModel::setRows: row count mismatch");
+  min_offsets_.assign(n + 1, 0);
+  region_offsets_.assign(n + 1, 0);
+  std::size_t total_min = 0, total_region = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (region[i].size() != weights[i].size())
+      throw std::invalid_argument("CurvatureModel::setRows: weight row size mismatch");
+    total_min += minimum[i].size();
+    total_region += region[i].size();
+  }
+  min_indices_.clear();
+  min_indices_.reserve(total_min);
+  region_indices_.clear();
+  region_indices_.reserve(total_region);
+  region_weights_.clear();
+  region_weights_.reserve(total_region);
+  for (std::size_t i = 0; i < n; ++i) {
+    min_indices_.insert(min_indices_.end(), minimum[i].begin(), minimum[i].end());
+    region_indices_.insert(region_indices_.end(), region[i].begin(), region[i].end());
+    region_weights_.insert(region_weights_.end(), weights[i].begin(), weights[i].end());
+    min_offsets_[i + 1] = min_indices_.size();
+    region_offsets_[i + 1] = region_indices_.size();
+  }
+}
+
+} // namespace locus
