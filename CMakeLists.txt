@@ -51,6 +51,9 @@ add_subdirectory(modules/common)
 add_subdirectory(modules/io)
 add_subdirectory(modules/synth)
 add_subdirectory(features)
+if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/filters/CMakeLists.txt")
+  add_subdirectory(filters)
+endif()
 
 # The umbrella target: everything.
 add_library(locus INTERFACE)

@@ -26,6 +26,24 @@ tangentBasis(const Eigen::Vector3d& w, Eigen::Vector3d& u, Eigen::Vector3d& v)
   v = w.cross(u);
 }
 
+void
+alignedTangentBasis(const Eigen::Vector3d& w,
+                    const std::vector<Neighbour>& candidates,
+                    Eigen::Vector3d& u,
+                    Eigen::Vector3d& v)
+{
+  for (const auto& c : candidates) { // sorted by distance: the nearest first
+    const Eigen::Vector3d t = c.p - c.p.dot(w) * w;
+    const double len = t.norm();
+    if (len > 1e-9 * c.p.norm() && len > 0.0) {
+      u = t / len;
+      v = w.cross(u);
+      return;
+    }
+  }
+  tangentBasis(w, u, v);
+}
+
 bool
 minimumNeighbourhood(const std::vector<Neighbour>& candidates,
                      const Eigen::Vector3d& u,
@@ -46,7 +64,10 @@ minimumNeighbourhood(const std::vector<Neighbour>& candidates,
     const double d2 = x * x + y * y;
     if (!(d2 > 0.0)) // coincident with the centre in projection
       continue;
-    double angle = std::atan2(y, x); // (-pi, pi]
+    // Sectors centred on multiples of 60 degrees from u (the nearest
+    // candidate's direction sits mid-sector, so a flipped normal, which
+    // mirrors the angles, gives the same partition).
+    double angle = std::atan2(y, x) + M_PI / 6.0; // (-5pi/6, 7pi/6]
     if (angle < 0)
       angle += 2.0 * M_PI;
     int sector = static_cast<int>(angle / (M_PI / 3.0));

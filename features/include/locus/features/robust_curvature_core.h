@@ -86,6 +86,14 @@ struct CurvatureWorkspace
 LOCUS_EXPORTS void
 tangentBasis(const Eigen::Vector3d& w, Eigen::Vector3d& u, Eigen::Vector3d& v);
 
+/// \brief Tangent basis with `u` along the projection of the nearest candidate
+/// (the sectors then turn with the cloud: rotation-equivariant, independent of
+/// the world axes); falls back to tangentBasis when no candidate projects.
+LOCUS_EXPORTS void alignedTangentBasis(const Eigen::Vector3d& w,
+                                       const std::vector<Neighbour>& candidates,
+                                       Eigen::Vector3d& u,
+                                       Eigen::Vector3d& v);
+
 /// \brief Six-sector minimum neighbourhood.
 /// \param candidates neighbours sorted by distance (centre excluded)
 /// \param w centre normal; \param threshold sector-emptiness radius (absolute)
@@ -195,7 +203,7 @@ estimatePoint(const Eigen::Vector3d& normal,
     return false;
   const Eigen::Vector3d w = normal / nn;
   Eigen::Vector3d u, v;
-  tangentBasis(w, u, v);
+  alignedTangentBasis(w, candidates, u, v);
   std::vector<int> chosen;
   const bool boundary =
       minimumNeighbourhood(candidates, u, v, opt.boundary_radius * spacing, chosen);

@@ -21,8 +21,9 @@ namespace detail {
 
 /// At most this many operating-region points (the nearest) enter a fit: a
 /// safeguard that bounds the O(m^2) pairs on pathological inputs (heavy
-/// duplication, a huge region factor); far above a 3 h_i region's ~40 points.
-constexpr std::size_t kMaxRegionPoints = 512;
+/// duplication, outliers far off the surface, a huge region factor); far above
+/// the ~40 points of a 3 h_i region on a uniform sample.
+constexpr std::size_t kMaxRegionPoints = 192;
 
 inline void
 writeCurvatureOutput(const CurvatureRecord& r,
@@ -132,58 +133,21 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computePointCurvature(
                            : tree_->radiusSearch(q, search_radius_, nn, d2);
   if (found <= 0)
     return false;
-  Eigen::Vector3d normal =
-      same_surface ? normals[index] : normals[static_cast<std::size_t>(nn[0])];
-  candidates.clear();
-  for (int c = 0; c < found; ++c) {
-    const auto j = static_cast<std::size_t>(nn[static_cast<std::size_t>(c)]);
-    if (same_surface && j == index)
-      continue;
-    const auto& s = (*surface_)[j];
-    if (!pcl::isXYZFinite(s) || !normals[j].allFinite())
-      continue;
-    candidates.push_back(detail::Neighbour{Eigen::Vector3d(s.x, s.y, s.z) - centre,
-                                           normals[j],
-                                           static_cast<std::uint32_t>(j)});
-    if (k_ > 0 && static_cast<int>(candidates.size()) >= k_)
-      break;
-  }
-  // The boundary test needs every point within its radius: extend the k-NN
-  // candidates when they stop short of it.
-  const double threshold = options_.boundary_radius * used_spacing_;
-  if (k_ > 0 && !d2.empty() && static_cast<double>(d2.back()) < threshold * threshold) {
-    pcl::Indices ri;
-    std::vector<float> rd2;
-    tree_->radiusSearch(q, threshold, ri, rd2);
-    if (ri.size() > candidates.size() + 1) {
-      candidates.clear();
-      for (std::size_t c = 0; c < ri.size(); ++c) {
-        const auto j = static_cast<std::size_t>(ri[c]);
-        if (same_surface && j == index)
-          continue;
-        const auto& s = (*surface_)[j];
-        if (!pcl::isXYZFinite(s) || !normals[j].allFinite())
-          continue;
-        candidates.push_back(detail::Neighbour{Eigen::Vector3d(s.x, s.y, s.z) - centre,
-                                               normals[j],
-                                               static_cast<std::uint32_t>(j)});
-      }
-    }
-  }
-  auto region_of = [&](double radius, std::vector<detail::Neighbour>& out) {
-    out.clear();
-    // The centre first, at the origin of the relative frame.
-    out.push_back(
-        detail::Neighbour{Eigen::Vector3d::Zero(),
-                          normal.normalized(),
-                          static_cast<std::uint32_t>(same_surface ? index : nn[0])});
-    pcl::Indices ri;
-    std::vector<float> rd2;
-    tree_->radiusSearch(q, radius, ri, rd2);
-    for (std::size_t c = 0; c < ri.size() && out.size() < detail::kMaxRegionPoints;
-         ++c) {
-      const auto j = static_cast<std::size_t>(ri[c]);
-      if (j == out[0].index)
+  // The nearest surface point stands for the centre when the surface differs.
+  std::size_t nearest = static_cast<std::size_t>(nn[0]);
+  for (int c = 1; c < found; ++c)
+    if (d2[static_cast<std::size_t>(c)] < d2[0])
+      nearest = static_cast<std::size_t>(nn[static_cast<std::size_t>(c)]);
+  const std::size_t self = same_surface ? index : nearest;
+  const Eigen::Vector3d normal = normals[self];
+
+  // Valid neighbours (finite position and normal, not the centre), sorted by
+  // distance with ties broken by index, whatever order the search returns.
+  const auto gather = [&](const pcl::Indices& ids,
+                          std::vector<detail::Neighbour>& out) {
+    for (const auto id : ids) {
+      const auto j = static_cast<std::size_t>(id);
+      if (j == self)
         continue;
       const auto& s = (*surface_)[j];
       if (!pcl::isXYZFinite(s) || !normals[j].allFinite())
@@ -192,9 +156,46 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computePointCurvature(
                                       normals[j],
                                       static_cast<std::uint32_t>(j)});
     }
+    std::sort(out.begin(),
+              out.end(),
+              [](const detail::Neighbour& a, const detail::Neighbour& b) {
+                const double da = a.p.squaredNorm(), db = b.p.squaredNorm();
+                return da < db || (da == db && a.index < b.index);
+              });
+  };
+  candidates.clear();
+  gather(nn, candidates);
+  if (k_ > 0 && static_cast<int>(candidates.size()) > k_)
+    candidates.resize(static_cast<std::size_t>(k_));
+  // The boundary test needs every point within its radius: extend the k-NN
+  // candidates when they stop short of it.
+  const double threshold = options_.boundary_radius * used_spacing_;
+  if (k_ > 0 && !candidates.empty() &&
+      candidates.back().p.squaredNorm() < threshold * threshold) {
+    pcl::Indices ri;
+    std::vector<float> rd2;
+    tree_->radiusSearch(q, threshold, ri, rd2);
+    if (ri.size() > candidates.size() + 1) {
+      candidates.clear();
+      gather(ri, candidates);
+    }
+  }
+  auto region_of = [&](double radius, std::vector<detail::Neighbour>& out) {
+    out.clear();
+    pcl::Indices ri;
+    std::vector<float> rd2;
+    tree_->radiusSearch(q, radius, ri, rd2);
+    gather(ri, out);
+    if (out.size() + 1 > detail::kMaxRegionPoints)
+      out.resize(detail::kMaxRegionPoints - 1);
+    // The centre first, at the origin of the relative frame.
+    out.insert(out.begin(),
+               detail::Neighbour{Eigen::Vector3d::Zero(),
+                                 normal.normalized(),
+                                 static_cast<std::uint32_t>(self)});
   };
   return detail::estimatePoint(normal,
-                               static_cast<std::uint32_t>(same_surface ? index : nn[0]),
+                               static_cast<std::uint32_t>(self),
                                candidates,
                                region_of,
                                used_spacing_,

@@ -1,0 +1,45 @@
+# Benchmarks of LOCUS against its peers (QUALITY.md). Built with
+# -DLOCUS_BUILD_BENCHMARKS=ON; see bench/README.md.
+#
+# curvature_accuracy       LOCUS, PCL PrincipalCurvaturesEstimation, PCL MLS
+# curvature_accuracy_cgal  the same program with CGAL Monge_via_jet_fitting rows
+#                          (-DLOCUS_BENCH_WITH_CGAL=ON; CGAL is GPL: it is only
+#                          ever compiled into this benchmark executable, never
+#                          into a library target)
+# curvature_speed          Google Benchmark throughput of LOCUS and PCL
+
+option(LOCUS_BENCH_WITH_CGAL
+       "Build curvature_accuracy_cgal with CGAL jet fitting rows (GPL, bench only)" OFF)
+
+find_package(benchmark REQUIRED)
+
+set(LOCUS_BENCH_ACCURACY_SOURCES curvature_accuracy.cpp bench_common.cpp)
+
+add_executable(curvature_accuracy ${LOCUS_BENCH_ACCURACY_SOURCES})
+target_link_libraries(curvature_accuracy PRIVATE locus::features locus::synth
+                                                 OpenMP::OpenMP_CXX)
+locus_set_warnings(curvature_accuracy)
+
+if(LOCUS_BENCH_WITH_CGAL)
+  find_package(CGAL REQUIRED)
+  add_executable(curvature_accuracy_cgal ${LOCUS_BENCH_ACCURACY_SOURCES}
+                                         cgal_jet_fitting.cpp)
+  target_link_libraries(curvature_accuracy_cgal PRIVATE locus::features locus::synth
+                                                        OpenMP::OpenMP_CXX)
+  # CGAL is header-only here; its headers are SYSTEM so that -Wall -Wextra stays
+  # about LOCUS's own code. Eigen is CGAL's SVD backend.
+  get_target_property(LOCUS_BENCH_CGAL_INCLUDES CGAL::CGAL INTERFACE_INCLUDE_DIRECTORIES)
+  if(LOCUS_BENCH_CGAL_INCLUDES)
+    target_include_directories(curvature_accuracy_cgal SYSTEM PRIVATE
+                               ${LOCUS_BENCH_CGAL_INCLUDES})
+  endif()
+  target_link_libraries(curvature_accuracy_cgal PRIVATE CGAL::CGAL Eigen3::Eigen)
+  target_compile_definitions(curvature_accuracy_cgal PRIVATE LOCUS_BENCH_HAVE_CGAL=1
+                                                             CGAL_EIGEN3_ENABLED)
+  locus_set_warnings(curvature_accuracy_cgal)
+endif()
+
+add_executable(curvature_speed curvature_speed.cpp bench_common.cpp)
+target_link_libraries(curvature_speed PRIVATE locus::features locus::synth
+                                              OpenMP::OpenMP_CXX benchmark::benchmark)
+locus_set_warnings(curvature_speed)

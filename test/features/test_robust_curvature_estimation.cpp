@@ -1,0 +1,509 @@
+// RobustCurvatureEstimation on analytic shapes with exact answers,
+// invariances, the PCL output type and bad input.
+#include "curvature_test_utils.h"
+
+#include <locus/common/spacing.h>
+
+#include <pcl/common/transforms.h>
+
+#include <gtest/gtest.h>
+
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <random>
+
+using locus::FLAG_BOUNDARY;
+using locus::FLAG_NOT_ESTIMATED;
+using locus::FLAG_UMBILIC;
+using PointCloudOut = pcl::PointCloud<locus::PointCurvature>;
+
+namespace {
+
+struct ShapeRun
+{
+  locus::synth::SynthCloud synth;
+  PointCloudOut out;
+  locus::CurvatureModel::ConstPtr model;
+};
+
+ShapeRun
+runShape(const std::string& shape,
+         std::size_t n,
+         double noise,
+         bool exact,
+         const std::map<std::string, double>& params = {},
+         double outliers = 0.0)
+{
+  ShapeRun r;
+  r.synth = makeSynth(shape, n, noise, exact, outliers, 7, params);
+  CurvatureEstimator est;
+  r.out = estimate(toPcl(r.synth), est);
+  r.model = est.getModel();
+  return r;
+}
+
+/// Fraction of interior points (not near a rim) with the flag.
+double
+flagFraction(const ShapeRun& r, std::uint32_t flag)
+{
+  std::size_t n = 0, f = 0;
+  for (std::size_t i = 0; i < r.out.size(); ++i) {
+    if (r.synth.points[i].truth.boundary || r.synth.points[i].outlier)
+      continue;
+    ++n;
+    f += (r.out[i].flags & flag) ? 1 : 0;
+  }
+  return n ? static_cast<double>(f) / static_cast<double>(n) : 0.0;
+}
+
+} // namespace
+
+TEST(RobustCurvatureEstimation, SphereExactNormals)
+{
+  const ShapeRun r = runShape("sphere", 20000, 0.0, true);
+  const auto e = score(r.synth, r.out);
+  EXPECT_LT(e.rel_rms, 0.01);
+  EXPECT_DOUBLE_EQ(e.valid_fraction, 1.0);
+  for (const auto& p : r.out) {
+    EXPECT_NEAR(p.k1, 1.0, 0.01);
+    EXPECT_NEAR(p.k2, 1.0, 0.01);
+    EXPECT_GE(p.k1, p.k2);
+  }
+  EXPECT_GT(flagFraction(r, FLAG_UMBILIC), 0.999);
+  EXPECT_LT(flagFraction(r, FLAG_BOUNDARY), 0.005); // closed: hardly any boundary
+  EXPECT_TRUE(r.out.is_dense);
+}
+
+TEST(RobustCurvatureEstimation, CylinderExactNormals)
+{
+  const ShapeRun r = runShape("cylinder", 20000, 0.0, true);
+  const auto e = score(r.synth, r.out);
+  EXPECT_LT(e.rel_rms, 0.01);
+  EXPECT_LT(e.d1_error_deg, 1.0);
+  std::size_t rim = 0, rim_flagged = 0, interior_flagged = 0, interior = 0;
+  for (std::size_t i = 0; i < r.out.size(); ++i) {
+    const auto& p = r.out[i];
+    const double z = r.synth.points[i].truth.position.z();
+    const bool at_rim = std::abs(std::abs(z) - 1.0) < 0.5 * r.synth.spacing;
+    const bool far_from_rim = std::abs(std::abs(z) - 1.0) > 8 * r.synth.spacing;
+    if (at_rim) {
+      ++rim;
+      rim_flagged += (p.flags & FLAG_BOUNDARY) ? 1 : 0;
+    }
+    if (far_from_rim) {
+      ++interior;
+      interior_flagged += (p.flags & FLAG_BOUNDARY) ? 1 : 0;
+      EXPECT_NEAR(p.k1, 2.0, 0.02);
+      EXPECT_NEAR(p.k2, 0.0, 0.02);
+      // d2 along the axis.
+      EXPECT_GT(std::abs(p.d2_z), 0.999);
+      EXPECT_FALSE(p.flags & FLAG_UMBILIC);
+    }
+  }
+  ASSERT_GT(rim, 50u);
+  EXPECT_GT(static_cast<double>(rim_flagged) / static_cast<double>(rim), 0.9);
+  EXPECT_LT(static_cast<double>(interior_flagged) / static_cast<double>(interior),
+            0.005);
+  // Rim points are estimated from the sectors they have.
+  EXPECT_TRUE(r.out.is_dense);
+}
+
+TEST(RobustCurvatureEstimation, TorusExactNormals)
+{
+  const ShapeRun r = runShape("torus", 20000, 0.0, true);
+  const auto e = score(r.synth, r.out);
+  EXPECT_LT(e.rel_rms, 0.01);
+  EXPECT_LT(e.d1_error_deg, 0.5);
+  EXPECT_LT(flagFraction(r, FLAG_UMBILIC), 0.001);
+  // k1 = 1/r along the meridians everywhere.
+  double worst = 0.0;
+  for (const auto& p : r.out)
+    worst = std::max(worst, std::abs(p.k1 - 2.5) / 2.5);
+  EXPECT_LT(worst, 0.05);
+}
+
+TEST(RobustCurvatureEstimation, SaddleSigns)
+{
+  const ShapeRun r = runShape("saddle", 20000, 0.0, true);
+  const auto e = score(r.synth, r.out);
+  EXPECT_LT(e.rel_rms, 0.01);
+  std::size_t checked = 0;
+  for (std::size_t i = 0; i < r.out.size(); ++i) {
+    if (r.synth.points[i].truth.boundary)
+      continue;
+    EXPECT_GT(r.out[i].k1, 0.f);
+    EXPECT_LT(r.out[i].k2, 0.f);
+    ++checked;
+  }
+  EXPECT_GT(checked, 15000u);
+}
+
+TEST(RobustCurvatureEstimation, HelicoidIsMinimal)
+{
+  // Pitch 0.8: the error of the pair fit grows with the relative curvature
+  // gradient times the region size (the region's random asymmetry does not
+  // cancel the linear variation of S). Measured relRMS at 20k points: pitch
+  // 0.2 (the synth default, k up to 5 = 1 / (19 h)) 0.027, 0.5 0.0106, 0.8
+  // 0.0076.
+  const ShapeRun r = runShape("helicoid", 20000, 0.0, true, {{"c", 0.8}});
+  const auto e = score(r.synth, r.out);
+  EXPECT_LT(e.rel_rms, 0.01);
+  double mean_sum = 0.0, scale = 0.0;
+  for (std::size_t i = 0; i < r.out.size(); ++i) {
+    if (r.synth.points[i].truth.boundary)
+      continue;
+    mean_sum += std::abs(r.out[i].k1 + r.out[i].k2);
+    scale += std::abs(r.out[i].k1) + std::abs(r.out[i].k2);
+  }
+  EXPECT_LT(mean_sum / scale, 0.01); // k1 = -k2
+}
+
+TEST(RobustCurvatureEstimation, PlaneIsFlatAndUmbilic)
+{
+  const ShapeRun r = runShape("plane", 20000, 0.0, true);
+  const double h = r.synth.spacing;
+  for (const auto& p : r.out) {
+    EXPECT_LT(std::abs(p.k1), 1e-3 / h);
+    EXPECT_LT(std::abs(p.k2), 1e-3 / h);
+  }
+  EXPECT_GT(flagFraction(r, FLAG_UMBILIC), 0.999);
+}
+
+TEST(RobustCurvatureEstimation, TorusWithPcaNormals)
+{
+  // Bounded as the literal prototype of ALGORITHM.md measured it (0.073, 0.189,
+  // 0.330 at 0, 0.25 h, 0.5 h), with some margin.
+  const double bound[] = {0.085, 0.21, 0.36};
+  const double noise[] = {0.0, 0.25, 0.5};
+  for (int k = 0; k < 3; ++k) {
+    const ShapeRun r = runShape("torus", 20000, noise[k], false);
+    const auto e = score(r.synth, r.out);
+    EXPECT_LT(e.rel_rms, bound[k]) << "noise " << noise[k];
+    EXPECT_DOUBLE_EQ(e.valid_fraction, 1.0);
+  }
+}
+
+TEST(RobustCurvatureEstimation, UniformOutliersBarelyMatter)
+{
+  const ShapeRun clean = runShape("torus", 20000, 0.25, false);
+  const ShapeRun dirty = runShape("torus", 20000, 0.25, false, {}, 0.05);
+  const double e0 = score(clean.synth, clean.out).rel_rms;
+  const double e1 = score(dirty.synth, dirty.out).rel_rms;
+  EXPECT_LT(e1, 1.5 * e0) << e0 << " -> " << e1;
+}
+
+TEST(RobustCurvatureEstimation, InwardNormalsFlipSigns)
+{
+  auto s = makeSynth("ellipsoid", 5000, 0.0, true);
+  auto out_cloud = toPcl(s);
+  auto in_cloud = std::make_shared<pcl::PointCloud<pcl::PointNormal>>(*out_cloud);
+  for (auto& p : in_cloud->points)
+    p.getNormalVector3fMap() *= -1.f;
+  CurvatureEstimator a, b;
+  const auto ra = estimate(out_cloud, a);
+  const auto rb = estimate(in_cloud, b);
+  for (std::size_t i = 0; i < ra.size(); ++i) {
+    EXPECT_NEAR(rb[i].k1, -ra[i].k2, 1e-3 + 1e-3 * std::abs(ra[i].k2));
+    EXPECT_NEAR(rb[i].k2, -ra[i].k1, 1e-3 + 1e-3 * std::abs(ra[i].k1));
+    EXPECT_EQ(rb[i].flags & FLAG_UMBILIC, ra[i].flags & FLAG_UMBILIC) << i;
+  }
+}
+
+TEST(RobustCurvatureEstimation, Invariances)
+{
+  // Per-point results may move a little where a neighbour sits on the edge of
+  // a sector or of the operating region (float32 coordinates far from the
+  // origin, rotated); the estimate as a whole must not.
+  const auto s = makeSynth("torus", 5000, 0.25, false);
+  auto base = toPcl(s);
+  CurvatureEstimator est;
+  const auto ref = estimate(base, est);
+  const double ref_error = score(s, ref).rel_rms;
+  const auto compare = [&](const PointCloudOut& o, double scale, const char* what) {
+    std::vector<double> diff;
+    double mean_k = 0.0;
+    PointCloudOut scaled = o;
+    for (std::size_t i = 0; i < ref.size(); ++i) {
+      scaled[i].k1 = static_cast<float>(o[i].k1 * scale);
+      scaled[i].k2 = static_cast<float>(o[i].k2 * scale);
+      diff.push_back(std::abs(scaled[i].k1 - ref[i].k1) +
+                     std::abs(scaled[i].k2 - ref[i].k2));
+      mean_k += std::abs(ref[i].k1) + std::abs(ref[i].k2);
+    }
+    mean_k /= static_cast<double>(ref.size());
+    std::sort(diff.begin(), diff.end());
+    EXPECT_LT(diff[diff.size() / 2] / mean_k, 1e-3) << what; // median: unchanged
+    EXPECT_LT(diff[diff.size() * 95 / 100] / mean_k, 0.02) << what;
+    EXPECT_NEAR(score(s, scaled).rel_rms, ref_error, 0.02 * ref_error) << what;
+  };
+  {
+    // Far from the origin (float32 coordinates lose ~1e-4 there).
+    auto far = std::make_shared<pcl::PointCloud<pcl::PointNormal>>(*base);
+    for (auto& p : far->points)
+      p.getVector3fMap() += Eigen::Vector3f(1000.f, -1000.f, 1000.f);
+    CurvatureEstimator e2;
+    compare(estimate(far, e2), 1.0, "translation");
+  }
+  {
+    Eigen::Affine3f T = Eigen::Affine3f::Identity();
+    T.rotate(Eigen::AngleAxisf(0.7f, Eigen::Vector3f(1, 2, 3).normalized()));
+    auto rot = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
+    pcl::transformPointCloudWithNormals(*base, *rot, T);
+    CurvatureEstimator e2;
+    auto o = estimate(rot, e2);
+    // Directions rotate with the cloud; curvatures do not change.
+    const Eigen::Matrix3f R_inv = T.rotation().transpose();
+    for (auto& p : o.points)
+      p.getD1Vector3fMap() = R_inv * p.getD1Vector3fMap();
+    compare(o, 1.0, "rotation");
+    EXPECT_NEAR(score(s, o).d1_error_deg, score(s, ref).d1_error_deg, 0.2);
+  }
+  {
+    auto big = std::make_shared<pcl::PointCloud<pcl::PointNormal>>(*base);
+    for (auto& p : big->points)
+      p.getVector3fMap() *= 10.f;
+    CurvatureEstimator e2;
+    compare(estimate(big, e2), 10.0, "scale"); // curvature scales by 1/s
+  }
+  {
+    std::vector<std::size_t> perm(base->size());
+    std::iota(perm.begin(), perm.end(), 0);
+    std::mt19937 rng(42);
+    std::shuffle(perm.begin(), perm.end(), rng);
+    auto shuffled = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
+    for (auto i : perm)
+      shuffled->push_back((*base)[i]);
+    CurvatureEstimator e2;
+    const auto o = estimate(shuffled, e2);
+    PointCloudOut back(static_cast<std::uint32_t>(o.size()), 1);
+    for (std::size_t k = 0; k < perm.size(); ++k)
+      back[perm[k]] = o[k];
+    compare(back, 1.0, "shuffle");
+  }
+}
+
+namespace {
+bool
+sameBits(float a, float b)
+{
+  return std::memcmp(&a, &b, sizeof(float)) == 0;
+}
+bool
+samePoint(const locus::PointCurvature& a, const locus::PointCurvature& b)
+{
+  return sameBits(a.x, b.x) && sameBits(a.normal_z, b.normal_z) &&
+         sameBits(a.k1, b.k1) && sameBits(a.k2, b.k2) && sameBits(a.d1_x, b.d1_x) &&
+         sameBits(a.d1_y, b.d1_y) && sameBits(a.d1_z, b.d1_z) &&
+         sameBits(a.d2_x, b.d2_x) && sameBits(a.confidence, b.confidence) &&
+         a.flags == b.flags;
+}
+} // namespace
+
+TEST(RobustCurvatureEstimation, ThreadCountDoesNotChangeResults)
+{
+  auto cloud = toPcl(makeSynth("torus", 5000, 0.5, false));
+  CurvatureEstimator one(1), two(2);
+  one.setPasses(2);
+  two.setPasses(2);
+  const auto a = estimate(cloud, one);
+  const auto b = estimate(cloud, two);
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_TRUE(samePoint(a[i], b[i])) << i;
+  }
+  const auto& ma = *one.getModel();
+  const auto& mb = *two.getModel();
+  for (std::size_t i = 0; i < ma.size(); i += 97) {
+    const auto wa = ma.regionWeights(i), wb = mb.regionWeights(i);
+    ASSERT_EQ(wa.size(), wb.size());
+    for (std::size_t k = 0; k < wa.size(); ++k)
+      EXPECT_EQ(wa[k], wb[k]);
+  }
+}
+
+TEST(RobustCurvatureEstimation, PrincipalCurvaturesDropIn)
+{
+  auto s = makeSynth("cylinder", 5000, 0.0, true);
+  auto cloud = toPcl(s);
+  auto xyz = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+  auto normals = std::make_shared<pcl::PointCloud<pcl::Normal>>();
+  for (const auto& p : cloud->points) {
+    xyz->push_back(pcl::PointXYZ(p.x, p.y, p.z));
+    normals->push_back(pcl::Normal(p.normal_x, p.normal_y, p.normal_z));
+  }
+  locus::RobustCurvatureEstimation<pcl::PointXYZ, pcl::Normal, pcl::PrincipalCurvatures>
+      pc;
+  pc.setInputCloud(xyz);
+  pc.setInputNormals(normals);
+  pcl::PointCloud<pcl::PrincipalCurvatures> out;
+  pc.compute(out);
+  CurvatureEstimator full;
+  const auto ref = estimate(cloud, full);
+  ASSERT_EQ(out.size(), ref.size());
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    EXPECT_FLOAT_EQ(out[i].pc1, ref[i].k1);
+    EXPECT_FLOAT_EQ(out[i].pc2, ref[i].k2);
+    EXPECT_FLOAT_EQ(out[i].principal_curvature_x, ref[i].d1_x);
+    EXPECT_FLOAT_EQ(out[i].principal_curvature_z, ref[i].d1_z);
+  }
+  EXPECT_EQ(pc.getClassName(), "RobustCurvatureEstimation");
+}
+
+TEST(RobustCurvatureEstimation, IndicesAndSearchParameters)
+{
+  auto cloud = toPcl(makeSynth("sphere", 3000, 0.0, true));
+  CurvatureEstimator full;
+  const auto ref = estimate(cloud, full);
+  auto indices = std::make_shared<pcl::Indices>();
+  for (int i = 0; i < 3000; i += 7)
+    indices->push_back(i);
+  CurvatureEstimator sub;
+  sub.setIndices(indices);
+  const auto part = estimate(cloud, sub);
+  ASSERT_EQ(part.size(), indices->size());
+  ASSERT_EQ(sub.getModel()->size(), indices->size());
+  for (std::size_t k = 0; k < indices->size(); ++k)
+    EXPECT_EQ(part[k].k1, ref[static_cast<std::size_t>((*indices)[k])].k1);
+  // A radius search for the candidates works too.
+  CurvatureEstimator radius;
+  radius.setRadiusSearch(6.0 * locus::meanSpacing(*cloud));
+  const auto r = estimate(cloud, radius);
+  for (const auto& p : r.points)
+    EXPECT_NEAR(p.k1, 1.0, 0.02);
+  // Both set is PCL's error: no output, no crash.
+  CurvatureEstimator both;
+  both.setKSearch(10);
+  both.setRadiusSearch(0.1);
+  const auto none = estimate(cloud, both);
+  EXPECT_TRUE(none.empty());
+}
+
+TEST(RobustCurvatureEstimation, ModelRows)
+{
+  auto cloud = toPcl(makeSynth("torus", 3000, 0.25, false));
+  CurvatureEstimator est;
+  const auto out = estimate(cloud, est);
+  const auto model = est.getModel();
+  ASSERT_TRUE(model);
+  EXPECT_EQ(model->size(), cloud->size());
+  EXPECT_TRUE(model->matches(*cloud));
+  auto other = std::make_shared<pcl::PointCloud<pcl::PointNormal>>(*cloud);
+  (*other)[10].x += 1e-3f;
+  EXPECT_FALSE(model->matches(*other));
+  for (std::size_t i = 0; i < model->size(); ++i) {
+    const auto& rec = (*model)[i];
+    ASSERT_TRUE(rec.estimated());
+    EXPECT_LE(model->minimumNeighbourhood(i).size(), 6u);
+    EXPECT_GE(model->minimumNeighbourhood(i).size(), 3u);
+    const auto w = model->regionWeights(i);
+    const double sum = std::accumulate(w.begin(), w.end(), 0.0);
+    EXPECT_NEAR(sum, 1.0, 1e-4);
+    EXPECT_EQ(model->regionIndices(i)[0], i); // the centre first
+    EXPECT_GT(rec.h, 0.f);
+    EXPECT_GE(rec.confidence, 0.f);
+    EXPECT_LE(rec.confidence, 1.f);
+    EXPECT_NEAR(rec.corrected_normal.norm(), 1.f, 1e-5);
+    EXPECT_NEAR(rec.d1.dot(rec.w), 0.f, 1e-5);
+  }
+  EXPECT_GT(model->memoryBytes(), 0u);
+}
+
+TEST(RobustCurvatureEstimation, CorrectedNormalsAreBetterThanPca)
+{
+  const auto s = makeSynth("torus", 10000, 0.5, false);
+  CurvatureEstimator est;
+  const auto out = estimate(toPcl(s), est);
+  double before = 0.0, after = 0.0;
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    const auto& t = s.points[i].truth.normal;
+    before += std::acos(std::min(1.0, std::abs(s.points[i].normal.dot(t))));
+    after += std::acos(std::min(
+        1.0, std::abs((*est.getModel())[i].corrected_normal.cast<double>().dot(t))));
+  }
+  EXPECT_LT(after, before);
+}
+
+TEST(RobustCurvatureEstimation, ProgressAndCancel)
+{
+  auto cloud = toPcl(makeSynth("sphere", 3000, 0.0, true));
+  CurvatureEstimator est(1);
+  double last = -1.0;
+  est.setProgressCallback([&](double f) {
+    EXPECT_GE(f, last);
+    last = f;
+    return true;
+  });
+  estimate(cloud, est);
+  EXPECT_DOUBLE_EQ(last, 1.0);
+  EXPECT_FALSE(est.wasCancelled());
+  CurvatureEstimator stop(1);
+  stop.setProgressCallback([](double) { return false; });
+  const auto out = estimate(cloud, stop);
+  EXPECT_TRUE(stop.wasCancelled());
+  EXPECT_FALSE(out.is_dense);
+  EXPECT_TRUE(std::isnan(out[5].k1));
+}
+
+TEST(RobustCurvatureEstimation, BadInput)
+{
+  CurvatureEstimator est;
+  // Empty.
+  auto empty = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
+  EXPECT_TRUE(estimate(empty, est).empty());
+  // NaN points and zero normals: NaN records, the rest fine.
+  auto cloud = toPcl(makeSynth("sphere", 3000, 0.0, true));
+  (*cloud)[3].x = std::numeric_limits<float>::quiet_NaN();
+  (*cloud)[4].getNormalVector3fMap().setZero();
+  (*cloud)[5].normal_y = std::numeric_limits<float>::infinity();
+  auto out = estimate(cloud, est);
+  EXPECT_FALSE(out.is_dense);
+  for (int i : {3, 4, 5}) {
+    EXPECT_TRUE(std::isnan(out[static_cast<std::size_t>(i)].k1)) << i;
+    EXPECT_TRUE(out[static_cast<std::size_t>(i)].flags & FLAG_NOT_ESTIMATED) << i;
+  }
+  EXPECT_NEAR(out[6].k1, 1.0, 0.02);
+  // Every point duplicated: still estimated.
+  auto dup = toPcl(makeSynth("sphere", 2000, 0.0, true));
+  const auto copy = *dup;
+  *dup += copy;
+  out = estimate(dup, est);
+  std::size_t good = 0;
+  for (const auto& p : out.points)
+    good += std::abs(p.k1 - 1.0) < 0.05 ? 1 : 0;
+  EXPECT_GT(good, out.size() * 99 / 100);
+  // Collinear points: degenerate, NaN, no crash.
+  auto line = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
+  for (int i = 0; i < 200; ++i) {
+    pcl::PointNormal p;
+    p.getVector3fMap() = Eigen::Vector3f(0.01f * i, 0.f, 0.f);
+    p.getNormalVector3fMap() = Eigen::Vector3f::UnitZ();
+    line->push_back(p);
+  }
+  out = estimate(line, est);
+  ASSERT_EQ(out.size(), 200u);
+  for (const auto& p : out.points)
+    EXPECT_TRUE(p.flags & FLAG_NOT_ESTIMATED);
+  // Fewer points than a neighbourhood.
+  auto tiny = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
+  for (int i = 0; i < 3; ++i) {
+    pcl::PointNormal p;
+    p.getVector3fMap() = Eigen::Vector3f(0.1f * i, 0.05f * (i % 2), 0.f);
+    p.getNormalVector3fMap() = Eigen::Vector3f::UnitZ();
+    tiny->push_back(p);
+  }
+  out = estimate(tiny, est);
+  ASSERT_EQ(out.size(), 3u);
+  EXPECT_FALSE(out.is_dense);
+  // A single point.
+  auto one = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
+  one->push_back((*tiny)[0]);
+  out = estimate(one, est);
+  EXPECT_FALSE(out.is_dense);
+  // Invalid options are refused.
+  CurvatureEstimator bad;
+  bad.setRegionFactor(-1.0);
+  EXPECT_TRUE(estimate(cloud, bad).empty());
+}
