@@ -5,7 +5,8 @@ add_executable(locus_tool
   locus/main.cpp
   locus/app.cpp
   locus/cmd_info.cpp
-  locus/cmd_synth.cpp)
+  locus/cmd_synth.cpp
+  locus/cmd_curvature.cpp)
 set_target_properties(locus_tool PROPERTIES OUTPUT_NAME locus
                                             RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/bin")
 target_link_libraries(locus_tool PRIVATE locus::locus CLI11::CLI11 nlohmann_json::nlohmann_json)

@@ -36,6 +36,7 @@ struct Args
   std::uint64_t seed{7};
   std::vector<std::string> shapes;
   bool locus_options{true};
+  bool all_rows{false};
 };
 
 void
@@ -45,6 +46,7 @@ usage()
       << "usage: curvature_accuracy [--quick | --selftest] [--csv FILE] [--md FILE]\n"
          "                          [--threads N] [--points N] [--seed S]\n"
          "                          [--shapes a,b,...] [--no-locus-options]\n"
+         "                          [--all-rows]\n"
          "  (default)   full run: torus, sphere, saddle, cylinder; noise 0, 0.1,\n"
          "              0.25, 0.5, 1.0 h with PCA normals (k = 16), clean with\n"
          "              exact normals; each without and with 5% uniform outliers\n"
@@ -53,7 +55,10 @@ usage()
          "              when a peer's sign, order or direction is wrong\n"
          "  --csv FILE  also write the rows as CSV\n"
          "  --md FILE   also write the markdown output to FILE\n"
-         "  --threads N threads for LOCUS, MLS and CGAL (default: all cores)\n";
+         "  --threads N threads for LOCUS, MLS and CGAL (default: all cores)\n"
+         "  --no-locus-options  LOCUS at its defaults only\n"
+         "  --all-rows  every LOCUS option row on every shape (default: the\n"
+         "              two-row, region=5 and max_pairs=200 rows on the torus only)\n";
 }
 
 bool
@@ -90,6 +95,8 @@ parseArgs(int argc, char** argv, Args& a)
           a.shapes.push_back(item);
     } else if (s == "--no-locus-options")
       a.locus_options = false;
+    else if (s == "--all-rows")
+      a.all_rows = true;
     else if (s == "--help" || s == "-h") {
       usage();
       std::exit(0);
@@ -110,6 +117,9 @@ struct BenchMethod
   Method method;
   std::string family;
   bool uses_normals{true};
+  /// Run on the reference torus only (unless --all-rows): the costly LOCUS
+  /// option rows, to keep the full run within 30 minutes on 2 cores.
+  bool torus_only{false};
 };
 
 std::vector<BenchMethod>
@@ -117,7 +127,7 @@ makeMethods(const Args& a)
 {
   std::vector<BenchMethod> m;
   const int threads = a.threads;
-  auto locus = [&](const std::string& name, LocusConfig config) {
+  auto locus = [&](const std::string& name, LocusConfig config, bool torus_only) {
     m.push_back({{name,
                   true,
                   true,
@@ -125,22 +135,23 @@ makeMethods(const Args& a)
                     return runLocus(c, config, threads);
                   }},
                  "LOCUS",
-                 true});
+                 true,
+                 torus_only});
   };
-  locus("LOCUS defaults", LocusConfig());
+  locus("LOCUS defaults", LocusConfig(), false);
   if (a.locus_options) {
     LocusConfig passes;
     passes.passes = 2;
-    locus("LOCUS passes=2", passes);
+    locus("LOCUS passes=2", passes, false);
     LocusConfig two_row;
     two_row.options.equation = locus::SampleEquation::TwoRowSymmetric;
-    locus("LOCUS two-row", two_row);
+    locus("LOCUS two-row", two_row, true);
     LocusConfig region;
     region.options.region_factor = 5.0;
-    locus("LOCUS region=5", region);
+    locus("LOCUS region=5", region, true);
     LocusConfig pairs;
     pairs.options.max_pairs = 200;
-    locus("LOCUS max_pairs=200", pairs);
+    locus("LOCUS max_pairs=200", pairs, true);
   }
   for (int k : {16, 32})
     m.push_back(
@@ -149,7 +160,8 @@ makeMethods(const Args& a)
           true,
           [k](const BenchCloud& c) { return runPclPrincipalCurvatures(c, k, 0.0); }},
          "PCL",
-         true});
+         true,
+         false});
   for (double f : {4.0, 8.0, 12.0}) {
     std::ostringstream name;
     name << "PCL MLS r=" << f << "h";
@@ -160,6 +172,7 @@ makeMethods(const Args& a)
                     return runPclMls(c, f * c.synth.spacing, threads);
                   }},
                  "MLS",
+                 false,
                  false});
   }
 #ifdef LOCUS_BENCH_HAVE_CGAL
@@ -172,6 +185,7 @@ makeMethods(const Args& a)
                       return runCgalJetFitting(c, degree, k, threads);
                     }},
                    "CGAL",
+                   false,
                    false});
 #endif
   return m;
@@ -356,8 +370,8 @@ selftest(const Args& a)
       const Row r = evaluate(bm, c);
       const double limit = bm.family == "PCL" ? 10.0 : 5.0;
       check(r.d1 < limit,
-            bm.method.name + ": d1 " + fmt(r.d1, 3) + " deg (< " + fmt(limit, 0) +
-                "), relRMS " + fmt(r.rel_rms, 4));
+            bm.method.name + ": d1 " + fmt(r.d1, 3) + " deg (< " + fmt(limit, 0) + ")" +
+                (bm.method.reports_values ? ", relRMS " + fmt(r.rel_rms, 4) : ""));
     }
   }
   std::cout << (failures == 0
@@ -421,7 +435,22 @@ run(const Args& a)
         "Scored over inliers outside the shape's rim band (saddle, cylinder: "
         "0.02). relRMS and d1 error as in QUALITY.md (d1 skips points with "
         "k1* - k2* < 0.1 max|k*|: none on the sphere, hence \"-\"); points/s = "
-        "cloud size (outliers included) / wall clock of the estimate alone.\n\n";
+        "cloud size (outliers included) / wall clock of the estimate alone.\n\n"
+     << "Rows: LOCUS at its defaults and with one option changed each; PCL "
+        "PrincipalCurvaturesEstimation (k nearest; direction only, its values are "
+        "not curvatures: relRMS n/a); PCL MovingLeastSquares order 2 at three "
+        "radii, curvatures from MLSResult::calculatePrincipalCurvatures, d1 from "
+        "the same polynomial"
+#ifdef LOCUS_BENCH_HAVE_CGAL
+     << "; CGAL Monge_via_jet_fitting, jet degree 2 and 3, Monge degree 2, k "
+        "nearest neighbours"
+#endif
+     << ". MLS and CGAL read positions only, so exact-normal clouds have no MLS or "
+        "CGAL rows (they would repeat the PCA rows)."
+     << (a.all_rows ? ""
+                    : " The LOCUS two-row, region=5 and max_pairs=200 rows run on "
+                      "the torus only (--all-rows for every shape).")
+     << "\n\n";
 
   std::ofstream csv;
   if (!a.csv.empty()) {
@@ -455,6 +484,8 @@ run(const Args& a)
       // MLS and CGAL read positions only (the normal just orients their
       // result): an exact-normal row would repeat the PCA row.
       if (spec.exact && !bm.uses_normals)
+        continue;
+      if (bm.torus_only && spec.shape != "torus" && !a.all_rows)
         continue;
       const Row r = evaluate(bm, c);
       const std::string line =

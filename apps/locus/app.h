@@ -72,6 +72,11 @@ using Action = std::function<void()>;
 void registerInfo(CLI::App& root, Action& action);
 void registerSynth(CLI::App& root, Action& action);
 void registerEval(CLI::App& root, Action& action);
+void registerNormals(CLI::App& root, Action& action);
+void registerCurvature(CLI::App& root, Action& action);
+
+/// Gives a cloud without normals oriented PCA normals (and says so on stderr).
+void ensureNormals(io::CloudData& data, const Common& common, const std::string& input);
 
 } // namespace app
 } // namespace locus

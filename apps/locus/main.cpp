@@ -21,6 +21,8 @@ main(int argc, char** argv)
   locus::app::registerInfo(root, action);
   locus::app::registerSynth(root, action);
   locus::app::registerEval(root, action);
+  locus::app::registerNormals(root, action);
+  locus::app::registerCurvature(root, action);
   try {
     root.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

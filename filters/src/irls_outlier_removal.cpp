@@ -64,6 +64,32 @@ struct DisjointSets
   }
 };
 
+/// Height of `q` over the surface fitted at a point `p` (record `r`): along the
+/// corrected normal, minus the quadric's height `-t^T S t / 2` (dN = S dp, so a
+/// sphere with outward normals bends away from them).
+inline float
+surfaceHeight(const CurvatureRecord& r, const Eigen::Vector3f& p, const Eigen::Vector3f& q)
+{
+  const Eigen::Vector3f d = q - p;
+  const Eigen::Vector3f& nrm = r.corrected_normal;
+  const float z = nrm.dot(d);
+  const Eigen::Vector3f t = d - z * nrm;
+  const float a = t.dot(r.u), b = t.dot(r.v);
+  const float quad = 0.5f * (r.s_uu * a * a + 2.f * r.s_uv * a * b + r.s_vv * b * b);
+  return z + quad;
+}
+
+/// Median by selection (reorders `values`); 0 for none.
+inline float
+medianOf(std::vector<float>& values)
+{
+  if (values.empty())
+    return 0.f;
+  const auto mid = values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2);
+  std::nth_element(values.begin(), mid, values.end());
+  return *mid;
+}
+
 int
 threadCount(unsigned int threads)
 {
@@ -90,29 +116,70 @@ classifyOutliers(const CurvatureModel& model,
   if (positions.size() != n || active.size() != n || reason.size() != n)
     return result;
   const int nthreads = threadCount(threads);
+  const std::ptrdiff_t count = static_cast<std::ptrdiff_t>(n);
 
-  // Reliable fits: estimated, with a robust scale that says a surface was found.
+  // Per fit: reliable or not, and the height band of its fitted surface.
   std::vector<std::uint8_t> reliable(n, 0);
-  for (std::size_t i = 0; i < n; ++i) {
-    const CurvatureRecord& r = model[i];
-    reliable[i] = active[i] && r.estimated() &&
-                  (rules.max_voter_sigma <= 0 || r.sigma <= rules.max_voter_sigma);
+  std::vector<float> offset(n, 0.f), band(n, std::numeric_limits<float>::infinity());
+#pragma omp parallel num_threads(nthreads)
+  {
+    std::vector<float> heights;
+#pragma omp for schedule(dynamic, 256)
+    for (std::ptrdiff_t s = 0; s < count; ++s) {
+      const auto j = static_cast<std::size_t>(s);
+      const CurvatureRecord& r = model[j];
+      reliable[j] = active[j] && r.estimated() &&
+                    (rules.max_voter_sigma <= 0 || r.sigma <= rules.max_voter_sigma);
+      if (!reliable[j] || rules.acceptance == OutlierAcceptance::Weight)
+        continue;
+      const auto idx = model.regionIndices(j);
+      const auto w = model.regionWeights(j);
+      const float mean = 1.f / static_cast<float>(idx.size());
+      heights.clear();
+      for (std::size_t k = 0; k < idx.size(); ++k)
+        if (w[k] >= rules.weight_threshold * mean || idx[k] == j)
+          heights.push_back(surfaceHeight(r, positions[j], positions[idx[k]]));
+      const float mid = medianOf(heights);
+      for (float& z : heights)
+        z = std::abs(z - mid);
+      const float spread = 1.4826f * medianOf(heights);
+      offset[j] = mid;
+      band[j] = static_cast<float>(rules.position_band) *
+                std::max(spread, static_cast<float>(rules.position_floor) * r.h);
+    }
   }
-  // used[j]: some other active reliable fit gives p_j a positive weight.
+  // Does the fit at p_j accept p_i (weight w_ji = w_j[p_i])?
+  const bool use_weight = rules.acceptance != OutlierAcceptance::Height;
+  const bool use_height = rules.acceptance != OutlierAcceptance::Weight;
+  auto accepts = [&](std::size_t j, std::size_t i, float w_ji) {
+    if (use_weight) {
+      const auto m = model.regionIndices(j).size();
+      if (!(w_ji > 0.f) || !(w_ji * static_cast<float>(m) >= rules.weight_threshold))
+        return false;
+    }
+    if (!use_height)
+      return true;
+    const float z = surfaceHeight(model[j], positions[j], positions[i]) - offset[j];
+    return std::abs(z) <= band[j];
+  };
+
+  // used[i]: some other active reliable fit accepts p_i (serial scatter over
+  // the fits: deterministic).
   std::vector<std::uint8_t> used(n, 0);
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!reliable[i])
+  for (std::size_t j = 0; j < n; ++j) {
+    if (!reliable[j])
       continue;
-    const auto idx = model.regionIndices(i);
-    const auto w = model.regionWeights(i);
-    for (std::size_t k = 0; k < idx.size(); ++k)
-      if (idx[k] != i && w[k] > 0.f)
-        used[idx[k]] = 1;
+    const auto idx = model.regionIndices(j);
+    const auto w = model.regionWeights(j);
+    for (std::size_t k = 0; k < idx.size(); ++k) {
+      const std::size_t i = idx[k];
+      if (i != j && !used[i] && active[i] && accepts(j, i, w[k]))
+        used[i] = 1;
+    }
   }
 
   // 1. Votes about p_i by the reliable points its fit uses.
-  std::vector<double> votes(n, 0.0); // total vote weight received
-  const std::ptrdiff_t count = static_cast<std::ptrdiff_t>(n);
+  result.against.assign(n, std::numeric_limits<float>::quiet_NaN());
 #pragma omp parallel for schedule(dynamic, 256) num_threads(nthreads)
   for (std::ptrdiff_t s = 0; s < count; ++s) {
     const auto i = static_cast<std::size_t>(s);
@@ -120,21 +187,24 @@ classifyOutliers(const CurvatureModel& model,
       continue;
     const auto idx = model.regionIndices(i);
     const auto w = model.regionWeights(i);
+    const float mean = 1.f / static_cast<float>(idx.size());
     double total = 0.0, against = 0.0;
     for (std::size_t k = 0; k < idx.size(); ++k) {
       const std::size_t j = idx[k];
-      if (j == i || !(w[k] > 0.f) || !reliable[j])
+      if (j == i || !reliable[j] || !(w[k] > 0.f) ||
+          !(w[k] >= rules.weight_threshold * mean))
         continue;
       bool in_region = false;
-      const float wji = rowWeight(model, j, static_cast<std::uint32_t>(i), in_region);
+      const float w_ji = rowWeight(model, j, static_cast<std::uint32_t>(i), in_region);
       if (rules.scope == OutlierVoteScope::Mutual && !in_region)
         continue;
       const double vote = rules.weighted_votes ? static_cast<double>(w[k]) : 1.0;
       total += vote;
-      if (!(wji > 0.f))
+      if (!accepts(j, i, w_ji))
         against += vote;
     }
-    votes[i] = total;
+    if (total > 0.0)
+      result.against[i] = static_cast<float>(against / total);
     if (total > 0.0 && against > rules.vote_fraction * total)
       reason[i] = OutlierReason::Voted;
   }
@@ -158,7 +228,7 @@ classifyOutliers(const CurvatureModel& model,
         continue;
       }
     }
-    if (rules.remove_unsupported && !(votes[i] > 0.0) && !used[i])
+    if (rules.remove_unsupported && !used[i])
       reason[i] = OutlierReason::Unsupported;
   }
 
@@ -226,10 +296,11 @@ classifyOutliers(const CurvatureModel& model,
     const auto w = model.regionWeights(i);
     for (std::size_t k = 0; k < idx.size(); ++k) {
       const std::uint32_t j = idx[k];
-      if (j <= i || !alive_mask[j] || !(w[k] > 0.f))
-        continue; // each pair once, from its smaller end
+      if (j <= i || !alive_mask[j] || !reliable[i] || !reliable[j] ||
+          !accepts(i, j, w[k]))
+        continue; // each pair once, from its smaller end; reliable fits only
       bool in_region = false;
-      if (rowWeight(model, j, i, in_region) > 0.f)
+      if (accepts(j, i, rowWeight(model, j, i, in_region)))
         sets.unite(i, j);
     }
   }

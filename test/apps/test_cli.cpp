@@ -144,3 +144,50 @@ TEST(Cli, SynthThenEval)
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.err.find("sidecar"), std::string::npos) << r.err;
 }
+
+TEST(Cli, NormalsThenCurvatureThenEval)
+{
+  const auto dir = scratch("curvature");
+  const std::string gt = (dir / "sphere.pcd").string();
+  auto r = runLocus("synth sphere '" + gt + "' --points 3000 --exact-normals -q");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string est = (dir / "est.pcd").string();
+  const std::string report = (dir / "c.json").string();
+  r = runLocus("curvature '" + gt + "' '" + est + "' --threads 2 --report '" + report +
+               "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("3000 points, 3000 estimated"), std::string::npos) << r.out;
+  EXPECT_NE(slurp(report).find("\"points_per_second\""), std::string::npos);
+  // Every contract field is there, and the ground-truth fields came along.
+  r = runLocus("info '" + est + "'");
+  for (const std::string f :
+       {"k1 k2 d1_x d1_y d1_z d2_x d2_y d2_z confidence flags", "gt_k1", "index"})
+    EXPECT_NE(r.out.find(f), std::string::npos) << f << r.out;
+  r = runLocus("eval '" + est + "' '" + gt + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto pos = r.out.find("curvature relRMS | ");
+  ASSERT_NE(pos, std::string::npos) << r.out;
+  EXPECT_LT(std::stod(r.out.substr(pos + 19)), 0.01) << r.out;
+
+  // A cloud without normals gets oriented PCA normals first (said on stderr).
+  const std::string bare = std::string(LOCUS_SOURCE_DIR) + "/data/sphere_20k.xyz";
+  r = runLocus("curvature '" + bare + "' '" + (dir / "s.ply").string() + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("has no normals"), std::string::npos) << r.err;
+  // The normals subcommand on its own, both modes.
+  r = runLocus("normals '" + bare + "' '" + (dir / "n.pcd").string() + "' -q");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("21000 points with oriented normals"), std::string::npos)
+      << r.out;
+  r = runLocus("normals '" + bare + "' '" + (dir / "v.pcd").string() +
+               "' --mode viewpoint --viewpoint 0 0 0 -q");
+  ASSERT_EQ(r.code, 0) << r.err;
+  // Bad output extension, bad option values.
+  r = runLocus("curvature '" + gt + "' '" + (dir / "x.las").string() + "'");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(lineCount(r.err), 1) << r.err;
+  r = runLocus("curvature '" + gt + "' '" + est + "' --passes 0");
+  EXPECT_EQ(r.code, 2);
+  r = runLocus("normals '" + gt + "' '" + est + "' --mode sideways");
+  EXPECT_EQ(r.code, 2);
+}

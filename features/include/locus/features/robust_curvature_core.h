@@ -54,9 +54,11 @@ struct RobustCurvatureOptions
   /// ratio, or flat: max |k| < flat_curvature / h.
   double umbilic_ratio{0.95};
   double flat_curvature{0.01};
-  /// 0 = every pair of the operating region; otherwise at most this many pairs,
-  /// chosen deterministically (evenly strided over the pair list).
-  std::size_t max_pairs{0};
+  /// At most this many pairs per operating region (0 = every pair), chosen
+  /// deterministically (evenly strided over the pair list). The default 1500
+  /// keeps every pair of a uniform 3 h_i region (about 40 points, 780 pairs)
+  /// and bounds the O(m^2) cost where noise or density inflates the region.
+  std::size_t max_pairs{1500};
 };
 
 namespace detail {

@@ -31,7 +31,7 @@ namespace locus {
 ///  3. **Initial guess**: least squares over every pair of the minimum
 ///     neighbourhood (the centre included).
 ///  4. **Operating region**: the ball of radius `3 h_i` (factor settable); all
-///     its pairs (or at most `max_pairs`, evenly strided), geometric weight
+///     its pairs (at most `max_pairs`, default 1500, evenly strided), geometric weight
 ///     `1 / (dbar^2 + h_i^2)` with `dbar^2` the pair's mean squared distance to
 ///     `p_i` (the paper's quadratic variance model, floored by `h_i^2`).
 ///  5. **IRLS** with Geman-McClure weights `w(x) = 2 / (1 + x^2)^2`, `x = r /

@@ -44,6 +44,17 @@ enum class OutlierVoteScope
   Mutual
 };
 
+/// When the fit at `p_j` accepts `p_i` (see IRLSOutlierRemoval).
+enum class OutlierAcceptance
+{
+  /// The paper's: `w_j[p_i]` is not negligible.
+  Weight,
+  /// The weight, and `p_i` lies on the surface fitted at `p_j` (height test).
+  WeightAndHeight,
+  /// The height test alone.
+  Height
+};
+
 /// \brief What the last filter() did. Counts are of points of the input's
 /// indices; each removed point is counted once, under the first rule that
 /// claimed it (rules run in the order of the fields).
@@ -70,9 +81,13 @@ namespace detail {
 struct OutlierRules
 {
   double vote_fraction{0.5};
-  OutlierVoteScope scope{OutlierVoteScope::Used};
+  OutlierVoteScope scope{OutlierVoteScope::Mutual};
   bool weighted_votes{true};
   double max_voter_sigma{1.0};
+  double weight_threshold{0.1};
+  OutlierAcceptance acceptance{OutlierAcceptance::WeightAndHeight};
+  double position_band{4.0};
+  double position_floor{0.05};
   int isolated_minimum{3};
   bool remove_unsupported{true};
   bool components{true};
@@ -87,6 +102,8 @@ struct OutlierRoundResult
 {
   double spacing{0.0};            ///< h used by the component rule
   std::size_t components_removed{0}; ///< small far components removed
+  /// Per point: the share of its vote weight that says "outlier" (NaN: no vote).
+  std::vector<float> against;
 };
 
 /// \brief One round on one model: `reason[i]` for every point of the model's
@@ -260,6 +277,17 @@ public:
   /// normal difference; default 1; <= 0 lets every estimated fit vote).
   void setMaxVoterScale(double sigma) { rules_.max_voter_sigma = sigma; }
   double getMaxVoterScale() const { return rules_.max_voter_sigma; }
+  /// \brief A weight `w_j[p_i]` below this fraction of its row's mean weight
+  /// counts as zero (default 0.1; 0 = the literal `> 0`).
+  void setWeightThreshold(double fraction) { rules_.weight_threshold = fraction; }
+  double getWeightThreshold() const { return rules_.weight_threshold; }
+  /// When a fit accepts a point (default OutlierAcceptance::WeightAndHeight).
+  void setAcceptance(OutlierAcceptance acceptance) { rules_.acceptance = acceptance; }
+  OutlierAcceptance getAcceptance() const { return rules_.acceptance; }
+  /// \brief Half-width of the height test, in robust scales of the fitted
+  /// surface's heights (default 4).
+  void setHeightBand(double band) { rules_.position_band = band; }
+  double getHeightBand() const { return rules_.position_band; }
   /// \brief A boundary point whose minimum neighbourhood holds fewer points than
   /// this is isolated (default 3; 0 turns the count test off).
   void setIsolatedMinimumNeighbourhood(int points) { rules_.isolated_minimum = points; }
