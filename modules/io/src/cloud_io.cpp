@@ -1,6 +1,8 @@
 #include <locus/common/point_types.h>
 #include <locus/io/cloud_io.h>
 
+#include "io_detail.h"
+
 #include <pcl/common/io.h>
 #include <pcl/console/print.h>
 #include <pcl/conversions.h>
@@ -29,14 +31,10 @@ namespace io {
 
 namespace {
 
-bool
-fail(std::string* error, const std::string& message)
-{
-  PCL_ERROR("[locus::io] %s\n", message.c_str());
-  if (error)
-    *error = message;
-  return false;
-}
+using detail::checkWritableTarget;
+using detail::commit;
+using detail::fail;
+using detail::temporaryPath;
 
 std::string
 lowerExtension(const std::string& path)
@@ -49,45 +47,8 @@ lowerExtension(const std::string& path)
 }
 
 /// A temporary sibling of `path` with the same extension.
-std::string
-temporaryPath(const std::string& path)
-{
-  const fs::path p(path);
-  const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
-  return (dir / ("." + p.stem().string() + ".locus-tmp-" + std::to_string(::getpid()) +
-                 p.extension().string()))
-      .string();
-}
-
-bool
-checkWritableTarget(const std::string& path, std::string* error)
-{
-  const fs::path p(path);
-  const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
-  std::error_code ec;
-  if (!fs::is_directory(dir, ec))
-    return fail(error, path + ": folder " + dir.string() + " does not exist");
-  if (fs::is_directory(p, ec))
-    return fail(error, path + ": is a folder");
-  return true;
-}
 
 /// Renames the temporary file onto `path`, or removes it when `ok` is false.
-bool
-commit(const std::string& tmp, const std::string& path, bool ok, std::string* error)
-{
-  std::error_code ec;
-  if (!ok) {
-    fs::remove(tmp, ec);
-    return false;
-  }
-  fs::rename(tmp, path, ec);
-  if (ec) {
-    fs::remove(tmp, ec);
-    return fail(error, path + ": cannot write (" + ec.message() + ")");
-  }
-  return true;
-}
 
 double
 readAsDouble(const std::uint8_t* ptr, std::uint8_t datatype)

@@ -1,6 +1,8 @@
 // Polylines (legacy VTK) and meshes (.ply .obj .vtk).
 #include <locus/io/cloud_io.h>
 
+#include "io_detail.h"
+
 #include <pcl/console/print.h>
 #include <pcl/io/obj_io.h>
 #include <pcl/io/ply_io.h>
@@ -23,51 +25,10 @@ namespace io {
 
 namespace {
 
-bool
-fail(std::string* error, const std::string& message)
-{
-  PCL_ERROR("[locus::io] %s\n", message.c_str());
-  if (error)
-    *error = message;
-  return false;
-}
-
-std::string
-temporaryPath(const std::string& path)
-{
-  const fs::path p(path);
-  const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
-  return (dir / ("." + p.stem().string() + ".locus-tmp-" + std::to_string(::getpid()) +
-                 p.extension().string()))
-      .string();
-}
-
-bool
-prepare(const std::string& path, std::string* error)
-{
-  const fs::path p(path);
-  const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
-  std::error_code ec;
-  if (!fs::is_directory(dir, ec))
-    return fail(error, path + ": folder " + dir.string() + " does not exist");
-  return true;
-}
-
-bool
-commit(const std::string& tmp, const std::string& path, bool ok, std::string* error)
-{
-  std::error_code ec;
-  if (!ok) {
-    fs::remove(tmp, ec);
-    return false;
-  }
-  fs::rename(tmp, path, ec);
-  if (ec) {
-    fs::remove(tmp, ec);
-    return fail(error, path + ": cannot write (" + ec.message() + ")");
-  }
-  return true;
-}
+using detail::checkWritableTarget;
+using detail::commit;
+using detail::fail;
+using detail::temporaryPath;
 
 } // namespace
 
@@ -78,7 +39,7 @@ writePolylines(const std::string& path,
 {
   if (formatFromPath(path) != Format::Vtk)
     return fail(error, path + ": polylines are written as .vtk");
-  if (!prepare(path, error))
+  if (!checkWritableTarget(path, error))
     return false;
   std::size_t n_points = 0, n_lines = 0;
   for (const auto& l : lines)
@@ -241,7 +202,7 @@ writeMesh(const std::string& path, const pcl::PolygonMesh& mesh, std::string* er
   const Format format = formatFromPath(path);
   if (format != Format::Ply && format != Format::Obj && format != Format::Vtk)
     return fail(error, path + ": meshes are written as .ply, .obj or .vtk");
-  if (!prepare(path, error))
+  if (!checkWritableTarget(path, error))
     return false;
   const std::string tmp = temporaryPath(path);
   int r = -1;

@@ -143,28 +143,6 @@ LOCUS_EXPORTS FitResult robustFit(const Eigen::Matrix<double, 3, 2>& initial,
 /// Median by selection (reorders `values`).
 LOCUS_EXPORTS double median(std::vector<double>& values);
 
-/// \brief The whole estimate at one point.
-/// \param candidates k-NN candidates (relative, sorted by distance, centre out)
-/// \param region_of callback filling the operating region (relative positions,
-///        centre included with p = 0) for a radius
-/// \param spacing the cloud's h
-/// \param record out: the curvature record
-/// \param minimum out: cloud indices of the minimum neighbourhood
-/// \param region_indices, region_weights out: w_i[p_j] normalised to sum 1
-template <typename RegionFn>
-bool estimatePoint(const Eigen::Vector3d& normal,
-                   std::uint32_t centre_index,
-                   const std::vector<Neighbour>& candidates,
-                   RegionFn&& region_of,
-                   double spacing,
-                   const RobustCurvatureOptions& opt,
-                   CurvatureWorkspace& ws,
-                   std::vector<Neighbour>& region,
-                   CurvatureRecord& record,
-                   std::vector<std::uint32_t>& minimum,
-                   std::vector<std::uint32_t>& region_indices,
-                   std::vector<float>& region_weights);
-
 /// Second half of estimatePoint once the region is known (non-template).
 LOCUS_EXPORTS bool estimateFromRegion(const Eigen::Vector3d& w,
                                       const Eigen::Vector3d& u,
@@ -181,6 +159,14 @@ LOCUS_EXPORTS bool estimateFromRegion(const Eigen::Vector3d& w,
                                       CurvatureRecord& record,
                                       std::vector<float>& region_weights);
 
+/// \brief The whole estimate at one point.
+/// \param candidates k-NN candidates (relative, sorted by distance, centre out)
+/// \param region_of callback filling the operating region (relative positions,
+///        centre included with p = 0) for a radius
+/// \param spacing the cloud's h
+/// \param record out: the curvature record
+/// \param minimum out: cloud indices of the minimum neighbourhood
+/// \param region_indices, region_weights out: w_i[p_j] normalised to sum 1
 template <typename RegionFn>
 bool
 estimatePoint(const Eigen::Vector3d& normal,

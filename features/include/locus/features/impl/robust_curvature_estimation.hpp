@@ -221,6 +221,16 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computeFeature(
   model_->reset(n_out, CurvatureModel::fingerprint(*input_), used_spacing_);
   output.is_dense = true;
   const float qnan = std::numeric_limits<float>::quiet_NaN();
+  // Every output record NaN and flagged not estimated.
+  const auto fail_all = [&]() {
+    for (std::size_t i = 0; i < n_out; ++i)
+      detail::writeCurvatureOutput(CurvatureRecord(),
+                                   Eigen::Vector3f::Constant(qnan),
+                                   Eigen::Vector3f::Constant(qnan),
+                                   false,
+                                   output[i]);
+    output.is_dense = false;
+  };
 
   // Normal field of the search surface: unit, or NaN when unusable.
   std::vector<Eigen::Vector3d> normals(n_surf);
@@ -237,13 +247,7 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computeFeature(
     PCL_ERROR("[locus::%s::compute] the search surface has fewer than two distinct "
               "finite points\n",
               this->getClassName().c_str());
-    for (std::size_t i = 0; i < n_out; ++i)
-      detail::writeCurvatureOutput(CurvatureRecord(),
-                                   Eigen::Vector3f::Constant(qnan),
-                                   Eigen::Vector3f::Constant(qnan),
-                                   false,
-                                   output[i]);
-    output.is_dense = false;
+    fail_all();
     return;
   }
 
@@ -304,13 +308,7 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computeFeature(
     cancelled_ = true;
     PCL_WARN("[locus::%s::compute] cancelled\n", this->getClassName().c_str());
     model_->reset(n_out, CurvatureModel::fingerprint(*input_), used_spacing_);
-    for (std::size_t i = 0; i < n_out; ++i)
-      detail::writeCurvatureOutput(CurvatureRecord(),
-                                   Eigen::Vector3f::Constant(qnan),
-                                   Eigen::Vector3f::Constant(qnan),
-                                   false,
-                                   output[i]);
-    output.is_dense = false;
+    fail_all();
     return;
   }
   if (progress_)
