@@ -5,6 +5,7 @@
 #include <locus/common/spacing.h>
 
 #include <pcl/common/transforms.h>
+#include <pcl/search/kdtree.h>
 
 #include <gtest/gtest.h>
 
@@ -506,4 +507,58 @@ TEST(RobustCurvatureEstimation, BadInput)
   CurvatureEstimator bad;
   bad.setRegionFactor(-1.0);
   EXPECT_TRUE(estimate(cloud, bad).empty());
+}
+
+TEST(RobustCurvatureEstimation, TwoRowSampleEquation)
+{
+  for (const std::string shape : {"sphere", "cylinder", "torus"}) {
+    const auto s = makeSynth(shape, 5000, 0.0, true);
+    CurvatureEstimator est;
+    est.setSampleEquation(locus::SampleEquation::TwoRowSymmetric);
+    const auto out = estimate(toPcl(s), est);
+    EXPECT_LT(score(s, out).rel_rms, 0.015) << shape;
+  }
+}
+
+TEST(RobustCurvatureEstimation, SearchSurfaceAndSearchMethod)
+{
+  auto cloud = toPcl(makeSynth("ellipsoid", 4000, 0.0, true));
+  CurvatureEstimator full;
+  const auto ref = estimate(cloud, full);
+  // Query a copy of every 10th point against the whole cloud as the surface.
+  auto queries = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
+  for (std::size_t i = 0; i < cloud->size(); i += 10)
+    queries->push_back((*cloud)[i]);
+  CurvatureEstimator partial;
+  partial.setInputCloud(queries);
+  partial.setSearchSurface(cloud);
+  partial.setInputNormals(cloud); // the normals are the surface's, as in PCL
+  auto tree = std::make_shared<pcl::search::KdTree<pcl::PointNormal>>();
+  partial.setSearchMethod(tree);
+  PointCloudOut out;
+  partial.compute(out);
+  ASSERT_EQ(out.size(), queries->size());
+  for (std::size_t k = 0; k < out.size(); ++k) {
+    EXPECT_FLOAT_EQ(out[k].k1, ref[10 * k].k1) << k;
+    EXPECT_FLOAT_EQ(out[k].k2, ref[10 * k].k2) << k;
+  }
+}
+
+TEST(RobustCurvatureEstimation, CorrectedNormalsOutput)
+{
+  auto cloud = toPcl(makeSynth("torus", 3000, 0.5, false));
+  CurvatureEstimator keep, corrected;
+  corrected.setOutputCorrectedNormals(true);
+  const auto a = estimate(cloud, keep);
+  const auto b = estimate(cloud, corrected);
+  std::size_t changed = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    // The input normals are written unchanged by default.
+    EXPECT_EQ(a[i].normal_x, (*cloud)[i].normal_x);
+    const Eigen::Vector3f n = b[i].getNormalVector3fMap();
+    EXPECT_NEAR(n.norm(), 1.f, 1e-5);
+    EXPECT_NEAR(b[i].getD1Vector3fMap().dot(n), 0.f, 1e-5); // d1 stays tangent
+    changed += (n - (*corrected.getModel())[i].corrected_normal).norm() < 1e-6f ? 1 : 0;
+  }
+  EXPECT_EQ(changed, a.size());
 }
