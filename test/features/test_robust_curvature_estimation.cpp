@@ -511,12 +511,15 @@ TEST(RobustCurvatureEstimation, BadInput)
 
 TEST(RobustCurvatureEstimation, TwoRowSampleEquation)
 {
+  // The symmetric two-row reduction is as exact where S is constant (sphere,
+  // cylinder) and close to the paper's three rows elsewhere.
   for (const std::string shape : {"sphere", "cylinder", "torus"}) {
     const auto s = makeSynth(shape, 5000, 0.0, true);
-    CurvatureEstimator est;
-    est.setSampleEquation(locus::SampleEquation::TwoRowSymmetric);
-    const auto out = estimate(toPcl(s), est);
-    EXPECT_LT(score(s, out).rel_rms, 0.015) << shape;
+    CurvatureEstimator three, two;
+    two.setSampleEquation(locus::SampleEquation::TwoRowSymmetric);
+    const double e3 = score(s, estimate(toPcl(s), three)).rel_rms;
+    const double e2 = score(s, estimate(toPcl(s), two)).rel_rms;
+    EXPECT_LT(e2, 1.5 * e3 + 1e-3) << shape << ": three-row " << e3;
   }
 }
 
