@@ -1,6 +1,6 @@
-# The filters module: stage 2 (and, later, the other filter classes).
-# Other filter classes append their sources to LOCUS_FILTERS_SOURCES.
-set(LOCUS_FILTERS_SOURCES src/irls_outlier_removal.cpp)
+# The filters module: stage 2 (IRLSOutlierRemoval), stage 3
+# (NormalDrivenDenoising, minimised with Ceres) and, later, the direction field.
+set(LOCUS_FILTERS_SOURCES src/irls_outlier_removal.cpp src/normal_driven_denoising.cpp)
 locus_add_module(filters
   SOURCES ${LOCUS_FILTERS_SOURCES}
-  DEPENDS locus::features)
+  DEPENDS locus::features Ceres::ceres)

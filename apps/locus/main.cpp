@@ -23,6 +23,8 @@ main(int argc, char** argv)
   locus::app::registerEval(root, action);
   locus::app::registerNormals(root, action);
   locus::app::registerCurvature(root, action);
+  locus::app::registerOutliers(root, action);
+  locus::app::registerDenoise(root, action);
   try {
     root.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -7,6 +7,8 @@
 #include <pcl/kdtree/kdtree_flann.h>
 #include <pcl/point_types.h>
 
+#include <Eigen/Dense>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -68,7 +70,9 @@ struct DisjointSets
 /// corrected normal, minus the quadric's height `-t^T S t / 2` (dN = S dp, so a
 /// sphere with outward normals bends away from them).
 inline float
-surfaceHeight(const CurvatureRecord& r, const Eigen::Vector3f& p, const Eigen::Vector3f& q)
+surfaceHeight(const CurvatureRecord& r,
+              const Eigen::Vector3f& p,
+              const Eigen::Vector3f& q)
 {
   const Eigen::Vector3f d = q - p;
   const Eigen::Vector3f& nrm = r.corrected_normal;
@@ -88,6 +92,126 @@ medianOf(std::vector<float>& values)
   const auto mid = values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2);
   std::nth_element(values.begin(), mid, values.end());
   return *mid;
+}
+
+/// Heights of points over a fit's quadric, with their tangent coordinates.
+struct HeightWorkspace
+{
+  std::vector<float> a, b, y, r, scratch;
+  void clear()
+  {
+    a.clear();
+    b.clear();
+    y.clear();
+  }
+  void
+  add(const CurvatureRecord& rec, const Eigen::Vector3f& p, const Eigen::Vector3f& q)
+  {
+    const Eigen::Vector3f d = q - p;
+    a.push_back(d.dot(rec.u));
+    b.push_back(d.dot(rec.v));
+    y.push_back(surfaceHeight(rec, p, q));
+  }
+};
+
+/// \brief The surface near a fit, for the height test: the fit's quadric (its
+/// corrected normal and shape operator) plus a robust plane `c + g . (a, b)`
+/// through the heights of the points its weights accept, and the half-width of
+/// the band around it.
+struct HeightModel
+{
+  float c{0.f}, g1{0.f}, g2{0.f};
+  float band{std::numeric_limits<float>::infinity()};
+  float residual(const CurvatureRecord& rec,
+                 const Eigen::Vector3f& p,
+                 const Eigen::Vector3f& q) const
+  {
+    const Eigen::Vector3f d = q - p;
+    return surfaceHeight(rec, p, q) - (c + g1 * d.dot(rec.u) + g2 * d.dot(rec.v));
+  }
+};
+
+/// \brief Robust plane through the heights (IRLS, Geman-McClure weights, scale
+/// 1.4826 median |residual| floored at `floor`, samples beyond 3 scales
+/// dropped); the band is `band_factor` final scales.
+HeightModel
+fitHeights(HeightWorkspace& ws, float floor, float band_factor)
+{
+  HeightModel hm;
+  const std::size_t m = ws.y.size();
+  if (m == 0)
+    return hm;
+  ws.scratch.assign(ws.y.begin(), ws.y.end());
+  hm.c = medianOf(ws.scratch);
+  ws.r.resize(m);
+  // Tangent coordinates in units of their RMS: a scale-free normal system.
+  double s2 = 0.0;
+  for (std::size_t k = 0; k < m; ++k)
+    s2 +=
+        static_cast<double>(ws.a[k]) * ws.a[k] + static_cast<double>(ws.b[k]) * ws.b[k];
+  const double unit = std::sqrt(s2 / static_cast<double>(m));
+  float scale = floor;
+  for (int it = 0; it < 6; ++it) {
+    for (std::size_t k = 0; k < m; ++k)
+      ws.r[k] = ws.y[k] - (hm.c + hm.g1 * ws.a[k] + hm.g2 * ws.b[k]);
+    ws.scratch.resize(m);
+    for (std::size_t k = 0; k < m; ++k)
+      ws.scratch[k] = std::abs(ws.r[k]);
+    scale = std::max(1.4826f * medianOf(ws.scratch), floor);
+    if (m < 4 || !(unit > 0.0))
+      break; // too few for a plane: the median offset only
+    // Weighted least squares of (c, g1, g2).
+    Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d rhs = Eigen::Vector3d::Zero();
+    for (std::size_t k = 0; k < m; ++k) {
+      const float x = ws.r[k] / scale;
+      const float wk = std::abs(x) > 3.f ? 0.f : 1.f / ((1.f + x * x) * (1.f + x * x));
+      if (!(wk > 0.f))
+        continue;
+      const Eigen::Vector3d row(1.0, ws.a[k] / unit, ws.b[k] / unit);
+      A.noalias() += static_cast<double>(wk) * row * row.transpose();
+      rhs.noalias() += static_cast<double>(wk) * static_cast<double>(ws.y[k]) * row;
+    }
+    // Well conditioned unless the weighted points are (nearly) collinear.
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(A);
+    if (es.info() != Eigen::Success ||
+        !(es.eigenvalues()(0) > 1e-9 * es.eigenvalues()(2)))
+      break;
+    const Eigen::Vector3d sol = A.ldlt().solve(rhs);
+    if (!sol.allFinite())
+      break;
+    const float dc = static_cast<float>(sol(0)) - hm.c;
+    hm.c = static_cast<float>(sol(0));
+    hm.g1 = static_cast<float>(sol(1) / unit);
+    hm.g2 = static_cast<float>(sol(2) / unit);
+    if (std::abs(dc) < 1e-3f * scale)
+      break;
+  }
+  for (std::size_t k = 0; k < m; ++k)
+    ws.scratch[k] = std::abs(ws.y[k] - (hm.c + hm.g1 * ws.a[k] + hm.g2 * ws.b[k]));
+  ws.scratch.resize(m);
+  scale = std::max(1.4826f * medianOf(ws.scratch), floor);
+  hm.band = band_factor * scale;
+  return hm;
+}
+
+/// Cosine between the normal the fit at `q` used (record `rq`) and the normal
+/// the fit at `p` (record `r`) predicts at `q`: `n' + S t` in the tangent frame.
+inline float
+normalAgreement(const CurvatureRecord& r,
+                const Eigen::Vector3f& p,
+                const Eigen::Vector3f& q,
+                const CurvatureRecord& rq)
+{
+  const Eigen::Vector3f d = q - p;
+  const float a = d.dot(r.u), b = d.dot(r.v);
+  const Eigen::Vector3f predicted = r.corrected_normal +
+                                    (r.s_uu * a + r.s_uv * b) * r.u +
+                                    (r.s_uv * a + r.s_vv * b) * r.v;
+  const float len = predicted.norm();
+  if (!(len > 0.f) || !rq.w.allFinite())
+    return -1.f;
+  return predicted.dot(rq.w) / len;
 }
 
 int
@@ -118,12 +242,12 @@ classifyOutliers(const CurvatureModel& model,
   const int nthreads = threadCount(threads);
   const std::ptrdiff_t count = static_cast<std::ptrdiff_t>(n);
 
-  // Per fit: reliable or not, and the height band of its fitted surface.
+  // Per fit: reliable or not, and the height model of its fitted surface.
   std::vector<std::uint8_t> reliable(n, 0);
-  std::vector<float> offset(n, 0.f), band(n, std::numeric_limits<float>::infinity());
+  std::vector<HeightModel> height(n);
 #pragma omp parallel num_threads(nthreads)
   {
-    std::vector<float> heights;
+    HeightWorkspace ws;
 #pragma omp for schedule(dynamic, 256)
     for (std::ptrdiff_t s = 0; s < count; ++s) {
       const auto j = static_cast<std::size_t>(s);
@@ -135,32 +259,37 @@ classifyOutliers(const CurvatureModel& model,
       const auto idx = model.regionIndices(j);
       const auto w = model.regionWeights(j);
       const float mean = 1.f / static_cast<float>(idx.size());
-      heights.clear();
+      ws.clear();
       for (std::size_t k = 0; k < idx.size(); ++k)
-        if (w[k] >= rules.weight_threshold * mean || idx[k] == j)
-          heights.push_back(surfaceHeight(r, positions[j], positions[idx[k]]));
-      const float mid = medianOf(heights);
-      for (float& z : heights)
-        z = std::abs(z - mid);
-      const float spread = 1.4826f * medianOf(heights);
-      offset[j] = mid;
-      band[j] = static_cast<float>(rules.position_band) *
-                std::max(spread, static_cast<float>(rules.position_floor) * r.h);
+        if (idx[k] == j ||
+            (active[idx[k]] && w[k] > 0.f && w[k] >= rules.weight_threshold * mean))
+          ws.add(r, positions[j], positions[idx[k]]);
+      height[j] = fitHeights(ws,
+                             static_cast<float>(rules.position_floor) * r.h,
+                             static_cast<float>(rules.position_band));
     }
   }
   // Does the fit at p_j accept p_i (weight w_ji = w_j[p_i])?
   const bool use_weight = rules.acceptance != OutlierAcceptance::Height;
+  const float cos_tolerance =
+      rules.normal_tolerance > 0
+          ? static_cast<float>(std::cos(rules.normal_tolerance * M_PI / 180.0))
+          : 2.f; // never
   const bool use_height = rules.acceptance != OutlierAcceptance::Weight;
   auto accepts = [&](std::size_t j, std::size_t i, float w_ji) {
     if (use_weight) {
       const auto m = model.regionIndices(j).size();
-      if (!(w_ji > 0.f) || !(w_ji * static_cast<float>(m) >= rules.weight_threshold))
+      const bool weighty =
+          w_ji > 0.f && w_ji * static_cast<float>(m) >= rules.weight_threshold;
+      if (!weighty &&
+          !(normalAgreement(model[j], positions[j], positions[i], model[i]) >=
+            cos_tolerance))
         return false;
     }
     if (!use_height)
       return true;
-    const float z = surfaceHeight(model[j], positions[j], positions[i]) - offset[j];
-    return std::abs(z) <= band[j];
+    return std::abs(height[j].residual(model[j], positions[j], positions[i])) <=
+           height[j].band;
   };
 
   // used[i]: some other active reliable fit accepts p_i (serial scatter over
@@ -232,78 +361,110 @@ classifyOutliers(const CurvatureModel& model,
       reason[i] = OutlierReason::Unsupported;
   }
 
-  // Survivors of the votes: the spacing of the length rules.
-  std::vector<std::uint32_t> alive;
-  alive.reserve(n);
+  // Nearest-neighbour distance of every active point among the active points.
+  std::vector<std::uint32_t> act;
+  act.reserve(n);
   for (std::size_t i = 0; i < n; ++i)
-    if (active[i] && reason[i] == OutlierReason::Kept)
-      alive.push_back(static_cast<std::uint32_t>(i));
-  std::size_t n_active = 0;
-  for (std::size_t i = 0; i < n; ++i)
-    n_active += active[i] ? 1 : 0;
-  if (alive.empty())
+    if (active[i])
+      act.push_back(static_cast<std::uint32_t>(i));
+  if (act.empty())
     return result;
-
-  auto cloud = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
-  cloud->resize(alive.size());
-  for (std::size_t a = 0; a < alive.size(); ++a)
-    (*cloud)[a].getVector3fMap() = positions[alive[a]];
-  pcl::KdTreeFLANN<pcl::PointXYZ> tree(false);
-  double h = rules.spacing;
-  if (!(h > 0.0)) {
+  std::vector<float> nn(n, std::numeric_limits<float>::infinity());
+  {
+    auto cloud = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+    cloud->resize(act.size());
+    for (std::size_t a = 0; a < act.size(); ++a)
+      (*cloud)[a].getVector3fMap() = positions[act[a]];
+    pcl::KdTreeFLANN<pcl::PointXYZ> tree(false);
     tree.setInputCloud(cloud);
-    std::vector<double> nn(alive.size(), 0.0);
-    std::vector<std::uint8_t> has(alive.size(), 0);
-    const std::ptrdiff_t m = static_cast<std::ptrdiff_t>(alive.size());
+    const std::ptrdiff_t m = static_cast<std::ptrdiff_t>(act.size());
 #pragma omp parallel num_threads(nthreads)
     {
-      pcl::Indices k_idx(8);
-      std::vector<float> k_d2(8);
+      constexpr int k = 8; // exact duplicates are skipped
+      pcl::Indices k_idx(k);
+      std::vector<float> k_d2(k);
 #pragma omp for schedule(static)
       for (std::ptrdiff_t a = 0; a < m; ++a) {
-        const int found = tree.nearestKSearch(
-            (*cloud)[static_cast<std::size_t>(a)], 8, k_idx, k_d2);
+        const auto ua = static_cast<std::size_t>(a);
+        const int found = tree.nearestKSearch((*cloud)[ua], k, k_idx, k_d2);
         for (int f = 0; f < found; ++f)
           if (k_d2[static_cast<std::size_t>(f)] > 0.f) {
-            nn[static_cast<std::size_t>(a)] =
-                std::sqrt(static_cast<double>(k_d2[static_cast<std::size_t>(f)]));
-            has[static_cast<std::size_t>(a)] = 1;
+            nn[act[ua]] = std::sqrt(k_d2[static_cast<std::size_t>(f)]);
             break;
           }
       }
     }
+  }
+  // The spacing h: mean nearest-neighbour distance of the survivors of the votes.
+  double h = rules.spacing;
+  if (!(h > 0.0)) {
     double sum = 0.0;
     std::size_t c = 0;
-    for (std::size_t a = 0; a < alive.size(); ++a)
-      if (has[a]) {
-        sum += nn[a];
+    for (const auto i : act)
+      if (reason[i] == OutlierReason::Kept && std::isfinite(nn[i])) {
+        sum += nn[i];
         ++c;
       }
     h = c ? sum / static_cast<double>(c) : 0.0;
   }
   result.spacing = h;
-  if (!rules.components)
+  // Isolated points: no other point within the isolation radius (all six
+  // sectors of the minimum neighbourhood empty within it).
+  if (rules.isolation_radius > 0 && h > 0)
+    for (const auto i : act)
+      if (reason[i] == OutlierReason::Kept &&
+          static_cast<double>(nn[i]) > rules.isolation_radius * h)
+        reason[i] = OutlierReason::IsolatedBoundary;
+
+  // Survivors of the rules so far.
+  std::vector<std::uint32_t> alive;
+  alive.reserve(act.size());
+  std::size_t n_active = act.size();
+  for (const auto i : act)
+    if (reason[i] == OutlierReason::Kept)
+      alive.push_back(i);
+  if (alive.empty() || !rules.components)
     return result;
 
-  // 4. Components of the support graph (mutual positive weights) among the
-  // survivors of the votes.
+  // 4. Components of the support graph among the survivors of the rules above.
   std::vector<std::uint8_t> alive_mask(n, 0);
   for (const auto i : alive)
     alive_mask[i] = 1;
   DisjointSets sets(n);
+  // Reliable fits that accept each other (each pair once, from its smaller end).
+  // An unreliable point (its own fit found no surface) then joins the component
+  // of the nearest reliable fit that accepts it, so that it never bridges two
+  // components (a blob's fit and the surface's may both accept it).
+  std::vector<std::uint32_t> host(n, std::numeric_limits<std::uint32_t>::max());
+  std::vector<float> host_d2(n, std::numeric_limits<float>::infinity());
   for (const auto i : alive) {
+    if (!reliable[i])
+      continue;
     const auto idx = model.regionIndices(i);
     const auto w = model.regionWeights(i);
     for (std::size_t k = 0; k < idx.size(); ++k) {
       const std::uint32_t j = idx[k];
-      if (j <= i || !alive_mask[j] || !reliable[i] || !reliable[j] ||
-          !accepts(i, j, w[k]))
-        continue; // each pair once, from its smaller end; reliable fits only
-      bool in_region = false;
-      if (accepts(j, i, rowWeight(model, j, i, in_region)))
-        sets.unite(i, j);
+      if (j == i || !alive_mask[j])
+        continue;
+      if (reliable[j]) {
+        if (j > i && accepts(i, j, w[k])) {
+          bool in_region = false;
+          if (accepts(j, i, rowWeight(model, j, i, in_region)))
+            sets.unite(i, j);
+        }
+      } else if (rules.component_edges == OutlierComponentEdges::Accepted &&
+                 accepts(i, j, w[k])) {
+        const float d2 = (positions[i] - positions[j]).squaredNorm();
+        if (d2 < host_d2[j] || (d2 == host_d2[j] && i < host[j])) {
+          host_d2[j] = d2;
+          host[j] = i;
+        }
+      }
     }
   }
+  for (const auto j : alive)
+    if (host[j] != std::numeric_limits<std::uint32_t>::max())
+      sets.unite(j, host[j]);
   std::vector<std::uint32_t> size(n, 0);
   for (const auto i : alive)
     ++size[sets.find(i)];
@@ -325,8 +486,7 @@ classifyOutliers(const CurvatureModel& model,
       pcl::PointXYZ p;
       p.getVector3fMap() = positions[i];
       surface->push_back(p);
-    }
-    else
+    } else
       small_points.push_back(i);
   }
   if (small_points.empty() || surface->empty())

@@ -191,3 +191,48 @@ TEST(Cli, NormalsThenCurvatureThenEval)
   r = runLocus("normals '" + gt + "' '" + est + "' --mode sideways");
   EXPECT_EQ(r.code, 2);
 }
+
+TEST(Cli, OutliersThenDenoise)
+{
+  const auto dir = scratch("outliers");
+  const std::string gt = (dir / "torus.pcd").string();
+  auto r = runLocus("synth torus '" + gt +
+                    "' --points 4000 --noise 0.25h --outliers 0.05 -q");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string kept = (dir / "kept.pcd").string();
+  const std::string removed = (dir / "removed.txt").string();
+  r = runLocus("outliers '" + gt + "' '" + kept + "' --removed-indices '" + removed +
+               "' -q");
+  ASSERT_EQ(r.code, 0) << r.err;
+  r = runLocus("eval '" + kept + "' '" + gt + "' --removed-indices '" + removed + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto pos = r.out.find("outliers precision / recall / F1 | ");
+  ASSERT_NE(pos, std::string::npos) << r.out;
+  EXPECT_GT(std::stod(r.out.substr(pos + 35)), 0.9) << r.out; // precision
+  // --keep-all marks instead of removing.
+  const std::string all = (dir / "all.pcd").string();
+  r = runLocus("outliers '" + gt + "' '" + all + "' --keep-all -q");
+  ASSERT_EQ(r.code, 0) << r.err;
+  r = runLocus("eval '" + all + "' '" + gt + "'");
+  EXPECT_NE(r.out.find("4200 / 4200"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("outliers precision"), std::string::npos) << r.out;
+  // Denoising keeps count and order and brings the points closer to the torus.
+  const std::string moved = (dir / "moved.pcd").string();
+  r = runLocus("denoise '" + kept + "' '" + moved + "' -q --report '" +
+               (dir / "d.json").string() + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(slurp((dir / "d.json").string()).find("energy"), std::string::npos);
+  r = runLocus("eval '" + moved + "' '" + gt + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto red = r.out.find("% reduction");
+  ASSERT_NE(red, std::string::npos) << r.out;
+  const auto open = r.out.rfind('(', red);
+  EXPECT_GT(std::stod(r.out.substr(open + 1)), 10.0) << r.out;
+  // Bad input.
+  r = runLocus("outliers /nonexistent.pcd '" + kept + "'");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(lineCount(r.err), 1) << r.err;
+  r = runLocus("denoise '" + kept + "' '" + (dir / "x.las").string() + "'");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(lineCount(r.err), 1) << r.err;
+}

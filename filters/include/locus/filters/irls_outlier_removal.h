@@ -31,28 +31,40 @@ enum class OutlierReason : std::uint8_t
   SmallComponent    ///< a small support-graph component far from the surface
 };
 
-/// Which partners vote about a point (see IRLSOutlierRemoval).
+/// Which of the points a fit uses vote about it (see IRLSOutlierRemoval).
 enum class OutlierVoteScope
 {
-  /// Every point `p_j` the fit at `p_i` uses (`w_i[p_j] > 0`); `p_j` votes
-  /// "outlier" when `w_j[p_i] = 0`, whether `p_j`'s fit rejected `p_i` or `p_i`
-  /// lies outside `p_j`'s operating region (the paper's sparse weight vectors
-  /// are zero there). The default.
-  Used,
-  /// Only partners each inside the other's operating region
-  /// (ALGORITHM.md's literal restriction).
-  Mutual
+  /// Only partners each inside the other's operating region (ALGORITHM.md).
+  /// The default.
+  Mutual,
+  /// Every point `p_j` the fit at `p_i` uses; when `p_i` lies outside `p_j`'s
+  /// operating region, `w_j[p_i] = 0` (the paper's sparse weight vectors are
+  /// zero there) and the vote says "outlier". Measured: a point whose region is
+  /// larger than its neighbours' collects such votes from its rim: 1 to 2% of
+  /// the surface points of a torus or sphere with outliers are voted out.
+  Used
 };
 
 /// When the fit at `p_j` accepts `p_i` (see IRLSOutlierRemoval).
 enum class OutlierAcceptance
 {
-  /// The paper's: `w_j[p_i]` is not negligible.
+  /// The weight test alone (the paper's `w_j[p_i] > 0`, read as "not
+  /// negligible").
   Weight,
-  /// The weight, and `p_i` lies on the surface fitted at `p_j` (height test).
+  /// The weight test and the height test (extension). The default.
   WeightAndHeight,
   /// The height test alone.
   Height
+};
+
+/// Edges of the graph of the component rule (see IRLSOutlierRemoval).
+enum class OutlierComponentEdges
+{
+  /// Two reliable fits that accept each other; a point whose own fit is
+  /// unreliable joins the nearest reliable fit that accepts it. The default.
+  Accepted,
+  /// Only two reliable fits that accept each other.
+  Mutual
 };
 
 /// \brief What the last filter() did. Counts are of points of the input's
@@ -60,13 +72,13 @@ enum class OutlierAcceptance
 /// claimed it (rules run in the order of the fields).
 struct IRLSOutlierReport
 {
-  std::size_t input_points{0};      ///< points considered (the indices)
-  std::size_t non_finite{0};        ///< non-finite xyz, zero or non-finite normal
-  std::size_t voted_out{0};         ///< removed by the votes
-  std::size_t isolated_boundary{0}; ///< isolated boundary points
-  std::size_t unsupported{0};       ///< no reliable fit around them (extension)
-  std::size_t small_components{0};  ///< in small components far from the surface
-  std::size_t removed{0};           ///< total removed (the sum of the above)
+  std::size_t input_points{0};       ///< points considered (the indices)
+  std::size_t non_finite{0};         ///< non-finite xyz, zero or non-finite normal
+  std::size_t voted_out{0};          ///< removed by the votes
+  std::size_t isolated_boundary{0};  ///< isolated boundary points
+  std::size_t unsupported{0};        ///< no reliable fit around them (extension)
+  std::size_t small_components{0};   ///< in small components far from the surface
+  std::size_t removed{0};            ///< total removed (the sum of the above)
   std::size_t components_removed{0}; ///< number of components removed
   int iterations{0};                 ///< vote rounds run
   int estimations{0};                ///< curvature estimates computed
@@ -82,25 +94,28 @@ struct OutlierRules
 {
   double vote_fraction{0.5};
   OutlierVoteScope scope{OutlierVoteScope::Mutual};
-  bool weighted_votes{true};
+  bool weighted_votes{false};
   double max_voter_sigma{1.0};
   double weight_threshold{0.1};
+  double normal_tolerance{10.0};
   OutlierAcceptance acceptance{OutlierAcceptance::WeightAndHeight};
   double position_band{4.0};
   double position_floor{0.05};
   int isolated_minimum{3};
+  double isolation_radius{6.0};
   bool remove_unsupported{true};
   bool components{true};
   std::size_t component_points{50};
   double component_fraction{0.01};
   double component_distance{3.0};
+  OutlierComponentEdges component_edges{OutlierComponentEdges::Accepted};
   double spacing{0.0}; ///< 0: mean NN distance of the points surviving the votes
 };
 
 /// What one round found besides the per-point reasons.
 struct OutlierRoundResult
 {
-  double spacing{0.0};            ///< h used by the component rule
+  double spacing{0.0};               ///< h used by the component rule
   std::size_t components_removed{0}; ///< small far components removed
   /// Per point: the share of its vote weight that says "outlier" (NaN: no vote).
   std::vector<float> against;
@@ -110,12 +125,13 @@ struct OutlierRoundResult
 /// cloud (`positions`, same size). Points with `active[i] == 0` take no part
 /// (they neither vote nor are judged) and keep their reason. Deterministic for
 /// any thread count.
-LOCUS_EXPORTS OutlierRoundResult classifyOutliers(const CurvatureModel& model,
-                                      const std::vector<Eigen::Vector3f>& positions,
-                                      const std::vector<std::uint8_t>& active,
-                                      const OutlierRules& rules,
-                                      unsigned int threads,
-                                      std::vector<OutlierReason>& reason);
+LOCUS_EXPORTS OutlierRoundResult
+classifyOutliers(const CurvatureModel& model,
+                 const std::vector<Eigen::Vector3f>& positions,
+                 const std::vector<std::uint8_t>& active,
+                 const OutlierRules& rules,
+                 unsigned int threads,
+                 std::vector<OutlierReason>& reason);
 
 } // namespace detail
 
@@ -124,81 +140,123 @@ LOCUS_EXPORTS OutlierRoundResult classifyOutliers(const CurvatureModel& model,
 /// noisy point clouds", CAD 41(4), 2009, section 4.1).
 ///
 /// \details The filter reads the final IRLS weights of RobustCurvatureEstimation
-/// (the CurvatureModel): `w_i[p_j] = sum_k w^i_jk`, how much `p_j` counts in the
-/// fit at `p_i` (normalised per row; a point inside the operating region but
-/// rejected by the robust fit has weight 0). Per vote round:
+/// (a CurvatureModel): `w_i[p_j] = sum_k w^i_jk`, how much `p_j` counts in the
+/// fit at `p_i`, each row normalised to sum 1. One vote round:
 ///
-///  1. **Votes (the paper).** For a pair `p_1, p_2`: `w_1[p_2] > 0` and
-///     `w_2[p_1] = 0` is a vote by `p_2` that `p_1` is an outlier; `w_1[p_2] > 0`
-///     and `w_2[p_1] > 0` a vote that it is an inlier; `w_1[p_2] = 0` is no vote
-///     about `p_1`. So **the votes about `p_i` are cast by the points its own fit
-///     uses** (`w_i[p_j] > 0`), each saying whether it uses `p_i` back. `p_i` is
-///     voted out when more than the vote fraction (default 0.5, the paper's
-///     "over half") of its votes say "outlier". Choices beyond the paper's
-///     text, each settable:
-///     - *Scope* (OutlierVoteScope): by default every point the fit uses votes,
-///       and `w_j[p_i] = 0` also when `p_i` lies outside `p_j`'s operating region
-///       (the paper's sparse vectors are zero there). ALGORITHM.md restricts
-///       votes to pairs each inside the other's region (`Mutual`); measured on
-///       uniform bounding-box outliers this finds only the outliers within reach
-///       of the surface's regions (recall 0.17 at 20% on a torus): an outlier a
-///       few `h` off the surface lies outside the surface points' `3 h_i` balls
-///       while its own, larger ball uses them.
-///     - *Weights*: each vote counts with the voter's weight `w_i[p_j]` in the
-///       fit at `p_i` (default; `setWeightedVotes(false)` counts votes), so the
-///       points that decide `p_i`'s curvature decide its fate, and the rim of a
-///       larger region, where `3 h_j < |p_i - p_j| < 3 h_i`, counts little.
-///     - *Reliable voters*: a fit whose robust scale `sigma` (in units of
-///       normal difference: random unit normals give about 2) exceeds the
-///       maximum voter scale (default 1) has found no surface in its region; it
-///       accepts nearly everything, so it casts no vote. Points whose fit failed
-///       (FLAG_NOT_ESTIMATED) cast none either.
+///  1. **Votes (the paper).** For two points `p_1, p_2` each inside the other's
+///     operating region: `w_1[p_2] > 0` and `w_2[p_1] = 0` is a vote by `p_2`
+///     that `p_1` is an outlier; both positive is a vote that it is an inlier;
+///     `w_1[p_2] = 0` is no vote about `p_1`. So the votes about `p_i` are cast
+///     by the partners its own fit uses, each saying whether its fit accepts
+///     `p_i` back, and `p_i` is voted out when more than the vote fraction
+///     (default 0.5, the paper's "over half") of them say "outlier"; votes are
+///     counted (`setWeightedVotes(true)` weights each by `w_i[p_j]`).
 ///  2. **Isolated boundary points (the paper).** A boundary point (FLAG_BOUNDARY)
-///     whose minimum neighbourhood holds fewer than `isolated_minimum` points
-///     (default 3), or that no other point's reliable fit uses, is removed; so
-///     is a point without an estimate that no other reliable fit uses.
-///  3. **Unsupported points (extension beyond the paper).** A point that casts
-///     no reliable vote itself (its own fit is unreliable) and receives none
-///     (no reliable fit uses it) lies where no coherent surface is: removed
-///     (`setRemoveUnsupported`, default on). This catches the far outliers of a
-///     cloud with many outliers, which only see each other.
-///  4. **Small components (extension beyond the paper, on by default).** The
-///     support graph joins `p_i` and `p_j` when each fit uses the other
-///     (`w_i[p_j] > 0` and `w_j[p_i] > 0`, the inlier votes) among the points
-///     left by steps 1-3. A component is small when it has fewer than
-///     `component_points` (50) points or fewer than `component_fraction` (1%) of
-///     the points considered; a small component farther than `component_distance`
-///     (3 h) from every component that is not small (the largest always counts)
-///     is removed. Votes need surface points within reach of a suspect; a dense
-///     blob off the surface only sees itself, and this rule removes it.
+///     whose minimum neighbourhood holds fewer than 3 points
+///     (`setIsolatedMinimumNeighbourhood`), or that no other point's reliable
+///     fit accepts; a point without an estimate that no reliable fit accepts;
+///     and a point with no other point within the isolation radius (6 h, the
+///     estimator's default boundary radius: all six sectors empty).
+///  3. **Unsupported points (extension).** A point that no other point's reliable
+///     fit accepts is removed even when it is not a boundary point
+///     (`setRemoveUnsupported`). An outlier a few `h` off the surface lies
+///     outside every surface point's `3 h_i` ball while its own, larger ball
+///     holds them: it gets no vote from the surface, only from other outliers.
+///  4. **Small components (extension, on by default).** Among the points left,
+///     two reliable fits that accept each other are joined; a point whose own
+///     fit is unreliable joins the nearest reliable fit that accepts it (it
+///     never bridges two components: the fits of a blob and of the surface
+///     under it may both accept a point between them). A
+///     component is small when it has fewer than 50 points or less than 1% of
+///     the points considered (`setMinComponentSize`); a small component farther
+///     than 3 h (`setComponentDistance`) from every component that is not small
+///     (the largest always counts) is removed. Votes need surface points within
+///     reach: a dense blob off the surface only sees itself.
 ///
-/// With more than one iteration (`setMaxIterations`, default 1) the survivors
-/// get new minimum neighbourhoods and a new estimate (as the paper prescribes
-/// after rejection) and vote again, until a round removes nothing or the cap.
-/// Finally the model is re-estimated on the survivors (`getCurvatureModel()`,
-/// unless `setComputeSurvivorModel(false)`): it matches the filtered cloud.
+/// **Acceptance.** "The fit at `p_j` accepts `p_i`" reads the paper's
+/// `w_j[p_i] > 0` with three documented refinements, each measured necessary:
+///  - *Negligible weights are zero.* A Geman-McClure fit keeps every sample
+///    below `2 sigma`, so a point of a far outlier with one lucky pair gets a
+///    weight of 1e-4 of a row's mean; a weight below 0.1 times the row's mean
+///    weight (`setWeightThreshold`) counts as zero. A point whose normal lies
+///    within 10 degrees (`setNormalTolerance`) of the normal the fit predicts
+///    there (`n' + S t`) passes whatever its weight: on noise-free data the
+///    robust scale collapses and the fit rejects normals a fraction of a degree
+///    off (noise-free cube with 5% outliers: precision 0.70 without it, 0.98
+///    with it).
+///  - *The height test.* The normal-variation samples see normals, not
+///    positions: an outlier whose (PCA) normal agrees with the surface's, a few
+///    `h` above it, fits every sample, like a point of a parallel offset
+///    surface. So a fit also requires `p_i` to lie within 4 robust scales
+///    (`setHeightBand`) of its surface: the fit's quadric (corrected normal,
+///    shape operator) plus a robust plane through the heights of the points its
+///    weights accept (Geman-McClure IRLS, scale `1.4826 median |r|` floored at
+///    `0.05 h_i`). `setAcceptance` chooses the weight or height test alone.
+///  - *Reliable fits.* A fit whose robust scale `sigma` (units of normal
+///    difference; random unit normals give about 2) exceeds 1
+///    (`setMaxVoterScale`) found no surface in its region and accepts nearly
+///    anything: it casts no vote, accepts nobody, and only joins components
+///    through the reliable fits that accept it.
 ///
-/// Lengths: `h` is the mean nearest-neighbour distance of the points that
-/// survive the votes of the round (outliers would inflate a raw cloud's
-/// spacing; `setSpacing` overrides it).
+/// **Estimates.** Without a model the filter runs RobustCurvatureEstimation on
+/// the valid points of the indices with **two passes** (the second on the
+/// corrected normals, `setCurvaturePasses`; the estimator's own default is one):
+/// a surface point whose PCA normal a nearby outlier tilted is voted out by
+/// its neighbours in a single pass (sphere with 5% outliers: precision 0.90
+/// with one pass, 0.97 with two). `setCurvatureOptions` passes other options.
+/// With `setMaxIterations(n > 1)` the survivors get new minimum neighbourhoods
+/// and a new estimate (as the paper prescribes after rejection) and vote again
+/// until a round removes nothing or n rounds ran (measured: a few points more
+/// per round, at the cost of an estimate each; default 1). Finally the model is
+/// re-estimated on the survivors (`getCurvatureModel()`; skipped with
+/// `setComputeSurvivorModel(false)`): it matches the filtered cloud.
 ///
-/// Points with a non-finite coordinate or a zero or non-finite normal are
-/// removed and counted apart (IRLSOutlierReport::non_finite).
+/// **Lengths.** `h` is the mean nearest-neighbour distance of the points that
+/// survive the votes of the round (outliers inflate a raw cloud's spacing:
+/// 1.5 times at 20% uniform outliers); `setSpacing` fixes it (and the
+/// estimator's).
 ///
-/// **PCL semantics** (as `pcl::StatisticalOutlierRemoval`): the result are
-/// indices into the input in input order; with `setNegative(true)` the removed
-/// points instead; `getRemovedIndices()` (with `extract_removed_indices`) lists
-/// the points of the indices not returned; `setKeepOrganized(true)` keeps the
-/// cloud's size and sets the xyz of the points not returned to
-/// `setUserFilterValue` (NaN by default).
+/// **Invalid points.** Points with a non-finite coordinate or a zero or
+/// non-finite normal are removed, listed in the removed indices like any other
+/// and counted apart (IRLSOutlierReport::non_finite).
 ///
-/// **Model.** `setCurvatureModel()` takes a model of the input cloud (stage 1's
-/// `getModel()`); a model of another cloud is rejected. Without one, the filter
-/// runs RobustCurvatureEstimation at its defaults (`setCurvatureOptions`) on the
-/// valid points of the indices.
+/// **PCL semantics** (as `pcl::StatisticalOutlierRemoval`): the result is
+/// indices into the input, in the order of the indices; with
+/// `setNegative(true)` the removed points instead; `getRemovedIndices()` (with
+/// `extract_removed_indices`) lists the points of the indices not returned;
+/// `setKeepOrganized(true)` keeps the cloud's size and sets the xyz of the points
+/// not returned to `setUserFilterValue` (NaN by default).
 ///
 /// **Threads.** `setNumberOfThreads` (0 = all cores) reaches the estimator and
 /// the votes; the result is identical for any thread count.
+///
+/// Measured (noise 0.25 h, PCA normals, defaults; precision / recall with
+/// QUALITY.md's rule that outliers within `3 sigma + 2 h` of the surface count
+/// neither way): torus 5k points with 5% / 20% uniform outliers 0.995 / 1.000
+/// and 0.998 / 1.000; sphere 0.974 / 1.000 and 0.996 / 1.000; 5% blob outliers
+/// on 10k points: F1 0.989 (torus), 0.979 (sphere). On 20k points (QUALITY.md's
+/// reference clouds): torus 0.983 / 1.000 and 0.997 / 1.000, sphere 0.982 /
+/// 1.000 and 0.997 / 1.000, blobs F1 0.989 and 0.990 (PCL's tuned
+/// StatisticalOutlierRemoval: F1 0.972, 0.983 and 0.495 on the torus).
+/// Outlier-free surfaces (plane, cylinder, saddle, helicoid, noise 0.25 h to
+/// 1 h): under 0.6% removed. The paper's rule alone (the literal weight test
+/// `> 0`, one pass, isolated points, no extension) reaches precision / recall
+/// 0.987 / 0.76 and 0.994 / 0.57 on the 5k torus at 5% and 20%.
+///
+/// | option | default | unit |
+/// |---|---|---|
+/// | vote fraction | 0.5 | share of the votes |
+/// | vote scope / counting | Mutual / counted | - |
+/// | weight threshold | 0.1 | of the row's mean weight |
+/// | normal tolerance | 10 | degrees |
+/// | height band | 4 | robust scales of the heights |
+/// | reliable fit: sigma at most | 1 | normal difference |
+/// | isolated: minimum neighbourhood below | 3 | points |
+/// | isolation radius | 6 | h |
+/// | small component: below | 50 or 1% | points / of the points |
+/// | small component: farther than | 3 | h |
+/// | vote rounds | 1 | - |
+/// | estimator passes | 2 | - |
 ///
 /// \code
 /// pcl::PointCloud<pcl::PointNormal>::Ptr cloud = ...;  // oriented normals
@@ -208,8 +266,11 @@ LOCUS_EXPORTS OutlierRoundResult classifyOutliers(const CurvatureModel& model,
 /// filter.filter(clean);
 /// pcl::IndicesConstPtr removed = filter.getRemovedIndices();
 /// locus::CurvatureModel::ConstPtr model = filter.getCurvatureModel(); // of clean
-/// const locus::IRLSOutlierReport& report = filter.getReport();
+/// std::printf("%zu voted out\n", filter.getReport().voted_out);
 /// \endcode
+/// \tparam PointT a point type with `x y z` and `normal_x normal_y normal_z`
+/// (instantiated for pcl::PointNormal, pcl::PointXYZRGBNormal and
+/// locus::PointCurvature; define PCL_NO_PRECOMPILE for others)
 /// \ingroup filters
 template <typename PointT>
 class IRLSOutlierRemoval : public pcl::FilterIndices<PointT>
@@ -266,11 +327,11 @@ public:
   /// "outlier" (default 0.5, the paper's "over half"), in [0, 1).
   void setVoteFraction(double fraction) { rules_.vote_fraction = fraction; }
   double getVoteFraction() const { return rules_.vote_fraction; }
-  /// Who votes (default OutlierVoteScope::Used).
+  /// Who votes (default OutlierVoteScope::Mutual).
   void setVoteScope(OutlierVoteScope scope) { rules_.scope = scope; }
   OutlierVoteScope getVoteScope() const { return rules_.scope; }
-  /// Votes weighted by the voter's weight in the suspect's fit (default true)
-  /// or counted.
+  /// Votes weighted by the voter's weight in the suspect's fit, or counted
+  /// (default false: counted, as the paper does).
   void setWeightedVotes(bool weighted) { rules_.weighted_votes = weighted; }
   bool getWeightedVotes() const { return rules_.weighted_votes; }
   /// \brief Fits with a robust scale sigma above this do not vote (units of
@@ -281,6 +342,11 @@ public:
   /// counts as zero (default 0.1; 0 = the literal `> 0`).
   void setWeightThreshold(double fraction) { rules_.weight_threshold = fraction; }
   double getWeightThreshold() const { return rules_.weight_threshold; }
+  /// \brief A point whose normal is within this angle (degrees) of the normal a
+  /// fit predicts at it passes that fit's weight test whatever its weight
+  /// (default 10; 0 = the weight alone).
+  void setNormalTolerance(double degrees) { rules_.normal_tolerance = degrees; }
+  double getNormalTolerance() const { return rules_.normal_tolerance; }
   /// When a fit accepts a point (default OutlierAcceptance::WeightAndHeight).
   void setAcceptance(OutlierAcceptance acceptance) { rules_.acceptance = acceptance; }
   OutlierAcceptance getAcceptance() const { return rules_.acceptance; }
@@ -292,6 +358,10 @@ public:
   /// this is isolated (default 3; 0 turns the count test off).
   void setIsolatedMinimumNeighbourhood(int points) { rules_.isolated_minimum = points; }
   int getIsolatedMinimumNeighbourhood() const { return rules_.isolated_minimum; }
+  /// \brief A point with no other point within this distance (in h; default 6,
+  /// the estimator's default boundary radius) is isolated; 0 turns it off.
+  void setIsolationRadius(double h_multiple) { rules_.isolation_radius = h_multiple; }
+  double getIsolationRadius() const { return rules_.isolation_radius; }
   /// The unsupported-point rule (extension; default on).
   void setRemoveUnsupported(bool on) { rules_.remove_unsupported = on; }
   bool getRemoveUnsupported() const { return rules_.remove_unsupported; }
@@ -314,8 +384,9 @@ public:
     rules_.component_distance = h_multiple;
   }
   double getComponentDistance() const { return rules_.component_distance; }
-  /// \brief The spacing h of the length rules, absolute; 0 (default): the mean
-  /// nearest-neighbour distance of the points that survive the votes.
+  /// \brief The spacing h of the length rules, absolute (also given to the
+  /// estimator); 0 (default): the mean nearest-neighbour distance of the points
+  /// that survive the votes.
   void setSpacing(double h) { rules_.spacing = h; }
   double getSpacing() const { return rules_.spacing; }
 
@@ -335,6 +406,10 @@ public:
   {
     return curvature_options_;
   }
+  /// Passes of the estimates the filter computes (default 2, see the class
+  /// doc; RobustCurvatureEstimation::setPasses).
+  void setCurvaturePasses(int passes) { curvature_passes_ = passes; }
+  int getCurvaturePasses() const { return curvature_passes_; }
   /// Progress over the whole filter() in [0, 1]; return false to cancel (the
   /// result is then empty and getReport().ok false).
   void setProgressCallback(ProgressCallback callback)
@@ -358,14 +433,14 @@ protected:
 
 private:
   /// Estimates a model on `cloud`; null on failure or cancellation.
-  CurvatureModel::Ptr estimate(const pcl::PointCloud<pcl::PointNormal>::Ptr& cloud,
-                               int stage,
-                               int stages);
+  CurvatureModel::ConstPtr
+  estimate(const pcl::PointCloud<pcl::PointNormal>::Ptr& cloud, int stage, int stages);
 
   detail::OutlierRules rules_;
   RobustCurvatureOptions curvature_options_;
   unsigned int threads_{0};
   int max_iterations_{1};
+  int curvature_passes_{2};
   bool survivor_model_wanted_{true};
   ProgressCallback progress_;
   bool cancelled_{false};

@@ -5,9 +5,10 @@
 #include <locus/features/robust_curvature_estimation.h>
 #include <locus/filters/irls_outlier_removal.h>
 
-#include <pcl/common/point_tests.h>
+#include <pcl/console/print.h>
 
 #include <cmath>
+#include <memory>
 
 namespace locus {
 
@@ -46,13 +47,16 @@ IRLSOutlierRemoval<PointT>::setCurvatureModel(const CurvatureModel::ConstPtr& mo
 }
 
 template <typename PointT>
-CurvatureModel::Ptr
+CurvatureModel::ConstPtr
 IRLSOutlierRemoval<PointT>::estimate(
     const pcl::PointCloud<pcl::PointNormal>::Ptr& cloud, int stage, int stages)
 {
-  RobustCurvatureEstimation<pcl::PointNormal, pcl::PointNormal, pcl::PrincipalCurvatures>
+  RobustCurvatureEstimation<pcl::PointNormal,
+                            pcl::PointNormal,
+                            pcl::PrincipalCurvatures>
       est(threads_);
   est.setOptions(curvature_options_);
+  est.setPasses(curvature_passes_);
   if (rules_.spacing > 0)
     est.setSpacing(rules_.spacing);
   est.setInputCloud(cloud);
@@ -68,10 +72,10 @@ IRLSOutlierRemoval<PointT>::estimate(
     cancelled_ = true;
     return nullptr;
   }
-  const CurvatureModel::ConstPtr model = est.getModel();
+  CurvatureModel::ConstPtr model = est.getModel();
   if (!model || model->size() != cloud->size())
     return nullptr;
-  return std::const_pointer_cast<CurvatureModel>(model);
+  return model;
 }
 
 template <typename PointT>
@@ -88,14 +92,19 @@ IRLSOutlierRemoval<PointT>::applyFilter(pcl::Indices& indices)
   const std::size_t n_input = input_->size();
   reasons_.assign(n_input, OutlierReason::Kept);
 
-  if (!(rules_.vote_fraction >= 0.0 && rules_.vote_fraction < 1.0) ||
-      max_iterations_ < 1 || !(rules_.component_distance >= 0.0) ||
-      !(rules_.component_fraction >= 0.0 && rules_.component_fraction <= 1.0) ||
-      !(rules_.spacing >= 0.0) || !std::isfinite(rules_.spacing) ||
-      rules_.isolated_minimum < 0) {
+  const auto& ru = rules_;
+  if (!(ru.vote_fraction >= 0.0 && ru.vote_fraction < 1.0) || max_iterations_ < 1 ||
+      curvature_passes_ < 1 || !(ru.weight_threshold >= 0.0) ||
+      !(ru.normal_tolerance >= 0.0 && ru.normal_tolerance < 90.0) ||
+      !(ru.position_band > 0.0) || !(ru.position_floor >= 0.0) ||
+      !(ru.isolation_radius >= 0.0) || ru.isolated_minimum < 0 ||
+      !(ru.component_distance >= 0.0) ||
+      !(ru.component_fraction >= 0.0 && ru.component_fraction <= 1.0) ||
+      !(ru.spacing >= 0.0) || !std::isfinite(ru.spacing)) {
     PCL_ERROR("[locus::%s::applyFilter] invalid options (vote fraction in [0, 1), "
-              "iterations >= 1, distances, spacing and sizes >= 0, fraction in "
-              "[0, 1])\n",
+              "iterations and passes >= 1, normal tolerance in [0, 90) degrees, "
+              "height band > 0, weight threshold, radii, distances and spacing "
+              ">= 0, component fraction in [0, 1])\n",
               getClassName().c_str());
     return;
   }
@@ -173,8 +182,7 @@ IRLSOutlierRemoval<PointT>::applyFilter(pcl::Indices& indices)
       active.assign(n_input, 0);
       for (const auto k : current)
         active[static_cast<std::size_t>(k)] = 1;
-    }
-    else {
+    } else {
       positions.resize(current.size());
       for (std::size_t i = 0; i < current.size(); ++i)
         positions[i] = (*input_)[static_cast<std::size_t>(current[i])].getVector3fMap();
@@ -192,8 +200,7 @@ IRLSOutlierRemoval<PointT>::applyFilter(pcl::Indices& indices)
     std::size_t removed_now = 0;
     for (std::size_t c = 0; c < current.size(); ++c) {
       const auto k = current[c];
-      const OutlierReason r =
-          reason[model_is_input ? static_cast<std::size_t>(k) : c];
+      const OutlierReason r = reason[model_is_input ? static_cast<std::size_t>(k) : c];
       if (r == OutlierReason::Kept) {
         next.push_back(k);
         continue;
@@ -260,8 +267,7 @@ IRLSOutlierRemoval<PointT>::applyFilter(pcl::Indices& indices)
     indices = survivors_;
     if (extract_removed_indices_)
       *removed_indices_ = std::move(removed);
-  }
-  else {
+  } else {
     indices = std::move(removed);
     if (extract_removed_indices_)
       *removed_indices_ = survivors_;
@@ -270,4 +276,5 @@ IRLSOutlierRemoval<PointT>::applyFilter(pcl::Indices& indices)
 
 } // namespace locus
 
-#define PCL_INSTANTIATE_IRLSOutlierRemoval(T) template class locus::IRLSOutlierRemoval<T>;
+#define PCL_INSTANTIATE_IRLSOutlierRemoval(T) \
+  template class locus::IRLSOutlierRemoval<T>;

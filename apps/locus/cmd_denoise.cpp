@@ -1,0 +1,156 @@
+// locus denoise IN OUT: the global normal energy of Kalogerakis et al. 2009.
+#include "app.h"
+
+#include <locus/filters/irls_outlier_removal.h>
+#include <locus/filters/normal_driven_denoising.h>
+
+#include <pcl/common/io.h>
+
+#include <cstdio>
+
+namespace locus {
+namespace app {
+
+void
+registerDenoise(CLI::App& root, Action& action)
+{
+  struct Options
+  {
+    std::string input, output;
+    bool remove_outliers{false}, ascii{false}, along_normal{false};
+    int iterations{50};
+    int outer{1};
+    double epsilon{0.05};
+    Common common;
+  };
+  auto opt = std::make_shared<Options>();
+  CLI::App* cmd = root.add_subcommand(
+      "denoise",
+      "move points so that their neighbourhood triangles agree with the robustly "
+      "corrected normals (Kalogerakis et al. 2009, section 4.2)");
+  cmd->add_option("IN", opt->input, "input cloud (normals estimated when absent)")
+      ->required();
+  cmd->add_option("OUT",
+                  opt->output,
+                  "output cloud (.pcd .ply .xyz): same points and order, moved, with "
+                  "the corrected normals")
+      ->required();
+  cmd->add_flag("--remove-outliers",
+                opt->remove_outliers,
+                "run IRLSOutlierRemoval first (the output then holds the survivors, in "
+                "input order)");
+  cmd->add_option("--iterations", opt->iterations, "L-BFGS iteration cap")
+      ->default_val(50)
+      ->check(CLI::Range(0, 100000));
+  cmd->add_option("--outer",
+                  opt->outer,
+                  "outer iterations (each further one re-estimates the neighbourhoods "
+                  "and corrected normals on the moved points)")
+      ->default_val(1)
+      ->check(CLI::Range(1, 100));
+  cmd->add_option("--epsilon", opt->epsilon, "smoothing of the square root at zero")
+      ->default_val(0.05)
+      ->check(CLI::PositiveNumber);
+  cmd->add_flag(
+      "--along-normal",
+      opt->along_normal,
+      "move each point along its corrected normal only (no tangential drift)");
+  cmd->add_flag("--ascii", opt->ascii, "ASCII instead of binary output");
+  addCommonOptions(*cmd, opt->common);
+  cmd->callback([opt, &action]() {
+    action = [opt]() {
+      applyCommon(opt->common);
+      const io::Format format = io::formatFromPath(opt->output);
+      if (format != io::Format::Pcd && format != io::Format::Ply &&
+          format != io::Format::Xyz)
+        throw Error(opt->output +
+                    ": unknown output extension (expected .pcd .ply .xyz)");
+      io::CloudData data = readInput(opt->input);
+      const auto start = std::chrono::steady_clock::now();
+      ensureNormals(data, opt->common, opt->input);
+      const auto threads = static_cast<unsigned int>(opt->common.threads);
+      nlohmann::json report{{"command", "denoise"},
+                            {"input", opt->input},
+                            {"output", opt->output},
+                            {"input_points", data.cloud->size()}};
+
+      // Optional outlier removal: the survivors and their curvature model.
+      pcl::PointCloud<pcl::PointNormal>::Ptr cloud = data.cloud;
+      pcl::PCLPointCloud2 extra = data.extra;
+      CurvatureModel::ConstPtr model;
+      if (opt->remove_outliers) {
+        Progress progress(opt->common, "outliers");
+        IRLSOutlierRemoval<pcl::PointNormal> sor;
+        sor.setNumberOfThreads(threads);
+        sor.setInputCloud(data.cloud);
+        pcl::PointCloud<pcl::PointNormal> kept;
+        sor.filter(kept);
+        if (!sor.getReport().ok)
+          throw Error(opt->input + ": outlier removal failed");
+        progress.done();
+        const pcl::Indices& survivors = sor.getSurvivorIndices();
+        cloud = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
+        pcl::copyPointCloud(*data.cloud, survivors, *cloud);
+        if (extra.width * extra.height > 0)
+          pcl::copyPointCloud(data.extra, survivors, extra);
+        model = sor.getCurvatureModel();
+        report["outliers_removed"] = data.cloud->size() - survivors.size();
+      }
+
+      Progress progress(opt->common, "denoise");
+      NormalDrivenDenoising<pcl::PointNormal> denoiser(threads);
+      denoiser.setInputCloud(cloud);
+      if (model && model->matches(*cloud))
+        denoiser.setCurvatureModel(model);
+      denoiser.setMaxIterations(opt->iterations);
+      denoiser.setOuterIterations(opt->outer);
+      denoiser.setEpsilon(opt->epsilon);
+      if (opt->along_normal)
+        denoiser.setMotion(DenoisingMotion::AlongNormal);
+      denoiser.setProgressCallback(progress.callback());
+      pcl::PointCloud<pcl::PointNormal> out;
+      denoiser.filter(out);
+      if (!denoiser.succeeded() || out.size() != cloud->size())
+        throw Error(opt->input + ": denoising failed (too few valid points, or "
+                                 "cancelled)");
+      progress.done();
+      if (!opt->remove_outliers) {
+        out.width = data.cloud->width;
+        out.height = data.cloud->height;
+      }
+      out.sensor_origin_ = data.cloud->sensor_origin_;
+      out.sensor_orientation_ = data.cloud->sensor_orientation_;
+      std::string err;
+      if (!io::writeCloud(opt->output, out, &extra, &err, !opt->ascii))
+        throw Error(err);
+      const double seconds = secondsSince(start);
+      std::printf("%s: %zu points moved, %zu held fixed; energy %.6g -> %.6g in %d "
+                  "iterations (%.2f s)\n",
+                  opt->output.c_str(),
+                  out.size() - denoiser.getFixedPoints(),
+                  denoiser.getFixedPoints(),
+                  denoiser.getInitialEnergy(),
+                  denoiser.getFinalEnergy(),
+                  denoiser.getIterations(),
+                  seconds);
+      report["points"] = out.size();
+      report["fixed_points"] = denoiser.getFixedPoints();
+      report["triangles"] = denoiser.getTriangles();
+      report["initial_energy"] = denoiser.getInitialEnergy();
+      report["final_energy"] = denoiser.getFinalEnergy();
+      report["iterations"] = denoiser.getIterations();
+      report["outer_iterations"] = opt->outer;
+      report["epsilon"] = opt->epsilon;
+      report["motion"] = opt->along_normal ? "along-normal" : "free";
+      report["solver_summary"] = denoiser.getSolverSummary();
+      report["spacing"] =
+          denoiser.getCurvatureModel() ? denoiser.getCurvatureModel()->spacing() : 0.0;
+      report["denoise_seconds"] = denoiser.getSeconds();
+      report["seconds"] = seconds;
+      writeReport(opt->common, report);
+    };
+  });
+}
+
+} // namespace app
+} // namespace locus

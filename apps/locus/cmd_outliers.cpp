@@ -1,0 +1,281 @@
+// locus outliers IN OUT: IRLSOutlierRemoval on a file (paper section 4.1).
+#include "app.h"
+
+#include <locus/common/point_types.h>
+#include <locus/features/normal_orientation.h>
+#include <locus/filters/irls_outlier_removal.h>
+
+#include <pcl/common/io.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+namespace locus {
+namespace app {
+
+void registerOutliers(CLI::App& root, Action& action);
+
+namespace {
+
+/// The removed input indices (0-based), one per line, written atomically.
+void
+writeIndexFile(const std::string& path, const pcl::Indices& indices)
+{
+  const std::string tmp = path + ".locus-tmp";
+  {
+    std::ofstream out(tmp);
+    if (!out)
+      throw Error(path + ": cannot write the removed indices");
+    for (const auto k : indices)
+      out << k << '\n';
+    if (!out)
+      throw Error(path + ": cannot write the removed indices");
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec)
+    throw Error(path + ": cannot write the removed indices (" + ec.message() + ")");
+}
+
+/// Fails early (before the work) when the folder of an output does not exist.
+void
+checkFolder(const std::string& path, const char* what)
+{
+  const std::filesystem::path p(path);
+  const auto dir = p.has_parent_path() ? p.parent_path() : std::filesystem::path(".");
+  std::error_code ec;
+  if (!std::filesystem::is_directory(dir, ec))
+    throw Error(std::string(what) + " " + path + ": folder " + dir.string() +
+                " does not exist");
+}
+
+/// Fails early on an output cloud the writers do not know.
+void
+checkOutputPath(const std::string& path, const char* what)
+{
+  const io::Format f = io::formatFromPath(path);
+  if (f != io::Format::Pcd && f != io::Format::Ply && f != io::Format::Xyz)
+    throw Error(std::string(what) + " " + path +
+                ": unknown output format (use .pcd, .ply or .xyz)");
+  checkFolder(path, what);
+}
+
+/// x y z and the normals of `cloud` (PointNormal's `curvature` left out) plus the
+/// fields of `extra` that these do not have.
+pcl::PCLPointCloud2
+mergeFields(const pcl::PointCloud<pcl::PointNormal>& cloud,
+            const pcl::PCLPointCloud2& extra)
+{
+  pcl::PCLPointCloud2 own, xyz_normals;
+  std::string err;
+  if (!io::toBlob(cloud, nullptr, own, &err))
+    throw Error(err);
+  io::dropFields(own, {"curvature"}, xyz_normals);
+  xyz_normals.header = own.header;
+  if (extra.fields.empty())
+    return xyz_normals;
+  pcl::PCLPointCloud2 extra_only, merged;
+  io::dropFields(extra, io::fieldNames(xyz_normals), extra_only);
+  if (extra_only.fields.empty())
+    return xyz_normals;
+  extra_only.width = xyz_normals.width;
+  extra_only.height = xyz_normals.height;
+  extra_only.row_step = extra_only.point_step * extra_only.width;
+  if (!pcl::concatenateFields(xyz_normals, extra_only, merged))
+    throw Error("cannot merge the input's fields into the output");
+  return merged;
+}
+
+/// `extra` with a `flags` field (uint32) whose outlier bit is set exactly for the
+/// removed points; other bits of an existing `flags` field are kept.
+pcl::PCLPointCloud2
+withOutlierFlags(const pcl::PCLPointCloud2& extra,
+                 std::size_t rows,
+                 const std::vector<std::uint8_t>& removed)
+{
+  std::vector<double> old;
+  const bool had = !extra.fields.empty() && io::readField(extra, "flags", old);
+  io::BlobBuilder builder(rows);
+  const int field = builder.addField("flags", pcl::PCLPointField::UINT32);
+  for (std::size_t i = 0; i < rows; ++i) {
+    std::uint32_t f = had && std::isfinite(old[i]) && old[i] >= 0
+                          ? static_cast<std::uint32_t>(old[i])
+                          : 0u;
+    f = removed[i] ? (f | FLAG_OUTLIER)
+                   : (f & ~static_cast<std::uint32_t>(FLAG_OUTLIER));
+    builder.set(i, field, static_cast<double>(f));
+  }
+  pcl::PCLPointCloud2 flags = builder.release();
+  if (extra.fields.empty())
+    return flags;
+  pcl::PCLPointCloud2 rest, merged;
+  io::dropFields(extra, {"flags"}, rest);
+  if (rest.fields.empty())
+    return flags;
+  rest.width = flags.width;
+  rest.height = flags.height;
+  rest.row_step = rest.point_step * rest.width;
+  if (!pcl::concatenateFields(rest, flags, merged))
+    throw Error("cannot add the flags field");
+  return merged;
+}
+
+} // namespace
+
+void
+registerOutliers(CLI::App& root, Action& action)
+{
+  struct Options
+  {
+    std::string input, output, removed;
+    bool keep_all{false}, ascii{false}, no_components{false};
+    double vote_fraction{0.5};
+    int iterations{1};
+    Common common;
+  };
+  auto opt = std::make_shared<Options>();
+  CLI::App* cmd = root.add_subcommand(
+      "outliers",
+      "remove outliers by the votes of the robust curvature fits (IRLS weights)");
+  cmd->add_option("IN", opt->input, "input cloud (.pcd .ply .xyz .pts .txt .obj .off)")
+      ->required();
+  cmd->add_option("OUT",
+                  opt->output,
+                  "output cloud (.pcd .ply .xyz): the survivors in input order, "
+                  "with the input's other fields")
+      ->required();
+  cmd->add_option("--removed-indices",
+                  opt->removed,
+                  "write the removed input indices (0-based), one per line");
+  cmd->add_flag("--keep-all",
+                opt->keep_all,
+                "write every point, with the outlier bit (4) of 'flags' set on the "
+                "removed ones");
+  cmd->add_option("--vote-fraction",
+                  opt->vote_fraction,
+                  "a point is an outlier when more than this share of its votes say so")
+      ->check(CLI::Range(0.0, 0.999))
+      ->default_val(0.5);
+  cmd->add_option("--iterations",
+                  opt->iterations,
+                  "vote rounds (re-estimating the survivors between rounds)")
+      ->check(CLI::Range(1, 100))
+      ->default_val(1);
+  cmd->add_flag("--no-components",
+                opt->no_components,
+                "keep small clusters far from the surface (no component rule)");
+  cmd->add_flag("--ascii", opt->ascii, "ASCII instead of binary output");
+  addCommonOptions(*cmd, opt->common);
+  cmd->callback([opt, &action]() {
+    action = [opt]() {
+      applyCommon(opt->common);
+      checkOutputPath(opt->output, "OUT");
+      if (!opt->removed.empty())
+        checkFolder(opt->removed, "--removed-indices");
+      const auto start = std::chrono::steady_clock::now();
+      io::CloudData data = readInput(opt->input);
+      const std::size_t n = data.cloud->size();
+      const auto threads = static_cast<unsigned int>(opt->common.threads);
+
+      auto cloud = data.cloud;
+      const bool estimate_normals = !data.has_normals;
+      if (estimate_normals) {
+        if (!opt->common.quiet)
+          std::fprintf(stderr,
+                       "%s has no normals: estimating oriented PCA normals (k = 16, "
+                       "minimum spanning tree orientation)\n",
+                       opt->input.c_str());
+        OrientedNormalsOptions normal_options;
+        normal_options.threads = threads;
+        auto oriented = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
+        if (!estimateOrientedNormals(*data.cloud, *oriented, normal_options))
+          throw Error(opt->input + ": cannot estimate normals (too few valid points)");
+        cloud = oriented;
+      }
+
+      Progress progress(opt->common, "outliers");
+      IRLSOutlierRemoval<pcl::PointNormal> filter(true);
+      filter.setInputCloud(cloud);
+      filter.setNumberOfThreads(threads);
+      filter.setVoteFraction(opt->vote_fraction);
+      filter.setMaxIterations(opt->iterations);
+      filter.setComponentRemoval(!opt->no_components);
+      filter.setComputeSurvivorModel(false); // the tool writes points only
+      filter.setProgressCallback(progress.callback());
+      pcl::Indices kept;
+      filter.filter(kept);
+      const IRLSOutlierReport& report = filter.getReport();
+      if (!report.ok)
+        throw Error(opt->input + ": outlier removal failed");
+      progress.done();
+      const pcl::Indices& removed = *filter.getRemovedIndices();
+
+      std::string err;
+      pcl::PCLPointCloud2 blob;
+      if (opt->keep_all) {
+        std::vector<std::uint8_t> is_removed(n, 0);
+        for (const auto k : removed)
+          is_removed[static_cast<std::size_t>(k)] = 1;
+        blob = mergeFields(*cloud, withOutlierFlags(data.extra, n, is_removed));
+      } else {
+        pcl::PointCloud<pcl::PointNormal> survivors;
+        pcl::copyPointCloud(*cloud, kept, survivors);
+        pcl::PCLPointCloud2 extra;
+        if (!data.extra.fields.empty())
+          pcl::copyPointCloud(data.extra, kept, extra);
+        blob = mergeFields(survivors, extra);
+      }
+      if (!io::writeBlob(opt->output,
+                         blob,
+                         &err,
+                         !opt->ascii,
+                         data.cloud->sensor_origin_,
+                         data.cloud->sensor_orientation_))
+        throw Error(err);
+      if (!opt->removed.empty())
+        writeIndexFile(opt->removed, removed);
+
+      std::printf(
+          "%s: %zu of %zu points kept, %zu removed (%zu non-finite, %zu voted "
+          "out, %zu isolated, %zu unsupported, %zu in %zu small components)%s\n",
+          opt->output.c_str(),
+          kept.size(),
+          n,
+          removed.size(),
+          report.non_finite,
+          report.voted_out,
+          report.isolated_boundary,
+          report.unsupported,
+          report.small_components,
+          report.components_removed,
+          opt->keep_all ? "; every point written, outliers flagged" : "");
+      nlohmann::json json = {{"command", "outliers"},
+                             {"input", opt->input},
+                             {"output", opt->output},
+                             {"points", n},
+                             {"kept", kept.size()},
+                             {"removed", removed.size()},
+                             {"non_finite", report.non_finite},
+                             {"voted_out", report.voted_out},
+                             {"isolated_boundary", report.isolated_boundary},
+                             {"unsupported", report.unsupported},
+                             {"small_components", report.small_components},
+                             {"components_removed", report.components_removed},
+                             {"iterations", report.iterations},
+                             {"converged", report.converged},
+                             {"spacing", report.spacing},
+                             {"normals_estimated", estimate_normals},
+                             {"keep_all", opt->keep_all},
+                             {"seconds", secondsSince(start)}};
+      if (!opt->removed.empty())
+        json["removed_indices"] = opt->removed;
+      writeReport(opt->common, json);
+    };
+  });
+}
+
+} // namespace app
+} // namespace locus

@@ -1,0 +1,257 @@
+/// \file normal_driven_denoising.hpp
+/// \brief Template definitions of NormalDrivenDenoising.
+#pragma once
+
+#include <locus/features/robust_curvature_estimation.h>
+#include <locus/filters/normal_driven_denoising.h>
+
+#include <pcl/common/point_tests.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numeric>
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+namespace locus {
+
+namespace detail {
+
+/// A point the denoiser can move: finite xyz and a finite non-zero normal.
+template <typename PointT>
+inline bool
+isValidDenoisingInput(const PointT& p)
+{
+  if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
+    return false;
+  const double n2 = static_cast<double>(p.normal_x) * p.normal_x +
+                    static_cast<double>(p.normal_y) * p.normal_y +
+                    static_cast<double>(p.normal_z) * p.normal_z;
+  return std::isfinite(n2) && n2 > 1e-24;
+}
+
+} // namespace detail
+
+template <typename PointT>
+void
+NormalDrivenDenoising<PointT>::setNumberOfThreads(unsigned int nr_threads)
+{
+#ifdef _OPENMP
+  threads_ =
+      nr_threads == 0 ? static_cast<unsigned int>(omp_get_num_procs()) : nr_threads;
+#else
+  (void)nr_threads;
+  threads_ = 1;
+#endif
+}
+
+template <typename PointT>
+bool
+NormalDrivenDenoising<PointT>::setCurvatureModel(const CurvatureModel::ConstPtr& model)
+{
+  if (model && input_ && !model->matches(*input_)) {
+    PCL_ERROR("[locus::%s::setCurvatureModel] the model (%zu records) was not "
+              "computed on the input cloud (%zu points); not taken\n",
+              this->getClassName().c_str(),
+              model->size(),
+              input_->size());
+    return false;
+  }
+  input_model_ = model;
+  return true;
+}
+
+template <typename PointT>
+void
+NormalDrivenDenoising<PointT>::applyFilter(PointCloud& output)
+{
+  const auto start = std::chrono::steady_clock::now();
+  ok_ = false;
+  initial_energy_ = final_energy_ = 0.0;
+  iterations_ = 0;
+  summary_.clear();
+  fixed_points_ = 0;
+  triangles_ = 0;
+  last_model_.reset();
+  auto finish = [&]() {
+    seconds_ =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  };
+
+  // Same count and order, every field copied; only xyz and normals change.
+  output = *input_;
+  const std::size_t n = input_->size();
+  fixed_points_ = n;
+
+  std::vector<std::uint8_t> valid(n, 0), in_indices(n, 0), duplicate(n, 0);
+  for (const auto idx : *indices_)
+    if (idx >= 0 && static_cast<std::size_t>(idx) < n)
+      in_indices[static_cast<std::size_t>(idx)] = 1;
+  std::vector<std::uint32_t> order;
+  for (std::size_t i = 0; i < n; ++i)
+    if (detail::isValidDenoisingInput((*input_)[i])) {
+      valid[i] = 1;
+      order.push_back(static_cast<std::uint32_t>(i));
+    }
+  // Exact duplicates: every copy but the first (lowest index) is held fixed.
+  auto key = [&](std::uint32_t i) {
+    const auto& p = (*input_)[i];
+    return std::make_tuple(p.x, p.y, p.z, i);
+  };
+  std::sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
+    return key(a) < key(b);
+  });
+  std::size_t usable = order.empty() ? 0 : 1;
+  for (std::size_t k = 1; k < order.size(); ++k) {
+    const auto& a = (*input_)[order[k - 1]];
+    const auto& b = (*input_)[order[k]];
+    if (a.x == b.x && a.y == b.y && a.z == b.z)
+      duplicate[order[k]] = 1;
+    else
+      ++usable;
+  }
+  if (usable < 7) {
+    PCL_ERROR("[locus::%s::applyFilter] %zu distinct valid points (finite xyz and a "
+              "non-zero normal); at least 7 are needed: the output is the input\n",
+              this->getClassName().c_str(),
+              usable);
+    finish();
+    return;
+  }
+
+  CurvatureModel::ConstPtr model;
+  if (input_model_) {
+    if (!input_model_->matches(*input_)) {
+      PCL_ERROR("[locus::%s::applyFilter] the curvature model (%zu records) does not "
+                "match the input cloud (%zu points): the output is the input\n",
+                this->getClassName().c_str(),
+                input_model_->size(),
+                n);
+      finish();
+      return;
+    }
+    model = input_model_;
+  }
+
+  // The working cloud the estimator sees: xyz and normals of the input.
+  auto working = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
+  working->resize(n);
+  working->is_dense = true;
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto& p = (*input_)[i];
+    auto& q = (*working)[i];
+    q.x = p.x;
+    q.y = p.y;
+    q.z = p.z;
+    q.normal_x = p.normal_x;
+    q.normal_y = p.normal_y;
+    q.normal_z = p.normal_z;
+    q.curvature = 0.f;
+    if (!valid[i])
+      working->is_dense = false;
+  }
+  std::vector<Eigen::Vector3d> positions(n);
+  for (std::size_t i = 0; i < n; ++i)
+    positions[i] = (*working)[i].getVector3fMap().template cast<double>();
+
+  const int rounds = std::max(options_.outer_iterations, 1);
+  std::vector<std::uint8_t> free(n, 0), centre_ok(n, 0);
+  for (int round = 0; round < rounds; ++round) {
+    if (!model) {
+      RobustCurvatureEstimation<pcl::PointNormal,
+                                pcl::PointNormal,
+                                pcl::PrincipalCurvatures>
+          est(threads_);
+      est.setOptions(curvature_options_);
+      if (spacing_ > 0)
+        est.setSpacing(spacing_);
+      est.setInputCloud(working);
+      est.setInputNormals(working);
+      pcl::PointCloud<pcl::PrincipalCurvatures> curvatures;
+      est.compute(curvatures);
+      model = est.getModel();
+      if (!model || model->size() != n) {
+        PCL_ERROR("[locus::%s::applyFilter] curvature estimation failed: the output "
+                  "is the input\n",
+                  this->getClassName().c_str());
+        output = *input_;
+        finish();
+        return;
+      }
+    }
+    std::size_t n_free = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      centre_ok[i] = valid[i] && !duplicate[i];
+      free[i] = centre_ok[i] && in_indices[i] && (*model)[i].estimated();
+      n_free += free[i];
+    }
+    const double h = spacing_ > 0 ? spacing_ : model->spacing();
+    detail::NormalDenoisingEnergy energy(
+        positions, free, *model, centre_ok, h, options_, threads_);
+    std::function<bool(double)> progress;
+    if (progress_)
+      progress = [this, round, rounds](double f) {
+        return progress_((static_cast<double>(round) + f) / rounds);
+      };
+    std::vector<double> x;
+    const detail::NormalDenoisingSolveResult result =
+        detail::solveNormalDenoising(energy, options_, x, progress);
+    if (result.cancelled) {
+      PCL_WARN("[locus::%s::applyFilter] cancelled: the output is the input\n",
+               this->getClassName().c_str());
+      output = *input_;
+      finish();
+      return;
+    }
+    energy.positions(x.data(), positions);
+    // Positions are stored in float: round now, so that the next round's model
+    // and the energy see the same cloud.
+    for (std::size_t i = 0; i < n; ++i)
+      if (free[i]) {
+        auto& q = (*working)[i];
+        q.getVector3fMap() = positions[i].template cast<float>();
+        positions[i] = q.getVector3fMap().template cast<double>();
+      }
+    if (round == 0)
+      initial_energy_ = result.initial_energy;
+    final_energy_ = result.final_energy;
+    iterations_ += result.iterations;
+    summary_ +=
+        "outer iteration " + std::to_string(round + 1) + ": " + result.summary + "\n";
+    triangles_ = energy.numTriangles();
+    fixed_points_ = n - n_free;
+    last_model_ = model;
+    if (round + 1 < rounds) {
+      // The next round re-estimates on the moved points, starting from the
+      // corrected normals.
+      for (std::size_t i = 0; i < n; ++i)
+        if (free[i])
+          (*working)[i].getNormalVector3fMap() = (*model)[i].corrected_normal;
+      model.reset();
+    }
+  }
+
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!free[i])
+      continue;
+    auto& o = output[i];
+    const auto& q = (*working)[i];
+    o.x = q.x;
+    o.y = q.y;
+    o.z = q.z;
+    const Eigen::Vector3f nrm = (*last_model_)[i].corrected_normal;
+    o.normal_x = nrm.x();
+    o.normal_y = nrm.y();
+    o.normal_z = nrm.z();
+  }
+  ok_ = true;
+  finish();
+}
+
+} // namespace locus
+
+#define PCL_INSTANTIATE_NormalDrivenDenoising(T) \
+  template class LOCUS_EXPORTS locus::NormalDrivenDenoising<T>;

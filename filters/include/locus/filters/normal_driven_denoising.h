@@ -1,0 +1,383 @@
+/// \file normal_driven_denoising.h
+/// \brief NormalDrivenDenoising: points moved so that the triangles of their
+/// neighbourhood fans agree with the robustly corrected normals (paper section
+/// 4.2), the global energy minimised with Ceres' L-BFGS.
+/// \ingroup filters
+#pragma once
+
+#include <locus/common/curvature_model.h>
+#include <locus/common/export.h>
+#include <locus/features/robust_curvature_core.h>
+
+#include <pcl/filters/filter.h>
+
+#include <Eigen/Core>
+
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace locus {
+
+/// The variables of the denoising energy.
+enum class DenoisingMotion
+{
+  /// Every coordinate of every free point (3 per point): the paper's.
+  Free,
+  /// Each free point moves along its corrected normal `n_i'` of the outer
+  /// iteration (1 per point; extension): no tangential drift by construction.
+  AlongNormal
+};
+
+/// \brief Options of the denoising energy and of its solver (see
+/// NormalDrivenDenoising for their meaning; the class has a setter for each).
+struct NormalDenoisingOptions
+{
+  /// Smoothing of the square root at zero: `phi(x) = (x^2 + eps^2)^(1/4) -
+  /// sqrt(eps)` with `x = |n_i' - s t|` (dimensionless; about an angle in rad).
+  double epsilon{0.05};
+  /// Triangles with an area below this many `h_i^2` are down-weighted by a
+  /// smooth ramp (weight 0 at area 0, 1 from this area on).
+  double degenerate_area{0.001};
+  /// Fan triangles: pairs of the minimum neighbourhood whose directions,
+  /// projected on the tangent plane of `n_i'`, are this far apart at `p_i`
+  /// (degrees).
+  double min_angle{40.0};
+  double max_angle{140.0};
+  /// L-BFGS iteration cap per outer iteration (Ceres' default 50).
+  int max_iterations{50};
+  /// Ceres' function tolerance (relative decrease of the energy; default 1e-6).
+  double function_tolerance{1e-6};
+  /// Ceres' gradient tolerance (on the gradient in units of the spacing h).
+  double gradient_tolerance{1e-10};
+  /// Ceres' parameter tolerance (relative step; default 1e-8).
+  double parameter_tolerance{1e-8};
+  /// L-BFGS rank (Ceres' max_lbfgs_rank; default 20).
+  int lbfgs_rank{20};
+  /// Outer iterations: each one after the first re-estimates the minimum
+  /// neighbourhoods and corrected normals on the moved points (default 1).
+  int outer_iterations{1};
+  /// Weight each triangle by how much the robust fit at `p_i` used its two
+  /// neighbours (extension; default false): `c_j = min(1, w_i[q_j] / (0.25
+  /// mean_j w_i))`, `a_ijk *= c_j c_k`.
+  bool use_fit_weights{false};
+  /// Neighbours whose corrected normal is more than this many degrees from
+  /// `n_i'` take no part in `p_i`'s fan (weight ramping smoothly from 1 at half
+  /// the angle to 0; extension; 0 = off).
+  double normal_gate_degrees{0.0};
+  /// How the points may move (default DenoisingMotion::Free, the paper's).
+  DenoisingMotion motion{DenoisingMotion::Free};
+};
+
+namespace detail {
+
+/// \brief One fan triangle `(p_i, q_j, q_k)`: `j`, `k` are slots of the centre's
+/// slot list (slot 0 is the centre itself), `sign` is `s = +-1`.
+struct DenoisingTriangle
+{
+  std::uint8_t j{0};
+  std::uint8_t k{0};
+  std::int8_t sign{1};
+  /// Fixed weight of the fit weights (1 without setUseFitWeights).
+  float weight{1.f};
+};
+
+/// \brief The denoising energy of one outer iteration on plain arrays.
+/// \details Variables: the displacements of the free points in units of the
+/// spacing `h`, `x[3 v + c]` for free point `free_points[v]` (`q = p0 + h x`),
+/// or with DenoisingMotion::AlongNormal one per point, `q = p0 + h x[v] n_v'`
+/// (points without a corrected normal are then fixed).
+/// Fixed points keep their positions. Evaluation is parallel (OpenMP) and
+/// bit-identical for any number of threads: each centre writes the gradients of
+/// its slots into its own buffer, energies are summed and slot gradients
+/// gathered in a fixed order.
+class LOCUS_EXPORTS NormalDenoisingEnergy
+{
+public:
+  /// \param[in] positions start positions of every point (fixed ones included)
+  /// \param[in] free per point: 1 when the point is a variable
+  /// \param[in] model the curvature model of `positions` (neighbourhoods,
+  /// corrected normals, `h_i`)
+  /// \param[in] centre_ok per point: 1 when the point's fan may form terms
+  /// \param[in] spacing the unit of the variables (h)
+  NormalDenoisingEnergy(const std::vector<Eigen::Vector3d>& positions,
+                        const std::vector<std::uint8_t>& free,
+                        const CurvatureModel& model,
+                        const std::vector<std::uint8_t>& centre_ok,
+                        double spacing,
+                        const NormalDenoisingOptions& options,
+                        unsigned int threads);
+
+  /// Number of variables (3 per free point, or 1 with DenoisingMotion::AlongNormal).
+  int numParameters() const { return static_cast<int>(dims_ * free_points_.size()); }
+  /// Fan triangles over all centres.
+  std::size_t numTriangles() const { return triangles_.size(); }
+  /// Energy (and gradient when `gradient` is not null) at `x`.
+  bool evaluate(const double* x, double* cost, double* gradient) const;
+  /// Positions of every point at `x`.
+  void positions(const double* x, std::vector<Eigen::Vector3d>& out) const;
+
+private:
+  Eigen::Vector3d displacement(const double* x, std::size_t v) const
+  {
+    if (dims_ == 1)
+      return spacing_ * x[v] * directions_[v];
+    return spacing_ * Eigen::Vector3d(x[3 * v], x[3 * v + 1], x[3 * v + 2]);
+  }
+
+  std::vector<Eigen::Vector3d> start_;
+  std::vector<std::uint32_t> free_points_;  // variable v -> point
+  std::vector<Eigen::Vector3d> directions_; // AlongNormal: unit direction per v
+  std::size_t dims_{3};                     // variables per free point
+  std::vector<std::int32_t> variable_;      // point -> variable or -1
+  std::vector<std::uint32_t> centres_;      // points with terms
+  std::vector<Eigen::Vector3d> normals_;    // n_i' per centre
+  std::vector<double> area_scale_;          // degenerate area per centre
+  std::vector<std::uint64_t> slot_offsets_; // per centre, into slots_
+  std::vector<std::uint32_t> slots_;        // point of each slot
+  std::vector<std::uint64_t> tri_offsets_;  // per centre, into triangles_
+  std::vector<DenoisingTriangle> triangles_;
+  std::vector<std::uint64_t> gather_offsets_; // per variable, into gather_
+  std::vector<std::uint64_t> gather_;         // slot ids, ascending
+  mutable std::vector<double> slot_gradient_; // 3 per slot
+  mutable std::vector<double> centre_energy_;
+  mutable std::vector<Eigen::Vector3d> current_;
+  double spacing_{1.0};
+  double epsilon_{0.05};
+  double sqrt_epsilon_{0.0};
+  unsigned int threads_{1};
+};
+
+/// What one solve did.
+struct NormalDenoisingSolveResult
+{
+  double initial_energy{0.0};
+  double final_energy{0.0};
+  int iterations{0};
+  bool usable{false};
+  bool cancelled{false};
+  std::string summary;
+};
+
+/// \brief Minimises `energy` from `x` (in place) with Ceres'
+/// GradientProblemSolver (L-BFGS, Wolfe line search). `progress` (may be empty)
+/// receives the fraction of the iteration cap done; false aborts.
+LOCUS_EXPORTS NormalDenoisingSolveResult
+solveNormalDenoising(const NormalDenoisingEnergy& energy,
+                     const NormalDenoisingOptions& options,
+                     std::vector<double>& x,
+                     const std::function<bool(double)>& progress);
+
+} // namespace detail
+
+/// \brief Denoising by the global normal energy of Kalogerakis,
+/// Nowrouzezahrai, Simari, McCrae, Singh, "Extracting lines of curvature from
+/// noisy point clouds", CAD 41(4), 2009, section 4.2.
+///
+/// \details The points move so that the normals of the triangles
+/// `(p_i, q_j, q_k)` over each point's neighbours agree with the robustly
+/// corrected normal `n_i'` of RobustCurvatureEstimation:
+///
+///   `E = sum_i sum_{(j,k) in T(i)} a_ijk phi(|n_i' - s_ijk unit((q_j - p_i) x
+///   (q_k - p_i))|)`
+///
+/// minimised over every position, from the input positions and without a
+/// position penalty, as in the paper, with an analytic gradient and Ceres'
+/// GradientProblemSolver (L-BFGS). Choices the paper leaves open and
+/// deviations from its text, each one named:
+///  - **Neighbours and triangles (deviation).** The paper sums over all pairs of
+///    the `K = 6` nearest neighbours. Here `T(i)` is the fan over the six-sector
+///    minimum neighbourhood of stage 1, restricted to pairs whose directions,
+///    projected on the tangent plane of `n_i'`, are 40 to 140 degrees apart at
+///    `p_i` (setFanAngles). ALGORITHM.md's measurements: the literal reading makes
+///    clean clouds worse (thin triangles with ill-defined normals), the fan
+///    halves the noise. The fan and `s` are fixed for an outer iteration.
+///  - **Orientation `s = +-1`**: the sign that makes the triangle normal agree
+///    with `n_i'` at the start of the outer iteration (the sign of the angle from
+///    `q_j` to `q_k` about `n_i'`), then held fixed, so that the energy is smooth
+///    and a triangle that flips during the solve is penalised instead of
+///    silently re-oriented.
+///  - **Square root smoothed at zero**: `phi(x) = (x^2 + eps^2)^(1/4) -
+///    sqrt(eps)` (`eps` = setEpsilon, default 0.05; `phi(0) = 0`, `phi(x) ->
+///    sqrt(x)` for `x >> eps`). With unit `n_i'`, `x^2 = 2 - 2 s n_i'.t`.
+///  - **Degenerate triangles** get the weight `a_ijk = ramp(A / (a h_i^2))`,
+///    `A` the triangle's area, `a` = setDegenerateArea (default 0.001), `ramp(r)
+///    = 3 r^2 - 2 r^3` on [0, 1] and 1 above: smooth (C1), never a hard skip,
+///    which would make collapsing a triangle free. Any down-weighting rewards
+///    collapse a little, so the threshold is small: the fan's 40-140 degree
+///    rule already keeps thin triangles out (measured on a 20k torus at 0.5 h
+///    with exact normals: 55% reduction at 1e-4, 39% at 0.05).
+///  - **Outer iterations** (setOuterIterations, default 1 = the paper): each
+///    further one re-estimates the minimum neighbourhoods and corrected normals
+///    (RobustCurvatureEstimation on the moved points, with the previous
+///    corrected normals as input normals) and solves again.
+///  - **Optional weights (extensions, off by default).** setUseFitWeights
+///    scales each triangle by the robust fit's weights `w_i[q_j] w_i[q_k]`
+///    (relative to the row mean); setNormalGate drops neighbours whose corrected
+///    normal is far from `n_i'` (a smooth cut). Both are fixed per outer
+///    iteration, so they reward no motion.
+///  - **Fixed points (extension).** Points with non-finite coordinates, a zero
+///    or non-finite normal, no curvature estimate, outside the filter's indices,
+///    and every copy of an exact duplicate but the first are held fixed (not
+///    variables); they form no terms of their own (a fixed neighbour still
+///    shapes its neighbours' triangles). Fewer than seven valid points: the
+///    output is the input and PCL_ERROR reports it.
+///  - **Variables** are the displacements in units of the spacing `h` (only a
+///    change of units: the energy is scale invariant). Extension:
+///    setMotion(DenoisingMotion::AlongNormal) moves each point along its
+///    corrected normal only (one variable per point).
+///
+/// **Output.** Same size and order as the input, every field copied; `x y z`
+/// moved and the normal fields set to the corrected normals `n_i'` the last
+/// outer iteration used (fixed points keep theirs). The curvature model is
+/// given with setCurvatureModel() (it must match the input: `matches()`) or
+/// computed at the estimator's defaults. Threads: OpenMP for the energy and
+/// the estimator; the result is bit-identical for any thread count.
+///
+/// \code
+/// locus::NormalDrivenDenoising<pcl::PointNormal> denoise;
+/// denoise.setInputCloud(cloud);                // xyz + normals
+/// denoise.setCurvatureModel(est.getModel());   // optional: stage 1's model
+/// denoise.setOuterIterations(2);
+/// pcl::PointCloud<pcl::PointNormal> smooth;
+/// denoise.filter(smooth);                      // same points, moved
+/// std::cout << denoise.getSolverSummary() << "\n";
+/// \endcode
+template <typename PointT>
+class NormalDrivenDenoising : public pcl::Filter<PointT>
+{
+protected:
+  using PointCloud = typename pcl::Filter<PointT>::PointCloud;
+  using pcl::Filter<PointT>::filter_name_;
+  using pcl::Filter<PointT>::input_;
+  using pcl::Filter<PointT>::indices_;
+
+public:
+  using Ptr = std::shared_ptr<NormalDrivenDenoising<PointT>>;
+  using ConstPtr = std::shared_ptr<const NormalDrivenDenoising<PointT>>;
+  /// Progress in [0, 1]; return false to cancel (the output is then the input).
+  using ProgressCallback = std::function<bool(double)>;
+
+  /// \param[in] nr_threads threads of the energy and of the estimator (0 = all)
+  explicit NormalDrivenDenoising(unsigned int nr_threads = 0)
+  {
+    filter_name_ = "NormalDrivenDenoising";
+    setNumberOfThreads(nr_threads);
+  }
+
+  /// Threads (0 = all cores).
+  void setNumberOfThreads(unsigned int nr_threads);
+  unsigned int getNumberOfThreads() const { return threads_; }
+
+  /// \brief The curvature model of the input cloud for the first outer
+  /// iteration. \return false (PCL_ERROR, model not taken) when an input cloud
+  /// is set and the model does not match it; checked again at filter time.
+  bool setCurvatureModel(const CurvatureModel::ConstPtr& model);
+  /// Forgets the model given (the next filter() estimates one).
+  void resetCurvatureModel() { input_model_.reset(); }
+  /// The model the last outer iteration used (of the positions it started from).
+  CurvatureModel::ConstPtr getCurvatureModel() const { return last_model_; }
+  /// Options of the estimator run when no model is given and in later outer
+  /// iterations (default: RobustCurvatureOptions' defaults).
+  void setCurvatureOptions(const RobustCurvatureOptions& options)
+  {
+    curvature_options_ = options;
+  }
+  const RobustCurvatureOptions& getCurvatureOptions() const
+  {
+    return curvature_options_;
+  }
+
+  /// All energy and solver options at once.
+  void setOptions(const NormalDenoisingOptions& options) { options_ = options; }
+  const NormalDenoisingOptions& getOptions() const { return options_; }
+  /// Smoothing epsilon of the square root (default 0.05).
+  void setEpsilon(double eps) { options_.epsilon = eps; }
+  double getEpsilon() const { return options_.epsilon; }
+  /// Area below which triangles are down-weighted, in h_i^2 (default 0.001).
+  void setDegenerateArea(double area) { options_.degenerate_area = area; }
+  double getDegenerateArea() const { return options_.degenerate_area; }
+  /// Fan pairs: tangent-plane angle at p_i in [min, max] degrees (40, 140).
+  void setFanAngles(double min_degrees, double max_degrees)
+  {
+    options_.min_angle = min_degrees;
+    options_.max_angle = max_degrees;
+  }
+  /// L-BFGS iteration cap per outer iteration (default 50).
+  void setMaxIterations(int n) { options_.max_iterations = n; }
+  int getMaxIterations() const { return options_.max_iterations; }
+  /// Ceres' function tolerance (default 1e-6).
+  void setFunctionTolerance(double tol) { options_.function_tolerance = tol; }
+  double getFunctionTolerance() const { return options_.function_tolerance; }
+  /// L-BFGS rank (default 20).
+  void setLbfgsRank(int rank) { options_.lbfgs_rank = rank; }
+  int getLbfgsRank() const { return options_.lbfgs_rank; }
+  /// Triangles weighted by the robust fit's weights of their neighbours
+  /// (extension; default false = the paper's unweighted sum).
+  void setUseFitWeights(bool on) { options_.use_fit_weights = on; }
+  bool getUseFitWeights() const { return options_.use_fit_weights; }
+  /// Free motion (default, the paper's) or along the corrected normals.
+  void setMotion(DenoisingMotion motion) { options_.motion = motion; }
+  DenoisingMotion getMotion() const { return options_.motion; }
+  /// Neighbours whose corrected normal differs from n_i' by more than this
+  /// (degrees) leave p_i's fan (extension; default 0 = off).
+  void setNormalGate(double degrees) { options_.normal_gate_degrees = degrees; }
+  double getNormalGate() const { return options_.normal_gate_degrees; }
+  /// Outer iterations (default 1 = the paper).
+  void setOuterIterations(int n) { options_.outer_iterations = n; }
+  int getOuterIterations() const { return options_.outer_iterations; }
+  /// The spacing h, absolute; 0 (default) = the model's (or computed).
+  void setSpacing(double h) { spacing_ = h; }
+  double getSpacing() const { return spacing_; }
+  /// Progress callback (outer iterations and L-BFGS iterations).
+  void setProgressCallback(ProgressCallback callback)
+  {
+    progress_ = std::move(callback);
+  }
+
+  /// Energy at the input positions (first outer iteration).
+  double getInitialEnergy() const { return initial_energy_; }
+  /// Energy at the output positions (last outer iteration's fan).
+  double getFinalEnergy() const { return final_energy_; }
+  /// L-BFGS iterations over all outer iterations.
+  int getIterations() const { return iterations_; }
+  /// Ceres' brief reports, one line per outer iteration.
+  const std::string& getSolverSummary() const { return summary_; }
+  /// Wall-clock seconds of the last filter().
+  double getSeconds() const { return seconds_; }
+  /// Points held fixed in the last filter().
+  std::size_t getFixedPoints() const { return fixed_points_; }
+  /// Fan triangles of the last outer iteration.
+  std::size_t getTriangles() const { return triangles_; }
+  /// True when the last filter() ran (false after an error or cancellation).
+  bool succeeded() const { return ok_; }
+
+protected:
+  void applyFilter(PointCloud& output) override;
+
+private:
+  NormalDenoisingOptions options_;
+  RobustCurvatureOptions curvature_options_;
+  unsigned int threads_{1};
+  double spacing_{0.0};
+  ProgressCallback progress_;
+  CurvatureModel::ConstPtr input_model_;
+  CurvatureModel::ConstPtr last_model_;
+  double initial_energy_{0.0};
+  double final_energy_{0.0};
+  int iterations_{0};
+  std::string summary_;
+  double seconds_{0.0};
+  std::size_t fixed_points_{0};
+  std::size_t triangles_{0};
+  bool ok_{false};
+};
+
+} // namespace locus
+
+#ifdef PCL_NO_PRECOMPILE
+#include <locus/filters/impl/normal_driven_denoising.hpp>
+#endif

@@ -1,0 +1,388 @@
+/// \file normal_driven_denoising.cpp
+/// \brief The denoising energy, its gradient and the Ceres solve; explicit
+/// instantiations of NormalDrivenDenoising for common point types. Users with
+/// other point types define PCL_NO_PRECOMPILE.
+#include <locus/filters/impl/normal_driven_denoising.hpp>
+
+#include <ceres/gradient_problem.h>
+#include <ceres/gradient_problem_solver.h>
+#include <ceres/iteration_callback.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+namespace locus {
+namespace detail {
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+bool
+finite(const Eigen::Vector3d& p)
+{
+  return std::isfinite(p.x()) && std::isfinite(p.y()) && std::isfinite(p.z());
+}
+
+} // namespace
+
+NormalDenoisingEnergy::NormalDenoisingEnergy(
+    const std::vector<Eigen::Vector3d>& positions,
+    const std::vector<std::uint8_t>& free,
+    const CurvatureModel& model,
+    const std::vector<std::uint8_t>& centre_ok,
+    double spacing,
+    const NormalDenoisingOptions& options,
+    unsigned int threads) :
+    start_(positions),
+    spacing_(spacing > 0 && std::isfinite(spacing) ? spacing : 1.0),
+    epsilon_(options.epsilon),
+    sqrt_epsilon_(std::sqrt(options.epsilon)),
+    threads_(threads == 0 ? 1 : threads)
+{
+  const std::size_t n = positions.size();
+  const bool along = options.motion == DenoisingMotion::AlongNormal;
+  dims_ = along ? 1 : 3;
+  variable_.assign(n, -1);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!free[i] || !finite(positions[i]))
+      continue;
+    Eigen::Vector3d dir = Eigen::Vector3d::Zero();
+    if (along) {
+      if (i >= model.size() || !model[i].estimated())
+        continue;
+      dir = model[i].corrected_normal.cast<double>();
+      const double len = dir.norm();
+      if (!std::isfinite(len) || len < 1e-12)
+        continue;
+      dir /= len;
+      directions_.push_back(dir);
+    }
+    variable_[i] = static_cast<std::int32_t>(free_points_.size());
+    free_points_.push_back(static_cast<std::uint32_t>(i));
+  }
+
+  // Fans: the centre is slot 0, its minimum neighbourhood the further slots.
+  const double min_angle = options.min_angle * kPi / 180.0;
+  const double max_angle = options.max_angle * kPi / 180.0;
+  slot_offsets_.push_back(0);
+  tri_offsets_.push_back(0);
+  std::vector<std::uint32_t> slots;
+  std::vector<Eigen::Vector3d> dirs;
+  std::vector<float> conf;
+  for (std::size_t i = 0; i < n && i < model.size(); ++i) {
+    if (!centre_ok[i] || !finite(positions[i]))
+      continue;
+    const CurvatureRecord& rec = model[i];
+    if (!rec.estimated())
+      continue;
+    const Eigen::Vector3d nrm = rec.corrected_normal.cast<double>();
+    const double len = nrm.norm();
+    if (!std::isfinite(len) || len < 1e-12)
+      continue;
+    const Eigen::Vector3d ni = nrm / len;
+    slots.assign(1, static_cast<std::uint32_t>(i));
+    dirs.assign(1, Eigen::Vector3d::Zero());
+    conf.assign(1, 1.f);
+    double mean_weight = 0.0;
+    if (options.use_fit_weights) {
+      const auto rw = model.regionWeights(i);
+      for (float w : rw)
+        mean_weight += w;
+      mean_weight = rw.empty() ? 0.0 : mean_weight / static_cast<double>(rw.size());
+    }
+    for (std::uint32_t j : model.minimumNeighbourhood(i)) {
+      if (j == i || j >= n || !finite(positions[j]) ||
+          std::find(slots.begin(), slots.end(), j) != slots.end())
+        continue;
+      Eigen::Vector3d d = positions[j] - positions[i];
+      d -= d.dot(ni) * ni;
+      slots.push_back(j);
+      dirs.push_back(d);
+      float c = 1.f;
+      if (options.use_fit_weights && mean_weight > 0)
+        c = static_cast<float>(
+            std::min(1.0, model.weight(i, j) / (0.25 * mean_weight)));
+      if (options.normal_gate_degrees > 0 && model[j].estimated()) {
+        const Eigen::Vector3d nj =
+            model[j].corrected_normal.cast<double>().normalized();
+        const double angle = std::acos(std::clamp(nj.dot(ni), -1.0, 1.0));
+        const double lo = 0.5 * options.normal_gate_degrees * kPi / 180.0;
+        const double hi = options.normal_gate_degrees * kPi / 180.0;
+        const double r = std::clamp((hi - angle) / (hi - lo), 0.0, 1.0);
+        c *= static_cast<float>(r * r * (3.0 - 2.0 * r));
+      }
+      conf.push_back(c);
+    }
+    const std::size_t tri_begin = triangles_.size();
+    for (std::size_t a = 1; a < slots.size(); ++a)
+      for (std::size_t b = a + 1; b < slots.size(); ++b) {
+        if (dirs[a].squaredNorm() <= 0 || dirs[b].squaredNorm() <= 0)
+          continue;
+        const double angle =
+            std::atan2(ni.dot(dirs[a].cross(dirs[b])), dirs[a].dot(dirs[b]));
+        const double mag = std::abs(angle);
+        if (mag < min_angle || mag > max_angle)
+          continue;
+        DenoisingTriangle t;
+        t.j = static_cast<std::uint8_t>(a);
+        t.k = static_cast<std::uint8_t>(b);
+        t.sign = angle > 0 ? 1 : -1;
+        t.weight = conf[a] * conf[b];
+        if (!(t.weight > 0.f))
+          continue;
+        triangles_.push_back(t);
+      }
+    if (triangles_.size() == tri_begin)
+      continue;
+    centres_.push_back(static_cast<std::uint32_t>(i));
+    normals_.push_back(ni);
+    const double hi = std::isfinite(rec.h) && rec.h > 0 ? rec.h : 2.0 * spacing_;
+    area_scale_.push_back(std::max(options.degenerate_area, 1e-12) * hi * hi);
+    slots_.insert(slots_.end(), slots.begin(), slots.end());
+    slot_offsets_.push_back(slots_.size());
+    tri_offsets_.push_back(triangles_.size());
+  }
+
+  // Gather lists: the slots of each variable, ascending (a fixed order).
+  gather_offsets_.assign(free_points_.size() + 1, 0);
+  for (std::uint32_t p : slots_)
+    if (variable_[p] >= 0)
+      ++gather_offsets_[static_cast<std::size_t>(variable_[p]) + 1];
+  for (std::size_t v = 0; v < free_points_.size(); ++v)
+    gather_offsets_[v + 1] += gather_offsets_[v];
+  gather_.resize(gather_offsets_.back());
+  std::vector<std::uint64_t> fill(gather_offsets_.begin(), gather_offsets_.end() - 1);
+  for (std::size_t s = 0; s < slots_.size(); ++s) {
+    const std::int32_t v = variable_[slots_[s]];
+    if (v >= 0)
+      gather_[fill[static_cast<std::size_t>(v)]++] = s;
+  }
+  slot_gradient_.assign(3 * slots_.size(), 0.0);
+  centre_energy_.assign(centres_.size(), 0.0);
+  current_ = start_;
+}
+
+void
+NormalDenoisingEnergy::positions(const double* x,
+                                 std::vector<Eigen::Vector3d>& out) const
+{
+  out = start_;
+  for (std::size_t v = 0; v < free_points_.size(); ++v)
+    out[free_points_[v]] += displacement(x, v);
+}
+
+bool
+NormalDenoisingEnergy::evaluate(const double* x, double* cost, double* gradient) const
+{
+  const auto nv = static_cast<std::ptrdiff_t>(free_points_.size());
+  const auto nc = static_cast<std::ptrdiff_t>(centres_.size());
+  const double eps2 = epsilon_ * epsilon_;
+  const bool want_gradient = gradient != nullptr;
+  bool ok = true;
+#pragma omp parallel num_threads(threads_) reduction(&& : ok)
+  {
+#pragma omp for schedule(static)
+    for (std::ptrdiff_t v = 0; v < nv; ++v) {
+      const auto u = static_cast<std::size_t>(v);
+      current_[free_points_[u]] = start_[free_points_[u]] + displacement(x, u);
+    }
+#pragma omp for schedule(dynamic, 256)
+    for (std::ptrdiff_t ci = 0; ci < nc; ++ci) {
+      const auto c = static_cast<std::size_t>(ci);
+      const std::size_t s0 = slot_offsets_[c];
+      const std::size_t ns = slot_offsets_[c + 1] - s0;
+      double* g = slot_gradient_.data() + 3 * s0;
+      if (want_gradient)
+        std::fill(g, g + 3 * ns, 0.0);
+      const Eigen::Vector3d& n = normals_[c];
+      const Eigen::Vector3d& p = current_[slots_[s0]];
+      const double area_scale = area_scale_[c];
+      double energy = 0.0;
+      for (std::size_t t = tri_offsets_[c]; t < tri_offsets_[c + 1]; ++t) {
+        const DenoisingTriangle& tri = triangles_[t];
+        const Eigen::Vector3d a = current_[slots_[s0 + tri.j]] - p;
+        const Eigen::Vector3d b = current_[slots_[s0 + tri.k]] - p;
+        const Eigen::Vector3d cr = a.cross(b);
+        const double len = cr.norm();
+        // A collapsed triangle has weight 0 and (ramp'(0) = 0) no gradient.
+        if (!(len > 0.0)) {
+          if (!std::isfinite(len))
+            ok = false;
+          continue;
+        }
+        const Eigen::Vector3d tn = cr / len;
+        const double s = tri.sign;
+        const double d = n.dot(tn);
+        // phi = (|n - s t|^2 + eps^2)^(1/4) - sqrt(eps), |n - s t|^2 = 2 - 2 s d.
+        const double q = std::max(2.0 - 2.0 * s * d, 0.0) + eps2;
+        const double root = std::sqrt(std::sqrt(q));
+        const double f = root - sqrt_epsilon_;
+        // Smooth area ramp: w = 3 r^2 - 2 r^3, r = area / area_scale, on [0, 1].
+        const double r = 0.5 * len / area_scale;
+        const double fixed_weight = tri.weight;
+        double w = fixed_weight, dw_dlen = 0.0;
+        if (r < 1.0) {
+          w = fixed_weight * r * r * (3.0 - 2.0 * r);
+          dw_dlen = fixed_weight * 6.0 * r * (1.0 - r) * 0.5 / area_scale;
+        }
+        energy += w * f;
+        if (!want_gradient)
+          continue;
+        // dE/dd = w dphi/dd = -w s / (2 q^(3/4)); d(unit c)/dc = (I - t t^T)/|c|.
+        const double de_dd = -w * s / (2.0 * root * root * root);
+        const Eigen::Vector3d gc = (de_dd / len) * (n - d * tn) + (f * dw_dlen) * tn;
+        // c = a x b: dE/da = b x gc, dE/db = gc x a, dE/dp = -(dE/da + dE/db).
+        const Eigen::Vector3d ga = b.cross(gc);
+        const Eigen::Vector3d gb = gc.cross(a);
+        double* gj = g + 3 * tri.j;
+        double* gk = g + 3 * tri.k;
+        for (int e = 0; e < 3; ++e) {
+          gj[e] += ga[e];
+          gk[e] += gb[e];
+          g[e] -= ga[e] + gb[e];
+        }
+      }
+      centre_energy_[c] = energy;
+    }
+    if (want_gradient) {
+#pragma omp for schedule(static)
+      for (std::ptrdiff_t v = 0; v < nv; ++v) {
+        const auto u = static_cast<std::size_t>(v);
+        double sum[3] = {0.0, 0.0, 0.0};
+        for (std::uint64_t k = gather_offsets_[u]; k < gather_offsets_[u + 1]; ++k) {
+          const double* gs = slot_gradient_.data() + 3 * gather_[k];
+          sum[0] += gs[0];
+          sum[1] += gs[1];
+          sum[2] += gs[2];
+        }
+        // Variables are displacements in units of h: dq/dx = h (times the
+        // direction when moving along the normal).
+        if (dims_ == 1) {
+          const Eigen::Vector3d& dir = directions_[u];
+          gradient[u] =
+              spacing_ * (sum[0] * dir.x() + sum[1] * dir.y() + sum[2] * dir.z());
+        } else
+          for (int e = 0; e < 3; ++e)
+            gradient[3 * u + static_cast<std::size_t>(e)] = spacing_ * sum[e];
+      }
+    }
+  }
+  double total = 0.0;
+  for (double e : centre_energy_)
+    total += e;
+  if (cost)
+    *cost = total;
+  return ok && std::isfinite(total);
+}
+
+namespace {
+
+class CeresEnergy final : public ceres::FirstOrderFunction
+{
+public:
+  explicit CeresEnergy(const NormalDenoisingEnergy& energy) : energy_(energy) {}
+  bool Evaluate(const double* parameters, double* cost, double* gradient) const override
+  {
+    return energy_.evaluate(parameters, cost, gradient);
+  }
+  int NumParameters() const override { return energy_.numParameters(); }
+
+private:
+  const NormalDenoisingEnergy& energy_;
+};
+
+class ProgressForwarder final : public ceres::IterationCallback
+{
+public:
+  ProgressForwarder(const std::function<bool(double)>& progress, int cap) :
+      progress_(progress), cap_(std::max(cap, 1))
+  {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& summary) override
+  {
+    const double fraction = std::min(
+        1.0, static_cast<double>(summary.iteration) / static_cast<double>(cap_));
+    if (!progress_(fraction)) {
+      cancelled = true;
+      return ceres::SOLVER_ABORT;
+    }
+    return ceres::SOLVER_CONTINUE;
+  }
+  bool cancelled{false};
+
+private:
+  const std::function<bool(double)>& progress_;
+  int cap_;
+};
+
+} // namespace
+
+NormalDenoisingSolveResult
+solveNormalDenoising(const NormalDenoisingEnergy& energy,
+                     const NormalDenoisingOptions& options,
+                     std::vector<double>& x,
+                     const std::function<bool(double)>& progress)
+{
+  NormalDenoisingSolveResult result;
+  x.resize(static_cast<std::size_t>(energy.numParameters()), 0.0);
+  double e0 = 0.0;
+  energy.evaluate(x.data(), &e0, nullptr);
+  result.initial_energy = result.final_energy = e0;
+  if (energy.numParameters() == 0 || options.max_iterations <= 0) {
+    result.usable = true;
+    result.summary = "no variables or no iterations: nothing solved";
+    return result;
+  }
+  ceres::GradientProblemSolver::Options o;
+  o.line_search_direction_type = ceres::LBFGS;
+  o.max_lbfgs_rank = std::max(options.lbfgs_rank, 1);
+  o.max_num_iterations = options.max_iterations;
+  o.function_tolerance = options.function_tolerance;
+  o.gradient_tolerance = options.gradient_tolerance;
+  o.parameter_tolerance = options.parameter_tolerance;
+  o.logging_type = ceres::SILENT;
+  o.minimizer_progress_to_stdout = false;
+  std::unique_ptr<ProgressForwarder> forwarder;
+  if (progress) {
+    forwarder = std::make_unique<ProgressForwarder>(progress, options.max_iterations);
+    o.callbacks.push_back(forwarder.get());
+  }
+  ceres::GradientProblem problem(new CeresEnergy(energy));
+  ceres::GradientProblemSolver::Summary summary;
+  const std::vector<double> x0 = x;
+  ceres::Solve(o, problem, x.data(), &summary);
+  result.cancelled = forwarder && forwarder->cancelled;
+  result.usable = summary.IsSolutionUsable() && !result.cancelled;
+  if (!result.usable && !result.cancelled)
+    x = x0;
+  result.iterations =
+      static_cast<int>(summary.iterations.empty() ? 0 : summary.iterations.size() - 1);
+  double e1 = e0;
+  energy.evaluate(x.data(), &e1, nullptr);
+  result.final_energy = e1;
+  result.summary = summary.BriefReport();
+  return result;
+}
+
+} // namespace detail
+} // namespace locus
+
+#ifndef PCL_NO_PRECOMPILE
+#include <pcl/impl/instantiate.hpp>
+#include <pcl/impl/pcl_base.hpp>
+#include <pcl/point_types.h>
+
+// PCL precompiles its bases for its own point types only: the LOCUS point type
+// gets them here (weak symbols: other LOCUS filters may instantiate them too).
+template class pcl::PCLBase<locus::PointCurvature>;
+
+// clang-format off
+PCL_INSTANTIATE(NormalDrivenDenoising,
+                (pcl::PointNormal)(pcl::PointXYZRGBNormal)(locus::PointCurvature))
+// clang-format on
+#endif

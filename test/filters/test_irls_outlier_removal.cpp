@@ -1,0 +1,604 @@
+// IRLSOutlierRemoval: precision and recall on analytic shapes with uniform and
+// blob outliers (QUALITY.md's near-surface rule), false positives on clean
+// surfaces, a real scan, PCL semantics (negative, removed indices, organized
+// clouds, indices), threads, the model interface and bad input.
+#include <locus/common/point_types.h>
+#include <locus/common/spacing.h>
+#include <locus/features/normal_orientation.h>
+#include <locus/features/robust_curvature_estimation.h>
+#include <locus/filters/irls_outlier_removal.h>
+#include <locus/io/cloud_io.h>
+#include <locus/synth/generator.h>
+#include <locus/synth/metrics.h>
+
+#include <pcl/ModelCoefficients.h>
+#include <pcl/PointIndices.h>
+#include <pcl/common/io.h>
+#include <pcl/kdtree/kdtree_flann.h>
+#include <pcl/sample_consensus/method_types.h>
+#include <pcl/sample_consensus/model_types.h>
+#include <pcl/segmentation/sac_segmentation.h>
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <numeric>
+#include <set>
+
+using locus::IRLSOutlierRemoval;
+using locus::OutlierReason;
+using Cloud = pcl::PointCloud<pcl::PointNormal>;
+
+namespace {
+
+struct Synthetic
+{
+  locus::synth::SynthCloud synth;
+  locus::synth::Shape::Ptr shape;
+  Cloud::Ptr cloud;
+};
+
+/// A shape sampled with noise 0.25 h, PCA normals (k = 16) and outliers.
+Synthetic
+makeCloud(const std::string& shape,
+          std::size_t points,
+          double outliers,
+          double blobs = 0.0,
+          double noise_h = 0.25,
+          std::uint64_t seed = 7)
+{
+  Synthetic s;
+  s.shape = locus::synth::makeShape(shape, {});
+  locus::synth::GeneratorOptions o;
+  o.points = points;
+  o.noise = noise_h;
+  o.outlier_fraction = outliers;
+  o.blob_fraction = blobs;
+  o.seed = seed;
+  s.synth = locus::synth::generate(*s.shape, o);
+  s.cloud = std::make_shared<Cloud>();
+  for (const auto& p : s.synth.points) {
+    pcl::PointNormal q;
+    q.getVector3fMap() = p.position.cast<float>();
+    q.getNormalVector3fMap() = p.normal.cast<float>();
+    q.curvature = 0.f;
+    s.cloud->push_back(q);
+  }
+  return s;
+}
+
+/// QUALITY.md's outlier scores of the points not in `kept`.
+locus::synth::OutlierScores
+score(const Synthetic& s, const pcl::Indices& kept)
+{
+  const std::size_t n = s.synth.points.size();
+  std::vector<bool> removed(n, true), is_outlier(n, false);
+  std::vector<double> distance(n, 0.0);
+  for (const auto k : kept)
+    removed[static_cast<std::size_t>(k)] = false;
+  for (std::size_t i = 0; i < n; ++i) {
+    is_outlier[i] = s.synth.points[i].outlier;
+    if (is_outlier[i])
+      distance[i] = s.shape->distance(s.synth.points[i].position);
+  }
+  return locus::synth::outlierScores(
+      removed, is_outlier, distance, 3.0 * s.synth.noise_sigma + 2.0 * s.synth.spacing);
+}
+
+/// Runs the filter at its defaults (2 threads, no survivor model: not scored).
+pcl::Indices
+runFilter(const Cloud::Ptr& cloud, IRLSOutlierRemoval<pcl::PointNormal>* out = nullptr)
+{
+  IRLSOutlierRemoval<pcl::PointNormal> local(true);
+  IRLSOutlierRemoval<pcl::PointNormal>& f = out ? *out : local;
+  f.setInputCloud(cloud);
+  f.setNumberOfThreads(2);
+  f.setComputeSurvivorModel(false);
+  pcl::Indices kept;
+  f.filter(kept);
+  return kept;
+}
+
+void
+expectScores(const std::string& shape,
+             std::size_t points,
+             double outliers,
+             double blobs,
+             double min_precision,
+             double min_recall,
+             double min_f1)
+{
+  const Synthetic s = makeCloud(shape, points, outliers, blobs);
+  IRLSOutlierRemoval<pcl::PointNormal> f(true);
+  const pcl::Indices kept = runFilter(s.cloud, &f);
+  const auto sc = score(s, kept);
+  const auto& r = f.getReport();
+  std::printf("[ scores   ] %s %zu points, %.0f%% uniform, %.0f%% blobs: P %.4f R %.4f "
+              "F1 %.4f (TP %zu FP %zu FN %zu ignored %zu; voted %zu, isolated %zu, "
+              "unsupported %zu, components %zu)\n",
+              shape.c_str(),
+              points,
+              100 * outliers,
+              100 * blobs,
+              sc.precision,
+              sc.recall,
+              sc.f1,
+              sc.true_positives,
+              sc.false_positives,
+              sc.false_negatives,
+              sc.ignored,
+              r.voted_out,
+              r.isolated_boundary,
+              r.unsupported,
+              r.small_components);
+  EXPECT_TRUE(r.ok);
+  EXPECT_GE(sc.precision, min_precision) << shape;
+  EXPECT_GE(sc.recall, min_recall) << shape;
+  EXPECT_GE(sc.f1, min_f1) << shape;
+  EXPECT_EQ(r.removed, s.cloud->size() - kept.size());
+  EXPECT_EQ(r.removed,
+            r.non_finite + r.voted_out + r.isolated_boundary + r.unsupported +
+                r.small_components);
+}
+
+} // namespace
+
+// ---- Accuracy --------------------------------------------------------------
+
+TEST(IRLSOutlierRemoval, TorusUniformOutliers5Percent)
+{
+  expectScores("torus", 5000, 0.05, 0.0, 0.95, 0.95, 0.972);
+}
+
+TEST(IRLSOutlierRemoval, TorusUniformOutliers20Percent)
+{
+  expectScores("torus", 5000, 0.20, 0.0, 0.95, 0.95, 0.983);
+}
+
+TEST(IRLSOutlierRemoval, SphereUniformOutliers5Percent)
+{
+  expectScores("sphere", 5000, 0.05, 0.0, 0.95, 0.95, 0.95);
+}
+
+TEST(IRLSOutlierRemoval, SphereUniformOutliers20Percent)
+{
+  expectScores("sphere", 5000, 0.20, 0.0, 0.95, 0.95, 0.95);
+}
+
+// Blobs of 25 points 1.5-4% of the diagonal off the surface (QUALITY.md): the
+// component rule. 10k points: at 5k the blobs sit within 2-6 h of the surface.
+TEST(IRLSOutlierRemoval, TorusBlobOutliers)
+{
+  expectScores("torus", 10000, 0.0, 0.05, 0.0, 0.0, 0.9);
+}
+
+TEST(IRLSOutlierRemoval, SphereBlobOutliers)
+{
+  expectScores("sphere", 10000, 0.0, 0.05, 0.0, 0.0, 0.9);
+}
+
+TEST(IRLSOutlierRemoval, NoisySurfaceWithoutOutliersKeepsAlmostEverything)
+{
+  // An open surface (a cylinder: boundary rims) with noise 0.5 h.
+  const Synthetic s = makeCloud("cylinder", 5000, 0.0, 0.0, 0.5);
+  IRLSOutlierRemoval<pcl::PointNormal> f(true);
+  const pcl::Indices kept = runFilter(s.cloud, &f);
+  const double fp_rate =
+      1.0 - static_cast<double>(kept.size()) / static_cast<double>(s.cloud->size());
+  std::printf("[ scores   ] cylinder 5000 points, noise 0.5 h, no outliers: %.3f%% "
+              "removed\n",
+              100 * fp_rate);
+  EXPECT_LT(fp_rate, 0.01);
+  EXPECT_EQ(f.getReport().non_finite, 0u);
+}
+
+// ---- A real scan -------------------------------------------------------------
+
+TEST(IRLSOutlierRemoval, TableSceneScan)
+{
+  locus::io::CloudData data;
+  std::string error;
+  ASSERT_TRUE(locus::io::readCloud(
+      LOCUS_SOURCE_DIR "/data/table_scene_lms400.pcd", data, &error))
+      << error;
+  // Every 18th point (about 25k): deterministic and fast.
+  pcl::PointCloud<pcl::PointXYZ> xyz;
+  for (std::size_t i = 0; i < data.cloud->size(); i += 18) {
+    const auto& p = (*data.cloud)[i];
+    if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z))
+      xyz.push_back(pcl::PointXYZ(p.x, p.y, p.z));
+  }
+  auto cloud = std::make_shared<Cloud>();
+  locus::OrientedNormalsOptions normal_options;
+  normal_options.threads = 2;
+  ASSERT_TRUE(locus::estimateOrientedNormals(xyz, *cloud, normal_options));
+  const double h = locus::meanSpacing(*cloud);
+  ASSERT_TRUE(h > 0);
+
+  // Points farther than 10 h from every other point.
+  auto xyz_ptr = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>(xyz);
+  pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+  tree.setInputCloud(xyz_ptr);
+  std::vector<std::size_t> isolated;
+  for (std::size_t i = 0; i < xyz.size(); ++i) {
+    pcl::Indices idx;
+    std::vector<float> d2;
+    tree.nearestKSearch(xyz[i], 2, idx, d2);
+    if (d2.size() < 2 || std::sqrt(d2[1]) > 10 * h)
+      isolated.push_back(i);
+  }
+  // The table top: PCL's RANSAC plane (fixed iterations; SACSegmentation's
+  // default seed is the fixed 12345).
+  pcl::SACSegmentation<pcl::PointXYZ> seg(false);
+  seg.setModelType(pcl::SACMODEL_PLANE);
+  seg.setMethodType(pcl::SAC_RANSAC);
+  seg.setDistanceThreshold(2 * h);
+  seg.setMaxIterations(1000);
+  seg.setInputCloud(xyz_ptr);
+  pcl::PointIndices plane;
+  pcl::ModelCoefficients coefficients;
+  seg.segment(plane, coefficients);
+  ASSERT_GT(plane.indices.size(), xyz.size() / 3);
+
+  IRLSOutlierRemoval<pcl::PointNormal> f(true);
+  const pcl::Indices kept = runFilter(cloud, &f);
+  std::vector<std::uint8_t> removed(cloud->size(), 1);
+  for (const auto k : kept)
+    removed[static_cast<std::size_t>(k)] = 0;
+  std::size_t isolated_kept = 0, plane_removed = 0;
+  for (const auto i : isolated)
+    isolated_kept += removed[i] ? 0 : 1;
+  for (const auto i : plane.indices)
+    plane_removed += removed[static_cast<std::size_t>(i)];
+  const double plane_fraction =
+      static_cast<double>(plane_removed) / static_cast<double>(plane.indices.size());
+  std::printf(
+      "[ scores   ] LMS400 scan, %zu points: %zu removed; %zu isolated (> 10 h), "
+      "%zu kept; table top %zu points, %.3f%% removed\n",
+      cloud->size(),
+      f.getReport().removed,
+      isolated.size(),
+      isolated_kept,
+      plane.indices.size(),
+      100 * plane_fraction);
+  EXPECT_FALSE(isolated.empty());
+  EXPECT_EQ(isolated_kept, 0u);
+  EXPECT_LT(plane_fraction, 0.01);
+}
+
+// ---- PCL semantics -------------------------------------------------------------
+
+TEST(IRLSOutlierRemoval, NegativeModeAndRemovedIndices)
+{
+  const Synthetic s = makeCloud("torus", 2000, 0.05);
+  IRLSOutlierRemoval<pcl::PointNormal> f(true);
+  f.setInputCloud(s.cloud);
+  f.setNumberOfThreads(2);
+  // The cloud output: the survivors in input order; the survivor model is theirs.
+  Cloud out;
+  f.filter(out);
+  const pcl::Indices kept = f.getSurvivorIndices();
+  const pcl::Indices removed = *f.getRemovedIndices();
+  ASSERT_FALSE(removed.empty());
+  ASSERT_EQ(out.size(), kept.size());
+  for (std::size_t i = 0; i < kept.size(); ++i)
+    EXPECT_EQ(out[i].x, (*s.cloud)[static_cast<std::size_t>(kept[i])].x);
+  EXPECT_TRUE(std::is_sorted(kept.begin(), kept.end()));
+  EXPECT_TRUE(std::is_sorted(removed.begin(), removed.end()));
+  EXPECT_EQ(kept.size() + removed.size(), s.cloud->size());
+  std::set<pcl::index_t> all(kept.begin(), kept.end());
+  all.insert(removed.begin(), removed.end());
+  EXPECT_EQ(all.size(), s.cloud->size());
+  for (const auto k : removed)
+    EXPECT_NE(f.getRemovalReasons()[static_cast<std::size_t>(k)], OutlierReason::Kept);
+  for (const auto k : kept)
+    EXPECT_EQ(f.getRemovalReasons()[static_cast<std::size_t>(k)], OutlierReason::Kept);
+  ASSERT_TRUE(f.getCurvatureModel());
+  EXPECT_TRUE(f.getCurvatureModel()->matches(out));
+  EXPECT_EQ(f.getSurvivorModel(), f.getCurvatureModel());
+  ASSERT_TRUE(f.getInputModel());
+  EXPECT_TRUE(f.getInputModel()->matches(*s.cloud));
+  const auto input_model = f.getInputModel();
+
+  // Negative: the complement; the removed indices are then the survivors.
+  f.setNegative(true);
+  f.setComputeSurvivorModel(false);
+  ASSERT_TRUE(f.setCurvatureModel(input_model)); // no second estimate
+  pcl::Indices negative;
+  f.filter(negative);
+  EXPECT_EQ(negative, removed);
+  EXPECT_EQ(*f.getRemovedIndices(), kept);
+  Cloud negative_cloud;
+  f.filter(negative_cloud);
+  EXPECT_EQ(negative_cloud.size(), removed.size());
+
+  // Without extract_removed_indices the removed list stays empty, as in PCL.
+  IRLSOutlierRemoval<pcl::PointNormal> g(false);
+  g.setInputCloud(s.cloud);
+  ASSERT_TRUE(g.setCurvatureModel(input_model));
+  g.setComputeSurvivorModel(false);
+  pcl::Indices kept_g;
+  g.filter(kept_g);
+  EXPECT_EQ(kept_g, kept);
+  EXPECT_TRUE(g.getRemovedIndices()->empty());
+}
+
+TEST(IRLSOutlierRemoval, IndicesRestrictTheFilter)
+{
+  const Synthetic s = makeCloud("torus", 2000, 0.05);
+  // Every other point.
+  auto indices = std::make_shared<pcl::Indices>();
+  for (std::size_t i = 0; i < s.cloud->size(); i += 2)
+    indices->push_back(static_cast<pcl::index_t>(i));
+  IRLSOutlierRemoval<pcl::PointNormal> f(true);
+  f.setInputCloud(s.cloud);
+  f.setIndices(indices);
+  f.setComputeSurvivorModel(false);
+  pcl::Indices kept;
+  f.filter(kept);
+  const pcl::Indices& removed = *f.getRemovedIndices();
+  EXPECT_EQ(kept.size() + removed.size(), indices->size());
+  for (const auto k : kept)
+    EXPECT_EQ(k % 2, 0);
+  for (const auto k : removed)
+    EXPECT_EQ(k % 2, 0);
+  EXPECT_EQ(f.getReport().input_points, indices->size());
+  // Same as filtering the subset as a cloud of its own.
+  auto subset = std::make_shared<Cloud>();
+  pcl::copyPointCloud(*s.cloud, *indices, *subset);
+  const pcl::Indices kept_subset = runFilter(subset);
+  ASSERT_EQ(kept_subset.size(), kept.size());
+  for (std::size_t i = 0; i < kept.size(); ++i)
+    EXPECT_EQ(kept[i], (*indices)[static_cast<std::size_t>(kept_subset[i])]);
+}
+
+TEST(IRLSOutlierRemoval, OrganizedCloudKeepOrganized)
+{
+  const Synthetic s = makeCloud("torus", 1995, 0.05); // 2095 points
+  auto organized = std::make_shared<Cloud>(*s.cloud);
+  // A few NaN points, as an organized scan has; 2100 = 70 x 30.
+  pcl::PointNormal nan_point;
+  nan_point.x = nan_point.y = nan_point.z = std::numeric_limits<float>::quiet_NaN();
+  while (organized->size() < 2100)
+    organized->push_back(nan_point);
+  organized->width = 70;
+  organized->height = 30;
+  organized->is_dense = false;
+  ASSERT_TRUE(organized->isOrganized());
+
+  IRLSOutlierRemoval<pcl::PointNormal> f(true);
+  f.setInputCloud(organized);
+  f.setKeepOrganized(true);
+  f.setComputeSurvivorModel(false);
+  Cloud out;
+  f.filter(out);
+  EXPECT_EQ(out.width, 70u);
+  EXPECT_EQ(out.height, 30u);
+  ASSERT_EQ(out.size(), organized->size());
+  EXPECT_FALSE(out.is_dense);
+  EXPECT_EQ(f.getReport().non_finite, 5u);
+  const auto& removed = *f.getRemovedIndices();
+  std::vector<std::uint8_t> is_removed(out.size(), 0);
+  for (const auto k : removed)
+    is_removed[static_cast<std::size_t>(k)] = 1;
+  std::size_t nan_count = 0;
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    if (is_removed[i]) {
+      EXPECT_TRUE(std::isnan(out[i].x));
+      ++nan_count;
+    } else {
+      EXPECT_EQ(out[i].x, (*organized)[i].x);
+      EXPECT_EQ(out[i].normal_z, (*organized)[i].normal_z);
+    }
+  }
+  EXPECT_GT(nan_count, 5u); // the NaN points and the outliers
+}
+
+TEST(IRLSOutlierRemoval, OneVersusTwoThreadsIdentical)
+{
+  const Synthetic s = makeCloud("torus", 2000, 0.1);
+  IRLSOutlierRemoval<pcl::PointNormal> one(true), two(true);
+  for (auto* f : {&one, &two}) {
+    f->setInputCloud(s.cloud);
+    f->setNumberOfThreads(f == &one ? 1 : 2);
+  }
+  pcl::Indices a, b;
+  one.filter(a);
+  two.filter(b);
+  EXPECT_EQ(a, b);
+  EXPECT_EQ(*one.getRemovedIndices(), *two.getRemovedIndices());
+  EXPECT_EQ(one.getRemovalReasons(), two.getRemovalReasons());
+  const auto ma = one.getCurvatureModel(), mb = two.getCurvatureModel();
+  ASSERT_TRUE(ma && mb);
+  ASSERT_EQ(ma->size(), mb->size());
+  for (std::size_t i = 0; i < ma->size(); ++i) {
+    const auto wa = ma->regionWeights(i), wb = mb->regionWeights(i);
+    ASSERT_EQ(wa.size(), wb.size());
+    for (std::size_t k = 0; k < wa.size(); ++k)
+      ASSERT_EQ(wa[k], wb[k]);
+  }
+}
+
+TEST(IRLSOutlierRemoval, GivenModelGivesTheSameResult)
+{
+  const Synthetic s = makeCloud("sphere", 2000, 0.05);
+  locus::RobustCurvatureEstimation<pcl::PointNormal,
+                                   pcl::PointNormal,
+                                   pcl::PrincipalCurvatures>
+      est(2);
+  est.setInputCloud(s.cloud);
+  est.setInputNormals(s.cloud);
+  est.setPasses(2); // as the filter's own estimates
+  pcl::PointCloud<pcl::PrincipalCurvatures> curvatures;
+  est.compute(curvatures);
+
+  IRLSOutlierRemoval<pcl::PointNormal> given(true);
+  given.setInputCloud(s.cloud);
+  ASSERT_TRUE(given.setCurvatureModel(est.getModel()));
+  given.setComputeSurvivorModel(false);
+  pcl::Indices a;
+  given.filter(a);
+  EXPECT_EQ(given.getReport().estimations, 0);
+  EXPECT_EQ(given.getInputModel(), est.getModel());
+  EXPECT_EQ(runFilter(s.cloud), a);
+}
+
+TEST(IRLSOutlierRemoval, IterationsReestimateOnTheSurvivors)
+{
+  const Synthetic s = makeCloud("torus", 2000, 0.2);
+  IRLSOutlierRemoval<pcl::PointNormal> f(true);
+  f.setInputCloud(s.cloud);
+  f.setMaxIterations(3);
+  pcl::Indices kept;
+  f.filter(kept);
+  const auto& r = f.getReport();
+  EXPECT_GE(r.iterations, 1);
+  EXPECT_LE(r.iterations, 3);
+  if (r.iterations < 3) {
+    EXPECT_TRUE(r.converged);
+  }
+  ASSERT_TRUE(f.getCurvatureModel());
+  Cloud survivors;
+  pcl::copyPointCloud(*s.cloud, kept, survivors);
+  EXPECT_TRUE(f.getCurvatureModel()->matches(survivors));
+  const auto sc = score(s, kept);
+  EXPECT_GE(sc.precision, 0.95);
+  EXPECT_GE(sc.recall, 0.95);
+}
+
+TEST(IRLSOutlierRemoval, OtherPointTypes)
+{
+  const Synthetic s = makeCloud("sphere", 1500, 0.05);
+  pcl::PointCloud<pcl::PointXYZRGBNormal>::Ptr rgb(
+      new pcl::PointCloud<pcl::PointXYZRGBNormal>);
+  pcl::PointCloud<locus::PointCurvature>::Ptr curv(
+      new pcl::PointCloud<locus::PointCurvature>);
+  pcl::copyPointCloud(*s.cloud, *rgb);
+  pcl::copyPointCloud(*s.cloud, *curv);
+  const pcl::Indices reference = runFilter(s.cloud);
+  IRLSOutlierRemoval<pcl::PointXYZRGBNormal> f_rgb;
+  f_rgb.setInputCloud(rgb);
+  f_rgb.setComputeSurvivorModel(false);
+  pcl::Indices a;
+  f_rgb.filter(a);
+  IRLSOutlierRemoval<locus::PointCurvature> f_curv;
+  f_curv.setInputCloud(curv);
+  f_curv.setComputeSurvivorModel(false);
+  pcl::Indices b;
+  f_curv.filter(b);
+  EXPECT_EQ(a, reference);
+  EXPECT_EQ(b, reference);
+}
+
+// ---- Bad input -------------------------------------------------------------------
+
+TEST(IRLSOutlierRemoval, EmptyCloud)
+{
+  auto empty = std::make_shared<Cloud>();
+  IRLSOutlierRemoval<pcl::PointNormal> f(true);
+  f.setInputCloud(empty);
+  pcl::Indices kept;
+  f.filter(kept);
+  EXPECT_TRUE(kept.empty());
+  EXPECT_TRUE(f.getRemovedIndices()->empty());
+  EXPECT_EQ(f.getReport().removed, 0u);
+  EXPECT_FALSE(f.getCurvatureModel());
+}
+
+TEST(IRLSOutlierRemoval, NonFinitePointsAndZeroNormalsAreRemovedAndCounted)
+{
+  const Synthetic s = makeCloud("torus", 2000, 0.0);
+  auto cloud = std::make_shared<Cloud>(*s.cloud);
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  (*cloud)[10].x = nan;                                          // NaN xyz
+  (*cloud)[20].z = std::numeric_limits<float>::infinity();       // infinite xyz
+  (*cloud)[30].normal_y = nan;                                   // NaN normal
+  (*cloud)[40].getNormalVector3fMap() = Eigen::Vector3f::Zero(); // zero normal
+  cloud->is_dense = false;
+  IRLSOutlierRemoval<pcl::PointNormal> f(true);
+  f.setInputCloud(cloud);
+  f.setComputeSurvivorModel(false);
+  pcl::Indices kept;
+  f.filter(kept);
+  EXPECT_EQ(f.getReport().non_finite, 4u);
+  const auto& removed = *f.getRemovedIndices();
+  for (const pcl::index_t k : {10, 20, 30, 40}) {
+    EXPECT_NE(std::find(removed.begin(), removed.end(), k), removed.end());
+    EXPECT_EQ(f.getRemovalReasons()[static_cast<std::size_t>(k)],
+              OutlierReason::NonFinite);
+  }
+  // The rest of a clean torus survives almost entirely.
+  EXPECT_GT(kept.size(), cloud->size() * 99 / 100);
+}
+
+TEST(IRLSOutlierRemoval, ModelOfAnotherCloudIsRejected)
+{
+  const Synthetic a = makeCloud("sphere", 800, 0.0, 0.0, 0.25, 1);
+  const Synthetic b = makeCloud("sphere", 800, 0.0, 0.0, 0.25, 2);
+  locus::RobustCurvatureEstimation<pcl::PointNormal,
+                                   pcl::PointNormal,
+                                   pcl::PrincipalCurvatures>
+      est;
+  est.setInputCloud(a.cloud);
+  est.setInputNormals(a.cloud);
+  pcl::PointCloud<pcl::PrincipalCurvatures> curvatures;
+  est.compute(curvatures);
+
+  IRLSOutlierRemoval<pcl::PointNormal> f(true);
+  f.setInputCloud(b.cloud);
+  EXPECT_FALSE(f.setCurvatureModel(est.getModel())); // same size, other cloud
+  // Set before the input: caught at filter time.
+  IRLSOutlierRemoval<pcl::PointNormal> g(true);
+  EXPECT_TRUE(g.setCurvatureModel(est.getModel()));
+  g.setInputCloud(b.cloud);
+  pcl::Indices kept;
+  g.filter(kept);
+  EXPECT_TRUE(kept.empty());
+  EXPECT_FALSE(g.getReport().ok);
+  // The model of its own cloud is taken.
+  g.setInputCloud(a.cloud);
+  g.filter(kept);
+  EXPECT_TRUE(g.getReport().ok);
+  EXPECT_GT(kept.size(), a.cloud->size() * 9 / 10);
+}
+
+TEST(IRLSOutlierRemoval, InvalidOptions)
+{
+  const Synthetic s = makeCloud("sphere", 500, 0.0);
+  IRLSOutlierRemoval<pcl::PointNormal> f(true);
+  f.setInputCloud(s.cloud);
+  f.setVoteFraction(1.5);
+  pcl::Indices kept;
+  f.filter(kept);
+  EXPECT_TRUE(kept.empty());
+  EXPECT_FALSE(f.getReport().ok);
+  f.setVoteFraction(0.5);
+  f.setMaxIterations(0);
+  f.filter(kept);
+  EXPECT_FALSE(f.getReport().ok);
+}
+
+TEST(IRLSOutlierRemoval, ProgressAndCancellation)
+{
+  const Synthetic s = makeCloud("sphere", 1000, 0.0);
+  IRLSOutlierRemoval<pcl::PointNormal> f(true);
+  f.setInputCloud(s.cloud);
+  double last = -1.0;
+  bool monotone = true;
+  f.setProgressCallback([&](double p) {
+    monotone = monotone && p >= last;
+    last = p;
+    return true;
+  });
+  pcl::Indices kept;
+  f.filter(kept);
+  EXPECT_TRUE(monotone);
+  EXPECT_DOUBLE_EQ(last, 1.0);
+  f.setProgressCallback([](double) { return false; });
+  f.filter(kept);
+  EXPECT_TRUE(kept.empty());
+  EXPECT_FALSE(f.getReport().ok);
+}
