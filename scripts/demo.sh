@@ -22,8 +22,25 @@ say "locus synth: the reference torus (20k points, noise 0.25 h, 5% outliers)"
 "$locus" synth torus "$out/torus.pcd" --points 20000 --noise 0.25h --outliers 0.05 \
   --report "$out/torus_synth.json"
 
-say "locus eval: the noisy torus scored against its own ground truth"
-"$locus" eval "$out/torus.pcd" "$out/torus.pcd" --report "$out/torus_eval.json"
+say "locus curvature: robust curvature of the bunny (oriented normals from above)"
+"$locus" curvature "$out/bunny_normals.pcd" "$out/bunny_curvature.pcd" \
+  --report "$out/bunny_curvature.json"
+
+say "locus outliers: the torus's outliers removed by the IRLS weight votes"
+"$locus" outliers "$out/torus.pcd" "$out/torus_inliers.pcd" \
+  --removed-indices "$out/torus_removed.txt" --report "$out/torus_outliers.json"
+"$locus" eval "$out/torus_inliers.pcd" "$out/torus.pcd" \
+  --removed-indices "$out/torus_removed.txt"
+
+say "locus curvature + eval: curvature of the surviving torus points against the truth"
+"$locus" curvature "$out/torus_inliers.pcd" "$out/torus_curvature.pcd" \
+  --report "$out/torus_curvature.json"
+"$locus" eval "$out/torus_curvature.pcd" "$out/torus.pcd" --report "$out/torus_eval.json"
+
+say "locus denoise: the surviving torus points moved by the normal energy"
+"$locus" denoise "$out/torus_inliers.pcd" "$out/torus_denoised.pcd" \
+  --report "$out/torus_denoise.json"
+"$locus" eval "$out/torus_denoised.pcd" "$out/torus.pcd"
 
 printf '\nDemo outputs are in %s\n' "$out"
-printf 'Look at them with: pcl_viewer %s/bunny_normals.pcd -normals 1 0.002\n' "$out"
+printf 'Look at them with: pcl_viewer %s/bunny_curvature.pcd (colour by k1, k2, flags)\n' "$out"
