@@ -58,7 +58,7 @@ usage()
          "  --threads N threads for LOCUS, MLS and CGAL (default: all cores)\n"
          "  --no-locus-options  LOCUS at its defaults only\n"
          "  --all-rows  every LOCUS option row on every shape (default: the\n"
-         "              two-row, region=5 and max_pairs=200 rows on the torus only)\n";
+         "              two-row, region=5 and max_pairs rows on the torus only)\n";
 }
 
 bool
@@ -152,6 +152,9 @@ makeMethods(const Args& a)
     LocusConfig pairs;
     pairs.options.max_pairs = 200;
     locus("LOCUS max_pairs=200", pairs, true);
+    LocusConfig all_pairs;
+    all_pairs.options.max_pairs = 0;
+    locus("LOCUS max_pairs=0 (all)", all_pairs, true);
   }
   for (int k : {16, 32})
     m.push_back(
@@ -448,7 +451,7 @@ run(const Args& a)
      << ". MLS and CGAL read positions only, so exact-normal clouds have no MLS or "
         "CGAL rows (they would repeat the PCA rows)."
      << (a.all_rows ? ""
-                    : " The LOCUS two-row, region=5 and max_pairs=200 rows run on "
+                    : " The LOCUS two-row, region=5 and max_pairs rows run on "
                       "the torus only (--all-rows for every shape).")
      << "\n\n";
 

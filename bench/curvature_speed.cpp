@@ -100,6 +100,9 @@ registerAll()
   LocusConfig pairs;
   pairs.options.max_pairs = 200;
   configs.emplace_back("max_pairs=200", pairs);
+  LocusConfig all_pairs;
+  all_pairs.options.max_pairs = 0;
+  configs.emplace_back("max_pairs=0", all_pairs);
 
   const int max_threads = std::max(1, defaultThreads());
   std::vector<int> thread_counts{1};
