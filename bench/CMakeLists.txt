@@ -43,3 +43,8 @@ add_executable(curvature_speed curvature_speed.cpp bench_common.cpp)
 target_link_libraries(curvature_speed PRIVATE locus::features locus::synth
                                               OpenMP::OpenMP_CXX benchmark::benchmark)
 locus_set_warnings(curvature_speed)
+
+# outlier_accuracy: IRLSOutlierRemoval against PCL SOR and ROR (best of a sweep).
+add_executable(outlier_accuracy outlier_accuracy.cpp)
+target_link_libraries(outlier_accuracy PRIVATE locus::filters locus::synth)
+locus_set_warnings(outlier_accuracy)
