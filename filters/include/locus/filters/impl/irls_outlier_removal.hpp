@@ -2,6 +2,8 @@
 /// \brief Template definitions of IRLSOutlierRemoval.
 #pragma once
 
+#include <locus/common/point_tests.h>
+
 #include <locus/features/robust_curvature_estimation.h>
 #include <locus/filters/irls_outlier_removal.h>
 
@@ -14,18 +16,12 @@ namespace locus {
 
 namespace detail {
 
-/// A point the filter can work with: finite xyz and a finite non-zero normal
-/// (the estimator's own test of a usable normal).
+/// A point the stage can use (locus::hasValidPointAndNormal).
 template <typename PointT>
 inline bool
 isValidOutlierInput(const PointT& p)
 {
-  if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
-    return false;
-  const double n2 = static_cast<double>(p.normal_x) * p.normal_x +
-                    static_cast<double>(p.normal_y) * p.normal_y +
-                    static_cast<double>(p.normal_z) * p.normal_z;
-  return std::isfinite(n2) && n2 > 1e-24;
+  return hasValidPointAndNormal(p);
 }
 
 } // namespace detail
