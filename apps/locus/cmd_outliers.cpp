@@ -75,17 +75,9 @@ mergeFields(const pcl::PointCloud<pcl::PointNormal>& cloud,
     throw Error(err);
   io::dropFields(own, {"curvature"}, xyz_normals);
   xyz_normals.header = own.header;
-  if (extra.fields.empty())
-    return xyz_normals;
-  pcl::PCLPointCloud2 extra_only, merged;
-  io::dropFields(extra, io::fieldNames(xyz_normals), extra_only);
-  if (extra_only.fields.empty())
-    return xyz_normals;
-  extra_only.width = xyz_normals.width;
-  extra_only.height = xyz_normals.height;
-  extra_only.row_step = extra_only.point_step * extra_only.width;
-  if (!pcl::concatenateFields(xyz_normals, extra_only, merged))
-    throw Error("cannot merge the input's fields into the output");
+  pcl::PCLPointCloud2 merged;
+  if (!io::mergeFields(xyz_normals, extra, merged, &err))
+    throw Error(err);
   return merged;
 }
 
@@ -108,18 +100,12 @@ withOutlierFlags(const pcl::PCLPointCloud2& extra,
                    : (f & ~static_cast<std::uint32_t>(FLAG_OUTLIER));
     builder.set(i, field, static_cast<double>(f));
   }
-  pcl::PCLPointCloud2 flags = builder.release();
-  if (extra.fields.empty())
-    return flags;
+  const pcl::PCLPointCloud2 flags = builder.release();
   pcl::PCLPointCloud2 rest, merged;
   io::dropFields(extra, {"flags"}, rest);
-  if (rest.fields.empty())
-    return flags;
-  rest.width = flags.width;
-  rest.height = flags.height;
-  rest.row_step = rest.point_step * rest.width;
-  if (!pcl::concatenateFields(rest, flags, merged))
-    throw Error("cannot add the flags field");
+  std::string err;
+  if (!io::mergeFields(flags, rest, merged, &err))
+    throw Error(err);
   return merged;
 }
 

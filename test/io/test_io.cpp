@@ -495,3 +495,31 @@ TEST_F(IoTest, BundledData)
     EXPECT_EQ(d.has_normals, e.normals) << e.file;
   }
 }
+
+TEST_F(IoTest, MergeFieldsKeepsBaseOnClashesAndChecksRows)
+{
+  locus::io::BlobBuilder a(2), b(2), c(3);
+  const int ax = a.addField("x", pcl::PCLPointField::FLOAT32);
+  const int bx = b.addField("x", pcl::PCLPointField::FLOAT32);
+  const int bi = b.addField("intensity", pcl::PCLPointField::FLOAT32);
+  c.addField("intensity", pcl::PCLPointField::FLOAT32);
+  for (int i = 0; i < 2; ++i) {
+    a.set(i, ax, 1.0 + i);
+    b.set(i, bx, -5.0);
+    b.set(i, bi, 10.0 * i);
+  }
+  const auto base = a.release(), extra = b.release(), wrong = c.release();
+  pcl::PCLPointCloud2 out;
+  std::string err;
+  ASSERT_TRUE(locus::io::mergeFields(base, extra, out, &err)) << err;
+  auto names = locus::io::fieldNames(out); // PCL decides the order
+  std::sort(names.begin(), names.end());
+  EXPECT_EQ(names, (std::vector<std::string>{"intensity", "x"}));
+  std::vector<double> v;
+  ASSERT_TRUE(locus::io::readField(out, "x", v));
+  EXPECT_EQ(v, (std::vector<double>{1.0, 2.0}));
+  ASSERT_TRUE(locus::io::readField(out, "intensity", v));
+  EXPECT_EQ(v, (std::vector<double>{0.0, 10.0}));
+  EXPECT_FALSE(locus::io::mergeFields(base, wrong, out, &err));
+  EXPECT_NE(err.find("rows"), std::string::npos) << err;
+}

@@ -1106,6 +1106,37 @@ writeBlob(const std::string& path,
   return commit(tmp, path, ok, error);
 }
 
+bool
+mergeFields(const pcl::PCLPointCloud2& base,
+            const pcl::PCLPointCloud2& extra,
+            pcl::PCLPointCloud2& out,
+            std::string* error)
+{
+  const std::size_t rows = static_cast<std::size_t>(base.width) * base.height;
+  if (extra.fields.empty()) {
+    out = base;
+    return true;
+  }
+  if (static_cast<std::size_t>(extra.width) * extra.height != rows)
+    return fail(
+        error,
+        "extra fields have " +
+            std::to_string(static_cast<std::size_t>(extra.width) * extra.height) +
+            " rows for " + std::to_string(rows) + " points");
+  pcl::PCLPointCloud2 extra_only;
+  dropFields(extra, fieldNames(base), extra_only);
+  if (extra_only.fields.empty()) {
+    out = base;
+    return true;
+  }
+  extra_only.width = base.width;
+  extra_only.height = base.height;
+  extra_only.row_step = extra_only.point_step * extra_only.width;
+  if (!pcl::concatenateFields(base, extra_only, out))
+    return fail(error, "cannot merge extra fields");
+  return true;
+}
+
 template <typename PointT>
 bool
 toBlob(const pcl::PointCloud<PointT>& cloud,
@@ -1124,24 +1155,7 @@ toBlob(const pcl::PointCloud<PointT>& cloud,
     blob = own;
     return true;
   }
-  if (static_cast<std::size_t>(extra->width) * extra->height != cloud.size())
-    return fail(
-        error,
-        "extra fields have " +
-            std::to_string(static_cast<std::size_t>(extra->width) * extra->height) +
-            " rows for " + std::to_string(cloud.size()) + " points");
-  pcl::PCLPointCloud2 extra_only;
-  dropFields(*extra, fieldNames(own), extra_only);
-  if (extra_only.fields.empty()) {
-    blob = own;
-    return true;
-  }
-  extra_only.width = own.width;
-  extra_only.height = own.height;
-  extra_only.row_step = extra_only.point_step * extra_only.width;
-  if (!pcl::concatenateFields(own, extra_only, blob))
-    return fail(error, "cannot merge extra fields");
-  return true;
+  return mergeFields(own, *extra, blob, error);
 }
 
 template <typename PointT>

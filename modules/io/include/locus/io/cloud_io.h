@@ -111,6 +111,14 @@ LOCUS_EXPORTS bool writeCloud(const std::string& path,
                               std::string* error = nullptr,
                               bool binary = true);
 
+/// \brief `base` plus the fields of `extra` that `base` does not have (row by
+/// row; `base` wins on a name clash). Fails, with `error`, when the row counts
+/// differ.
+LOCUS_EXPORTS bool mergeFields(const pcl::PCLPointCloud2& base,
+                               const pcl::PCLPointCloud2& extra,
+                               pcl::PCLPointCloud2& out,
+                               std::string* error = nullptr);
+
 /// Names of the fields of a blob, padding excluded.
 LOCUS_EXPORTS std::vector<std::string> fieldNames(const pcl::PCLPointCloud2& blob);
 
