@@ -1,6 +1,7 @@
 /// \file irls_outlier_removal.cpp
 /// \brief The vote rounds of IRLSOutlierRemoval (Kalogerakis et al. 2009,
 /// section 4.1; ALGORITHM.md stage 2) and the explicit instantiations.
+#include <locus/common/threads.h>
 #include <locus/filters/impl/irls_outlier_removal.hpp>
 
 #include <pcl/impl/instantiate.hpp>
@@ -217,12 +218,7 @@ normalAgreement(const CurvatureRecord& r,
 int
 threadCount(unsigned int threads)
 {
-#ifdef _OPENMP
-  return threads == 0 ? omp_get_num_procs() : static_cast<int>(threads);
-#else
-  (void)threads;
-  return 1;
-#endif
+  return static_cast<int>(resolveThreads(threads));
 }
 
 } // namespace

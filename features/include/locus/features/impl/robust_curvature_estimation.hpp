@@ -2,6 +2,8 @@
 /// \brief Template definitions of RobustCurvatureEstimation.
 #pragma once
 
+#include <locus/common/threads.h>
+
 #include <locus/common/spacing.h>
 #include <locus/features/robust_curvature_estimation.h>
 
@@ -72,13 +74,7 @@ void
 RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::setNumberOfThreads(
     unsigned int nr_threads)
 {
-#ifdef _OPENMP
-  threads_ =
-      nr_threads == 0 ? static_cast<unsigned int>(omp_get_num_procs()) : nr_threads;
-#else
-  (void)nr_threads;
-  threads_ = 1;
-#endif
+  threads_ = resolveThreads(nr_threads);
 }
 
 template <typename PointInT, typename PointNT, typename PointOutT>
