@@ -48,3 +48,19 @@ locus_set_warnings(curvature_speed)
 add_executable(outlier_accuracy outlier_accuracy.cpp)
 target_link_libraries(outlier_accuracy PRIVATE locus::filters locus::synth)
 locus_set_warnings(outlier_accuracy)
+
+# denoise_accuracy: NormalDrivenDenoising against PCL MovingLeastSquares (best
+# radius of a sweep), RMS distance to the true surface overall and near edges.
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/denoise_accuracy.cpp)
+  add_executable(denoise_accuracy denoise_accuracy.cpp)
+  target_link_libraries(denoise_accuracy PRIVATE locus::filters locus::synth locus::io)
+  locus_set_warnings(denoise_accuracy)
+endif()
+
+# direction_field: PrincipalDirectionField, d1 error and singularity counts
+# before and after global smoothing.
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/direction_field.cpp)
+  add_executable(direction_field direction_field.cpp)
+  target_link_libraries(direction_field PRIVATE locus::filters locus::synth)
+  locus_set_warnings(direction_field)
+endif()
