@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <stdexcept>
+#include <utility>
 
 namespace locus {
 
@@ -54,7 +55,18 @@ CurvatureModel::memoryBytes() const
              sizeof(std::uint64_t) +
          (min_indices_.capacity() + region_indices_.capacity()) *
              sizeof(std::uint32_t) +
-         region_weights_.capacity() * sizeof(float);
+         region_weights_.capacity() * sizeof(float) +
+         umbilic_regions_.capacity() * sizeof(std::int32_t);
+}
+
+void
+CurvatureModel::setUmbilicRegions(std::vector<std::int32_t> labels, std::size_t count)
+{
+  if (!labels.empty() && labels.size() != records_.size())
+    throw std::invalid_argument("CurvatureModel::setUmbilicRegions: label count "
+                                "mismatch");
+  umbilic_regions_ = std::move(labels);
+  umbilic_region_count_ = umbilic_regions_.empty() ? 0 : count;
 }
 
 void
@@ -66,6 +78,8 @@ CurvatureModel::reset(std::size_t n, std::uint64_t fingerprint, double spacing)
   min_indices_.clear();
   region_indices_.clear();
   region_weights_.clear();
+  umbilic_regions_.clear();
+  umbilic_region_count_ = 0;
   fingerprint_ = fingerprint;
   spacing_ = spacing;
 }

@@ -126,6 +126,21 @@ public:
   /// Memory held, in bytes.
   std::size_t memoryBytes() const;
 
+  // ---- Umbilic regions (set by PrincipalDirectionField) -------------------
+  /// Label of the umbilic region of point i (0 .. umbilicRegionCount() - 1),
+  /// or -1 when the point is in none (or no labels were set).
+  std::int32_t umbilicRegion(std::size_t i) const
+  {
+    return i < umbilic_regions_.size() ? umbilic_regions_[i] : -1;
+  }
+  /// Number of umbilic regions labelled (0 when no labels were set).
+  std::size_t umbilicRegionCount() const { return umbilic_region_count_; }
+  /// The labels, one per point (empty when none were set).
+  const std::vector<std::int32_t>& umbilicRegions() const { return umbilic_regions_; }
+  /// Sets the labels (one per point, -1 = none, others 0 .. count - 1); an
+  /// empty vector clears them. Throws std::invalid_argument on a size mismatch.
+  void setUmbilicRegions(std::vector<std::int32_t> labels, std::size_t count);
+
   // ---- Building (used by the estimator) -----------------------------------
   /// Resets to `n` not-estimated records.
   void reset(std::size_t n, std::uint64_t fingerprint, double spacing);
@@ -144,6 +159,8 @@ private:
   std::vector<float> region_weights_;
   std::uint64_t fingerprint_{0};
   double spacing_{0.0};
+  std::vector<std::int32_t> umbilic_regions_;
+  std::size_t umbilic_region_count_{0};
 };
 
 } // namespace locus

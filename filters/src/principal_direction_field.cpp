@@ -1,0 +1,818 @@
+/// \file principal_direction_field.cpp
+/// \brief Umbilic regions, their directions, the singularity count, the
+/// smoothing energy with its gradient and the Ceres solve; explicit
+/// instantiations of PrincipalDirectionField for common point types. Users
+/// with other point types define PCL_NO_PRECOMPILE.
+#include <locus/filters/impl/principal_direction_field.hpp>
+
+#include <ceres/gradient_problem.h>
+#include <ceres/gradient_problem_solver.h>
+#include <ceres/iteration_callback.h>
+
+#include <Eigen/Eigenvalues>
+
+#include <algorithm>
+#include <cmath>
+#include <complex>
+#include <limits>
+#include <numeric>
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+namespace locus {
+namespace detail {
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+/// A direction projected on a plane must keep this much of its length to be
+/// read there (about 73 degrees from the plane's normal at most).
+constexpr double kMinProjection = 0.3;
+
+bool
+finite3(const Eigen::Vector3d& p)
+{
+  return std::isfinite(p.x()) && std::isfinite(p.y()) && std::isfinite(p.z());
+}
+
+bool
+finite3(const Eigen::Vector3f& p)
+{
+  return std::isfinite(p.x()) && std::isfinite(p.y()) && std::isfinite(p.z());
+}
+
+/// A record the field can use: estimated, with a finite frame and d1.
+bool
+usableRecord(const CurvatureRecord& r)
+{
+  return r.estimated() && finite3(r.u) && finite3(r.v) && finite3(r.w) &&
+         finite3(r.d1) && r.w.squaredNorm() > 0.5f;
+}
+
+/// Wraps an angle to (-pi, pi].
+double
+wrapAngle(double a)
+{
+  a = std::fmod(a, 2.0 * kPi);
+  if (a > kPi)
+    a -= 2.0 * kPi;
+  else if (a <= -kPi)
+    a += 2.0 * kPi;
+  return a;
+}
+
+/// Union-find with path halving.
+std::uint32_t
+findRoot(std::vector<std::uint32_t>& parent, std::uint32_t a)
+{
+  while (parent[a] != a) {
+    parent[a] = parent[parent[a]];
+    a = parent[a];
+  }
+  return a;
+}
+
+void
+unite(std::vector<std::uint32_t>& parent, std::uint32_t a, std::uint32_t b)
+{
+  a = findRoot(parent, a);
+  b = findRoot(parent, b);
+  if (a == b)
+    return;
+  if (a < b)
+    parent[b] = a;
+  else
+    parent[a] = b;
+}
+
+/// PCA of a set of positions: centroid, axes e0 (largest) e1 e2 (smallest),
+/// eigenvalues descending.
+struct Pca
+{
+  Eigen::Vector3d centroid{Eigen::Vector3d::Zero()};
+  Eigen::Vector3d e0{Eigen::Vector3d::UnitX()};
+  Eigen::Vector3d e1{Eigen::Vector3d::UnitY()};
+  Eigen::Vector3d e2{Eigen::Vector3d::UnitZ()};
+  Eigen::Vector3d values{Eigen::Vector3d::Zero()};
+};
+
+Pca
+pcaOf(const std::vector<Eigen::Vector3d>& positions,
+      const std::vector<std::uint32_t>& points)
+{
+  Pca out;
+  if (points.empty())
+    return out;
+  for (std::uint32_t p : points)
+    out.centroid += positions[p];
+  out.centroid /= static_cast<double>(points.size());
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (std::uint32_t p : points) {
+    const Eigen::Vector3d d = positions[p] - out.centroid;
+    cov += d * d.transpose();
+  }
+  cov /= static_cast<double>(points.size());
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+  out.values =
+      Eigen::Vector3d(eig.eigenvalues()(2), eig.eigenvalues()(1), eig.eigenvalues()(0));
+  out.e0 = eig.eigenvectors().col(2);
+  out.e1 = eig.eigenvectors().col(1);
+  out.e2 = out.e0.cross(out.e1).normalized();
+  return out;
+}
+
+/// The points and non-umbilic neighbours of every region (members ascending,
+/// neighbours ascending and unique).
+void
+regionMembers(const CurvatureModel& model,
+              std::vector<std::vector<std::uint32_t>>& members,
+              std::vector<std::vector<std::uint32_t>>& neighbours)
+{
+  const std::size_t count = model.umbilicRegionCount();
+  members.assign(count, {});
+  neighbours.assign(count, {});
+  for (std::size_t i = 0; i < model.size(); ++i) {
+    const std::int32_t r = model.umbilicRegion(i);
+    if (r < 0 || static_cast<std::size_t>(r) >= count)
+      continue;
+    members[static_cast<std::size_t>(r)].push_back(static_cast<std::uint32_t>(i));
+    for (std::uint32_t j : model.minimumNeighbourhood(i))
+      if (j < model.size() && model.umbilicRegion(j) < 0 && usableRecord(model[j]))
+        neighbours[static_cast<std::size_t>(r)].push_back(j);
+  }
+  for (auto& list : neighbours) {
+    std::sort(list.begin(), list.end());
+    list.erase(std::unique(list.begin(), list.end()), list.end());
+  }
+}
+
+/// Sets d1 of point i to the tangent projection of `axis` (or of `fallback`
+/// when `axis` is almost normal), d2 = w x d1.
+void
+setDirection(CurvatureRecord& r,
+             const Eigen::Vector3d& axis,
+             const Eigen::Vector3d& fallback)
+{
+  const Eigen::Vector3d w = r.w.cast<double>().normalized();
+  Eigen::Vector3d t = axis - axis.dot(w) * w;
+  if (t.norm() < 1e-3)
+    t = fallback - fallback.dot(w) * w;
+  if (t.norm() < 1e-12)
+    return;
+  t.normalize();
+  r.d1 = t.cast<float>();
+  r.d2 = w.cross(t).normalized().cast<float>();
+}
+
+/// The reference direction: +z projected on the tangent plane, or +x where
+/// the normal is (within 1e-3) parallel to z.
+void
+setReferenceDirection(CurvatureRecord& r)
+{
+  setDirection(r, Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitX());
+}
+
+/// Twice the line-field index along a closed loop of points, their d1
+/// projected on the plane of unit normal `n` with in-plane axes (a, b); the
+/// loop is given in order. Returns false when a direction is almost normal to
+/// the plane.
+bool
+loopIndex2(const CurvatureModel& model,
+           const std::vector<std::uint32_t>& loop,
+           const Eigen::Vector3d& a,
+           const Eigen::Vector3d& b,
+           const Eigen::Vector3d& n,
+           int& twice_index)
+{
+  double total = 0.0, first = 0.0, previous = 0.0;
+  for (std::size_t k = 0; k < loop.size(); ++k) {
+    const Eigen::Vector3d d = model[loop[k]].d1.cast<double>();
+    const Eigen::Vector3d t = d - d.dot(n) * n;
+    if (t.norm() < kMinProjection)
+      return false;
+    const double psi = 2.0 * std::atan2(t.dot(b), t.dot(a));
+    if (k == 0)
+      first = psi;
+    else
+      total += wrapAngle(psi - previous);
+    previous = psi;
+  }
+  total += wrapAngle(first - previous);
+  twice_index = static_cast<int>(std::lround(total / (2.0 * kPi)));
+  return true;
+}
+
+/// Orders `points` by angle about `centre` in the plane (a, b); false when a
+/// gap between consecutive angles (cyclically) reaches 180 degrees (the loop
+/// does not enclose the centre).
+bool
+orderAround(const std::vector<Eigen::Vector3d>& positions,
+            const Eigen::Vector3d& centre,
+            const Eigen::Vector3d& a,
+            const Eigen::Vector3d& b,
+            std::vector<std::uint32_t>& points)
+{
+  if (points.size() < 3)
+    return false;
+  std::vector<std::pair<double, std::uint32_t>> order;
+  order.reserve(points.size());
+  for (std::uint32_t p : points) {
+    const Eigen::Vector3d d = positions[p] - centre;
+    order.emplace_back(std::atan2(d.dot(b), d.dot(a)), p);
+  }
+  std::sort(order.begin(), order.end());
+  for (std::size_t k = 0; k < order.size(); ++k) {
+    const double next =
+        k + 1 < order.size() ? order[k + 1].first : order[0].first + 2.0 * kPi;
+    if (next - order[k].first >= kPi)
+      return false;
+  }
+  for (std::size_t k = 0; k < order.size(); ++k)
+    points[k] = order[k].second;
+  return true;
+}
+
+} // namespace
+
+std::size_t
+labelUmbilicRegions(const CurvatureModel& model,
+                    std::vector<std::int32_t>& labels,
+                    double max_normal_angle)
+{
+  const double min_cos =
+      std::cos(std::clamp(max_normal_angle, 0.0, 180.0) * kPi / 180.0);
+  const std::size_t n = model.size();
+  labels.assign(n, -1);
+  std::vector<std::uint8_t> umbilic(n, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    const CurvatureRecord& r = model[i];
+    umbilic[i] =
+        usableRecord(r) && (r.flags & FLAG_UMBILIC) && !(r.flags & FLAG_OUTLIER);
+  }
+  std::vector<std::uint32_t> parent(n);
+  std::iota(parent.begin(), parent.end(), 0u);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!umbilic[i])
+      continue;
+    const auto ui = static_cast<std::uint32_t>(i);
+    for (std::uint32_t j : model.minimumNeighbourhood(i))
+      if (j < n && j != ui && umbilic[j] && model.weight(i, j) > 0.f &&
+          model.weight(j, ui) > 0.f &&
+          std::abs(model[i].corrected_normal.cast<double>().normalized().dot(
+              model[j].corrected_normal.cast<double>().normalized())) >= min_cos)
+        unite(parent, ui, j);
+  }
+  std::vector<std::int32_t> root_label(n, -1);
+  std::int32_t count = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!umbilic[i])
+      continue;
+    const std::uint32_t root = findRoot(parent, static_cast<std::uint32_t>(i));
+    if (root_label[root] < 0)
+      root_label[root] = count++;
+    labels[i] = root_label[root];
+  }
+  return static_cast<std::size_t>(count);
+}
+
+std::vector<UmbilicRegion>
+assignUmbilicDirections(const std::vector<Eigen::Vector3d>& positions,
+                        CurvatureModel& model,
+                        const DirectionFieldOptions& options)
+{
+  std::vector<std::vector<std::uint32_t>> members, neighbours;
+  regionMembers(model, members, neighbours);
+  std::vector<UmbilicRegion> regions(members.size());
+  for (std::size_t r = 0; r < members.size(); ++r) {
+    UmbilicRegion& region = regions[r];
+    const auto& pts = members[r];
+    const auto& ring = neighbours[r];
+    region.label = static_cast<std::int32_t>(r);
+    region.size = static_cast<std::uint32_t>(pts.size());
+    region.neighbours = static_cast<std::uint32_t>(ring.size());
+    region.first = pts.empty() ? 0u : pts.front();
+    for (std::uint32_t p : pts)
+      region.centroid += positions[p];
+    if (!pts.empty())
+      region.centroid /= static_cast<double>(pts.size());
+    if (pts.size() < std::max<std::size_t>(options.min_region_size, 1)) {
+      region.source = UmbilicDirectionSource::Estimate;
+      continue;
+    }
+    std::vector<std::uint32_t> all = pts;
+    all.insert(all.end(), ring.begin(), ring.end());
+    const Pca pca = pcaOf(positions, all);
+    region.spectrum_ratio = pca.values(0) > 0 ? pca.values(1) / pca.values(0) : 1.0;
+
+    // The neighbours' d1 in the PCA plane: means of exp(2 i a) and exp(4 i a).
+    std::complex<double> m2(0.0, 0.0), m4(0.0, 0.0);
+    std::size_t used = 0;
+    for (std::uint32_t b : ring) {
+      const Eigen::Vector3d d = model[b].d1.cast<double>();
+      const Eigen::Vector3d t = d - d.dot(pca.e2) * pca.e2;
+      if (t.norm() < kMinProjection)
+        continue;
+      const double a = std::atan2(t.dot(pca.e1), t.dot(pca.e0));
+      m2 += std::polar(1.0, 2.0 * a);
+      m4 += std::polar(1.0, 4.0 * a);
+      ++used;
+    }
+    if (used > 0) {
+      m2 /= static_cast<double>(used);
+      m4 /= static_cast<double>(used);
+    }
+
+    Eigen::Vector3d axis, other;
+    if (region.spectrum_ratio <= options.degenerate_ratio) {
+      // The paper's PCA axes; d1 on the one the neighbours' d1 prefer clearly.
+      region.source = UmbilicDirectionSource::Pca;
+      axis = pca.e0;
+      other = pca.e1;
+      if (used > 0 && m2.real() < -0.2)
+        std::swap(axis, other);
+    } else if (used > 0 && std::abs(m4) >= options.boundary_agreement) {
+      region.source = UmbilicDirectionSource::Boundary;
+      const double c = std::arg(m4) / 4.0;
+      axis = std::cos(c) * pca.e0 + std::sin(c) * pca.e1;
+      other = -std::sin(c) * pca.e0 + std::cos(c) * pca.e1;
+      // Which line of the cross is d1: the one the neighbours' d1 are nearer.
+      if ((m2 * std::polar(1.0, -2.0 * c)).real() < 0.0)
+        std::swap(axis, other);
+    } else {
+      region.source = UmbilicDirectionSource::Reference;
+      for (std::uint32_t p : pts)
+        setReferenceDirection(model.record(p));
+      continue;
+    }
+    for (std::uint32_t p : pts)
+      setDirection(model.record(p), axis, other);
+  }
+  return regions;
+}
+
+std::vector<Singularity>
+findSingularities(const std::vector<Eigen::Vector3d>& positions,
+                  const CurvatureModel& model,
+                  std::vector<UmbilicRegion>& regions,
+                  unsigned int threads,
+                  std::vector<std::int8_t>* ring_index)
+{
+  const std::size_t n = std::min(positions.size(), model.size());
+  std::vector<std::uint8_t> ok(n, 0);
+  for (std::size_t i = 0; i < n; ++i)
+    ok[i] = usableRecord(model[i]) && finite3(positions[i]);
+
+  // 1. Ring indices: the loop of each point's minimum neighbourhood.
+  std::vector<std::int8_t> twice_index(n, 0);
+  const auto sn = static_cast<std::ptrdiff_t>(n);
+#pragma omp parallel for num_threads(threads == 0 ? 1 : threads) schedule(dynamic, 512)
+  for (std::ptrdiff_t si = 0; si < sn; ++si) {
+    const auto i = static_cast<std::size_t>(si);
+    if (!ok[i])
+      continue;
+    const CurvatureRecord& r = model[i];
+    const Eigen::Vector3d u = r.u.cast<double>(), v = r.v.cast<double>(),
+                          w = r.w.cast<double>().normalized();
+    std::vector<std::uint32_t> ring;
+    for (std::uint32_t j : model.minimumNeighbourhood(i))
+      if (j < n && j != i && ok[j])
+        ring.push_back(j);
+    std::sort(ring.begin(), ring.end());
+    ring.erase(std::unique(ring.begin(), ring.end()), ring.end());
+    if (!orderAround(positions, positions[i], u, v, ring))
+      continue;
+    int twice = 0;
+    if (loopIndex2(model, ring, u, v, w, twice))
+      twice_index[i] = static_cast<std::int8_t>(std::clamp(twice, -100, 100));
+  }
+
+  // 2. Seeds: points with a non-zero ring index, and the cells (points plus
+  // non-umbilic neighbours) of the umbilic regions that get region directions
+  // and have neighbours.
+  std::vector<std::vector<std::uint32_t>> members, neighbours;
+  regionMembers(model, members, neighbours);
+  std::vector<std::uint8_t> seed(n, 0);
+  for (std::size_t i = 0; i < n; ++i)
+    seed[i] = twice_index[i] != 0;
+  for (std::size_t r = 0; r < regions.size() && r < members.size(); ++r) {
+    regions[r].has_loop = false;
+    regions[r].loop_index = 0.0;
+    if (regions[r].source == UmbilicDirectionSource::Estimate || neighbours[r].empty())
+      continue;
+    for (std::uint32_t p : members[r])
+      seed[p] = 1;
+    for (std::uint32_t p : neighbours[r])
+      seed[p] = 1;
+  }
+
+  // 3. Clusters: the seeds dilated by one ring of the symmetrised
+  // minimum-neighbourhood graph, connected components of that set.
+  std::vector<std::uint64_t> adj_offsets(n + 1, 0);
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::uint32_t j : model.minimumNeighbourhood(i))
+      if (j < n && j != i) {
+        ++adj_offsets[i + 1];
+        ++adj_offsets[j + 1];
+      }
+  for (std::size_t i = 0; i < n; ++i)
+    adj_offsets[i + 1] += adj_offsets[i];
+  std::vector<std::uint32_t> adj(adj_offsets.back());
+  {
+    std::vector<std::uint64_t> fill(adj_offsets.begin(), adj_offsets.end() - 1);
+    for (std::size_t i = 0; i < n; ++i)
+      for (std::uint32_t j : model.minimumNeighbourhood(i))
+        if (j < n && j != i) {
+          adj[fill[i]++] = j;
+          adj[fill[j]++] = static_cast<std::uint32_t>(i);
+        }
+  }
+  auto neighboursOf = [&](std::size_t i) {
+    return CurvatureModel::Span<std::uint32_t>{
+        adj.data() + adj_offsets[i],
+        static_cast<std::size_t>(adj_offsets[i + 1] - adj_offsets[i])};
+  };
+  std::vector<std::uint8_t> member(n, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!seed[i])
+      continue;
+    member[i] = 1;
+    for (std::uint32_t j : neighboursOf(i))
+      if (ok[j])
+        member[j] = 1;
+  }
+  std::vector<std::uint32_t> parent(n);
+  std::iota(parent.begin(), parent.end(), 0u);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!member[i])
+      continue;
+    for (std::uint32_t j : neighboursOf(i))
+      if (member[j])
+        unite(parent, static_cast<std::uint32_t>(i), j);
+  }
+  std::vector<std::int64_t> cluster_of(n, -1);
+  std::vector<std::vector<std::uint32_t>> clusters;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!member[i])
+      continue;
+    const std::uint32_t root = findRoot(parent, static_cast<std::uint32_t>(i));
+    if (cluster_of[root] < 0) {
+      cluster_of[root] = static_cast<std::int64_t>(clusters.size());
+      clusters.emplace_back();
+    }
+    cluster_of[i] = cluster_of[root];
+    clusters[static_cast<std::size_t>(cluster_of[root])].push_back(
+        static_cast<std::uint32_t>(i));
+  }
+
+  // 4. Each cluster: the index along the loop of its outer neighbours; when
+  // there is no such loop, its connected same-index ring points each count.
+  std::vector<Singularity> out;
+  std::vector<std::uint8_t> mark(n, 0);
+  for (std::size_t c = 0; c < clusters.size(); ++c) {
+    const auto& pts = clusters[c];
+    std::vector<std::uint32_t> loop;
+    bool closed = true;
+    for (std::uint32_t p : pts) {
+      closed &= (model[p].flags & FLAG_BOUNDARY) == 0;
+      for (std::uint32_t j : neighboursOf(p)) {
+        if (member[j])
+          continue;
+        if (!ok[j] || (model[j].flags & FLAG_BOUNDARY)) {
+          closed = false;
+          continue;
+        }
+        if (!mark[j]) {
+          mark[j] = 1;
+          loop.push_back(j);
+        }
+      }
+    }
+    for (std::uint32_t j : loop)
+      mark[j] = 0;
+    std::int32_t label = -1;
+    for (std::uint32_t p : pts) {
+      const std::int32_t r = model.umbilicRegion(p);
+      if (r >= 0 && static_cast<std::size_t>(r) < regions.size() &&
+          regions[static_cast<std::size_t>(r)].source !=
+              UmbilicDirectionSource::Estimate &&
+          (label < 0 || r < label))
+        label = r;
+    }
+    int twice = 0;
+    bool resolved = false;
+    if (closed && loop.size() >= 3) {
+      std::sort(loop.begin(), loop.end());
+      std::vector<std::uint32_t> all = pts;
+      all.insert(all.end(), loop.begin(), loop.end());
+      const Pca pca = pcaOf(positions, all);
+      resolved = orderAround(positions, pca.centroid, pca.e0, pca.e1, loop) &&
+                 loopIndex2(model, loop, pca.e0, pca.e1, pca.e2, twice);
+    }
+    if (resolved) {
+      for (std::uint32_t p : pts) {
+        const std::int32_t r = model.umbilicRegion(p);
+        if (r >= 0 && static_cast<std::size_t>(r) < regions.size()) {
+          regions[static_cast<std::size_t>(r)].has_loop = true;
+          regions[static_cast<std::size_t>(r)].loop_index = 0.5 * twice;
+        }
+      }
+      if (twice == 0)
+        continue;
+      Singularity s;
+      s.point = pts.front();
+      s.points = static_cast<std::uint32_t>(pts.size());
+      s.index = 0.5 * twice;
+      s.umbilic_region = label;
+      for (std::uint32_t p : pts)
+        s.position += positions[p];
+      s.position /= static_cast<double>(pts.size());
+      out.push_back(s);
+      continue;
+    }
+    // Fallback: connected ring points with the same non-zero index.
+    for (std::uint32_t p : pts)
+      parent[p] = p;
+    for (std::uint32_t p : pts) {
+      if (twice_index[p] == 0)
+        continue;
+      for (std::uint32_t j : neighboursOf(p))
+        if (cluster_of[j] == static_cast<std::int64_t>(c) &&
+            twice_index[j] == twice_index[p])
+          unite(parent, p, j);
+    }
+    std::vector<std::pair<std::uint32_t, std::size_t>> slots; // root -> out slot
+    for (std::uint32_t p : pts) {
+      if (twice_index[p] == 0)
+        continue;
+      const std::uint32_t root = findRoot(parent, p);
+      std::size_t slot = out.size();
+      for (const auto& rs : slots)
+        if (rs.first == root)
+          slot = rs.second;
+      if (slot == out.size()) {
+        slots.emplace_back(root, slot);
+        Singularity s;
+        s.point = p;
+        s.index = 0.5 * twice_index[p];
+        s.umbilic_region = model.umbilicRegion(p);
+        out.push_back(s);
+      }
+      out[slot].position += positions[p];
+      ++out[slot].points;
+    }
+    for (const auto& rs : slots)
+      out[rs.second].position /= static_cast<double>(out[rs.second].points);
+  }
+  if (ring_index)
+    *ring_index = std::move(twice_index);
+  return out;
+}
+
+// ---- Smoothing energy ------------------------------------------------------
+
+DirectionSmoothingEnergy::DirectionSmoothingEnergy(
+    const std::vector<Eigen::Vector3d>& positions,
+    const CurvatureModel& model,
+    const DirectionFieldOptions& options,
+    unsigned int threads) :
+    alpha_(options.alpha), threads_(threads == 0 ? 1 : threads)
+{
+  const std::size_t n = std::min(positions.size(), model.size());
+  std::vector<std::int32_t> variable(n, -1);
+  const double clamp = std::max(options.anisotropy_clamp, 1.0);
+  for (std::size_t i = 0; i < n; ++i) {
+    const CurvatureRecord& r = model[i];
+    if (!usableRecord(r) || !finite3(positions[i]))
+      continue;
+    variable[i] = static_cast<std::int32_t>(points_.size());
+    points_.push_back(static_cast<std::uint32_t>(i));
+    const Eigen::Vector3d d1 = r.d1.cast<double>();
+    theta0_.push_back(
+        std::atan2(d1.dot(r.v.cast<double>()), d1.dot(r.u.cast<double>())));
+    const double a1 = std::abs(static_cast<double>(r.k1));
+    const double a2 = std::abs(static_cast<double>(r.k2));
+    const double big = std::max(a1, a2), small = std::min(a1, a2);
+    double c = clamp;
+    if (!std::isfinite(big))
+      c = 1.0;
+    else if (small > 0.0)
+      c = std::clamp(big / small, 1.0, clamp);
+    else if (big == 0.0)
+      c = 1.0;
+    data_weight_.push_back((1.0 - alpha_) * c);
+  }
+  pair_offsets_.push_back(0);
+  for (std::size_t a = 0; a < points_.size(); ++a) {
+    const std::size_t i = points_[a];
+    const CurvatureRecord& ri = model[i];
+    const Eigen::Vector3d ui = ri.u.cast<double>(), vi = ri.v.cast<double>(),
+                          wi = ri.w.cast<double>().normalized();
+    const auto idx = model.regionIndices(i);
+    const auto wts = model.regionWeights(i);
+    for (std::size_t k = 0; k < idx.size(); ++k) {
+      const std::uint32_t j = idx[k];
+      if (!(wts[k] > 0.f) || j == i || j >= n || variable[j] < 0)
+        continue;
+      const CurvatureRecord& rj = model[j];
+      const Eigen::Vector3d uj = rj.u.cast<double>(), vj = rj.v.cast<double>(),
+                            wj = rj.w.cast<double>().normalized();
+      const Eigen::Vector3d d = positions[i] - positions[j];
+      const Eigen::Vector3d ti = d - d.dot(wi) * wi;
+      const Eigen::Vector3d tj = -d + d.dot(wj) * wj;
+      if (!(ti.norm() > 1e-12) || !(tj.norm() > 1e-12))
+        continue;
+      const double phi_ij = std::atan2(ti.dot(vi), ti.dot(ui));
+      const double phi_ji = std::atan2(tj.dot(vj), tj.dot(uj));
+      pair_i_.push_back(static_cast<std::uint32_t>(a));
+      pair_j_.push_back(static_cast<std::uint32_t>(variable[j]));
+      pair_psi_.push_back(phi_ij - phi_ji);
+    }
+    pair_offsets_.push_back(pair_j_.size());
+  }
+  // Incoming pairs of each variable, in pair order (a fixed order).
+  in_offsets_.assign(points_.size() + 1, 0);
+  for (std::uint32_t b : pair_j_)
+    ++in_offsets_[static_cast<std::size_t>(b) + 1];
+  for (std::size_t a = 0; a < points_.size(); ++a)
+    in_offsets_[a + 1] += in_offsets_[a];
+  in_pairs_.resize(in_offsets_.back());
+  std::vector<std::uint64_t> fill(in_offsets_.begin(), in_offsets_.end() - 1);
+  for (std::size_t p = 0; p < pair_j_.size(); ++p)
+    in_pairs_[fill[pair_j_[p]]++] = p;
+  energy_.assign(points_.size(), 0.0);
+  gradient_own_.assign(points_.size(), 0.0);
+  pair_gradient_.assign(pair_j_.size(), 0.0);
+}
+
+bool
+DirectionSmoothingEnergy::evaluate(const double* x,
+                                   double* cost,
+                                   double* gradient) const
+{
+  const auto nv = static_cast<std::ptrdiff_t>(points_.size());
+  const double alpha = alpha_;
+  const bool want_gradient = gradient != nullptr;
+#pragma omp parallel num_threads(threads_)
+  {
+    // Own pairs: energy, d/dtheta_i, and alpha sin(2 q) kept for the partner.
+#pragma omp for schedule(static)
+    for (std::ptrdiff_t sa = 0; sa < nv; ++sa) {
+      const auto a = static_cast<std::size_t>(sa);
+      const double t = x[a];
+      const double dt = t - theta0_[a];
+      const double s = std::sin(dt), c = std::cos(dt);
+      double e = data_weight_[a] * s * s;
+      double g = 2.0 * data_weight_[a] * s * c;
+      for (std::uint64_t p = pair_offsets_[a]; p < pair_offsets_[a + 1]; ++p) {
+        const double q = t - x[pair_j_[p]] - pair_psi_[p];
+        const double sq = std::sin(q), cq = std::cos(q);
+        e += alpha * sq * sq;
+        const double dq = 2.0 * alpha * sq * cq; // d(alpha sin^2 q)/dq
+        g += dq;
+        pair_gradient_[p] = dq;
+      }
+      energy_[a] = e;
+      gradient_own_[a] = g;
+    }
+    // Gather: q depends on -theta_j, in a fixed order per variable.
+    if (want_gradient) {
+#pragma omp for schedule(static)
+      for (std::ptrdiff_t sa = 0; sa < nv; ++sa) {
+        const auto a = static_cast<std::size_t>(sa);
+        double g = gradient_own_[a];
+        for (std::uint64_t k = in_offsets_[a]; k < in_offsets_[a + 1]; ++k)
+          g -= pair_gradient_[in_pairs_[k]];
+        gradient[a] = g;
+      }
+    }
+  }
+  double total = 0.0;
+  for (double e : energy_)
+    total += e;
+  if (cost)
+    *cost = total;
+  return std::isfinite(total);
+}
+
+void
+DirectionSmoothingEnergy::apply(const double* x, CurvatureModel& model) const
+{
+  for (std::size_t a = 0; a < points_.size(); ++a) {
+    CurvatureRecord& r = model.record(points_[a]);
+    const Eigen::Vector3d u = r.u.cast<double>(), v = r.v.cast<double>(),
+                          w = r.w.cast<double>().normalized();
+    const Eigen::Vector3d d1 = (std::cos(x[a]) * u + std::sin(x[a]) * v).normalized();
+    r.d1 = d1.cast<float>();
+    r.d2 = w.cross(d1).normalized().cast<float>();
+  }
+}
+
+namespace {
+
+class CeresDirectionEnergy final : public ceres::FirstOrderFunction
+{
+public:
+  explicit CeresDirectionEnergy(const DirectionSmoothingEnergy& energy) :
+      energy_(energy)
+  {}
+  bool Evaluate(const double* parameters, double* cost, double* gradient) const override
+  {
+    return energy_.evaluate(parameters, cost, gradient);
+  }
+  int NumParameters() const override { return energy_.numParameters(); }
+
+private:
+  const DirectionSmoothingEnergy& energy_;
+};
+
+class DirectionProgress final : public ceres::IterationCallback
+{
+public:
+  DirectionProgress(const std::function<bool(double)>& progress, int cap) :
+      progress_(progress), cap_(std::max(cap, 1))
+  {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& summary) override
+  {
+    const double fraction = std::min(
+        1.0, static_cast<double>(summary.iteration) / static_cast<double>(cap_));
+    if (!progress_(fraction)) {
+      cancelled = true;
+      return ceres::SOLVER_ABORT;
+    }
+    return ceres::SOLVER_CONTINUE;
+  }
+  bool cancelled{false};
+
+private:
+  const std::function<bool(double)>& progress_;
+  int cap_;
+};
+
+} // namespace
+
+DirectionSmoothingResult
+solveDirectionSmoothing(const DirectionSmoothingEnergy& energy,
+                        const DirectionFieldOptions& options,
+                        std::vector<double>& x,
+                        const std::function<bool(double)>& progress)
+{
+  DirectionSmoothingResult result;
+  x.resize(static_cast<std::size_t>(energy.numParameters()), 0.0);
+  double e0 = 0.0;
+  energy.evaluate(x.data(), &e0, nullptr);
+  result.initial_energy = result.final_energy = e0;
+  if (energy.numParameters() == 0 || options.max_iterations <= 0) {
+    result.usable = true;
+    result.summary = "no variables or no iterations: nothing solved";
+    return result;
+  }
+  ceres::GradientProblemSolver::Options o;
+  o.line_search_direction_type = ceres::LBFGS;
+  o.max_lbfgs_rank = std::max(options.lbfgs_rank, 1);
+  o.max_num_iterations = options.max_iterations;
+  o.function_tolerance = options.function_tolerance;
+  o.gradient_tolerance = options.gradient_tolerance;
+  o.parameter_tolerance = options.parameter_tolerance;
+  o.logging_type = ceres::SILENT;
+  o.minimizer_progress_to_stdout = false;
+  std::unique_ptr<DirectionProgress> forwarder;
+  if (progress) {
+    forwarder = std::make_unique<DirectionProgress>(progress, options.max_iterations);
+    o.callbacks.push_back(forwarder.get());
+  }
+  ceres::GradientProblem problem(new CeresDirectionEnergy(energy));
+  ceres::GradientProblemSolver::Summary summary;
+  const std::vector<double> x0 = x;
+  ceres::Solve(o, problem, x.data(), &summary);
+  result.cancelled = forwarder && forwarder->cancelled;
+  result.usable = summary.IsSolutionUsable() && !result.cancelled;
+  if (!result.usable)
+    x = x0;
+  result.iterations =
+      static_cast<int>(summary.iterations.empty() ? 0 : summary.iterations.size() - 1);
+  double e1 = e0;
+  energy.evaluate(x.data(), &e1, nullptr);
+  result.final_energy = e1;
+  result.summary = summary.BriefReport();
+  return result;
+}
+
+} // namespace detail
+} // namespace locus
+
+#ifndef PCL_NO_PRECOMPILE
+#include <pcl/impl/instantiate.hpp>
+#include <pcl/impl/pcl_base.hpp>
+#include <pcl/point_types.h>
+
+// PCL precompiles its bases for its own point types only: the LOCUS point type
+// gets them here (weak symbols: other LOCUS filters may instantiate them too).
+template class pcl::PCLBase<locus::PointCurvature>;
+
+// clang-format off
+PCL_INSTANTIATE(PrincipalDirectionField,
+                (pcl::PointNormal)(pcl::PointXYZRGBNormal)(locus::PointCurvature))
+// clang-format on
+#endif

@@ -1,0 +1,484 @@
+// Tests of PrincipalDirectionField: the smoothing gradient, umbilic regions and
+// their directions on analytic shapes, singularity counts, smoothing on clean
+// and noisy clouds, inward normals, threads, bad input.
+#include "../features/curvature_test_utils.h"
+
+#include <locus/filters/principal_direction_field.h>
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <random>
+
+namespace {
+
+using Field = locus::PrincipalDirectionField<pcl::PointNormal>;
+constexpr double kPi = 3.14159265358979323846;
+
+std::vector<Eigen::Vector3d>
+positionsOf(const pcl::PointCloud<pcl::PointNormal>& cloud)
+{
+  std::vector<Eigen::Vector3d> out;
+  for (const auto& p : cloud.points)
+    out.push_back(p.getVector3fMap().cast<double>());
+  return out;
+}
+
+locus::CurvatureModel::ConstPtr
+modelOf(const pcl::PointCloud<pcl::PointNormal>::Ptr& cloud, unsigned int threads = 2)
+{
+  CurvatureEstimator est(threads);
+  estimate(cloud, est);
+  return est.getModel();
+}
+
+/// Runs the field; fails the test when compute() fails.
+locus::CurvatureModel
+runField(const pcl::PointCloud<pcl::PointNormal>::Ptr& cloud,
+         const locus::CurvatureModel::ConstPtr& model,
+         double alpha,
+         Field* used = nullptr,
+         unsigned int threads = 2)
+{
+  Field local(threads);
+  Field& f = used ? *used : local;
+  f.setNumberOfThreads(threads);
+  f.setInputCloud(cloud);
+  EXPECT_TRUE(f.setCurvatureModel(model));
+  f.setSmoothing(alpha);
+  locus::CurvatureModel out;
+  EXPECT_TRUE(f.compute(out));
+  return out;
+}
+
+double
+meanD1Error(const locus::synth::SynthCloud& s, const locus::CurvatureModel& m)
+{
+  std::vector<locus::synth::SurfacePoint> truth;
+  std::vector<locus::synth::CurvatureEstimate> est;
+  std::vector<bool> mask;
+  for (std::size_t i = 0; i < s.points.size(); ++i) {
+    truth.push_back(s.points[i].truth);
+    locus::synth::CurvatureEstimate e;
+    e.k1 = m[i].k1;
+    e.k2 = m[i].k2;
+    e.d1 = m[i].d1.cast<double>();
+    est.push_back(e);
+    mask.push_back(!s.points[i].outlier && !(m[i].flags & locus::FLAG_BOUNDARY));
+  }
+  return locus::synth::curvatureErrors(truth, est, mask).d1_error_deg;
+}
+
+/// Angle in [0, 45] degrees between two cross fields' lines (directions modulo
+/// 90 degrees).
+double
+crossAngleDegrees(const Eigen::Vector3d& a, const Eigen::Vector3d& b)
+{
+  const double line = locus::synth::lineAngleDegrees(a, b);
+  return std::min(line, 90.0 - line);
+}
+
+/// The analytic umbilics of the default ellipsoid (a, b, c) = (1, 0.8, 0.6).
+std::vector<Eigen::Vector3d>
+ellipsoidUmbilics()
+{
+  const double a = 1.0, b = 0.8, c = 0.6;
+  const double x = std::sqrt(a * a * (a * a - b * b) / (a * a - c * c));
+  const double z = std::sqrt(c * c * (b * b - c * c) / (a * a - c * c));
+  return {{x, 0, z}, {x, 0, -z}, {-x, 0, z}, {-x, 0, -z}};
+}
+
+double
+energyAt(const locus::detail::DirectionSmoothingEnergy& e, const std::vector<double>& x)
+{
+  double c = 0.0;
+  e.evaluate(x.data(), &c, nullptr);
+  return c;
+}
+
+} // namespace
+
+TEST(PrincipalDirectionField, GradientMatchesCentralDifferences)
+{
+  const auto s = makeSynth("torus", 500, 0.5, false, 0.0, 11);
+  const auto cloud = toPcl(s);
+  const auto model = modelOf(cloud, 1);
+  locus::DirectionFieldOptions opt;
+  opt.alpha = 0.4;
+  const locus::detail::DirectionSmoothingEnergy energy(
+      positionsOf(*cloud), *model, opt, 1);
+  ASSERT_GT(energy.numParameters(), 400);
+  ASSERT_GT(energy.numPairs(), 5000u);
+  std::mt19937 mt(42);
+  std::normal_distribution<double> g(0.0, 0.7);
+  std::vector<double> x = energy.initialAngles();
+  for (auto& v : x)
+    v += g(mt);
+  std::vector<double> grad(x.size());
+  double cost = 0.0;
+  ASSERT_TRUE(energy.evaluate(x.data(), &cost, grad.data()));
+  double max_err = 0.0, max_grad = 0.0;
+  const double step = 1e-6;
+  for (std::size_t k = 0; k < x.size(); k += 7) {
+    std::vector<double> xp = x, xm = x;
+    xp[k] += step;
+    xm[k] -= step;
+    const double numeric = (energyAt(energy, xp) - energyAt(energy, xm)) / (2 * step);
+    max_err = std::max(max_err, std::abs(numeric - grad[k]));
+    max_grad = std::max(max_grad, std::abs(grad[k]));
+  }
+  EXPECT_GT(max_grad, 0.1);
+  EXPECT_LT(max_err, 1e-5 * std::max(1.0, max_grad));
+}
+
+TEST(PrincipalDirectionField, EnergyIsALineFieldEnergy)
+{
+  // Invariant to n pi in any theta_i, not to pi / 2; zero data term at theta_0.
+  const auto s = makeSynth("torus", 500, 0.5, false, 0.0, 11);
+  const auto cloud = toPcl(s);
+  const auto model = modelOf(cloud, 1);
+  locus::DirectionFieldOptions opt;
+  opt.alpha = 0.3;
+  const locus::detail::DirectionSmoothingEnergy energy(
+      positionsOf(*cloud), *model, opt, 1);
+  std::vector<double> x = energy.initialAngles();
+  const double e0 = energyAt(energy, x);
+  std::vector<double> y = x;
+  for (std::size_t k = 0; k < y.size(); k += 3)
+    y[k] += (k % 2 ? 1.0 : -2.0) * kPi;
+  EXPECT_NEAR(energyAt(energy, y), e0, 1e-8 * std::max(1.0, e0));
+  std::vector<double> z = x;
+  z[5] += 0.5 * kPi;
+  EXPECT_GT(energyAt(energy, z), e0 + 1e-3);
+  // Alpha 0: the data term alone, zero at the start angles.
+  opt.alpha = 0.0;
+  const locus::detail::DirectionSmoothingEnergy data_only(
+      positionsOf(*cloud), *model, opt, 1);
+  EXPECT_NEAR(energyAt(data_only, data_only.initialAngles()), 0.0, 1e-9);
+}
+
+TEST(PrincipalDirectionField, SphereIsOneRegionWithTheReferenceField)
+{
+  const auto s = makeSynth("sphere", 4000, 0.0, true);
+  const auto cloud = toPcl(s);
+  const auto model = modelOf(cloud);
+  Field f;
+  const locus::CurvatureModel out = runField(cloud, model, 0.0, &f);
+  ASSERT_EQ(out.umbilicRegionCount(), 1u);
+  ASSERT_EQ(f.getUmbilicRegions().size(), 1u);
+  EXPECT_EQ(f.getUmbilicRegions()[0].source, locus::UmbilicDirectionSource::Reference);
+  std::size_t in_region = 0, consistent = 0;
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    if (out.umbilicRegion(i) != 0)
+      continue;
+    ++in_region;
+    // The documented reference: +z projected on the tangent plane.
+    const Eigen::Vector3d w = out[i].w.cast<double>();
+    const Eigen::Vector3d ref = Eigen::Vector3d::UnitZ() - w.z() * w;
+    if (ref.norm() > 1e-3 &&
+        locus::synth::lineAngleDegrees(out[i].d1.cast<double>(), ref) < 0.01)
+      ++consistent;
+    EXPECT_NEAR(out[i].d2.cast<double>().dot(out[i].d1.cast<double>()), 0.0, 1e-5);
+  }
+  EXPECT_GE(in_region, 0.99 * out.size());
+  EXPECT_GE(consistent, in_region - 2);
+  // Its two singularities, index +1 each, at the poles of the reference.
+  const auto& sing = f.getSingularities();
+  ASSERT_EQ(sing.size(), 2u);
+  for (const auto& sg : sing) {
+    EXPECT_DOUBLE_EQ(sg.index, 1.0);
+    EXPECT_GT(std::abs(sg.position.z()), 0.95);
+  }
+  EXPECT_LT(sing[0].position.z() * sing[1].position.z(), 0.0);
+  EXPECT_DOUBLE_EQ(f.getIndexSum(), 2.0);
+}
+
+TEST(PrincipalDirectionField, CubeFacesAreSixRegionsAlignedWithTheirEdges)
+{
+  const auto s = makeSynth("cube", 6000, 0.0, false);
+  const auto cloud = toPcl(s);
+  const auto model = modelOf(cloud);
+  Field f;
+  const locus::CurvatureModel out = runField(cloud, model, 0.0, &f);
+  // The six largest regions: one face each, all faces.
+  std::vector<locus::UmbilicRegion> regions = f.getUmbilicRegions();
+  std::sort(regions.begin(), regions.end(), [](const auto& a, const auto& b) {
+    return a.size > b.size;
+  });
+  ASSERT_GE(regions.size(), 6u);
+  if (regions.size() > 6) {
+    EXPECT_LT(regions[6].size, 20u); // anything else is a few stray points
+  }
+  std::vector<int> face_of_label(out.umbilicRegionCount(), -1);
+  std::vector<bool> face_seen(6, false);
+  for (std::size_t r = 0; r < 6; ++r) {
+    EXPECT_GT(regions[r].size, 400u);
+    std::map<int, std::size_t> patches;
+    for (std::size_t i = 0; i < out.size(); ++i)
+      if (out.umbilicRegion(i) == regions[r].label)
+        ++patches[s.points[i].truth.patch];
+    auto best = std::max_element(patches.begin(), patches.end(), [](auto& a, auto& b) {
+      return a.second < b.second;
+    });
+    EXPECT_EQ(best->second, regions[r].size) << "region " << r << " spans faces";
+    EXPECT_FALSE(face_seen[static_cast<std::size_t>(best->first)]);
+    face_seen[static_cast<std::size_t>(best->first)] = true;
+    face_of_label[static_cast<std::size_t>(regions[r].label)] = best->first;
+    EXPECT_NE(regions[r].source, locus::UmbilicDirectionSource::Reference);
+    EXPECT_NE(regions[r].source, locus::UmbilicDirectionSource::Estimate);
+  }
+  // Edges are not umbilic; face directions follow the face's edges.
+  std::size_t edge = 0, edge_in_face = 0, face_points = 0, aligned = 0;
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    const std::int32_t label = out.umbilicRegion(i);
+    const bool in_face =
+        label >= 0 && face_of_label[static_cast<std::size_t>(label)] >= 0;
+    if (s.points[i].truth.near_edge) {
+      ++edge;
+      edge_in_face += in_face;
+    }
+    if (!in_face)
+      continue;
+    ++face_points;
+    if (crossAngleDegrees(out[i].d1.cast<double>(), s.points[i].truth.d1) < 3.0)
+      ++aligned;
+  }
+  EXPECT_GT(edge, 200u);
+  EXPECT_LT(edge_in_face, 0.05 * edge);
+  EXPECT_GT(face_points, 3000u);
+  EXPECT_GE(aligned, 0.98 * face_points);
+}
+
+TEST(PrincipalDirectionField, EllipsoidHasFourUmbilicsOfIndexOneHalf)
+{
+  const auto s = makeSynth("ellipsoid", 6000, 0.0, true);
+  const auto cloud = toPcl(s);
+  const auto model = modelOf(cloud);
+  Field f;
+  const locus::CurvatureModel out = runField(cloud, model, 0.0, &f);
+  const auto umbilics = ellipsoidUmbilics();
+  // Every region lies near an analytic umbilic, and each one has a region.
+  std::vector<bool> has_region(4, false);
+  ASSERT_GE(out.umbilicRegionCount(), 4u);
+  for (const auto& r : f.getUmbilicRegions()) {
+    double best = 1e9;
+    std::size_t which = 0;
+    for (std::size_t k = 0; k < 4; ++k)
+      if ((r.centroid - umbilics[k]).norm() < best) {
+        best = (r.centroid - umbilics[k]).norm();
+        which = k;
+      }
+    EXPECT_LT(best, 0.1) << "region " << r.label;
+    has_region[which] = true;
+  }
+  for (std::size_t k = 0; k < 4; ++k)
+    EXPECT_TRUE(has_region[k]) << "umbilic " << k;
+  // Four singularities of index +1/2, one at each umbilic: sum 2 = chi(sphere).
+  const auto& sing = f.getSingularities();
+  ASSERT_EQ(sing.size(), 4u);
+  std::vector<bool> hit(4, false);
+  for (const auto& sg : sing) {
+    EXPECT_DOUBLE_EQ(sg.index, 0.5);
+    for (std::size_t k = 0; k < 4; ++k)
+      if ((sg.position - umbilics[k]).norm() < 0.1)
+        hit[k] = true;
+  }
+  for (std::size_t k = 0; k < 4; ++k)
+    EXPECT_TRUE(hit[k]) << "umbilic " << k;
+  EXPECT_DOUBLE_EQ(f.getIndexSum(), 2.0);
+}
+
+TEST(PrincipalDirectionField, CleanTorusHasNoUmbilicsAndSmoothingKeepsItsField)
+{
+  const auto s = makeSynth("torus", 5000, 0.0, true);
+  const auto cloud = toPcl(s);
+  const auto model = modelOf(cloud);
+  Field plain, smooth;
+  const locus::CurvatureModel a = runField(cloud, model, 0.0, &plain);
+  const locus::CurvatureModel b = runField(cloud, model, 0.3, &smooth);
+  EXPECT_EQ(a.umbilicRegionCount(), 0u);
+  EXPECT_EQ(a.countFlag(locus::FLAG_UMBILIC), 0u);
+  EXPECT_TRUE(plain.getSingularities().empty());
+  EXPECT_TRUE(smooth.getSingularities().empty());
+  EXPECT_GT(smooth.getIterations(), 0);
+  EXPECT_LE(smooth.getFinalEnergy(), smooth.getInitialEnergy());
+  double change = 0.0;
+  std::size_t counted = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    if (!a[i].estimated())
+      continue;
+    change +=
+        locus::synth::lineAngleDegrees(a[i].d1.cast<double>(), b[i].d1.cast<double>());
+    ++counted;
+  }
+  ASSERT_GT(counted, 4900u);
+  EXPECT_LT(change / counted, 1.0);
+  EXPECT_GT(change / counted, 0.0); // the solve did move the field
+}
+
+TEST(PrincipalDirectionField, SmoothingANoisyTorusLowersErrorAndSingularities)
+{
+  const auto s = makeSynth("torus", 5000, 1.5, false);
+  const auto cloud = toPcl(s);
+  const auto model = modelOf(cloud);
+  Field plain, smooth;
+  const locus::CurvatureModel a = runField(cloud, model, 0.0, &plain);
+  const locus::CurvatureModel b = runField(cloud, model, 0.3, &smooth);
+  const double before = meanD1Error(s, a), after = meanD1Error(s, b);
+  EXPECT_LT(after, 0.85 * before);
+  EXPECT_GT(plain.getSingularities().size(), 0u);
+  EXPECT_EQ(smooth.getSingularitiesBeforeSmoothing().size(),
+            plain.getSingularities().size());
+  EXPECT_LT(smooth.getSingularities().size(), plain.getSingularities().size());
+  // Smoothing touches directions only.
+  for (std::size_t i = 0; i < a.size(); i += 37) {
+    EXPECT_EQ(a[i].k1, b[i].k1);
+    EXPECT_EQ(a[i].flags, b[i].flags);
+  }
+}
+
+TEST(PrincipalDirectionField, InwardNormalsGiveTheSameField)
+{
+  // Flipping the normals negates S: k1, k2 swap roles and d1, d2 swap; the
+  // line field's cross, the regions and the singularities are the same.
+  const auto s = makeSynth("ellipsoid", 5000, 0.25, false);
+  const auto out_cloud = toPcl(s);
+  auto in_cloud = std::make_shared<pcl::PointCloud<pcl::PointNormal>>(*out_cloud);
+  for (auto& p : in_cloud->points)
+    p.getNormalVector3fMap() *= -1.f;
+  const auto out_model = modelOf(out_cloud);
+  const auto in_model = modelOf(in_cloud);
+  for (double alpha : {0.0, 0.3}) {
+    Field fo, fi;
+    const locus::CurvatureModel a = runField(out_cloud, out_model, alpha, &fo);
+    const locus::CurvatureModel b = runField(in_cloud, in_model, alpha, &fi);
+    ASSERT_EQ(a.umbilicRegionCount(), b.umbilicRegionCount());
+    EXPECT_EQ(a.umbilicRegions(), b.umbilicRegions());
+    std::size_t counted = 0, same = 0;
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      if (!a[i].estimated())
+        continue;
+      ++counted;
+      if (crossAngleDegrees(a[i].d1.cast<double>(), b[i].d1.cast<double>()) < 0.5)
+        ++same;
+    }
+    EXPECT_GE(same, 0.995 * counted) << "alpha " << alpha;
+    EXPECT_EQ(fo.getSingularities().size(), fi.getSingularities().size());
+    EXPECT_DOUBLE_EQ(fo.getIndexSum(), fi.getIndexSum());
+  }
+}
+
+TEST(PrincipalDirectionField, SameResultForOneAndTwoThreads)
+{
+  const auto s = makeSynth("ellipsoid", 3000, 0.5, false);
+  const auto cloud = toPcl(s);
+  const auto model = modelOf(cloud);
+  Field f1, f2;
+  const locus::CurvatureModel a = runField(cloud, model, 0.3, &f1, 1);
+  const locus::CurvatureModel b = runField(cloud, model, 0.3, &f2, 2);
+  ASSERT_EQ(a.size(), b.size());
+  EXPECT_EQ(f1.getIterations(), f2.getIterations());
+  EXPECT_EQ(f1.getFinalEnergy(), f2.getFinalEnergy());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].d1, b[i].d1) << i;
+    EXPECT_EQ(a.umbilicRegion(i), b.umbilicRegion(i));
+  }
+  EXPECT_EQ(f1.getSingularities().size(), f2.getSingularities().size());
+}
+
+TEST(PrincipalDirectionField, EstimatesTheModelWhenNoneIsGiven)
+{
+  const auto s = makeSynth("ellipsoid", 3000, 0.0, true);
+  const auto cloud = toPcl(s);
+  Field given, own;
+  const locus::CurvatureModel a = runField(cloud, modelOf(cloud), 0.0, &given);
+  own.setInputCloud(cloud);
+  locus::CurvatureModel b;
+  ASSERT_TRUE(own.compute(b));
+  ASSERT_EQ(a.size(), b.size());
+  EXPECT_TRUE(b.matches(*cloud));
+  EXPECT_EQ(a.umbilicRegions(), b.umbilicRegions());
+  EXPECT_EQ(given.getSingularities().size(), own.getSingularities().size());
+}
+
+TEST(PrincipalDirectionField, BadInput)
+{
+  locus::CurvatureModel untouched;
+  Field f(1);
+  // No cloud, empty cloud.
+  EXPECT_FALSE(f.compute(untouched));
+  f.setInputCloud(std::make_shared<pcl::PointCloud<pcl::PointNormal>>());
+  EXPECT_FALSE(f.compute(untouched));
+  EXPECT_EQ(untouched.size(), 0u);
+
+  // A model of another cloud.
+  const auto s = makeSynth("sphere", 1500, 0.0, true);
+  const auto cloud = toPcl(s);
+  const auto other = toPcl(makeSynth("sphere", 1500, 0.0, true, 0.0, 99));
+  const auto model_other = modelOf(other);
+  f.setInputCloud(cloud);
+  EXPECT_FALSE(f.setCurvatureModel(model_other));
+  f.resetCurvatureModel();
+  f.setInputCloud(other);
+  EXPECT_TRUE(f.setCurvatureModel(model_other));
+  f.setInputCloud(cloud); // the model no longer matches
+  EXPECT_FALSE(f.compute(untouched));
+  EXPECT_EQ(untouched.size(), 0u);
+  EXPECT_FALSE(f.getModel());
+
+  // Alpha outside [0, 1), anisotropy clamp below 1.
+  f.resetCurvatureModel();
+  f.setSmoothing(1.0);
+  EXPECT_FALSE(f.compute(untouched));
+  f.setSmoothing(std::numeric_limits<double>::quiet_NaN());
+  EXPECT_FALSE(f.compute(untouched));
+  f.setSmoothing(0.3);
+  f.setAnisotropyClamp(0.5);
+  EXPECT_FALSE(f.compute(untouched));
+  f.setAnisotropyClamp(10.0);
+
+  // Missing normals: nothing can be estimated.
+  auto no_normals = std::make_shared<pcl::PointCloud<pcl::PointNormal>>(*cloud);
+  for (auto& p : no_normals->points)
+    p.getNormalVector3fMap().setZero();
+  f.setInputCloud(no_normals);
+  EXPECT_FALSE(f.compute(untouched));
+  EXPECT_EQ(untouched.size(), 0u);
+
+  // NaN points: skipped, the rest is computed; their records stay unestimated.
+  auto holes = std::make_shared<pcl::PointCloud<pcl::PointNormal>>(*cloud);
+  for (std::size_t i = 0; i < holes->size(); i += 50)
+    (*holes)[i].x = std::numeric_limits<float>::quiet_NaN();
+  holes->is_dense = false;
+  f.setInputCloud(holes);
+  locus::CurvatureModel out;
+  ASSERT_TRUE(f.compute(out));
+  ASSERT_EQ(out.size(), holes->size());
+  for (std::size_t i = 0; i < holes->size(); i += 50) {
+    EXPECT_FALSE(out[i].estimated());
+    EXPECT_EQ(out.umbilicRegion(i), -1);
+  }
+  EXPECT_GE(out.umbilicRegionCount(), 1u);
+}
+
+TEST(PrincipalDirectionField, ModelLabels)
+{
+  const auto s = makeSynth("sphere", 800, 0.0, true);
+  const auto cloud = toPcl(s);
+  locus::CurvatureModel m = *modelOf(cloud);
+  EXPECT_EQ(m.umbilicRegion(0), -1);
+  EXPECT_EQ(m.umbilicRegionCount(), 0u);
+  const std::size_t before = m.memoryBytes();
+  EXPECT_THROW(m.setUmbilicRegions(std::vector<std::int32_t>(3, 0), 1),
+               std::invalid_argument);
+  m.setUmbilicRegions(std::vector<std::int32_t>(m.size(), 0), 1);
+  EXPECT_EQ(m.umbilicRegion(5), 0);
+  EXPECT_EQ(m.umbilicRegionCount(), 1u);
+  EXPECT_GT(m.memoryBytes(), before);
+  m.setUmbilicRegions({}, 3);
+  EXPECT_EQ(m.umbilicRegionCount(), 0u);
+  EXPECT_EQ(m.umbilicRegion(5), -1);
+}
