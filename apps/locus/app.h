@@ -76,6 +76,7 @@ void registerNormals(CLI::App& root, Action& action);
 void registerCurvature(CLI::App& root, Action& action);
 void registerOutliers(CLI::App& root, Action& action);
 void registerDenoise(CLI::App& root, Action& action);
+void registerDirections(CLI::App& root, Action& action);
 
 /// Gives a cloud without normals oriented PCA normals (and says so on stderr).
 void ensureNormals(io::CloudData& data, const Common& common, const std::string& input);

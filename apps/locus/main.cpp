@@ -25,6 +25,7 @@ main(int argc, char** argv)
   locus::app::registerCurvature(root, action);
   locus::app::registerOutliers(root, action);
   locus::app::registerDenoise(root, action);
+  locus::app::registerDirections(root, action);
   try {
     root.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -236,3 +236,61 @@ TEST(Cli, OutliersThenDenoise)
   EXPECT_EQ(r.code, 1);
   EXPECT_EQ(lineCount(r.err), 1) << r.err;
 }
+
+TEST(Cli, Directions)
+{
+  const auto dir = scratch("directions");
+  const std::string gt = (dir / "ellipsoid.pcd").string();
+  auto r = runLocus("synth ellipsoid '" + gt + "' --points 3000 --noise 0.25h -q");
+  ASSERT_EQ(r.code, 0) << r.err;
+  // Without and with smoothing: the report has the singularity count; smoothing
+  // lowers the d1 error against the truth.
+  const std::string raw = (dir / "raw.pcd").string();
+  const std::string smooth = (dir / "smooth.pcd").string();
+  const std::string report = (dir / "d.json").string();
+  r = runLocus("directions '" + gt + "' '" + raw + "' -q");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("singularities"), std::string::npos) << r.out;
+  r = runLocus("directions '" + gt + "' '" + smooth + "' --smooth 0.3 -q --report '" +
+               report + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string json = slurp(report);
+  auto number = [&](const std::string& key) {
+    const auto pos = json.find("\"" + key + "\": ");
+    EXPECT_NE(pos, std::string::npos) << key << " missing in " << json;
+    return pos == std::string::npos ? -1.0
+                                    : std::stod(json.substr(pos + key.size() + 4));
+  };
+  EXPECT_NE(json.find("\"command\": \"directions\""), std::string::npos);
+  const double count = number("singularity_count");
+  EXPECT_GE(count, 0.0);
+  EXPECT_GE(number("singularity_count_before_smoothing"), count);
+  EXPECT_NE(json.find("\"singularities\": ["), std::string::npos);
+  EXPECT_GT(number("umbilic_regions"), 0.0);
+  EXPECT_GT(number("iterations"), 0.0);
+  r = runLocus("info '" + smooth + "'");
+  EXPECT_NE(r.out.find("umbilic_region"), std::string::npos) << r.out;
+  auto d1Error = [&](const std::string& file) {
+    const auto e = runLocus("eval '" + file + "' '" + gt + "'");
+    EXPECT_EQ(e.code, 0) << e.err;
+    const auto pos = e.out.find("| d1 error (deg) | ");
+    EXPECT_NE(pos, std::string::npos) << e.out;
+    return pos == std::string::npos ? 0.0 : std::stod(e.out.substr(pos + 19));
+  };
+  EXPECT_LT(d1Error(smooth), 0.8 * d1Error(raw));
+  // Bad input exits 1 with one line; bad usage exits 2.
+  for (const std::string& args :
+       {std::string("directions /nonexistent.pcd '") + raw + "'",
+        "directions '" + gt + "' '" + (dir / "x.las").string() + "'"}) {
+    r = runLocus(args);
+    EXPECT_EQ(r.code, 1) << args;
+    EXPECT_EQ(lineCount(r.err), 1) << r.err;
+    EXPECT_EQ(r.err.rfind("locus: error:", 0), 0u) << r.err;
+  }
+  for (const std::string& args : {"directions '" + gt + "' '" + raw + "' --smooth 1.5",
+                                  "directions '" + gt + "'"}) {
+    r = runLocus(args);
+    EXPECT_EQ(r.code, 2) << args;
+    EXPECT_EQ(lineCount(r.err), 1) << r.err;
+  }
+}
