@@ -39,6 +39,27 @@ if(LOCUS_BENCH_WITH_CGAL)
   locus_set_warnings(curvature_accuracy_cgal)
 endif()
 
+# curvature_sweep: LOCUS configurations from the command line beside CGAL d2
+# k64 (in the _cgal build); the tool that chose the estimator's defaults.
+add_executable(curvature_sweep curvature_sweep.cpp bench_common.cpp)
+target_link_libraries(curvature_sweep PRIVATE locus::features locus::synth
+                                              OpenMP::OpenMP_CXX)
+locus_set_warnings(curvature_sweep)
+if(LOCUS_BENCH_WITH_CGAL)
+  add_executable(curvature_sweep_cgal curvature_sweep.cpp bench_common.cpp
+                                      cgal_jet_fitting.cpp)
+  target_link_libraries(curvature_sweep_cgal PRIVATE locus::features locus::synth
+                                                     OpenMP::OpenMP_CXX CGAL::CGAL
+                                                     Eigen3::Eigen)
+  if(LOCUS_BENCH_CGAL_INCLUDES)
+    target_include_directories(curvature_sweep_cgal SYSTEM PRIVATE
+                               ${LOCUS_BENCH_CGAL_INCLUDES})
+  endif()
+  target_compile_definitions(curvature_sweep_cgal PRIVATE LOCUS_BENCH_HAVE_CGAL=1
+                                                          CGAL_EIGEN3_ENABLED)
+  locus_set_warnings(curvature_sweep_cgal)
+endif()
+
 add_executable(curvature_speed curvature_speed.cpp bench_common.cpp)
 target_link_libraries(curvature_speed PRIVATE locus::features locus::synth
                                               OpenMP::OpenMP_CXX benchmark::benchmark)

@@ -107,98 +107,149 @@ median(std::vector<double>& values)
 }
 
 void
+CurvatureWorkspace::clearSamples()
+{
+  ax.clear();
+  ay.clear();
+  bx.clear();
+  by.clear();
+  bz.clear();
+  geo.clear();
+  pj.clear();
+  pk.clear();
+}
+
+void
 buildSamples(const std::vector<Neighbour>& points,
+             std::size_t count,
              const Eigen::Vector3d& u,
              const Eigen::Vector3d& v,
              const Eigen::Vector3d& w,
              double h_i,
-             const RobustCurvatureOptions& opt,
+             double geometric_floor,
+             std::size_t max_pairs,
              CurvatureWorkspace& ws)
 {
-  ws.a.clear();
-  ws.b.clear();
-  ws.geo.clear();
-  ws.pj.clear();
-  ws.pk.clear();
-  const std::size_t m = points.size();
-  const std::size_t total = m * (m - (m > 0 ? 1 : 0)) / 2;
-  const std::size_t stride = (opt.max_pairs > 0 && total > opt.max_pairs)
-                                 ? (total + opt.max_pairs - 1) / opt.max_pairs
-                                 : 1;
-  const double floor2 = (opt.geometric_floor * h_i) * (opt.geometric_floor * h_i);
-  const double tiny2 = 1e-24 * h_i * h_i;
-  std::size_t pair = 0;
+  const std::size_t m = std::min(count, points.size());
+  // Every point once in the frame: the pair loop is then differences only.
+  ws.qx.resize(m);
+  ws.qy.resize(m);
+  ws.qd2.resize(m);
+  ws.mx.resize(m);
+  ws.my.resize(m);
+  ws.mz.resize(m);
   for (std::size_t j = 0; j < m; ++j) {
-    const double dj2 = points[j].p.squaredNorm();
-    for (std::size_t k = j + 1; k < m; ++k, ++pair) {
-      if (stride > 1 && pair % stride)
+    const auto& q = points[j];
+    ws.qx[j] = q.p.dot(u);
+    ws.qy[j] = q.p.dot(v);
+    ws.qd2[j] = q.p.squaredNorm();
+    ws.mx[j] = q.n.dot(u);
+    ws.my[j] = q.n.dot(v);
+    ws.mz[j] = q.n.dot(w);
+  }
+  const std::size_t total = m * (m - (m > 0 ? 1 : 0)) / 2;
+  const std::size_t stride =
+      (max_pairs > 0 && total > max_pairs) ? (total + max_pairs - 1) / max_pairs : 1;
+  const std::size_t capacity = (total + stride - 1) / stride;
+  for (auto* a : {&ws.ax, &ws.ay, &ws.bx, &ws.by, &ws.bz, &ws.geo})
+    a->resize(capacity);
+  ws.pj.resize(capacity);
+  ws.pk.resize(capacity);
+  const double floor2 = (geometric_floor * h_i) * (geometric_floor * h_i);
+  const double tiny2 = 1e-24 * h_i * h_i;
+  // Evenly strided over the pair list (j-major): a deterministic subset.
+  std::size_t skip = 0, n = 0;
+  for (std::size_t j = 0; j < m; ++j) {
+    for (std::size_t k = j + 1; k < m; ++k) {
+      if (skip) {
+        --skip;
         continue;
-      const Eigen::Vector3d dp = points[k].p - points[j].p;
-      const Eigen::Vector2d a(dp.dot(u), dp.dot(v));
-      if (!(a.squaredNorm() > tiny2))
+      }
+      skip = stride - 1;
+      const double x = ws.qx[k] - ws.qx[j], y = ws.qy[k] - ws.qy[j];
+      if (!(x * x + y * y > tiny2) || n == capacity)
         continue;
-      const Eigen::Vector3d dn = points[k].n - points[j].n;
-      ws.a.push_back(a);
-      ws.b.emplace_back(dn.dot(u), dn.dot(v), dn.dot(w));
-      const double mean_d2 = 0.5 * (dj2 + points[k].p.squaredNorm());
-      ws.geo.push_back(1.0 / (mean_d2 + floor2));
-      ws.pj.push_back(static_cast<std::uint16_t>(j));
-      ws.pk.push_back(static_cast<std::uint16_t>(k));
+      ws.ax[n] = x;
+      ws.ay[n] = y;
+      ws.bx[n] = ws.mx[k] - ws.mx[j];
+      ws.by[n] = ws.my[k] - ws.my[j];
+      ws.bz[n] = ws.mz[k] - ws.mz[j];
+      ws.geo[n] = 1.0 / (0.5 * (ws.qd2[j] + ws.qd2[k]) + floor2);
+      ws.pj[n] = static_cast<std::uint16_t>(j);
+      ws.pk[n] = static_cast<std::uint16_t>(k);
+      ++n;
     }
   }
-}
-
-bool
-solveSampleEquation(const CurvatureWorkspace& ws,
-                    const std::vector<double>& w,
-                    SampleEquation equation,
-                    Eigen::Matrix<double, 3, 2>& G)
-{
-  const std::size_t n = ws.a.size();
-  if (equation == SampleEquation::ThreeRow) {
-    Eigen::Matrix2d M = Eigen::Matrix2d::Zero();
-    Eigen::Matrix<double, 2, 3> R = Eigen::Matrix<double, 2, 3>::Zero();
-    for (std::size_t s = 0; s < n; ++s) {
-      const double ws_ = w.empty() ? 1.0 : w[s];
-      if (ws_ <= 0.0)
-        continue;
-      M.noalias() += ws_ * ws.a[s] * ws.a[s].transpose();
-      R.noalias() += ws_ * ws.a[s] * ws.b[s].transpose();
-    }
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(M);
-    const double lmax = es.eigenvalues()(1), lmin = es.eigenvalues()(0);
-    if (!(lmax > 0.0) || !(lmin > 1e-8 * lmax))
-      return false;
-    G = (M.inverse() * R).transpose();
-    return G.allFinite();
-  }
-  // Symmetric two-row form: unknowns (e, f, g), rows [x y 0] -> dn_u,
-  // [0 x y] -> dn_v.
-  Eigen::Matrix3d M = Eigen::Matrix3d::Zero();
-  Eigen::Vector3d r = Eigen::Vector3d::Zero();
-  for (std::size_t s = 0; s < n; ++s) {
-    const double ws_ = w.empty() ? 1.0 : w[s];
-    if (ws_ <= 0.0)
-      continue;
-    const double x = ws.a[s].x(), y = ws.a[s].y();
-    const Eigen::Vector3d r1(x, y, 0.0), r2(0.0, x, y);
-    M.noalias() += ws_ * (r1 * r1.transpose() + r2 * r2.transpose());
-    r.noalias() += ws_ * (r1 * ws.b[s].x() + r2 * ws.b[s].y());
-  }
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(M);
-  const double lmax = es.eigenvalues()(2), lmin = es.eigenvalues()(0);
-  if (!(lmax > 0.0) || !(lmin > 1e-8 * lmax))
-    return false;
-  const Eigen::Vector3d efg = M.ldlt().solve(r);
-  G.setZero();
-  G(0, 0) = efg(0);
-  G(0, 1) = efg(1);
-  G(1, 0) = efg(1);
-  G(1, 1) = efg(2);
-  return G.allFinite();
+  for (auto* a : {&ws.ax, &ws.ay, &ws.bx, &ws.by, &ws.bz, &ws.geo})
+    a->resize(n);
+  ws.pj.resize(n);
+  ws.pk.resize(n);
 }
 
 namespace {
+
+/// Weighted normal equations of the sample equation, accumulated sample by
+/// sample (sums of w a a^T and w a b^T).
+struct NormalEquations
+{
+  double m00{0}, m01{0}, m11{0};
+  double r0x{0}, r0y{0}, r0z{0}, r1x{0}, r1y{0}, r1z{0};
+  std::size_t count{0};
+
+  void add(double w, double x, double y, double bx, double by, double bz)
+  {
+    const double wx = w * x, wy = w * y;
+    m00 += wx * x;
+    m01 += wx * y;
+    m11 += wy * y;
+    r0x += wx * bx;
+    r0y += wx * by;
+    r0z += wx * bz;
+    r1x += wy * bx;
+    r1y += wy * by;
+    r1z += wy * bz;
+  }
+
+  /// Solves for G; false when the system is degenerate.
+  bool solve(SampleEquation equation, Eigen::Matrix<double, 3, 2>& G) const
+  {
+    const double half_tr = 0.5 * (m00 + m11);
+    const double disc = std::sqrt(0.25 * (m00 - m11) * (m00 - m11) + m01 * m01);
+    const double lmax = half_tr + disc, lmin = half_tr - disc;
+    if (!(lmax > 0.0) || !(lmin > 1e-8 * lmax))
+      return false;
+    if (equation == SampleEquation::ThreeRow) {
+      // G^T = M^-1 R, closed form.
+      const double det = m00 * m11 - m01 * m01;
+      const double i00 = m11 / det, i01 = -m01 / det, i11 = m00 / det;
+      G(0, 0) = i00 * r0x + i01 * r1x;
+      G(0, 1) = i01 * r0x + i11 * r1x;
+      G(1, 0) = i00 * r0y + i01 * r1y;
+      G(1, 1) = i01 * r0y + i11 * r1y;
+      G(2, 0) = i00 * r0z + i01 * r1z;
+      G(2, 1) = i01 * r0z + i11 * r1z;
+      return G.allFinite();
+    }
+    // Symmetric two-row form: unknowns (e, f, g), rows [x y 0] -> dn_u and
+    // [0 x y] -> dn_v.
+    Eigen::Matrix3d M;
+    M << m00, m01, 0.0, m01, m00 + m11, m01, 0.0, m01, m11;
+    const Eigen::Vector3d r(r0x, r1x + r0y, r1y);
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(M);
+    if (!(es.eigenvalues()(2) > 0.0) ||
+        !(es.eigenvalues()(0) > 1e-8 * es.eigenvalues()(2)))
+      return false;
+    const Eigen::Vector3d efg =
+        es.eigenvectors() * (es.eigenvalues().cwiseInverse().asDiagonal() *
+                             (es.eigenvectors().transpose() * r));
+    G.setZero();
+    G(0, 0) = efg(0);
+    G(0, 1) = efg(1);
+    G(1, 0) = efg(1);
+    G(1, 1) = efg(2);
+    return G.allFinite();
+  }
+};
 
 inline Eigen::Matrix2d
 shapeOperator(const Eigen::Matrix<double, 3, 2>& G)
@@ -207,19 +258,49 @@ shapeOperator(const Eigen::Matrix<double, 3, 2>& G)
   return 0.5 * (S + S.transpose());
 }
 
-inline double
-residual(const Eigen::Matrix<double, 3, 2>& G,
-         const Eigen::Vector2d& a,
-         const Eigen::Vector3d& b,
-         SampleEquation equation)
+/// Residual norms |b - G a| of every sample into `r` (the normal component
+/// only in the three-row form).
+void
+residuals(const Eigen::Matrix<double, 3, 2>& G,
+          SampleEquation equation,
+          const CurvatureWorkspace& ws,
+          double* r)
 {
-  const Eigen::Vector3d pred = G * a;
-  if (equation == SampleEquation::ThreeRow)
-    return (b - pred).norm();
-  return (b.head<2>() - pred.head<2>()).norm();
+  const double g00 = G(0, 0), g01 = G(0, 1), g10 = G(1, 0), g11 = G(1, 1),
+               g20 = G(2, 0), g21 = G(2, 1);
+  const double zc = equation == SampleEquation::ThreeRow ? 1.0 : 0.0;
+  const double* ax = ws.ax.data();
+  const double* ay = ws.ay.data();
+  const double* bx = ws.bx.data();
+  const double* by = ws.by.data();
+  const double* bz = ws.bz.data();
+  const std::size_t n = ws.size();
+  for (std::size_t s = 0; s < n; ++s) {
+    const double ex = bx[s] - (g00 * ax[s] + g01 * ay[s]);
+    const double ey = by[s] - (g10 * ax[s] + g11 * ay[s]);
+    const double ez = zc * (bz[s] - (g20 * ax[s] + g21 * ay[s]));
+    r[s] = std::sqrt(ex * ex + ey * ey + ez * ez);
+  }
 }
 
 } // namespace
+
+bool
+solveSampleEquation(const CurvatureWorkspace& ws,
+                    const double* w,
+                    SampleEquation equation,
+                    Eigen::Matrix<double, 3, 2>& G)
+{
+  NormalEquations ne;
+  for (std::size_t s = 0; s < ws.size(); ++s) {
+    const double ws_ = w ? w[s] : 1.0;
+    if (ws_ > 0.0) {
+      ne.add(ws_, ws.ax[s], ws.ay[s], ws.bx[s], ws.by[s], ws.bz[s]);
+      ++ne.count;
+    }
+  }
+  return ne.solve(equation, G);
+}
 
 FitResult
 robustFit(const Eigen::Matrix<double, 3, 2>& initial,
@@ -227,43 +308,51 @@ robustFit(const Eigen::Matrix<double, 3, 2>& initial,
           CurvatureWorkspace& ws)
 {
   FitResult fit;
-  const std::size_t n = ws.a.size();
+  const std::size_t n = ws.size();
   fit.G = initial;
   ws.r.resize(n);
   ws.w.resize(n);
   ws.gm.resize(n);
-  // Scale floor: relative to the typical normal variation of the samples.
   ws.scratch.resize(n);
+  const bool three = opt.equation == SampleEquation::ThreeRow;
+  // Scale floor: relative to the typical normal variation of the samples.
   for (std::size_t s = 0; s < n; ++s)
-    ws.scratch[s] = opt.equation == SampleEquation::ThreeRow ? ws.b[s].norm()
-                                                             : ws.b[s].head<2>().norm();
+    ws.scratch[s] = std::sqrt(ws.bx[s] * ws.bx[s] + ws.by[s] * ws.by[s] +
+                              (three ? ws.bz[s] * ws.bz[s] : 0.0));
   const double sigma_floor = std::max(opt.sigma_floor * median(ws.scratch),
                                       std::numeric_limits<double>::min());
   Eigen::Matrix2d S_old = shapeOperator(fit.G);
   bool have_weights = false;
+  const double* ax = ws.ax.data();
+  const double* ay = ws.ay.data();
+  const double* bx = ws.bx.data();
+  const double* by = ws.by.data();
+  const double* bz = ws.bz.data();
+  const double* r = ws.r.data();
   for (int it = 0; it < std::max(opt.max_iterations, 1); ++it) {
-    for (std::size_t s = 0; s < n; ++s)
-      ws.r[s] = residual(fit.G, ws.a[s], ws.b[s], opt.equation);
-    ws.scratch.assign(ws.r.begin(), ws.r.end());
+    residuals(fit.G, opt.equation, ws, ws.r.data());
+    std::copy(ws.r.begin(), ws.r.end(), ws.scratch.begin());
     const double sigma = std::max(1.4826 * median(ws.scratch), sigma_floor);
-    std::size_t kept = 0;
+    // Weights and the normal equations in one sweep.
+    const double inv = 1.0 / sigma, cut = opt.trim * sigma;
+    NormalEquations ne;
     for (std::size_t s = 0; s < n; ++s) {
-      const double x = ws.r[s] / sigma;
-      if (ws.r[s] > opt.trim * sigma) {
-        ws.gm[s] = 0.0;
-      } else {
+      double gm = 0.0;
+      if (!(r[s] > cut)) {
+        const double x = r[s] * inv;
         const double d = 1.0 + x * x;
-        ws.gm[s] = 2.0 / (d * d);
-        ++kept;
+        gm = 2.0 / (d * d);
       }
-      ws.w[s] = ws.geo[s] * ws.gm[s];
+      ws.gm[s] = gm;
+      const double wt = ws.geo[s] * gm;
+      ws.w[s] = wt;
+      ne.add(wt, ax[s], ay[s], bx[s], by[s], bz[s]); // w = 0 adds nothing
+      ne.count += wt > 0.0;
     }
     Eigen::Matrix<double, 3, 2> G_new;
-    if (kept < 2 || !solveSampleEquation(ws, ws.w, opt.equation, G_new)) {
-      if (!have_weights) {
-        // Keep the initial guess; weights from its residuals.
-        fit.sigma = sigma;
-      }
+    if (ne.count < 2 || !ne.solve(opt.equation, G_new)) {
+      if (!have_weights)
+        fit.sigma = sigma; // keep the initial guess
       break;
     }
     have_weights = true;
@@ -285,12 +374,41 @@ robustFit(const Eigen::Matrix<double, 3, 2>& initial,
 }
 
 bool
+localFrame(const Eigen::Vector3d& normal,
+           const std::vector<Neighbour>& candidates,
+           double boundary_threshold,
+           Eigen::Vector3d& w,
+           Eigen::Vector3d& u,
+           Eigen::Vector3d& v,
+           std::vector<int>& chosen,
+           bool& boundary,
+           double& h_i)
+{
+  chosen.clear();
+  boundary = false;
+  h_i = 0.0;
+  const double nn = normal.norm();
+  if (!(nn > 1e-12) || !normal.allFinite())
+    return false;
+  w = normal / nn;
+  alignedTangentBasis(w, candidates, u, v);
+  boundary = minimumNeighbourhood(candidates, u, v, boundary_threshold, chosen);
+  if (chosen.size() < 2)
+    return false;
+  for (int c : chosen)
+    h_i += candidates[static_cast<std::size_t>(c)].p.norm();
+  h_i /= static_cast<double>(chosen.size());
+  return h_i > 0.0;
+}
+
+bool
 estimateFromRegion(const Eigen::Vector3d& w,
                    const Eigen::Vector3d& u,
                    const Eigen::Vector3d& v,
                    std::uint32_t centre_index,
                    const std::vector<Neighbour>& candidates,
                    const std::vector<int>& chosen,
+                   const Eigen::Matrix3d* prior,
                    bool boundary,
                    double h_i,
                    const std::vector<Neighbour>& region,
@@ -298,29 +416,102 @@ estimateFromRegion(const Eigen::Vector3d& w,
                    const RobustCurvatureOptions& opt,
                    CurvatureWorkspace& ws,
                    CurvatureRecord& record,
+                   std::size_t& used,
                    std::vector<float>& region_weights)
 {
-  region_weights.assign(region.size(), 0.f);
-  // Initial guess: least squares over every pair of the minimum neighbourhood,
-  // the centre included.
-  std::vector<Neighbour> minimum;
-  minimum.reserve(chosen.size() + 1);
-  minimum.push_back(Neighbour{Eigen::Vector3d::Zero(), w, centre_index});
-  for (int c : chosen)
-    minimum.push_back(candidates[static_cast<std::size_t>(c)]);
-  RobustCurvatureOptions all_pairs = opt;
-  all_pairs.max_pairs = 0;
-  buildSamples(minimum, u, v, w, h_i, all_pairs, ws);
+  used = 0;
+  region_weights.clear();
   Eigen::Matrix<double, 3, 2> G0;
-  if (!solveSampleEquation(ws, {}, opt.equation, G0))
-    G0.setZero(); // degenerate minimum neighbourhood: start from the plane
-  // Operating region samples and IRLS.
-  buildSamples(region, u, v, w, h_i, opt, ws);
-  if (ws.a.size() < 3)
+  if (prior && prior->allFinite()) {
+    // A later pass: start from the previous pass's tensor in this frame.
+    Eigen::Matrix3d F;
+    F.col(0) = u;
+    F.col(1) = v;
+    F.col(2) = w;
+    G0 = F.transpose() * (*prior) * F.leftCols<2>();
+  } else {
+    // Initial guess: least squares over every pair of the minimum
+    // neighbourhood, the centre included.
+    ws.minimum.clear();
+    ws.minimum.push_back(Neighbour{Eigen::Vector3d::Zero(), w, centre_index});
+    for (int c : chosen)
+      ws.minimum.push_back(candidates[static_cast<std::size_t>(c)]);
+    buildSamples(
+        ws.minimum, ws.minimum.size(), u, v, w, h_i, opt.geometric_floor, 0, ws);
+    if (!solveSampleEquation(ws, nullptr, opt.equation, G0))
+      G0.setZero(); // degenerate minimum neighbourhood: start from the plane
+  }
+
+  // The region of radius `radius` is a prefix of `region` (sorted by distance).
+  const auto prefix = [&](double radius) {
+    const double r2 = radius * radius;
+    std::size_t m = 0;
+    while (m < region.size() && region[m].p.squaredNorm() <= r2)
+      ++m;
+    return m;
+  };
+  double radius = opt.region_factor * h_i;
+  std::size_t m = prefix(radius);
+  buildSamples(region, m, u, v, w, h_i, opt.geometric_floor, opt.max_pairs, ws);
+  if (ws.size() < 3)
     return false;
-  const FitResult fit = robustFit(G0, opt, ws);
+  FitResult fit = robustFit(G0, opt, ws);
   if (!fit.ok)
     return false;
+
+  // Data-driven operating region (an extension; docs/algorithm.md): grow the
+  // ball while the residuals say noise dominates. Noise in the normals gives
+  // residuals of the same scale at any distance; the model's bias (the
+  // curvature varying over the region) grows with the distance from p_i. So
+  // the larger fit is accepted while the median residual of its new samples
+  // (those reaching a point beyond the accepted radius) stays within
+  // (1 + adaptive_threshold) of the median residual of the samples inside.
+  if (opt.adaptive_region && opt.adaptive_growth > 1.0) {
+    const double max_radius = maxRegionFactor(opt) * h_i;
+    while (radius < max_radius * (1.0 - 1e-12)) {
+      const double next_radius = std::min(radius * opt.adaptive_growth, max_radius);
+      const std::size_t next_m = prefix(next_radius);
+      if (next_m == m) {
+        radius = next_radius;
+        continue;
+      }
+      std::swap(ws.w, ws.keep_w);
+      std::swap(ws.gm, ws.keep_gm);
+      std::swap(ws.pj, ws.keep_pj);
+      std::swap(ws.pk, ws.keep_pk);
+      buildSamples(
+          region, next_m, u, v, w, h_i, opt.geometric_floor, opt.max_pairs, ws);
+      const FitResult next = ws.size() >= 3 ? robustFit(fit.G, opt, ws) : FitResult();
+      bool accept = false;
+      if (next.ok) {
+        // Residuals of the larger fit, split by whether the sample reaches
+        // beyond the accepted region (region positions are sorted by
+        // distance, so "beyond" is pk >= m).
+        residuals(next.G, opt.equation, ws, ws.r.data());
+        ws.scratch.clear();
+        ws.acc.clear();
+        for (std::size_t s = 0; s < ws.size(); ++s)
+          (ws.pk[s] >= m ? ws.acc : ws.scratch).push_back(ws.r[s]);
+        if (ws.scratch.size() >= 3 && ws.acc.size() >= 3) {
+          const double inner = median(ws.scratch), outer = median(ws.acc);
+          accept = outer <= (1.0 + opt.adaptive_threshold) * inner;
+        }
+      }
+      if (!accept) {
+        // Back to the accepted fit's weights and pairs.
+        std::swap(ws.w, ws.keep_w);
+        std::swap(ws.gm, ws.keep_gm);
+        std::swap(ws.pj, ws.keep_pj);
+        std::swap(ws.pk, ws.keep_pk);
+        break;
+      }
+      fit = next;
+      m = next_m;
+      radius = next_radius;
+    }
+  }
+  used = m;
+  const std::size_t samples = ws.pj.size();
 
   const Eigen::Matrix2d S = shapeOperator(fit.G);
   // Closed-form eigen-decomposition of the symmetric 2x2 S.
@@ -334,16 +525,17 @@ estimateFromRegion(const Eigen::Vector3d& w,
 
   // Final weights w_i[p_j] = sum_k w^i_jk, normalised to sum 1.
   double total = 0.0;
-  std::vector<double> acc(region.size(), 0.0);
-  for (std::size_t s = 0; s < ws.a.size(); ++s) {
-    acc[ws.pj[s]] += ws.w[s];
-    acc[ws.pk[s]] += ws.w[s];
+  ws.acc.assign(m, 0.0);
+  for (std::size_t s = 0; s < samples; ++s) {
+    ws.acc[ws.pj[s]] += ws.w[s];
+    ws.acc[ws.pk[s]] += ws.w[s];
     total += 2.0 * ws.w[s];
   }
   // Corrected normal: n_i' = unit(sum_j W_j (n_j + G (p_i - p_j))).
+  region_weights.assign(m, 0.f);
   Eigen::Vector3d nsum = Eigen::Vector3d::Zero();
-  for (std::size_t j = 0; j < region.size(); ++j) {
-    const double W = total > 0 ? acc[j] / total : 0.0;
+  for (std::size_t j = 0; j < m; ++j) {
+    const double W = total > 0 ? ws.acc[j] / total : 0.0;
     region_weights[j] = static_cast<float>(W);
     if (W <= 0.0)
       continue;

@@ -30,6 +30,11 @@ constexpr double kPi = 3.14159265358979323846;
 /// A direction projected on a plane must keep this much of its length to be
 /// read there (about 73 degrees from the plane's normal at most).
 constexpr double kMinProjection = 0.3;
+/// Umbilic regions of more points are no cells of the singularity count.
+constexpr std::size_t kMaxCellRegion = 200;
+/// Clusters of more points have no loop (ordering a long boundary by angle
+/// about the centroid is not trustworthy); their ring points count instead.
+constexpr std::size_t kMaxLoopCluster = 600;
 
 bool
 finite3(const Eigen::Vector3d& p)
@@ -356,6 +361,7 @@ std::vector<Singularity>
 findSingularities(const std::vector<Eigen::Vector3d>& positions,
                   const CurvatureModel& model,
                   std::vector<UmbilicRegion>& regions,
+                  bool region_cells,
                   unsigned int threads,
                   std::vector<std::int8_t>* ring_index)
 {
@@ -399,7 +405,8 @@ findSingularities(const std::vector<Eigen::Vector3d>& positions,
   for (std::size_t r = 0; r < regions.size() && r < members.size(); ++r) {
     regions[r].has_loop = false;
     regions[r].loop_index = 0.0;
-    if (regions[r].source == UmbilicDirectionSource::Estimate || neighbours[r].empty())
+    if (!region_cells || regions[r].source == UmbilicDirectionSource::Estimate ||
+        neighbours[r].empty() || members[r].size() > kMaxCellRegion)
       continue;
     for (std::uint32_t p : members[r])
       seed[p] = 1;
@@ -502,7 +509,7 @@ findSingularities(const std::vector<Eigen::Vector3d>& positions,
     }
     int twice = 0;
     bool resolved = false;
-    if (closed && loop.size() >= 3) {
+    if (closed && loop.size() >= 3 && pts.size() <= kMaxLoopCluster) {
       std::sort(loop.begin(), loop.end());
       std::vector<std::uint32_t> all = pts;
       all.insert(all.end(), loop.begin(), loop.end());

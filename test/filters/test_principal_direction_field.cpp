@@ -368,6 +368,20 @@ TEST(PrincipalDirectionField, InwardNormalsGiveTheSameField)
     EXPECT_GE(same, 0.995 * counted) << "alpha " << alpha;
     EXPECT_EQ(fo.getSingularities().size(), fi.getSingularities().size());
     EXPECT_DOUBLE_EQ(fo.getIndexSum(), fi.getIndexSum());
+    if (alpha > 0) {
+      // Smoothed, the noisy ellipsoid keeps exactly its four +1/2 umbilics.
+      const auto umbilics = ellipsoidUmbilics();
+      ASSERT_EQ(fo.getSingularities().size(), 4u);
+      std::vector<bool> hit(4, false);
+      for (const auto& sg : fo.getSingularities()) {
+        EXPECT_DOUBLE_EQ(sg.index, 0.5);
+        for (std::size_t k = 0; k < 4; ++k)
+          if ((sg.position - umbilics[k]).norm() < 0.25)
+            hit[k] = true;
+      }
+      for (std::size_t k = 0; k < 4; ++k)
+        EXPECT_TRUE(hit[k]) << "umbilic " << k;
+    }
   }
 }
 

@@ -59,6 +59,18 @@ struct RobustCurvatureOptions
   /// keeps every pair of a uniform 3 h_i region (about 40 points, 780 pairs)
   /// and bounds the O(m^2) cost where noise or density inflates the region.
   std::size_t max_pairs{1500};
+  /// Data-driven operating region (see docs/algorithm.md): starting at
+  /// region_factor h_i, the region grows by adaptive_growth, up to
+  /// adaptive_max_factor h_i, while noise dominates the residuals: the robust
+  /// residual scale of the samples the growth adds stays within
+  /// (1 + adaptive_threshold) of the scale of the samples inside.
+  bool adaptive_region{false};
+  /// Later passes start the IRLS from the previous pass's tensor (in the new
+  /// frame) instead of the least-squares fit over the minimum neighbourhood.
+  bool warm_start{true};
+  double adaptive_max_factor{6.0};
+  double adaptive_growth{1.5};
+  double adaptive_threshold{0.25};
 };
 
 namespace detail {
@@ -71,17 +83,30 @@ struct Neighbour
   std::uint32_t index;
 };
 
-/// Scratch buffers reused across points (one per thread).
+/// \brief Scratch buffers reused across points (one per thread): after the
+/// first few points the per-point work allocates nothing.
+/// \details Samples are stored as structure of arrays (one contiguous array
+/// per coordinate) so that the IRLS loops stream through memory.
 struct CurvatureWorkspace
 {
-  std::vector<Eigen::Vector2d> a;    ///< projected dp per sample
-  std::vector<Eigen::Vector3d> b;    ///< dn in the frame per sample
+  std::vector<double> ax, ay;        ///< projected dp per sample
+  std::vector<double> bx, by, bz;    ///< dn in the frame per sample
   std::vector<double> geo;           ///< geometric weight per sample
   std::vector<double> w;             ///< combined weight per sample
-  std::vector<double> gm;            ///< Geman-McClure weight per sample (0 trimmed)
+  std::vector<double> gm;            ///< Geman-McClure weight (0 trimmed)
   std::vector<double> r;             ///< residuals
   std::vector<double> scratch;       ///< for the median
   std::vector<std::uint16_t> pj, pk; ///< pair endpoints (region positions)
+  std::vector<Neighbour> minimum;    ///< the minimum neighbourhood + centre
+  std::vector<double> acc;           ///< per-point weight sums
+  std::vector<int> chosen;           ///< minimum-neighbourhood positions
+  /// Per-point coordinates in the frame (position, normal, squared distance).
+  std::vector<double> qx, qy, qd2, mx, my, mz;
+  /// The last accepted fit's weights and pairs (adaptive region).
+  std::vector<double> keep_w, keep_gm;
+  std::vector<std::uint16_t> keep_pj, keep_pk;
+  std::size_t size() const { return ax.size(); }
+  void clearSamples();
 };
 
 /// Orthonormal tangent basis of a unit normal (deterministic).
@@ -117,22 +142,25 @@ struct FitResult
   int iterations{0};
 };
 
-/// \brief Least squares (weights `w`, or all 1 when empty) of the sample
+/// \brief Least squares (weights `w`, or all 1 when null) of the sample
 /// equation over the samples in `ws`; false when the system is degenerate.
 LOCUS_EXPORTS bool solveSampleEquation(const CurvatureWorkspace& ws,
-                                       const std::vector<double>& w,
+                                       const double* w,
                                        SampleEquation equation,
                                        Eigen::Matrix<double, 3, 2>& G);
 
-/// \brief Fills the samples of every pair among `points` (positions relative to
-/// the centre), in the frame (u, v, w). Pairs with coincident points are
-/// skipped. `h_i` sets the geometric-weight floor.
+/// \brief Fills the samples of every pair among the first `count` of `points`
+/// (positions relative to the centre), in the frame (u, v, w), at most
+/// `max_pairs` of them (0 = all), evenly strided. Pairs with coincident points
+/// are skipped. `h_i` sets the geometric-weight floor.
 LOCUS_EXPORTS void buildSamples(const std::vector<Neighbour>& points,
+                                std::size_t count,
                                 const Eigen::Vector3d& u,
                                 const Eigen::Vector3d& v,
                                 const Eigen::Vector3d& w,
                                 double h_i,
-                                const RobustCurvatureOptions& opt,
+                                double geometric_floor,
+                                std::size_t max_pairs,
                                 CurvatureWorkspace& ws);
 
 /// \brief IRLS with Geman-McClure weights from the initial guess `G`.
@@ -143,13 +171,20 @@ LOCUS_EXPORTS FitResult robustFit(const Eigen::Matrix<double, 3, 2>& initial,
 /// Median by selection (reorders `values`).
 LOCUS_EXPORTS double median(std::vector<double>& values);
 
-/// Second half of estimatePoint once the region is known (non-template).
+/// \brief Second half of estimatePoint once the candidates are known
+/// (non-template). `region` holds the points within the largest radius the
+/// fit may use, the centre first, then sorted by distance; the fit uses a
+/// prefix of it, whose length is returned in `used` (0 on failure). `prior`
+/// (optional) is a previous estimate of the 3D normal-derivative tensor
+/// (dn = T dp) that starts the IRLS instead of the least-squares fit over the
+/// minimum neighbourhood (later passes start from the previous pass).
 LOCUS_EXPORTS bool estimateFromRegion(const Eigen::Vector3d& w,
                                       const Eigen::Vector3d& u,
                                       const Eigen::Vector3d& v,
                                       std::uint32_t centre_index,
                                       const std::vector<Neighbour>& candidates,
                                       const std::vector<int>& chosen,
+                                      const Eigen::Matrix3d* prior,
                                       bool boundary,
                                       double h_i,
                                       const std::vector<Neighbour>& region,
@@ -157,12 +192,37 @@ LOCUS_EXPORTS bool estimateFromRegion(const Eigen::Vector3d& w,
                                       const RobustCurvatureOptions& opt,
                                       CurvatureWorkspace& ws,
                                       CurvatureRecord& record,
+                                      std::size_t& used,
                                       std::vector<float>& region_weights);
+
+/// The largest operating-region radius the options may use, in h_i.
+inline double
+maxRegionFactor(const RobustCurvatureOptions& opt)
+{
+  return opt.adaptive_region && opt.adaptive_max_factor > opt.region_factor
+             ? opt.adaptive_max_factor
+             : opt.region_factor;
+}
+
+/// \brief The frame, minimum neighbourhood and local base of one point.
+/// \return false when the normal is unusable or fewer than two candidates
+/// project into the tangent plane.
+LOCUS_EXPORTS bool localFrame(const Eigen::Vector3d& normal,
+                              const std::vector<Neighbour>& candidates,
+                              double boundary_threshold,
+                              Eigen::Vector3d& w,
+                              Eigen::Vector3d& u,
+                              Eigen::Vector3d& v,
+                              std::vector<int>& chosen,
+                              bool& boundary,
+                              double& h_i);
 
 /// \brief The whole estimate at one point.
 /// \param candidates k-NN candidates (relative, sorted by distance, centre out)
-/// \param region_of callback filling the operating region (relative positions,
-///        centre included with p = 0) for a radius
+/// \param region_of callback filling the operating region for a radius
+///        (relative positions, the centre first with p = 0, then sorted by
+///        distance; at most kMaxRegionPoints)
+/// \param prior optional starting tensor (see estimateFromRegion)
 /// \param spacing the cloud's h
 /// \param record out: the curvature record
 /// \param minimum out: cloud indices of the minimum neighbourhood
@@ -173,6 +233,7 @@ estimatePoint(const Eigen::Vector3d& normal,
               std::uint32_t centre_index,
               const std::vector<Neighbour>& candidates,
               RegionFn&& region_of,
+              const Eigen::Matrix3d* prior,
               double spacing,
               const RobustCurvatureOptions& opt,
               CurvatureWorkspace& ws,
@@ -186,42 +247,43 @@ estimatePoint(const Eigen::Vector3d& normal,
   minimum.clear();
   region_indices.clear();
   region_weights.clear();
-  const double nn = normal.norm();
-  if (!(nn > 1e-12) || !normal.allFinite())
-    return false;
-  const Eigen::Vector3d w = normal / nn;
-  Eigen::Vector3d u, v;
-  alignedTangentBasis(w, candidates, u, v);
-  std::vector<int> chosen;
-  const bool boundary =
-      minimumNeighbourhood(candidates, u, v, opt.boundary_radius * spacing, chosen);
-  if (chosen.size() < 2)
-    return false;
+  Eigen::Vector3d w, u, v;
+  bool boundary = false;
   double h_i = 0.0;
-  for (int c : chosen) {
-    h_i += candidates[static_cast<std::size_t>(c)].p.norm();
-    minimum.push_back(candidates[static_cast<std::size_t>(c)].index);
-  }
-  h_i /= static_cast<double>(chosen.size());
-  if (!(h_i > 0.0))
+  if (!localFrame(normal,
+                  candidates,
+                  opt.boundary_radius * spacing,
+                  w,
+                  u,
+                  v,
+                  ws.chosen,
+                  boundary,
+                  h_i))
     return false;
-  region_of(opt.region_factor * h_i, region);
-  for (const auto& q : region)
-    region_indices.push_back(q.index);
-  return estimateFromRegion(w,
-                            u,
-                            v,
-                            centre_index,
-                            candidates,
-                            chosen,
-                            boundary,
-                            h_i,
-                            region,
-                            spacing,
-                            opt,
-                            ws,
-                            record,
-                            region_weights);
+  for (int c : ws.chosen)
+    minimum.push_back(candidates[static_cast<std::size_t>(c)].index);
+  region_of(maxRegionFactor(opt) * h_i, region);
+  std::size_t used = 0;
+  if (!estimateFromRegion(w,
+                          u,
+                          v,
+                          centre_index,
+                          candidates,
+                          ws.chosen,
+                          prior,
+                          boundary,
+                          h_i,
+                          region,
+                          spacing,
+                          opt,
+                          ws,
+                          record,
+                          used,
+                          region_weights))
+    return false;
+  for (std::size_t j = 0; j < used; ++j)
+    region_indices.push_back(region[j].index);
+  return true;
 }
 
 } // namespace detail

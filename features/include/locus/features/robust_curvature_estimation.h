@@ -143,21 +143,41 @@ public:
   /// point when no indices are set), neighbour indices into the search surface.
   CurvatureModel::ConstPtr getModel() const { return model_; }
 
+  /// Per-thread buffers of the per-point kernel (no allocation per point).
+  struct Scratch
+  {
+    detail::CurvatureWorkspace ws;
+    std::vector<detail::Neighbour> candidates, region;
+    pcl::Indices nn, ri;
+    std::vector<float> d2, rd2;
+  };
+  /// The neighbourhoods of one point kept from the first pass for the next
+  /// ones (positions do not change between passes, only normals): the sorted
+  /// candidate indices and the indices within `radius`, sorted by distance.
+  struct NeighbourCache
+  {
+    std::vector<std::uint32_t> candidates, region;
+    double radius{0.0};
+    bool valid{false};
+  };
+
+protected:
+  bool initCompute() override;
+  void computeFeature(PointCloudOut& output) override;
+
   /// \brief The per-point kernel: estimates the surface point `index` with the
-  /// given normal field (one normal per surface point). Public for tests.
+  /// given normal field (one normal per surface point); `cache` (optional)
+  /// is read when valid and filled otherwise; `prior` (optional) starts the
+  /// IRLS from a previous pass's tensor.
   bool computePointCurvature(std::size_t index,
                              const std::vector<Eigen::Vector3d>& normals,
                              CurvatureRecord& record,
                              std::vector<std::uint32_t>& minimum,
                              std::vector<std::uint32_t>& region,
                              std::vector<float>& weights,
-                             detail::CurvatureWorkspace& ws,
-                             std::vector<detail::Neighbour>& candidates,
-                             std::vector<detail::Neighbour>& region_points) const;
-
-protected:
-  bool initCompute() override;
-  void computeFeature(PointCloudOut& output) override;
+                             Scratch& scratch,
+                             NeighbourCache* cache,
+                             const Eigen::Matrix3d* prior = nullptr) const;
 
 private:
   RobustCurvatureOptions options_;

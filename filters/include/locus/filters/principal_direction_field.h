@@ -121,6 +121,7 @@ LOCUS_EXPORTS std::vector<Singularity>
 findSingularities(const std::vector<Eigen::Vector3d>& positions,
                   const CurvatureModel& model,
                   std::vector<UmbilicRegion>& regions,
+                  bool region_cells,
                   unsigned int threads,
                   std::vector<std::int8_t>* ring_index = nullptr);
 

@@ -9,9 +9,12 @@
 
 #include <pcl/common/point_tests.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <limits>
+#include <utility>
+#include <vector>
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -67,6 +70,55 @@ writeCurvatureOutput(const CurvatureRecord& r,
   out.flags = r.flags;
 }
 
+/// Positions of `indices` sorted by the Morton code of their points (21 bits
+/// per axis over the finite bounding box; non-finite points last; ties by
+/// position).
+template <typename PointT>
+std::vector<std::size_t>
+mortonOrder(const pcl::PointCloud<PointT>& cloud, const pcl::Indices& indices)
+{
+  Eigen::Vector3f lo = Eigen::Vector3f::Constant(std::numeric_limits<float>::max());
+  Eigen::Vector3f hi = -lo;
+  for (const auto i : indices) {
+    const auto& p = cloud[static_cast<std::size_t>(i)];
+    if (!pcl::isXYZFinite(p))
+      continue;
+    lo = lo.cwiseMin(p.getVector3fMap());
+    hi = hi.cwiseMax(p.getVector3fMap());
+  }
+  const Eigen::Vector3d span = (hi - lo).cast<double>().cwiseMax(1e-30);
+  const auto spread = [](std::uint64_t x) { // 21 bits -> every third bit
+    x &= 0x1fffff;
+    x = (x | x << 32) & 0x1f00000000ffffull;
+    x = (x | x << 16) & 0x1f0000ff0000ffull;
+    x = (x | x << 8) & 0x100f00f00f00f00full;
+    x = (x | x << 4) & 0x10c30c30c30c30c3ull;
+    x = (x | x << 2) & 0x1249249249249249ull;
+    return x;
+  };
+  std::vector<std::pair<std::uint64_t, std::size_t>> keyed(indices.size());
+  for (std::size_t k = 0; k < indices.size(); ++k) {
+    const auto& p = cloud[static_cast<std::size_t>(indices[k])];
+    std::uint64_t code = std::numeric_limits<std::uint64_t>::max();
+    if (pcl::isXYZFinite(p)) {
+      const Eigen::Vector3d t =
+          ((p.getVector3fMap() - lo).template cast<double>().cwiseQuotient(span) *
+           2097151.0)
+              .cwiseMax(0.0)
+              .cwiseMin(2097151.0);
+      code = spread(static_cast<std::uint64_t>(t.x())) |
+             spread(static_cast<std::uint64_t>(t.y())) << 1 |
+             spread(static_cast<std::uint64_t>(t.z())) << 2;
+    }
+    keyed[k] = {code, k};
+  }
+  std::sort(keyed.begin(), keyed.end());
+  std::vector<std::size_t> order(keyed.size());
+  for (std::size_t k = 0; k < keyed.size(); ++k)
+    order[k] = keyed[k].second;
+  return order;
+}
+
 } // namespace detail
 
 template <typename PointInT, typename PointNT, typename PointOutT>
@@ -110,9 +162,9 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computePointCurvature(
     std::vector<std::uint32_t>& minimum,
     std::vector<std::uint32_t>& region,
     std::vector<float>& weights,
-    detail::CurvatureWorkspace& ws,
-    std::vector<detail::Neighbour>& candidates,
-    std::vector<detail::Neighbour>& region_points) const
+    Scratch& scratch,
+    NeighbourCache* cache,
+    const Eigen::Matrix3d* prior) const
 {
   record = CurvatureRecord();
   minimum.clear();
@@ -123,24 +175,13 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computePointCurvature(
     return false;
   const bool same_surface = input_ == surface_;
   const Eigen::Vector3d centre(q.x, q.y, q.z);
-  pcl::Indices nn;
-  std::vector<float> d2;
-  const int found = k_ > 0 ? tree_->nearestKSearch(q, k_ + 1, nn, d2)
-                           : tree_->radiusSearch(q, search_radius_, nn, d2);
-  if (found <= 0)
-    return false;
-  // The nearest surface point stands for the centre when the surface differs.
-  std::size_t nearest = static_cast<std::size_t>(nn[0]);
-  for (int c = 1; c < found; ++c)
-    if (d2[static_cast<std::size_t>(c)] < d2[0])
-      nearest = static_cast<std::size_t>(nn[static_cast<std::size_t>(c)]);
-  const std::size_t self = same_surface ? index : nearest;
-  const Eigen::Vector3d normal = normals[self];
-
+  auto& candidates = scratch.candidates;
+  std::size_t self = index;
   // Valid neighbours (finite position and normal, not the centre), sorted by
   // distance with ties broken by index, whatever order the search returns.
   const auto gather = [&](const pcl::Indices& ids,
                           std::vector<detail::Neighbour>& out) {
+    out.clear();
     for (const auto id : ids) {
       const auto j = static_cast<std::size_t>(id);
       if (j == self)
@@ -159,32 +200,77 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computePointCurvature(
                 return da < db || (da == db && a.index < b.index);
               });
   };
-  candidates.clear();
-  gather(nn, candidates);
-  if (k_ > 0 && static_cast<int>(candidates.size()) > k_)
-    candidates.resize(static_cast<std::size_t>(k_));
-  // The boundary test needs every point within its radius: extend the k-NN
-  // candidates when they stop short of it.
-  const double threshold = options_.boundary_radius * used_spacing_;
-  if (k_ > 0 && !candidates.empty() &&
-      candidates.back().p.squaredNorm() < threshold * threshold) {
-    pcl::Indices ri;
-    std::vector<float> rd2;
-    tree_->radiusSearch(q, threshold, ri, rd2);
-    if (ri.size() > candidates.size() + 1) {
-      candidates.clear();
-      gather(ri, candidates);
+  // Neighbours from cached (already validated and sorted) indices.
+  const auto recall = [&](const std::vector<std::uint32_t>& ids,
+                          std::vector<detail::Neighbour>& out) {
+    out.clear();
+    for (const auto j : ids) {
+      const auto& s = (*surface_)[j];
+      out.push_back(
+          detail::Neighbour{Eigen::Vector3d(s.x, s.y, s.z) - centre, normals[j], j});
+    }
+  };
+  const bool cached = cache && cache->valid;
+  if (cached) {
+    recall(cache->candidates, candidates);
+  } else {
+    pcl::Indices& nn = scratch.nn;
+    std::vector<float>& d2 = scratch.d2;
+    const int found = k_ > 0 ? tree_->nearestKSearch(q, k_ + 1, nn, d2)
+                             : tree_->radiusSearch(q, search_radius_, nn, d2);
+    if (found <= 0)
+      return false;
+    // The nearest surface point stands for the centre when the surface
+    // differs.
+    std::size_t nearest = static_cast<std::size_t>(nn[0]);
+    for (int c = 1; c < found; ++c)
+      if (d2[static_cast<std::size_t>(c)] < d2[0])
+        nearest = static_cast<std::size_t>(nn[static_cast<std::size_t>(c)]);
+    self = same_surface ? index : nearest;
+    gather(nn, candidates);
+    if (k_ > 0 && static_cast<int>(candidates.size()) > k_)
+      candidates.resize(static_cast<std::size_t>(k_));
+    // The boundary test needs every point within its radius: extend the k-NN
+    // candidates when they stop short of it.
+    const double threshold = options_.boundary_radius * used_spacing_;
+    if (k_ > 0 && !candidates.empty() &&
+        candidates.back().p.squaredNorm() < threshold * threshold) {
+      tree_->radiusSearch(q, threshold, scratch.ri, scratch.rd2);
+      if (scratch.ri.size() > candidates.size() + 1)
+        gather(scratch.ri, candidates);
+    }
+    if (cache) {
+      cache->candidates.clear();
+      for (const auto& c : candidates)
+        cache->candidates.push_back(c.index);
     }
   }
+  const Eigen::Vector3d normal = normals[self];
   auto region_of = [&](double radius, std::vector<detail::Neighbour>& out) {
-    out.clear();
-    pcl::Indices ri;
-    std::vector<float> rd2;
-    tree_->radiusSearch(q, radius, ri, rd2);
-    gather(ri, out);
-    if (out.size() + 1 > detail::kMaxRegionPoints)
-      out.resize(detail::kMaxRegionPoints - 1);
-    // The centre first, at the origin of the relative frame.
+    if (cached && radius <= cache->radius) {
+      recall(cache->region, out);
+    } else {
+      // Later passes see slightly different h_i: search a little wider once
+      // and keep it.
+      const double searched = cache ? 1.25 * radius : radius;
+      tree_->radiusSearch(q, searched, scratch.ri, scratch.rd2);
+      gather(scratch.ri, out);
+      if (cache) {
+        cache->region.clear();
+        for (const auto& c : out)
+          cache->region.push_back(c.index);
+        cache->radius = searched;
+        cache->valid = true;
+      }
+    }
+    // Within `radius`, at most kMaxRegionPoints, the centre first at the
+    // origin of the relative frame.
+    const double r2 = radius * radius;
+    std::size_t m = 0;
+    while (m < out.size() && m + 1 < detail::kMaxRegionPoints &&
+           out[m].p.squaredNorm() <= r2)
+      ++m;
+    out.resize(m);
     out.insert(out.begin(),
                detail::Neighbour{Eigen::Vector3d::Zero(),
                                  normal.normalized(),
@@ -194,10 +280,11 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computePointCurvature(
                                static_cast<std::uint32_t>(self),
                                candidates,
                                region_of,
+                               prior,
                                used_spacing_,
                                options_,
-                               ws,
-                               region_points,
+                               scratch.ws,
+                               scratch.region,
                                record,
                                minimum,
                                region,
@@ -254,26 +341,42 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computeFeature(
   std::atomic<bool> cancel{false};
   std::atomic<std::size_t> done{0};
   const std::size_t total_work = n_out * static_cast<std::size_t>(passes);
+  // Positions do not change between passes: keep each point's neighbourhoods.
+  std::vector<NeighbourCache> caches(passes > 1 ? n_out : 0);
+  // Points in Morton order of their positions: neighbouring work items touch
+  // the same tree nodes and neighbours (each result depends on its point
+  // alone, so the order changes nothing but speed).
+  const std::vector<std::size_t> order = detail::mortonOrder(*input_, *indices_);
   for (int pass = 0; pass < passes && !cancel.load(); ++pass) {
 #pragma omp parallel num_threads(threads_)
     {
-      detail::CurvatureWorkspace ws;
-      std::vector<detail::Neighbour> candidates, region_points;
+      Scratch scratch;
 #pragma omp for schedule(dynamic, 64)
-      for (std::ptrdiff_t i = 0; i < static_cast<std::ptrdiff_t>(n_out); ++i) {
+      for (std::ptrdiff_t o = 0; o < static_cast<std::ptrdiff_t>(n_out); ++o) {
         if (cancel.load(std::memory_order_relaxed))
           continue;
-        const auto idx = static_cast<std::size_t>(i);
+        const std::size_t idx = order[static_cast<std::size_t>(o)];
         CurvatureRecord& rec = model_->record(idx);
+        // A later pass starts from this point's previous tensor T = F S F^T.
+        Eigen::Matrix3d prior;
+        const bool has_prior = pass > 0 && options_.warm_start && rec.estimated();
+        if (has_prior) {
+          Eigen::Matrix<double, 3, 2> F;
+          F.col(0) = rec.u.template cast<double>();
+          F.col(1) = rec.v.template cast<double>();
+          Eigen::Matrix2d S;
+          S << rec.s_uu, rec.s_uv, rec.s_uv, rec.s_vv;
+          prior = F * S * F.transpose();
+        }
         if (!computePointCurvature(static_cast<std::size_t>((*indices_)[idx]),
                                    normals,
                                    rec,
                                    minimum[idx],
                                    region[idx],
                                    weights[idx],
-                                   ws,
-                                   candidates,
-                                   region_points)) {
+                                   scratch,
+                                   caches.empty() ? nullptr : &caches[idx],
+                                   has_prior ? &prior : nullptr)) {
           rec = CurvatureRecord();
           minimum[idx].clear();
           region[idx].clear();

@@ -146,7 +146,7 @@ PrincipalDirectionField<PointT>::compute(CurvatureModel& output)
   model->setUmbilicRegions(labels, count);
   regions_ = detail::assignUmbilicDirections(positions, *model, options_);
   singularities_before_ =
-      detail::findSingularities(positions, *model, regions_, threads_, nullptr);
+      detail::findSingularities(positions, *model, regions_, true, threads_, nullptr);
   if (progress_ && !progress_(0.3)) {
     PCL_WARN("[locus::PrincipalDirectionField::compute] cancelled\n");
     regions_.clear();
@@ -179,8 +179,8 @@ PrincipalDirectionField<PointT>::compute(CurvatureModel& output)
     final_energy_ = result.usable ? result.final_energy : result.initial_energy;
     iterations_ = result.iterations;
     summary_ = result.summary;
-    singularities_ =
-        detail::findSingularities(positions, *model, regions_, threads_, nullptr);
+    singularities_ = detail::findSingularities(
+        positions, *model, regions_, false, threads_, nullptr);
   } else
     singularities_ = singularities_before_;
   if (progress_)
