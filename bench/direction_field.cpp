@@ -1,4 +1,5 @@
-// direction_field: PrincipalDirectionField on noisy synthetic clouds. Mean d1
+// direction_field: PrincipalDirectionField on noisy synthetic clouds (torus
+// and ellipsoid, 0.25, 0.5 and 1.0 h). Mean d1
 // error against the truth and singularity count before and after global
 // smoothing, for several smoothing weights alpha; seconds. See
 // bench/README.md.
@@ -90,7 +91,7 @@ main(int argc, char** argv)
        "field s | s per 20k (stage 1 + field) |");
   emit("|---|---|---|---|---|---|---|---|---|---|---|---|");
   for (const std::string shape_name : {"torus", "ellipsoid"})
-    for (double noise : {0.25, 0.5}) {
+    for (double noise : {0.25, 0.5, 1.0}) {
       const auto shape = locus::synth::makeShape(shape_name, {});
       locus::synth::GeneratorOptions o;
       o.points = points;

@@ -197,9 +197,14 @@ solveDirectionSmoothing(const DirectionSmoothingEnergy& energy,
 ///     estimator flagged FLAG_UMBILIC (ALGORITHM.md's rule). A region is a
 ///     connected component over the minimum-neighbourhood graph, an edge
 ///     `(i, j)` counting only when both fits gave the other a non-zero weight
-///     (`w_i[p_j] > 0` and `w_j[p_i] > 0`): a crease-preserving fit keeps the
-///     faces of a cube apart. Every region is labelled, in the order of its
-///     lowest point index, so that the tracer can stop at its boundary.
+///     (`w_i[p_j] > 0` and `w_j[p_i] > 0`), so that a crease-preserving fit
+///     keeps the faces of a cube apart, **and** (extension) when their
+///     corrected normals are within setRegionNormalAngle() (default 30
+///     degrees, as lines). Measured: mutual weights alone join the faces of a
+///     clean 6k cube with exact normals (6 of 27,511 links cross an edge, with
+///     weights about 0.01: a flat fit accepts every coplanar pair, whichever
+///     face it lies on). Every region is labelled, in the order of its lowest
+///     point index, so that the tracer can stop at its boundary.
 ///  2. **Region directions.** For a region of more than three points (paper):
 ///     PCA of the positions of the region plus its non-umbilic neighbours;
 ///     `d1` is the tangent projection of an eigenvector of the two largest
@@ -234,21 +239,31 @@ solveDirectionSmoothing(const DirectionSmoothingEnergy& energy,
 ///     bounded on flat and cylindrical points. Analytic gradient; Ceres'
 ///     GradientProblemSolver, L-BFGS (the paper uses L-BFGS-B; there are no
 ///     bounds). Points that are not estimated take no part.
-///  4. **Singularities** (LOCUS; the paper counts none). The index of the line
-///     field around the ring of each point's minimum neighbourhood (ordered by
-///     angle in the point's tangent plane, every gap below 180 degrees): the
-///     ring's `d1` projected on that plane, the sum of the wrapped changes of
-///     `2 angle` over `4 pi`. A singularity lies inside the rings of a few
-///     neighbouring points, so connected points (minimum-neighbourhood graph)
-///     with the same non-zero ring index count as **one** singularity of that
-///     index. An umbilic region of more than three points with a closed ring of
-///     neighbours (not touching a cloud boundary) is one cell: its index is
-///     the field's index along that ring ordered by angle about the region's
-///     centroid in its PCA plane, and the rings of its points and neighbours
-///     are not counted again. On a closed surface the indices sum to its Euler
-///     characteristic when every singularity is resolved (a sphere: 2).
+///  4. **Singularities** (LOCUS; the paper counts none). First the index of
+///     the line field around the ring of each point's minimum neighbourhood
+///     (ordered by angle in the point's tangent plane, every gap below 180
+///     degrees): the ring's `d1` projected on that plane, the sum of the
+///     wrapped changes of `2 angle` over `4 pi`. A singularity lies inside the
+///     rings of a few neighbouring points, and a ring can alias a nearby one,
+///     so the points with a non-zero ring index, plus (before smoothing) the
+///     cells of the umbilic regions with region directions (points and
+///     non-umbilic neighbours; regions of at most 200 points), are dilated by
+///     one ring of the symmetrised neighbourhood graph and split into
+///     connected clusters. Each cluster counts **once**, with the index of the
+///     field along the loop of its outer neighbours (ordered by angle about
+///     the cluster's centroid in its PCA plane); a cluster whose loop is not
+///     closed (it touches a cloud boundary or an unestimated point), not star
+///     shaped, or of more than 600 points falls back to counting its
+///     connected same-index ring points. Two singularities within about two
+///     rings of each other are thus resolved together (a +1/2, -1/2 pair
+///     cancels). A region cell is needed before smoothing because a region's
+///     constant directions push its singularity onto its boundary; after
+///     smoothing the regions' directions are variables like the others'.
+///     On a closed surface the indices sum to its Euler characteristic when
+///     every cluster has a loop (sphere 2, torus 0).
 ///
-/// Deviations from the paper: the choice of `d1` among the PCA axes, the
+/// Deviations from the paper: the normal test on region links, the choice of
+/// `d1` among the PCA axes, the
 /// boundary-field and reference rules, the non-negative form of the energy,
 /// L-BFGS instead of L-BFGS-B, the clamped anisotropy, the singularity
 /// count. Threads: OpenMP over points (rings, energy); the result is
@@ -322,6 +337,10 @@ public:
   /// Degenerate PCA spectrum: second / first eigenvalue above this (0.8).
   void setDegenerateRatio(double ratio) { options_.degenerate_ratio = ratio; }
   double getDegenerateRatio() const { return options_.degenerate_ratio; }
+  /// Umbilic neighbours join a region only when their corrected normals are
+  /// within this angle (degrees; default 30; 180 = the paper's rule alone).
+  void setRegionNormalAngle(double degrees) { options_.region_normal_angle = degrees; }
+  double getRegionNormalAngle() const { return options_.region_normal_angle; }
   /// Agreement the boundary field needs to decide a degenerate region (0.5).
   void setBoundaryAgreement(double a) { options_.boundary_agreement = a; }
   double getBoundaryAgreement() const { return options_.boundary_agreement; }
