@@ -208,22 +208,22 @@ solveDirectionSmoothing(const DirectionSmoothingEnergy& energy,
 ///  2. **Region directions.** For a region of more than three points (paper):
 ///     PCA of the positions of the region plus its non-umbilic neighbours;
 ///     `d1` is the tangent projection of an eigenvector of the two largest
-///     eigenvalues. Which one becomes `d1` (the paper does not say): the one
-///     the neighbours' `d1` agree with best (mean of `cos 2 angle`), else the
-///     leading one, so that the field stays continuous across the boundary and
-///     the result does not depend on the normals' orientation (flipping the
-///     normals swaps `d1` and `d2` outside the regions). Where the spectrum is
-///     degenerate (second eigenvalue above setDegenerateRatio(), default 0.8
-///     of the first: a square face, a disc, a sphere) the shape says nothing:
-///     the directions come from the **boundary field**, the cross that the
+///     eigenvalues. Which one becomes `d1` (the paper does not say): the
+///     leading one, unless the neighbours' `d1` clearly prefer the other (mean
+///     of `cos 2 angle` to the leading axis below -0.2), so that the field stays
+///     continuous across the boundary and the result does not depend on the normals'
+///     orientation (flipping the normals swaps `d1` and `d2` outside the regions).
+///     Where the spectrum is degenerate (second eigenvalue above setDegenerateRatio(),
+///     default 0.8 of the first: a square face, a disc, a sphere) the shape says
+///     nothing: the directions come from the **boundary field**, the cross that the
 ///     neighbours' `d1`, projected on the region's PCA plane, agree on (mean of
 ///     `exp(4 i angle)`, used when its length is at least
 ///     setBoundaryAgreement(), default 0.5; `d1` chosen among the cross's two
 ///     lines as above); without one (no neighbours, as on a sphere, or a
 ///     field that turns around the region, as at a generic umbilic) from the
 ///     **reference**: the tangent projection of +z, or of +x where the normal
-///     is within 10 degrees of z (the convention of locus::synth). Never
-///     from the noisy per-point estimates.
+///     is (within 1e-3) parallel to z: on a sphere a field with two +1
+///     singularities at the poles. Never from the noisy per-point estimates.
 ///  3. **Smoothing (optional, setSmoothing(alpha), off by default).** Unknowns:
 ///     the angle `theta_i` of `d1` from the record's tangent axis `u`. Energy
 ///     `E = (1 - alpha) sum_i c_i sin^2(theta_i - theta_0i) + alpha sum_i
@@ -263,11 +263,10 @@ solveDirectionSmoothing(const DirectionSmoothingEnergy& energy,
 ///     every cluster has a loop (sphere 2, torus 0).
 ///
 /// Deviations from the paper: the normal test on region links, the choice of
-/// `d1` among the PCA axes, the
-/// boundary-field and reference rules, the non-negative form of the energy,
-/// L-BFGS instead of L-BFGS-B, the clamped anisotropy, the singularity
-/// count. Threads: OpenMP over points (rings, energy); the result is
-/// bit-identical for any thread count. Bad input (empty cloud, a model of
+/// `d1` among the PCA axes, the boundary-field and reference rules, the
+/// non-negative form of the energy, L-BFGS instead of L-BFGS-B, the clamped
+/// anisotropy, the singularity count. Threads: OpenMP over points (rings, energy); the
+/// result is bit-identical for any thread count. Bad input (empty cloud, a model of
 /// another cloud, no estimated point): PCL_ERROR, compute() returns false and
 /// the output model is left as it was.
 ///
