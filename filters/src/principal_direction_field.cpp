@@ -634,7 +634,8 @@ DirectionSmoothingEnergy::DirectionSmoothingEnergy(
       const double phi_ji = std::atan2(tj.dot(vj), tj.dot(uj));
       pair_i_.push_back(static_cast<std::uint32_t>(a));
       pair_j_.push_back(static_cast<std::uint32_t>(variable[j]));
-      pair_psi_.push_back(phi_ij - phi_ji);
+      pair_cos_.push_back(std::cos(phi_ij - phi_ji));
+      pair_sin_.push_back(std::sin(phi_ij - phi_ji));
     }
     pair_offsets_.push_back(pair_j_.size());
   }
@@ -650,6 +651,8 @@ DirectionSmoothingEnergy::DirectionSmoothingEnergy(
     in_pairs_[fill[pair_j_[p]]++] = p;
   energy_.assign(points_.size(), 0.0);
   gradient_own_.assign(points_.size(), 0.0);
+  sin_.assign(points_.size(), 0.0);
+  cos_.assign(points_.size(), 0.0);
   pair_gradient_.assign(pair_j_.size(), 0.0);
 }
 
@@ -663,18 +666,29 @@ DirectionSmoothingEnergy::evaluate(const double* x,
   const bool want_gradient = gradient != nullptr;
 #pragma omp parallel num_threads(threads_)
   {
-    // Own pairs: energy, d/dtheta_i, and alpha sin(2 q) kept for the partner.
 #pragma omp for schedule(static)
     for (std::ptrdiff_t sa = 0; sa < nv; ++sa) {
       const auto a = static_cast<std::size_t>(sa);
-      const double t = x[a];
-      const double dt = t - theta0_[a];
+      sin_[a] = std::sin(x[a]);
+      cos_[a] = std::cos(x[a]);
+    }
+    // Own pairs: energy, d/dtheta_i, and d/dq kept for the partner. With q =
+    // theta_i - theta_j - psi, sin q and cos q come from the angles' sines and
+    // cosines and the pair's fixed cos psi, sin psi (no trigonometry per pair).
+#pragma omp for schedule(static)
+    for (std::ptrdiff_t sa = 0; sa < nv; ++sa) {
+      const auto a = static_cast<std::size_t>(sa);
+      const double dt = x[a] - theta0_[a];
       const double s = std::sin(dt), c = std::cos(dt);
       double e = data_weight_[a] * s * s;
       double g = 2.0 * data_weight_[a] * s * c;
+      const double si = sin_[a], ci = cos_[a];
       for (std::uint64_t p = pair_offsets_[a]; p < pair_offsets_[a + 1]; ++p) {
-        const double q = t - x[pair_j_[p]] - pair_psi_[p];
-        const double sq = std::sin(q), cq = std::cos(q);
+        const std::uint32_t b = pair_j_[p];
+        const double sd = si * cos_[b] - ci * sin_[b]; // sin(theta_i - theta_j)
+        const double cd = ci * cos_[b] + si * sin_[b]; // cos(theta_i - theta_j)
+        const double sq = sd * pair_cos_[p] - cd * pair_sin_[p];
+        const double cq = cd * pair_cos_[p] + sd * pair_sin_[p];
         e += alpha * sq * sq;
         const double dq = 2.0 * alpha * sq * cq; // d(alpha sin^2 q)/dq
         g += dq;

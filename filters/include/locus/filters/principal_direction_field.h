@@ -151,13 +151,16 @@ private:
   std::vector<double> data_weight_;         // (1 - alpha) c_i per variable
   std::vector<std::uint64_t> pair_offsets_; // own pairs of each variable
   std::vector<std::uint32_t> pair_j_;       // variable of the partner
-  std::vector<double> pair_psi_;            // phi_ij - phi_ji
+  std::vector<double> pair_cos_;            // cos(phi_ij - phi_ji)
+  std::vector<double> pair_sin_;            // sin(phi_ij - phi_ji)
   std::vector<std::uint64_t> in_offsets_;   // pairs naming the variable as j
   std::vector<std::uint64_t> in_pairs_;
   std::vector<std::uint32_t> pair_i_;         // owner of each pair
   mutable std::vector<double> energy_;        // per variable, summed in order
   mutable std::vector<double> gradient_own_;  // per variable, own pairs
   mutable std::vector<double> pair_gradient_; // per pair, d/dq
+  mutable std::vector<double> sin_;           // per variable, sin theta
+  mutable std::vector<double> cos_;           // per variable, cos theta
   double alpha_{0.0};
   unsigned int threads_{1};
 };
