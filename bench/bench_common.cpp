@@ -143,7 +143,8 @@ runLocus(const BenchCloud& c, const LocusConfig& config, int threads)
                                    locus::PointCurvature>
       est(static_cast<unsigned int>(threads));
   est.setOptions(config.options);
-  est.setPasses(config.passes);
+  if (config.passes > 0)
+    est.setPasses(config.passes);
   pcl::PointCloud<locus::PointCurvature> result;
   const auto start = std::chrono::steady_clock::now();
   est.setInputCloud(c.cloud);
@@ -152,6 +153,20 @@ runLocus(const BenchCloud& c, const LocusConfig& config, int threads)
   MethodOutput out;
   out.seconds = secondsSince(start);
   out.threads = static_cast<int>(est.getNumberOfThreads());
+  if (const auto model = est.getModel()) {
+    double iterations = 0.0, region = 0.0;
+    std::size_t estimated = 0;
+    for (std::size_t i = 0; i < model->size(); ++i)
+      if ((*model)[i].estimated()) {
+        iterations += (*model)[i].iterations;
+        region += static_cast<double>(model->regionIndices(i).size());
+        ++estimated;
+      }
+    if (estimated) {
+      out.mean_iterations = iterations / static_cast<double>(estimated);
+      out.mean_region = region / static_cast<double>(estimated);
+    }
+  }
   out.estimate.reserve(result.size());
   for (const auto& p : result) {
     locus::synth::CurvatureEstimate e;

@@ -58,6 +58,10 @@ struct MethodOutput
   std::vector<locus::synth::CurvatureEstimate> estimate; ///< NaN k1 = none
   double seconds{0.0}; ///< wall clock of the estimate alone
   int threads{1};
+  /// LOCUS only: mean IRLS iterations of the final fits and mean
+  /// operating-region size (points), NaN for peers.
+  double mean_iterations{kNaN};
+  double mean_region{kNaN};
 };
 
 /// A benchmark row's method.
@@ -73,7 +77,7 @@ struct Method
 struct LocusConfig
 {
   locus::RobustCurvatureOptions options;
-  int passes{1};
+  int passes{0}; ///< 0 = the class's default
 };
 
 /// LOCUS RobustCurvatureEstimation (PointNormal in, PointCurvature out; its

@@ -140,9 +140,14 @@ makeMethods(const Args& a)
   };
   locus("LOCUS defaults", LocusConfig(), false);
   if (a.locus_options) {
-    LocusConfig passes;
-    passes.passes = 2;
-    locus("LOCUS passes=2", passes, false);
+    LocusConfig paper;
+    paper.passes = 1;
+    paper.options.max_pairs = 1500;
+    paper.options.tolerance = 1e-6;
+    locus("LOCUS paper (1 pass, 1500 pairs, tol 1e-6)", paper, false);
+    LocusConfig adaptive;
+    adaptive.options.adaptive_region = true;
+    locus("LOCUS adaptive region", adaptive, false);
     LocusConfig two_row;
     two_row.options.equation = locus::SampleEquation::TwoRowSymmetric;
     locus("LOCUS two-row", two_row, true);
@@ -150,8 +155,8 @@ makeMethods(const Args& a)
     region.options.region_factor = 5.0;
     locus("LOCUS region=5", region, true);
     LocusConfig pairs;
-    pairs.options.max_pairs = 200;
-    locus("LOCUS max_pairs=200", pairs, true);
+    pairs.options.max_pairs = 1500;
+    locus("LOCUS max_pairs=1500", pairs, true);
     LocusConfig all_pairs;
     all_pairs.options.max_pairs = 0;
     locus("LOCUS max_pairs=0 (all)", all_pairs, true);

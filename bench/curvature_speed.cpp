@@ -52,7 +52,8 @@ locusBenchmark(benchmark::State& state,
                                      locus::PointCurvature>
         est(static_cast<unsigned int>(threads));
     est.setOptions(config.options);
-    est.setPasses(config.passes);
+    if (config.passes > 0)
+      est.setPasses(config.passes);
     est.setInputCloud(c.cloud);
     est.setInputNormals(c.cloud);
     pcl::PointCloud<locus::PointCurvature> out;
@@ -91,15 +92,20 @@ registerAll()
 {
   std::vector<std::pair<std::string, LocusConfig>> configs;
   configs.emplace_back("defaults", LocusConfig());
-  LocusConfig passes;
-  passes.passes = 2;
-  configs.emplace_back("passes=2", passes);
+  LocusConfig paper;
+  paper.passes = 1;
+  paper.options.max_pairs = 1500;
+  paper.options.tolerance = 1e-6;
+  configs.emplace_back("paper(1pass,1500pairs,tol1e-6)", paper);
+  LocusConfig adaptive;
+  adaptive.options.adaptive_region = true;
+  configs.emplace_back("adaptive", adaptive);
+  LocusConfig one_pass;
+  one_pass.passes = 1;
+  configs.emplace_back("passes=1", one_pass);
   LocusConfig two_row;
   two_row.options.equation = locus::SampleEquation::TwoRowSymmetric;
   configs.emplace_back("two-row", two_row);
-  LocusConfig pairs;
-  pairs.options.max_pairs = 200;
-  configs.emplace_back("max_pairs=200", pairs);
   LocusConfig all_pairs;
   all_pairs.options.max_pairs = 0;
   configs.emplace_back("max_pairs=0", all_pairs);

@@ -142,7 +142,8 @@ main(int argc, char** argv)
   if (configs.empty())
     configs.push_back({"defaults", LocusConfig()});
   std::printf("| shape | noise | method | relRMS | d1 (deg) | valid | points/s | "
-              "points per CPU s |\n|---|---|---|---|---|---|---|---|\n");
+              "points per CPU s | IRLS iterations | region points |\n"
+              "|---|---|---|---|---|---|---|---|---|---|\n");
   for (const auto& shape : shapes)
     for (double noise : noises) {
       const BenchCloud c = makeBenchCloud(shape, points, noise, exact, outliers, seed);
@@ -159,7 +160,7 @@ main(int argc, char** argv)
         const MethodOutput& out = oc.first;
         const auto e = score(c, out);
         std::printf(
-            "| %s | %s | %s | %.4f | %.2f | %.3f | %.0f | %.0f |\n",
+            "| %s | %s | %s | %.4f | %.2f | %.3f | %.0f | %.0f | %.1f | %.1f |\n",
             shape.c_str(),
             noiseLabel(noise).c_str(),
             name.c_str(),
@@ -167,7 +168,9 @@ main(int argc, char** argv)
             e.d1_error_deg,
             e.valid_fraction,
             out.seconds > 0 ? static_cast<double>(c.cloud->size()) / out.seconds : 0.0,
-            oc.second > 0 ? static_cast<double>(c.cloud->size()) / oc.second : 0.0);
+            oc.second > 0 ? static_cast<double>(c.cloud->size()) / oc.second : 0.0,
+            out.mean_iterations,
+            out.mean_region);
         std::fflush(stdout);
       };
 #ifdef LOCUS_BENCH_HAVE_CGAL

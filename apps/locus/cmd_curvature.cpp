@@ -132,10 +132,13 @@ registerCurvature(CLI::App& root, Action& action)
   struct Options
   {
     std::string input, output;
-    bool corrected{false}, two_row{false}, ascii{false};
-    int passes{1};
+    bool corrected{false}, two_row{false}, ascii{false}, adaptive{false};
+    int passes{2};
     double region{3.0};
     double boundary{6.0};
+    double adaptive_max{6.0};
+    std::size_t max_pairs{300};
+    double tolerance{1e-2};
     Common common;
   };
   auto opt = std::make_shared<Options>();
@@ -154,7 +157,7 @@ registerCurvature(CLI::App& root, Action& action)
                 "write the robustly corrected normals instead of the input ones");
   cmd->add_option(
          "--passes", opt->passes, "re-estimate on the corrected normals N-1 times")
-      ->default_val(1)
+      ->default_val(2)
       ->check(CLI::Range(1, 10));
   cmd->add_option("--region", opt->region, "operating region radius in h_i")
       ->default_val(3.0)
@@ -163,6 +166,23 @@ registerCurvature(CLI::App& root, Action& action)
                   opt->boundary,
                   "sector-emptiness radius of the boundary test, in h")
       ->default_val(6.0)
+      ->check(CLI::PositiveNumber);
+  cmd->add_flag("--adaptive-region",
+                opt->adaptive,
+                "grow the operating region while noise dominates the residuals");
+  cmd->add_option("--adaptive-max",
+                  opt->adaptive_max,
+                  "largest adaptive operating region, in h_i")
+      ->default_val(6.0)
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--max-pairs",
+                  opt->max_pairs,
+                  "at most this many pairs per operating region (0 = all)")
+      ->default_val(300);
+  cmd->add_option("--tolerance",
+                  opt->tolerance,
+                  "IRLS tolerance (relative change of the shape operator)")
+      ->default_val(1e-2)
       ->check(CLI::PositiveNumber);
   cmd->add_flag(
       "--two-row",
@@ -186,11 +206,17 @@ registerCurvature(CLI::App& root, Action& action)
           static_cast<unsigned int>(opt->common.threads));
       est.setInputCloud(data.cloud);
       est.setInputNormals(data.cloud);
+      RobustCurvatureOptions options;
+      options.region_factor = opt->region;
+      options.boundary_radius = opt->boundary;
+      options.equation =
+          opt->two_row ? SampleEquation::TwoRowSymmetric : SampleEquation::ThreeRow;
+      options.adaptive_region = opt->adaptive;
+      options.adaptive_max_factor = opt->adaptive_max;
+      options.max_pairs = opt->max_pairs;
+      options.tolerance = opt->tolerance;
+      est.setOptions(options);
       est.setPasses(opt->passes);
-      est.setRegionFactor(opt->region);
-      est.setBoundaryRadius(opt->boundary);
-      est.setSampleEquation(opt->two_row ? SampleEquation::TwoRowSymmetric
-                                         : SampleEquation::ThreeRow);
       est.setOutputCorrectedNormals(opt->corrected);
       est.setProgressCallback(progress.callback());
       pcl::PointCloud<PointCurvature> out;
@@ -228,6 +254,9 @@ registerCurvature(CLI::App& root, Action& action)
                    {"spacing", model->spacing()},
                    {"passes", opt->passes},
                    {"region_factor", opt->region},
+                   {"adaptive_region", opt->adaptive},
+                   {"max_pairs", opt->max_pairs},
+                   {"tolerance", opt->tolerance},
                    {"sample_equation", opt->two_row ? "two-row" : "three-row"},
                    {"corrected_normals", opt->corrected},
                    {"seconds", seconds},

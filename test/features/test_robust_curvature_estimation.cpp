@@ -526,7 +526,10 @@ TEST(RobustCurvatureEstimation, TwoRowSampleEquation)
 TEST(RobustCurvatureEstimation, SearchSurfaceAndSearchMethod)
 {
   auto cloud = toPcl(makeSynth("ellipsoid", 4000, 0.0, true));
+  // With a separate search surface one pass runs (the surface's corrected
+  // normals are not computed): compare with one pass on the whole cloud.
   CurvatureEstimator full;
+  full.setPasses(1);
   const auto ref = estimate(cloud, full);
   // Query a copy of every 10th point against the whole cloud as the surface.
   auto queries = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
@@ -564,4 +567,132 @@ TEST(RobustCurvatureEstimation, CorrectedNormalsOutput)
     changed += (n - (*corrected.getModel())[i].corrected_normal).norm() < 1e-6f ? 1 : 0;
   }
   EXPECT_EQ(changed, a.size());
+}
+
+namespace {
+
+double
+meanRegionSize(const locus::CurvatureModel& model)
+{
+  double sum = 0.0;
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < model.size(); ++i)
+    if (model[i].estimated()) {
+      sum += static_cast<double>(model.regionIndices(i).size());
+      ++n;
+    }
+  return n ? sum / static_cast<double>(n) : 0.0;
+}
+
+} // namespace
+
+// The second pass reuses the first pass's neighbourhoods: it must equal a
+// fresh one-pass run on the corrected normals (cold start, so that only the
+// cache differs).
+TEST(RobustCurvatureEstimation, SecondPassEqualsFreshRunOnCorrectedNormals)
+{
+  const auto cloud = toPcl(makeSynth("torus", 3000, 0.5, false));
+  locus::RobustCurvatureOptions cold;
+  cold.warm_start = false;
+  CurvatureEstimator two;
+  two.setOptions(cold);
+  two.setPasses(2);
+  const auto b = estimate(cloud, two);
+
+  CurvatureEstimator first;
+  first.setOptions(cold);
+  first.setPasses(1);
+  estimate(cloud, first);
+  auto refreshed = std::make_shared<pcl::PointCloud<pcl::PointNormal>>(*cloud);
+  const auto& model = *first.getModel();
+  for (std::size_t i = 0; i < refreshed->size(); ++i)
+    if (model[i].estimated())
+      (*refreshed)[i].getNormalVector3fMap() = model[i].corrected_normal;
+  CurvatureEstimator second;
+  second.setOptions(cold);
+  second.setPasses(1);
+  second.setSpacing(first.getModel()->spacing());
+  const auto c = estimate(refreshed, second);
+  ASSERT_EQ(b.size(), c.size());
+  std::size_t same = 0;
+  for (std::size_t i = 0; i < b.size(); ++i)
+    same += (b[i].k1 == c[i].k1 && b[i].k2 == c[i].k2) ? 1 : 0;
+  EXPECT_EQ(same, b.size());
+}
+
+// Warm-starting the second pass from the first changes little.
+TEST(RobustCurvatureEstimation, WarmStartMatchesColdStart)
+{
+  const auto s = makeSynth("torus", 4000, 0.5, false);
+  const auto cloud = toPcl(s);
+  locus::RobustCurvatureOptions cold;
+  cold.warm_start = false;
+  CurvatureEstimator warm_est, cold_est;
+  cold_est.setOptions(cold);
+  const double warm = score(s, estimate(cloud, warm_est)).rel_rms;
+  const double coldv = score(s, estimate(cloud, cold_est)).rel_rms;
+  EXPECT_LT(warm, 1.1 * coldv);
+  EXPECT_LT(coldv, 1.1 * warm);
+}
+
+// The data-driven region keeps the 3 h_i ball where the model's bias
+// dominates (clean data, exact normals) and grows it where noise dominates,
+// where it then lowers the error.
+TEST(RobustCurvatureEstimation, AdaptiveRegionGrowsOnlyUnderNoise)
+{
+  locus::RobustCurvatureOptions adaptive;
+  adaptive.adaptive_region = true;
+  {
+    const auto s = makeSynth("torus", 4000, 0.0, true);
+    const auto cloud = toPcl(s);
+    CurvatureEstimator fixed, grown;
+    fixed.setPasses(1);
+    grown.setPasses(1);
+    grown.setOptions(adaptive);
+    const double e_fixed = score(s, estimate(cloud, fixed)).rel_rms;
+    const double e_grown = score(s, estimate(cloud, grown)).rel_rms;
+    EXPECT_LT(meanRegionSize(*grown.getModel()),
+              1.1 * meanRegionSize(*fixed.getModel()));
+    EXPECT_LT(e_grown, 1.2 * e_fixed);
+  }
+  {
+    const auto s = makeSynth("sphere", 4000, 0.5, false);
+    const auto cloud = toPcl(s);
+    CurvatureEstimator fixed, grown;
+    fixed.setPasses(1);
+    grown.setPasses(1);
+    grown.setOptions(adaptive);
+    const double e_fixed = score(s, estimate(cloud, fixed)).rel_rms;
+    const double e_grown = score(s, estimate(cloud, grown)).rel_rms;
+    EXPECT_GT(meanRegionSize(*grown.getModel()),
+              1.5 * meanRegionSize(*fixed.getModel()));
+    EXPECT_LT(e_grown, 0.7 * e_fixed);
+  }
+}
+
+// The defaults against the paper's literal settings: two passes on the
+// corrected normals at least halve the error under noise.
+TEST(RobustCurvatureEstimation, DefaultsBeatThePaperSettingsUnderNoise)
+{
+  const auto s = makeSynth("torus", 5000, 0.5, false);
+  const auto cloud = toPcl(s);
+  CurvatureEstimator defaults, paper;
+  locus::RobustCurvatureOptions literal;
+  literal.max_pairs = 0;
+  literal.tolerance = 1e-6;
+  paper.setOptions(literal);
+  paper.setPasses(1);
+  const double e_defaults = score(s, estimate(cloud, defaults)).rel_rms;
+  const double e_paper = score(s, estimate(cloud, paper)).rel_rms;
+  EXPECT_LT(e_defaults, 0.6 * e_paper);
+}
+
+TEST(RobustCurvatureEstimation, MedianBySelection)
+{
+  std::vector<double> odd{5, 1, 4, 2, 3};
+  EXPECT_DOUBLE_EQ(locus::detail::median(odd), 3.0);
+  std::vector<double> even{4, 1, 3, 2};
+  EXPECT_DOUBLE_EQ(locus::detail::median(even), 2.5);
+  std::vector<double> empty;
+  EXPECT_DOUBLE_EQ(locus::detail::median(empty), 0.0);
 }

@@ -39,9 +39,11 @@ struct RobustCurvatureOptions
   /// Operating region radius, in multiples of h_i.
   double region_factor{3.0};
   SampleEquation equation{SampleEquation::ThreeRow};
-  /// IRLS iteration cap and tolerance (relative Frobenius change of S).
+  /// IRLS iteration cap and tolerance (relative Frobenius change of S). The
+  /// benchmark (bench/README.md) shows 1e-2 as accurate as 1e-6 to three
+  /// digits of relRMS at a third of the iterations.
   int max_iterations{20};
-  double tolerance{1e-6};
+  double tolerance{1e-2};
   /// Samples with residual above trim * sigma are dropped (paper: 2 sigma).
   double trim{2.0};
   /// Floor of sigma, relative to the median |dn| of the samples (on clean data
@@ -55,10 +57,11 @@ struct RobustCurvatureOptions
   double umbilic_ratio{0.95};
   double flat_curvature{0.01};
   /// At most this many pairs per operating region (0 = every pair), chosen
-  /// deterministically (evenly strided over the pair list). The default 1500
-  /// keeps every pair of a uniform 3 h_i region (about 40 points, 780 pairs)
-  /// and bounds the O(m^2) cost where noise or density inflates the region.
-  std::size_t max_pairs{1500};
+  /// deterministically (evenly strided over the pair list). A uniform 3 h_i
+  /// region has about 45 points (990 pairs); 300 of them lose 2% of relRMS on
+  /// the noisy torus at a third of the cost, and bound the O(m^2) cost where
+  /// noise or density inflates the region.
+  std::size_t max_pairs{300};
   /// Data-driven operating region (see docs/algorithm.md): starting at
   /// region_factor h_i, the region grows by adaptive_growth, up to
   /// adaptive_max_factor h_i, while noise dominates the residuals: the robust

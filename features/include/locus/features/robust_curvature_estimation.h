@@ -20,30 +20,49 @@ namespace locus {
 /// SGP 2007).
 /// \details Per point `p_i` with normal `n_i` (frame `u, v, w = n_i`):
 ///  1. **Minimum neighbourhood**: the k-NN candidates projected on the tangent
-///     plane, six 60-degree sectors, the closest point of each sector within the
-///     boundary radius (3 h); two or more contiguous empty sectors make `p_i` a
-///     boundary point (flag 1; it is still estimated from the sectors it has).
-///     `h_i` = mean distance to the chosen points.
+///     plane, six 60-degree sectors, the closest point of each sector; two or
+///     more contiguous sectors empty within the boundary radius (6 h) make
+///     `p_i` a boundary point (flag 1; it is still estimated from the sectors
+///     it has). `h_i` = mean distance to the chosen points.
 ///  2. **Sample equation**: every pair `(p_j, p_k)` gives `dp`, `dn`; the paper's
 ///     three rows `G [dp.u, dp.v]^T = [dn.u, dn.v, dn.w]^T` in the six unknowns of
 ///     the 3x2 normal-derivative matrix `G` (S = its symmetrised top block), or,
 ///     as an option, the symmetric two-row reduction in `(e, f, g)`.
 ///  3. **Initial guess**: least squares over every pair of the minimum
 ///     neighbourhood (the centre included).
-///  4. **Operating region**: the ball of radius `3 h_i` (factor settable); all
-///     its pairs (at most `max_pairs`, default 1500, evenly strided), geometric weight
-///     `1 / (dbar^2 + h_i^2)` with `dbar^2` the pair's mean squared distance to
-///     `p_i` (the paper's quadratic variance model, floored by `h_i^2`).
+///  4. **Operating region**: the ball of radius `3 h_i` (factor settable; or
+///     data-driven, see below); its pairs (at most `max_pairs`, default 300,
+///     evenly strided), geometric weight `1 / (dbar^2 + h_i^2)` with `dbar^2`
+///     the pair's mean squared distance to `p_i` (the paper's quadratic
+///     variance model, floored by `h_i^2`).
 ///  5. **IRLS** with Geman-McClure weights `w(x) = 2 / (1 + x^2)^2`, `x = r /
-///     sigma`, `sigma = 1.4826 median(r)` floored at `1e-3 median |dn|`; samples
-///     with `r > 2 sigma` dropped; stop when S changes by less than the tolerance
-///     (relative Frobenius) or at the iteration cap.
+///     sigma`, `sigma = 1.4826 median(r)` (selection) floored at `1e-3 median
+///     |dn|`; samples with `r > 2 sigma` dropped; stop when S changes by less
+///     than the tolerance (relative Frobenius, default 1e-2) or at the cap.
 ///  6. **Corrected normal** `n_i' = unit(sum_j W_j (n_j + G (p_i - p_j)))` with
 ///     the final weights `W_j = w_i[p_j]`.
 ///  7. `k1 >= k2`, `d1`, `d2 = n x d1` from S; umbilic when `k1 k2 > 0` and
 ///     `min/max |k| > 0.95`, or flat (`max |k| < c / h`); confidence = the mean
 ///     Geman-McClure weight of the samples over its maximum.
-/// Optional further passes re-run everything on the corrected normals.
+///
+/// **Passes (default 2).** The second pass re-runs everything on the
+/// corrected normals of the first (ALGORITHM.md's measured table: it halves
+/// the error under noise); it reuses the first pass's neighbourhoods and starts
+/// the IRLS from the first pass's tensor (`warm_start`). `setPasses(1)` is the
+/// paper's single estimate. With a separate search surface one pass runs.
+///
+/// **Data-driven region (option `adaptive_region`, off by default).** The ball
+/// grows from `region_factor h_i` by `adaptive_growth` (1.5) up to
+/// `adaptive_max_factor h_i` (6) while noise dominates the residuals: the
+/// median residual of the samples the growth adds stays within `1 +
+/// adaptive_threshold` (0.25) of the median residual inside. It roughly halves
+/// the error again at high noise, at about twice the cost (bench/README.md).
+///
+/// **Speed.** Neighbourhood searches once per point (kept across passes),
+/// per-thread buffers (no allocation per point after the first few),
+/// structure-of-arrays samples with one fused weight-and-accumulate sweep per
+/// IRLS iteration, closed-form 2x2 solves, the median by selection, early exit
+/// at the tolerance, points processed in Morton order.
 ///
 /// **Neighbourhoods.** The paper's neighbourhood is not PCL's k/radius:
 /// `setKSearch(k)` sets the number of k-NN *candidates* of the minimum
@@ -108,13 +127,21 @@ public:
   /// All options at once (see RobustCurvatureOptions).
   void setOptions(const RobustCurvatureOptions& options) { options_ = options; }
   const RobustCurvatureOptions& getOptions() const { return options_; }
-  /// Sector-emptiness radius of the boundary test, in h (default 3).
+  /// Sector-emptiness radius of the boundary test, in h (default 6).
   void setBoundaryRadius(double h_multiple) { options_.boundary_radius = h_multiple; }
   /// Operating region radius in multiples of h_i (default 3, the paper's).
   void setRegionFactor(double factor) { options_.region_factor = factor; }
   /// Sample equation form (default ThreeRow, the paper's).
   void setSampleEquation(SampleEquation equation) { options_.equation = equation; }
-  /// IRLS iteration cap (default 20) and tolerance (default 1e-6).
+  /// Data-driven operating region up to `max_factor h_i` (default off, 6).
+  void setAdaptiveRegion(bool on, double max_factor = 6.0)
+  {
+    options_.adaptive_region = on;
+    options_.adaptive_max_factor = max_factor;
+  }
+  /// At most this many pairs per operating region (default 300; 0 = all).
+  void setMaxPairs(std::size_t pairs) { options_.max_pairs = pairs; }
+  /// IRLS iteration cap (default 20) and tolerance (default 1e-2).
   void setMaxIterations(int n) { options_.max_iterations = n; }
   void setTolerance(double tol) { options_.tolerance = tol; }
   /// Umbilic ratio (default 0.95) and flat constant c in 1/h (default 0.01).
@@ -123,7 +150,8 @@ public:
     options_.umbilic_ratio = ratio;
     options_.flat_curvature = flat_curvature;
   }
-  /// Passes: 1 = the paper; more re-estimate on the corrected normals.
+  /// Passes (default 2): 1 = the paper; more re-estimate on the corrected
+  /// normals (the second pass halves the error under noise: bench/README.md).
   void setPasses(int passes) { passes_ = passes; }
   int getPasses() const { return passes_; }
   /// Write the corrected normals into PointCurvature outputs (default false:
@@ -182,7 +210,7 @@ protected:
 private:
   RobustCurvatureOptions options_;
   unsigned int threads_{1};
-  int passes_{1};
+  int passes_{2};
   bool output_corrected_normals_{false};
   double spacing_{0.0};
   double used_spacing_{0.0};

@@ -143,6 +143,15 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::initCompute()
               this->getClassName().c_str());
     return false;
   }
+  if (!(options_.tolerance >= 0) ||
+      (options_.adaptive_region &&
+       (!(options_.adaptive_growth > 1) || !(options_.adaptive_threshold >= 0) ||
+        !(options_.adaptive_max_factor > 0)))) {
+    PCL_ERROR("[locus::%s::initCompute] invalid options (tolerance and adaptive "
+              "threshold must be >= 0, adaptive growth > 1, adaptive maximum > 0)\n",
+              this->getClassName().c_str());
+    return false;
+  }
   if (!pcl::FeatureFromNormals<PointInT, PointNT, PointOutT>::initCompute())
     return false;
   if (surface_->size() > std::numeric_limits<std::uint32_t>::max()) {
@@ -399,7 +408,7 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computeFeature(
         const auto& rec = (*model_)[i];
         if (rec.estimated())
           normals[static_cast<std::size_t>((*indices_)[i])] =
-              rec.corrected_normal.template cast<double>();
+              rec.corrected_normal.template cast<double>().normalized();
       }
     }
   }
