@@ -17,9 +17,10 @@ registerDenoise(CLI::App& root, Action& action)
   struct Options
   {
     std::string input, output;
-    bool remove_outliers{false}, ascii{false}, along_normal{false};
+    bool remove_outliers{false}, ascii{false}, along_normal{false}, no_crease{false};
     int iterations{50};
-    int outer{1};
+    int outer{2};
+    std::string motion{"bounded"};
     double epsilon{0.05};
     Common common;
   };
@@ -46,15 +47,25 @@ registerDenoise(CLI::App& root, Action& action)
                   opt->outer,
                   "outer iterations (each further one re-estimates the neighbourhoods "
                   "and corrected normals on the moved points)")
-      ->default_val(1)
+      ->default_val(2)
       ->check(CLI::Range(1, 100));
   cmd->add_option("--epsilon", opt->epsilon, "smoothing of the square root at zero")
       ->default_val(0.05)
       ->check(CLI::PositiveNumber);
+  cmd->add_option("--motion",
+                  opt->motion,
+                  "bounded: each coordinate in the frame of the target normal, "
+                  "smoothly bounded (0.3 h tangentially in all, four noise scales "
+                  "along the normal); free: every coordinate (the paper's); "
+                  "along-normal: along the target normal only")
+      ->default_val("bounded")
+      ->check(CLI::IsMember({"bounded", "free", "along-normal"}));
   cmd->add_flag(
-      "--along-normal",
-      opt->along_normal,
-      "move each point along its corrected normal only (no tangential drift)");
+      "--along-normal", opt->along_normal, "the same as --motion along-normal");
+  cmd->add_flag("--no-crease",
+                opt->no_crease,
+                "target the corrected normals everywhere, with full fans (the "
+                "paper's; rounds sharp edges)");
   cmd->add_flag("--ascii", opt->ascii, "ASCII instead of binary output");
   addCommonOptions(*cmd, opt->common);
   cmd->callback([opt, &action]() {
@@ -106,7 +117,11 @@ registerDenoise(CLI::App& root, Action& action)
       denoiser.setOuterIterations(opt->outer);
       denoiser.setEpsilon(opt->epsilon);
       if (opt->along_normal)
-        denoiser.setMotion(DenoisingMotion::AlongNormal);
+        opt->motion = "along-normal";
+      denoiser.setMotion(opt->motion == "free"           ? DenoisingMotion::Free
+                         : opt->motion == "along-normal" ? DenoisingMotion::AlongNormal
+                                                         : DenoisingMotion::Bounded);
+      denoiser.setCreaseTargets(!opt->no_crease);
       denoiser.setProgressCallback(progress.callback());
       pcl::PointCloud<pcl::PointNormal> out;
       denoiser.filter(out);
@@ -141,7 +156,9 @@ registerDenoise(CLI::App& root, Action& action)
       report["iterations"] = denoiser.getIterations();
       report["outer_iterations"] = opt->outer;
       report["epsilon"] = opt->epsilon;
-      report["motion"] = opt->along_normal ? "along-normal" : "free";
+      report["motion"] = opt->motion;
+      report["crease_targets"] = !opt->no_crease;
+      report["retargeted"] = denoiser.getRetargeted();
       report["solver_summary"] = denoiser.getSolverSummary();
       report["spacing"] =
           denoiser.getCurvatureModel() ? denoiser.getCurvatureModel()->spacing() : 0.0;

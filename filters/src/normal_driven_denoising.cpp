@@ -46,22 +46,61 @@ NormalDenoisingEnergy::NormalDenoisingEnergy(
     threads_(threads == 0 ? 1 : threads)
 {
   const std::size_t n = positions.size();
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  // Unit corrected normals; the targets start as them.
+  targets_.assign(n, Eigen::Vector3d::Constant(nan));
+  std::vector<std::uint8_t> centre(n, 0);
+  for (std::size_t i = 0; i < n && i < model.size(); ++i) {
+    if (!model[i].estimated() || !finite(positions[i]))
+      continue;
+    const Eigen::Vector3d nrm = model[i].corrected_normal.cast<double>();
+    const double len = nrm.norm();
+    if (!std::isfinite(len) || len < 1e-12)
+      continue;
+    targets_[i] = nrm / len;
+    centre[i] = centre_ok[i];
+  }
+  std::vector<double> offset(n, 0.0);
+  std::vector<std::uint8_t> crease_centre(n, 0);
+  const bool crease = options.crease_targets;
+  if (crease)
+    chooseCreaseTargets(positions,
+                        model,
+                        centre,
+                        offset,
+                        crease_centre,
+                        options.crease_rounds,
+                        options.crease_margin,
+                        options.crease_gate);
+  const double support = options.support_scales * noise_scale_;
+
   const bool along = options.motion == DenoisingMotion::AlongNormal;
+  bounded_ = options.motion == DenoisingMotion::Bounded;
   dims_ = along ? 1 : 3;
+  if (bounded_) {
+    tangent_bound_ = options.tangent_bound > 0 ? options.tangent_bound : 0.3;
+    if (options.normal_bound > 0)
+      normal_bound_ = options.normal_bound;
+    else {
+      if (!(noise_scale_ > 0))
+        estimateNoiseScale(positions, model, centre);
+      normal_bound_ = std::max(4.0 * noise_scale_ / spacing_, 1.0);
+    }
+  }
   variable_.assign(n, -1);
   for (std::size_t i = 0; i < n; ++i) {
     if (!free[i] || !finite(positions[i]))
       continue;
-    Eigen::Vector3d dir = Eigen::Vector3d::Zero();
-    if (along) {
-      if (i >= model.size() || !model[i].estimated())
+    if (along || bounded_) {
+      if (!targets_[i].allFinite())
         continue;
-      dir = model[i].corrected_normal.cast<double>();
-      const double len = dir.norm();
-      if (!std::isfinite(len) || len < 1e-12)
-        continue;
-      dir /= len;
-      directions_.push_back(dir);
+      if (bounded_) {
+        Eigen::Vector3d u, v;
+        tangentBasis(targets_[i], u, v);
+        directions_.push_back(u);
+        directions_.push_back(v);
+      }
+      directions_.push_back(targets_[i]);
     }
     variable_[i] = static_cast<std::int32_t>(free_points_.size());
     free_points_.push_back(static_cast<std::uint32_t>(i));
@@ -76,16 +115,10 @@ NormalDenoisingEnergy::NormalDenoisingEnergy(
   std::vector<Eigen::Vector3d> dirs;
   std::vector<float> conf;
   for (std::size_t i = 0; i < n && i < model.size(); ++i) {
-    if (!centre_ok[i] || !finite(positions[i]))
+    if (!centre[i])
       continue;
     const CurvatureRecord& rec = model[i];
-    if (!rec.estimated())
-      continue;
-    const Eigen::Vector3d nrm = rec.corrected_normal.cast<double>();
-    const double len = nrm.norm();
-    if (!std::isfinite(len) || len < 1e-12)
-      continue;
-    const Eigen::Vector3d ni = nrm / len;
+    const Eigen::Vector3d ni = targets_[i];
     slots.assign(1, static_cast<std::uint32_t>(i));
     dirs.assign(1, Eigen::Vector3d::Zero());
     conf.assign(1, 1.f);
@@ -101,6 +134,9 @@ NormalDenoisingEnergy::NormalDenoisingEnergy(
           std::find(slots.begin(), slots.end(), j) != slots.end())
         continue;
       Eigen::Vector3d d = positions[j] - positions[i];
+      // Crease-aware fans: only neighbours the centre's plane supports.
+      if (crease_centre[i] && std::abs(d.dot(ni) - offset[i]) > support)
+        continue;
       d -= d.dot(ni) * ni;
       slots.push_back(j);
       dirs.push_back(d);
@@ -166,6 +202,186 @@ NormalDenoisingEnergy::NormalDenoisingEnergy(
   slot_gradient_.assign(3 * slots_.size(), 0.0);
   centre_energy_.assign(centres_.size(), 0.0);
   current_ = start_;
+}
+
+void
+NormalDenoisingEnergy::estimateNoiseScale(const std::vector<Eigen::Vector3d>& positions,
+                                          const CurvatureModel& model,
+                                          const std::vector<std::uint8_t>& centre)
+{
+  const std::size_t n = positions.size();
+  const auto nn = static_cast<std::ptrdiff_t>(n);
+  auto median = [](std::vector<double>& v) {
+    const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+    std::nth_element(v.begin(), mid, v.end());
+    return *mid;
+  };
+  // The robust noise scale: 1.4826 times the median over centres of the
+  // median absolute deviation of the region's heights over the plane of the
+  // corrected normal (edge points, where that plane is wrong, are a minority).
+  std::vector<double> mad(n, std::numeric_limits<double>::quiet_NaN());
+#pragma omp parallel num_threads(threads_)
+  {
+    std::vector<double> r;
+#pragma omp for schedule(dynamic, 256)
+    for (std::ptrdiff_t ii = 0; ii < nn; ++ii) {
+      const auto i = static_cast<std::size_t>(ii);
+      if (!centre[i])
+        continue;
+      r.clear();
+      for (std::uint32_t j : model.regionIndices(i))
+        if (j < n && finite(positions[j]))
+          r.push_back((positions[j] - positions[i]).dot(targets_[i]));
+      if (r.size() < 3)
+        continue;
+      const double c = median(r);
+      for (double& x : r)
+        x = std::abs(x - c);
+      mad[i] = median(r);
+    }
+  }
+  std::vector<double> all;
+  for (double m : mad)
+    if (std::isfinite(m))
+      all.push_back(m);
+  if (all.empty())
+    return;
+  noise_scale_ = std::max(1.4826 * median(all), 0.05 * spacing_);
+}
+
+void
+NormalDenoisingEnergy::chooseCreaseTargets(
+    const std::vector<Eigen::Vector3d>& positions,
+    const CurvatureModel& model,
+    const std::vector<std::uint8_t>& centre,
+    std::vector<double>& offset,
+    std::vector<std::uint8_t>& crease_centre,
+    int rounds,
+    double margin,
+    double gate)
+{
+  const std::size_t n = positions.size();
+  const auto nn = static_cast<std::ptrdiff_t>(n);
+  auto median = [](std::vector<double>& v) {
+    const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+    std::nth_element(v.begin(), mid, v.end());
+    return *mid;
+  };
+  if (!(noise_scale_ > 0))
+    estimateNoiseScale(positions, model, centre);
+  if (!(noise_scale_ > 0))
+    return;
+  const double inv_s2 = 1.0 / (noise_scale_ * noise_scale_);
+
+  // Per centre: the candidate normal (its own target first, then those of its
+  // region within 90 degrees of it) of the best-fitting plane, score sum_j
+  // rho((h_j - c) / s), rho(x) = x^2 / (1 + x^2), c the median height; the
+  // first best candidate wins ties. Repeated `rounds` times, each round's
+  // candidates the previous round's choices, so that face normals from beyond
+  // the smeared band reach the points at the crease.
+  const std::vector<Eigen::Vector3d> corrected(targets_);
+  std::vector<Eigen::Vector3d> chosen(targets_);
+  auto planeScore = [&](const std::vector<Eigen::Vector3d>& rel,
+                        const Eigen::Vector3d& t,
+                        std::vector<double>& r,
+                        std::vector<double>& sorted,
+                        double& c) {
+    r.resize(rel.size());
+    for (std::size_t k = 0; k < rel.size(); ++k)
+      r[k] = rel[k].dot(t);
+    sorted = r;
+    c = median(sorted);
+    double score = 0.0;
+    for (double x : r) {
+      const double e2 = (x - c) * (x - c) * inv_s2;
+      score += e2 / (1.0 + e2);
+    }
+    return score;
+  };
+  // Only centres whose own plane fits poorly (mean rho above `gate` times the
+  // median over centres) look for another normal: on smooth shapes the own
+  // plane's misfit is curvature, alike everywhere, and a tilted neighbour's
+  // plane could fit a flank better.
+  std::vector<double> own_fit(n, std::numeric_limits<double>::quiet_NaN());
+#pragma omp parallel num_threads(threads_)
+  {
+    std::vector<double> r, sorted;
+    std::vector<Eigen::Vector3d> rel;
+#pragma omp for schedule(dynamic, 128)
+    for (std::ptrdiff_t ii = 0; ii < nn; ++ii) {
+      const auto i = static_cast<std::size_t>(ii);
+      if (!centre[i])
+        continue;
+      rel.clear();
+      for (std::uint32_t j : model.regionIndices(i))
+        if (j < n && finite(positions[j]))
+          rel.push_back(positions[j] - positions[i]);
+      if (rel.size() < 3)
+        continue;
+      double c = 0.0;
+      own_fit[i] =
+          planeScore(rel, targets_[i], r, sorted, c) / static_cast<double>(rel.size());
+      offset[i] = c;
+    }
+  }
+  std::vector<double> fits;
+  for (double f : own_fit)
+    if (std::isfinite(f))
+      fits.push_back(f);
+  if (fits.empty())
+    return;
+  // The lower quartile: where a third of the points are near creases (CAD
+  // parts), the median is already a crease's misfit.
+  const auto quartile = fits.begin() + static_cast<std::ptrdiff_t>(fits.size() / 4);
+  std::nth_element(fits.begin(), quartile, fits.end());
+  const double fit_limit = gate * *quartile;
+  for (std::size_t i = 0; i < n; ++i)
+    crease_centre[i] = own_fit[i] > fit_limit;
+  for (int round = 0; round < rounds; ++round) {
+#pragma omp parallel num_threads(threads_)
+    {
+      std::vector<double> r, sorted;
+      std::vector<Eigen::Vector3d> rel;
+#pragma omp for schedule(dynamic, 128)
+      for (std::ptrdiff_t ii = 0; ii < nn; ++ii) {
+        const auto i = static_cast<std::size_t>(ii);
+        if (!centre[i] || !(own_fit[i] > fit_limit))
+          continue;
+        rel.clear();
+        for (std::uint32_t j : model.regionIndices(i))
+          if (j < n && finite(positions[j]))
+            rel.push_back(positions[j] - positions[i]);
+        if (rel.size() < 3)
+          continue;
+        const Eigen::Vector3d& own = targets_[i];
+        double best_score = std::numeric_limits<double>::infinity();
+        double best_offset = 0.0;
+        Eigen::Vector3d best = own;
+        auto consider = [&](const Eigen::Vector3d& t) {
+          double c = 0.0;
+          const double score = planeScore(rel, t, r, sorted, c);
+          if (score < best_score) {
+            best_score = score;
+            best_offset = c;
+            best = t;
+          }
+        };
+        consider(own);
+        // Another normal must fit clearly better than the centre's own.
+        best_score *= 1.0 - margin;
+        for (std::uint32_t j : model.regionIndices(i))
+          if (j != i && j < n && targets_[j].allFinite() &&
+              targets_[j].dot(corrected[i]) > 0)
+            consider(targets_[j]);
+        chosen[i] = best;
+        offset[i] = best_offset;
+      }
+    }
+    targets_ = chosen;
+  }
+  retargeted_ = 0;
+  for (std::size_t i = 0; i < n; ++i)
+    retargeted_ += centre[i] && targets_[i] != corrected[i];
 }
 
 void
@@ -267,6 +483,15 @@ NormalDenoisingEnergy::evaluate(const double* x, double* cost, double* gradient)
           const Eigen::Vector3d& dir = directions_[u];
           gradient[u] =
               spacing_ * (sum[0] * dir.x() + sum[1] * dir.y() + sum[2] * dir.z());
+        } else if (bounded_) {
+          // d/dx (b tanh(x / b)) = 1 - tanh^2(x / b).
+          const Eigen::Vector3d g(sum[0], sum[1], sum[2]);
+          for (std::size_t e = 0; e < 3; ++e) {
+            const double b = e < 2 ? tangent_bound_ : normal_bound_;
+            const double t = std::tanh(x[3 * u + e] / b);
+            gradient[3 * u + e] =
+                spacing_ * (1.0 - t * t) * g.dot(directions_[3 * u + e]);
+          }
         } else
           for (int e = 0; e < 3; ++e)
             gradient[3 * u + static_cast<std::size_t>(e)] = spacing_ * sum[e];

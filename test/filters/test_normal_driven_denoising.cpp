@@ -121,6 +121,44 @@ TEST(NormalDrivenDenoising, GradientMatchesCentralDifferences)
     max_err = std::max(max_err, std::abs((ep - em) / (2 * step) - grad_y[k]));
   }
   EXPECT_LT(max_err / max_grad, 1e-5);
+
+  // Bounded motion in the frame of the crease-aware targets, with large
+  // enough displacements that the tanh bounds bend.
+  opt.motion = locus::DenoisingMotion::Bounded;
+  opt.crease_targets = true;
+  const locus::detail::NormalDenoisingEnergy bounded(
+      positionsOf(*cloud), free, *model, ok, h, opt, 1);
+  std::vector<double> z(static_cast<std::size_t>(bounded.numParameters()));
+  ASSERT_EQ(z.size(), x.size());
+  std::normal_distribution<double> wide(0.0, 0.6);
+  for (auto& v : z)
+    v = wide(mt);
+  std::vector<double> grad_z(z.size());
+  ASSERT_TRUE(bounded.evaluate(z.data(), &e, grad_z.data()));
+  max_grad = 0.0;
+  for (double v : grad_z)
+    max_grad = std::max(max_grad, std::abs(v));
+  ASSERT_GT(max_grad, 0.0);
+  max_err = 0.0;
+  for (std::size_t k = 0; k < z.size(); k += 5) {
+    std::vector<double> zp = z, zm = z;
+    zp[k] += step;
+    zm[k] -= step;
+    double ep = 0.0, em = 0.0;
+    bounded.evaluate(zp.data(), &ep, nullptr);
+    bounded.evaluate(zm.data(), &em, nullptr);
+    max_err = std::max(max_err, std::abs((ep - em) / (2 * step) - grad_z[k]));
+  }
+  EXPECT_LT(max_err / max_grad, 1e-5);
+  // The bounds hold for any variables.
+  std::vector<double> huge(z.size(), 1e3);
+  std::vector<Eigen::Vector3d> moved;
+  bounded.positions(huge.data(), moved);
+  const auto start = positionsOf(*cloud);
+  const double limit = h * std::sqrt(2 * opt.tangent_bound * opt.tangent_bound +
+                                     bounded.normalBound() * bounded.normalBound());
+  for (std::size_t i = 0; i < moved.size(); ++i)
+    EXPECT_LE((moved[i] - start[i]).norm(), limit * (1 + 1e-9)) << i;
 }
 
 TEST(NormalDrivenDenoising, NoisySphereAndTorusGetCloser)
@@ -146,21 +184,87 @@ TEST(NormalDrivenDenoising, CubeFacesFlatten)
   const auto cloud = toPcl(s);
   const auto out = denoise(cloud);
   const auto before = positionsOf(*cloud), after = positionsOf(out);
-  EXPECT_LT(rmsOf(s, after, 0), 0.8 * rmsOf(s, before, 0)); // faces flatten
-  // The edges are rounded, but boundedly (measured: 0.0071 -> 0.0104 at 6k).
-  EXPECT_LT(rmsOf(s, after, 1), 2.0 * rmsOf(s, before, 1));
+  EXPECT_LT(rmsOf(s, after, 0), 0.6 * rmsOf(s, before, 0)); // faces flatten
+  // The paper's reading (free motion, corrected normals, one solve) rounds
+  // the edges: fans that straddle an edge pull their far-side neighbours into
+  // the centre's plane, and the corrected normals there bisect the faces.
+  Denoiser paper(2);
+  paper.setCreaseTargets(false);
+  paper.setMotion(locus::DenoisingMotion::Free);
+  paper.setOuterIterations(1);
+  const auto rounded = positionsOf(denoise(cloud, 2, &paper));
+  EXPECT_GT(rmsOf(s, rounded, 1), rmsOf(s, after, 1));
 }
 
-// The requirement, not met yet: points near the cube's edges end
-// farther from the true surface than they started (fans that straddle an edge
-// pull their far-side neighbours into the centre's plane). Kept visible,
-// disabled, until the energy keeps creases.
-TEST(NormalDrivenDenoising, DISABLED_CubeEdgesEndCloser)
+// The requirement: points near the cube's edges end closer to the
+// true surface than they started (the crease-aware targets and fans).
+TEST(NormalDrivenDenoising, CubeEdgesEndCloser)
 {
   const auto s = makeSynth("cube", 6000, 0.5, false);
   const auto cloud = toPcl(s);
-  const auto out = denoise(cloud);
-  EXPECT_LT(rmsOf(s, positionsOf(out), 1), rmsOf(s, positionsOf(*cloud), 1));
+  Denoiser d(2);
+  const auto out = denoise(cloud, 2, &d);
+  EXPECT_LT(rmsOf(s, positionsOf(out), 1), 0.9 * rmsOf(s, positionsOf(*cloud), 1));
+  EXPECT_GT(d.getRetargeted(), 0u);
+}
+
+TEST(NormalDrivenDenoising, CreaseTargetsPickAFace)
+{
+  // Near the cube's edges the corrected normals bisect the two faces (the
+  // robust fit keeps same-side pairs of both faces); the crease-aware
+  // targets are mostly one face's normal, and they leave smooth shapes alone.
+  const auto s = makeSynth("cube", 6000, 0.5, false);
+  const auto cloud = toPcl(s);
+  CurvatureEstimator est(2);
+  estimate(cloud, est);
+  const auto model = est.getModel();
+  const std::size_t n = cloud->size();
+  std::vector<std::uint8_t> all(n, 1);
+  locus::NormalDenoisingOptions opt;
+  opt.crease_targets = false;
+  const locus::detail::NormalDenoisingEnergy plain(
+      positionsOf(*cloud), all, *model, all, model->spacing(), opt, 2);
+  opt.crease_targets = true;
+  const locus::detail::NormalDenoisingEnergy crease(
+      positionsOf(*cloud), all, *model, all, model->spacing(), opt, 2);
+  EXPECT_GT(crease.noiseScale(), 0.3 * s.noise_sigma);
+  EXPECT_LT(crease.noiseScale(), 2.0 * s.noise_sigma);
+  auto faceAligned = [&](const std::vector<Eigen::Vector3d>& t) {
+    std::size_t near = 0, aligned = 0;
+    for (std::size_t i = 0; i < n; ++i)
+      if (s.points[i].truth.near_edge && t[i].allFinite()) {
+        ++near;
+        aligned += t[i].cwiseAbs().maxCoeff() > std::cos(15.0 * M_PI / 180.0);
+      }
+    return static_cast<double>(aligned) / static_cast<double>(near);
+  };
+  const double before = faceAligned(plain.targetNormals());
+  const double after = faceAligned(crease.targetNormals());
+  EXPECT_LT(before, 0.3);
+  EXPECT_GT(after, before + 0.3);
+
+  const auto sphere = makeSynth("sphere", 3000, 0.5, false);
+  const auto sc = toPcl(sphere);
+  CurvatureEstimator est2(2);
+  estimate(sc, est2);
+  std::vector<std::uint8_t> all2(sc->size(), 1);
+  const locus::detail::NormalDenoisingEnergy smooth(positionsOf(*sc),
+                                                    all2,
+                                                    *est2.getModel(),
+                                                    all2,
+                                                    est2.getModel()->spacing(),
+                                                    opt,
+                                                    2);
+  // Where another normal is taken on a smooth shape, it is a near neighbour's.
+  double worst = 0.0;
+  for (std::size_t i = 0; i < sc->size(); ++i) {
+    const Eigen::Vector3d c =
+        (*est2.getModel())[i].corrected_normal.cast<double>().normalized();
+    const Eigen::Vector3d& t = smooth.targetNormals()[i];
+    if (t.allFinite())
+      worst = std::max(worst, std::acos(std::clamp(c.dot(t), -1.0, 1.0)));
+  }
+  EXPECT_LT(worst * 180.0 / M_PI, 30.0);
 }
 
 namespace {
@@ -170,7 +274,7 @@ struct Drift
   double rms_tangential{0.0}; // in h
   double p99_tangential{0.0}; // in h
   double max_tangential{0.0}; // in h
-  double max_shrink{0.0};     // bounding box, per side, in h
+  double max_shrink{0.0};     // bounding box against the clean one, per side, in h
 };
 
 Drift
@@ -189,7 +293,7 @@ driftOf(const locus::synth::SynthCloud& s,
     const Eigen::Vector3d m = p1 - p0;
     t.push_back((m - m.dot(n) * n).norm() / h);
     d.rms_tangential += t.back() * t.back();
-    box_in.extend(p0);
+    box_in.extend(s.points[i].truth.position);
     box_out.extend(p1);
   }
   d.rms_tangential = std::sqrt(d.rms_tangential / static_cast<double>(t.size()));
@@ -211,25 +315,33 @@ TEST(NormalDrivenDenoising, DriftIsBounded)
   const auto cloud = toPcl(s);
   // Free motion (the paper's): drift is bounded statistically, not per point
   // (measured: rms 0.4 h, p99 about 1.1 h, max about 3 h).
-  const Drift free = driftOf(s, *cloud, denoise(cloud));
-  EXPECT_LT(free.rms_tangential, 0.5);
-  EXPECT_LT(free.p99_tangential, 1.5);
-  EXPECT_LT(free.max_shrink, 1.0);
+  Denoiser free(2);
+  free.setMotion(locus::DenoisingMotion::Free);
+  free.setOuterIterations(1);
+  const Drift d_free = driftOf(s, *cloud, denoise(cloud, 2, &free));
+  EXPECT_LT(d_free.rms_tangential, 0.5);
+  EXPECT_LT(d_free.p99_tangential, 1.5);
+  EXPECT_LT(d_free.max_shrink, 1.0);
   // Along the corrected normals: under one spacing for every point.
   Denoiser along(2);
   along.setMotion(locus::DenoisingMotion::AlongNormal);
+  along.setOuterIterations(1);
   const Drift normal = driftOf(s, *cloud, denoise(cloud, 2, &along));
   EXPECT_LT(normal.max_tangential, 1.0);
   EXPECT_LT(normal.max_shrink, 1.0);
 }
 
-// The per-point bound for free motion, not met: a few points slide
-// up to about 3 h (the energy has no restoring force for tangential motion).
-TEST(NormalDrivenDenoising, DISABLED_FreeMotionDriftUnderOneSpacingPerPoint)
+// The per-point bound, met by the default (bounded) motion: the
+// tangential bound is 0.3 h per axis in all outer iterations together.
+TEST(NormalDrivenDenoising, DriftUnderOneSpacingPerPoint)
 {
   const auto s = makeSynth("torus", 5000, 0.5, false);
   const auto cloud = toPcl(s);
-  EXPECT_LT(driftOf(s, *cloud, denoise(cloud)).max_tangential, 1.0);
+  Denoiser d(2);
+  ASSERT_EQ(d.getMotion(), locus::DenoisingMotion::Bounded);
+  const Drift drift = driftOf(s, *cloud, denoise(cloud, 2, &d));
+  EXPECT_LT(drift.max_tangential, 1.0);
+  EXPECT_LT(drift.max_shrink, 1.0);
 }
 
 TEST(NormalDrivenDenoising, CleanCloudBarelyMoves)
@@ -270,13 +382,16 @@ TEST(NormalDrivenDenoising, UsesAGivenModelAndRejectsAForeignOne)
   CurvatureEstimator est(2);
   estimate(cloud, est);
   Denoiser d(2);
+  d.setOuterIterations(1); // the last outer iteration's model is the one given
   d.setInputCloud(cloud);
   EXPECT_TRUE(d.setCurvatureModel(est.getModel()));
   pcl::PointCloud<pcl::PointNormal> with_model;
   d.filter(with_model);
   EXPECT_TRUE(d.succeeded());
   EXPECT_EQ(d.getCurvatureModel(), est.getModel());
-  const auto without_model = denoise(cloud, 2);
+  Denoiser own(2);
+  own.setOuterIterations(1);
+  const auto without_model = denoise(cloud, 2, &own);
   for (std::size_t i = 0; i < cloud->size(); i += 97)
     EXPECT_EQ(with_model[i].x, without_model[i].x);
 
@@ -306,7 +421,9 @@ TEST(NormalDrivenDenoising, BadInputIsHeldFixed)
   (*cloud)[41] = (*cloud)[40];                   // exact duplicate
   (*cloud)[42] = (*cloud)[40];
   cloud->is_dense = false;
-  const auto out = denoise(cloud);
+  Denoiser one(2);
+  one.setOuterIterations(1);
+  const auto out = denoise(cloud, 2, &one);
   ASSERT_EQ(out.size(), cloud->size());
   EXPECT_TRUE(std::isnan(out[10].x));
   for (int i : {20, 30, 41, 42})
@@ -375,10 +492,12 @@ TEST(NormalDrivenDenoising, OtherPointTypes)
     cur->push_back(c);
   }
   locus::NormalDrivenDenoising<pcl::PointXYZRGBNormal> a(2);
+  a.setOuterIterations(1);
   a.setInputCloud(rgb);
   pcl::PointCloud<pcl::PointXYZRGBNormal> ra;
   a.filter(ra);
   locus::NormalDrivenDenoising<locus::PointCurvature> b(2);
+  b.setOuterIterations(1);
   b.setInputCloud(cur);
   pcl::PointCloud<locus::PointCurvature> rb;
   b.filter(rb);

@@ -27,9 +27,15 @@ enum class DenoisingMotion
 {
   /// Every coordinate of every free point (3 per point): the paper's.
   Free,
-  /// Each free point moves along its corrected normal `n_i'` of the outer
-  /// iteration (1 per point; extension): no tangential drift by construction.
-  AlongNormal
+  /// Each free point moves along its target normal (`n_i'` or its
+  /// crease-aware choice) of the outer iteration (1 per point; extension): no
+  /// tangential drift by construction.
+  AlongNormal,
+  /// Every coordinate, in the frame of the target normal, each one bounded
+  /// smoothly: `q = p0 + h (bt tanh(x_u / bt) u + bt tanh(x_v / bt) v + bn
+  /// tanh(x_n / bn) n)` (extension): tangential drift under `sqrt(2) bt` h by
+  /// construction, motion along the normal under `bn` h.
+  Bounded
 };
 
 /// \brief Options of the denoising energy and of its solver (see
@@ -58,8 +64,9 @@ struct NormalDenoisingOptions
   /// L-BFGS rank (Ceres' max_lbfgs_rank; default 20).
   int lbfgs_rank{20};
   /// Outer iterations: each one after the first re-estimates the minimum
-  /// neighbourhoods and corrected normals on the moved points (default 1).
-  int outer_iterations{1};
+  /// neighbourhoods and corrected normals on the moved points (default 2;
+  /// the paper: 1).
+  int outer_iterations{2};
   /// Weight each triangle by how much the robust fit at `p_i` used its two
   /// neighbours (extension; default false): `c_j = min(1, w_i[q_j] / (0.25
   /// mean_j w_i))`, `a_ijk *= c_j c_k`.
@@ -68,8 +75,33 @@ struct NormalDenoisingOptions
   /// `n_i'` take no part in `p_i`'s fan (weight ramping smoothly from 1 at half
   /// the angle to 0; extension; 0 = off).
   double normal_gate_degrees{0.0};
-  /// How the points may move (default DenoisingMotion::Free, the paper's).
-  DenoisingMotion motion{DenoisingMotion::Free};
+  /// How the points may move (default DenoisingMotion::Bounded; the paper's
+  /// is DenoisingMotion::Free).
+  DenoisingMotion motion{DenoisingMotion::Bounded};
+  /// DenoisingMotion::Bounded: tangential bound `bt` in h.
+  double tangent_bound{0.3};
+  /// DenoisingMotion::Bounded: normal bound `bn` in h; 0 = automatic, four
+  /// robust noise scales (at least one h).
+  double normal_bound{0.0};
+  /// Crease-aware targets and fans (deviation, default on; see
+  /// NormalDrivenDenoising): a centre whose own plane fits poorly takes the
+  /// candidate among its own and its operating region's normals whose plane
+  /// through the region fits best (Geman-McClure score), and its fan keeps
+  /// only the neighbours that plane supports.
+  bool crease_targets{true};
+  /// Residual, in robust noise scales, beyond which a neighbour is not
+  /// supported by the centre's plane (crease_targets).
+  double support_scales{2.5};
+  /// Rounds of the crease-aware choice (each one choosing among the previous
+  /// round's targets).
+  int crease_rounds{3};
+  /// A neighbour's normal replaces the centre's own only when its score is
+  /// lower by this fraction (crease_targets).
+  double crease_margin{0.0};
+  /// Only centres whose own plane's mean Geman-McClure misfit exceeds this
+  /// many times the lower quartile over centres look for another normal, and
+  /// only their fans are cut to the supported neighbours (crease_targets).
+  double crease_gate{2.0};
 };
 
 namespace detail {
@@ -88,8 +120,9 @@ struct DenoisingTriangle
 /// \brief The denoising energy of one outer iteration on plain arrays.
 /// \details Variables: the displacements of the free points in units of the
 /// spacing `h`, `x[3 v + c]` for free point `free_points[v]` (`q = p0 + h x`),
-/// or with DenoisingMotion::AlongNormal one per point, `q = p0 + h x[v] n_v'`
-/// (points without a corrected normal are then fixed).
+/// or with DenoisingMotion::AlongNormal one per point, `q = p0 + h x[v] t_v`
+/// (`t_v` the target normal; points without one are then fixed), or with
+/// DenoisingMotion::Bounded three bounded ones in the frame of `t_v`.
 /// Fixed points keep their positions. Evaluation is parallel (OpenMP) and
 /// bit-identical for any number of threads: each centre writes the gradients of
 /// its slots into its own buffer, energies are summed and slot gradients
@@ -112,6 +145,8 @@ public:
                         unsigned int threads);
 
   /// Number of variables (3 per free point, or 1 with DenoisingMotion::AlongNormal).
+  /// The normal bound used (in h) with DenoisingMotion::Bounded.
+  double normalBound() const { return normal_bound_; }
   int numParameters() const { return static_cast<int>(dims_ * free_points_.size()); }
   /// Fan triangles over all centres.
   std::size_t numTriangles() const { return triangles_.size(); }
@@ -119,18 +154,51 @@ public:
   bool evaluate(const double* x, double* cost, double* gradient) const;
   /// Positions of every point at `x`.
   void positions(const double* x, std::vector<Eigen::Vector3d>& out) const;
+  /// Per point: the unit target normal of its fan (the corrected normal, or
+  /// the crease-aware choice), NaN for points with no fan.
+  const std::vector<Eigen::Vector3d>& targetNormals() const { return targets_; }
+  /// Centres whose crease-aware target is not their own corrected normal.
+  std::size_t numRetargeted() const { return retargeted_; }
+  /// The robust noise scale (absolute) of the crease-aware targets and of
+  /// the automatic normal bound (0 when neither is used).
+  double noiseScale() const { return noise_scale_; }
 
 private:
+  void chooseCreaseTargets(const std::vector<Eigen::Vector3d>& positions,
+                           const CurvatureModel& model,
+                           const std::vector<std::uint8_t>& centre,
+                           std::vector<double>& offset,
+                           std::vector<std::uint8_t>& crease_centre,
+                           int rounds,
+                           double margin,
+                           double gate);
   Eigen::Vector3d displacement(const double* x, std::size_t v) const
   {
     if (dims_ == 1)
       return spacing_ * x[v] * directions_[v];
+    if (bounded_) {
+      const Eigen::Vector3d* f = &directions_[3 * v];
+      return spacing_ *
+             (tangent_bound_ * std::tanh(x[3 * v] / tangent_bound_) * f[0] +
+              tangent_bound_ * std::tanh(x[3 * v + 1] / tangent_bound_) * f[1] +
+              normal_bound_ * std::tanh(x[3 * v + 2] / normal_bound_) * f[2]);
+    }
     return spacing_ * Eigen::Vector3d(x[3 * v], x[3 * v + 1], x[3 * v + 2]);
   }
+  void estimateNoiseScale(const std::vector<Eigen::Vector3d>& positions,
+                          const CurvatureModel& model,
+                          const std::vector<std::uint8_t>& centre);
 
   std::vector<Eigen::Vector3d> start_;
+  std::vector<Eigen::Vector3d> targets_; // per point, NaN = no fan
+  std::size_t retargeted_{0};
+  double noise_scale_{0.0};
   std::vector<std::uint32_t> free_points_;  // variable v -> point
-  std::vector<Eigen::Vector3d> directions_; // AlongNormal: unit direction per v
+  std::vector<Eigen::Vector3d> directions_; // AlongNormal: unit direction per
+                                            // v; Bounded: frame (u, v, n) per v
+  bool bounded_{false};
+  double tangent_bound_{0.3};
+  double normal_bound_{1.0};
   std::size_t dims_{3};                     // variables per free point
   std::vector<std::int32_t> variable_;      // point -> variable or -1
   std::vector<std::uint32_t> centres_;      // points with terms
@@ -210,10 +278,50 @@ solveNormalDenoising(const NormalDenoisingEnergy& energy,
 ///    collapse a little, so the threshold is small: the fan's 40-140 degree
 ///    rule already keeps thin triangles out (measured on a 20k torus at 0.5 h
 ///    with exact normals: 55% reduction at 1e-4, 39% at 0.05).
-///  - **Outer iterations** (setOuterIterations, default 1 = the paper): each
-///    further one re-estimates the minimum neighbourhoods and corrected normals
-///    (RobustCurvatureEstimation on the moved points, with the previous
-///    corrected normals as input normals) and solves again.
+///  - **Outer iterations (deviation: default 2, the paper solves once).**
+///    Each further one re-estimates the minimum neighbourhoods and corrected
+///    normals (RobustCurvatureEstimation on the moved points, with the
+///    previous target normals as input normals) and solves again. With free
+///    motion this runs away (cube 20k at 0.25 h: RMS +104% after three); with
+///    the bounded motion below it pays (measured during development): cube 20k
+///    at 0.5 h, RMS -55% after one, -66% after two, -71% after three; torus at
+///    1% of the diagonal 57%, 60%, 62%. Two, because a third makes a clean
+///    sphere move 0.049 h RMS (two: 0.042 h; the test's bound is 0.05 h) and
+///    the fandisk's edges worse.
+///  - **Crease-aware targets and fans (deviation, default on;
+///    setCreaseTargets(false) gives the paper's).** Near a sharp edge the
+///    corrected normals bisect the two faces (the robust fit keeps the
+///    same-side pairs of both faces: measured on the cube, median error 38
+///    degrees within 0.02 of an edge, 0.8 away), and fans that straddle the
+///    edge pull far-side points into the centre's plane: the paper's reading
+///    rounds the edges (cube 20k, near-edge RMS +84% at 0.25 h). Here, with a
+///    robust noise scale `s` (1.4826 times the median over points of the
+///    median absolute deviation of their region's heights over the plane of
+///    `n_i'`), a centre whose own plane fits its operating region poorly
+///    (mean Geman-McClure misfit `rho(r / s) = r^2 / (r^2 + s^2)` above 2
+///    times the lower quartile over centres: setOptions().crease_gate; the
+///    quartile because on a CAD part a third of the points are near creases)
+///    takes as its
+///    target the normal, among its own and its region's targets, whose plane
+///    (through the median height) fits the region best; three rounds
+///    (crease_rounds) let face normals from beyond the smeared band reach the
+///    points at the edge. Such a centre's fan keeps only the neighbours within
+///    2.5 `s` of that plane (support_scales). Targets and fans are fixed for an
+///    outer iteration, so they reward no motion; the energy is the paper's
+///    with other `n_i'`. Smooth shapes are left mostly alone (the gate): torus
+///    5k at 0.5% of the diagonal, 66% reduction with, 68% without.
+///  - **Bounded motion (deviation, default; setMotion(DenoisingMotion::Free)
+///    gives the paper's).** The energy is invariant to tangential sliding and
+///    its square roots let a point jump: with free motion a few points slide
+///    up to 3 h, and a few are thrown 3 to 6 h off the surface in the first
+///    L-BFGS iterations and never come back. DenoisingMotion::Bounded
+///    parameterises each point's displacement in the frame `(u, v, n)` of its
+///    target normal with smooth bounds, `q = p0 + h (bt tanh(x_u / bt) u + bt
+///    tanh(x_v / bt) v + bn tanh(x_n / bn) n)`: `bt` = setOptions().
+///    tangent_bound (default 0.3 h, shared by the outer iterations, so that the
+///    total tangential drift in those frames stays under `sqrt(2) bt`), `bn` =
+///    normal_bound (default: four noise scales `s`, at least h). No term is
+///    added to the energy; its minimum is sought inside the bounds.
 ///  - **Optional weights (extensions, off by default).** setUseFitWeights
 ///    scales each triangle by the robust fit's weights `w_i[q_j] w_i[q_k]`
 ///    (relative to the row mean); setNormalGate drops neighbours whose corrected
@@ -231,8 +339,9 @@ solveNormalDenoising(const NormalDenoisingEnergy& energy,
 ///    corrected normal only (one variable per point).
 ///
 /// **Output.** Same size and order as the input, every field copied; `x y z`
-/// moved and the normal fields set to the corrected normals `n_i'` the last
-/// outer iteration used (fixed points keep theirs). The curvature model is
+/// moved and the normal fields set to the target normals (corrected normals
+/// `n_i'`, or their crease-aware choice) the last outer iteration used (fixed
+/// points keep theirs). The curvature model is
 /// given with setCurvatureModel() (it must match the input: `matches()`) or
 /// computed at the estimator's defaults. Threads: OpenMP for the energy and
 /// the estimator; the result is bit-identical for any thread count.
@@ -241,7 +350,7 @@ solveNormalDenoising(const NormalDenoisingEnergy& energy,
 /// locus::NormalDrivenDenoising<pcl::PointNormal> denoise;
 /// denoise.setInputCloud(cloud);                // xyz + normals
 /// denoise.setCurvatureModel(est.getModel());   // optional: stage 1's model
-/// denoise.setOuterIterations(2);
+/// denoise.setOuterIterations(3);             // default 2
 /// pcl::PointCloud<pcl::PointNormal> smooth;
 /// denoise.filter(smooth);                      // same points, moved
 /// std::cout << denoise.getSolverSummary() << "\n";
@@ -319,14 +428,22 @@ public:
   /// (extension; default false = the paper's unweighted sum).
   void setUseFitWeights(bool on) { options_.use_fit_weights = on; }
   bool getUseFitWeights() const { return options_.use_fit_weights; }
-  /// Free motion (default, the paper's) or along the corrected normals.
+  /// Bounded (default), free (the paper's) or along the target normals.
   void setMotion(DenoisingMotion motion) { options_.motion = motion; }
   DenoisingMotion getMotion() const { return options_.motion; }
   /// Neighbours whose corrected normal differs from n_i' by more than this
   /// (degrees) leave p_i's fan (extension; default 0 = off).
   void setNormalGate(double degrees) { options_.normal_gate_degrees = degrees; }
   double getNormalGate() const { return options_.normal_gate_degrees; }
-  /// Outer iterations (default 1 = the paper).
+  /// Crease-aware targets and fans (extension; see the class notes).
+  void setCreaseTargets(bool on) { options_.crease_targets = on; }
+  bool getCreaseTargets() const { return options_.crease_targets; }
+  /// Passes of the estimator run when no model is given and in later outer
+  /// iterations (RobustCurvatureEstimation::setPasses; default 0 = the
+  /// estimator's default).
+  void setCurvaturePasses(int passes) { curvature_passes_ = passes; }
+  int getCurvaturePasses() const { return curvature_passes_; }
+  /// Outer iterations (default 2; the paper: 1).
   void setOuterIterations(int n) { options_.outer_iterations = n; }
   int getOuterIterations() const { return options_.outer_iterations; }
   /// The spacing h, absolute; 0 (default) = the model's (or computed).
@@ -352,6 +469,9 @@ public:
   std::size_t getFixedPoints() const { return fixed_points_; }
   /// Fan triangles of the last outer iteration.
   std::size_t getTriangles() const { return triangles_; }
+  /// Centres of the last outer iteration whose crease-aware target is not
+  /// their corrected normal.
+  std::size_t getRetargeted() const { return retargeted_; }
   /// True when the last filter() ran (false after an error or cancellation).
   bool succeeded() const { return ok_; }
 
@@ -373,6 +493,8 @@ private:
   double seconds_{0.0};
   std::size_t fixed_points_{0};
   std::size_t triangles_{0};
+  std::size_t retargeted_{0};
+  int curvature_passes_{0};
   bool ok_{false};
 };
 

@@ -68,6 +68,7 @@ NormalDrivenDenoising<PointT>::applyFilter(PointCloud& output)
   summary_.clear();
   fixed_points_ = 0;
   triangles_ = 0;
+  retargeted_ = 0;
   last_model_.reset();
   auto finish = [&]() {
     seconds_ =
@@ -152,6 +153,7 @@ NormalDrivenDenoising<PointT>::applyFilter(PointCloud& output)
 
   const int rounds = std::max(options_.outer_iterations, 1);
   std::vector<std::uint8_t> free(n, 0), centre_ok(n, 0);
+  std::vector<Eigen::Vector3d> targets;
   for (int round = 0; round < rounds; ++round) {
     if (!model) {
       RobustCurvatureEstimation<pcl::PointNormal,
@@ -159,6 +161,8 @@ NormalDrivenDenoising<PointT>::applyFilter(PointCloud& output)
                                 pcl::PrincipalCurvatures>
           est(threads_);
       est.setOptions(curvature_options_);
+      if (curvature_passes_ > 0)
+        est.setPasses(curvature_passes_);
       if (spacing_ > 0)
         est.setSpacing(spacing_);
       est.setInputCloud(working);
@@ -182,8 +186,12 @@ NormalDrivenDenoising<PointT>::applyFilter(PointCloud& output)
       n_free += free[i];
     }
     const double h = spacing_ > 0 ? spacing_ : model->spacing();
+    // The tangential bound is shared by the outer iterations, so that it
+    // bounds the total drift.
+    NormalDenoisingOptions round_options = options_;
+    round_options.tangent_bound = options_.tangent_bound / rounds;
     detail::NormalDenoisingEnergy energy(
-        positions, free, *model, centre_ok, h, options_, threads_);
+        positions, free, *model, centre_ok, h, round_options, threads_);
     std::function<bool(double)> progress;
     if (progress_)
       progress = [this, round, rounds](double f) {
@@ -191,7 +199,7 @@ NormalDrivenDenoising<PointT>::applyFilter(PointCloud& output)
       };
     std::vector<double> x;
     const detail::NormalDenoisingSolveResult result =
-        detail::solveNormalDenoising(energy, options_, x, progress);
+        detail::solveNormalDenoising(energy, round_options, x, progress);
     if (result.cancelled) {
       PCL_WARN("[locus::%s::applyFilter] cancelled: the output is the input\n",
                this->getClassName().c_str());
@@ -215,14 +223,16 @@ NormalDrivenDenoising<PointT>::applyFilter(PointCloud& output)
     summary_ +=
         "outer iteration " + std::to_string(round + 1) + ": " + result.summary + "\n";
     triangles_ = energy.numTriangles();
+    retargeted_ = energy.numRetargeted();
+    targets = energy.targetNormals();
     fixed_points_ = n - n_free;
     last_model_ = model;
     if (round + 1 < rounds) {
       // The next round re-estimates on the moved points, starting from the
-      // corrected normals.
+      // target normals of this one.
       for (std::size_t i = 0; i < n; ++i)
-        if (free[i])
-          (*working)[i].getNormalVector3fMap() = (*model)[i].corrected_normal;
+        if (free[i] && targets[i].allFinite())
+          (*working)[i].getNormalVector3fMap() = targets[i].template cast<float>();
       model.reset();
     }
   }
@@ -235,7 +245,9 @@ NormalDrivenDenoising<PointT>::applyFilter(PointCloud& output)
     o.x = q.x;
     o.y = q.y;
     o.z = q.z;
-    const Eigen::Vector3f nrm = (*last_model_)[i].corrected_normal;
+    const Eigen::Vector3f nrm =
+        targets[i].allFinite() ? Eigen::Vector3f(targets[i].template cast<float>())
+                               : Eigen::Vector3f((*last_model_)[i].corrected_normal);
     o.normal_x = nrm.x();
     o.normal_y = nrm.y();
     o.normal_z = nrm.z();

@@ -1,0 +1,587 @@
+// denoise_accuracy: NormalDrivenDenoising against PCL MovingLeastSquares
+// (order 2, the best radius of a sweep, once for the overall error and once
+// for the error near sharp edges), on the same clouds in one run: RMS distance
+// to the true surface before and after, overall, near the sharp edges and away
+// from them; seconds. See bench/README.md.
+#include <locus/features/robust_curvature_estimation.h>
+#include <locus/filters/normal_driven_denoising.h>
+#include <locus/io/cloud_io.h>
+#include <locus/synth/generator.h>
+#include <locus/synth/metrics.h>
+
+#include <pcl/features/normal_3d_omp.h>
+#include <pcl/kdtree/kdtree_flann.h>
+#include <pcl/search/kdtree.h>
+#include <pcl/surface/mls.h>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <functional>
+#include <map>
+#include <random>
+#include <string>
+#include <vector>
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+// ---- Truth of a triangle mesh: exact distance to its triangles -------------
+
+Eigen::Vector3d
+closestOnTriangle(const Eigen::Vector3d& p,
+                  const Eigen::Vector3d& a,
+                  const Eigen::Vector3d& b,
+                  const Eigen::Vector3d& c)
+{
+  // Ericson, Real-Time Collision Detection, 5.1.5.
+  const Eigen::Vector3d ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0 && d2 <= 0)
+    return a;
+  const Eigen::Vector3d bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0 && d4 <= d3)
+    return b;
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0)
+    return a + (d1 / (d1 - d3)) * ab;
+  const Eigen::Vector3d cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0 && d5 <= d6)
+    return c;
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0)
+    return a + (d2 / (d2 - d6)) * ac;
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0)
+    return b + ((d4 - d3) / ((d4 - d3) + (d5 - d6))) * (c - b);
+  const double denom = va + vb + vc;
+  if (!(std::abs(denom) > 0))
+    return a; // degenerate triangle: its vertices are tested by neighbours
+  return a + ab * (vb / denom) + ac * (vc / denom);
+}
+
+/// Exact unsigned distance to a triangle mesh: a k-d tree on the triangle
+/// centroids; every triangle whose centroid is within (distance to the nearest
+/// centroid's triangle) + (largest centroid-to-vertex radius) is tested.
+class MeshDistance
+{
+public:
+  MeshDistance(std::vector<Eigen::Vector3d> vertices,
+               std::vector<std::array<std::uint32_t, 3>> faces) :
+      v_(std::move(vertices)), f_(std::move(faces))
+  {
+    auto centroids = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+    for (const auto& t : f_) {
+      const Eigen::Vector3d c = (v_[t[0]] + v_[t[1]] + v_[t[2]]) / 3.0;
+      for (int k = 0; k < 3; ++k)
+        radius_ = std::max(radius_, (v_[t[static_cast<std::size_t>(k)]] - c).norm());
+      pcl::PointXYZ q;
+      q.getVector3fMap() = c.cast<float>();
+      centroids->push_back(q);
+    }
+    tree_.setInputCloud(centroids);
+  }
+
+  double operator()(const Eigen::Vector3d& p) const
+  {
+    pcl::PointXYZ q;
+    q.getVector3fMap() = p.cast<float>();
+    pcl::Indices idx;
+    std::vector<float> d2;
+    tree_.nearestKSearch(q, 1, idx, d2);
+    double best = triangleDistance(p, static_cast<std::size_t>(idx[0]));
+    // float centroids: a small margin keeps the search exact.
+    const double r = best + radius_ + 1e-6 * (1.0 + p.norm());
+    tree_.radiusSearch(q, r, idx, d2);
+    for (auto i : idx)
+      best = std::min(best, triangleDistance(p, static_cast<std::size_t>(i)));
+    return best;
+  }
+
+private:
+  double triangleDistance(const Eigen::Vector3d& p, std::size_t t) const
+  {
+    const auto& f = f_[t];
+    return (closestOnTriangle(p, v_[f[0]], v_[f[1]], v_[f[2]]) - p).norm();
+  }
+
+  std::vector<Eigen::Vector3d> v_;
+  std::vector<std::array<std::uint32_t, 3>> f_;
+  pcl::KdTreeFLANN<pcl::PointXYZ> tree_;
+  double radius_{0.0};
+};
+
+double
+segmentDistance(const Eigen::Vector3d& p,
+                const Eigen::Vector3d& a,
+                const Eigen::Vector3d& b)
+{
+  const Eigen::Vector3d ab = b - a;
+  const double l2 = ab.squaredNorm();
+  const double t = l2 > 0 ? std::clamp((p - a).dot(ab) / l2, 0.0, 1.0) : 0.0;
+  return (a + t * ab - p).norm();
+}
+
+// ---- Datasets ----------------------------------------------------------------
+
+struct Dataset
+{
+  std::string label;
+  pcl::PointCloud<pcl::PointNormal>::Ptr cloud; // noisy positions, PCA normals
+  std::vector<bool> near_edge;                  // empty: no sharp edges
+  std::function<double(const Eigen::Vector3d&)> distance;
+  double h{0.0};
+};
+
+struct Errors
+{
+  double all{0.0}, near{NAN}, away{NAN};
+  std::size_t scored{0};
+};
+
+/// RMS distances of `cloud` to the truth; `index[k]` the input point of output
+/// point `k` (empty: the identity).
+Errors
+errorsOf(const Dataset& d,
+         const pcl::PointCloud<pcl::PointNormal>& cloud,
+         const std::vector<int>& index = {})
+{
+  const std::size_t n = cloud.size();
+  std::vector<double> dist(n);
+#pragma omp parallel for schedule(dynamic, 256)
+  for (std::ptrdiff_t k = 0; k < static_cast<std::ptrdiff_t>(n); ++k) {
+    const auto u = static_cast<std::size_t>(k);
+    const Eigen::Vector3d p = cloud[u].getVector3fMap().cast<double>();
+    dist[u] = p.allFinite() ? d.distance(p) : NAN;
+  }
+  double s_all = 0, s_near = 0, s_away = 0;
+  std::size_t n_all = 0, n_near = 0, n_away = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    if (!std::isfinite(dist[k]))
+      continue;
+    const double e = dist[k] * dist[k];
+    s_all += e;
+    ++n_all;
+    if (d.near_edge.empty())
+      continue;
+    const std::size_t i = index.empty() ? k : static_cast<std::size_t>(index[k]);
+    if (d.near_edge[i]) {
+      s_near += e;
+      ++n_near;
+    } else {
+      s_away += e;
+      ++n_away;
+    }
+  }
+  Errors r;
+  r.scored = n_all;
+  r.all = std::sqrt(s_all / static_cast<double>(std::max<std::size_t>(n_all, 1)));
+  if (n_near)
+    r.near = std::sqrt(s_near / static_cast<double>(n_near));
+  if (n_away)
+    r.away = std::sqrt(s_away / static_cast<double>(n_away));
+  return r;
+}
+
+Dataset
+synthetic(const std::string& shape_name,
+          std::size_t points,
+          double noise,
+          locus::synth::LengthUnit unit)
+{
+  auto shape = locus::synth::makeShape(shape_name, {});
+  locus::synth::GeneratorOptions o;
+  o.points = points;
+  o.noise = noise;
+  o.noise_unit = unit;
+  o.normals = locus::synth::NormalMode::Pca;
+  o.pca_k = 16;
+  const locus::synth::SynthCloud s = locus::synth::generate(*shape, o);
+  Dataset d;
+  char buf[128];
+  if (unit == locus::synth::LengthUnit::Diagonal)
+    std::snprintf(buf,
+                  sizeof buf,
+                  "%s %zuk, noise %.1f%% diag",
+                  shape_name.c_str(),
+                  points / 1000,
+                  100 * noise);
+  else
+    std::snprintf(buf,
+                  sizeof buf,
+                  "%s %zuk, noise %.2f h",
+                  shape_name.c_str(),
+                  points / 1000,
+                  noise);
+  d.label = buf;
+  d.h = s.spacing;
+  d.cloud = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
+  bool edges = false;
+  for (const auto& p : s.points) {
+    pcl::PointNormal q;
+    q.getVector3fMap() = p.position.cast<float>();
+    q.getNormalVector3fMap() = p.normal.cast<float>();
+    q.curvature = 0.f;
+    d.cloud->push_back(q);
+    d.near_edge.push_back(p.truth.near_edge);
+    edges = edges || p.truth.near_edge;
+  }
+  if (!edges)
+    d.near_edge.clear();
+  d.distance = [shape](const Eigen::Vector3d& p) { return shape->distance(p); };
+  return d;
+}
+
+/// The fandisk's vertices with Gaussian noise of `noise_h` h per coordinate
+/// (seed 7), PCA normals (k = 16) oriented by the mesh's vertex normals; the
+/// truth is the distance to the mesh's triangles; "near a sharp edge": the
+/// clean vertex within 2 h of a mesh edge whose dihedral angle exceeds 30
+/// degrees.
+Dataset
+fandisk(const std::string& path, double noise_h)
+{
+  locus::io::CloudData data;
+  std::string error;
+  if (!locus::io::readCloud(path, data, &error)) {
+    std::fprintf(stderr, "%s\n", error.c_str());
+    std::exit(1);
+  }
+  std::vector<Eigen::Vector3d> v;
+  for (const auto& p : data.cloud->points)
+    v.push_back(p.getVector3fMap().cast<double>());
+  std::vector<std::array<std::uint32_t, 3>> f;
+  for (const auto& poly : data.faces)
+    for (std::size_t k = 2; k < poly.vertices.size(); ++k) // fan-triangulate
+      f.push_back({static_cast<std::uint32_t>(poly.vertices[0]),
+                   static_cast<std::uint32_t>(poly.vertices[k - 1]),
+                   static_cast<std::uint32_t>(poly.vertices[k])});
+  const double h = locus::synth::meanNearestNeighbourDistance(v);
+
+  // Face normals, vertex normals (area weighted), sharp edges.
+  std::vector<Eigen::Vector3d> fn(f.size());
+  std::vector<Eigen::Vector3d> vn(v.size(), Eigen::Vector3d::Zero());
+  for (std::size_t t = 0; t < f.size(); ++t) {
+    const Eigen::Vector3d c = (v[f[t][1]] - v[f[t][0]]).cross(v[f[t][2]] - v[f[t][0]]);
+    for (int k = 0; k < 3; ++k)
+      vn[f[t][static_cast<std::size_t>(k)]] += c;
+    fn[t] = c.normalized();
+  }
+  std::map<std::pair<std::uint32_t, std::uint32_t>, std::vector<std::size_t>> edges;
+  for (std::size_t t = 0; t < f.size(); ++t)
+    for (int k = 0; k < 3; ++k) {
+      std::uint32_t a = f[t][static_cast<std::size_t>(k)];
+      std::uint32_t b = f[t][static_cast<std::size_t>((k + 1) % 3)];
+      edges[{std::min(a, b), std::max(a, b)}].push_back(t);
+    }
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> sharp;
+  const double cos_limit = std::cos(30.0 * kPi / 180.0);
+  for (const auto& e : edges)
+    if (e.second.size() == 2 && fn[e.second[0]].dot(fn[e.second[1]]) < cos_limit)
+      sharp.push_back(e.first);
+  Dataset d;
+  d.h = h;
+  d.near_edge.assign(v.size(), false);
+  for (std::size_t i = 0; i < v.size(); ++i)
+    for (const auto& e : sharp)
+      if (segmentDistance(v[i], v[e.first], v[e.second]) < 2.0 * h) {
+        d.near_edge[i] = true;
+        break;
+      }
+
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> g(0.0, noise_h * h);
+  d.cloud = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
+  for (const auto& p : v) {
+    pcl::PointNormal q;
+    const double dx = g(rng), dy = g(rng), dz = g(rng);
+    q.getVector3fMap() = (p + Eigen::Vector3d(dx, dy, dz)).cast<float>();
+    q.curvature = 0.f;
+    d.cloud->push_back(q);
+  }
+  pcl::NormalEstimationOMP<pcl::PointNormal, pcl::PointNormal> ne;
+  ne.setInputCloud(d.cloud);
+  ne.setKSearch(16);
+  pcl::PointCloud<pcl::PointNormal> normals;
+  ne.compute(normals);
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    Eigen::Vector3f nrm = normals[i].getNormalVector3fMap();
+    if (nrm.cast<double>().dot(vn[i]) < 0)
+      nrm = -nrm;
+    (*d.cloud)[i].getNormalVector3fMap() = nrm;
+  }
+  auto mesh = std::make_shared<MeshDistance>(v, f);
+  d.distance = [mesh](const Eigen::Vector3d& p) { return (*mesh)(p); };
+  std::size_t near = 0;
+  for (bool b : d.near_edge)
+    near += b;
+  char buf[160];
+  std::snprintf(buf,
+                sizeof buf,
+                "fandisk %zu, noise %.2f h (%zu sharp edges, %zu near-edge points)",
+                v.size(),
+                noise_h,
+                sharp.size(),
+                near);
+  d.label = buf;
+  return d;
+}
+
+// ---- Methods -----------------------------------------------------------------
+
+struct Row
+{
+  std::string method, params;
+  Errors e;
+  double seconds{0.0};
+};
+
+template <typename F>
+double
+timed(F&& fn)
+{
+  const auto t0 = std::chrono::steady_clock::now();
+  fn();
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+/// `key=value` settings of NormalDrivenDenoising (for experiments; the table
+/// rows use the defaults unless --set is given).
+bool
+applySetting(locus::NormalDrivenDenoising<pcl::PointNormal>& d, const std::string& kv)
+{
+  const auto eq = kv.find('=');
+  if (eq == std::string::npos)
+    return false;
+  const std::string k = kv.substr(0, eq);
+  const double x = std::atof(kv.c_str() + eq + 1);
+  locus::NormalDenoisingOptions o = d.getOptions();
+  if (k == "epsilon")
+    o.epsilon = x;
+  else if (k == "area")
+    o.degenerate_area = x;
+  else if (k == "min_angle")
+    o.min_angle = x;
+  else if (k == "max_angle")
+    o.max_angle = x;
+  else if (k == "iterations")
+    o.max_iterations = static_cast<int>(x);
+  else if (k == "rank")
+    o.lbfgs_rank = static_cast<int>(x);
+  else if (k == "outer")
+    o.outer_iterations = static_cast<int>(x);
+  else if (k == "fit_weights")
+    o.use_fit_weights = x != 0;
+  else if (k == "gate")
+    o.normal_gate_degrees = x;
+  else if (k == "crease")
+    o.crease_targets = x != 0;
+  else if (k == "gate_fit")
+    o.crease_gate = x;
+  else if (k == "margin")
+    o.crease_margin = x;
+  else if (k == "rounds")
+    o.crease_rounds = static_cast<int>(x);
+  else if (k == "support")
+    o.support_scales = x;
+  else if (k == "passes")
+    d.setCurvaturePasses(static_cast<int>(x));
+  else if (k == "motion")
+    o.motion = x == 1   ? locus::DenoisingMotion::AlongNormal
+               : x == 2 ? locus::DenoisingMotion::Bounded
+                        : locus::DenoisingMotion::Free;
+  else if (k == "tbound")
+    o.tangent_bound = x;
+  else if (k == "nbound")
+    o.normal_bound = x;
+  else
+    return false;
+  d.setOptions(o);
+  return true;
+}
+
+Row
+runLocus(const Dataset& d, const std::vector<std::string>& settings)
+{
+  locus::NormalDrivenDenoising<pcl::PointNormal> f(0);
+  std::string params = "defaults";
+  for (const auto& s : settings) {
+    if (!applySetting(f, s)) {
+      std::fprintf(stderr, "unknown setting %s\n", s.c_str());
+      std::exit(2);
+    }
+    params = params == "defaults" ? s : params + " " + s;
+  }
+  f.setInputCloud(d.cloud);
+  pcl::PointCloud<pcl::PointNormal> out;
+  const double t = timed([&] { f.filter(out); });
+  return {"LOCUS NormalDrivenDenoising", params, errorsOf(d, out), t};
+}
+
+Row
+runMls(const Dataset& d, double radius_h)
+{
+  auto xyz = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+  for (const auto& p : d.cloud->points) {
+    pcl::PointXYZ q;
+    q.getVector3fMap() = p.getVector3fMap();
+    xyz->push_back(q);
+  }
+  pcl::MovingLeastSquares<pcl::PointXYZ, pcl::PointNormal> mls;
+  mls.setInputCloud(xyz);
+  mls.setSearchMethod(std::make_shared<pcl::search::KdTree<pcl::PointXYZ>>());
+  mls.setPolynomialOrder(2);
+  mls.setSearchRadius(radius_h * d.h);
+  mls.setComputeNormals(true);
+  mls.setNumberOfThreads(0);
+  pcl::PointCloud<pcl::PointNormal> out;
+  const double t = timed([&] { mls.process(out); });
+  std::vector<int> index;
+  for (auto i : mls.getCorrespondingIndices()->indices)
+    index.push_back(static_cast<int>(i));
+  if (index.size() != out.size())
+    index.clear();
+  char p[64];
+  std::snprintf(p, sizeof p, "r %.0f h", radius_h);
+  Row r{"PCL MovingLeastSquares", p, errorsOf(d, out, index), t};
+  if (out.size() != d.cloud->size()) {
+    char extra[64];
+    std::snprintf(
+        extra, sizeof extra, " (%zu of %zu points)", out.size(), d.cloud->size());
+    r.params += extra;
+  }
+  return r;
+}
+
+std::string
+cell(double value, double before)
+{
+  if (!std::isfinite(value))
+    return "-";
+  char buf[64];
+  if (std::isfinite(before) && before > 0)
+    std::snprintf(
+        buf, sizeof buf, "%.5f (%+.0f%%)", value, 100.0 * (value / before - 1.0));
+  else
+    std::snprintf(buf, sizeof buf, "%.5f", value);
+  return buf;
+}
+
+/// data/fandisk.off of the source tree this file was compiled from.
+std::string
+defaultFandisk()
+{
+  std::string here = __FILE__;
+  const auto slash = here.find_last_of('/');
+  here = slash == std::string::npos ? std::string(".") : here.substr(0, slash);
+  return here + "/../data/fandisk.off";
+}
+
+} // namespace
+
+int
+main(int argc, char** argv)
+{
+  bool quick = false, peers = true;
+  std::string only, fandisk_path = defaultFandisk();
+  std::vector<std::string> settings;
+  std::vector<std::vector<std::string>> variants;
+  for (int a = 1; a < argc; ++a) {
+    if (!std::strcmp(argv[a], "--quick"))
+      quick = true;
+    else if (!std::strcmp(argv[a], "--no-peers"))
+      peers = false;
+    else if (!std::strcmp(argv[a], "--only") && a + 1 < argc)
+      only = argv[++a];
+    else if (!std::strcmp(argv[a], "--fandisk") && a + 1 < argc)
+      fandisk_path = argv[++a];
+    else if (!std::strcmp(argv[a], "--set") && a + 1 < argc)
+      settings.emplace_back(argv[++a]);
+    else if (!std::strcmp(argv[a], "--variant")) {
+      // Every --set after this one belongs to a further LOCUS row.
+      variants.push_back(settings);
+      settings.clear();
+    } else {
+      std::fprintf(
+          stderr,
+          "usage: denoise_accuracy [--quick] [--no-peers] [--only TEXT] "
+          "[--fandisk FILE.off] [--set key=value ...] [--variant --set ...]\n");
+      return 2;
+    }
+  }
+  variants.push_back(settings);
+
+  const std::size_t n = quick ? 5000 : 20000;
+  using locus::synth::LengthUnit;
+  std::vector<std::function<Dataset()>> datasets = {
+      [&] { return synthetic("torus", n, 0.005, LengthUnit::Diagonal); },
+      [&] { return synthetic("torus", n, 0.01, LengthUnit::Diagonal); },
+      [&] { return synthetic("sphere", n, 0.005, LengthUnit::Diagonal); },
+      [&] { return synthetic("sphere", n, 0.01, LengthUnit::Diagonal); },
+      [&] { return synthetic("cube", n, 0.25, LengthUnit::Spacing); },
+      [&] { return synthetic("cube", n, 0.5, LengthUnit::Spacing); },
+      [&] { return fandisk(fandisk_path, 0.25); },
+      [&] { return fandisk(fandisk_path, 0.5); }};
+  const std::vector<double> radii =
+      quick ? std::vector<double>{3, 6} : std::vector<double>{2, 3, 4, 6, 8, 12, 16};
+  std::printf("PCA normals (k = 16) as the input normals; seed 7; MLS order 2 with "
+              "radii %s h; near edges: cube within 0.02 of an edge, fandisk within "
+              "2 h of a mesh edge with a dihedral angle above 30 degrees. Changes in "
+              "parentheses are relative to the input.\n\n",
+              quick ? "3, 6" : "2, 3, 4, 6, 8, 12, 16");
+  std::printf("| cloud | method | parameters | RMS all | RMS near edges | RMS away "
+              "from edges | seconds |\n");
+  std::printf("|---|---|---|---|---|---|---|\n");
+  const std::vector<std::string> names = {
+      "torus", "torus", "sphere", "sphere", "cube", "cube", "fandisk", "fandisk"};
+  for (std::size_t k = 0; k < datasets.size(); ++k) {
+    // --only NAME (torus, sphere, cube, fandisk) or a list of row numbers 0-7.
+    if (!only.empty() && names[k].find(only) == std::string::npos &&
+        only.find(std::to_string(k)) == std::string::npos)
+      continue;
+    const Dataset d = datasets[k]();
+    const Errors in = errorsOf(d, *d.cloud);
+    std::vector<Row> rows;
+    rows.push_back({"input", "", in, 0.0});
+    for (const auto& v : variants)
+      rows.push_back(runLocus(d, v));
+    if (peers) {
+      std::vector<Row> mls;
+      for (double r : radii)
+        mls.push_back(runMls(d, r));
+      auto best_all =
+          std::min_element(mls.begin(), mls.end(), [](const Row& a, const Row& b) {
+            return a.e.all < b.e.all;
+          });
+      rows.push_back(*best_all);
+      rows.back().params += ", best overall";
+      if (!d.near_edge.empty()) {
+        auto best_near =
+            std::min_element(mls.begin(), mls.end(), [](const Row& a, const Row& b) {
+              return a.e.near < b.e.near;
+            });
+        rows.push_back(*best_near);
+        rows.back().params += ", best near edges";
+      }
+    }
+    for (const auto& r : rows) {
+      const bool input = r.method == "input";
+      std::printf("| %s | %s | %s | %s | %s | %s | %s |\n",
+                  d.label.c_str(),
+                  r.method.c_str(),
+                  r.params.c_str(),
+                  cell(r.e.all, input ? NAN : in.all).c_str(),
+                  cell(r.e.near, input ? NAN : in.near).c_str(),
+                  cell(r.e.away, input ? NAN : in.away).c_str(),
+                  input ? "-" : (std::to_string(r.seconds).substr(0, 5)).c_str());
+    }
+    std::fflush(stdout);
+  }
+  return 0;
+}
