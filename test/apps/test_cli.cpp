@@ -188,6 +188,22 @@ TEST(Cli, NormalsThenCurvatureThenEval)
   EXPECT_EQ(lineCount(r.err), 1) << r.err;
   r = runLocus("curvature '" + gt + "' '" + est + "' --passes 0");
   EXPECT_EQ(r.code, 2);
+  r = runLocus("curvature '" + gt + "' '" + est + "' --tolerance -1");
+  EXPECT_EQ(r.code, 2);
+  // The levers: the paper's literal settings and the adaptive region, in the
+  // report and as accurate on this clean sphere.
+  r = runLocus("curvature '" + gt + "' '" + est +
+               "' --passes 1 --max-pairs 0 --tolerance 1e-6 --adaptive-region "
+               "--adaptive-max 5 --report '" +
+               report + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string levers = slurp(report);
+  EXPECT_NE(levers.find("\"adaptive_region\": true"), std::string::npos) << levers;
+  EXPECT_NE(levers.find("\"max_pairs\": 0"), std::string::npos) << levers;
+  r = runLocus("eval '" + est + "' '" + gt + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_LT(std::stod(r.out.substr(r.out.find("curvature relRMS | ") + 19)), 0.01)
+      << r.out;
   r = runLocus("normals '" + gt + "' '" + est + "' --mode sideways");
   EXPECT_EQ(r.code, 2);
 }

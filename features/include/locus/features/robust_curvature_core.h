@@ -73,7 +73,7 @@ struct RobustCurvatureOptions
   bool warm_start{true};
   double adaptive_max_factor{6.0};
   double adaptive_growth{1.5};
-  double adaptive_threshold{0.25};
+  double adaptive_threshold{0.5};
 };
 
 namespace detail {

@@ -55,7 +55,7 @@ namespace locus {
 /// grows from `region_factor h_i` by `adaptive_growth` (1.5) up to
 /// `adaptive_max_factor h_i` (6) while noise dominates the residuals: the
 /// median residual of the samples the growth adds stays within `1 +
-/// adaptive_threshold` (0.25) of the median residual inside. It roughly halves
+/// adaptive_threshold` (0.5) of the median residual inside. It roughly halves
 /// the error again at high noise, at about twice the cost (bench/README.md).
 ///
 /// **Speed.** Neighbourhood searches once per point (kept across passes),
