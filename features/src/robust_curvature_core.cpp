@@ -315,12 +315,15 @@ robustFit(const Eigen::Matrix<double, 3, 2>& initial,
   ws.gm.resize(n);
   ws.scratch.resize(n);
   const bool three = opt.equation == SampleEquation::ThreeRow;
-  // Scale floor: relative to the typical normal variation of the samples.
+  // Scale floor: relative to the typical (mean) normal variation of the
+  // samples.
+  double mean_dn = 0.0;
   for (std::size_t s = 0; s < n; ++s)
-    ws.scratch[s] = std::sqrt(ws.bx[s] * ws.bx[s] + ws.by[s] * ws.by[s] +
-                              (three ? ws.bz[s] * ws.bz[s] : 0.0));
-  const double sigma_floor = std::max(opt.sigma_floor * median(ws.scratch),
-                                      std::numeric_limits<double>::min());
+    mean_dn += std::sqrt(ws.bx[s] * ws.bx[s] + ws.by[s] * ws.by[s] +
+                         (three ? ws.bz[s] * ws.bz[s] : 0.0));
+  mean_dn /= static_cast<double>(std::max<std::size_t>(n, 1));
+  const double sigma_floor =
+      std::max(opt.sigma_floor * mean_dn, std::numeric_limits<double>::min());
   Eigen::Matrix2d S_old = shapeOperator(fit.G);
   bool have_weights = false;
   const double* ax = ws.ax.data();

@@ -46,7 +46,7 @@ struct RobustCurvatureOptions
   double tolerance{1e-2};
   /// Samples with residual above trim * sigma are dropped (paper: 2 sigma).
   double trim{2.0};
-  /// Floor of sigma, relative to the median |dn| of the samples (on clean data
+  /// Floor of sigma, relative to the mean |dn| of the samples (on clean data
   /// the median residual tends to zero).
   double sigma_floor{1e-3};
   /// Floor of the geometric weight 1 / (d^2 + (floor h_i)^2), d^2 the pair's

@@ -36,7 +36,7 @@ namespace locus {
 ///     the pair's mean squared distance to `p_i` (the paper's quadratic
 ///     variance model, floored by `h_i^2`).
 ///  5. **IRLS** with Geman-McClure weights `w(x) = 2 / (1 + x^2)^2`, `x = r /
-///     sigma`, `sigma = 1.4826 median(r)` (selection) floored at `1e-3 median
+///     sigma`, `sigma = 1.4826 median(r)` (selection) floored at `1e-3 mean
 ///     |dn|`; samples with `r > 2 sigma` dropped; stop when S changes by less
 ///     than the tolerance (relative Frobenius, default 1e-2) or at the cap.
 ///  6. **Corrected normal** `n_i' = unit(sum_j W_j (n_j + G (p_i - p_j)))` with
