@@ -391,6 +391,7 @@ TEST(NormalDrivenDenoising, UsesAGivenModelAndRejectsAForeignOne)
   EXPECT_EQ(d.getCurvatureModel(), est.getModel());
   Denoiser own(2);
   own.setOuterIterations(1);
+  own.setCurvaturePasses(0); // the estimator's defaults, as est's
   const auto without_model = denoise(cloud, 2, &own);
   for (std::size_t i = 0; i < cloud->size(); i += 97)
     EXPECT_EQ(with_model[i].x, without_model[i].x);

@@ -97,11 +97,11 @@ struct NormalDenoisingOptions
   int crease_rounds{3};
   /// A neighbour's normal replaces the centre's own only when its score is
   /// lower by this fraction (crease_targets).
-  double crease_margin{0.0};
+  double crease_margin{0.1};
   /// Only centres whose own plane's mean Geman-McClure misfit exceeds this
   /// many times the lower quartile over centres look for another normal, and
   /// only their fans are cut to the supported neighbours (crease_targets).
-  double crease_gate{2.0};
+  double crease_gate{1.5};
 };
 
 namespace detail {
@@ -288,6 +288,9 @@ solveNormalDenoising(const NormalDenoisingEnergy& energy,
 ///    1% of the diagonal 57%, 60%, 62%. Two, because a third makes a clean
 ///    sphere move 0.049 h RMS (two: 0.042 h; the test's bound is 0.05 h) and
 ///    the fandisk's edges worse.
+///  - **The estimator the filter runs** (no model given, and every later
+///    outer iteration) uses one pass, the paper's (setCurvaturePasses; the
+///    estimator's own default is two, measured worse for denoising).
 ///  - **Crease-aware targets and fans (deviation, default on;
 ///    setCreaseTargets(false) gives the paper's).** Near a sharp edge the
 ///    corrected normals bisect the two faces (the robust fit keeps the
@@ -298,18 +301,23 @@ solveNormalDenoising(const NormalDenoisingEnergy& energy,
 ///    robust noise scale `s` (1.4826 times the median over points of the
 ///    median absolute deviation of their region's heights over the plane of
 ///    `n_i'`), a centre whose own plane fits its operating region poorly
-///    (mean Geman-McClure misfit `rho(r / s) = r^2 / (r^2 + s^2)` above 2
+///    (mean Geman-McClure misfit `rho(r / s) = r^2 / (r^2 + s^2)` above 1.5
 ///    times the lower quartile over centres: setOptions().crease_gate; the
 ///    quartile because on a CAD part a third of the points are near creases)
 ///    takes as its
 ///    target the normal, among its own and its region's targets, whose plane
 ///    (through the median height) fits the region best; three rounds
 ///    (crease_rounds) let face normals from beyond the smeared band reach the
-///    points at the edge. Such a centre's fan keeps only the neighbours within
+///    points at the edge; another normal must score at least 10% lower than
+///    the centre's own (crease_margin: without it a clean 4k sphere had 950
+///    points retargeted and moved 0.051 h RMS, with it 0.046 h; cube 20k at
+///    0.5 h near-edge 0.00283 -> 0.00298, fandisk at 0.25 h 0.00325 ->
+///    0.00376). Such a centre's fan keeps only the neighbours within
 ///    2.5 `s` of that plane (support_scales). Targets and fans are fixed for an
 ///    outer iteration, so they reward no motion; the energy is the paper's
-///    with other `n_i'`. Smooth shapes are left mostly alone (the gate): torus
-///    5k at 0.5% of the diagonal, 66% reduction with, 68% without.
+///    with other `n_i'`. Smooth shapes are left mostly alone (the gate; a
+///    gate on the median instead of the lower quartile, or none, cost torus 5k
+///    at 0.5% of the diagonal up to 15 points of reduction).
 ///  - **Bounded motion (deviation, default; setMotion(DenoisingMotion::Free)
 ///    gives the paper's).** The energy is invariant to tangential sliding and
 ///    its square roots let a point jump: with free motion a few points slide
@@ -439,8 +447,12 @@ public:
   void setCreaseTargets(bool on) { options_.crease_targets = on; }
   bool getCreaseTargets() const { return options_.crease_targets; }
   /// Passes of the estimator run when no model is given and in later outer
-  /// iterations (RobustCurvatureEstimation::setPasses; default 0 = the
-  /// estimator's default).
+  /// iterations (RobustCurvatureEstimation::setPasses; default 1, the
+  /// paper's single fit: the estimator's own default of two passes
+  /// differentiates the bisecting corrected normals at edges again, measured
+  /// worse here: cube 20k at 0.5 h near-edge RMS 0.00325 against 0.00311,
+  /// fandisk at 0.25 h 0.00491 against 0.00352; 0 = the estimator's
+  /// default).
   void setCurvaturePasses(int passes) { curvature_passes_ = passes; }
   int getCurvaturePasses() const { return curvature_passes_; }
   /// Outer iterations (default 2; the paper: 1).
@@ -494,7 +506,7 @@ private:
   std::size_t fixed_points_{0};
   std::size_t triangles_{0};
   std::size_t retargeted_{0};
-  int curvature_passes_{0};
+  int curvature_passes_{1};
   bool ok_{false};
 };
 
