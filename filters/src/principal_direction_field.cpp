@@ -30,6 +30,11 @@ constexpr double kPi = 3.14159265358979323846;
 /// A direction projected on a plane must keep this much of its length to be
 /// read there (about 73 degrees from the plane's normal at most).
 constexpr double kMinProjection = 0.3;
+/// A cluster's loop closes when no gap between consecutive neighbours, seen
+/// from the cluster's centroid, reaches this angle (a cluster at the rim of an
+/// open surface leaves a gap of about 180 degrees; noisy boundary flags on a
+/// closed surface do not open a loop).
+constexpr double kMaxLoopGap = 2.0 * kPi / 3.0;
 /// Umbilic regions of more points are no cells of the singularity count.
 constexpr std::size_t kMaxCellRegion = 200;
 /// Clusters of more points have no loop (ordering a long boundary by angle
@@ -210,14 +215,15 @@ loopIndex2(const CurvatureModel& model,
 }
 
 /// Orders `points` by angle about `centre` in the plane (a, b); false when a
-/// gap between consecutive angles (cyclically) reaches 180 degrees (the loop
+/// gap between consecutive angles (cyclically) reaches `max_gap` (the loop
 /// does not enclose the centre).
 bool
 orderAround(const std::vector<Eigen::Vector3d>& positions,
             const Eigen::Vector3d& centre,
             const Eigen::Vector3d& a,
             const Eigen::Vector3d& b,
-            std::vector<std::uint32_t>& points)
+            std::vector<std::uint32_t>& points,
+            double max_gap = kPi)
 {
   if (points.size() < 3)
     return false;
@@ -231,7 +237,7 @@ orderAround(const std::vector<Eigen::Vector3d>& positions,
   for (std::size_t k = 0; k < order.size(); ++k) {
     const double next =
         k + 1 < order.size() ? order[k + 1].first : order[0].first + 2.0 * kPi;
-    if (next - order[k].first >= kPi)
+    if (next - order[k].first >= max_gap)
       return false;
   }
   for (std::size_t k = 0; k < order.size(); ++k)
@@ -482,11 +488,10 @@ findSingularities(const std::vector<Eigen::Vector3d>& positions,
     std::vector<std::uint32_t> loop;
     bool closed = true;
     for (std::uint32_t p : pts) {
-      closed &= (model[p].flags & FLAG_BOUNDARY) == 0;
       for (std::uint32_t j : neighboursOf(p)) {
         if (member[j])
           continue;
-        if (!ok[j] || (model[j].flags & FLAG_BOUNDARY)) {
+        if (!ok[j]) {
           closed = false;
           continue;
         }
@@ -514,8 +519,9 @@ findSingularities(const std::vector<Eigen::Vector3d>& positions,
       std::vector<std::uint32_t> all = pts;
       all.insert(all.end(), loop.begin(), loop.end());
       const Pca pca = pcaOf(positions, all);
-      resolved = orderAround(positions, pca.centroid, pca.e0, pca.e1, loop) &&
-                 loopIndex2(model, loop, pca.e0, pca.e1, pca.e2, twice);
+      resolved =
+          orderAround(positions, pca.centroid, pca.e0, pca.e1, loop, kMaxLoopGap) &&
+          loopIndex2(model, loop, pca.e0, pca.e1, pca.e2, twice);
     }
     if (resolved) {
       for (std::uint32_t p : pts) {

@@ -255,10 +255,12 @@ solveDirectionSmoothing(const DirectionSmoothingEnergy& energy,
 ///     connected clusters. Each cluster counts **once**, with the index of the
 ///     field along the loop of its outer neighbours (ordered by angle about
 ///     the cluster's centroid in its PCA plane); a cluster whose loop is not
-///     closed (it touches a cloud boundary or an unestimated point), not star
-///     shaped, or of more than 600 points falls back to counting its
-///     connected same-index ring points. Two singularities within about two
-///     rings of each other are thus resolved together (a +1/2, -1/2 pair
+///     closed (it touches an unestimated point, or two consecutive loop points
+///     are 120 degrees or more apart seen from the centroid, as at the rim of
+///     an open surface; FLAG_BOUNDARY alone, which noise sets on closed
+///     surfaces too, does not open a loop), or of more than 600 points falls
+///     back to counting its connected same-index ring points. Two singularities within
+///     about two rings of each other are thus resolved together (a +1/2, -1/2 pair
 ///     cancels). A region cell is needed before smoothing because a region's
 ///     constant directions push its singularity onto its boundary; after
 ///     smoothing the regions' directions are variables like the others'.
