@@ -106,6 +106,44 @@ median(std::vector<double>& values)
   return 0.5 * (lo + hi);
 }
 
+double
+medianNear(const double* values,
+           std::size_t n,
+           double hint,
+           double band,
+           std::vector<double>& buffer)
+{
+  if (n == 0)
+    return 0.0;
+  const std::size_t hi_rank = n / 2, lo_rank = n % 2 ? n / 2 : n / 2 - 1;
+  buffer.resize(n);
+  if (hint > 0.0 && band > 0.0) {
+    // One branch-free sweep: count the values below the band and keep those
+    // inside it; when the middle ranks fall in the band, select there only.
+    const double lo = hint * (1.0 - band), hi = hint * (1.0 + band);
+    std::size_t below = 0, kept = 0;
+    double* b = buffer.data();
+    for (std::size_t i = 0; i < n; ++i) {
+      const double x = values[i];
+      b[kept] = x;
+      kept += static_cast<std::size_t>((x >= lo) & (x <= hi));
+      below += static_cast<std::size_t>(x < lo);
+    }
+    if (below <= lo_rank && hi_rank < below + kept) {
+      const std::size_t k = hi_rank - below;
+      std::nth_element(b, b + k, b + kept);
+      const double upper = b[k];
+      if (lo_rank == hi_rank)
+        return upper;
+      // Both middle ranks are in the band (below <= lo_rank), so k >= 1.
+      const double lower = *std::max_element(b, b + k);
+      return 0.5 * (lower + upper);
+    }
+  }
+  std::copy(values, values + n, buffer.begin());
+  return median(buffer);
+}
+
 void
 CurvatureWorkspace::clearSamples()
 {
@@ -326,6 +364,7 @@ robustFit(const Eigen::Matrix<double, 3, 2>& initial,
       std::max(opt.sigma_floor * mean_dn, std::numeric_limits<double>::min());
   Eigen::Matrix2d S_old = shapeOperator(fit.G);
   bool have_weights = false;
+  double previous_median = 0.0;
   const double* ax = ws.ax.data();
   const double* ay = ws.ay.data();
   const double* bx = ws.bx.data();
@@ -334,8 +373,11 @@ robustFit(const Eigen::Matrix<double, 3, 2>& initial,
   const double* r = ws.r.data();
   for (int it = 0; it < std::max(opt.max_iterations, 1); ++it) {
     residuals(fit.G, opt.equation, ws, ws.r.data());
-    std::copy(ws.r.begin(), ws.r.end(), ws.scratch.begin());
-    const double sigma = std::max(1.4826 * median(ws.scratch), sigma_floor);
+    // The median by selection; from the second iteration on, within a band
+    // around the previous one (exact either way, just fewer values to select
+    // from).
+    previous_median = medianNear(r, n, previous_median, 0.2, ws.scratch);
+    const double sigma = std::max(1.4826 * previous_median, sigma_floor);
     // Weights and the normal equations in one sweep.
     const double inv = 1.0 / sigma, cut = opt.trim * sigma;
     NormalEquations ne;

@@ -695,4 +695,18 @@ TEST(RobustCurvatureEstimation, MedianBySelection)
   EXPECT_DOUBLE_EQ(locus::detail::median(even), 2.5);
   std::vector<double> empty;
   EXPECT_DOUBLE_EQ(locus::detail::median(empty), 0.0);
+  // medianNear is the same median whatever the hint (good, bad or none).
+  std::mt19937 rng(3);
+  std::lognormal_distribution<double> dist(-3.0, 0.8);
+  std::vector<double> buffer;
+  for (std::size_t n : {1u, 2u, 3u, 10u, 101u, 300u}) {
+    std::vector<double> v(n);
+    for (auto& x : v)
+      x = dist(rng);
+    std::vector<double> copy = v;
+    const double exact = locus::detail::median(copy);
+    for (double hint : {0.0, exact, 0.9 * exact, 1.3 * exact, 10.0 * exact})
+      EXPECT_DOUBLE_EQ(locus::detail::medianNear(v.data(), n, hint, 0.2, buffer), exact)
+          << n << " " << hint;
+  }
 }

@@ -174,6 +174,16 @@ LOCUS_EXPORTS FitResult robustFit(const Eigen::Matrix<double, 3, 2>& initial,
 /// Median by selection (reorders `values`).
 LOCUS_EXPORTS double median(std::vector<double>& values);
 
+/// \brief The same median of `values` (not reordered; `buffer` is scratch),
+/// found faster when `hint` (> 0) is close to it: one branch-free sweep keeps
+/// the values within `hint (1 +- band)`, and when the middle ranks fall among
+/// them the selection runs on those alone; otherwise on all.
+LOCUS_EXPORTS double medianNear(const double* values,
+                                std::size_t n,
+                                double hint,
+                                double band,
+                                std::vector<double>& buffer);
+
 /// \brief Second half of estimatePoint once the candidates are known
 /// (non-template). `region` holds the points within the largest radius the
 /// fit may use, the centre first, then sorted by distance; the fit uses a
