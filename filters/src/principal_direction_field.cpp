@@ -4,10 +4,7 @@
 /// instantiations of PrincipalDirectionField for common point types. Users
 /// with other point types define PCL_NO_PRECOMPILE.
 #include <locus/filters/impl/principal_direction_field.hpp>
-
-#include <ceres/gradient_problem.h>
-#include <ceres/gradient_problem_solver.h>
-#include <ceres/iteration_callback.h>
+#include <locus/filters/lbfgs.h>
 
 #include <Eigen/Eigenvalues>
 
@@ -736,94 +733,13 @@ DirectionSmoothingEnergy::apply(const double* x, CurvatureModel& model) const
   }
 }
 
-namespace {
-
-class CeresDirectionEnergy final : public ceres::FirstOrderFunction
-{
-public:
-  explicit CeresDirectionEnergy(const DirectionSmoothingEnergy& energy) :
-      energy_(energy)
-  {}
-  bool Evaluate(const double* parameters, double* cost, double* gradient) const override
-  {
-    return energy_.evaluate(parameters, cost, gradient);
-  }
-  int NumParameters() const override { return energy_.numParameters(); }
-
-private:
-  const DirectionSmoothingEnergy& energy_;
-};
-
-class DirectionProgress final : public ceres::IterationCallback
-{
-public:
-  DirectionProgress(const std::function<bool(double)>& progress, int cap) :
-      progress_(progress), cap_(std::max(cap, 1))
-  {}
-  ceres::CallbackReturnType operator()(const ceres::IterationSummary& summary) override
-  {
-    const double fraction = std::min(
-        1.0, static_cast<double>(summary.iteration) / static_cast<double>(cap_));
-    if (!progress_(fraction)) {
-      cancelled = true;
-      return ceres::SOLVER_ABORT;
-    }
-    return ceres::SOLVER_CONTINUE;
-  }
-  bool cancelled{false};
-
-private:
-  const std::function<bool(double)>& progress_;
-  int cap_;
-};
-
-} // namespace
-
 DirectionSmoothingResult
 solveDirectionSmoothing(const DirectionSmoothingEnergy& energy,
                         const DirectionFieldOptions& options,
                         std::vector<double>& x,
                         const std::function<bool(double)>& progress)
 {
-  DirectionSmoothingResult result;
-  x.resize(static_cast<std::size_t>(energy.numParameters()), 0.0);
-  double e0 = 0.0;
-  energy.evaluate(x.data(), &e0, nullptr);
-  result.initial_energy = result.final_energy = e0;
-  if (energy.numParameters() == 0 || options.max_iterations <= 0) {
-    result.usable = true;
-    result.summary = "no variables or no iterations: nothing solved";
-    return result;
-  }
-  ceres::GradientProblemSolver::Options o;
-  o.line_search_direction_type = ceres::LBFGS;
-  o.max_lbfgs_rank = std::max(options.lbfgs_rank, 1);
-  o.max_num_iterations = options.max_iterations;
-  o.function_tolerance = options.function_tolerance;
-  o.gradient_tolerance = options.gradient_tolerance;
-  o.parameter_tolerance = options.parameter_tolerance;
-  o.logging_type = ceres::SILENT;
-  o.minimizer_progress_to_stdout = false;
-  std::unique_ptr<DirectionProgress> forwarder;
-  if (progress) {
-    forwarder = std::make_unique<DirectionProgress>(progress, options.max_iterations);
-    o.callbacks.push_back(forwarder.get());
-  }
-  ceres::GradientProblem problem(new CeresDirectionEnergy(energy));
-  ceres::GradientProblemSolver::Summary summary;
-  const std::vector<double> x0 = x;
-  ceres::Solve(o, problem, x.data(), &summary);
-  result.cancelled = forwarder && forwarder->cancelled;
-  result.usable = summary.IsSolutionUsable() && !result.cancelled;
-  if (!result.usable)
-    x = x0;
-  result.iterations =
-      static_cast<int>(summary.iterations.empty() ? 0 : summary.iterations.size() - 1);
-  double e1 = e0;
-  energy.evaluate(x.data(), &e1, nullptr);
-  result.final_energy = e1;
-  result.summary = summary.BriefReport();
-  return result;
+  return minimizeEnergy(energy, options, false, x, progress);
 }
 
 } // namespace detail

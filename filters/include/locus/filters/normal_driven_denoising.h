@@ -8,6 +8,7 @@
 #include <locus/common/curvature_model.h>
 #include <locus/common/export.h>
 #include <locus/features/robust_curvature_core.h>
+#include <locus/filters/lbfgs.h>
 
 #include <pcl/filters/filter.h>
 
@@ -220,15 +221,7 @@ private:
 };
 
 /// What one solve did.
-struct NormalDenoisingSolveResult
-{
-  double initial_energy{0.0};
-  double final_energy{0.0};
-  int iterations{0};
-  bool usable{false};
-  bool cancelled{false};
-  std::string summary;
-};
+using NormalDenoisingSolveResult = LbfgsResult;
 
 /// \brief Minimises `energy` from `x` (in place) with Ceres'
 /// GradientProblemSolver (L-BFGS, Wolfe line search). `progress` (may be empty)

@@ -8,6 +8,7 @@
 #include <locus/common/curvature_model.h>
 #include <locus/common/export.h>
 #include <locus/features/robust_curvature_core.h>
+#include <locus/filters/lbfgs.h>
 
 #include <pcl/pcl_base.h>
 
@@ -166,15 +167,7 @@ private:
 };
 
 /// What one smoothing solve did.
-struct DirectionSmoothingResult
-{
-  double initial_energy{0.0};
-  double final_energy{0.0};
-  int iterations{0};
-  bool usable{false};
-  bool cancelled{false};
-  std::string summary;
-};
+using DirectionSmoothingResult = LbfgsResult;
 
 /// \brief Minimises `energy` from `x` (in place) with Ceres'
 /// GradientProblemSolver (L-BFGS).

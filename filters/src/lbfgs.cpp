@@ -1,0 +1,108 @@
+/// \file lbfgs.cpp
+/// \brief The shared Ceres L-BFGS driver (see lbfgs.h).
+#include <locus/filters/lbfgs.h>
+
+#include <ceres/gradient_problem.h>
+#include <ceres/gradient_problem_solver.h>
+#include <ceres/iteration_callback.h>
+
+#include <algorithm>
+#include <memory>
+
+namespace locus {
+namespace detail {
+
+namespace {
+
+class Energy final : public ceres::FirstOrderFunction
+{
+public:
+  Energy(int parameters, const EnergyFunction& evaluate) :
+      parameters_(parameters), evaluate_(evaluate)
+  {}
+  bool Evaluate(const double* x, double* cost, double* gradient) const override
+  {
+    return evaluate_(x, cost, gradient);
+  }
+  int NumParameters() const override { return parameters_; }
+
+private:
+  int parameters_;
+  const EnergyFunction& evaluate_;
+};
+
+class ProgressForwarder final : public ceres::IterationCallback
+{
+public:
+  ProgressForwarder(const std::function<bool(double)>& progress, int cap) :
+      progress_(progress), cap_(std::max(cap, 1))
+  {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& summary) override
+  {
+    const double fraction = std::min(
+        1.0, static_cast<double>(summary.iteration) / static_cast<double>(cap_));
+    if (!progress_(fraction)) {
+      cancelled = true;
+      return ceres::SOLVER_ABORT;
+    }
+    return ceres::SOLVER_CONTINUE;
+  }
+  bool cancelled{false};
+
+private:
+  const std::function<bool(double)>& progress_;
+  int cap_;
+};
+
+} // namespace
+
+LbfgsResult
+minimizeLbfgs(int parameters,
+              const EnergyFunction& evaluate,
+              const LbfgsSettings& settings,
+              std::vector<double>& x,
+              const std::function<bool(double)>& progress)
+{
+  LbfgsResult result;
+  x.resize(static_cast<std::size_t>(std::max(parameters, 0)), 0.0);
+  double e0 = 0.0;
+  evaluate(x.data(), &e0, nullptr);
+  result.initial_energy = result.final_energy = e0;
+  if (parameters <= 0 || settings.max_iterations <= 0) {
+    result.usable = true;
+    result.summary = "no variables or no iterations: nothing solved";
+    return result;
+  }
+  ceres::GradientProblemSolver::Options o;
+  o.line_search_direction_type = ceres::LBFGS;
+  o.max_lbfgs_rank = std::max(settings.lbfgs_rank, 1);
+  o.max_num_iterations = settings.max_iterations;
+  o.function_tolerance = settings.function_tolerance;
+  o.gradient_tolerance = settings.gradient_tolerance;
+  o.parameter_tolerance = settings.parameter_tolerance;
+  o.logging_type = ceres::SILENT;
+  o.minimizer_progress_to_stdout = false;
+  std::unique_ptr<ProgressForwarder> forwarder;
+  if (progress) {
+    forwarder = std::make_unique<ProgressForwarder>(progress, settings.max_iterations);
+    o.callbacks.push_back(forwarder.get());
+  }
+  ceres::GradientProblem problem(new Energy(parameters, evaluate));
+  ceres::GradientProblemSolver::Summary summary;
+  const std::vector<double> x0 = x;
+  ceres::Solve(o, problem, x.data(), &summary);
+  result.cancelled = forwarder && forwarder->cancelled;
+  result.usable = summary.IsSolutionUsable() && !result.cancelled;
+  if (!result.usable && !(result.cancelled && settings.keep_partial_on_cancel))
+    x = x0;
+  result.iterations =
+      static_cast<int>(summary.iterations.empty() ? 0 : summary.iterations.size() - 1);
+  double e1 = e0;
+  evaluate(x.data(), &e1, nullptr);
+  result.final_energy = e1;
+  result.summary = summary.BriefReport();
+  return result;
+}
+
+} // namespace detail
+} // namespace locus
