@@ -60,6 +60,15 @@ writeReport(const Common& common, const nlohmann::json& report)
     throw Error(common.report + ": cannot write the report (" + ec.message() + ")");
 }
 
+void
+requireCloudOutput(const std::string& path)
+{
+  const io::Format format = io::formatFromPath(path);
+  if (format != io::Format::Pcd && format != io::Format::Ply &&
+      format != io::Format::Xyz)
+    throw Error(path + ": unknown output extension (expected .pcd .ply .xyz)");
+}
+
 io::CloudData
 readInput(const std::string& path)
 {

@@ -42,6 +42,9 @@ void writeReport(const Common& common, const nlohmann::json& report);
 
 /// Reads a cloud or throws Error with the reader's one-line message.
 io::CloudData readInput(const std::string& path);
+/// Throws Error unless `path` ends in a cloud format LOCUS writes (.pcd .ply
+/// .xyz), before any work is done.
+void requireCloudOutput(const std::string& path);
 
 /// A progress bar on stderr when it is a terminal; otherwise one line at the
 /// end of each stage. Silent with --quiet. Usable as a library callback

@@ -193,11 +193,7 @@ registerCurvature(CLI::App& root, Action& action)
   cmd->callback([opt, &action]() {
     action = [opt]() {
       applyCommon(opt->common);
-      if (io::formatFromPath(opt->output) != io::Format::Pcd &&
-          io::formatFromPath(opt->output) != io::Format::Ply &&
-          io::formatFromPath(opt->output) != io::Format::Xyz)
-        throw Error(opt->output +
-                    ": unknown output extension (expected .pcd .ply .xyz)");
+      requireCloudOutput(opt->output);
       io::CloudData data = readInput(opt->input);
       const auto start = std::chrono::steady_clock::now();
       ensureNormals(data, opt->common, opt->input);

@@ -103,11 +103,7 @@ registerDirections(CLI::App& root, Action& action)
   cmd->callback([opt, &action]() {
     action = [opt]() {
       applyCommon(opt->common);
-      const io::Format format = io::formatFromPath(opt->output);
-      if (format != io::Format::Pcd && format != io::Format::Ply &&
-          format != io::Format::Xyz)
-        throw Error(opt->output +
-                    ": unknown output extension (expected .pcd .ply .xyz)");
+      requireCloudOutput(opt->output);
       io::CloudData data = readInput(opt->input);
       const auto start = std::chrono::steady_clock::now();
       ensureNormals(data, opt->common, opt->input);
