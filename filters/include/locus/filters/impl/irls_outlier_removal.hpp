@@ -30,14 +30,8 @@ template <typename PointT>
 bool
 IRLSOutlierRemoval<PointT>::setCurvatureModel(const CurvatureModel::ConstPtr& model)
 {
-  if (model && input_ && !model->matches(*input_)) {
-    PCL_ERROR("[locus::%s::setCurvatureModel] the model (%zu records) was not "
-              "computed on the input cloud (%zu points); not taken\n",
-              getClassName().c_str(),
-              model->size(),
-              input_->size());
+  if (!modelFitsCloud(model, input_, getClassName()))
     return false;
-  }
   input_model_ = model;
   return true;
 }

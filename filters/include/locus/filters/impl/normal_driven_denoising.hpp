@@ -45,14 +45,8 @@ template <typename PointT>
 bool
 NormalDrivenDenoising<PointT>::setCurvatureModel(const CurvatureModel::ConstPtr& model)
 {
-  if (model && input_ && !model->matches(*input_)) {
-    PCL_ERROR("[locus::%s::setCurvatureModel] the model (%zu records) was not "
-              "computed on the input cloud (%zu points); not taken\n",
-              this->getClassName().c_str(),
-              model->size(),
-              input_->size());
+  if (!modelFitsCloud(model, input_, this->getClassName()))
     return false;
-  }
   input_model_ = model;
   return true;
 }

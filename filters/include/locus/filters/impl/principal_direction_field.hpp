@@ -27,14 +27,8 @@ bool
 PrincipalDirectionField<PointT>::setCurvatureModel(
     const CurvatureModel::ConstPtr& model)
 {
-  if (model && input_ && !model->matches(*input_)) {
-    PCL_ERROR("[locus::PrincipalDirectionField::setCurvatureModel] the model (%zu "
-              "records) was not computed on the input cloud (%zu points); not "
-              "taken\n",
-              model->size(),
-              input_->size());
+  if (!modelFitsCloud(model, input_, std::string("PrincipalDirectionField")))
     return false;
-  }
   input_model_ = model;
   return true;
 }

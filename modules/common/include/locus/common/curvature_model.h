@@ -8,12 +8,14 @@
 #include <locus/common/export.h>
 #include <locus/common/point_types.h>
 
+#include <pcl/console/print.h>
 #include <pcl/point_cloud.h>
 
 #include <Eigen/Core>
 
 #include <cstdint>
 #include <memory>
+#include <string>
 #include <vector>
 
 namespace locus {
@@ -162,5 +164,24 @@ private:
   std::vector<std::int32_t> umbilic_regions_;
   std::size_t umbilic_region_count_{0};
 };
+
+/// \brief What every stage's setCurvatureModel() checks: true when `model` is
+/// null, `cloud` is not set yet, or the model was computed on `cloud`;
+/// otherwise PCL_ERROR naming `who` and false (the model is not to be taken).
+template <typename PointT>
+bool
+modelFitsCloud(const CurvatureModel::ConstPtr& model,
+               const std::shared_ptr<const pcl::PointCloud<PointT>>& cloud,
+               const std::string& who)
+{
+  if (!model || !cloud || model->matches(*cloud))
+    return true;
+  PCL_ERROR("[locus::%s::setCurvatureModel] the model (%zu records) was not "
+            "computed on the input cloud (%zu points); not taken\n",
+            who.c_str(),
+            model->size(),
+            cloud->size());
+  return false;
+}
 
 } // namespace locus
