@@ -9,6 +9,8 @@
 #include <locus/features/robust_curvature_estimation.h>
 #include <locus/filters/normal_driven_denoising.h>
 
+#include <pcl/common/io.h>
+
 #include <pcl/common/point_tests.h>
 
 #include <algorithm>
@@ -126,21 +128,8 @@ NormalDrivenDenoising<PointT>::applyFilter(PointCloud& output)
 
   // The working cloud the estimator sees: xyz and normals of the input.
   auto working = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
-  working->resize(n);
-  working->is_dense = true;
-  for (std::size_t i = 0; i < n; ++i) {
-    const auto& p = (*input_)[i];
-    auto& q = (*working)[i];
-    q.x = p.x;
-    q.y = p.y;
-    q.z = p.z;
-    q.normal_x = p.normal_x;
-    q.normal_y = p.normal_y;
-    q.normal_z = p.normal_z;
-    q.curvature = 0.f;
-    if (!valid[i])
-      working->is_dense = false;
-  }
+  pcl::copyPointCloud(*input_, *working); // xyz and normals (curvature 0)
+  working->is_dense = std::all_of(valid.begin(), valid.end(), [](bool v) { return v; });
   std::vector<Eigen::Vector3d> positions(n);
   for (std::size_t i = 0; i < n; ++i)
     positions[i] = (*working)[i].getVector3fMap().template cast<double>();

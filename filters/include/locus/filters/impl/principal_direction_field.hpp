@@ -8,6 +8,8 @@
 #include <locus/features/robust_curvature_estimation.h>
 #include <locus/filters/principal_direction_field.h>
 
+#include <pcl/common/io.h>
+
 #include <pcl/point_types.h>
 
 #include <chrono>
@@ -89,19 +91,7 @@ PrincipalDirectionField<PointT>::compute(CurvatureModel& output)
   }
   if (!given) {
     auto working = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
-    working->resize(n);
-    working->is_dense = input_->is_dense;
-    for (std::size_t i = 0; i < n; ++i) {
-      const auto& p = (*input_)[i];
-      auto& q = (*working)[i];
-      q.x = p.x;
-      q.y = p.y;
-      q.z = p.z;
-      q.normal_x = p.normal_x;
-      q.normal_y = p.normal_y;
-      q.normal_z = p.normal_z;
-      q.curvature = 0.f;
-    }
+    pcl::copyPointCloud(*input_, *working); // xyz and normals (curvature 0)
     RobustCurvatureEstimation<pcl::PointNormal,
                               pcl::PointNormal,
                               pcl::PrincipalCurvatures>
