@@ -507,6 +507,15 @@ TEST(RobustCurvatureEstimation, BadInput)
   CurvatureEstimator bad;
   bad.setRegionFactor(-1.0);
   EXPECT_TRUE(estimate(cloud, bad).empty());
+  CurvatureEstimator negative_tolerance;
+  negative_tolerance.setTolerance(-1.0);
+  EXPECT_TRUE(estimate(cloud, negative_tolerance).empty());
+  locus::RobustCurvatureOptions no_growth;
+  no_growth.adaptive_region = true;
+  no_growth.adaptive_growth = 1.0;
+  CurvatureEstimator bad_adaptive;
+  bad_adaptive.setOptions(no_growth);
+  EXPECT_TRUE(estimate(cloud, bad_adaptive).empty());
 }
 
 TEST(RobustCurvatureEstimation, TwoRowSampleEquation)
