@@ -138,7 +138,51 @@ struct Dataset
   std::vector<bool> near_edge;                  // empty: no sharp edges
   std::function<double(const Eigen::Vector3d&)> distance;
   double h{0.0};
+  /// Per point, the true normals (a vertex on a mesh edge has one per adjacent
+  /// face; the error of an estimate is the angle to the nearest of them).
+  std::vector<std::vector<Eigen::Vector3d>> truth_normals;
 };
+
+/// Angle (degrees) of `n` to the nearest true normal of point `i`.
+double
+normalError(const Dataset& d, std::size_t i, const Eigen::Vector3d& n)
+{
+  double best = 180.0;
+  if (!n.allFinite() || n.norm() < 1e-12)
+    return best;
+  for (const auto& t : d.truth_normals[i])
+    best = std::min(
+        best, std::acos(std::clamp(n.normalized().dot(t), -1.0, 1.0)) * 180.0 / kPi);
+  return best;
+}
+
+/// Median and 90th percentile of the normal errors near edges and away.
+std::string
+normalErrorSummary(const Dataset& d, const pcl::PointCloud<pcl::PointNormal>& cloud)
+{
+  std::vector<double> near, away;
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    const double e = normalError(d, i, cloud[i].getNormalVector3fMap().cast<double>());
+    (!d.near_edge.empty() && d.near_edge[i] ? near : away).push_back(e);
+  }
+  auto q = [](std::vector<double> v, double f) -> double {
+    if (v.empty())
+      return NAN;
+    const auto k = v.begin() + static_cast<std::ptrdiff_t>(f * (v.size() - 1));
+    std::nth_element(v.begin(), k, v.end());
+    return *k;
+  };
+  char buf[160];
+  std::snprintf(buf,
+                sizeof buf,
+                "normal error deg near edges median %.2f p90 %.2f; away median %.2f "
+                "p90 %.2f",
+                q(near, 0.5),
+                q(near, 0.9),
+                q(away, 0.5),
+                q(away, 0.9));
+  return buf;
+}
 
 struct Errors
 {
@@ -231,6 +275,7 @@ synthetic(const std::string& shape_name,
     q.curvature = 0.f;
     d.cloud->push_back(q);
     d.near_edge.push_back(p.truth.near_edge);
+    d.truth_normals.push_back({p.truth.normal});
     edges = edges || p.truth.near_edge;
   }
   if (!edges)
@@ -287,6 +332,10 @@ fandisk(const std::string& path, double noise_h)
       sharp.push_back(e.first);
   Dataset d;
   d.h = h;
+  d.truth_normals.resize(v.size());
+  for (std::size_t t = 0; t < f.size(); ++t)
+    for (std::uint32_t k : f[t])
+      d.truth_normals[k].push_back(fn[t]);
   d.near_edge.assign(v.size(), false);
   for (std::size_t i = 0; i < v.size(); ++i)
     for (const auto& e : sharp)
@@ -388,6 +437,12 @@ applySetting(locus::NormalDrivenDenoising<pcl::PointNormal>& d, const std::strin
     o.crease_margin = x;
   else if (k == "rounds")
     o.crease_rounds = static_cast<int>(x);
+  else if (k == "anchor")
+    o.crease_anchor = x != 0;
+  else if (k == "locality")
+    o.crease_locality = x;
+  else if (k == "refine")
+    o.crease_refine = x != 0;
   else if (k == "support")
     o.support_scales = x;
   else if (k == "passes")
@@ -407,11 +462,18 @@ applySetting(locus::NormalDrivenDenoising<pcl::PointNormal>& d, const std::strin
 }
 
 Row
-runLocus(const Dataset& d, const std::vector<std::string>& settings)
+runLocus(const Dataset& d, const std::vector<std::string>& settings, bool diagnose)
 {
   locus::NormalDrivenDenoising<pcl::PointNormal> f(0);
   std::string params = "defaults";
+  bool oracle = false;
   for (const auto& s : settings) {
+    if (s == "oracle=1") {
+      // Diagnostic: the true normals as the corrected normals (one solve).
+      oracle = true;
+      params = params == "defaults" ? s : params + " " + s;
+      continue;
+    }
     if (!applySetting(f, s)) {
       std::fprintf(stderr, "unknown setting %s\n", s.c_str());
       std::exit(2);
@@ -419,8 +481,38 @@ runLocus(const Dataset& d, const std::vector<std::string>& settings)
     params = params == "defaults" ? s : params + " " + s;
   }
   f.setInputCloud(d.cloud);
+  if (oracle) {
+    locus::RobustCurvatureEstimation<pcl::PointNormal,
+                                     pcl::PointNormal,
+                                     pcl::PrincipalCurvatures>
+        est(0);
+    est.setPasses(f.getCurvaturePasses());
+    est.setInputCloud(d.cloud);
+    est.setInputNormals(d.cloud);
+    pcl::PointCloud<pcl::PrincipalCurvatures> curvatures;
+    est.compute(curvatures);
+    auto model = std::make_shared<locus::CurvatureModel>(*est.getModel());
+    for (std::size_t i = 0; i < model->size(); ++i) {
+      auto& rec = model->record(i);
+      const Eigen::Vector3d own = rec.corrected_normal.cast<double>();
+      Eigen::Vector3d best = d.truth_normals[i].front();
+      for (const auto& t : d.truth_normals[i])
+        if (own.allFinite() && t.dot(own) > best.dot(own))
+          best = t;
+      rec.corrected_normal = best.cast<float>();
+    }
+    f.setCurvatureModel(model);
+    f.setOuterIterations(1);
+  }
   pcl::PointCloud<pcl::PointNormal> out;
   const double t = timed([&] { f.filter(out); });
+  if (diagnose)
+    std::fprintf(stderr,
+                 "[%s] input: %s\n[%s] targets: %s\n",
+                 params.c_str(),
+                 normalErrorSummary(d, *d.cloud).c_str(),
+                 params.c_str(),
+                 normalErrorSummary(d, out).c_str());
   return {"LOCUS NormalDrivenDenoising", params, errorsOf(d, out), t};
 }
 
@@ -488,7 +580,7 @@ defaultFandisk()
 int
 main(int argc, char** argv)
 {
-  bool quick = false, peers = true;
+  bool quick = false, peers = true, diagnose = false;
   std::string only, fandisk_path = defaultFandisk();
   std::vector<std::string> settings;
   std::vector<std::vector<std::string>> variants;
@@ -497,6 +589,8 @@ main(int argc, char** argv)
       quick = true;
     else if (!std::strcmp(argv[a], "--no-peers"))
       peers = false;
+    else if (!std::strcmp(argv[a], "--diagnose"))
+      diagnose = true;
     else if (!std::strcmp(argv[a], "--only") && a + 1 < argc)
       only = argv[++a];
     else if (!std::strcmp(argv[a], "--fandisk") && a + 1 < argc)
@@ -550,7 +644,7 @@ main(int argc, char** argv)
     std::vector<Row> rows;
     rows.push_back({"input", "", in, 0.0});
     for (const auto& v : variants)
-      rows.push_back(runLocus(d, v));
+      rows.push_back(runLocus(d, v, diagnose));
     if (peers) {
       std::vector<Row> mls;
       for (double r : radii)

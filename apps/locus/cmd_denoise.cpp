@@ -21,7 +21,7 @@ registerDenoise(CLI::App& root, Action& action)
     int iterations{50};
     int outer{2};
     std::string motion{"bounded"};
-    double epsilon{0.05};
+    double epsilon{0.01};
     Common common;
   };
   auto opt = std::make_shared<Options>();
@@ -50,7 +50,7 @@ registerDenoise(CLI::App& root, Action& action)
       ->default_val(2)
       ->check(CLI::Range(1, 100));
   cmd->add_option("--epsilon", opt->epsilon, "smoothing of the square root at zero")
-      ->default_val(0.05)
+      ->default_val(0.01)
       ->check(CLI::PositiveNumber);
   cmd->add_option("--motion",
                   opt->motion,

@@ -5,6 +5,8 @@
 #include <locus/filters/impl/normal_driven_denoising.hpp>
 #include <locus/filters/lbfgs.h>
 
+#include <Eigen/Eigenvalues>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -68,7 +70,10 @@ NormalDenoisingEnergy::NormalDenoisingEnergy(
                         crease_centre,
                         options.crease_rounds,
                         options.crease_margin,
-                        options.crease_gate);
+                        options.crease_gate,
+                        options.crease_anchor,
+                        options.crease_refine,
+                        options.crease_locality);
   const double support = options.support_scales * noise_scale_;
 
   const bool along = options.motion == DenoisingMotion::AlongNormal;
@@ -255,7 +260,10 @@ NormalDenoisingEnergy::chooseCreaseTargets(
     std::vector<std::uint8_t>& crease_centre,
     int rounds,
     double margin,
-    double gate)
+    double gate,
+    bool anchor_planes,
+    bool refine,
+    double locality)
 {
   const std::size_t n = positions.size();
   const auto nn = static_cast<std::ptrdiff_t>(n);
@@ -269,6 +277,7 @@ NormalDenoisingEnergy::chooseCreaseTargets(
   if (!(noise_scale_ > 0))
     return;
   const double inv_s2 = 1.0 / (noise_scale_ * noise_scale_);
+  const bool anchor = anchor_planes;
 
   // Per centre: the candidate normal (its own target first, then those of its
   // region within 90 degrees of it) of the best-fitting plane, score sum_j
@@ -278,20 +287,40 @@ NormalDenoisingEnergy::chooseCreaseTargets(
   // the smeared band reach the points at the crease.
   const std::vector<Eigen::Vector3d> corrected(targets_);
   std::vector<Eigen::Vector3d> chosen(targets_);
+  const double s = noise_scale_;
   auto planeScore = [&](const std::vector<Eigen::Vector3d>& rel,
                         const Eigen::Vector3d& t,
                         std::vector<double>& r,
                         std::vector<double>& sorted,
-                        double& c) {
+                        double& c,
+                        const std::vector<double>& loc) {
+    const bool local = !loc.empty();
     r.resize(rel.size());
     for (std::size_t k = 0; k < rel.size(); ++k)
       r[k] = rel[k].dot(t);
-    sorted = r;
-    c = median(sorted);
+    if (anchor) {
+      // The plane through the centre: its offset is the Geman-McClure weighted
+      // mean height near 0 (two steps), limited to 2 noise scales.
+      c = 0.0;
+      for (int step = 0; step < 2; ++step) {
+        double sw = 0.0, swr = 0.0;
+        for (std::size_t k = 0; k < r.size(); ++k) {
+          const double x = r[k];
+          const double e2 = (x - c) * (x - c) * inv_s2;
+          const double w = (local ? loc[k] : 1.0) / ((1.0 + e2) * (1.0 + e2));
+          sw += w;
+          swr += w * x;
+        }
+        c = sw > 0 ? std::clamp(swr / sw, -2.0 * s, 2.0 * s) : 0.0;
+      }
+    } else {
+      sorted = r;
+      c = median(sorted);
+    }
     double score = 0.0;
-    for (double x : r) {
-      const double e2 = (x - c) * (x - c) * inv_s2;
-      score += e2 / (1.0 + e2);
+    for (std::size_t k = 0; k < r.size(); ++k) {
+      const double e2 = (r[k] - c) * (r[k] - c) * inv_s2;
+      score += (local ? loc[k] : 1.0) * e2 / (1.0 + e2);
     }
     return score;
   };
@@ -316,8 +345,8 @@ NormalDenoisingEnergy::chooseCreaseTargets(
       if (rel.size() < 3)
         continue;
       double c = 0.0;
-      own_fit[i] =
-          planeScore(rel, targets_[i], r, sorted, c) / static_cast<double>(rel.size());
+      own_fit[i] = planeScore(rel, targets_[i], r, sorted, c, {}) /
+                   static_cast<double>(rel.size());
       offset[i] = c;
     }
   }
@@ -334,10 +363,48 @@ NormalDenoisingEnergy::chooseCreaseTargets(
   const double fit_limit = gate * *quartile;
   for (std::size_t i = 0; i < n; ++i)
     crease_centre[i] = own_fit[i] > fit_limit;
+  // A robust plane fit from a candidate: Geman-McClure weights of the heights
+  // over the current plane (scale s), the weighted centroid and covariance,
+  // the normal its least eigenvector; three steps.
+  auto refinePlane =
+      [&](const std::vector<Eigen::Vector3d>& rel, Eigen::Vector3d& normal, double& c) {
+        for (int step = 0; step < 3; ++step) {
+          double sw = 0.0;
+          Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+          for (const auto& q : rel) {
+            const double e = q.dot(normal) - c;
+            const double e2 = e * e * inv_s2;
+            const double w = 1.0 / ((1.0 + e2) * (1.0 + e2));
+            sw += w;
+            mean += w * q;
+          }
+          if (!(sw > 0))
+            return;
+          mean /= sw;
+          Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+          for (const auto& q : rel) {
+            const double e = q.dot(normal) - c;
+            const double e2 = e * e * inv_s2;
+            const double w = 1.0 / ((1.0 + e2) * (1.0 + e2));
+            const Eigen::Vector3d d = q - mean;
+            cov.noalias() += w * d * d.transpose();
+          }
+          Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
+          eig.computeDirect(cov);
+          Eigen::Vector3d m = eig.eigenvectors().col(0);
+          if (!m.allFinite() || m.norm() < 0.5)
+            return;
+          m.normalize();
+          if (m.dot(normal) < 0)
+            m = -m;
+          normal = m;
+          c = mean.dot(normal);
+        }
+      };
   for (int round = 0; round < rounds; ++round) {
 #pragma omp parallel num_threads(threads_)
     {
-      std::vector<double> r, sorted;
+      std::vector<double> r, sorted, loc;
       std::vector<Eigen::Vector3d> rel;
 #pragma omp for schedule(dynamic, 128)
       for (std::ptrdiff_t ii = 0; ii < nn; ++ii) {
@@ -350,13 +417,24 @@ NormalDenoisingEnergy::chooseCreaseTargets(
             rel.push_back(positions[j] - positions[i]);
         if (rel.size() < 3)
           continue;
+        loc.clear();
+        if (locality > 0) {
+          // Nearer points speak louder: near an edge they are the centre's
+          // side, while the region's majority may be the other face.
+          const double hi = std::isfinite(model[i].h) && model[i].h > 0
+                                ? static_cast<double>(model[i].h)
+                                : spacing_;
+          const double inv = 1.0 / (2.0 * locality * locality * hi * hi);
+          for (const auto& q : rel)
+            loc.push_back(std::exp(-q.squaredNorm() * inv));
+        }
         const Eigen::Vector3d& own = targets_[i];
         double best_score = std::numeric_limits<double>::infinity();
         double best_offset = 0.0;
         Eigen::Vector3d best = own;
         auto consider = [&](const Eigen::Vector3d& t) {
           double c = 0.0;
-          const double score = planeScore(rel, t, r, sorted, c);
+          const double score = planeScore(rel, t, r, sorted, c, loc);
           if (score < best_score) {
             best_score = score;
             best_offset = c;
@@ -370,6 +448,10 @@ NormalDenoisingEnergy::chooseCreaseTargets(
           if (j != i && j < n && targets_[j].allFinite() &&
               targets_[j].dot(corrected[i]) > 0)
             consider(targets_[j]);
+        if (refine)
+          refinePlane(rel, best, best_offset);
+        if (best.dot(corrected[i]) < 0)
+          best = -best, best_offset = -best_offset;
         chosen[i] = best;
         offset[i] = best_offset;
       }

@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <random>
 
@@ -352,7 +353,9 @@ TEST(NormalDrivenDenoising, CleanCloudBarelyMoves)
   double sum = 0.0;
   for (std::size_t i = 0; i < out.size(); ++i)
     sum += (out[i].getVector3fMap() - (*cloud)[i].getVector3fMap()).squaredNorm();
-  EXPECT_LT(std::sqrt(sum / static_cast<double>(out.size())), 0.05 * s.spacing);
+  const double rms = std::sqrt(sum / static_cast<double>(out.size()));
+  std::printf("clean sphere: RMS motion %.4f h\n", rms / s.spacing);
+  EXPECT_LT(rms, 0.05 * s.spacing);
 }
 
 TEST(NormalDrivenDenoising, OneAndTwoThreadsIdentical)

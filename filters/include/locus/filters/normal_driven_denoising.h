@@ -45,15 +45,15 @@ struct NormalDenoisingOptions
 {
   /// Smoothing of the square root at zero: `phi(x) = (x^2 + eps^2)^(1/4) -
   /// sqrt(eps)` with `x = |n_i' - s t|` (dimensionless; about an angle in rad).
-  double epsilon{0.05};
+  double epsilon{0.01};
   /// Triangles with an area below this many `h_i^2` are down-weighted by a
   /// smooth ramp (weight 0 at area 0, 1 from this area on).
   double degenerate_area{0.001};
   /// Fan triangles: pairs of the minimum neighbourhood whose directions,
   /// projected on the tangent plane of `n_i'`, are this far apart at `p_i`
   /// (degrees).
-  double min_angle{40.0};
-  double max_angle{140.0};
+  double min_angle{20.0};
+  double max_angle{160.0};
   /// L-BFGS iteration cap per outer iteration (Ceres' default 50).
   int max_iterations{50};
   /// Ceres' function tolerance (relative decrease of the energy; default 1e-6).
@@ -103,6 +103,19 @@ struct NormalDenoisingOptions
   /// many times the lower quartile over centres look for another normal, and
   /// only their fans are cut to the supported neighbours (crease_targets).
   double crease_gate{1.5};
+  /// Crease-aware candidate planes pass through the centre (their offset
+  /// limited to 2 noise scales) instead of taking the median height of the
+  /// region: the median follows the region's majority face, which near an edge
+  /// is often the other face (crease_targets; default on).
+  bool crease_anchor{true};
+  /// The chosen candidate plane is refitted to the region by a robust
+  /// (Geman-McClure weighted) plane fit, so that a target is a face's fitted
+  /// normal rather than a neighbour's noisy estimate (crease_targets; default
+  /// on).
+  bool crease_refine{true};
+  /// Gaussian locality weight of the candidate planes' scores, its sigma in
+  /// units of the local spacing h_i (0: every region point counts alike).
+  double crease_locality{0.0};
 };
 
 namespace detail {
@@ -172,7 +185,10 @@ private:
                            std::vector<std::uint8_t>& crease_centre,
                            int rounds,
                            double margin,
-                           double gate);
+                           double gate,
+                           bool anchor_planes,
+                           bool refine,
+                           double locality);
   Eigen::Vector3d displacement(const double* x, std::size_t v) const
   {
     if (dims_ == 1)
@@ -404,13 +420,13 @@ public:
   /// All energy and solver options at once.
   void setOptions(const NormalDenoisingOptions& options) { options_ = options; }
   const NormalDenoisingOptions& getOptions() const { return options_; }
-  /// Smoothing epsilon of the square root (default 0.05).
+  /// Smoothing epsilon of the square root (default 0.01).
   void setEpsilon(double eps) { options_.epsilon = eps; }
   double getEpsilon() const { return options_.epsilon; }
   /// Area below which triangles are down-weighted, in h_i^2 (default 0.001).
   void setDegenerateArea(double area) { options_.degenerate_area = area; }
   double getDegenerateArea() const { return options_.degenerate_area; }
-  /// Fan pairs: tangent-plane angle at p_i in [min, max] degrees (40, 140).
+  /// Fan pairs: tangent-plane angle at p_i in [min, max] degrees (20, 160).
   void setFanAngles(double min_degrees, double max_degrees)
   {
     options_.min_angle = min_degrees;
