@@ -7,9 +7,11 @@
 #                          ever compiled into this benchmark executable, never
 #                          into a library target)
 # curvature_speed          Google Benchmark throughput of LOCUS and PCL
+# denoise_accuracy_cgal    denoise_accuracy with CGAL jet_smooth_point_set and
+#                          bilateral_smooth_point_set rows (same option)
 
 option(LOCUS_BENCH_WITH_CGAL
-       "Build curvature_accuracy_cgal with CGAL jet fitting rows (GPL, bench only)" OFF)
+       "Build the _cgal benchmarks with CGAL peer rows (GPL, bench only)" OFF)
 
 find_package(benchmark REQUIRED)
 
@@ -76,6 +78,27 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/denoise_accuracy.cpp)
   add_executable(denoise_accuracy denoise_accuracy.cpp)
   target_link_libraries(denoise_accuracy PRIVATE locus::filters locus::synth locus::io)
   locus_set_warnings(denoise_accuracy)
+  # denoise_accuracy_cgal: the same program with CGAL jet and bilateral
+  # smoothing rows; Parallel_tag when CGAL finds TBB, Sequential_tag otherwise.
+  if(LOCUS_BENCH_WITH_CGAL)
+    add_executable(denoise_accuracy_cgal denoise_accuracy.cpp cgal_smoothing.cpp)
+    target_link_libraries(denoise_accuracy_cgal PRIVATE locus::filters locus::synth
+                                                        locus::io CGAL::CGAL Eigen3::Eigen)
+    if(LOCUS_BENCH_CGAL_INCLUDES)
+      target_include_directories(denoise_accuracy_cgal SYSTEM PRIVATE
+                                 ${LOCUS_BENCH_CGAL_INCLUDES})
+    endif()
+    find_package(TBB QUIET)
+    if(TBB_FOUND)
+      include(CGAL_TBB_support)
+    endif()
+    if(TARGET CGAL::TBB_support)
+      target_link_libraries(denoise_accuracy_cgal PRIVATE CGAL::TBB_support)
+    endif()
+    target_compile_definitions(denoise_accuracy_cgal PRIVATE LOCUS_BENCH_HAVE_CGAL=1
+                                                             CGAL_EIGEN3_ENABLED)
+    locus_set_warnings(denoise_accuracy_cgal)
+  endif()
 endif()
 
 # direction_field: PrincipalDirectionField, d1 error and singularity counts

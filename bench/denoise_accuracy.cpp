@@ -2,7 +2,9 @@
 // (order 2, the best radius of a sweep, once for the overall error and once
 // for the error near sharp edges), on the same clouds in one run: RMS distance
 // to the true surface before and after, overall, near the sharp edges and away
-// from them; seconds. See bench/README.md.
+// from them; seconds. Built as denoise_accuracy_cgal (LOCUS_BENCH_HAVE_CGAL)
+// it also has CGAL jet_smooth_point_set and bilateral_smooth_point_set rows,
+// best of a sweep in the same way. See bench/README.md.
 #include <locus/features/robust_curvature_estimation.h>
 #include <locus/filters/normal_driven_denoising.h>
 #include <locus/io/cloud_io.h>
@@ -13,6 +15,10 @@
 #include <pcl/kdtree/kdtree_flann.h>
 #include <pcl/search/kdtree.h>
 #include <pcl/surface/mls.h>
+
+#ifdef LOCUS_BENCH_HAVE_CGAL
+#include "cgal_smoothing.h"
+#endif
 
 #include <algorithm>
 #include <array>
@@ -459,6 +465,108 @@ runMls(const Dataset& d, double radius_h)
   return r;
 }
 
+#ifdef LOCUS_BENCH_HAVE_CGAL
+std::vector<Eigen::Vector3d>
+positionsOf(const pcl::PointCloud<pcl::PointNormal>& cloud)
+{
+  std::vector<Eigen::Vector3d> p;
+  p.reserve(cloud.size());
+  for (const auto& q : cloud.points)
+    p.push_back(q.getVector3fMap().cast<double>());
+  return p;
+}
+
+/// `cloud` with its positions replaced by `p` (normals kept: only positions
+/// are scored).
+pcl::PointCloud<pcl::PointNormal>
+withPositions(const pcl::PointCloud<pcl::PointNormal>& cloud,
+              const std::vector<Eigen::Vector3d>& p)
+{
+  pcl::PointCloud<pcl::PointNormal> out = cloud;
+  for (std::size_t i = 0; i < p.size(); ++i)
+    out[i].getVector3fMap() = p[i].cast<float>();
+  return out;
+}
+
+/// CGAL::jet_smooth_point_set, jet degree 2, k nearest neighbours.
+Row
+runCgalJet(const Dataset& d, int k)
+{
+  std::vector<Eigen::Vector3d> p = positionsOf(*d.cloud);
+  bool ok = false;
+  const double t = timed([&] { ok = locus_bench::cgalJetSmooth(p, k, 2); });
+  char params[64];
+  std::snprintf(params, sizeof params, "d2 k %d", k);
+  Row r{
+      "CGAL jet_smooth_point_set", params, errorsOf(d, withPositions(*d.cloud, p)), t};
+  if (!ok) {
+    r.params += " (failed)";
+    r.e = Errors{NAN, NAN, NAN, 0};
+  }
+  return r;
+}
+
+/// CGAL::bilateral_smooth_point_set on the input's PCA normals, k nearest
+/// neighbours, the sharpness angle in degrees; one row after each count of
+/// `iterations` (ascending; the run continues from the previous count, the
+/// seconds are cumulative).
+std::vector<Row>
+runCgalBilateral(const Dataset& d,
+                 int k,
+                 double angle,
+                 const std::vector<int>& iterations)
+{
+  std::vector<Eigen::Vector3d> p = positionsOf(*d.cloud);
+  std::vector<Eigen::Vector3d> nrm;
+  nrm.reserve(p.size());
+  for (const auto& q : d.cloud->points)
+    nrm.push_back(q.getNormalVector3fMap().cast<double>());
+  std::vector<Row> rows;
+  double seconds = 0;
+  int done = 0;
+  bool ok = true;
+  for (int it : iterations) {
+    if (ok)
+      seconds += timed(
+          [&] { ok = locus_bench::cgalBilateralSmooth(p, nrm, k, angle, it - done); });
+    done = it;
+    char params[96];
+    std::snprintf(params, sizeof params, "k %d, %.0f deg, %d it", k, angle, it);
+    Row r{"CGAL bilateral_smooth_point_set",
+          params,
+          errorsOf(d, withPositions(*d.cloud, p)),
+          seconds};
+    if (!ok) {
+      r.params += " (failed)";
+      r.e = Errors{NAN, NAN, NAN, 0};
+    }
+    rows.push_back(r);
+  }
+  return rows;
+}
+#endif
+
+/// The row of `sweep` with the least finite error (`near`: near the edges,
+/// else overall), its parameters marked with `what`; false when none is
+/// finite.
+bool
+bestOf(const std::vector<Row>& sweep, bool near, const char* what, Row& best)
+{
+  bool found = false;
+  for (const auto& r : sweep) {
+    const double e = near ? r.e.near : r.e.all;
+    if (!std::isfinite(e))
+      continue;
+    if (!found || e < (near ? best.e.near : best.e.all)) {
+      best = r;
+      found = true;
+    }
+  }
+  if (found)
+    best.params += what;
+  return found;
+}
+
 std::string
 cell(double value, double before)
 {
@@ -489,6 +597,7 @@ int
 main(int argc, char** argv)
 {
   bool quick = false, peers = true;
+  [[maybe_unused]] bool cgal = true; // read in the _cgal build only
   std::string only, fandisk_path = defaultFandisk();
   std::vector<std::string> settings;
   std::vector<std::vector<std::string>> variants;
@@ -497,6 +606,8 @@ main(int argc, char** argv)
       quick = true;
     else if (!std::strcmp(argv[a], "--no-peers"))
       peers = false;
+    else if (!std::strcmp(argv[a], "--no-cgal"))
+      cgal = false; // no CGAL rows (denoise_accuracy_cgal); ignored otherwise
     else if (!std::strcmp(argv[a], "--only") && a + 1 < argc)
       only = argv[++a];
     else if (!std::strcmp(argv[a], "--fandisk") && a + 1 < argc)
@@ -510,7 +621,7 @@ main(int argc, char** argv)
     } else {
       std::fprintf(
           stderr,
-          "usage: denoise_accuracy [--quick] [--no-peers] [--only TEXT] "
+          "usage: denoise_accuracy [--quick] [--no-peers] [--no-cgal] [--only TEXT] "
           "[--fandisk FILE.off] [--set key=value ...] [--variant --set ...]\n");
       return 2;
     }
@@ -535,6 +646,26 @@ main(int argc, char** argv)
               "2 h of a mesh edge with a dihedral angle above 30 degrees. Changes in "
               "parentheses are relative to the input.\n\n",
               quick ? "3, 6" : "2, 3, 4, 6, 8, 12, 16");
+#ifdef LOCUS_BENCH_HAVE_CGAL
+  const std::vector<int> jet_k =
+      quick ? std::vector<int>{16, 64} : std::vector<int>{16, 32, 64, 128};
+  const std::vector<int> bilateral_k =
+      quick ? std::vector<int>{32} : std::vector<int>{16, 32, 64};
+  const std::vector<double> bilateral_angle =
+      quick ? std::vector<double>{25} : std::vector<double>{15, 25, 45};
+  const std::vector<int> bilateral_iterations = {1, 3};
+  cgal = cgal && peers;
+  if (cgal)
+    std::printf("%s: jet_smooth_point_set jet degree 2, Monge degree 2, k "
+                "%s; bilateral_smooth_point_set on the PCA normals, k %s x "
+                "sharpness angle %s deg x 1, 3 iterations (seconds cumulative over "
+                "the iterations); best overall and best near edges of each "
+                "sweep.\n\n",
+                locus_bench::cgalDescription().c_str(),
+                quick ? "16, 64" : "16, 32, 64, 128",
+                quick ? "32" : "16, 32, 64",
+                quick ? "25" : "15, 25, 45");
+#endif
   std::printf("| cloud | method | parameters | RMS all | RMS near edges | RMS away "
               "from edges | seconds |\n");
   std::printf("|---|---|---|---|---|---|---|\n");
@@ -552,22 +683,27 @@ main(int argc, char** argv)
     for (const auto& v : variants)
       rows.push_back(runLocus(d, v));
     if (peers) {
-      std::vector<Row> mls;
+      std::vector<std::vector<Row>> sweeps(1);
       for (double r : radii)
-        mls.push_back(runMls(d, r));
-      auto best_all =
-          std::min_element(mls.begin(), mls.end(), [](const Row& a, const Row& b) {
-            return a.e.all < b.e.all;
-          });
-      rows.push_back(*best_all);
-      rows.back().params += ", best overall";
-      if (!d.near_edge.empty()) {
-        auto best_near =
-            std::min_element(mls.begin(), mls.end(), [](const Row& a, const Row& b) {
-              return a.e.near < b.e.near;
-            });
-        rows.push_back(*best_near);
-        rows.back().params += ", best near edges";
+        sweeps[0].push_back(runMls(d, r));
+#ifdef LOCUS_BENCH_HAVE_CGAL
+      if (cgal) {
+        sweeps.emplace_back();
+        for (int k_nn : jet_k)
+          sweeps.back().push_back(runCgalJet(d, k_nn));
+        sweeps.emplace_back();
+        for (int k_nn : bilateral_k)
+          for (double angle : bilateral_angle)
+            for (const Row& r : runCgalBilateral(d, k_nn, angle, bilateral_iterations))
+              sweeps.back().push_back(r);
+      }
+#endif
+      for (const auto& sweep : sweeps) {
+        Row best;
+        if (bestOf(sweep, false, ", best overall", best))
+          rows.push_back(best);
+        if (!d.near_edge.empty() && bestOf(sweep, true, ", best near edges", best))
+          rows.push_back(best);
       }
     }
     for (const auto& r : rows) {
