@@ -73,7 +73,9 @@ NormalDenoisingEnergy::NormalDenoisingEnergy(
                         options.crease_gate,
                         options.crease_anchor,
                         options.crease_refine,
-                        options.crease_locality);
+                        options.crease_locality,
+                        options.crease_wedge,
+                        options.support_scales);
   const double support = options.support_scales * noise_scale_;
 
   const bool along = options.motion == DenoisingMotion::AlongNormal;
@@ -263,7 +265,9 @@ NormalDenoisingEnergy::chooseCreaseTargets(
     double gate,
     bool anchor_planes,
     bool refine,
-    double locality)
+    double locality,
+    bool wedge,
+    double support_scales)
 {
   const std::size_t n = positions.size();
   const auto nn = static_cast<std::ptrdiff_t>(n);
@@ -401,11 +405,112 @@ NormalDenoisingEnergy::chooseCreaseTargets(
           c = mean.dot(normal);
         }
       };
+  // The two-plane (wedge) side test. The chosen plane A explains the region
+  // but for its outliers; the best candidate tilted by more than 25 degrees
+  // from A, fitted to those outliers, is the other face B (if it explains at
+  // least 5 of them). The faces are the half-planes of A and B bounded by their
+  // line of intersection, on the side of their own inliers; the centre takes
+  // the face it is nearer to. Near an edge the majority of the region decides
+  // which plane fits best, while the nearer face is the one the centre's
+  // closest true surface point lies on.
+  const double cos_apart = std::cos(25.0 * kPi / 180.0);
+  const double band = support_scales * s;
+  auto chooseWedgeSide = [&](const std::vector<Eigen::Vector3d>& rel,
+                             Eigen::Vector3d& na,
+                             double& ca,
+                             std::size_t i,
+                             std::vector<Eigen::Vector3d>& outl,
+                             std::vector<double>& hs) {
+    outl.clear();
+    Eigen::Vector3d mean_a = Eigen::Vector3d::Zero();
+    std::size_t count_a = 0;
+    for (const auto& q : rel) {
+      if (std::abs(q.dot(na) - ca) > band)
+        outl.push_back(q);
+      else {
+        mean_a += q;
+        ++count_a;
+      }
+    }
+    if (outl.size() < 5 || count_a < 5)
+      return;
+    mean_a /= static_cast<double>(count_a);
+    double best_b = std::numeric_limits<double>::infinity(), cb = 0.0;
+    Eigen::Vector3d nb = Eigen::Vector3d::Zero();
+    auto tryB = [&](const Eigen::Vector3d& t) {
+      if (!t.allFinite() || std::abs(t.dot(na)) > cos_apart)
+        return;
+      hs.resize(outl.size());
+      for (std::size_t k = 0; k < outl.size(); ++k)
+        hs[k] = outl[k].dot(t);
+      std::vector<double> tmp(hs);
+      double c = median(tmp);
+      for (int step = 0; step < 2; ++step) {
+        double sw = 0.0, swr = 0.0;
+        for (double x : hs) {
+          const double e2 = (x - c) * (x - c) * inv_s2;
+          const double w = 1.0 / ((1.0 + e2) * (1.0 + e2));
+          sw += w;
+          swr += w * x;
+        }
+        if (sw > 0)
+          c = swr / sw;
+      }
+      double score = 0.0;
+      for (double x : hs) {
+        const double e2 = (x - c) * (x - c) * inv_s2;
+        score += e2 / (1.0 + e2);
+      }
+      if (score < best_b) {
+        best_b = score;
+        nb = t;
+        cb = c;
+      }
+    };
+    for (std::uint32_t j : model.regionIndices(i))
+      if (j != i && j < n)
+        tryB(targets_[j]);
+    if (!std::isfinite(best_b))
+      return;
+    if (refine)
+      refinePlane(outl, nb, cb);
+    Eigen::Vector3d mean_b = Eigen::Vector3d::Zero();
+    std::size_t count_b = 0;
+    for (const auto& q : outl)
+      if (std::abs(q.dot(nb) - cb) <= band) {
+        mean_b += q;
+        ++count_b;
+      }
+    if (count_b < 5)
+      return;
+    mean_b /= static_cast<double>(count_b);
+    const double g = na.dot(nb);
+    const double det = 1.0 - g * g;
+    if (!(det > 1e-6))
+      return;
+    Eigen::Vector3d l = na.cross(nb).normalized();
+    const Eigen::Vector3d x0 = ((ca - g * cb) / det) * na + ((cb - g * ca) / det) * nb;
+    Eigen::Vector3d ua = l.cross(na), ub = l.cross(nb);
+    if ((mean_a - x0).dot(ua) < 0)
+      ua = -ua;
+    if ((mean_b - x0).dot(ub) < 0)
+      ub = -ub;
+    // The centre is the origin of `rel`.
+    const Eigen::Vector3d p = -x0;
+    const Eigen::Vector3d off_line = p - p.dot(l) * l;
+    const double to_line = off_line.norm();
+    const double da = p.dot(ua) >= 0 ? std::abs(ca) : to_line;
+    const double db = p.dot(ub) >= 0 ? std::abs(cb) : to_line;
+    if (db < da) {
+      na = nb;
+      ca = cb;
+    }
+  };
   for (int round = 0; round < rounds; ++round) {
 #pragma omp parallel num_threads(threads_)
     {
-      std::vector<double> r, sorted, loc;
-      std::vector<Eigen::Vector3d> rel;
+      std::vector<double> r, sorted, loc, hs;
+      std::vector<Eigen::Vector3d> rel, outl;
 #pragma omp for schedule(dynamic, 128)
       for (std::ptrdiff_t ii = 0; ii < nn; ++ii) {
         const auto i = static_cast<std::size_t>(ii);
@@ -450,6 +555,8 @@ NormalDenoisingEnergy::chooseCreaseTargets(
             consider(targets_[j]);
         if (refine)
           refinePlane(rel, best, best_offset);
+        if (wedge)
+          chooseWedgeSide(rel, best, best_offset, i, outl, hs);
         if (best.dot(corrected[i]) < 0)
           best = -best, best_offset = -best_offset;
         chosen[i] = best;

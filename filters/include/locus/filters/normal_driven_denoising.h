@@ -116,6 +116,10 @@ struct NormalDenoisingOptions
   /// Gaussian locality weight of the candidate planes' scores, its sigma in
   /// units of the local spacing h_i (0: every region point counts alike).
   double crease_locality{0.0};
+  /// The two-plane side test of the crease-aware choice: the centre takes the
+  /// face (half-plane of the chosen plane or of the other face's, bounded by
+  /// their intersection) it is nearer to (crease_targets; default on).
+  bool crease_wedge{true};
 };
 
 namespace detail {
@@ -188,7 +192,9 @@ private:
                            double gate,
                            bool anchor_planes,
                            bool refine,
-                           double locality);
+                           double locality,
+                           bool wedge,
+                           double support_scales);
   Eigen::Vector3d displacement(const double* x, std::size_t v) const
   {
     if (dims_ == 1)
