@@ -409,7 +409,9 @@ timed(F&& fn)
 /// `key=value` settings of NormalDrivenDenoising (for experiments; the table
 /// rows use the defaults unless --set is given).
 bool
-applySetting(locus::NormalDrivenDenoising<pcl::PointNormal>& d, const std::string& kv)
+applySetting(locus::NormalDrivenDenoising<pcl::PointNormal>& d,
+             const std::string& kv,
+             double h)
 {
   const auto eq = kv.find('=');
   if (eq == std::string::npos)
@@ -445,6 +447,14 @@ applySetting(locus::NormalDrivenDenoising<pcl::PointNormal>& d, const std::strin
     o.crease_rounds = static_cast<int>(x);
   else if (k == "anchor")
     o.crease_anchor = x != 0;
+  else if (k == "noise_h")
+    o.noise_scale = x * h; // in units of the dataset's h
+  else if (k == "noise_k")
+    o.noise_neighbours = static_cast<int>(x);
+  else if (k == "two_face")
+    o.crease_two_face = x != 0;
+  else if (k == "wedge")
+    o.crease_wedge = x != 0;
   else if (k == "locality")
     o.crease_locality = x;
   else if (k == "refine")
@@ -480,7 +490,7 @@ runLocus(const Dataset& d, const std::vector<std::string>& settings, bool diagno
       params = params == "defaults" ? s : params + " " + s;
       continue;
     }
-    if (!applySetting(f, s)) {
+    if (!applySetting(f, s, d.h)) {
       std::fprintf(stderr, "unknown setting %s\n", s.c_str());
       std::exit(2);
     }

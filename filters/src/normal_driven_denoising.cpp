@@ -59,6 +59,11 @@ NormalDenoisingEnergy::NormalDenoisingEnergy(
     targets_[i] = nrm / len;
     centre[i] = centre_ok[i];
   }
+  noise_neighbours_ = options.noise_neighbours > 0
+                          ? static_cast<std::size_t>(options.noise_neighbours)
+                          : 0;
+  if (options.noise_scale > 0 && std::isfinite(options.noise_scale))
+    noise_scale_ = options.noise_scale;
   std::vector<double> offset(n, 0.0);
   std::vector<std::uint8_t> crease_centre(n, 0);
   const bool crease = options.crease_targets;
@@ -75,7 +80,9 @@ NormalDenoisingEnergy::NormalDenoisingEnergy(
                         options.crease_refine,
                         options.crease_locality,
                         options.crease_wedge,
-                        options.support_scales);
+                        options.support_scales,
+                        options.crease_wedge && options.crease_two_face,
+                        options.crease_min_turn);
   const double support = options.support_scales * noise_scale_;
 
   const bool along = options.motion == DenoisingMotion::AlongNormal;
@@ -100,9 +107,17 @@ NormalDenoisingEnergy::NormalDenoisingEnergy(
         continue;
       if (bounded_) {
         Eigen::Vector3d u, v;
-        tangentBasis(targets_[i], u, v);
+        const bool edge = twoFace(i);
+        if (edge) {
+          // Along the edge the tangential bound; across it, in the first face,
+          // the normal bound: the point may have to reach the edge line.
+          u = edge_dir_[i];
+          v = u.cross(targets_[i]).normalized();
+        } else
+          tangentBasis(targets_[i], u, v);
         directions_.push_back(u);
         directions_.push_back(v);
+        wide_.push_back(edge ? 1 : 0);
       }
       directions_.push_back(targets_[i]);
     }
@@ -118,6 +133,7 @@ NormalDenoisingEnergy::NormalDenoisingEnergy(
   std::vector<std::uint32_t> slots;
   std::vector<Eigen::Vector3d> dirs;
   std::vector<float> conf;
+  std::vector<std::uint8_t> faces;
   for (std::size_t i = 0; i < n && i < model.size(); ++i) {
     if (!centre[i])
       continue;
@@ -133,17 +149,28 @@ NormalDenoisingEnergy::NormalDenoisingEnergy(
         mean_weight += w;
       mean_weight = rw.empty() ? 0.0 : mean_weight / static_cast<double>(rw.size());
     }
+    const bool edge = twoFace(i);
+    const Eigen::Vector3d nb = edge ? second_[i] : ni;
+    faces.assign(1, 3);
     for (std::uint32_t j : model.minimumNeighbourhood(i)) {
       if (j == i || j >= n || !finite(positions[j]) ||
           std::find(slots.begin(), slots.end(), j) != slots.end())
         continue;
       Eigen::Vector3d d = positions[j] - positions[i];
-      // Crease-aware fans: only neighbours the centre's plane supports.
-      if (crease_centre[i] && std::abs(d.dot(ni) - offset[i]) > support)
-        continue;
-      d -= d.dot(ni) * ni;
+      // Crease-aware fans: only neighbours the centre's plane supports (at an
+      // edge point: either face's plane; bit 1 the first face, bit 2 the
+      // second).
+      std::uint8_t face = 1;
+      if (crease_centre[i]) {
+        face = std::abs(d.dot(ni) - offset[i]) <= support ? 1 : 0;
+        if (edge && std::abs(d.dot(nb) - second_offset_[i]) <= support)
+          face |= 2;
+        if (!face)
+          continue;
+      }
       slots.push_back(j);
       dirs.push_back(d);
+      faces.push_back(face);
       float c = 1.f;
       if (options.use_fit_weights && mean_weight > 0)
         c = static_cast<float>(
@@ -160,28 +187,37 @@ NormalDenoisingEnergy::NormalDenoisingEnergy(
       conf.push_back(c);
     }
     const std::size_t tri_begin = triangles_.size();
-    for (std::size_t a = 1; a < slots.size(); ++a)
-      for (std::size_t b = a + 1; b < slots.size(); ++b) {
-        if (dirs[a].squaredNorm() <= 0 || dirs[b].squaredNorm() <= 0)
-          continue;
-        const double angle =
-            std::atan2(ni.dot(dirs[a].cross(dirs[b])), dirs[a].dot(dirs[b]));
-        const double mag = std::abs(angle);
-        if (mag < min_angle || mag > max_angle)
-          continue;
-        DenoisingTriangle t;
-        t.j = static_cast<std::uint8_t>(a);
-        t.k = static_cast<std::uint8_t>(b);
-        t.sign = angle > 0 ? 1 : -1;
-        t.weight = conf[a] * conf[b];
-        if (!(t.weight > 0.f))
-          continue;
-        triangles_.push_back(t);
-      }
+    for (std::uint8_t f = 0; f < (edge ? 2 : 1); ++f)
+      for (std::size_t a = 1; a < slots.size(); ++a)
+        for (std::size_t b = a + 1; b < slots.size(); ++b) {
+          // Both neighbours on face f; directions in that face's plane.
+          const std::uint8_t bit = static_cast<std::uint8_t>(1u << f);
+          if (!(faces[a] & faces[b] & bit))
+            continue;
+          const Eigen::Vector3d& nf = f ? nb : ni;
+          const Eigen::Vector3d da = dirs[a] - dirs[a].dot(nf) * nf;
+          const Eigen::Vector3d db = dirs[b] - dirs[b].dot(nf) * nf;
+          if (da.squaredNorm() <= 0 || db.squaredNorm() <= 0)
+            continue;
+          const double angle = std::atan2(nf.dot(da.cross(db)), da.dot(db));
+          const double mag = std::abs(angle);
+          if (mag < min_angle || mag > max_angle)
+            continue;
+          DenoisingTriangle t;
+          t.j = static_cast<std::uint8_t>(a);
+          t.k = static_cast<std::uint8_t>(b);
+          t.face = f;
+          t.sign = angle > 0 ? 1 : -1;
+          t.weight = conf[a] * conf[b];
+          if (!(t.weight > 0.f))
+            continue;
+          triangles_.push_back(t);
+        }
     if (triangles_.size() == tri_begin)
       continue;
     centres_.push_back(static_cast<std::uint32_t>(i));
     normals_.push_back(ni);
+    second_normals_.push_back(nb);
     const double hi = std::isfinite(rec.h) && rec.h > 0 ? rec.h : 2.0 * spacing_;
     area_scale_.push_back(std::max(options.degenerate_area, 1e-12) * hi * hi);
     slots_.insert(slots_.end(), slots.begin(), slots.end());
@@ -221,21 +257,34 @@ NormalDenoisingEnergy::estimateNoiseScale(const std::vector<Eigen::Vector3d>& po
     return *mid;
   };
   // The robust noise scale: 1.4826 times the median over centres of the
-  // median absolute deviation of the region's heights over the plane of the
-  // corrected normal (edge points, where that plane is wrong, are a minority).
+  // median absolute deviation of the heights of the region's nearest
+  // `noise_neighbours` points over the plane of the corrected normal (edge
+  // points, where that plane is wrong, are a minority; the nearest points,
+  // because on a CAD part most whole regions reach across a crease: fandisk at
+  // 0.25 h, the whole region gave twice the true noise).
   std::vector<double> mad(n, std::numeric_limits<double>::quiet_NaN());
 #pragma omp parallel num_threads(threads_)
   {
     std::vector<double> r;
+    std::vector<std::pair<double, double>> near;
 #pragma omp for schedule(dynamic, 256)
     for (std::ptrdiff_t ii = 0; ii < nn; ++ii) {
       const auto i = static_cast<std::size_t>(ii);
       if (!centre[i])
         continue;
       r.clear();
+      near.clear();
       for (std::uint32_t j : model.regionIndices(i))
         if (j < n && finite(positions[j]))
-          r.push_back((positions[j] - positions[i]).dot(targets_[i]));
+          near.emplace_back((positions[j] - positions[i]).squaredNorm(),
+                            (positions[j] - positions[i]).dot(targets_[i]));
+      const std::size_t keep = noise_neighbours_;
+      if (keep > 0 && near.size() > keep) {
+        std::nth_element(near.begin(), near.begin() + keep, near.end());
+        near.resize(keep);
+      }
+      for (const auto& q : near)
+        r.push_back(q.second);
       if (r.size() < 3)
         continue;
       const double c = median(r);
@@ -267,7 +316,9 @@ NormalDenoisingEnergy::chooseCreaseTargets(
     bool refine,
     double locality,
     bool wedge,
-    double support_scales)
+    double support_scales,
+    bool two_face,
+    double min_turn_degrees)
 {
   const std::size_t n = positions.size();
   const auto nn = static_cast<std::ptrdiff_t>(n);
@@ -414,7 +465,14 @@ NormalDenoisingEnergy::chooseCreaseTargets(
   // which plane fits best, while the nearer face is the one the centre's
   // closest true surface point lies on.
   const double cos_apart = std::cos(25.0 * kPi / 180.0);
+  const double cos_turn = std::cos(min_turn_degrees * kPi / 180.0);
   const double band = support_scales * s;
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  if (two_face) {
+    second_.assign(n, Eigen::Vector3d::Constant(nan));
+    second_offset_.assign(n, 0.0);
+    edge_dir_.assign(n, Eigen::Vector3d::Constant(nan));
+  }
   auto chooseWedgeSide = [&](const std::vector<Eigen::Vector3d>& rel,
                              Eigen::Vector3d& na,
                              double& ca,
@@ -481,7 +539,12 @@ NormalDenoisingEnergy::chooseCreaseTargets(
         mean_b += q;
         ++count_b;
       }
-    if (count_b < 5)
+    // A genuine wedge: the second face holds a real share of the region, and
+    // the two faces together explain most of it (on a smooth surface with a
+    // small noise scale, a tilted plane explains a sliver, and the union little).
+    const auto m = static_cast<double>(rel.size());
+    if (count_b < 5 || static_cast<double>(count_b) < 0.15 * m ||
+        static_cast<double>(count_a + count_b) < 0.8 * m)
       return;
     mean_b /= static_cast<double>(count_b);
     const double g = na.dot(nb);
@@ -502,8 +565,14 @@ NormalDenoisingEnergy::chooseCreaseTargets(
     const double da = p.dot(ua) >= 0 ? std::abs(ca) : to_line;
     const double db = p.dot(ub) >= 0 ? std::abs(cb) : to_line;
     if (db < da) {
-      na = nb;
-      ca = cb;
+      std::swap(na, nb);
+      std::swap(ca, cb);
+    }
+    // A centre within the noise band of the edge line belongs to both faces.
+    if (two_face && to_line <= band) {
+      second_[i] = nb;
+      second_offset_[i] = cb;
+      edge_dir_[i] = l;
     }
   };
   for (int round = 0; round < rounds; ++round) {
@@ -549,16 +618,27 @@ NormalDenoisingEnergy::chooseCreaseTargets(
         consider(own);
         // Another normal must fit clearly better than the centre's own.
         best_score *= 1.0 - margin;
+        // Candidates turned by at least `min_turn` from the centre's own: near
+        // a crease the faces are far apart, while on a smooth patch a slightly
+        // tilted neighbour's plane can fit a little better by chance (a clean
+        // 4k sphere: 339 points retargeted without this, 0.052 h RMS motion;
+        // with 10 degrees 0.049 h).
         for (std::uint32_t j : model.regionIndices(i))
           if (j != i && j < n && targets_[j].allFinite() &&
-              targets_[j].dot(corrected[i]) > 0)
+              targets_[j].dot(corrected[i]) > 0 && targets_[j].dot(own) <= cos_turn)
             consider(targets_[j]);
         if (refine)
           refinePlane(rel, best, best_offset);
+        if (two_face)
+          second_[i] = Eigen::Vector3d::Constant(nan);
         if (wedge)
           chooseWedgeSide(rel, best, best_offset, i, outl, hs);
         if (best.dot(corrected[i]) < 0)
           best = -best, best_offset = -best_offset;
+        if (two_face && second_[i].allFinite() && second_[i].dot(corrected[i]) < 0) {
+          second_[i] = -second_[i];
+          second_offset_[i] = -second_offset_[i];
+        }
         chosen[i] = best;
         offset[i] = best_offset;
       }
@@ -602,12 +682,12 @@ NormalDenoisingEnergy::evaluate(const double* x, double* cost, double* gradient)
       double* g = slot_gradient_.data() + 3 * s0;
       if (want_gradient)
         std::fill(g, g + 3 * ns, 0.0);
-      const Eigen::Vector3d& n = normals_[c];
       const Eigen::Vector3d& p = current_[slots_[s0]];
       const double area_scale = area_scale_[c];
       double energy = 0.0;
       for (std::size_t t = tri_offsets_[c]; t < tri_offsets_[c + 1]; ++t) {
         const DenoisingTriangle& tri = triangles_[t];
+        const Eigen::Vector3d& n = tri.face ? second_normals_[c] : normals_[c];
         const Eigen::Vector3d a = current_[slots_[s0 + tri.j]] - p;
         const Eigen::Vector3d b = current_[slots_[s0 + tri.k]] - p;
         const Eigen::Vector3d cr = a.cross(b);
@@ -673,7 +753,7 @@ NormalDenoisingEnergy::evaluate(const double* x, double* cost, double* gradient)
           // d/dx (b tanh(x / b)) = 1 - tanh^2(x / b).
           const Eigen::Vector3d g(sum[0], sum[1], sum[2]);
           for (std::size_t e = 0; e < 3; ++e) {
-            const double b = e < 2 ? tangent_bound_ : normal_bound_;
+            const double b = boundOf(u, e);
             const double t = std::tanh(x[3 * u + e] / b);
             gradient[3 * u + e] =
                 spacing_ * (1.0 - t * t) * g.dot(directions_[3 * u + e]);

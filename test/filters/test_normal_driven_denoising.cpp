@@ -156,8 +156,13 @@ TEST(NormalDrivenDenoising, GradientMatchesCentralDifferences)
   std::vector<Eigen::Vector3d> moved;
   bounded.positions(huge.data(), moved);
   const auto start = positionsOf(*cloud);
-  const double limit = h * std::sqrt(2 * opt.tangent_bound * opt.tangent_bound +
-                                     bounded.normalBound() * bounded.normalBound());
+  // Per point: the tangential bound along two axes and the normal bound along
+  // the third; an edge point (two faces) may move across its edge by up to
+  // three tangential bounds.
+  const double t = opt.tangent_bound;
+  const double nb = bounded.normalBound();
+  const double across = std::min(nb, 3.0 * t);
+  const double limit = h * std::sqrt(t * t + across * across + nb * nb);
   for (std::size_t i = 0; i < moved.size(); ++i)
     EXPECT_LE((moved[i] - start[i]).norm(), limit * (1 + 1e-9)) << i;
 }

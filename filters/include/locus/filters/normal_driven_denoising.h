@@ -120,6 +120,20 @@ struct NormalDenoisingOptions
   /// face (half-plane of the chosen plane or of the other face's, bounded by
   /// their intersection) it is nearer to (crease_targets; default on).
   bool crease_wedge{true};
+  /// Edge points (within the noise band of the wedge's edge line) keep both
+  /// faces: their fan triangles on the second face target its normal, and
+  /// they may move across the edge by the normal bound (crease_wedge; default
+  /// on).
+  bool crease_two_face{true};
+  /// Crease-aware candidates: only normals turned by at least this many
+  /// degrees from the centre's own target compete with it.
+  double crease_min_turn{10.0};
+  /// The noise scale `s` (absolute, the standard deviation of the noise along
+  /// the normal) when known; 0 estimates it robustly from the cloud.
+  double noise_scale{0.0};
+  /// The estimated noise scale uses each point's this many nearest region
+  /// points (0: the whole operating region).
+  int noise_neighbours{16};
 };
 
 namespace detail {
@@ -131,6 +145,7 @@ struct DenoisingTriangle
   std::uint8_t j{0};
   std::uint8_t k{0};
   std::int8_t sign{1};
+  std::uint8_t face{0}; ///< 0: the centre's target, 1: its second face's
   /// Fixed weight of the fit weights (1 without setUseFitWeights).
   float weight{1.f};
 };
@@ -194,19 +209,36 @@ private:
                            bool refine,
                            double locality,
                            bool wedge,
-                           double support_scales);
+                           double support_scales,
+                           bool two_face,
+                           double min_turn_degrees);
   Eigen::Vector3d displacement(const double* x, std::size_t v) const
   {
     if (dims_ == 1)
       return spacing_ * x[v] * directions_[v];
     if (bounded_) {
       const Eigen::Vector3d* f = &directions_[3 * v];
+      const double b1 = boundOf(v, 1);
       return spacing_ *
              (tangent_bound_ * std::tanh(x[3 * v] / tangent_bound_) * f[0] +
-              tangent_bound_ * std::tanh(x[3 * v + 1] / tangent_bound_) * f[1] +
+              b1 * std::tanh(x[3 * v + 1] / b1) * f[1] +
               normal_bound_ * std::tanh(x[3 * v + 2] / normal_bound_) * f[2]);
     }
     return spacing_ * Eigen::Vector3d(x[3 * v], x[3 * v + 1], x[3 * v + 2]);
+  }
+  /// Bound of frame axis e of variable v (an edge point's second axis, across
+  /// the edge, takes the normal bound).
+  double boundOf(std::size_t v, std::size_t e) const
+  {
+    if (e == 2)
+      return normal_bound_;
+    if (e == 1 && !wide_.empty() && wide_[v])
+      return std::min(normal_bound_, 3.0 * tangent_bound_);
+    return tangent_bound_;
+  }
+  bool twoFace(std::size_t i) const
+  {
+    return !second_.empty() && second_[i].allFinite();
   }
   void estimateNoiseScale(const std::vector<Eigen::Vector3d>& positions,
                           const CurvatureModel& model,
@@ -216,16 +248,22 @@ private:
   std::vector<Eigen::Vector3d> targets_; // per point, NaN = no fan
   std::size_t retargeted_{0};
   double noise_scale_{0.0};
+  std::size_t noise_neighbours_{16};
   std::vector<std::uint32_t> free_points_;  // variable v -> point
   std::vector<Eigen::Vector3d> directions_; // AlongNormal: unit direction per
                                             // v; Bounded: frame (u, v, n) per v
   bool bounded_{false};
   double tangent_bound_{0.3};
   double normal_bound_{1.0};
-  std::size_t dims_{3};                     // variables per free point
-  std::vector<std::int32_t> variable_;      // point -> variable or -1
-  std::vector<std::uint32_t> centres_;      // points with terms
-  std::vector<Eigen::Vector3d> normals_;    // n_i' per centre
+  std::size_t dims_{3};                         // variables per free point
+  std::vector<std::int32_t> variable_;          // point -> variable or -1
+  std::vector<std::uint32_t> centres_;          // points with terms
+  std::vector<Eigen::Vector3d> normals_;        // n_i' per centre
+  std::vector<Eigen::Vector3d> second_normals_; // second face per centre
+  std::vector<Eigen::Vector3d> second_;         // per point, NaN = one face
+  std::vector<double> second_offset_;
+  std::vector<Eigen::Vector3d> edge_dir_;
+  std::vector<std::uint8_t> wide_;          // per variable: an edge point's frame
   std::vector<double> area_scale_;          // degenerate area per centre
   std::vector<std::uint64_t> slot_offsets_; // per centre, into slots_
   std::vector<std::uint32_t> slots_;        // point of each slot

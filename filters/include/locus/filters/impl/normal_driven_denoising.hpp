@@ -137,6 +137,7 @@ NormalDrivenDenoising<PointT>::applyFilter(PointCloud& output)
   const int rounds = std::max(options_.outer_iterations, 1);
   std::vector<std::uint8_t> free(n, 0), centre_ok(n, 0);
   std::vector<Eigen::Vector3d> targets;
+  double first_noise_scale = 0.0;
   for (int round = 0; round < rounds; ++round) {
     if (!model) {
       RobustCurvatureEstimation<pcl::PointNormal,
@@ -173,6 +174,11 @@ NormalDrivenDenoising<PointT>::applyFilter(PointCloud& output)
     // bounds the total drift.
     NormalDenoisingOptions round_options = options_;
     round_options.tangent_bound = options_.tangent_bound / rounds;
+    // Later outer iterations keep the first one's noise scale: the input's
+    // noise, not the residual of a half-denoised cloud (whose edges still
+    // carry more of it than its faces).
+    if (!(options_.noise_scale > 0) && first_noise_scale > 0)
+      round_options.noise_scale = first_noise_scale;
     detail::NormalDenoisingEnergy energy(
         positions, free, *model, centre_ok, h, round_options, threads_);
     std::function<bool(double)> progress;
@@ -199,8 +205,10 @@ NormalDrivenDenoising<PointT>::applyFilter(PointCloud& output)
         q.getVector3fMap() = positions[i].template cast<float>();
         positions[i] = q.getVector3fMap().template cast<double>();
       }
-    if (round == 0)
+    if (round == 0) {
       initial_energy_ = result.initial_energy;
+      first_noise_scale = energy.noiseScale();
+    }
     final_energy_ = result.final_energy;
     iterations_ += result.iterations;
     summary_ +=
