@@ -92,7 +92,7 @@ struct NormalDenoisingOptions
   bool crease_targets{true};
   /// Residual, in robust noise scales, beyond which a neighbour is not
   /// supported by the centre's plane (crease_targets).
-  double support_scales{2.5};
+  double support_scales{3.0};
   /// Rounds of the crease-aware choice (each one choosing among the previous
   /// round's targets).
   int crease_rounds{3};
