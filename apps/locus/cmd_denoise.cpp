@@ -22,6 +22,7 @@ registerDenoise(CLI::App& root, Action& action)
     int outer{2};
     std::string motion{"bounded"};
     double epsilon{0.01};
+    double noise_scale{0.0};
     Common common;
   };
   auto opt = std::make_shared<Options>();
@@ -52,6 +53,12 @@ registerDenoise(CLI::App& root, Action& action)
   cmd->add_option("--epsilon", opt->epsilon, "smoothing of the square root at zero")
       ->default_val(0.01)
       ->check(CLI::PositiveNumber);
+  cmd->add_option("--noise-scale",
+                  opt->noise_scale,
+                  "the noise's standard deviation along the normal, in the cloud's "
+                  "units, when known (default: estimated robustly from the cloud); "
+                  "it scales the crease detection and the motion bound")
+      ->check(CLI::NonNegativeNumber);
   cmd->add_option("--motion",
                   opt->motion,
                   "bounded: each coordinate in the frame of the target normal, "
@@ -112,6 +119,7 @@ registerDenoise(CLI::App& root, Action& action)
       denoiser.setMaxIterations(opt->iterations);
       denoiser.setOuterIterations(opt->outer);
       denoiser.setEpsilon(opt->epsilon);
+      denoiser.setNoiseScale(opt->noise_scale);
       if (opt->along_normal)
         opt->motion = "along-normal";
       denoiser.setMotion(opt->motion == "free"           ? DenoisingMotion::Free
@@ -155,6 +163,8 @@ registerDenoise(CLI::App& root, Action& action)
       report["motion"] = opt->motion;
       report["crease_targets"] = !opt->no_crease;
       report["retargeted"] = denoiser.getRetargeted();
+      report["edge_points"] = denoiser.getEdgePoints();
+      report["noise_scale"] = denoiser.getNoiseScale();
       report["solver_summary"] = denoiser.getSolverSummary();
       report["spacing"] =
           denoiser.getCurvatureModel() ? denoiser.getCurvatureModel()->spacing() : 0.0;

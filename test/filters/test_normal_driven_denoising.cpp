@@ -315,6 +315,103 @@ driftOf(const locus::synth::SynthCloud& s,
 
 } // namespace
 
+// The energy with edge points: a noisy cube corner, so that fans hold
+// triangles on a second face (per-triangle targets) and edge points move in
+// their wider frame; gradient against central differences.
+TEST(NormalDrivenDenoising, EdgePointGradientMatchesCentralDifferences)
+{
+  const auto s = makeSynth("cube", 1500, 0.3, false, 0.0, 5);
+  const auto cloud = toPcl(s);
+  CurvatureEstimator est(1);
+  estimate(cloud, est);
+  const auto model = est.getModel();
+  const std::size_t n = cloud->size();
+  std::vector<std::uint8_t> free(n, 1), ok(n, 1);
+  locus::NormalDenoisingOptions opt;
+  opt.degenerate_area = 0.3;
+  opt.epsilon = 0.05;
+  const double h = model->spacing();
+  const locus::detail::NormalDenoisingEnergy energy(
+      positionsOf(*cloud), free, *model, ok, h, opt, 1);
+  ASSERT_GT(energy.numEdgePoints(), 10u);
+  std::mt19937 mt(3);
+  std::normal_distribution<double> g(0.0, 0.5);
+  std::vector<double> x(static_cast<std::size_t>(energy.numParameters()));
+  for (auto& v : x)
+    v = g(mt);
+  std::vector<double> grad(x.size());
+  double e = 0.0;
+  ASSERT_TRUE(energy.evaluate(x.data(), &e, grad.data()));
+  double max_grad = 0.0;
+  for (double v : grad)
+    max_grad = std::max(max_grad, std::abs(v));
+  ASSERT_GT(max_grad, 0.0);
+  double max_err = 0.0;
+  const double step = 1e-6;
+  for (std::size_t k = 0; k < x.size(); k += 3) {
+    std::vector<double> xp = x, xm = x;
+    xp[k] += step;
+    xm[k] -= step;
+    double ep = 0.0, em = 0.0;
+    energy.evaluate(xp.data(), &ep, nullptr);
+    energy.evaluate(xm.data(), &em, nullptr);
+    max_err = std::max(max_err, std::abs((ep - em) / (2 * step) - grad[k]));
+  }
+  EXPECT_LT(max_err / max_grad, 1e-5);
+}
+
+// Each step of the crease-aware choice pays near the cube's edges: the
+// two-plane side test over the plane choice alone, the edge points over the
+// side test alone.
+TEST(NormalDrivenDenoising, SideTestAndEdgePointsKeepEdges)
+{
+  const auto s = makeSynth("cube", 6000, 0.5, false);
+  const auto cloud = toPcl(s);
+  auto nearEdge = [&](bool wedge, bool two_face, std::size_t* edge_points) {
+    Denoiser d(2);
+    auto o = d.getOptions();
+    o.crease_wedge = wedge;
+    o.crease_two_face = two_face;
+    d.setOptions(o);
+    const auto out = denoise(cloud, 2, &d);
+    if (edge_points)
+      *edge_points = d.getEdgePoints();
+    return rmsOf(s, positionsOf(out), 1);
+  };
+  std::size_t none = 0, some = 0;
+  const double planes = nearEdge(false, false, &none);
+  const double side = nearEdge(true, false, nullptr);
+  const double edges = nearEdge(true, true, &some);
+  std::printf("cube 6k at 0.5 h, near-edge RMS: planes %.5f, side test %.5f, edge "
+              "points %.5f (%zu edge points)\n",
+              planes,
+              side,
+              edges,
+              some);
+  EXPECT_EQ(none, 0u);
+  EXPECT_GT(some, 50u);
+  EXPECT_LT(side, 0.97 * planes);
+  EXPECT_LT(edges, 0.99 * side);
+}
+
+// The noise scale: estimated near the true noise on a cube (most regions
+// reach no edge), or taken as given.
+TEST(NormalDrivenDenoising, NoiseScaleEstimatedOrGiven)
+{
+  const auto s = makeSynth("cube", 6000, 0.5, false);
+  const auto cloud = toPcl(s);
+  Denoiser d(2);
+  d.setOuterIterations(1);
+  denoise(cloud, 2, &d);
+  EXPECT_GT(d.getNoiseScale(), 0.8 * s.noise_sigma);
+  EXPECT_LT(d.getNoiseScale(), 1.25 * s.noise_sigma);
+  Denoiser given(2);
+  given.setOuterIterations(1);
+  given.setNoiseScale(0.5 * s.noise_sigma);
+  denoise(cloud, 2, &given);
+  EXPECT_DOUBLE_EQ(given.getNoiseScale(), 0.5 * s.noise_sigma);
+}
+
 TEST(NormalDrivenDenoising, DriftIsBounded)
 {
   const auto s = makeSynth("torus", 5000, 0.5, false);

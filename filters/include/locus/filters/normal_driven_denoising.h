@@ -192,6 +192,13 @@ public:
   const std::vector<Eigen::Vector3d>& targetNormals() const { return targets_; }
   /// Centres whose crease-aware target is not their own corrected normal.
   std::size_t numRetargeted() const { return retargeted_; }
+  std::size_t numEdgePoints() const
+  {
+    std::size_t k = 0;
+    for (std::size_t i = 0; i < second_.size(); ++i)
+      k += twoFace(i);
+    return k;
+  }
   /// The robust noise scale (absolute) of the crease-aware targets and of
   /// the automatic normal bound (0 when neither is used).
   double noiseScale() const { return noise_scale_; }
@@ -312,24 +319,28 @@ solveNormalDenoising(const NormalDenoisingEnergy& energy,
 ///  - **Neighbours and triangles (deviation).** The paper sums over all pairs of
 ///    the `K = 6` nearest neighbours. Here `T(i)` is the fan over the six-sector
 ///    minimum neighbourhood of stage 1, restricted to pairs whose directions,
-///    projected on the tangent plane of `n_i'`, are 40 to 140 degrees apart at
-///    `p_i` (setFanAngles). ALGORITHM.md's measurements: the literal reading makes
-///    clean clouds worse (thin triangles with ill-defined normals), the fan
-///    halves the noise. The fan and `s` are fixed for an outer iteration.
+///    projected on the tangent plane of `n_i'`, are 20 to 160 degrees apart at
+///    `p_i` (setFanAngles; ALGORITHM.md measured 40-140, which LOCUS used until
+///    the crease-aware targets below made the wider fan pay: fandisk at 0.25 h,
+///    near-edge RMS 0.00266 with 40-140 and eps 0.05, 0.00235 with 20-160 and
+///    eps 0.01; torus at 1% of the diagonal 65% -> 62% reduction).
+///    ALGORITHM.md's measurements: the literal reading makes clean clouds worse
+///    (thin triangles with ill-defined normals), the fan halves the noise. The
+///    fan and `s` are fixed for an outer iteration.
 ///  - **Orientation `s = +-1`**: the sign that makes the triangle normal agree
 ///    with `n_i'` at the start of the outer iteration (the sign of the angle from
 ///    `q_j` to `q_k` about `n_i'`), then held fixed, so that the energy is smooth
 ///    and a triangle that flips during the solve is penalised instead of
 ///    silently re-oriented.
 ///  - **Square root smoothed at zero**: `phi(x) = (x^2 + eps^2)^(1/4) -
-///    sqrt(eps)` (`eps` = setEpsilon, default 0.05; `phi(0) = 0`, `phi(x) ->
+///    sqrt(eps)` (`eps` = setEpsilon, default 0.01; `phi(0) = 0`, `phi(x) ->
 ///    sqrt(x)` for `x >> eps`). With unit `n_i'`, `x^2 = 2 - 2 s n_i'.t`.
 ///  - **Degenerate triangles** get the weight `a_ijk = ramp(A / (a h_i^2))`,
 ///    `A` the triangle's area, `a` = setDegenerateArea (default 0.001), `ramp(r)
 ///    = 3 r^2 - 2 r^3` on [0, 1] and 1 above: smooth (C1), never a hard skip,
 ///    which would make collapsing a triangle free. Any down-weighting rewards
-///    collapse a little, so the threshold is small: the fan's 40-140 degree
-///    rule already keeps thin triangles out (measured on a 20k torus at 0.5 h
+///    collapse a little, so the threshold is small: the fan's angle rule
+///    already keeps thin triangles out (measured on a 20k torus at 0.5 h
 ///    with exact normals: 55% reduction at 1e-4, 39% at 0.05).
 ///  - **Outer iterations (deviation: default 2, the paper solves once).**
 ///    Each further one re-estimates the minimum neighbourhoods and corrected
@@ -339,8 +350,12 @@ solveNormalDenoising(const NormalDenoisingEnergy& energy,
 ///    the bounded motion below it pays (measured during development): cube 20k
 ///    at 0.5 h, RMS -55% after one, -66% after two, -71% after three; torus at
 ///    1% of the diagonal 57%, 60%, 62%. Two, because a third makes a clean
-///    sphere move 0.049 h RMS (two: 0.042 h; the test's bound is 0.05 h) and
-///    the fandisk's edges worse.
+///    sphere move more than the test's bound of 0.05 h RMS (two: 0.049 h at the
+///    current defaults, the binding constraint on them) and the fandisk's
+///    edges worse. The noise scale `s` below is estimated once, on the input,
+///    and kept: re-estimated on a half-denoised cloud it shrinks to the
+///    residual of the faces while the edges still carry the input's noise
+///    (cube 20k at 0.5 h: near-edge RMS 0.00239 re-estimated, 0.00220 kept).
 ///  - **The estimator the filter runs** (no model given, and every later
 ///    outer iteration) uses one pass, the paper's (setCurvaturePasses; the
 ///    estimator's own default is two, measured worse for denoising).
@@ -352,21 +367,48 @@ solveNormalDenoising(const NormalDenoisingEnergy& energy,
 ///    edge pull far-side points into the centre's plane: the paper's reading
 ///    rounds the edges (cube 20k, near-edge RMS +84% at 0.25 h). Here, with a
 ///    robust noise scale `s` (1.4826 times the median over points of the
-///    median absolute deviation of their region's heights over the plane of
-///    `n_i'`), a centre whose own plane fits its operating region poorly
+///    median absolute deviation of the heights of their 16 nearest region
+///    points over the plane of `n_i'`: setOptions().noise_neighbours; the whole
+///    region overestimates it on a CAD part, where most regions reach across a
+///    crease: fandisk at 0.5 h, 0.97 h instead of about 0.6 h; or given:
+///    setOptions().noise_scale), a centre whose own plane fits its operating
+///    region poorly
 ///    (mean Geman-McClure misfit `rho(r / s) = r^2 / (r^2 + s^2)` above 1.5
 ///    times the lower quartile over centres: setOptions().crease_gate; the
 ///    quartile because on a CAD part a third of the points are near creases)
-///    takes as its
-///    target the normal, among its own and its region's targets, whose plane
-///    (through the median height) fits the region best; three rounds
-///    (crease_rounds) let face normals from beyond the smeared band reach the
-///    points at the edge; another normal must score at least 10% lower than
-///    the centre's own (crease_margin: without it a clean 4k sphere had 950
-///    points retargeted and moved 0.051 h RMS, with it 0.046 h; cube 20k at
-///    0.5 h near-edge 0.00283 -> 0.00298, fandisk at 0.25 h 0.00325 ->
-///    0.00376). Such a centre's fan keeps only the neighbours within
-///    2.5 `s` of that plane (support_scales). Targets and fans are fixed for an
+///    takes as its target the normal, among its own and those of its region's
+///    targets turned by at least 10 degrees from it (crease_min_turn: on a
+///    smooth patch a slightly tilted plane can fit a little better by chance),
+///    whose plane **through the centre** (its offset the Geman-McClure mean
+///    height near 0, within 2 `s`: crease_anchor; the median height instead
+///    follows the region's majority face, often the other one near an edge)
+///    fits the region best; three rounds (crease_rounds) let face normals from
+///    beyond the smeared band reach the points at the edge; another normal must
+///    score at least 10% lower than the centre's own (crease_margin). The
+///    chosen plane is refitted to the region (three Geman-McClure weighted PCA
+///    steps at scale `s`: crease_refine), so that a target is a face's fitted
+///    normal, not a neighbour's noisy one. Then the **two-plane side test**
+///    (crease_wedge): the best candidate turned by more than 25 degrees from
+///    that plane, fitted to its outliers (beyond 3 `s`) and refitted, is the
+///    other face, if it holds at least 15% of the region and the two explain
+///    80% of it; the faces are the half-planes bounded by the planes' line,
+///    on the side of their inliers, and the centre takes the one it is nearer
+///    to: the majority decides which plane fits best, the position decides
+///    which face the centre's nearest true surface point lies on. A centre
+///    within 3 `s` of that line is an **edge point** (crease_two_face): it
+///    keeps both faces, its fan triangles whose two neighbours lie on the
+///    second face target the second face's normal (the energy term is the
+///    paper's with a per-triangle target), and it may move across the edge
+///    by three tangential bounds (below), so that it can reach the edge line;
+///    with one target it can only reach one face's plane, often beyond the
+///    edge. Measured, near-edge RMS of the 20k cube at 0.5 h / the 6475-vertex
+///    fandisk at 0.25 h: median-height planes (the previous rule) 0.00298 /
+///    0.00376; through the centre and refitted 0.00295 / 0.00266; with eps 0.01
+///    and the 20-160 degree fans 0.00297 / 0.00235; with the side test
+///    0.00255 / 0.00223; with edge points 0.00239 / 0.00212; with the kept
+///    local noise scale and 3 `s` fans 0.00214 / 0.00208. Such a centre's fan keeps
+///    only the neighbours within 3 `s` of its plane (or planes: support_scales).
+///    Targets and fans are fixed for an
 ///    outer iteration, so they reward no motion; the energy is the paper's
 ///    with other `n_i'`. Smooth shapes are left mostly alone (the gate; a
 ///    gate on the median instead of the lower quartile, or none, cost torus 5k
@@ -537,6 +579,14 @@ public:
   /// Centres of the last outer iteration whose crease-aware target is not
   /// their corrected normal.
   std::size_t getRetargeted() const { return retargeted_; }
+  /// Edge points (two faces) of the last outer iteration.
+  std::size_t getEdgePoints() const { return edge_points_; }
+  /// The noise scale `s` the last filter() used (absolute; estimated on the
+  /// input unless setNoiseScale gave one).
+  double getNoiseScale() const { return noise_scale_; }
+  /// The noise scale `s`: the standard deviation of the noise along the
+  /// normal, when known (absolute); 0 (default) estimates it.
+  void setNoiseScale(double s) { options_.noise_scale = s; }
   /// True when the last filter() ran (false after an error or cancellation).
   bool succeeded() const { return ok_; }
 
@@ -559,6 +609,8 @@ private:
   std::size_t fixed_points_{0};
   std::size_t triangles_{0};
   std::size_t retargeted_{0};
+  std::size_t edge_points_{0};
+  double noise_scale_{0.0};
   int curvature_passes_{1};
   bool ok_{false};
 };

@@ -65,6 +65,8 @@ NormalDrivenDenoising<PointT>::applyFilter(PointCloud& output)
   fixed_points_ = 0;
   triangles_ = 0;
   retargeted_ = 0;
+  edge_points_ = 0;
+  noise_scale_ = 0.0;
   last_model_.reset();
   auto finish = [&]() {
     seconds_ =
@@ -215,6 +217,9 @@ NormalDrivenDenoising<PointT>::applyFilter(PointCloud& output)
         "outer iteration " + std::to_string(round + 1) + ": " + result.summary + "\n";
     triangles_ = energy.numTriangles();
     retargeted_ = energy.numRetargeted();
+    edge_points_ = energy.numEdgePoints();
+    if (round == 0)
+      noise_scale_ = energy.noiseScale();
     targets = energy.targetNormals();
     fixed_points_ = n - n_free;
     last_model_ = model;
