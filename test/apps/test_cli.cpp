@@ -237,7 +237,10 @@ TEST(Cli, OutliersThenDenoise)
   r = runLocus("denoise '" + kept + "' '" + moved + "' -q --report '" +
                (dir / "d.json").string() + "'");
   ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_NE(slurp((dir / "d.json").string()).find("energy"), std::string::npos);
+  const std::string report = slurp((dir / "d.json").string());
+  EXPECT_NE(report.find("energy"), std::string::npos);
+  EXPECT_NE(report.find("noise_scale"), std::string::npos);
+  EXPECT_NE(report.find("edge_points"), std::string::npos);
   r = runLocus("eval '" + moved + "' '" + gt + "'");
   ASSERT_EQ(r.code, 0) << r.err;
   const auto red = r.out.find("% reduction");
@@ -251,6 +254,8 @@ TEST(Cli, OutliersThenDenoise)
   r = runLocus("denoise '" + kept + "' '" + (dir / "x.las").string() + "'");
   EXPECT_EQ(r.code, 1);
   EXPECT_EQ(lineCount(r.err), 1) << r.err;
+  r = runLocus("denoise '" + kept + "' '" + moved + "' --noise-scale -1");
+  EXPECT_EQ(r.code, 2);
 }
 
 TEST(Cli, Directions)
