@@ -451,6 +451,8 @@ applySetting(locus::NormalDrivenDenoising<pcl::PointNormal>& d,
     o.noise_scale = x * h; // in units of the dataset's h
   else if (k == "noise_k")
     o.noise_neighbours = static_cast<int>(x);
+  else if (k == "transport")
+    o.transport_targets = x != 0;
   else if (k == "two_face")
     o.crease_two_face = x != 0;
   else if (k == "wedge")

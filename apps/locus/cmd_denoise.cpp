@@ -17,9 +17,10 @@ registerDenoise(CLI::App& root, Action& action)
   struct Options
   {
     std::string input, output;
-    bool remove_outliers{false}, ascii{false}, along_normal{false}, no_crease{false};
+    bool remove_outliers{false}, ascii{false}, along_normal{false}, no_crease{false},
+        no_transport{false};
     int iterations{50};
-    int outer{2};
+    int outer{3};
     std::string motion{"bounded"};
     double epsilon{0.01};
     double noise_scale{0.0};
@@ -48,7 +49,7 @@ registerDenoise(CLI::App& root, Action& action)
                   opt->outer,
                   "outer iterations (each further one re-estimates the neighbourhoods "
                   "and corrected normals on the moved points)")
-      ->default_val(2)
+      ->default_val(3)
       ->check(CLI::Range(1, 100));
   cmd->add_option("--epsilon", opt->epsilon, "smoothing of the square root at zero")
       ->default_val(0.01)
@@ -69,6 +70,11 @@ registerDenoise(CLI::App& root, Action& action)
       ->check(CLI::IsMember({"bounded", "free", "along-normal"}));
   cmd->add_flag(
       "--along-normal", opt->along_normal, "the same as --motion along-normal");
+  cmd->add_flag("--no-transport",
+                opt->no_transport,
+                "one target normal per point for all its fan triangles (the paper's), "
+                "instead of the normal carried to each triangle's centroid by the "
+                "fitted curvature tensor");
   cmd->add_flag("--no-crease",
                 opt->no_crease,
                 "target the corrected normals everywhere, with full fans (the "
@@ -126,6 +132,7 @@ registerDenoise(CLI::App& root, Action& action)
                          : opt->motion == "along-normal" ? DenoisingMotion::AlongNormal
                                                          : DenoisingMotion::Bounded);
       denoiser.setCreaseTargets(!opt->no_crease);
+      denoiser.setTransportTargets(!opt->no_transport);
       denoiser.setProgressCallback(progress.callback());
       pcl::PointCloud<pcl::PointNormal> out;
       denoiser.filter(out);
@@ -162,6 +169,7 @@ registerDenoise(CLI::App& root, Action& action)
       report["epsilon"] = opt->epsilon;
       report["motion"] = opt->motion;
       report["crease_targets"] = !opt->no_crease;
+      report["transport_targets"] = !opt->no_transport;
       report["retargeted"] = denoiser.getRetargeted();
       report["edge_points"] = denoiser.getEdgePoints();
       report["noise_scale"] = denoiser.getNoiseScale();

@@ -125,6 +125,8 @@ NormalDenoisingEnergy::NormalDenoisingEnergy(
     free_points_.push_back(static_cast<std::uint32_t>(i));
   }
 
+  const bool transport = options.transport_targets;
+  transport_ = transport;
   // Fans: the centre is slot 0, its minimum neighbourhood the further slots.
   const double min_angle = options.min_angle * kPi / 180.0;
   const double max_angle = options.max_angle * kPi / 180.0;
@@ -187,6 +189,24 @@ NormalDenoisingEnergy::NormalDenoisingEnergy(
       conf.push_back(c);
     }
     const std::size_t tri_begin = triangles_.size();
+    // Transport by the tensor only where the target is the corrected normal
+    // (a crease-aware target is a face's plane: flat).
+    const bool curved = transport && !crease_centre[i] && rec.u.allFinite() &&
+                        rec.v.allFinite() && std::isfinite(rec.s_uu) &&
+                        std::isfinite(rec.s_uv) && std::isfinite(rec.s_vv);
+    Eigen::Vector3d fu = Eigen::Vector3d::Zero(), fv = Eigen::Vector3d::Zero();
+    double s_uu = 0.0, s_uv = 0.0, s_vv = 0.0;
+    if (curved) {
+      fu = rec.u.cast<double>();
+      fv = rec.v.cast<double>();
+      // The tensor belongs to the frame (u, v, w); with the target oriented
+      // against w, dn flips with it.
+      const double sgn =
+          rec.w.allFinite() && rec.w.cast<double>().dot(ni) < 0 ? -1.0 : 1.0;
+      s_uu = sgn * rec.s_uu;
+      s_uv = sgn * rec.s_uv;
+      s_vv = sgn * rec.s_vv;
+    }
     for (std::uint8_t f = 0; f < (edge ? 2 : 1); ++f)
       for (std::size_t a = 1; a < slots.size(); ++a)
         for (std::size_t b = a + 1; b < slots.size(); ++b) {
@@ -212,6 +232,23 @@ NormalDenoisingEnergy::NormalDenoisingEnergy(
           if (!(t.weight > 0.f))
             continue;
           triangles_.push_back(t);
+          if (transport) {
+            // The target normal transported from p_i to the triangle's
+            // centroid by the fitted tensor (dn = S dp, stage 1's model), so
+            // that a triangle inscribed in a curved surface is not asked to
+            // be parallel to the tangent plane at p_i (which flattens it).
+            Eigen::Vector3d target = nf;
+            if (curved) {
+              const Eigen::Vector3d c = (dirs[a] + dirs[b]) / 3.0;
+              const double cu = c.dot(fu), cv = c.dot(fv);
+              const Eigen::Vector3d dn =
+                  (s_uu * cu + s_uv * cv) * fu + (s_uv * cu + s_vv * cv) * fv;
+              const Eigen::Vector3d m = nf + dn;
+              if (m.allFinite() && m.norm() > 0.5)
+                target = m.normalized();
+            }
+            tri_normals_.push_back(target);
+          }
         }
     if (triangles_.size() == tri_begin)
       continue;
@@ -687,7 +724,9 @@ NormalDenoisingEnergy::evaluate(const double* x, double* cost, double* gradient)
       double energy = 0.0;
       for (std::size_t t = tri_offsets_[c]; t < tri_offsets_[c + 1]; ++t) {
         const DenoisingTriangle& tri = triangles_[t];
-        const Eigen::Vector3d& n = tri.face ? second_normals_[c] : normals_[c];
+        const Eigen::Vector3d& n = transport_ ? tri_normals_[t]
+                                   : tri.face ? second_normals_[c]
+                                              : normals_[c];
         const Eigen::Vector3d a = current_[slots_[s0 + tri.j]] - p;
         const Eigen::Vector3d b = current_[slots_[s0 + tri.k]] - p;
         const Eigen::Vector3d cr = a.cross(b);

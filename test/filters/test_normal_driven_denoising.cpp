@@ -460,6 +460,28 @@ TEST(NormalDrivenDenoising, CleanCloudBarelyMoves)
   EXPECT_LT(rms, 0.05 * s.spacing);
 }
 
+// Targets transported by the fitted tensor: a clean curved surface is no
+// longer flattened towards each point's tangent plane.
+TEST(NormalDrivenDenoising, TransportedTargetsKeepCleanCurvedSurfaces)
+{
+  const auto s = makeSynth("sphere", 4000, 0.0, true);
+  const auto cloud = toPcl(s);
+  auto motion = [&](bool transport) {
+    Denoiser d(2);
+    auto o = d.getOptions();
+    o.transport_targets = transport;
+    d.setOptions(o);
+    const auto out = denoise(cloud, 2, &d);
+    double sum = 0.0;
+    for (std::size_t i = 0; i < out.size(); ++i)
+      sum += (out[i].getVector3fMap() - (*cloud)[i].getVector3fMap()).squaredNorm();
+    return std::sqrt(sum / static_cast<double>(out.size())) / s.spacing;
+  };
+  const double on = motion(true), off = motion(false);
+  std::printf("clean sphere, RMS motion: transported %.4f h, plain %.4f h\n", on, off);
+  EXPECT_LT(on, 0.6 * off);
+}
+
 TEST(NormalDrivenDenoising, OneAndTwoThreadsIdentical)
 {
   const auto s = makeSynth("torus", 3000, 0.5, false);

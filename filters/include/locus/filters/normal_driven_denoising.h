@@ -67,7 +67,7 @@ struct NormalDenoisingOptions
   /// Outer iterations: each one after the first re-estimates the minimum
   /// neighbourhoods and corrected normals on the moved points (default 2;
   /// the paper: 1).
-  int outer_iterations{2};
+  int outer_iterations{3};
   /// Weight each triangle by how much the robust fit at `p_i` used its two
   /// neighbours (extension; default false): `c_j = min(1, w_i[q_j] / (0.25
   /// mean_j w_i))`, `a_ijk *= c_j c_k`.
@@ -131,6 +131,9 @@ struct NormalDenoisingOptions
   /// The noise scale `s` (absolute, the standard deviation of the noise along
   /// the normal) when known; 0 estimates it robustly from the cloud.
   double noise_scale{0.0};
+  /// Per-triangle targets: the corrected normal transported to the triangle's
+  /// centroid by the fitted curvature tensor (not at crease-aware centres).
+  bool transport_targets{true};
   /// The estimated noise scale uses each point's this many nearest region
   /// points (0: the whole operating region).
   int noise_neighbours{16};
@@ -267,7 +270,9 @@ private:
   std::vector<std::uint32_t> centres_;          // points with terms
   std::vector<Eigen::Vector3d> normals_;        // n_i' per centre
   std::vector<Eigen::Vector3d> second_normals_; // second face per centre
-  std::vector<Eigen::Vector3d> second_;         // per point, NaN = one face
+  std::vector<Eigen::Vector3d> tri_normals_;    // per triangle (transport_)
+  bool transport_{false};
+  std::vector<Eigen::Vector3d> second_; // per point, NaN = one face
   std::vector<double> second_offset_;
   std::vector<Eigen::Vector3d> edge_dir_;
   std::vector<std::uint8_t> wide_;          // per variable: an edge point's frame
@@ -342,17 +347,34 @@ solveNormalDenoising(const NormalDenoisingEnergy& energy,
 ///    collapse a little, so the threshold is small: the fan's angle rule
 ///    already keeps thin triangles out (measured on a 20k torus at 0.5 h
 ///    with exact normals: 55% reduction at 1e-4, 39% at 0.05).
-///  - **Outer iterations (deviation: default 2, the paper solves once).**
+///  - **Transported targets (deviation, default on;
+///    setOptions().transport_targets).** A triangle inscribed in a curved
+///    surface is not parallel to the tangent plane at `p_i`: asking it to be
+///    flattens the surface (a clean 4k sphere moved 0.049 h RMS after two
+///    outer iterations, 0.060 h after three, nearly all of it along the
+///    normal). Each triangle's target is instead `n_i'` transported to the
+///    triangle's centroid `c` by stage 1's fitted tensor, `unit(n_i' + S c_t)`
+///    (the tensor's own relation `dn = S dp`; the paper's corrected normal uses
+///    the same prediction), fixed for the outer iteration. Not at crease-aware
+///    centres, whose target is a face's plane. Clean sphere: 0.021 h after two
+///    outer iterations, 0.026 h after three; noisy shapes about unchanged
+///    (torus at 1% of the diagonal 64% -> 63% reduction, cube at 0.5 h
+///    near-edge 0.00214 -> 0.00216), and it makes the third outer iteration
+///    affordable.
+///  - **Outer iterations (deviation: default 3, the paper solves once).**
 ///    Each further one re-estimates the minimum neighbourhoods and corrected
 ///    normals (RobustCurvatureEstimation on the moved points, with the
 ///    previous target normals as input normals) and solves again. With free
 ///    motion this runs away (cube 20k at 0.25 h: RMS +104% after three); with
 ///    the bounded motion below it pays (measured during development): cube 20k
 ///    at 0.5 h, RMS -55% after one, -66% after two, -71% after three; torus at
-///    1% of the diagonal 57%, 60%, 62%. Two, because a third makes a clean
-///    sphere move more than the test's bound of 0.05 h RMS (two: 0.049 h at the
-///    current defaults, the binding constraint on them) and the fandisk's
-///    edges worse. The noise scale `s` below is estimated once, on the input,
+///    1% of the diagonal 57%, 60%, 62%. At the current defaults, two -> three:
+///    torus at 1% of the diagonal 63% -> 65%, cube 20k at 0.5 h near-edge
+///    0.00216 -> 0.00211, at 0.25 h 0.00096 -> 0.00088, fandisk at 0.25 h
+///    0.00211 -> 0.00213 and at 0.5 h 0.00528 -> 0.00563 (worse); a clean
+///    sphere 0.021 -> 0.026 h (the test's bound is 0.05 h; without the
+///    transported targets a third iteration broke it). The noise scale `s`
+///    below is estimated once, on the input,
 ///    and kept: re-estimated on a half-denoised cloud it shrinks to the
 ///    residual of the faces while the edges still carry the input's noise
 ///    (cube 20k at 0.5 h: near-edge RMS 0.00239 re-estimated, 0.00220 kept).
@@ -539,6 +561,10 @@ public:
   void setNormalGate(double degrees) { options_.normal_gate_degrees = degrees; }
   double getNormalGate() const { return options_.normal_gate_degrees; }
   /// Crease-aware targets and fans (extension; see the class notes).
+  /// Per-triangle targets transported by the fitted tensor (default on; off:
+  /// the paper's one target per point).
+  void setTransportTargets(bool on) { options_.transport_targets = on; }
+  bool getTransportTargets() const { return options_.transport_targets; }
   void setCreaseTargets(bool on) { options_.crease_targets = on; }
   bool getCreaseTargets() const { return options_.crease_targets; }
   /// Passes of the estimator run when no model is given and in later outer
