@@ -68,21 +68,7 @@ NormalDenoisingEnergy::NormalDenoisingEnergy(
   std::vector<std::uint8_t> crease_centre(n, 0);
   const bool crease = options.crease_targets;
   if (crease)
-    chooseCreaseTargets(positions,
-                        model,
-                        centre,
-                        offset,
-                        crease_centre,
-                        options.crease_rounds,
-                        options.crease_margin,
-                        options.crease_gate,
-                        options.crease_anchor,
-                        options.crease_refine,
-                        options.crease_locality,
-                        options.crease_wedge,
-                        options.support_scales,
-                        options.crease_wedge && options.crease_two_face,
-                        options.crease_min_turn);
+    chooseCreaseTargets(positions, model, centre, offset, crease_centre, options);
   const double support = options.support_scales * noise_scale_;
 
   const bool along = options.motion == DenoisingMotion::AlongNormal;
@@ -346,17 +332,18 @@ NormalDenoisingEnergy::chooseCreaseTargets(
     const std::vector<std::uint8_t>& centre,
     std::vector<double>& offset,
     std::vector<std::uint8_t>& crease_centre,
-    int rounds,
-    double margin,
-    double gate,
-    bool anchor_planes,
-    bool refine,
-    double locality,
-    bool wedge,
-    double support_scales,
-    bool two_face,
-    double min_turn_degrees)
+    const NormalDenoisingOptions& options)
 {
+  const int rounds = options.crease_rounds;
+  const double margin = options.crease_margin;
+  const double gate = options.crease_gate;
+  const bool anchor_planes = options.crease_anchor;
+  const bool refine = options.crease_refine;
+  const double locality = options.crease_locality;
+  const bool wedge = options.crease_wedge;
+  const double support_scales = options.support_scales;
+  const bool two_face = options.crease_wedge && options.crease_two_face;
+  const double min_turn_degrees = options.crease_min_turn;
   const std::size_t n = positions.size();
   const auto nn = static_cast<std::ptrdiff_t>(n);
   auto median = [](std::vector<double>& v) {

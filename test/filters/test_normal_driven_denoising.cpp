@@ -52,6 +52,39 @@ denoise(const pcl::PointCloud<pcl::PointNormal>::Ptr& cloud,
   return out;
 }
 
+/// The largest difference between the analytic gradient of `energy` at `x`
+/// and central differences (every `stride`-th variable), relative to the
+/// largest gradient component; infinity when the evaluation fails or the
+/// gradient vanishes.
+double
+gradientError(const locus::detail::NormalDenoisingEnergy& energy,
+              const std::vector<double>& x,
+              std::size_t stride)
+{
+  const double inf = std::numeric_limits<double>::infinity();
+  std::vector<double> grad(x.size());
+  double e = 0.0;
+  if (!energy.evaluate(x.data(), &e, grad.data()))
+    return inf;
+  double max_grad = 0.0;
+  for (double v : grad)
+    max_grad = std::max(max_grad, std::abs(v));
+  if (!(max_grad > 0.0))
+    return inf;
+  double max_err = 0.0;
+  const double step = 1e-6;
+  for (std::size_t k = 0; k < x.size(); k += stride) {
+    std::vector<double> xp = x, xm = x;
+    xp[k] += step;
+    xm[k] -= step;
+    double ep = 0.0, em = 0.0;
+    energy.evaluate(xp.data(), &ep, nullptr);
+    energy.evaluate(xm.data(), &em, nullptr);
+    max_err = std::max(max_err, std::abs((ep - em) / (2 * step) - grad[k]));
+  }
+  return max_err / max_grad;
+}
+
 } // namespace
 
 TEST(NormalDrivenDenoising, GradientMatchesCentralDifferences)
@@ -78,25 +111,7 @@ TEST(NormalDrivenDenoising, GradientMatchesCentralDifferences)
   std::vector<double> x(static_cast<std::size_t>(energy.numParameters()));
   for (auto& v : x)
     v = g(mt);
-  std::vector<double> grad(x.size());
-  double e = 0.0;
-  ASSERT_TRUE(energy.evaluate(x.data(), &e, grad.data()));
-  double max_grad = 0.0;
-  for (double v : grad)
-    max_grad = std::max(max_grad, std::abs(v));
-  ASSERT_GT(max_grad, 0.0);
-  double max_err = 0.0;
-  const double step = 1e-6;
-  for (std::size_t k = 0; k < x.size(); k += 5) {
-    std::vector<double> xp = x, xm = x;
-    xp[k] += step;
-    xm[k] -= step;
-    double ep = 0.0, em = 0.0;
-    energy.evaluate(xp.data(), &ep, nullptr);
-    energy.evaluate(xm.data(), &em, nullptr);
-    max_err = std::max(max_err, std::abs((ep - em) / (2 * step) - grad[k]));
-  }
-  EXPECT_LT(max_err / max_grad, 1e-5);
+  EXPECT_LT(gradientError(energy, x, 5), 1e-5);
 
   // The same with one variable per point (motion along the corrected normal).
   opt.motion = locus::DenoisingMotion::AlongNormal;
@@ -106,22 +121,7 @@ TEST(NormalDrivenDenoising, GradientMatchesCentralDifferences)
   ASSERT_EQ(y.size() * 3, x.size());
   for (auto& v : y)
     v = g(mt);
-  std::vector<double> grad_y(y.size());
-  ASSERT_TRUE(along.evaluate(y.data(), &e, grad_y.data()));
-  max_grad = 0.0;
-  for (double v : grad_y)
-    max_grad = std::max(max_grad, std::abs(v));
-  max_err = 0.0;
-  for (std::size_t k = 0; k < y.size(); k += 3) {
-    std::vector<double> yp = y, ym = y;
-    yp[k] += step;
-    ym[k] -= step;
-    double ep = 0.0, em = 0.0;
-    along.evaluate(yp.data(), &ep, nullptr);
-    along.evaluate(ym.data(), &em, nullptr);
-    max_err = std::max(max_err, std::abs((ep - em) / (2 * step) - grad_y[k]));
-  }
-  EXPECT_LT(max_err / max_grad, 1e-5);
+  EXPECT_LT(gradientError(along, y, 3), 1e-5);
 
   // Bounded motion in the frame of the crease-aware targets, with large
   // enough displacements that the tanh bounds bend.
@@ -134,23 +134,7 @@ TEST(NormalDrivenDenoising, GradientMatchesCentralDifferences)
   std::normal_distribution<double> wide(0.0, 0.6);
   for (auto& v : z)
     v = wide(mt);
-  std::vector<double> grad_z(z.size());
-  ASSERT_TRUE(bounded.evaluate(z.data(), &e, grad_z.data()));
-  max_grad = 0.0;
-  for (double v : grad_z)
-    max_grad = std::max(max_grad, std::abs(v));
-  ASSERT_GT(max_grad, 0.0);
-  max_err = 0.0;
-  for (std::size_t k = 0; k < z.size(); k += 5) {
-    std::vector<double> zp = z, zm = z;
-    zp[k] += step;
-    zm[k] -= step;
-    double ep = 0.0, em = 0.0;
-    bounded.evaluate(zp.data(), &ep, nullptr);
-    bounded.evaluate(zm.data(), &em, nullptr);
-    max_err = std::max(max_err, std::abs((ep - em) / (2 * step) - grad_z[k]));
-  }
-  EXPECT_LT(max_err / max_grad, 1e-5);
+  EXPECT_LT(gradientError(bounded, z, 5), 1e-5);
   // The bounds hold for any variables.
   std::vector<double> huge(z.size(), 1e3);
   std::vector<Eigen::Vector3d> moved;
@@ -339,25 +323,7 @@ TEST(NormalDrivenDenoising, EdgePointGradientMatchesCentralDifferences)
   std::vector<double> x(static_cast<std::size_t>(energy.numParameters()));
   for (auto& v : x)
     v = g(mt);
-  std::vector<double> grad(x.size());
-  double e = 0.0;
-  ASSERT_TRUE(energy.evaluate(x.data(), &e, grad.data()));
-  double max_grad = 0.0;
-  for (double v : grad)
-    max_grad = std::max(max_grad, std::abs(v));
-  ASSERT_GT(max_grad, 0.0);
-  double max_err = 0.0;
-  const double step = 1e-6;
-  for (std::size_t k = 0; k < x.size(); k += 3) {
-    std::vector<double> xp = x, xm = x;
-    xp[k] += step;
-    xm[k] -= step;
-    double ep = 0.0, em = 0.0;
-    energy.evaluate(xp.data(), &ep, nullptr);
-    energy.evaluate(xm.data(), &em, nullptr);
-    max_err = std::max(max_err, std::abs((ep - em) / (2 * step) - grad[k]));
-  }
-  EXPECT_LT(max_err / max_grad, 1e-5);
+  EXPECT_LT(gradientError(energy, x, 3), 1e-5);
 }
 
 // Each step of the crease-aware choice pays near the cube's edges: the

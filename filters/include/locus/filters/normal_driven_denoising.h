@@ -212,16 +212,7 @@ private:
                            const std::vector<std::uint8_t>& centre,
                            std::vector<double>& offset,
                            std::vector<std::uint8_t>& crease_centre,
-                           int rounds,
-                           double margin,
-                           double gate,
-                           bool anchor_planes,
-                           bool refine,
-                           double locality,
-                           bool wedge,
-                           double support_scales,
-                           bool two_face,
-                           double min_turn_degrees);
+                           const NormalDenoisingOptions& options);
   Eigen::Vector3d displacement(const double* x, std::size_t v) const
   {
     if (dims_ == 1)
