@@ -457,8 +457,6 @@ applySetting(locus::NormalDrivenDenoising<pcl::PointNormal>& d,
     o.crease_two_face = x != 0;
   else if (k == "wedge")
     o.crease_wedge = x != 0;
-  else if (k == "locality")
-    o.crease_locality = x;
   else if (k == "refine")
     o.crease_refine = x != 0;
   else if (k == "support")

@@ -339,7 +339,6 @@ NormalDenoisingEnergy::chooseCreaseTargets(
   const double gate = options.crease_gate;
   const bool anchor_planes = options.crease_anchor;
   const bool refine = options.crease_refine;
-  const double locality = options.crease_locality;
   const bool wedge = options.crease_wedge;
   const double support_scales = options.support_scales;
   const bool two_face = options.crease_wedge && options.crease_two_face;
@@ -367,41 +366,49 @@ NormalDenoisingEnergy::chooseCreaseTargets(
   const std::vector<Eigen::Vector3d> corrected(targets_);
   std::vector<Eigen::Vector3d> chosen(targets_);
   const double s = noise_scale_;
+  // Two Geman-McClure weighted mean steps of the heights from `c` (weights
+  // w(x) = 1 / (1 + x^2)^2, x = (h - c) / s), bounded to [lo, hi].
+  auto robustOffset =
+      [&](const std::vector<double>& heights, double c, double lo, double hi) {
+        for (int step = 0; step < 2; ++step) {
+          double sw = 0.0, swr = 0.0;
+          for (double x : heights) {
+            const double e2 = (x - c) * (x - c) * inv_s2;
+            const double w = 1.0 / ((1.0 + e2) * (1.0 + e2));
+            sw += w;
+            swr += w * x;
+          }
+          if (sw > 0)
+            c = std::clamp(swr / sw, lo, hi);
+        }
+        return c;
+      };
+  // sum_k rho((h_k - c) / s), rho(x) = x^2 / (1 + x^2).
+  auto misfit = [&](const std::vector<double>& heights, double c) {
+    double score = 0.0;
+    for (double x : heights) {
+      const double e2 = (x - c) * (x - c) * inv_s2;
+      score += e2 / (1.0 + e2);
+    }
+    return score;
+  };
   auto planeScore = [&](const std::vector<Eigen::Vector3d>& rel,
                         const Eigen::Vector3d& t,
                         std::vector<double>& r,
                         std::vector<double>& sorted,
-                        double& c,
-                        const std::vector<double>& loc) {
-    const bool local = !loc.empty();
+                        double& c) {
     r.resize(rel.size());
     for (std::size_t k = 0; k < rel.size(); ++k)
       r[k] = rel[k].dot(t);
     if (anchor) {
       // The plane through the centre: its offset is the Geman-McClure weighted
-      // mean height near 0 (two steps), limited to 2 noise scales.
-      c = 0.0;
-      for (int step = 0; step < 2; ++step) {
-        double sw = 0.0, swr = 0.0;
-        for (std::size_t k = 0; k < r.size(); ++k) {
-          const double x = r[k];
-          const double e2 = (x - c) * (x - c) * inv_s2;
-          const double w = (local ? loc[k] : 1.0) / ((1.0 + e2) * (1.0 + e2));
-          sw += w;
-          swr += w * x;
-        }
-        c = sw > 0 ? std::clamp(swr / sw, -2.0 * s, 2.0 * s) : 0.0;
-      }
+      // mean height near 0, limited to 2 noise scales.
+      c = robustOffset(r, 0.0, -2.0 * s, 2.0 * s);
     } else {
       sorted = r;
       c = median(sorted);
     }
-    double score = 0.0;
-    for (std::size_t k = 0; k < r.size(); ++k) {
-      const double e2 = (r[k] - c) * (r[k] - c) * inv_s2;
-      score += (local ? loc[k] : 1.0) * e2 / (1.0 + e2);
-    }
-    return score;
+    return misfit(r, c);
   };
   // Only centres whose own plane fits poorly (mean rho above `gate` times the
   // median over centres) look for another normal: on smooth shapes the own
@@ -424,8 +431,8 @@ NormalDenoisingEnergy::chooseCreaseTargets(
       if (rel.size() < 3)
         continue;
       double c = 0.0;
-      own_fit[i] = planeScore(rel, targets_[i], r, sorted, c, {}) /
-                   static_cast<double>(rel.size());
+      own_fit[i] =
+          planeScore(rel, targets_[i], r, sorted, c) / static_cast<double>(rel.size());
       offset[i] = c;
     }
   }
@@ -526,23 +533,9 @@ NormalDenoisingEnergy::chooseCreaseTargets(
       for (std::size_t k = 0; k < outl.size(); ++k)
         hs[k] = outl[k].dot(t);
       std::vector<double> tmp(hs);
-      double c = median(tmp);
-      for (int step = 0; step < 2; ++step) {
-        double sw = 0.0, swr = 0.0;
-        for (double x : hs) {
-          const double e2 = (x - c) * (x - c) * inv_s2;
-          const double w = 1.0 / ((1.0 + e2) * (1.0 + e2));
-          sw += w;
-          swr += w * x;
-        }
-        if (sw > 0)
-          c = swr / sw;
-      }
-      double score = 0.0;
-      for (double x : hs) {
-        const double e2 = (x - c) * (x - c) * inv_s2;
-        score += e2 / (1.0 + e2);
-      }
+      const double inf = std::numeric_limits<double>::infinity();
+      const double c = robustOffset(hs, median(tmp), -inf, inf);
+      const double score = misfit(hs, c);
       if (score < best_b) {
         best_b = score;
         nb = t;
@@ -602,7 +595,7 @@ NormalDenoisingEnergy::chooseCreaseTargets(
   for (int round = 0; round < rounds; ++round) {
 #pragma omp parallel num_threads(threads_)
     {
-      std::vector<double> r, sorted, loc, hs;
+      std::vector<double> r, sorted, hs;
       std::vector<Eigen::Vector3d> rel, outl;
 #pragma omp for schedule(dynamic, 128)
       for (std::ptrdiff_t ii = 0; ii < nn; ++ii) {
@@ -615,24 +608,13 @@ NormalDenoisingEnergy::chooseCreaseTargets(
             rel.push_back(positions[j] - positions[i]);
         if (rel.size() < 3)
           continue;
-        loc.clear();
-        if (locality > 0) {
-          // Nearer points speak louder: near an edge they are the centre's
-          // side, while the region's majority may be the other face.
-          const double hi = std::isfinite(model[i].h) && model[i].h > 0
-                                ? static_cast<double>(model[i].h)
-                                : spacing_;
-          const double inv = 1.0 / (2.0 * locality * locality * hi * hi);
-          for (const auto& q : rel)
-            loc.push_back(std::exp(-q.squaredNorm() * inv));
-        }
         const Eigen::Vector3d& own = targets_[i];
         double best_score = std::numeric_limits<double>::infinity();
         double best_offset = 0.0;
         Eigen::Vector3d best = own;
         auto consider = [&](const Eigen::Vector3d& t) {
           double c = 0.0;
-          const double score = planeScore(rel, t, r, sorted, c, loc);
+          const double score = planeScore(rel, t, r, sorted, c);
           if (score < best_score) {
             best_score = score;
             best_offset = c;

@@ -113,9 +113,6 @@ struct NormalDenoisingOptions
   /// normal rather than a neighbour's noisy estimate (crease_targets; default
   /// on).
   bool crease_refine{true};
-  /// Gaussian locality weight of the candidate planes' scores, its sigma in
-  /// units of the local spacing h_i (0: every region point counts alike).
-  double crease_locality{0.0};
   /// The two-plane side test of the crease-aware choice: the centre takes the
   /// face (half-plane of the chosen plane or of the other face's, bounded by
   /// their intersection) it is nearer to (crease_targets; default on).
