@@ -52,6 +52,17 @@ denoise(const pcl::PointCloud<pcl::PointNormal>::Ptr& cloud,
   return out;
 }
 
+/// RMS displacement between two clouds of the same points (same order).
+double
+rmsMotion(const pcl::PointCloud<pcl::PointNormal>& a,
+          const pcl::PointCloud<pcl::PointNormal>& b)
+{
+  double sum = 0.0;
+  for (std::size_t i = 0; i < a.size(); ++i)
+    sum += (a[i].getVector3fMap() - b[i].getVector3fMap()).squaredNorm();
+  return std::sqrt(sum / static_cast<double>(std::max<std::size_t>(a.size(), 1)));
+}
+
 /// The largest difference between the analytic gradient of `energy` at `x`
 /// and central differences (every `stride`-th variable), relative to the
 /// largest gradient component; infinity when the evaluation fails or the
@@ -418,10 +429,7 @@ TEST(NormalDrivenDenoising, CleanCloudBarelyMoves)
   const auto s = makeSynth("sphere", 4000, 0.0, true);
   const auto cloud = toPcl(s);
   const auto out = denoise(cloud);
-  double sum = 0.0;
-  for (std::size_t i = 0; i < out.size(); ++i)
-    sum += (out[i].getVector3fMap() - (*cloud)[i].getVector3fMap()).squaredNorm();
-  const double rms = std::sqrt(sum / static_cast<double>(out.size()));
+  const double rms = rmsMotion(out, *cloud);
   std::printf("clean sphere: RMS motion %.4f h\n", rms / s.spacing);
   EXPECT_LT(rms, 0.05 * s.spacing);
 }
@@ -437,11 +445,7 @@ TEST(NormalDrivenDenoising, TransportedTargetsKeepCleanCurvedSurfaces)
     auto o = d.getOptions();
     o.transport_targets = transport;
     d.setOptions(o);
-    const auto out = denoise(cloud, 2, &d);
-    double sum = 0.0;
-    for (std::size_t i = 0; i < out.size(); ++i)
-      sum += (out[i].getVector3fMap() - (*cloud)[i].getVector3fMap()).squaredNorm();
-    return std::sqrt(sum / static_cast<double>(out.size())) / s.spacing;
+    return rmsMotion(denoise(cloud, 2, &d), *cloud) / s.spacing;
   };
   const double on = motion(true), off = motion(false);
   std::printf("clean sphere, RMS motion: transported %.4f h, plain %.4f h\n", on, off);
