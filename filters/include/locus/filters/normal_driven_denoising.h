@@ -65,7 +65,7 @@ struct NormalDenoisingOptions
   /// L-BFGS rank (Ceres' max_lbfgs_rank; default 20).
   int lbfgs_rank{20};
   /// Outer iterations: each one after the first re-estimates the minimum
-  /// neighbourhoods and corrected normals on the moved points (default 2;
+  /// neighbourhoods and corrected normals on the moved points (default 3;
   /// the paper: 1).
   int outer_iterations{3};
   /// Weight each triangle by how much the robust fit at `p_i` used its two
@@ -463,7 +463,7 @@ solveNormalDenoising(const NormalDenoisingEnergy& energy,
 /// locus::NormalDrivenDenoising<pcl::PointNormal> denoise;
 /// denoise.setInputCloud(cloud);                // xyz + normals
 /// denoise.setCurvatureModel(est.getModel());   // optional: stage 1's model
-/// denoise.setOuterIterations(3);             // default 2
+/// denoise.setOuterIterations(1);             // the paper: one solve (default 3)
 /// pcl::PointCloud<pcl::PointNormal> smooth;
 /// denoise.filter(smooth);                      // same points, moved
 /// std::cout << denoise.getSolverSummary() << "\n";
@@ -564,7 +564,7 @@ public:
   /// default).
   void setCurvaturePasses(int passes) { curvature_passes_ = passes; }
   int getCurvaturePasses() const { return curvature_passes_; }
-  /// Outer iterations (default 2; the paper: 1).
+  /// Outer iterations (default 3; the paper: 1).
   void setOuterIterations(int n) { options_.outer_iterations = n; }
   int getOuterIterations() const { return options_.outer_iterations; }
   /// The spacing h, absolute; 0 (default) = the model's (or computed).
