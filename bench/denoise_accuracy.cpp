@@ -35,6 +35,9 @@
 
 namespace {
 
+/// The noise seed (--seed).
+std::uint64_t g_seed = 7;
+
 constexpr double kPi = 3.14159265358979323846;
 
 // ---- Truth of a triangle mesh: exact distance to its triangles -------------
@@ -142,6 +145,8 @@ struct Dataset
   std::string label;
   pcl::PointCloud<pcl::PointNormal>::Ptr cloud; // noisy positions, PCA normals
   std::vector<bool> near_edge;                  // empty: no sharp edges
+  std::vector<bool> on_edge;                    // empty: not known
+  std::vector<double> edge_angle;               // turning angle at on-edge points
   std::function<double(const Eigen::Vector3d&)> distance;
   double h{0.0};
   /// Per point, the true normals (a vertex on a mesh edge has one per adjacent
@@ -187,13 +192,43 @@ normalErrorSummary(const Dataset& d, const pcl::PointCloud<pcl::PointNormal>& cl
                 q(near, 0.9),
                 q(away, 0.5),
                 q(away, 0.9));
-  return buf;
+  std::string text = buf;
+  if (d.near_edge.empty())
+    return text;
+  // Near the edges, by normal error: the share of points, their RMS distance.
+  const double limits[] = {5.0, 15.0, 30.0, 180.1};
+  double sum[4] = {0, 0, 0, 0};
+  std::size_t count[4] = {0, 0, 0, 0};
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    if (!d.near_edge[i])
+      continue;
+    const double e = normalError(d, i, cloud[i].getNormalVector3fMap().cast<double>());
+    const Eigen::Vector3d p = cloud[i].getVector3fMap().cast<double>();
+    const double dist = p.allFinite() ? d.distance(p) : 0.0;
+    std::size_t b = 0;
+    while (e >= limits[b])
+      ++b;
+    sum[b] += dist * dist;
+    ++count[b];
+  }
+  text += "; near edges by normal error (<5, <15, <30, more deg):";
+  for (int b = 0; b < 4; ++b) {
+    std::snprintf(buf,
+                  sizeof buf,
+                  " %zu pts rms %.5f;",
+                  count[b],
+                  count[b] ? std::sqrt(sum[b] / static_cast<double>(count[b])) : 0.0);
+    text += buf;
+  }
+  return text;
 }
 
 struct Errors
 {
   double all{0.0}, near{NAN}, away{NAN};
   std::size_t scored{0};
+  double on{NAN};   // the clean point on a sharp edge (fandisk: within 0.05 h)
+  double ring{NAN}; // near an edge but not on one
 };
 
 /// RMS distances of `cloud` to the truth; `index[k]` the input point of output
@@ -211,8 +246,8 @@ errorsOf(const Dataset& d,
     const Eigen::Vector3d p = cloud[u].getVector3fMap().cast<double>();
     dist[u] = p.allFinite() ? d.distance(p) : NAN;
   }
-  double s_all = 0, s_near = 0, s_away = 0;
-  std::size_t n_all = 0, n_near = 0, n_away = 0;
+  double s_all = 0, s_near = 0, s_away = 0, s_on = 0;
+  std::size_t n_all = 0, n_near = 0, n_away = 0, n_on = 0;
   for (std::size_t k = 0; k < n; ++k) {
     if (!std::isfinite(dist[k]))
       continue;
@@ -222,6 +257,10 @@ errorsOf(const Dataset& d,
     if (d.near_edge.empty())
       continue;
     const std::size_t i = index.empty() ? k : static_cast<std::size_t>(index[k]);
+    if (!d.on_edge.empty() && d.on_edge[i]) {
+      s_on += e;
+      ++n_on;
+    }
     if (d.near_edge[i]) {
       s_near += e;
       ++n_near;
@@ -237,6 +276,10 @@ errorsOf(const Dataset& d,
     r.near = std::sqrt(s_near / static_cast<double>(n_near));
   if (n_away)
     r.away = std::sqrt(s_away / static_cast<double>(n_away));
+  if (n_on)
+    r.on = std::sqrt(s_on / static_cast<double>(n_on));
+  if (n_near > n_on)
+    r.ring = std::sqrt((s_near - s_on) / static_cast<double>(n_near - n_on));
   return r;
 }
 
@@ -253,6 +296,7 @@ synthetic(const std::string& shape_name,
   o.noise_unit = unit;
   o.normals = locus::synth::NormalMode::Pca;
   o.pca_k = 16;
+  o.seed = g_seed;
   const locus::synth::SynthCloud s = locus::synth::generate(*shape, o);
   Dataset d;
   char buf[128];
@@ -291,7 +335,7 @@ synthetic(const std::string& shape_name,
 }
 
 /// The fandisk's vertices with Gaussian noise of `noise_h` h per coordinate
-/// (seed 7), PCA normals (k = 16) oriented by the mesh's vertex normals; the
+/// (seed 7 or --seed), PCA normals (k = 16) oriented by the mesh's vertex normals; the
 /// truth is the distance to the mesh's triangles; "near a sharp edge": the
 /// clean vertex within 2 h of a mesh edge whose dihedral angle exceeds 30
 /// degrees.
@@ -332,10 +376,15 @@ fandisk(const std::string& path, double noise_h)
       edges[{std::min(a, b), std::max(a, b)}].push_back(t);
     }
   std::vector<std::pair<std::uint32_t, std::uint32_t>> sharp;
+  std::vector<double> sharp_angle;
   const double cos_limit = std::cos(30.0 * kPi / 180.0);
   for (const auto& e : edges)
-    if (e.second.size() == 2 && fn[e.second[0]].dot(fn[e.second[1]]) < cos_limit)
+    if (e.second.size() == 2 && fn[e.second[0]].dot(fn[e.second[1]]) < cos_limit) {
       sharp.push_back(e.first);
+      sharp_angle.push_back(
+          std::acos(std::clamp(fn[e.second[0]].dot(fn[e.second[1]]), -1.0, 1.0)) *
+          180.0 / kPi);
+    }
   Dataset d;
   d.h = h;
   d.truth_normals.resize(v.size());
@@ -343,14 +392,22 @@ fandisk(const std::string& path, double noise_h)
     for (std::uint32_t k : f[t])
       d.truth_normals[k].push_back(fn[t]);
   d.near_edge.assign(v.size(), false);
+  d.on_edge.assign(v.size(), false);
+  d.edge_angle.assign(v.size(), 0.0);
   for (std::size_t i = 0; i < v.size(); ++i)
-    for (const auto& e : sharp)
-      if (segmentDistance(v[i], v[e.first], v[e.second]) < 2.0 * h) {
+    for (std::size_t si = 0; si < sharp.size(); ++si) {
+      const auto& e = sharp[si];
+      const double dist = segmentDistance(v[i], v[e.first], v[e.second]);
+      if (dist < 2.0 * h)
         d.near_edge[i] = true;
+      if (dist < 0.05 * h) {
+        d.on_edge[i] = true;
+        d.edge_angle[i] = sharp_angle[si];
         break;
       }
+    }
 
-  std::mt19937_64 rng(7);
+  std::mt19937_64 rng(g_seed);
   std::normal_distribution<double> g(0.0, noise_h * h);
   d.cloud = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
   for (const auto& p : v) {
@@ -455,6 +512,28 @@ applySetting(locus::NormalDrivenDenoising<pcl::PointNormal>& d,
     o.transport_targets = x != 0;
   else if (k == "two_face")
     o.crease_two_face = x != 0;
+  else if (k == "input_cand")
+    o.crease_input_candidates = x != 0;
+  else if (k == "points")
+    o.crease_points = static_cast<int>(x);
+  else if (k == "points_noise")
+    o.crease_points_noise = x;
+  else if (k == "refine_scale")
+    o.crease_refine_scale = x;
+  else if (k == "wedge_band")
+    o.crease_wedge_band = x;
+  else if (k == "wedge_share")
+    o.crease_wedge_share = x;
+  else if (k == "fan_points")
+    o.crease_fan_points = static_cast<int>(x);
+  else if (k == "qgate")
+    o.crease_quadric_gate = x;
+  else if (k == "snap_reach")
+    o.crease_snap_reach = x;
+  else if (k == "snap_limit")
+    o.crease_snap_limit = x;
+  else if (k == "snap")
+    o.crease_snap = x != 0;
   else if (k == "wedge")
     o.crease_wedge = x != 0;
   else if (k == "refine")
@@ -522,6 +601,85 @@ runLocus(const Dataset& d, const std::vector<std::string>& settings, bool diagno
   }
   pcl::PointCloud<pcl::PointNormal> out;
   const double t = timed([&] { f.filter(out); });
+  if (diagnose && !d.on_edge.empty()) {
+    // On-edge points split by whether the filter made them edge points.
+    const auto& mask = f.getEdgePointMask();
+    double s[4] = {0, 0, 0, 0};
+    std::size_t c[4] = {0, 0, 0, 0};
+    std::vector<double> ang[4];
+    for (std::size_t i = 0; i < out.size() && i < mask.size(); ++i) {
+      if (!d.near_edge[i])
+        continue;
+      const Eigen::Vector3d p = out[i].getVector3fMap().cast<double>();
+      const double e = d.distance(p);
+      const std::size_t b = (d.on_edge[i] ? 0 : 2) + (mask[i] ? 0 : 1);
+      s[b] += e * e;
+      ++c[b];
+      ang[b].push_back(normalError(d, i, out[i].getNormalVector3fMap().cast<double>()));
+    }
+    for (int b = 0; b < 4; ++b) {
+      std::sort(ang[b].begin(), ang[b].end());
+      if (!ang[b].empty())
+        std::fprintf(stderr,
+                     "  class %d normal error p25 %.1f p50 %.1f p75 %.1f p90 %.1f\n",
+                     b,
+                     ang[b][ang[b].size() / 4],
+                     ang[b][ang[b].size() / 2],
+                     ang[b][3 * ang[b].size() / 4],
+                     ang[b][9 * ang[b].size() / 10]);
+    }
+    auto rms = [&](int b) {
+      return c[b] ? std::sqrt(s[b] / static_cast<double>(c[b])) : 0.0;
+    };
+    std::fprintf(stderr,
+                 "[%s] noise scale %.3f h; on an edge: %zu edge points rms %.5f, %zu "
+                 "others rms %.5f; near but off: %zu edge points rms %.5f, %zu others "
+                 "rms %.5f\n",
+                 params.c_str(),
+                 f.getNoiseScale() / d.h,
+                 c[0],
+                 rms(0),
+                 c[1],
+                 rms(1),
+                 c[2],
+                 rms(2),
+                 c[3],
+                 rms(3));
+  }
+  if (diagnose && !d.edge_angle.empty()) {
+    const double lim[] = {45, 75, 105, 181};
+    double s[4] = {0, 0, 0, 0}, s0[4] = {0, 0, 0, 0};
+    std::size_t c[4] = {0, 0, 0, 0};
+    for (std::size_t i = 0; i < out.size(); ++i) {
+      if (!d.on_edge[i])
+        continue;
+      std::size_t b = 0;
+      while (d.edge_angle[i] >= lim[b])
+        ++b;
+      const double e = d.distance(out[i].getVector3fMap().cast<double>());
+      const double e0 = d.distance((*d.cloud)[i].getVector3fMap().cast<double>());
+      s[b] += e * e;
+      s0[b] += e0 * e0;
+      ++c[b];
+    }
+    std::fprintf(stderr,
+                 "[%s] on an edge by turning angle (<45, <75, <105, more):",
+                 params.c_str());
+    for (int b = 0; b < 4; ++b)
+      std::fprintf(stderr,
+                   " %zu pts %.5f (input %.5f);",
+                   c[b],
+                   c[b] ? std::sqrt(s[b] / c[b]) : 0.0,
+                   c[b] ? std::sqrt(s0[b] / c[b]) : 0.0);
+    std::fprintf(stderr, "\n");
+  }
+  if (diagnose)
+    std::fprintf(stderr,
+                 "[%s] retargeted %zu, edge points %zu, noise scale %.3f h\n",
+                 params.c_str(),
+                 f.getRetargeted(),
+                 f.getEdgePoints(),
+                 f.getNoiseScale() / d.h);
   if (diagnose)
     std::fprintf(stderr,
                  "[%s] input: %s\n[%s] targets: %s\n",
@@ -708,6 +866,8 @@ main(int argc, char** argv)
       quick = true;
     else if (!std::strcmp(argv[a], "--no-peers"))
       peers = false;
+    else if (!std::strcmp(argv[a], "--seed") && a + 1 < argc)
+      g_seed = std::strtoull(argv[++a], nullptr, 10);
     else if (!std::strcmp(argv[a], "--diagnose"))
       diagnose = true; // normal errors of the input and the targets, on stderr
     else if (!std::strcmp(argv[a], "--no-cgal"))
@@ -726,6 +886,7 @@ main(int argc, char** argv)
       std::fprintf(
           stderr,
           "usage: denoise_accuracy [--quick] [--no-peers] [--no-cgal] [--diagnose] "
+          "[--seed N] "
           "[--only TEXT] "
           "[--fandisk FILE.off] [--set key=value ...] [--variant --set ...]\n");
       return 2;
@@ -746,10 +907,11 @@ main(int argc, char** argv)
       [&] { return fandisk(fandisk_path, 0.5); }};
   const std::vector<double> radii =
       quick ? std::vector<double>{3, 6} : std::vector<double>{2, 3, 4, 6, 8, 12, 16};
-  std::printf("PCA normals (k = 16) as the input normals; seed 7; MLS order 2 with "
+  std::printf("PCA normals (k = 16) as the input normals; seed %llu; MLS order 2 with "
               "radii %s h; near edges: cube within 0.02 of an edge, fandisk within "
               "2 h of a mesh edge with a dihedral angle above 30 degrees. Changes in "
               "parentheses are relative to the input.\n\n",
+              static_cast<unsigned long long>(g_seed),
               quick ? "3, 6" : "2, 3, 4, 6, 8, 12, 16");
 #ifdef LOCUS_BENCH_HAVE_CGAL
   const std::vector<int> jet_k =
@@ -813,6 +975,13 @@ main(int argc, char** argv)
     }
     for (const auto& r : rows) {
       const bool input = r.method == "input";
+      if (diagnose && std::isfinite(r.e.on))
+        std::fprintf(stderr,
+                     "[%s %s] near edges: on an edge %.5f, off them %.5f\n",
+                     r.method.c_str(),
+                     r.params.c_str(),
+                     r.e.on,
+                     r.e.ring);
       std::printf("| %s | %s | %s | %s | %s | %s | %s |\n",
                   d.label.c_str(),
                   r.method.c_str(),

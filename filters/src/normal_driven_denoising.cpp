@@ -37,8 +37,10 @@ NormalDenoisingEnergy::NormalDenoisingEnergy(
     const std::vector<std::uint8_t>& centre_ok,
     double spacing,
     const NormalDenoisingOptions& options,
-    unsigned int threads) :
+    unsigned int threads,
+    const std::vector<Eigen::Vector3d>& candidates) :
     start_(positions),
+    candidates_(candidates),
     spacing_(spacing > 0 && std::isfinite(spacing) ? spacing : 1.0),
     epsilon_(options.epsilon),
     sqrt_epsilon_(std::sqrt(options.epsilon)),
@@ -69,6 +71,9 @@ NormalDenoisingEnergy::NormalDenoisingEnergy(
   const bool crease = options.crease_targets;
   if (crease)
     chooseCreaseTargets(positions, model, centre, offset, crease_centre, options);
+  refine_scale_ = options.crease_refine_scale > 0 ? options.crease_refine_scale : 1.0;
+  support_scales_ = options.support_scales;
+  snap_reach_ = options.crease_snap_reach;
   const double support = options.support_scales * noise_scale_;
 
   const bool along = options.motion == DenoisingMotion::AlongNormal;
@@ -122,6 +127,9 @@ NormalDenoisingEnergy::NormalDenoisingEnergy(
   std::vector<Eigen::Vector3d> dirs;
   std::vector<float> conf;
   std::vector<std::uint8_t> faces;
+  std::vector<std::uint32_t> fan;
+  std::vector<std::pair<double, std::uint32_t>> near;
+  const double cos_turn = std::cos(options.crease_min_turn * kPi / 180.0);
   for (std::size_t i = 0; i < n && i < model.size(); ++i) {
     if (!centre[i])
       continue;
@@ -140,7 +148,24 @@ NormalDenoisingEnergy::NormalDenoisingEnergy(
     const bool edge = twoFace(i);
     const Eigen::Vector3d nb = edge ? second_[i] : ni;
     faces.assign(1, 3);
-    for (std::uint32_t j : model.minimumNeighbourhood(i)) {
+    // Crease-aware centres: the `crease_fan_points` nearest region points
+    // (ties by index), others the minimum neighbourhood.
+    fan.clear();
+    if (crease_centre[i] && options.crease_fan_points > 0) {
+      near.clear();
+      for (std::uint32_t j : model.regionIndices(i))
+        if (j != i && j < n && finite(positions[j]))
+          near.emplace_back((positions[j] - positions[i]).squaredNorm(), j);
+      const std::size_t keep =
+          std::min(near.size(), static_cast<std::size_t>(options.crease_fan_points));
+      std::partial_sort(
+          near.begin(), near.begin() + static_cast<std::ptrdiff_t>(keep), near.end());
+      for (std::size_t q = 0; q < keep; ++q)
+        fan.push_back(near[q].second);
+    } else
+      for (std::uint32_t j : model.minimumNeighbourhood(i))
+        fan.push_back(j);
+    for (std::uint32_t j : fan) {
       if (j == i || j >= n || !finite(positions[j]) ||
           std::find(slots.begin(), slots.end(), j) != slots.end())
         continue;
@@ -175,9 +200,12 @@ NormalDenoisingEnergy::NormalDenoisingEnergy(
       conf.push_back(c);
     }
     const std::size_t tri_begin = triangles_.size();
-    // Transport by the tensor only where the target is the corrected normal
-    // (a crease-aware target is a face's plane: flat).
-    const bool curved = transport && !crease_centre[i] && rec.u.allFinite() &&
+    // Transport by the tensor only where the target is (near) the corrected
+    // normal: a retargeted centre's target is a face's plane (flat), and an
+    // edge point's are two.
+    const Eigen::Vector3d own = rec.corrected_normal.cast<double>().normalized();
+    const bool near_own = !crease_centre[i] || (!edge && ni.dot(own) > cos_turn);
+    const bool curved = transport && near_own && rec.u.allFinite() &&
                         rec.v.allFinite() && std::isfinite(rec.s_uu) &&
                         std::isfinite(rec.s_uv) && std::isfinite(rec.s_vv);
     Eigen::Vector3d fu = Eigen::Vector3d::Zero(), fv = Eigen::Vector3d::Zero();
@@ -415,6 +443,8 @@ NormalDenoisingEnergy::chooseCreaseTargets(
   // plane's misfit is curvature, alike everywhere, and a tilted neighbour's
   // plane could fit a flank better.
   std::vector<double> own_fit(n, std::numeric_limits<double>::quiet_NaN());
+  std::vector<double> quadric_fit(n, std::numeric_limits<double>::quiet_NaN());
+  const double quadric_gate = options.crease_quadric_gate;
 #pragma omp parallel num_threads(threads_)
   {
     std::vector<double> r, sorted;
@@ -434,6 +464,28 @@ NormalDenoisingEnergy::chooseCreaseTargets(
       own_fit[i] =
           planeScore(rel, targets_[i], r, sorted, c) / static_cast<double>(rel.size());
       offset[i] = c;
+      // The misfit of the fitted quadric (stage 1's tensor on the centre's
+      // normal): what the smooth model leaves unexplained.
+      const CurvatureRecord& rec = model[i];
+      if (quadric_gate > 0 && rec.u.allFinite() && rec.v.allFinite() &&
+          std::isfinite(rec.s_uu) && std::isfinite(rec.s_uv) &&
+          std::isfinite(rec.s_vv)) {
+        const Eigen::Vector3d& ni = targets_[i];
+        const Eigen::Vector3d fu = rec.u.cast<double>(), fv = rec.v.cast<double>();
+        // z = -x^T S x / 2 along the normal (dN = S dp), S flipped with it.
+        const double sgn =
+            rec.w.allFinite() && rec.w.cast<double>().dot(ni) < 0 ? -1.0 : 1.0;
+        r.resize(rel.size());
+        for (std::size_t k = 0; k < rel.size(); ++k) {
+          const double x = rel[k].dot(fu), y = rel[k].dot(fv);
+          const double quad =
+              -0.5 * sgn *
+              (rec.s_uu * x * x + 2.0 * rec.s_uv * x * y + rec.s_vv * y * y);
+          r[k] = rel[k].dot(ni) - quad;
+        }
+        const double cq = robustOffset(r, 0.0, -2.0 * s, 2.0 * s);
+        quadric_fit[i] = misfit(r, cq) / static_cast<double>(rel.size());
+      }
     }
   }
   std::vector<double> fits;
@@ -447,11 +499,21 @@ NormalDenoisingEnergy::chooseCreaseTargets(
   const auto quartile = fits.begin() + static_cast<std::ptrdiff_t>(fits.size() / 4);
   std::nth_element(fits.begin(), quartile, fits.end());
   const double fit_limit = gate * *quartile;
-  for (std::size_t i = 0; i < n; ++i)
-    crease_centre[i] = own_fit[i] > fit_limit;
+  // Pure Gaussian noise of scale s leaves E[x^2 / (1 + x^2)] = 0.344 per
+  // point (x = N(0, 1)): the quadric gate's unit.
+  constexpr double kNoiseMisfit = 0.3443;
+  for (std::size_t i = 0; i < n; ++i) {
+    crease_centre[i] = gate > 0 ? own_fit[i] > fit_limit : std::isfinite(own_fit[i]);
+    if (quadric_gate > 0 && std::isfinite(quadric_fit[i]))
+      crease_centre[i] =
+          crease_centre[i] && quadric_fit[i] > quadric_gate * kNoiseMisfit;
+  }
   // A robust plane fit from a candidate: Geman-McClure weights of the heights
   // over the current plane (scale s), the weighted centroid and covariance,
   // the normal its least eigenvector; three steps.
+  const double refine_scale =
+      options.crease_refine_scale > 0 ? options.crease_refine_scale : 1.0;
+  const double inv_r2 = inv_s2 / (refine_scale * refine_scale);
   auto refinePlane =
       [&](const std::vector<Eigen::Vector3d>& rel, Eigen::Vector3d& normal, double& c) {
         for (int step = 0; step < 3; ++step) {
@@ -459,7 +521,7 @@ NormalDenoisingEnergy::chooseCreaseTargets(
           Eigen::Vector3d mean = Eigen::Vector3d::Zero();
           for (const auto& q : rel) {
             const double e = q.dot(normal) - c;
-            const double e2 = e * e * inv_s2;
+            const double e2 = e * e * inv_r2;
             const double w = 1.0 / ((1.0 + e2) * (1.0 + e2));
             sw += w;
             mean += w * q;
@@ -470,7 +532,7 @@ NormalDenoisingEnergy::chooseCreaseTargets(
           Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
           for (const auto& q : rel) {
             const double e = q.dot(normal) - c;
-            const double e2 = e * e * inv_s2;
+            const double e2 = e * e * inv_r2;
             const double w = 1.0 / ((1.0 + e2) * (1.0 + e2));
             const Eigen::Vector3d d = q - mean;
             cov.noalias() += w * d * d.transpose();
@@ -498,11 +560,14 @@ NormalDenoisingEnergy::chooseCreaseTargets(
   const double cos_apart = std::cos(25.0 * kPi / 180.0);
   const double cos_turn = std::cos(min_turn_degrees * kPi / 180.0);
   const double band = support_scales * s;
+  const double wedge_band = options.crease_wedge_band * s;
+  const double wedge_share = options.crease_wedge_share;
   const double nan = std::numeric_limits<double>::quiet_NaN();
   if (two_face) {
     second_.assign(n, Eigen::Vector3d::Constant(nan));
     second_offset_.assign(n, 0.0);
     edge_dir_.assign(n, Eigen::Vector3d::Constant(nan));
+    line_point_.assign(n, Eigen::Vector3d::Constant(nan));
   }
   auto chooseWedgeSide = [&](const std::vector<Eigen::Vector3d>& rel,
                              Eigen::Vector3d& na,
@@ -514,7 +579,7 @@ NormalDenoisingEnergy::chooseCreaseTargets(
     Eigen::Vector3d mean_a = Eigen::Vector3d::Zero();
     std::size_t count_a = 0;
     for (const auto& q : rel) {
-      if (std::abs(q.dot(na) - ca) > band)
+      if (std::abs(q.dot(na) - ca) > wedge_band)
         outl.push_back(q);
       else {
         mean_a += q;
@@ -552,7 +617,7 @@ NormalDenoisingEnergy::chooseCreaseTargets(
     Eigen::Vector3d mean_b = Eigen::Vector3d::Zero();
     std::size_t count_b = 0;
     for (const auto& q : outl)
-      if (std::abs(q.dot(nb) - cb) <= band) {
+      if (std::abs(q.dot(nb) - cb) <= wedge_band) {
         mean_b += q;
         ++count_b;
       }
@@ -560,7 +625,7 @@ NormalDenoisingEnergy::chooseCreaseTargets(
     // the two faces together explain most of it (on a smooth surface with a
     // small noise scale, a tilted plane explains a sliver, and the union little).
     const auto m = static_cast<double>(rel.size());
-    if (count_b < 5 || static_cast<double>(count_b) < 0.15 * m ||
+    if (count_b < 5 || static_cast<double>(count_b) < wedge_share * m ||
         static_cast<double>(count_a + count_b) < 0.8 * m)
       return;
     mean_b /= static_cast<double>(count_b);
@@ -587,11 +652,21 @@ NormalDenoisingEnergy::chooseCreaseTargets(
     }
     // A centre within the noise band of the edge line belongs to both faces.
     if (two_face && to_line <= band) {
+      line_point_[i] = x0;
       second_[i] = nb;
       second_offset_[i] = cb;
       edge_dir_[i] = l;
     }
   };
+  // The local set of the choice: it grows as (s / (crease_points_noise h))^2.
+  std::size_t local_points = 0;
+  if (options.crease_points > 0) {
+    const double ratio = options.crease_points_noise > 0
+                             ? s / (options.crease_points_noise * spacing_)
+                             : 1.0;
+    local_points =
+        static_cast<std::size_t>(options.crease_points * std::max(1.0, ratio * ratio));
+  }
   for (int round = 0; round < rounds; ++round) {
 #pragma omp parallel num_threads(threads_)
     {
@@ -600,12 +675,22 @@ NormalDenoisingEnergy::chooseCreaseTargets(
 #pragma omp for schedule(dynamic, 128)
       for (std::ptrdiff_t ii = 0; ii < nn; ++ii) {
         const auto i = static_cast<std::size_t>(ii);
-        if (!centre[i] || !(own_fit[i] > fit_limit))
+        if (!centre[i] || !crease_centre[i])
           continue;
         rel.clear();
         for (std::uint32_t j : model.regionIndices(i))
           if (j < n && finite(positions[j]))
             rel.push_back(positions[j] - positions[i]);
+        // The nearest `local_points` (a stable sort: ties keep the region's
+        // order).
+        if (local_points > 0 && rel.size() > local_points) {
+          std::stable_sort(rel.begin(),
+                           rel.end(),
+                           [](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+                             return a.squaredNorm() < b.squaredNorm();
+                           });
+          rel.resize(local_points);
+        }
         if (rel.size() < 3)
           continue;
         const Eigen::Vector3d& own = targets_[i];
@@ -633,6 +718,15 @@ NormalDenoisingEnergy::chooseCreaseTargets(
           if (j != i && j < n && targets_[j].allFinite() &&
               targets_[j].dot(corrected[i]) > 0 && targets_[j].dot(own) <= cos_turn)
             consider(targets_[j]);
+        if (candidates_.size() == n)
+          for (std::uint32_t j : model.regionIndices(i))
+            if (j < n && candidates_[j].allFinite()) {
+              const Eigen::Vector3d t = candidates_[j].dot(corrected[i]) < 0
+                                            ? Eigen::Vector3d(-candidates_[j])
+                                            : candidates_[j];
+              if (t.dot(own) <= cos_turn)
+                consider(t);
+            }
         if (refine)
           refinePlane(rel, best, best_offset);
         if (two_face)
@@ -654,6 +748,110 @@ NormalDenoisingEnergy::chooseCreaseTargets(
   retargeted_ = 0;
   for (std::size_t i = 0; i < n; ++i)
     retargeted_ += centre[i] && targets_[i] != corrected[i];
+}
+
+void
+NormalDenoisingEnergy::snapEdgePoints(std::vector<Eigen::Vector3d>& out,
+                                      const CurvatureModel& model,
+                                      const std::vector<Eigen::Vector3d>& origin,
+                                      double limit) const
+{
+  const std::size_t n = out.size();
+  if (second_.size() != n || line_point_.size() != n || origin.size() != n ||
+      !(noise_scale_ > 0))
+    return;
+  const std::vector<Eigen::Vector3d> in = out;
+  const double scale = refine_scale_ * noise_scale_;
+  const double inv = 1.0 / (scale * scale);
+  const double reach = snap_reach_ * noise_scale_;
+  const auto nn = static_cast<std::ptrdiff_t>(n);
+#pragma omp parallel num_threads(threads_)
+  {
+    std::vector<Eigen::Vector3d> rel;
+    std::vector<double> weight;
+    std::vector<std::uint8_t> side;
+#pragma omp for schedule(dynamic, 64)
+    for (std::ptrdiff_t ii = 0; ii < nn; ++ii) {
+      const auto i = static_cast<std::size_t>(ii);
+      if (!twoFace(i) || variable_[i] < 0 || !line_point_[i].allFinite() ||
+          !finite(in[i]))
+        continue;
+      // The two faces as chosen at the start of this outer iteration, their
+      // line carried to the moved centre.
+      Eigen::Vector3d na = targets_[i], nb = second_[i];
+      const Eigen::Vector3d line = start_[i] + line_point_[i] - in[i];
+      double ca = line.dot(na), cb = line.dot(nb);
+      rel.clear();
+      for (std::uint32_t j : model.regionIndices(i))
+        if (j < n && finite(in[j]))
+          rel.push_back(in[j] - in[i]);
+      weight.resize(rel.size());
+      side.resize(rel.size());
+      bool ok = true;
+      // Four steps: each point on the nearer plane, Geman-McClure weights of
+      // its residual, each plane refitted by weighted PCA.
+      for (int step = 0; step < 4 && ok; ++step) {
+        Eigen::Vector3d mean[2] = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
+        double sum[2] = {0.0, 0.0};
+        for (std::size_t k = 0; k < rel.size(); ++k) {
+          const double ea = rel[k].dot(na) - ca, eb = rel[k].dot(nb) - cb;
+          side[k] = std::abs(ea) <= std::abs(eb) ? 0 : 1;
+          const double e2 = (side[k] ? eb * eb : ea * ea) * inv;
+          weight[k] = 1.0 / ((1.0 + e2) * (1.0 + e2));
+          mean[side[k]] += weight[k] * rel[k];
+          sum[side[k]] += weight[k];
+        }
+        if (!(sum[0] > 0) || !(sum[1] > 0)) {
+          ok = false;
+          break;
+        }
+        mean[0] /= sum[0];
+        mean[1] /= sum[1];
+        Eigen::Matrix3d cov[2] = {Eigen::Matrix3d::Zero(), Eigen::Matrix3d::Zero()};
+        for (std::size_t k = 0; k < rel.size(); ++k) {
+          const Eigen::Vector3d d = rel[k] - mean[side[k]];
+          cov[side[k]].noalias() += weight[k] * d * d.transpose();
+        }
+        Eigen::Vector3d fitted[2];
+        for (int f = 0; f < 2; ++f) {
+          Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
+          eig.computeDirect(cov[f]);
+          fitted[f] = eig.eigenvectors().col(0);
+          if (!fitted[f].allFinite() || fitted[f].norm() < 0.5)
+            ok = false;
+        }
+        if (!ok)
+          break;
+        fitted[0].normalize();
+        fitted[1].normalize();
+        na = fitted[0].dot(na) < 0 ? Eigen::Vector3d(-fitted[0]) : fitted[0];
+        nb = fitted[1].dot(nb) < 0 ? Eigen::Vector3d(-fitted[1]) : fitted[1];
+        ca = mean[0].dot(na);
+        cb = mean[1].dot(nb);
+      }
+      const double g = na.dot(nb);
+      const double det = 1.0 - g * g;
+      // Faces at least 13 degrees apart; the line within the noise band.
+      if (!ok || !(det > 0.05))
+        continue;
+      // The line's point nearest the centre (the origin of `rel`).
+      const Eigen::Vector3d x0 =
+          ((ca - g * cb) / det) * na + ((cb - g * ca) / det) * nb;
+      if (!x0.allFinite() || x0.norm() > reach)
+        continue;
+      // The largest step t x0, t in [0, 1], that keeps the point within
+      // `limit` of its input position: |d + t x0| <= limit, d = in - origin.
+      const Eigen::Vector3d d = in[i] - origin[i];
+      const double a = x0.squaredNorm(), b = d.dot(x0),
+                   c = d.squaredNorm() - limit * limit;
+      double t = 1.0;
+      if ((d + x0).squaredNorm() > limit * limit) {
+        const double disc = b * b - a * c;
+        t = disc >= 0 && a > 0 ? std::clamp((-b + std::sqrt(disc)) / a, 0.0, 1.0) : 0.0;
+      }
+      out[i] = in[i] + t * x0;
+    }
+  }
 }
 
 void

@@ -85,10 +85,10 @@ struct NormalDenoisingOptions
   /// robust noise scales (at least one h).
   double normal_bound{0.0};
   /// Crease-aware targets and fans (deviation, default on; see
-  /// NormalDrivenDenoising): a centre whose own plane fits poorly takes the
-  /// candidate among its own and its operating region's normals whose plane
-  /// through the region fits best (Geman-McClure score), and its fan keeps
-  /// only the neighbours that plane supports.
+  /// NormalDrivenDenoising): a centre takes the candidate among its own and
+  /// its nearest region points' normals whose plane through those points fits
+  /// best (Geman-McClure score), and its fan keeps only the neighbours that
+  /// plane supports.
   bool crease_targets{true};
   /// Residual, in robust noise scales, beyond which a neighbour is not
   /// supported by the centre's plane (crease_targets).
@@ -97,12 +97,28 @@ struct NormalDenoisingOptions
   /// round's targets).
   int crease_rounds{3};
   /// A neighbour's normal replaces the centre's own only when its score is
-  /// lower by this fraction (crease_targets).
+  /// lower by this fraction (crease_targets; default 0: any better score).
   double crease_margin{0.1};
-  /// Only centres whose own plane's mean Geman-McClure misfit exceeds this
-  /// many times the lower quartile over centres look for another normal, and
-  /// only their fans are cut to the supported neighbours (crease_targets).
+  /// When positive, only centres whose own plane's mean Geman-McClure misfit
+  /// exceeds this many times the lower quartile over centres look for another
+  /// normal, and only their fans are cut to the supported neighbours
+  /// (crease_targets; default 0: every centre).
   double crease_gate{1.5};
+  /// And only centres whose region the fitted quadric (stage 1's tensor)
+  /// leaves a mean Geman-McClure misfit of more than this many times pure
+  /// noise's (0.344) look for another normal: a smooth or clean patch, which
+  /// the quadric explains, keeps its corrected normal (crease_targets; 0 =
+  /// off).
+  double crease_quadric_gate{0.0};
+  /// The crease-aware choice, the refit and the two-plane test use the
+  /// centre's `K` nearest region points, `K = crease_points * max(1, (s /
+  /// (crease_points_noise h))^2)`: a local set, so that near a crease it holds
+  /// little of the other face, grown with the noise so that the plane's
+  /// noise-limited normal stays as precise as at `s = crease_points_noise h`
+  /// (0: the whole operating region).
+  int crease_points{38};
+  /// See crease_points.
+  double crease_points_noise{0.6};
   /// Crease-aware candidate planes pass through the centre (their offset
   /// limited to 2 noise scales) instead of taking the median height of the
   /// region: the median follows the region's majority face, which near an edge
@@ -113,15 +129,38 @@ struct NormalDenoisingOptions
   /// normal rather than a neighbour's noisy estimate (crease_targets; default
   /// on).
   bool crease_refine{true};
+  /// The refit's Geman-McClure scale, in noise scales (crease_refine): below 1
+  /// it follows the face the plane starts on instead of tilting towards the
+  /// other face's points near the edge.
+  double crease_refine_scale{0.5};
   /// The two-plane side test of the crease-aware choice: the centre takes the
   /// face (half-plane of the chosen plane or of the other face's, bounded by
   /// their intersection) it is nearer to (crease_targets; default on).
   bool crease_wedge{true};
+  /// The two-plane test: the first plane's outliers lie beyond this many
+  /// noise scales, and the second plane explains at least this share of the
+  /// points (crease_wedge).
+  double crease_wedge_band{3.0};
+  /// See crease_wedge_band.
+  double crease_wedge_share{0.15};
   /// Edge points (within the noise band of the wedge's edge line) keep both
   /// faces: their fan triangles on the second face target its normal, and
   /// they may move across the edge by the normal bound (crease_wedge; default
   /// on).
   bool crease_two_face{true};
+  /// Crease-aware centres and edge points build their fans from their this
+  /// many nearest region points (0: the minimum neighbourhood, as other
+  /// centres): more neighbours per face average an edge point's two planes.
+  int crease_fan_points{10};
+  /// After the last outer iteration each edge point is placed on the line of
+  /// its two faces, both refitted to its region of the moved cloud
+  /// (crease_two_face; default on).
+  bool crease_snap{true};
+  /// The snap moves a point by at most this many noise scales.
+  double crease_snap_reach{3.0};
+  /// ... and stays within this many spacings h of its input position (the
+  /// drift bound: under one spacing per point).
+  double crease_snap_limit{0.75};
   /// Crease-aware candidates: only normals turned by at least this many
   /// degrees from the centre's own target compete with it.
   double crease_min_turn{10.0};
@@ -129,11 +168,14 @@ struct NormalDenoisingOptions
   /// the normal) when known; 0 estimates it robustly from the cloud.
   double noise_scale{0.0};
   /// Per-triangle targets: the corrected normal transported to the triangle's
-  /// centroid by the fitted curvature tensor (not at crease-aware centres).
+  /// centroid by the fitted curvature tensor (not at edge points, nor where a
+  /// crease-aware target turned by crease_min_turn or more).
   bool transport_targets{true};
   /// The estimated noise scale uses each point's this many nearest region
   /// points (0: the whole operating region).
   int noise_neighbours{16};
+  /// Crease-aware candidates include the input normals of the region.
+  bool crease_input_candidates{true};
 };
 
 namespace detail {
@@ -175,7 +217,8 @@ public:
                         const std::vector<std::uint8_t>& centre_ok,
                         double spacing,
                         const NormalDenoisingOptions& options,
-                        unsigned int threads);
+                        unsigned int threads,
+                        const std::vector<Eigen::Vector3d>& candidates = {});
 
   /// Number of variables (3 per free point, or 1 with DenoisingMotion::AlongNormal).
   /// The normal bound used (in h) with DenoisingMotion::Bounded.
@@ -198,6 +241,22 @@ public:
     for (std::size_t i = 0; i < second_.size(); ++i)
       k += twoFace(i);
     return k;
+  }
+  /// Places each free edge point on the line of its two faces, both refitted
+  /// to its operating region of `positions` (crease_snap).
+  /// A point moves towards its line only so far as it stays within `limit`
+  /// (absolute) of its position in `origin` (the input).
+  void snapEdgePoints(std::vector<Eigen::Vector3d>& positions,
+                      const CurvatureModel& model,
+                      const std::vector<Eigen::Vector3d>& origin,
+                      double limit) const;
+  /// Per point: 1 where it is an edge point (two faces).
+  std::vector<std::uint8_t> edgePointMask() const
+  {
+    std::vector<std::uint8_t> m(start_.size(), 0);
+    for (std::size_t i = 0; i < second_.size(); ++i)
+      m[i] = twoFace(i) ? 1 : 0;
+    return m;
   }
   /// The robust noise scale (absolute) of the crease-aware targets and of
   /// the automatic normal bound (0 when neither is used).
@@ -243,6 +302,12 @@ private:
                           const std::vector<std::uint8_t>& centre);
 
   std::vector<Eigen::Vector3d> start_;
+  std::vector<Eigen::Vector3d> candidates_; // extra crease candidates per point
+  std::vector<Eigen::Vector3d> line_point_; // edge point: its line's nearest
+                                            // point, relative to it
+  double refine_scale_{0.5};                // crease_refine_scale
+  double support_scales_{3.0};
+  double snap_reach_{3.0};               // crease_snap_reach
   std::vector<Eigen::Vector3d> targets_; // per point, NaN = no fan
   std::size_t retargeted_{0};
   double noise_scale_{0.0};
@@ -595,6 +660,9 @@ public:
   std::size_t getRetargeted() const { return retargeted_; }
   /// Edge points (two faces) of the last outer iteration.
   std::size_t getEdgePoints() const { return edge_points_; }
+  /// Per input point: 1 where it was an edge point (two faces) in the last
+  /// outer iteration.
+  const std::vector<std::uint8_t>& getEdgePointMask() const { return edge_mask_; }
   /// The noise scale `s` the last filter() used (absolute; estimated on the
   /// input unless setNoiseScale gave one).
   double getNoiseScale() const { return noise_scale_; }
@@ -624,6 +692,7 @@ private:
   std::size_t triangles_{0};
   std::size_t retargeted_{0};
   std::size_t edge_points_{0};
+  std::vector<std::uint8_t> edge_mask_;
   double noise_scale_{0.0};
   int curvature_passes_{1};
   bool ok_{false};

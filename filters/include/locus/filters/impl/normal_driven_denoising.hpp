@@ -16,6 +16,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <numeric>
 
 #ifdef _OPENMP
@@ -66,6 +67,7 @@ NormalDrivenDenoising<PointT>::applyFilter(PointCloud& output)
   triangles_ = 0;
   retargeted_ = 0;
   edge_points_ = 0;
+  edge_mask_.clear();
   noise_scale_ = 0.0;
   last_model_.reset();
   auto finish = [&]() {
@@ -132,7 +134,16 @@ NormalDrivenDenoising<PointT>::applyFilter(PointCloud& output)
   auto working = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
   pcl::copyPointCloud(*input_, *working); // xyz and normals (curvature 0)
   working->is_dense = std::all_of(valid.begin(), valid.end(), [](bool v) { return v; });
-  std::vector<Eigen::Vector3d> positions(n);
+  std::vector<Eigen::Vector3d> positions(n), input_normals(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3d nrm =
+        (*working)[i].getNormalVector3fMap().template cast<double>();
+    const double len = nrm.norm();
+    input_normals[i] =
+        valid[i] && len > 1e-12
+            ? Eigen::Vector3d(nrm / len)
+            : Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+  }
   for (std::size_t i = 0; i < n; ++i)
     positions[i] = (*working)[i].getVector3fMap().template cast<double>();
 
@@ -181,8 +192,16 @@ NormalDrivenDenoising<PointT>::applyFilter(PointCloud& output)
     // carry more of it than its faces).
     if (!(options_.noise_scale > 0) && first_noise_scale > 0)
       round_options.noise_scale = first_noise_scale;
-    detail::NormalDenoisingEnergy energy(
-        positions, free, *model, centre_ok, h, round_options, threads_);
+    detail::NormalDenoisingEnergy energy(positions,
+                                         free,
+                                         *model,
+                                         centre_ok,
+                                         h,
+                                         round_options,
+                                         threads_,
+                                         options_.crease_input_candidates
+                                             ? input_normals
+                                             : std::vector<Eigen::Vector3d>());
     std::function<bool(double)> progress;
     if (progress_)
       progress = [this, round, rounds](double f) {
@@ -199,6 +218,15 @@ NormalDrivenDenoising<PointT>::applyFilter(PointCloud& output)
       return;
     }
     energy.positions(x.data(), positions);
+    // The last outer iteration places its edge points on their faces' line.
+    if (round + 1 == rounds && options_.crease_snap && options_.crease_targets &&
+        options_.crease_wedge && options_.crease_two_face &&
+        options_.motion != DenoisingMotion::AlongNormal) {
+      std::vector<Eigen::Vector3d> origin(n);
+      for (std::size_t i = 0; i < n; ++i)
+        origin[i] = (*input_)[i].getVector3fMap().template cast<double>();
+      energy.snapEdgePoints(positions, *model, origin, options_.crease_snap_limit * h);
+    }
     // Positions are stored in float: round now, so that the next round's model
     // and the energy see the same cloud.
     for (std::size_t i = 0; i < n; ++i)
@@ -218,6 +246,7 @@ NormalDrivenDenoising<PointT>::applyFilter(PointCloud& output)
     triangles_ = energy.numTriangles();
     retargeted_ = energy.numRetargeted();
     edge_points_ = energy.numEdgePoints();
+    edge_mask_ = energy.edgePointMask();
     if (round == 0)
       noise_scale_ = energy.noiseScale();
     targets = energy.targetNormals();
