@@ -344,31 +344,40 @@ TEST(NormalDrivenDenoising, SideTestAndEdgePointsKeepEdges)
 {
   const auto s = makeSynth("cube", 6000, 0.5, false);
   const auto cloud = toPcl(s);
-  auto nearEdge = [&](bool wedge, bool two_face, std::size_t* edge_points) {
+  auto nearEdge = [&](bool wedge, bool two_face, bool snap, std::size_t* edge_points) {
     Denoiser d(2);
     auto o = d.getOptions();
     o.crease_wedge = wedge;
     o.crease_two_face = two_face;
+    o.crease_snap = snap;
     d.setOptions(o);
     const auto out = denoise(cloud, 2, &d);
-    if (edge_points)
+    if (edge_points) {
       *edge_points = d.getEdgePoints();
+      const auto& mask = d.getEdgePointMask();
+      EXPECT_EQ(mask.size(), cloud->size());
+      EXPECT_EQ(static_cast<std::size_t>(std::count(mask.begin(), mask.end(), 1)),
+                *edge_points);
+    }
     return rmsOf(s, positionsOf(out), 1);
   };
   std::size_t none = 0, some = 0;
-  const double planes = nearEdge(false, false, &none);
-  const double side = nearEdge(true, false, nullptr);
-  const double edges = nearEdge(true, true, &some);
+  const double planes = nearEdge(false, false, false, &none);
+  const double side = nearEdge(true, false, false, nullptr);
+  const double edges = nearEdge(true, true, false, &some);
+  const double snapped = nearEdge(true, true, true, nullptr);
   std::printf("cube 6k at 0.5 h, near-edge RMS: planes %.5f, side test %.5f, edge "
-              "points %.5f (%zu edge points)\n",
+              "points %.5f (%zu edge points), snapped to their lines %.5f\n",
               planes,
               side,
               edges,
-              some);
+              some,
+              snapped);
   EXPECT_EQ(none, 0u);
   EXPECT_GT(some, 50u);
   EXPECT_LT(side, 0.97 * planes);
   EXPECT_LT(edges, 0.99 * side);
+  EXPECT_LT(snapped, 0.99 * edges);
 }
 
 // The noise scale: estimated near the true noise on a cube (most regions

@@ -97,18 +97,19 @@ struct NormalDenoisingOptions
   /// round's targets).
   int crease_rounds{3};
   /// A neighbour's normal replaces the centre's own only when its score is
-  /// lower by this fraction (crease_targets; default 0: any better score).
+  /// lower by this fraction (crease_targets; 0: any better score).
   double crease_margin{0.1};
   /// When positive, only centres whose own plane's mean Geman-McClure misfit
   /// exceeds this many times the lower quartile over centres look for another
   /// normal, and only their fans are cut to the supported neighbours
-  /// (crease_targets; default 0: every centre).
+  /// (crease_targets; 0: every centre).
   double crease_gate{1.5};
-  /// And only centres whose region the fitted quadric (stage 1's tensor)
-  /// leaves a mean Geman-McClure misfit of more than this many times pure
-  /// noise's (0.344) look for another normal: a smooth or clean patch, which
-  /// the quadric explains, keeps its corrected normal (crease_targets; 0 =
-  /// off).
+  /// When positive, also only centres whose region the fitted quadric (stage
+  /// 1's tensor) leaves a mean Geman-McClure misfit of more than this many
+  /// times pure noise's (0.344) look for another normal: a smooth or clean
+  /// patch, which the quadric explains, keeps its corrected normal
+  /// (crease_targets; default 0 = off; with crease_gate 0 it keeps a clean
+  /// sphere still).
   double crease_quadric_gate{0.0};
   /// The crease-aware choice, the refit and the two-plane test use the
   /// centre's `K` nearest region points, `K = crease_points * max(1, (s /
@@ -156,7 +157,7 @@ struct NormalDenoisingOptions
   /// its two faces, both refitted to its region of the moved cloud
   /// (crease_two_face; default on).
   bool crease_snap{true};
-  /// The snap moves a point by at most this many noise scales.
+  /// The snap moves a point by at most this many noise scales (crease_snap).
   double crease_snap_reach{3.0};
   /// ... and stays within this many spacings h of its input position (the
   /// drift bound: under one spacing per point).
@@ -488,6 +489,50 @@ solveNormalDenoising(const NormalDenoisingEnergy& energy,
 ///    with other `n_i'`. Smooth shapes are left mostly alone (the gate; a
 ///    gate on the median instead of the lower quartile, or none, cost torus 5k
 ///    at 0.5% of the diagonal up to 15 points of reduction).
+///    Refinements of this choice (measured on the fandisk at 0.5 h over noise
+///    seeds 7 / 11 / 13, near-edge RMS, and the 20k torus at 1% of the
+///    diagonal; before them 0.00553 / 0.00565 / 0.00604 and 65%):
+///    - **A local set** (crease_points, crease_points_noise): the choice, the
+///      refit and the side test use the centre's `K` nearest region points,
+///      `K = 38 max(1, (s / 0.6 h)^2)`, not the whole operating region, which
+///      at high noise reaches far across a crease (fandisk at 0.5 h: 62
+///      points at the median, 127 at the 90th percentile). `K` grows with the
+///      noise so that the plane's noise-limited normal stays as precise: with
+///      38 points at every noise the torus at 1% of the diagonal (`s` about 2
+///      h) lost up to 13 points of reduction.
+///    - **A sharper refit** (crease_refine_scale 0.5): Geman-McClure weights
+///      at `s / 2`, which follow the face the plane starts on instead of
+///      tilting towards the other face's points near the edge (fandisk at 0.5
+///      h: 0.00553 -> 0.00513 for seed 7).
+///    - **Input normals as candidates** (crease_input_candidates): the
+///      region's input normals compete too (0.00563 -> 0.00553; at 0.25 h
+///      0.00213 -> 0.00201).
+///    - **Wider crease fans** (crease_fan_points 10): a crease-aware centre's
+///      fan is its 10 nearest region points (still cut to those its plane or
+///      planes support) instead of the six-sector minimum neighbourhood, so
+///      that an edge point's two planes are each set by more than two or
+///      three neighbours.
+///    - **Edge points snapped to their line** (crease_snap): after the last
+///      outer iteration each edge point is placed on the line of its two
+///      faces, refitted to its operating region of the moved cloud (four
+///      steps: each point on the nearer plane, Geman-McClure weights at `s /
+///      2`, weighted PCA per plane). The energy alone leaves such a point on
+///      one face's plane, often beyond the edge: its square roots let one face's
+///      triangles win. The move is at most 3 `s` (crease_snap_reach) and keeps
+///      the point within 0.75 h of its input position (crease_snap_limit: the
+///      drift bound); unlimited, it gave the fandisk at 0.5 h about 10% more,
+///      but moved points on a noisy torus's spurious edges by up to 1.9 h.
+///    - **Transport where the target is the corrected normal**: a
+///      crease-aware centre whose target stayed within crease_min_turn of its
+///      corrected normal, and which is not an edge point, keeps the
+///      transported per-triangle targets.
+///    Together: fandisk at 0.5 h 0.00486 / 0.00466 / 0.00516, at 0.25 h
+///    0.00181 / 0.00205 / 0.00194; torus at 1% of the diagonal 70%.
+///    Measured and not made default: every centre choosing (crease_gate 0,
+///    crease_margin 0, with crease_quadric_gate 0.1 keeping clean curved
+///    surfaces out) and the unlimited snap give the fandisk at 0.5 h 0.00411 /
+///    0.00424 / 0.00451, but break the drift bound and make a noisy torus with
+///    leftover outliers worse than its input.
 ///  - **Bounded motion (deviation, default; setMotion(DenoisingMotion::Free)
 ///    gives the paper's).** The energy is invariant to tangential sliding and
 ///    its square roots let a point jump: with free motion a few points slide
