@@ -28,6 +28,46 @@ finite(const Eigen::Vector3d& p)
   return std::isfinite(p.x()) && std::isfinite(p.y()) && std::isfinite(p.z());
 }
 
+/// The weighted least-squares plane of the points `q[k]` with `pick(k)`,
+/// weights `w[k]`: the weighted centroid and the covariance's least
+/// eigenvector, turned to the side of `normal`, which it replaces (and `c`, the
+/// plane's offset `centroid . normal`). False, leaving both, without weight or
+/// a defined eigenvector.
+template <typename Pick>
+bool
+weightedPlane(const std::vector<Eigen::Vector3d>& q,
+              const std::vector<double>& w,
+              Pick pick,
+              Eigen::Vector3d& normal,
+              double& c)
+{
+  double sw = 0.0;
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (std::size_t k = 0; k < q.size(); ++k)
+    if (pick(k)) {
+      sw += w[k];
+      mean += w[k] * q[k];
+    }
+  if (!(sw > 0))
+    return false;
+  mean /= sw;
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (std::size_t k = 0; k < q.size(); ++k)
+    if (pick(k)) {
+      const Eigen::Vector3d d = q[k] - mean;
+      cov.noalias() += w[k] * d * d.transpose();
+    }
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
+  eig.computeDirect(cov);
+  Eigen::Vector3d m = eig.eigenvectors().col(0);
+  if (!m.allFinite() || m.norm() < 0.5)
+    return false;
+  m.normalize();
+  normal = m.dot(normal) < 0 ? Eigen::Vector3d(-m) : m;
+  c = mean.dot(normal);
+  return true;
+}
+
 } // namespace
 
 NormalDenoisingEnergy::NormalDenoisingEnergy(
@@ -516,37 +556,16 @@ NormalDenoisingEnergy::chooseCreaseTargets(
   const double inv_r2 = inv_s2 / (refine_scale * refine_scale);
   auto refinePlane =
       [&](const std::vector<Eigen::Vector3d>& rel, Eigen::Vector3d& normal, double& c) {
+        std::vector<double> w(rel.size());
         for (int step = 0; step < 3; ++step) {
-          double sw = 0.0;
-          Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-          for (const auto& q : rel) {
-            const double e = q.dot(normal) - c;
+          for (std::size_t k = 0; k < rel.size(); ++k) {
+            const double e = rel[k].dot(normal) - c;
             const double e2 = e * e * inv_r2;
-            const double w = 1.0 / ((1.0 + e2) * (1.0 + e2));
-            sw += w;
-            mean += w * q;
+            w[k] = 1.0 / ((1.0 + e2) * (1.0 + e2));
           }
-          if (!(sw > 0))
+          if (!weightedPlane(
+                  rel, w, [](std::size_t) { return true; }, normal, c))
             return;
-          mean /= sw;
-          Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-          for (const auto& q : rel) {
-            const double e = q.dot(normal) - c;
-            const double e2 = e * e * inv_r2;
-            const double w = 1.0 / ((1.0 + e2) * (1.0 + e2));
-            const Eigen::Vector3d d = q - mean;
-            cov.noalias() += w * d * d.transpose();
-          }
-          Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
-          eig.computeDirect(cov);
-          Eigen::Vector3d m = eig.eigenvectors().col(0);
-          if (!m.allFinite() || m.norm() < 0.5)
-            return;
-          m.normalize();
-          if (m.dot(normal) < 0)
-            m = -m;
-          normal = m;
-          c = mean.dot(normal);
         }
       };
   // The two-plane (wedge) side test. The chosen plane A explains the region
@@ -758,7 +777,7 @@ NormalDenoisingEnergy::snapEdgePoints(std::vector<Eigen::Vector3d>& out,
 {
   const std::size_t n = out.size();
   if (second_.size() != n || line_point_.size() != n || origin.size() != n ||
-      !(noise_scale_ > 0))
+      !(noise_scale_ > 0) || !(limit >= 0))
     return;
   const std::vector<Eigen::Vector3d> in = out;
   const double scale = refine_scale_ * noise_scale_;
@@ -791,43 +810,16 @@ NormalDenoisingEnergy::snapEdgePoints(std::vector<Eigen::Vector3d>& out,
       // Four steps: each point on the nearer plane, Geman-McClure weights of
       // its residual, each plane refitted by weighted PCA.
       for (int step = 0; step < 4 && ok; ++step) {
-        Eigen::Vector3d mean[2] = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
-        double sum[2] = {0.0, 0.0};
         for (std::size_t k = 0; k < rel.size(); ++k) {
           const double ea = rel[k].dot(na) - ca, eb = rel[k].dot(nb) - cb;
           side[k] = std::abs(ea) <= std::abs(eb) ? 0 : 1;
           const double e2 = (side[k] ? eb * eb : ea * ea) * inv;
           weight[k] = 1.0 / ((1.0 + e2) * (1.0 + e2));
-          mean[side[k]] += weight[k] * rel[k];
-          sum[side[k]] += weight[k];
         }
-        if (!(sum[0] > 0) || !(sum[1] > 0)) {
-          ok = false;
-          break;
-        }
-        mean[0] /= sum[0];
-        mean[1] /= sum[1];
-        Eigen::Matrix3d cov[2] = {Eigen::Matrix3d::Zero(), Eigen::Matrix3d::Zero()};
-        for (std::size_t k = 0; k < rel.size(); ++k) {
-          const Eigen::Vector3d d = rel[k] - mean[side[k]];
-          cov[side[k]].noalias() += weight[k] * d * d.transpose();
-        }
-        Eigen::Vector3d fitted[2];
-        for (int f = 0; f < 2; ++f) {
-          Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
-          eig.computeDirect(cov[f]);
-          fitted[f] = eig.eigenvectors().col(0);
-          if (!fitted[f].allFinite() || fitted[f].norm() < 0.5)
-            ok = false;
-        }
-        if (!ok)
-          break;
-        fitted[0].normalize();
-        fitted[1].normalize();
-        na = fitted[0].dot(na) < 0 ? Eigen::Vector3d(-fitted[0]) : fitted[0];
-        nb = fitted[1].dot(nb) < 0 ? Eigen::Vector3d(-fitted[1]) : fitted[1];
-        ca = mean[0].dot(na);
-        cb = mean[1].dot(nb);
+        ok = weightedPlane(
+                 rel, weight, [&](std::size_t k) { return side[k] == 0; }, na, ca) &&
+             weightedPlane(
+                 rel, weight, [&](std::size_t k) { return side[k] == 1; }, nb, cb);
       }
       const double g = na.dot(nb);
       const double det = 1.0 - g * g;

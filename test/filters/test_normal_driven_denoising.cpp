@@ -96,18 +96,36 @@ gradientError(const locus::detail::NormalDenoisingEnergy& energy,
   return max_err / max_grad;
 }
 
+/// The energy tests' setup: a synthetic cloud and its one-thread model.
+struct Modelled
+{
+  pcl::PointCloud<pcl::PointNormal>::Ptr cloud;
+  locus::CurvatureModel::ConstPtr model;
+  std::size_t n{0};
+};
+
+Modelled
+modelled(const char* shape, std::size_t points, double noise, std::uint64_t seed)
+{
+  Modelled m;
+  m.cloud = toPcl(makeSynth(shape, points, noise, false, 0.0, seed));
+  CurvatureEstimator est(1);
+  estimate(m.cloud, est);
+  m.model = est.getModel();
+  m.n = m.cloud->size();
+  return m;
+}
+
 } // namespace
 
 TEST(NormalDrivenDenoising, GradientMatchesCentralDifferences)
 {
   // A small noisy patch of a sphere with random displacements on top, and a
   // large degenerate-area threshold so that many triangles sit on the ramp.
-  const auto s = makeSynth("sphere", 400, 0.3, false, 0.0, 11);
-  const auto cloud = toPcl(s);
-  CurvatureEstimator est(1);
-  estimate(cloud, est);
-  const auto model = est.getModel();
-  const std::size_t n = cloud->size();
+  const Modelled m = modelled("sphere", 400, 0.3, 11);
+  const auto& cloud = m.cloud;
+  const auto& model = m.model;
+  const std::size_t n = m.n;
   std::vector<std::uint8_t> free(n, 1), ok(n, 1);
   free[3] = 0; // one fixed point
   locus::NormalDenoisingOptions opt;
@@ -315,12 +333,10 @@ driftOf(const locus::synth::SynthCloud& s,
 // their wider frame; gradient against central differences.
 TEST(NormalDrivenDenoising, EdgePointGradientMatchesCentralDifferences)
 {
-  const auto s = makeSynth("cube", 1500, 0.3, false, 0.0, 5);
-  const auto cloud = toPcl(s);
-  CurvatureEstimator est(1);
-  estimate(cloud, est);
-  const auto model = est.getModel();
-  const std::size_t n = cloud->size();
+  const Modelled m = modelled("cube", 1500, 0.3, 5);
+  const auto& cloud = m.cloud;
+  const auto& model = m.model;
+  const std::size_t n = m.n;
   std::vector<std::uint8_t> free(n, 1), ok(n, 1);
   locus::NormalDenoisingOptions opt;
   opt.degenerate_area = 0.3;
@@ -443,22 +459,95 @@ TEST(NormalDrivenDenoising, CleanCloudBarelyMoves)
   EXPECT_LT(rms, 0.05 * s.spacing);
 }
 
+/// RMS motion, in h, of a clean 4k sphere denoised with the default options
+/// edited by `edit`.
+template <typename Edit>
+double
+cleanSphereMotion(Edit edit)
+{
+  const auto s = makeSynth("sphere", 4000, 0.0, true);
+  const auto cloud = toPcl(s);
+  Denoiser d(2);
+  auto o = d.getOptions();
+  edit(o);
+  d.setOptions(o);
+  return rmsMotion(denoise(cloud, 2, &d), *cloud) / s.spacing;
+}
+
 // Targets transported by the fitted tensor: a clean curved surface is no
 // longer flattened towards each point's tangent plane.
 TEST(NormalDrivenDenoising, TransportedTargetsKeepCleanCurvedSurfaces)
 {
-  const auto s = makeSynth("sphere", 4000, 0.0, true);
-  const auto cloud = toPcl(s);
-  auto motion = [&](bool transport) {
-    Denoiser d(2);
-    auto o = d.getOptions();
-    o.transport_targets = transport;
-    d.setOptions(o);
-    return rmsMotion(denoise(cloud, 2, &d), *cloud) / s.spacing;
+  auto motion = [](bool transport) {
+    return cleanSphereMotion(
+        [&](locus::NormalDenoisingOptions& o) { o.transport_targets = transport; });
   };
   const double on = motion(true), off = motion(false);
   std::printf("clean sphere, RMS motion: transported %.4f h, plain %.4f h\n", on, off);
   EXPECT_LT(on, 0.6 * off);
+}
+
+// With every centre choosing (crease_gate 0, crease_margin 0), the quadric
+// gate keeps a clean curved surface, which its fitted quadric explains, still.
+TEST(NormalDrivenDenoising, QuadricGateKeepsCleanCurvedSurfacesStill)
+{
+  auto motion = [](double quadric_gate) {
+    return cleanSphereMotion([&](locus::NormalDenoisingOptions& o) {
+      o.crease_gate = 0.0;
+      o.crease_margin = 0.0;
+      o.crease_quadric_gate = quadric_gate;
+    });
+  };
+  const double gated = motion(0.1), open = motion(0.0);
+  std::printf("clean sphere, every centre choosing, RMS motion: quadric gate %.4f h, "
+              "none %.4f h\n",
+              gated,
+              open);
+  EXPECT_LT(gated, 0.05);
+  EXPECT_LT(gated, 0.6 * open);
+}
+
+// The edge snap moves edge points only, towards their line, and never beyond
+// the given distance from the origin positions.
+TEST(NormalDrivenDenoising, SnapMovesOnlyEdgePointsWithinTheLimit)
+{
+  const Modelled m = modelled("cube", 1500, 0.3, 5);
+  const auto& cloud = m.cloud;
+  const auto& model = m.model;
+  const std::size_t n = m.n;
+  std::vector<std::uint8_t> free(n, 1), ok(n, 1);
+  const double h = model->spacing();
+  const locus::detail::NormalDenoisingEnergy energy(
+      positionsOf(*cloud), free, *model, ok, h, locus::NormalDenoisingOptions(), 2);
+  ASSERT_GT(energy.numEdgePoints(), 10u);
+  const auto mask = energy.edgePointMask();
+  const std::vector<Eigen::Vector3d> origin = positionsOf(*cloud);
+  auto snapped = [&](double limit, std::size_t* moved, double* furthest) {
+    std::vector<Eigen::Vector3d> p = origin;
+    energy.snapEdgePoints(p, *model, origin, limit);
+    *moved = 0;
+    *furthest = 0.0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const double d = (p[i] - origin[i]).norm();
+      if (d > 0) {
+        ++*moved;
+        EXPECT_EQ(mask[i], 1) << i;
+      }
+      *furthest = std::max(*furthest, d);
+    }
+  };
+  std::size_t moved = 0;
+  double furthest = 0.0;
+  snapped(0.2 * h, &moved, &furthest);
+  EXPECT_GT(moved, 5u);
+  EXPECT_LE(furthest, 0.2 * h * (1 + 1e-9));
+  snapped(100.0 * h, &moved, &furthest);
+  EXPECT_GT(moved, 5u);
+  EXPECT_LE(furthest, 3.0 * energy.noiseScale() * (1 + 1e-9)); // crease_snap_reach
+  snapped(0.0, &moved, &furthest);
+  EXPECT_EQ(moved, 0u);
+  snapped(std::numeric_limits<double>::quiet_NaN(), &moved, &furthest);
+  EXPECT_EQ(moved, 0u);
 }
 
 TEST(NormalDrivenDenoising, OneAndTwoThreadsIdentical)
