@@ -528,6 +528,20 @@ applySetting(locus::NormalDrivenDenoising<pcl::PointNormal>& d,
     o.crease_fan_points = static_cast<int>(x);
   else if (k == "qgate")
     o.crease_quadric_gate = x;
+  else if (k == "zones")
+    o.crease_zones = x != 0;
+  else if (k == "zone_support")
+    o.crease_zone_support = static_cast<int>(x);
+  else if (k == "zone_angle")
+    o.crease_zone_angle = x;
+  else if (k == "line_share")
+    o.crease_line_share = x;
+  else if (k == "line_band")
+    o.crease_line_band = x;
+  else if (k == "zone_hops")
+    o.crease_zone_hops = static_cast<int>(x);
+  else if (k == "zone_margin")
+    o.crease_zone_margin = x;
   else if (k == "snap_reach")
     o.crease_snap_reach = x;
   else if (k == "snap_limit")
@@ -617,6 +631,30 @@ runLocus(const Dataset& d, const std::vector<std::string>& settings, bool diagno
       ++c[b];
       ang[b].push_back(normalError(d, i, out[i].getNormalVector3fMap().cast<double>()));
     }
+    {
+      // Away from the sharp edges: the edge points and the others.
+      double sa[2] = {0, 0}, sa0[2] = {0, 0};
+      std::size_t ca[2] = {0, 0};
+      for (std::size_t i = 0; i < out.size() && i < mask.size(); ++i) {
+        if (d.near_edge[i])
+          continue;
+        const double e = d.distance(out[i].getVector3fMap().cast<double>());
+        const double e0 = d.distance((*d.cloud)[i].getVector3fMap().cast<double>());
+        sa[mask[i] ? 0 : 1] += e * e;
+        sa0[mask[i] ? 0 : 1] += e0 * e0;
+        ++ca[mask[i] ? 0 : 1];
+      }
+      std::fprintf(
+          stderr,
+          "  away from edges: %zu edge points rms %.5f (input %.5f), %zu others "
+          "rms %.5f (input %.5f)\n",
+          ca[0],
+          ca[0] ? std::sqrt(sa[0] / ca[0]) : 0.0,
+          ca[0] ? std::sqrt(sa0[0] / ca[0]) : 0.0,
+          ca[1],
+          ca[1] ? std::sqrt(sa[1] / ca[1]) : 0.0,
+          ca[1] ? std::sqrt(sa0[1] / ca[1]) : 0.0);
+    }
     for (int b = 0; b < 4; ++b) {
       std::sort(ang[b].begin(), ang[b].end());
       if (!ang[b].empty())
@@ -673,13 +711,33 @@ runLocus(const Dataset& d, const std::vector<std::string>& settings, bool diagno
                    c[b] ? std::sqrt(s0[b] / c[b]) : 0.0);
     std::fprintf(stderr, "\n");
   }
-  if (diagnose)
+  if (diagnose) {
+    // The largest displacement from the input (tangential to the true surface
+    // where it is smooth) and how many points moved more than one spacing (the
+    // issue's drift bound).
+    double max_move = 0.0;
+    std::size_t over = 0;
+    for (std::size_t i = 0; i < out.size(); ++i) {
+      Eigen::Vector3d m3 =
+          (out[i].getVector3fMap() - (*d.cloud)[i].getVector3fMap()).cast<double>();
+      if (!d.truth_normals[i].empty() && d.truth_normals[i].size() == 1)
+        m3 -= m3.dot(d.truth_normals[i].front()) * d.truth_normals[i].front();
+      const double m = m3.norm() / d.h;
+      max_move = std::max(max_move, m);
+      over += m > 1.0;
+    }
     std::fprintf(stderr,
-                 "[%s] retargeted %zu, edge points %zu, noise scale %.3f h\n",
+                 "[%s] retargeted %zu, edge points %zu, zone points %zu, noise scale "
+                 "%.3f h, largest "
+                 "tangential move %.2f h, %zu points over 1 h\n",
                  params.c_str(),
                  f.getRetargeted(),
                  f.getEdgePoints(),
-                 f.getNoiseScale() / d.h);
+                 f.getZonePoints(),
+                 f.getNoiseScale() / d.h,
+                 max_move,
+                 over);
+  }
   if (diagnose)
     std::fprintf(stderr,
                  "[%s] input: %s\n[%s] targets: %s\n",

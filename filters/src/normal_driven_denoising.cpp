@@ -68,6 +68,32 @@ weightedPlane(const std::vector<Eigen::Vector3d>& q,
   return true;
 }
 
+/// Heights of `rel` (positions relative to the centre) over the quadric of
+/// `rec` (stage 1's tensor) on the unit normal `normal`: z = -x^T S x / 2 along
+/// the normal (dN = S dp), S flipped with the normal. False without a finite
+/// tensor.
+bool
+quadricHeights(const CurvatureRecord& rec,
+               const Eigen::Vector3d& normal,
+               const std::vector<Eigen::Vector3d>& rel,
+               std::vector<double>& r)
+{
+  if (!rec.u.allFinite() || !rec.v.allFinite() || !std::isfinite(rec.s_uu) ||
+      !std::isfinite(rec.s_uv) || !std::isfinite(rec.s_vv))
+    return false;
+  const Eigen::Vector3d fu = rec.u.cast<double>(), fv = rec.v.cast<double>();
+  const double sgn =
+      rec.w.allFinite() && rec.w.cast<double>().dot(normal) < 0 ? -1.0 : 1.0;
+  r.resize(rel.size());
+  for (std::size_t k = 0; k < rel.size(); ++k) {
+    const double x = rel[k].dot(fu), y = rel[k].dot(fv);
+    const double quad =
+        -0.5 * sgn * (rec.s_uu * x * x + 2.0 * rec.s_uv * x * y + rec.s_vv * y * y);
+    r[k] = rel[k].dot(normal) - quad;
+  }
+  return true;
+}
+
 } // namespace
 
 NormalDenoisingEnergy::NormalDenoisingEnergy(
@@ -78,7 +104,8 @@ NormalDenoisingEnergy::NormalDenoisingEnergy(
     double spacing,
     const NormalDenoisingOptions& options,
     unsigned int threads,
-    const std::vector<Eigen::Vector3d>& candidates) :
+    const std::vector<Eigen::Vector3d>& candidates,
+    const std::vector<std::uint8_t>& crease_seeds) :
     start_(positions),
     candidates_(candidates),
     spacing_(spacing > 0 && std::isfinite(spacing) ? spacing : 1.0),
@@ -106,6 +133,26 @@ NormalDenoisingEnergy::NormalDenoisingEnergy(
                           : 0;
   if (options.noise_scale > 0 && std::isfinite(options.noise_scale))
     noise_scale_ = options.noise_scale;
+  // The crease zone: the seeds (coherent edge points of the previous outer
+  // iteration), grown `crease_zone_hops` times by the operating regions.
+  if (options.crease_zones && crease_seeds.size() == n) {
+    zone_.assign(n, 0);
+    for (std::size_t i = 0; i < n; ++i)
+      zone_[i] = crease_seeds[i] ? 1 : 0;
+    for (int hop = 0; hop < options.crease_zone_hops; ++hop) {
+      std::vector<std::uint8_t> grown(zone_);
+      for (std::size_t i = 0; i < n && i < model.size(); ++i)
+        if (!zone_[i])
+          for (std::uint32_t j : model.regionIndices(i))
+            if (j < n && zone_[j]) {
+              grown[i] = 1;
+              break;
+            }
+      zone_.swap(grown);
+    }
+    for (std::uint8_t z : zone_)
+      zone_points_ += z;
+  }
   std::vector<double> offset(n, 0.0);
   std::vector<std::uint8_t> crease_centre(n, 0);
   const bool crease = options.crease_targets;
@@ -506,23 +553,7 @@ NormalDenoisingEnergy::chooseCreaseTargets(
       offset[i] = c;
       // The misfit of the fitted quadric (stage 1's tensor on the centre's
       // normal): what the smooth model leaves unexplained.
-      const CurvatureRecord& rec = model[i];
-      if (quadric_gate > 0 && rec.u.allFinite() && rec.v.allFinite() &&
-          std::isfinite(rec.s_uu) && std::isfinite(rec.s_uv) &&
-          std::isfinite(rec.s_vv)) {
-        const Eigen::Vector3d& ni = targets_[i];
-        const Eigen::Vector3d fu = rec.u.cast<double>(), fv = rec.v.cast<double>();
-        // z = -x^T S x / 2 along the normal (dN = S dp), S flipped with it.
-        const double sgn =
-            rec.w.allFinite() && rec.w.cast<double>().dot(ni) < 0 ? -1.0 : 1.0;
-        r.resize(rel.size());
-        for (std::size_t k = 0; k < rel.size(); ++k) {
-          const double x = rel[k].dot(fu), y = rel[k].dot(fv);
-          const double quad =
-              -0.5 * sgn *
-              (rec.s_uu * x * x + 2.0 * rec.s_uv * x * y + rec.s_vv * y * y);
-          r[k] = rel[k].dot(ni) - quad;
-        }
+      if (quadric_gate > 0 && quadricHeights(model[i], targets_[i], rel, r)) {
         const double cq = robustOffset(r, 0.0, -2.0 * s, 2.0 * s);
         quadric_fit[i] = misfit(r, cq) / static_cast<double>(rel.size());
       }
@@ -542,8 +573,10 @@ NormalDenoisingEnergy::chooseCreaseTargets(
   // Pure Gaussian noise of scale s leaves E[x^2 / (1 + x^2)] = 0.344 per
   // point (x = N(0, 1)): the quadric gate's unit.
   constexpr double kNoiseMisfit = 0.3443;
+  const bool zones = zone_.size() == n;
   for (std::size_t i = 0; i < n; ++i) {
-    crease_centre[i] = gate > 0 ? own_fit[i] > fit_limit : std::isfinite(own_fit[i]);
+    crease_centre[i] = gate > 0 && !(zones && zone_[i]) ? own_fit[i] > fit_limit
+                                                        : std::isfinite(own_fit[i]);
     if (quadric_gate > 0 && std::isfinite(quadric_fit[i]))
       crease_centre[i] =
           crease_centre[i] && quadric_fit[i] > quadric_gate * kNoiseMisfit;
@@ -581,6 +614,8 @@ NormalDenoisingEnergy::chooseCreaseTargets(
   const double band = support_scales * s;
   const double wedge_band = options.crease_wedge_band * s;
   const double wedge_share = options.crease_wedge_share;
+  const double line_band = std::max(options.crease_line_band * s, spacing_);
+  const double line_share = options.crease_line_share;
   const double nan = std::numeric_limits<double>::quiet_NaN();
   if (two_face) {
     second_.assign(n, Eigen::Vector3d::Constant(nan));
@@ -670,7 +705,18 @@ NormalDenoisingEnergy::chooseCreaseTargets(
       std::swap(ca, cb);
     }
     // A centre within the noise band of the edge line belongs to both faces.
-    if (two_face && to_line <= band) {
+    // A sharp edge has points on its line; a rounded one (a fillet, which two
+    // planes also explain) leaves the line empty, its surface a sagitta away.
+    bool on_line = true;
+    if (line_share > 0) {
+      std::size_t near_line = 0;
+      for (const auto& q : rel) {
+        const Eigen::Vector3d dq = q - x0;
+        near_line += (dq - dq.dot(l) * l).norm() <= line_band;
+      }
+      on_line = static_cast<double>(near_line) >= line_share * m;
+    }
+    if (two_face && to_line <= band && on_line) {
       line_point_[i] = x0;
       second_[i] = nb;
       second_offset_[i] = cb;
@@ -727,7 +773,7 @@ NormalDenoisingEnergy::chooseCreaseTargets(
         };
         consider(own);
         // Another normal must fit clearly better than the centre's own.
-        best_score *= 1.0 - margin;
+        best_score *= 1.0 - (zones && zone_[i] ? options.crease_zone_margin : margin);
         // Candidates turned by at least `min_turn` from the centre's own: near
         // a crease the faces are far apart, while on a smooth patch a slightly
         // tilted neighbour's plane can fit a little better by chance (a clean
@@ -773,7 +819,8 @@ void
 NormalDenoisingEnergy::snapEdgePoints(std::vector<Eigen::Vector3d>& out,
                                       const CurvatureModel& model,
                                       const std::vector<Eigen::Vector3d>& origin,
-                                      double limit) const
+                                      double limit,
+                                      const std::vector<std::uint8_t>& unlimited) const
 {
   const std::size_t n = out.size();
   if (second_.size() != n || line_point_.size() != n || origin.size() != n ||
@@ -837,13 +884,45 @@ NormalDenoisingEnergy::snapEdgePoints(std::vector<Eigen::Vector3d>& out,
       const double a = x0.squaredNorm(), b = d.dot(x0),
                    c = d.squaredNorm() - limit * limit;
       double t = 1.0;
-      if ((d + x0).squaredNorm() > limit * limit) {
+      const bool free_move = unlimited.size() == n && unlimited[i];
+      if (!free_move && (d + x0).squaredNorm() > limit * limit) {
         const double disc = b * b - a * c;
         t = disc >= 0 && a > 0 ? std::clamp((-b + std::sqrt(disc)) / a, 0.0, 1.0) : 0.0;
       }
       out[i] = in[i] + t * x0;
     }
   }
+}
+
+std::vector<std::uint8_t>
+NormalDenoisingEnergy::coherentEdgePoints(const CurvatureModel& model,
+                                          double angle_degrees,
+                                          int support) const
+{
+  const std::size_t n = start_.size();
+  std::vector<std::uint8_t> out(n, 0);
+  if (second_.size() != n || edge_dir_.size() != n || line_point_.size() != n ||
+      !(noise_scale_ > 0))
+    return out;
+  const double cos_angle = std::cos(angle_degrees * kPi / 180.0);
+  const double band = support_scales_ * noise_scale_;
+  for (std::size_t i = 0; i < n && i < model.size(); ++i) {
+    if (!twoFace(i) || !edge_dir_[i].allFinite() || !line_point_[i].allFinite())
+      continue;
+    const Eigen::Vector3d& l = edge_dir_[i];
+    const Eigen::Vector3d x = start_[i] + line_point_[i];
+    int agree = 0;
+    for (std::uint32_t j : model.regionIndices(i)) {
+      if (j == i || j >= n || !twoFace(j) || !edge_dir_[j].allFinite() ||
+          !line_point_[j].allFinite() || std::abs(edge_dir_[j].dot(l)) < cos_angle)
+        continue;
+      const Eigen::Vector3d d = start_[j] + line_point_[j] - x;
+      if ((d - d.dot(l) * l).norm() <= band)
+        ++agree;
+    }
+    out[i] = agree >= support ? 1 : 0;
+  }
+  return out;
 }
 
 void

@@ -95,7 +95,7 @@ struct NormalDenoisingOptions
   double support_scales{3.0};
   /// Rounds of the crease-aware choice (each one choosing among the previous
   /// round's targets).
-  int crease_rounds{3};
+  int crease_rounds{4};
   /// A neighbour's normal replaces the centre's own only when its score is
   /// lower by this fraction (crease_targets; 0: any better score).
   double crease_margin{0.1};
@@ -111,6 +111,32 @@ struct NormalDenoisingOptions
   /// (crease_targets; default 0 = off; with crease_gate 0 it keeps a clean
   /// sphere still).
   double crease_quadric_gate{0.0};
+  /// An edge point (two faces) needs at least this share of its local set
+  /// within crease_line_band noise scales of its faces' line: a sharp edge has
+  /// points on its line, while a rounded edge (a fillet), which two planes
+  /// also explain, leaves it empty, its surface a sagitta away (0: no test).
+  double crease_line_share{0.2};
+  /// See crease_line_share.
+  double crease_line_band{2.0};
+  /// Crease zones: after each outer iteration the coherent edge points (those
+  /// with at least crease_zone_support edge points in their operating region
+  /// whose lines run within crease_zone_angle of theirs and pass within the
+  /// support band of their line) mark the crease zone of the next one, the
+  /// points whose operating region holds one. In a zone every centre makes
+  /// the crease-aware choice (no crease_gate) with crease_zone_margin, and a
+  /// coherent edge point's final snap is limited by crease_snap_reach only. An
+  /// isolated edge point on a noisy smooth patch marks nothing (crease_targets;
+  /// default on).
+  bool crease_zones{true};
+  /// See crease_zones.
+  int crease_zone_support{3};
+  /// See crease_zones (degrees).
+  double crease_zone_angle{20.0};
+  /// See crease_zones.
+  double crease_zone_margin{0.0};
+  /// The zone: the coherent edge points grown this many times by the
+  /// operating regions (crease_zones).
+  int crease_zone_hops{2};
   /// The crease-aware choice, the refit and the two-plane test use the
   /// centre's `K` nearest region points, `K = crease_points * max(1, (s /
   /// (crease_points_noise h))^2)`: a local set, so that near a crease it holds
@@ -219,7 +245,8 @@ public:
                         double spacing,
                         const NormalDenoisingOptions& options,
                         unsigned int threads,
-                        const std::vector<Eigen::Vector3d>& candidates = {});
+                        const std::vector<Eigen::Vector3d>& candidates = {},
+                        const std::vector<std::uint8_t>& crease_seeds = {});
 
   /// Number of variables (3 per free point, or 1 with DenoisingMotion::AlongNormal).
   /// The normal bound used (in h) with DenoisingMotion::Bounded.
@@ -247,10 +274,22 @@ public:
   /// to its operating region of `positions` (crease_snap).
   /// A point moves towards its line only so far as it stays within `limit`
   /// (absolute) of its position in `origin` (the input).
+  /// Points flagged in `unlimited` (coherent edge points) are limited by the
+  /// reach only.
   void snapEdgePoints(std::vector<Eigen::Vector3d>& positions,
                       const CurvatureModel& model,
                       const std::vector<Eigen::Vector3d>& origin,
-                      double limit) const;
+                      double limit,
+                      const std::vector<std::uint8_t>& unlimited = {}) const;
+  /// Per point: 1 where it is a coherent edge point: at least `support` other
+  /// edge points of its operating region in `model` have a line within
+  /// `angle_degrees` of its own and their line point within the support band
+  /// (support_scales noise scales) of its line (crease_zones).
+  std::vector<std::uint8_t> coherentEdgePoints(const CurvatureModel& model,
+                                               double angle_degrees,
+                                               int support) const;
+  /// Points in a crease zone (crease_zones) in this energy.
+  std::size_t numZonePoints() const { return zone_points_; }
   /// Per point: 1 where it is an edge point (two faces).
   std::vector<std::uint8_t> edgePointMask() const
   {
@@ -304,6 +343,8 @@ private:
 
   std::vector<Eigen::Vector3d> start_;
   std::vector<Eigen::Vector3d> candidates_; // extra crease candidates per point
+  std::vector<std::uint8_t> zone_;          // per point: in a crease zone
+  std::size_t zone_points_{0};
   std::vector<Eigen::Vector3d> line_point_; // edge point: its line's nearest
                                             // point, relative to it
   double refine_scale_{0.5};                // crease_refine_scale
@@ -705,6 +746,8 @@ public:
   std::size_t getRetargeted() const { return retargeted_; }
   /// Edge points (two faces) of the last outer iteration.
   std::size_t getEdgePoints() const { return edge_points_; }
+  /// Points in the last outer iteration's crease zone (crease_zones).
+  std::size_t getZonePoints() const { return zone_points_; }
   /// Per input point: 1 where it was an edge point (two faces) in the last
   /// outer iteration.
   const std::vector<std::uint8_t>& getEdgePointMask() const { return edge_mask_; }
@@ -737,6 +780,7 @@ private:
   std::size_t triangles_{0};
   std::size_t retargeted_{0};
   std::size_t edge_points_{0};
+  std::size_t zone_points_{0};
   std::vector<std::uint8_t> edge_mask_;
   double noise_scale_{0.0};
   int curvature_passes_{1};

@@ -150,6 +150,7 @@ NormalDrivenDenoising<PointT>::applyFilter(PointCloud& output)
   const int rounds = std::max(options_.outer_iterations, 1);
   std::vector<std::uint8_t> free(n, 0), centre_ok(n, 0);
   std::vector<Eigen::Vector3d> targets;
+  std::vector<std::uint8_t> seeds;
   double first_noise_scale = 0.0;
   for (int round = 0; round < rounds; ++round) {
     if (!model) {
@@ -192,6 +193,21 @@ NormalDrivenDenoising<PointT>::applyFilter(PointCloud& output)
     // carry more of it than its faces).
     if (!(options_.noise_scale > 0) && first_noise_scale > 0)
       round_options.noise_scale = first_noise_scale;
+    // The first outer iteration finds its crease zone with a trial energy.
+    if (round == 0 && options_.crease_zones && options_.crease_targets) {
+      const detail::NormalDenoisingEnergy trial(positions,
+                                                free,
+                                                *model,
+                                                centre_ok,
+                                                h,
+                                                round_options,
+                                                threads_,
+                                                options_.crease_input_candidates
+                                                    ? input_normals
+                                                    : std::vector<Eigen::Vector3d>());
+      seeds = trial.coherentEdgePoints(
+          *model, options_.crease_zone_angle, options_.crease_zone_support);
+    }
     detail::NormalDenoisingEnergy energy(positions,
                                          free,
                                          *model,
@@ -201,7 +217,8 @@ NormalDrivenDenoising<PointT>::applyFilter(PointCloud& output)
                                          threads_,
                                          options_.crease_input_candidates
                                              ? input_normals
-                                             : std::vector<Eigen::Vector3d>());
+                                             : std::vector<Eigen::Vector3d>(),
+                                         seeds);
     std::function<bool(double)> progress;
     if (progress_)
       progress = [this, round, rounds](double f) {
@@ -218,6 +235,12 @@ NormalDrivenDenoising<PointT>::applyFilter(PointCloud& output)
       return;
     }
     energy.positions(x.data(), positions);
+    // Coherent edge points: the next outer iteration's crease zone, and the
+    // edge points snapped without the drift limit.
+    std::vector<std::uint8_t> coherent;
+    if (options_.crease_zones && options_.crease_targets)
+      coherent = energy.coherentEdgePoints(
+          *model, options_.crease_zone_angle, options_.crease_zone_support);
     // The last outer iteration places its edge points on their faces' line.
     if (round + 1 == rounds && options_.crease_snap && options_.crease_targets &&
         options_.crease_wedge && options_.crease_two_face &&
@@ -225,7 +248,12 @@ NormalDrivenDenoising<PointT>::applyFilter(PointCloud& output)
       std::vector<Eigen::Vector3d> origin(n);
       for (std::size_t i = 0; i < n; ++i)
         origin[i] = (*input_)[i].getVector3fMap().template cast<double>();
-      energy.snapEdgePoints(positions, *model, origin, options_.crease_snap_limit * h);
+      energy.snapEdgePoints(positions,
+                            *model,
+                            origin,
+                            options_.crease_snap_limit * h,
+                            options_.crease_zones ? coherent
+                                                  : std::vector<std::uint8_t>());
     }
     // Positions are stored in float: round now, so that the next round's model
     // and the energy see the same cloud.
@@ -252,6 +280,8 @@ NormalDrivenDenoising<PointT>::applyFilter(PointCloud& output)
     targets = energy.targetNormals();
     fixed_points_ = n - n_free;
     last_model_ = model;
+    zone_points_ = energy.numZonePoints();
+    seeds = coherent;
     if (round + 1 < rounds) {
       // The next round re-estimates on the moved points, starting from the
       // target normals of this one.
