@@ -172,6 +172,7 @@ registerDenoise(CLI::App& root, Action& action)
       report["transport_targets"] = !opt->no_transport;
       report["retargeted"] = denoiser.getRetargeted();
       report["edge_points"] = denoiser.getEdgePoints();
+      report["crease_zone_points"] = denoiser.getZonePoints();
       report["noise_scale"] = denoiser.getNoiseScale();
       report["solver_summary"] = denoiser.getSolverSummary();
       report["spacing"] =

@@ -522,9 +522,10 @@ TEST(NormalDrivenDenoising, SnapMovesOnlyEdgePointsWithinTheLimit)
   ASSERT_GT(energy.numEdgePoints(), 10u);
   const auto mask = energy.edgePointMask();
   const std::vector<Eigen::Vector3d> origin = positionsOf(*cloud);
+  std::vector<std::uint8_t> unlimited;
   auto snapped = [&](double limit, std::size_t* moved, double* furthest) {
     std::vector<Eigen::Vector3d> p = origin;
-    energy.snapEdgePoints(p, *model, origin, limit);
+    energy.snapEdgePoints(p, *model, origin, limit, unlimited);
     *moved = 0;
     *furthest = 0.0;
     for (std::size_t i = 0; i < n; ++i) {
@@ -548,6 +549,176 @@ TEST(NormalDrivenDenoising, SnapMovesOnlyEdgePointsWithinTheLimit)
   EXPECT_EQ(moved, 0u);
   snapped(std::numeric_limits<double>::quiet_NaN(), &moved, &furthest);
   EXPECT_EQ(moved, 0u);
+  // Points flagged unlimited (coherent edge points) ignore the limit, not the
+  // reach; the others keep it.
+  unlimited.assign(n, 0);
+  for (std::size_t i = 0; i < n; i += 2)
+    unlimited[i] = 1;
+  std::vector<Eigen::Vector3d> p = origin;
+  energy.snapEdgePoints(p, *model, origin, 0.2 * h, unlimited);
+  std::size_t beyond = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double d = (p[i] - origin[i]).norm();
+    EXPECT_LE(d, (unlimited[i] ? 3.0 * energy.noiseScale() : 0.2 * h) * (1 + 1e-9))
+        << i;
+    beyond += d > 0.2 * h * (1 + 1e-9);
+  }
+  EXPECT_GT(beyond, 0u);
+}
+
+/// Two perpendicular faces joined along y by a fillet of radius `radius` h (0:
+/// a sharp edge): the profile z = 0 for x <= 0, the quarter circle, x =
+/// radius for z <= -radius; jittered grid samples at spacing h = 1 with
+/// Gaussian noise of `noise` h, exact normals.
+pcl::PointCloud<pcl::PointNormal>::Ptr
+filletCloud(double radius, double noise, std::uint64_t seed)
+{
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> g(0.0, noise);
+  std::uniform_real_distribution<double> jitter(-0.2, 0.2);
+  auto cloud = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
+  const double face = 12.0, arc = 0.5 * M_PI * radius;
+  for (double u = -face; u <= arc + face; u += 1.0)
+    for (double y = 0.0; y <= 30.0; y += 1.0) {
+      const double t = u + jitter(rng);
+      Eigen::Vector3d p, nrm;
+      if (t <= 0) {
+        p = {t, 0.0, 0.0};
+        nrm = {0.0, 0.0, 1.0};
+      } else if (t < arc) {
+        const double a = t / radius;
+        p = {radius * std::sin(a), 0.0, radius * (std::cos(a) - 1.0)};
+        nrm = {std::sin(a), 0.0, std::cos(a)};
+      } else {
+        p = {radius, 0.0, -radius - (t - arc)};
+        nrm = {1.0, 0.0, 0.0};
+      }
+      p.y() = y + jitter(rng);
+      p += Eigen::Vector3d(g(rng), g(rng), g(rng));
+      pcl::PointNormal q;
+      q.getVector3fMap() = p.cast<float>();
+      q.getNormalVector3fMap() = nrm.cast<float>();
+      q.curvature = 0.f;
+      cloud->push_back(q);
+    }
+  return cloud;
+}
+
+/// RMS distance of `cloud` to the surface of filletCloud(radius).
+double
+filletRms(const pcl::PointCloud<pcl::PointNormal>& cloud, double radius)
+{
+  double sum = 0.0;
+  for (const auto& q : cloud.points) {
+    const double x = q.x, z = q.z;
+    // The nearest of face A {(t, 0): t <= 0}, face B {(radius, t): t <=
+    // -radius} and the arc about (0, -radius) from +z to +x.
+    const double da = x <= 0 ? std::abs(z) : std::hypot(x, z);
+    const double db =
+        z <= -radius ? std::abs(x - radius) : std::hypot(x - radius, z + radius);
+    const double angle = std::atan2(x, z + radius);
+    const double dc = angle >= 0 && angle <= 0.5 * M_PI
+                          ? std::abs(std::hypot(x, z + radius) - radius)
+                          : std::min(da, db);
+    const double d = std::min({da, db, dc});
+    sum += d * d;
+  }
+  return std::sqrt(sum / static_cast<double>(std::max<std::size_t>(cloud.size(), 1)));
+}
+
+/// RMS distance to the true surface of the denoised filletCloud(radius,
+/// noise), with the on-line test (crease_line_share) at its default or off.
+double
+denoisedFilletRms(double radius, double noise, bool line_test)
+{
+  const auto cloud = filletCloud(radius, noise, 3);
+  Denoiser d(2);
+  auto o = d.getOptions();
+  if (!line_test)
+    o.crease_line_share = 0.0;
+  d.setOptions(o);
+  return filletRms(denoise(cloud, 2, &d), radius);
+}
+
+// A rounded edge (a fillet of radius 4 h) is explained by two planes too, but
+// its surface stays a sagitta away from their line: the on-line test
+// (crease_line_share) keeps its points from being pulled onto that line,
+// and leaves a sharp edge as it was.
+TEST(NormalDrivenDenoising, FilletsAreNotPulledOntoACorner)
+{
+  const double fillet_off = denoisedFilletRms(4.0, 0.25, false);
+  const double fillet_on = denoisedFilletRms(4.0, 0.25, true);
+  const double sharp_off = denoisedFilletRms(0.0, 0.25, false);
+  const double sharp_on = denoisedFilletRms(0.0, 0.25, true);
+  std::printf("fillet RMS %.3f h without the on-line test, %.3f h with it; sharp "
+              "%.3f h / %.3f h\n",
+              fillet_off,
+              fillet_on,
+              sharp_off,
+              sharp_on);
+  EXPECT_LT(fillet_on, 0.9 * fillet_off);
+  EXPECT_LT(sharp_on, 1.05 * sharp_off);
+  EXPECT_LT(sharp_on, 0.4 * 0.25); // the sharp edge still denoised
+}
+
+// Coherent edge points (crease zones) follow the cube's edges; a noisy
+// torus, whose few edge points are isolated, gets no zone.
+TEST(NormalDrivenDenoising, CreaseZonesFollowRealEdges)
+{
+  {
+    const auto s = makeSynth("cube", 6000, 0.5, false);
+    const auto cloud = toPcl(s);
+    CurvatureEstimator est(2);
+    estimate(cloud, est);
+    const auto model = est.getModel();
+    std::vector<std::uint8_t> all(cloud->size(), 1);
+    const locus::detail::NormalDenoisingEnergy e(positionsOf(*cloud),
+                                                 all,
+                                                 *model,
+                                                 all,
+                                                 model->spacing(),
+                                                 locus::NormalDenoisingOptions(),
+                                                 2);
+    const auto coherent = e.coherentEdgePoints(*model, 20.0, 3);
+    // Near an edge: within 3 h of it (half the side less the second largest
+    // coordinate magnitude).
+    const double half = 0.5 * s.parameters.at("side");
+    std::size_t count = 0, near = 0;
+    for (std::size_t i = 0; i < coherent.size(); ++i)
+      if (coherent[i]) {
+        Eigen::Vector3d a = s.points[i].position.cwiseAbs();
+        std::sort(a.data(), a.data() + 3);
+        ++count;
+        near += half - a[1] < 3.0 * model->spacing();
+      }
+    std::printf("cube: %zu edge points, %zu coherent, %zu of them within 3 h of an "
+                "edge\n",
+                e.numEdgePoints(),
+                count,
+                near);
+    EXPECT_GT(count, e.numEdgePoints() / 2);
+    EXPECT_GT(near, 0.9 * count);
+    // With zones the cube's near-edge error is lower than without.
+    Denoiser with(2), without(2);
+    auto o = without.getOptions();
+    o.crease_zones = false;
+    without.setOptions(o);
+    const double rms_with = rmsOf(s, positionsOf(denoise(cloud, 2, &with)), 1);
+    const double rms_without = rmsOf(s, positionsOf(denoise(cloud, 2, &without)), 1);
+    std::printf("cube near-edge RMS: %.5f with zones (%zu points), %.5f without\n",
+                rms_with,
+                with.getZonePoints(),
+                rms_without);
+    EXPECT_GT(with.getZonePoints(), 0u);
+    EXPECT_EQ(without.getZonePoints(), 0u);
+    EXPECT_LT(rms_with, rms_without);
+  }
+  {
+    const auto s = makeSynth("torus", 5000, 0.5, false);
+    Denoiser d(2);
+    denoise(toPcl(s), 2, &d);
+    EXPECT_EQ(d.getZonePoints(), 0u);
+  }
 }
 
 TEST(NormalDrivenDenoising, OneAndTwoThreadsIdentical)

@@ -499,7 +499,7 @@ solveNormalDenoising(const NormalDenoisingEnergy& energy,
 ///    whose plane **through the centre** (its offset the Geman-McClure mean
 ///    height near 0, within 2 `s`: crease_anchor; the median height instead
 ///    follows the region's majority face, often the other one near an edge)
-///    fits the region best; three rounds (crease_rounds) let face normals from
+///    fits the region best; four rounds (crease_rounds) let face normals from
 ///    beyond the smeared band reach the points at the edge; another normal must
 ///    score at least 10% lower than the centre's own (crease_margin). The
 ///    chosen plane is refitted to the region (three Geman-McClure weighted PCA
@@ -567,13 +567,39 @@ solveNormalDenoising(const NormalDenoisingEnergy& energy,
 ///      crease-aware centre whose target stayed within crease_min_turn of its
 ///      corrected normal, and which is not an edge point, keeps the
 ///      transported per-triangle targets.
-///    Together: fandisk at 0.5 h 0.00486 / 0.00466 / 0.00516, at 0.25 h
-///    0.00181 / 0.00205 / 0.00194; torus at 1% of the diagonal 70%.
-///    Measured and not made default: every centre choosing (crease_gate 0,
-///    crease_margin 0, with crease_quadric_gate 0.1 keeping clean curved
-///    surfaces out) and the unlimited snap give the fandisk at 0.5 h 0.00411 /
-///    0.00424 / 0.00451, but break the drift bound and make a noisy torus with
-///    leftover outliers worse than its input.
+///    - **The on-line test** (crease_line_share 0.2, crease_line_band 2): a
+///      centre becomes an edge point only if at least 20% of its local set
+///      lies within max(2 `s`, h) of its faces' line. A sharp edge has points
+///      on its line; a rounded edge (a fillet), which two planes also
+///      explain, leaves the line empty, its surface a sagitta away, and the
+///      two-face terms pulled its points onto the corner: the fandisk's
+///      fillets (tessellated at 11-23 degrees per facet edge) held 56 edge
+///      points 3-12 h from any sharp edge, moved 0.6 h off the surface. A
+///      fillet of radius 4 h at 0.25 h noise ends at 0.111 h RMS instead of
+///      0.140 h, a sharp edge as before.
+///    - **Crease zones** (crease_zones, crease_zone_support 3,
+///      crease_zone_angle 20, crease_zone_hops 2, crease_zone_margin 0): a
+///      coherent edge point has at least 3 edge points in its operating
+///      region whose lines run within 20 degrees of its own and pass within
+///      the support band of its line; a noisy smooth surface's spurious edge
+///      points are isolated. The coherent edge points of one outer iteration,
+///      grown twice by the operating regions, are the next one's crease zone
+///      (the first outer iteration takes them from a trial energy built on
+///      the input). In a zone every centre makes the crease-aware choice (no
+///      crease_gate) and any better plane wins (margin 0), and the final snap
+///      of a coherent edge point is limited by its reach (3 `s`) only, not by
+///      crease_snap_limit. Letting every centre choose everywhere gave the
+///      fandisk as much but cost the torus at 1% of the diagonal 11 points of
+///      reduction (70% -> 59%), and the unlimited snap everywhere moved points
+///      on a noisy torus's spurious edges by up to 1.9 h; a torus gets no zone.
+///    Together (four crease rounds): fandisk at 0.5 h 0.00411 / 0.00413 /
+///    0.00422 (seeds 7 / 11 / 13; CGAL bilateral, tuned per cell on the truth,
+///    0.00419 / 0.00425 / 0.00458), at 0.25 h 0.00175 / 0.00184 / 0.00171;
+///    torus at 1% of the diagonal 69%. Before the zones and the on-line test
+///    0.00486 / 0.00466 / 0.00516 and 0.00181 / 0.00205 / 0.00194.
+///    Tried and not kept: comparing plane and quadric misfits (stage 1's
+///    tensor) to keep curved patches or fillets out; at these noise levels
+///    the fitted quadric bends across creases and does not separate them.
 ///  - **Bounded motion (deviation, default; setMotion(DenoisingMotion::Free)
 ///    gives the paper's).** The energy is invariant to tangential sliding and
 ///    its square roots let a point jump: with free motion a few points slide

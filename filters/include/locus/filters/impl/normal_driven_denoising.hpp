@@ -67,6 +67,7 @@ NormalDrivenDenoising<PointT>::applyFilter(PointCloud& output)
   triangles_ = 0;
   retargeted_ = 0;
   edge_points_ = 0;
+  zone_points_ = 0;
   edge_mask_.clear();
   noise_scale_ = 0.0;
   last_model_.reset();
