@@ -721,6 +721,77 @@ TEST(NormalDrivenDenoising, CreaseZonesFollowRealEdges)
   }
 }
 
+// Far from the origin, rotated, scaled and shuffled, the cube's denoised
+// near-edge error and its crease zone stay about the same. The crease choice
+// is discontinuous, so float rounding alone changes some choices: a rotation
+// by 0.05 to 2 rad moves the near-edge RMS by 5-10%, hence the 15% bound.
+TEST(NormalDrivenDenoising, InvariantToPlacementScaleAndOrder)
+{
+  const auto s = makeSynth("cube", 4000, 0.5, false);
+  const auto cloud = toPcl(s);
+  Denoiser ref(2);
+  const double base = rmsOf(s, positionsOf(denoise(cloud, 2, &ref)), 1);
+  const double input = rmsOf(s, positionsOf(*cloud), 1);
+  ASSERT_GT(ref.getZonePoints(), 0u);
+  const Eigen::Matrix3d rot =
+      Eigen::AngleAxisd(0.7, Eigen::Vector3d(1.0, 2.0, -0.5).normalized())
+          .toRotationMatrix();
+  struct Placement
+  {
+    const char* name;
+    double scale;
+    Eigen::Matrix3d rotation;
+    Eigen::Vector3d shift;
+    bool shuffle;
+  };
+  const Placement placements[] = {
+      {"far",
+       1.0,
+       Eigen::Matrix3d::Identity(),
+       Eigen::Vector3d(300.0, -200.0, 100.0),
+       false},
+      {"rotated", 1.0, rot, Eigen::Vector3d::Zero(), false},
+      {"scaled", 10.0, Eigen::Matrix3d::Identity(), Eigen::Vector3d::Zero(), false},
+      {"shuffled", 1.0, Eigen::Matrix3d::Identity(), Eigen::Vector3d::Zero(), true}};
+  for (const auto& pl : placements) {
+    std::vector<std::size_t> order(cloud->size());
+    for (std::size_t i = 0; i < order.size(); ++i)
+      order[i] = i;
+    if (pl.shuffle)
+      std::shuffle(order.begin(), order.end(), std::mt19937(5));
+    auto moved = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
+    for (std::size_t k : order) {
+      pcl::PointNormal q = (*cloud)[k];
+      const Eigen::Vector3d p = q.getVector3fMap().cast<double>();
+      const Eigen::Vector3d nrm = q.getNormalVector3fMap().cast<double>();
+      q.getVector3fMap() = (pl.scale * (pl.rotation * p) + pl.shift).cast<float>();
+      q.getNormalVector3fMap() = (pl.rotation * nrm).cast<float>();
+      moved->push_back(q);
+    }
+    Denoiser d(2);
+    const auto out = denoise(moved, 2, &d);
+    // Back to the cube's frame and order.
+    std::vector<Eigen::Vector3d> back(cloud->size());
+    for (std::size_t k = 0; k < order.size(); ++k)
+      back[order[k]] = pl.rotation.transpose() *
+                       ((out[k].getVector3fMap().cast<double>() - pl.shift) / pl.scale);
+    const double rms = rmsOf(s, back, 1);
+    std::printf("%s: near-edge RMS %.5f (reference %.5f, input %.5f), zone %zu (%zu)\n",
+                pl.name,
+                rms,
+                base,
+                input,
+                d.getZonePoints(),
+                ref.getZonePoints());
+    EXPECT_LT(std::abs(rms - base), 0.15 * base) << pl.name;
+    EXPECT_LT(rms, 0.6 * input) << pl.name;
+    EXPECT_NEAR(static_cast<double>(d.getZonePoints()),
+                static_cast<double>(ref.getZonePoints()),
+                0.1 * static_cast<double>(ref.getZonePoints()))
+        << pl.name;
+  }
+}
+
 TEST(NormalDrivenDenoising, OneAndTwoThreadsIdentical)
 {
   const auto s = makeSynth("torus", 3000, 0.5, false);
