@@ -794,8 +794,11 @@ NormalDenoisingEnergy::chooseCreaseTargets(
             }
         if (refine)
           refinePlane(rel, best, best_offset);
-        if (two_face)
+        if (two_face) {
           second_[i] = Eigen::Vector3d::Constant(nan);
+          edge_dir_[i] = Eigen::Vector3d::Constant(nan);
+          line_point_[i] = Eigen::Vector3d::Constant(nan);
+        }
         if (wedge)
           chooseWedgeSide(rel, best, best_offset, i, outl, hs);
         if (best.dot(corrected[i]) < 0)

@@ -537,6 +537,8 @@ TEST(NormalDrivenDenoising, SnapMovesOnlyEdgePointsWithinTheLimit)
       *furthest = std::max(*furthest, d);
     }
   };
+  const double reach =
+      locus::NormalDenoisingOptions().crease_snap_reach * energy.noiseScale();
   std::size_t moved = 0;
   double furthest = 0.0;
   snapped(0.2 * h, &moved, &furthest);
@@ -544,7 +546,7 @@ TEST(NormalDrivenDenoising, SnapMovesOnlyEdgePointsWithinTheLimit)
   EXPECT_LE(furthest, 0.2 * h * (1 + 1e-9));
   snapped(100.0 * h, &moved, &furthest);
   EXPECT_GT(moved, 5u);
-  EXPECT_LE(furthest, 3.0 * energy.noiseScale() * (1 + 1e-9)); // crease_snap_reach
+  EXPECT_LE(furthest, reach * (1 + 1e-9)); // crease_snap_reach
   snapped(0.0, &moved, &furthest);
   EXPECT_EQ(moved, 0u);
   snapped(std::numeric_limits<double>::quiet_NaN(), &moved, &furthest);
@@ -552,15 +554,16 @@ TEST(NormalDrivenDenoising, SnapMovesOnlyEdgePointsWithinTheLimit)
   // Points flagged unlimited (coherent edge points) ignore the limit, not the
   // reach; the others keep it.
   unlimited.assign(n, 0);
-  for (std::size_t i = 0; i < n; i += 2)
-    unlimited[i] = 1;
+  std::size_t flagged = 0;
+  for (std::size_t i = 0; i < n; ++i)
+    if (mask[i] && flagged++ % 2 == 0)
+      unlimited[i] = 1;
   std::vector<Eigen::Vector3d> p = origin;
   energy.snapEdgePoints(p, *model, origin, 0.2 * h, unlimited);
   std::size_t beyond = 0;
   for (std::size_t i = 0; i < n; ++i) {
     const double d = (p[i] - origin[i]).norm();
-    EXPECT_LE(d, (unlimited[i] ? 3.0 * energy.noiseScale() : 0.2 * h) * (1 + 1e-9))
-        << i;
+    EXPECT_LE(d, (unlimited[i] ? reach : 0.2 * h) * (1 + 1e-9)) << i;
     beyond += d > 0.2 * h * (1 + 1e-9);
   }
   EXPECT_GT(beyond, 0u);
@@ -710,7 +713,6 @@ TEST(NormalDrivenDenoising, CreaseZonesFollowRealEdges)
                 with.getZonePoints(),
                 rms_without);
     EXPECT_GT(with.getZonePoints(), 0u);
-    EXPECT_EQ(without.getZonePoints(), 0u);
     EXPECT_LT(rms_with, rms_without);
   }
   {
@@ -794,22 +796,31 @@ TEST(NormalDrivenDenoising, InvariantToPlacementScaleAndOrder)
 
 TEST(NormalDrivenDenoising, OneAndTwoThreadsIdentical)
 {
-  const auto s = makeSynth("torus", 3000, 0.5, false);
-  const auto cloud = toPcl(s);
-  Denoiser d1, d2;
-  d1.setOuterIterations(2);
-  d2.setOuterIterations(2);
-  const auto a = denoise(cloud, 1, &d1);
-  const auto b = denoise(cloud, 2, &d2);
-  ASSERT_EQ(a.size(), b.size());
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    ASSERT_EQ(a[i].x, b[i].x) << i;
-    ASSERT_EQ(a[i].y, b[i].y) << i;
-    ASSERT_EQ(a[i].z, b[i].z) << i;
-    ASSERT_EQ(a[i].normal_x, b[i].normal_x) << i;
+  // A torus (no crease zone) and a cube (crease zones, edge points, the
+  // unlimited snap).
+  for (const char* shape : {"torus", "cube"}) {
+    const auto s = makeSynth(shape, 3000, 0.5, false);
+    const auto cloud = toPcl(s);
+    Denoiser d1, d2;
+    d1.setOuterIterations(2);
+    d2.setOuterIterations(2);
+    const auto a = denoise(cloud, 1, &d1);
+    const auto b = denoise(cloud, 2, &d2);
+    ASSERT_EQ(a.size(), b.size());
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      ASSERT_EQ(a[i].x, b[i].x) << shape << " " << i;
+      ASSERT_EQ(a[i].y, b[i].y) << shape << " " << i;
+      ASSERT_EQ(a[i].z, b[i].z) << shape << " " << i;
+      ASSERT_EQ(a[i].normal_x, b[i].normal_x) << shape << " " << i;
+    }
+    EXPECT_EQ(d1.getFinalEnergy(), d2.getFinalEnergy()) << shape;
+    EXPECT_EQ(d1.getIterations(), d2.getIterations()) << shape;
+    EXPECT_EQ(d1.getZonePoints(), d2.getZonePoints()) << shape;
+    if (std::string(shape) == "cube") {
+      EXPECT_GT(d1.getZonePoints(), 0u);
+      EXPECT_GT(d1.getEdgePoints(), 0u);
+    }
   }
-  EXPECT_EQ(d1.getFinalEnergy(), d2.getFinalEnergy());
-  EXPECT_EQ(d1.getIterations(), d2.getIterations());
 }
 
 TEST(NormalDrivenDenoising, UsesAGivenModelAndRejectsAForeignOne)

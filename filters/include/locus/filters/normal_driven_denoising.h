@@ -97,7 +97,8 @@ struct NormalDenoisingOptions
   /// round's targets).
   int crease_rounds{4};
   /// A neighbour's normal replaces the centre's own only when its score is
-  /// lower by this fraction (crease_targets; 0: any better score).
+  /// lower by this fraction (crease_targets; 0: any better score;
+  /// crease_zone_margin in a crease zone).
   double crease_margin{0.1};
   /// When positive, only centres whose own plane's mean Geman-McClure misfit
   /// exceeds this many times the lower quartile over centres look for another
@@ -112,7 +113,8 @@ struct NormalDenoisingOptions
   /// sphere still).
   double crease_quadric_gate{0.0};
   /// An edge point (two faces) needs at least this share of its local set
-  /// within crease_line_band noise scales of its faces' line: a sharp edge has
+  /// within crease_line_band noise scales (at least h) of its faces' line: a
+  /// sharp edge has
   /// points on its line, while a rounded edge (a fillet), which two planes
   /// also explain, leaves it empty, its surface a sagitta away (0: no test).
   double crease_line_share{0.2};
@@ -121,10 +123,12 @@ struct NormalDenoisingOptions
   /// Crease zones: after each outer iteration the coherent edge points (those
   /// with at least crease_zone_support edge points in their operating region
   /// whose lines run within crease_zone_angle of theirs and pass within the
-  /// support band of their line) mark the crease zone of the next one, the
-  /// points whose operating region holds one. In a zone every centre makes
-  /// the crease-aware choice (no crease_gate) with crease_zone_margin, and a
-  /// coherent edge point's final snap is limited by crease_snap_reach only. An
+  /// support band of their line), grown crease_zone_hops times by the
+  /// operating regions, mark the crease zone of the next one (the first outer
+  /// iteration's comes from a trial energy on the input). In a zone every
+  /// centre makes the crease-aware choice (no crease_gate; crease_quadric_gate
+  /// still applies) with crease_zone_margin, and a coherent edge point's final
+  /// snap is limited by crease_snap_reach only, not crease_snap_limit. An
   /// isolated edge point on a noisy smooth patch marks nothing (crease_targets;
   /// default on).
   bool crease_zones{true};
@@ -186,7 +190,8 @@ struct NormalDenoisingOptions
   /// The snap moves a point by at most this many noise scales (crease_snap).
   double crease_snap_reach{3.0};
   /// ... and stays within this many spacings h of its input position (the
-  /// drift bound: under one spacing per point).
+  /// drift bound: under one spacing per point), except at coherent edge
+  /// points (crease_zones), which only the reach limits.
   double crease_snap_limit{0.75};
   /// Crease-aware candidates: only normals turned by at least this many
   /// degrees from the centre's own target compete with it.
@@ -561,8 +566,9 @@ solveNormalDenoising(const NormalDenoisingEnergy& energy,
 ///      one face's plane, often beyond the edge: its square roots let one face's
 ///      triangles win. The move is at most 3 `s` (crease_snap_reach) and keeps
 ///      the point within 0.75 h of its input position (crease_snap_limit: the
-///      drift bound); unlimited, it gave the fandisk at 0.5 h about 10% more,
-///      but moved points on a noisy torus's spurious edges by up to 1.9 h.
+///      drift bound; coherent edge points are exempt, see the crease zones);
+///      unlimited everywhere, it gave the fandisk at 0.5 h about 10% more, but
+///      moved points on a noisy torus's spurious edges by up to 1.9 h.
 ///    - **Transport where the target is the corrected normal**: a
 ///      crease-aware centre whose target stayed within crease_min_turn of its
 ///      corrected normal, and which is not an edge point, keeps the
