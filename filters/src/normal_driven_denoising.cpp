@@ -105,7 +105,8 @@ NormalDenoisingEnergy::NormalDenoisingEnergy(
     const NormalDenoisingOptions& options,
     unsigned int threads,
     const std::vector<Eigen::Vector3d>& candidates,
-    const std::vector<std::uint8_t>& crease_seeds) :
+    const std::vector<std::uint8_t>& crease_seeds,
+    bool choice_only) :
     start_(positions),
     candidates_(candidates),
     spacing_(spacing > 0 && std::isfinite(spacing) ? spacing : 1.0),
@@ -161,6 +162,9 @@ NormalDenoisingEnergy::NormalDenoisingEnergy(
   refine_scale_ = options.crease_refine_scale > 0 ? options.crease_refine_scale : 1.0;
   support_scales_ = options.support_scales;
   snap_reach_ = options.crease_snap_reach;
+  // A trial energy (choice_only) stops at its targets and edge points.
+  if (choice_only)
+    return;
   const double support = options.support_scales * noise_scale_;
 
   const bool along = options.motion == DenoisingMotion::AlongNormal;

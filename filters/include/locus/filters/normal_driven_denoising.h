@@ -243,6 +243,11 @@ public:
   /// corrected normals, `h_i`)
   /// \param[in] centre_ok per point: 1 when the point's fan may form terms
   /// \param[in] spacing the unit of the variables (h)
+  /// \param[in] candidates extra crease candidates per point (input normals)
+  /// \param[in] crease_seeds per point: 1 at a coherent edge point of the
+  /// previous outer iteration (the crease zone's seeds)
+  /// \param[in] choice_only stop after the crease-aware targets and edge
+  /// points (a trial energy for coherentEdgePoints: no terms, no variables)
   NormalDenoisingEnergy(const std::vector<Eigen::Vector3d>& positions,
                         const std::vector<std::uint8_t>& free,
                         const CurvatureModel& model,
@@ -251,7 +256,8 @@ public:
                         const NormalDenoisingOptions& options,
                         unsigned int threads,
                         const std::vector<Eigen::Vector3d>& candidates = {},
-                        const std::vector<std::uint8_t>& crease_seeds = {});
+                        const std::vector<std::uint8_t>& crease_seeds = {},
+                        bool choice_only = false);
 
   /// Number of variables (3 per free point, or 1 with DenoisingMotion::AlongNormal).
   /// The normal bound used (in h) with DenoisingMotion::Bounded.

@@ -205,7 +205,9 @@ NormalDrivenDenoising<PointT>::applyFilter(PointCloud& output)
                                                 threads_,
                                                 options_.crease_input_candidates
                                                     ? input_normals
-                                                    : std::vector<Eigen::Vector3d>());
+                                                    : std::vector<Eigen::Vector3d>(),
+                                                {},
+                                                true);
       seeds = trial.coherentEdgePoints(
           *model, options_.crease_zone_angle, options_.crease_zone_support);
     }
