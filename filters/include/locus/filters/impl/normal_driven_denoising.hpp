@@ -194,34 +194,27 @@ NormalDrivenDenoising<PointT>::applyFilter(PointCloud& output)
     // carry more of it than its faces).
     if (!(options_.noise_scale > 0) && first_noise_scale > 0)
       round_options.noise_scale = first_noise_scale;
-    // The first outer iteration finds its crease zone with a trial energy.
-    if (round == 0 && options_.crease_zones && options_.crease_targets) {
-      const detail::NormalDenoisingEnergy trial(positions,
-                                                free,
-                                                *model,
-                                                centre_ok,
-                                                h,
-                                                round_options,
-                                                threads_,
-                                                options_.crease_input_candidates
-                                                    ? input_normals
-                                                    : std::vector<Eigen::Vector3d>(),
-                                                {},
-                                                true);
-      seeds = trial.coherentEdgePoints(
+    // The energy of this outer iteration; `seeds` marks its crease zone.
+    // The first outer iteration finds its zone with a trial energy that stops
+    // after the crease choice.
+    auto makeEnergy = [&](const std::vector<std::uint8_t>& zone_seeds, bool trial) {
+      return detail::NormalDenoisingEnergy(positions,
+                                           free,
+                                           *model,
+                                           centre_ok,
+                                           h,
+                                           round_options,
+                                           threads_,
+                                           options_.crease_input_candidates
+                                               ? input_normals
+                                               : std::vector<Eigen::Vector3d>(),
+                                           zone_seeds,
+                                           trial);
+    };
+    if (round == 0 && options_.crease_zones && options_.crease_targets)
+      seeds = makeEnergy({}, true).coherentEdgePoints(
           *model, options_.crease_zone_angle, options_.crease_zone_support);
-    }
-    detail::NormalDenoisingEnergy energy(positions,
-                                         free,
-                                         *model,
-                                         centre_ok,
-                                         h,
-                                         round_options,
-                                         threads_,
-                                         options_.crease_input_candidates
-                                             ? input_normals
-                                             : std::vector<Eigen::Vector3d>(),
-                                         seeds);
+    const detail::NormalDenoisingEnergy energy = makeEnergy(seeds, false);
     std::function<bool(double)> progress;
     if (progress_)
       progress = [this, round, rounds](double f) {
