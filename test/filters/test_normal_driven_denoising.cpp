@@ -99,6 +99,7 @@ gradientError(const locus::detail::NormalDenoisingEnergy& energy,
 /// The energy tests' setup: a synthetic cloud and its one-thread model.
 struct Modelled
 {
+  locus::synth::SynthCloud synth;
   pcl::PointCloud<pcl::PointNormal>::Ptr cloud;
   locus::CurvatureModel::ConstPtr model;
   std::size_t n{0};
@@ -108,7 +109,8 @@ Modelled
 modelled(const char* shape, std::size_t points, double noise, std::uint64_t seed)
 {
   Modelled m;
-  m.cloud = toPcl(makeSynth(shape, points, noise, false, 0.0, seed));
+  m.synth = makeSynth(shape, points, noise, false, 0.0, seed);
+  m.cloud = toPcl(m.synth);
   CurvatureEstimator est(1);
   estimate(m.cloud, est);
   m.model = est.getModel();
@@ -232,12 +234,11 @@ TEST(NormalDrivenDenoising, CreaseTargetsPickAFace)
   // Near the cube's edges the corrected normals bisect the two faces (the
   // robust fit keeps same-side pairs of both faces); the crease-aware
   // targets are mostly one face's normal, and they leave smooth shapes alone.
-  const auto s = makeSynth("cube", 6000, 0.5, false);
-  const auto cloud = toPcl(s);
-  CurvatureEstimator est(2);
-  estimate(cloud, est);
-  const auto model = est.getModel();
-  const std::size_t n = cloud->size();
+  const Modelled m = modelled("cube", 6000, 0.5, 7);
+  const auto& s = m.synth;
+  const auto& cloud = m.cloud;
+  const auto& model = m.model;
+  const std::size_t n = m.n;
   std::vector<std::uint8_t> all(n, 1);
   locus::NormalDenoisingOptions opt;
   opt.crease_targets = false;
@@ -669,12 +670,11 @@ TEST(NormalDrivenDenoising, FilletsAreNotPulledOntoACorner)
 TEST(NormalDrivenDenoising, CreaseZonesFollowRealEdges)
 {
   {
-    const auto s = makeSynth("cube", 6000, 0.5, false);
-    const auto cloud = toPcl(s);
-    CurvatureEstimator est(2);
-    estimate(cloud, est);
-    const auto model = est.getModel();
-    std::vector<std::uint8_t> all(cloud->size(), 1);
+    const Modelled m = modelled("cube", 6000, 0.5, 7);
+    const auto& s = m.synth;
+    const auto& cloud = m.cloud;
+    const auto& model = m.model;
+    std::vector<std::uint8_t> all(m.n, 1);
     const locus::detail::NormalDenoisingEnergy e(positionsOf(*cloud),
                                                  all,
                                                  *model,
