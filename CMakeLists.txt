@@ -51,9 +51,8 @@ add_subdirectory(modules/common)
 add_subdirectory(modules/io)
 add_subdirectory(modules/synth)
 add_subdirectory(features)
-if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/filters/CMakeLists.txt")
-  add_subdirectory(filters)
-endif()
+add_subdirectory(filters)
+add_subdirectory(surface)
 
 # The umbrella target: everything.
 add_library(locus INTERFACE)

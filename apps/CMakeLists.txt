@@ -9,7 +9,8 @@ add_executable(locus_tool
   locus/cmd_curvature.cpp
   locus/cmd_outliers.cpp
   locus/cmd_denoise.cpp
-  locus/cmd_directions.cpp)
+  locus/cmd_directions.cpp
+  locus/report_json.cpp)
 set_target_properties(locus_tool PROPERTIES OUTPUT_NAME locus
                                             RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/bin")
 target_link_libraries(locus_tool PRIVATE locus::locus CLI11::CLI11 nlohmann_json::nlohmann_json)

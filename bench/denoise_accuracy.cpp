@@ -493,17 +493,17 @@ applySetting(locus::NormalDrivenDenoising<pcl::PointNormal>& d,
   else if (k == "fit_weights")
     o.use_fit_weights = x != 0;
   else if (k == "gate")
-    o.normal_gate_degrees = x;
+    o.normal_gate = x;
   else if (k == "crease")
     o.crease_targets = x != 0;
   else if (k == "gate_fit")
-    o.crease_gate = x;
+    o.crease_options.gate = x;
   else if (k == "margin")
-    o.crease_margin = x;
+    o.crease_options.margin = x;
   else if (k == "rounds")
-    o.crease_rounds = static_cast<int>(x);
+    o.crease_options.rounds = static_cast<int>(x);
   else if (k == "anchor")
-    o.crease_anchor = x != 0;
+    o.crease_options.anchor = x != 0;
   else if (k == "noise_h")
     o.noise_scale = x * h; // in units of the dataset's h
   else if (k == "noise_k")
@@ -511,49 +511,49 @@ applySetting(locus::NormalDrivenDenoising<pcl::PointNormal>& d,
   else if (k == "transport")
     o.transport_targets = x != 0;
   else if (k == "two_face")
-    o.crease_two_face = x != 0;
+    o.crease_options.two_face = x != 0;
   else if (k == "input_cand")
-    o.crease_input_candidates = x != 0;
+    o.crease_options.input_candidates = x != 0;
   else if (k == "points")
-    o.crease_points = static_cast<int>(x);
+    o.crease_options.points = static_cast<int>(x);
   else if (k == "points_noise")
-    o.crease_points_noise = x;
+    o.crease_options.points_noise = x;
   else if (k == "refine_scale")
-    o.crease_refine_scale = x;
+    o.crease_options.refine_scale = x;
   else if (k == "wedge_band")
-    o.crease_wedge_band = x;
+    o.crease_options.wedge_band = x;
   else if (k == "wedge_share")
-    o.crease_wedge_share = x;
+    o.crease_options.wedge_share = x;
   else if (k == "fan_points")
-    o.crease_fan_points = static_cast<int>(x);
+    o.crease_options.fan_points = static_cast<int>(x);
   else if (k == "qgate")
-    o.crease_quadric_gate = x;
+    o.crease_options.quadric_gate = x;
   else if (k == "zones")
-    o.crease_zones = x != 0;
+    o.crease_options.zones = x != 0;
   else if (k == "zone_support")
-    o.crease_zone_support = static_cast<int>(x);
+    o.crease_options.zone_support = static_cast<int>(x);
   else if (k == "zone_angle")
-    o.crease_zone_angle = x;
+    o.crease_options.zone_angle = x;
   else if (k == "line_share")
-    o.crease_line_share = x;
+    o.crease_options.line_share = x;
   else if (k == "line_band")
-    o.crease_line_band = x;
+    o.crease_options.line_band = x;
   else if (k == "zone_hops")
-    o.crease_zone_hops = static_cast<int>(x);
+    o.crease_options.zone_hops = static_cast<int>(x);
   else if (k == "zone_margin")
-    o.crease_zone_margin = x;
+    o.crease_options.zone_margin = x;
   else if (k == "snap_reach")
-    o.crease_snap_reach = x;
+    o.crease_options.snap_reach = x;
   else if (k == "snap_limit")
-    o.crease_snap_limit = x;
+    o.crease_options.snap_limit = x;
   else if (k == "snap")
-    o.crease_snap = x != 0;
+    o.crease_options.snap = x != 0;
   else if (k == "wedge")
-    o.crease_wedge = x != 0;
+    o.crease_options.wedge = x != 0;
   else if (k == "refine")
-    o.crease_refine = x != 0;
+    o.crease_options.refine = x != 0;
   else if (k == "support")
-    o.support_scales = x;
+    o.crease_options.support_scales = x;
   else if (k == "passes")
     d.setCurvaturePasses(static_cast<int>(x));
   else if (k == "motion")

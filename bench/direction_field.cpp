@@ -4,7 +4,7 @@
 // smoothing, for several smoothing weights alpha; seconds. See
 // bench/README.md.
 #include <locus/features/robust_curvature_estimation.h>
-#include <locus/filters/principal_direction_field.h>
+#include <locus/features/principal_direction_field.h>
 #include <locus/synth/generator.h>
 #include <locus/synth/metrics.h>
 

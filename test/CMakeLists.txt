@@ -12,10 +12,12 @@ locus_add_test(test_normal_orientation SOURCES features/test_normal_orientation.
 locus_add_test(test_robust_curvature_estimation
                SOURCES features/test_robust_curvature_estimation.cpp
                DEPENDS locus::features locus::synth LABELS features)
+locus_add_test(test_principal_direction_field
+               SOURCES features/test_principal_direction_field.cpp
+               DEPENDS locus::features locus::synth LABELS features)
 
-if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/filters/CMakeLists.txt")
-  add_subdirectory(filters)
-endif()
+add_subdirectory(filters)
+add_subdirectory(surface)
 
 if(LOCUS_BUILD_APPS)
   add_subdirectory(apps)

@@ -1,5 +1,6 @@
 // locus normals IN OUT and locus curvature IN OUT.
 #include "app.h"
+#include "report_json.h"
 
 #include <locus/common/point_types.h>
 #include <locus/common/spacing.h>
@@ -18,8 +19,8 @@ registerNormals(CLI::App& root, Action& action)
   struct Options
   {
     std::string input, output, mode{"mst"};
-    int k{16};
-    double radius{0.0};
+    int k{OrientedNormalsOptions{}.k};
+    double radius{OrientedNormalsOptions{}.radius_h};
     std::vector<float> viewpoint;
     bool ascii{false};
     Common common;
@@ -30,12 +31,12 @@ registerNormals(CLI::App& root, Action& action)
   cmd->add_option("IN", opt->input, "input cloud")->required();
   cmd->add_option("OUT", opt->output, "output cloud (.pcd .ply .xyz)")->required();
   cmd->add_option("--k", opt->k, "neighbours of the PCA and of the orientation graph")
-      ->default_val(16)
+      ->capture_default_str()
       ->check(CLI::Range(3, 1000));
   cmd->add_option("--radius",
                   opt->radius,
                   "PCA over the neighbours within this many spacings h instead of k")
-      ->default_val(0.0);
+      ->capture_default_str();
   cmd->add_option("--mode",
                   opt->mode,
                   "mst: propagate along a minimum spanning tree, seeded at the highest "
@@ -113,11 +114,12 @@ ensureNormals(io::CloudData& data, const Common& common, const std::string& inpu
                  bad);
   if (data.has_normals)
     return;
+  OrientedNormalsOptions o;
   if (!common.quiet)
     std::fprintf(stderr,
-                 "locus: %s has no normals: estimating oriented PCA normals (k = 16)\n",
-                 input.c_str());
-  OrientedNormalsOptions o;
+                 "locus: %s has no normals: estimating oriented PCA normals (k = %d)\n",
+                 input.c_str(),
+                 o.k);
   o.threads = static_cast<unsigned int>(common.threads);
   pcl::PointCloud<pcl::PointNormal> out;
   if (!estimateOrientedNormals(*data.cloud, out, o))
@@ -132,16 +134,12 @@ registerCurvature(CLI::App& root, Action& action)
   struct Options
   {
     std::string input, output;
-    bool corrected{false}, two_row{false}, ascii{false}, adaptive{false};
-    int passes{2};
-    double region{3.0};
-    double boundary{6.0};
-    double adaptive_max{6.0};
-    std::size_t max_pairs{300};
-    double tolerance{1e-2};
+    bool two_row{false}, ascii{false};
+    RobustCurvatureOptions stage; ///< the defaults are the estimator's
     Common common;
   };
   auto opt = std::make_shared<Options>();
+  RobustCurvatureOptions& o = opt->stage;
   CLI::App* cmd = root.add_subcommand(
       "curvature",
       "robust curvature (IRLS with Geman-McClure weights, Kalogerakis et al.)");
@@ -153,37 +151,35 @@ registerCurvature(CLI::App& root, Action& action)
          "output cloud (.pcd .ply .xyz): x y z normal k1 k2 d1 d2 confidence flags")
       ->required();
   cmd->add_flag("--corrected-normals",
-                opt->corrected,
+                o.output_corrected_normals,
                 "write the robustly corrected normals instead of the input ones");
-  cmd->add_option(
-         "--passes", opt->passes, "re-estimate on the corrected normals N-1 times")
-      ->default_val(2)
-      ->check(CLI::Range(1, 10));
-  cmd->add_option("--region", opt->region, "operating region radius in h_i")
-      ->default_val(3.0)
-      ->check(CLI::PositiveNumber);
+  cmd->add_option("--passes", o.passes, "re-estimate on the corrected normals N-1 times")
+      ->capture_default_str();
+  cmd->add_option("--candidates", o.candidates, "k-NN candidates of the minimum neighbourhood")
+      ->capture_default_str();
+  cmd->add_option("--region", o.region_factor, "operating region radius in h_i")
+      ->capture_default_str();
   cmd->add_option("--boundary-radius",
-                  opt->boundary,
+                  o.boundary_radius,
                   "sector-emptiness radius of the boundary test, in h")
-      ->default_val(6.0)
-      ->check(CLI::PositiveNumber);
+      ->capture_default_str();
   cmd->add_flag("--adaptive-region",
-                opt->adaptive,
+                o.adaptive_region,
                 "grow the operating region while noise dominates the residuals");
   cmd->add_option("--adaptive-max",
-                  opt->adaptive_max,
+                  o.adaptive_max_factor,
                   "largest adaptive operating region, in h_i")
-      ->default_val(6.0)
-      ->check(CLI::PositiveNumber);
+      ->capture_default_str();
   cmd->add_option("--max-pairs",
-                  opt->max_pairs,
+                  o.max_pairs,
                   "at most this many pairs per operating region (0 = all)")
-      ->default_val(300);
+      ->capture_default_str();
   cmd->add_option("--tolerance",
-                  opt->tolerance,
+                  o.tolerance,
                   "IRLS tolerance (relative change of the shape operator)")
-      ->default_val(1e-2)
-      ->check(CLI::PositiveNumber);
+      ->capture_default_str();
+  cmd->add_option("--spacing", o.spacing, "the spacing h (0 = computed)")
+      ->capture_default_str();
   cmd->add_flag(
       "--two-row",
       opt->two_row,
@@ -193,6 +189,11 @@ registerCurvature(CLI::App& root, Action& action)
   cmd->callback([opt, &action]() {
     action = [opt]() {
       applyCommon(opt->common);
+      if (opt->two_row)
+        opt->stage.sample_equation = SampleEquation::TwoRowSymmetric;
+      detail::OptionCheck check("curvature");
+      detail::checkOptions(opt->stage, check);
+      requireValid(check);
       requireCloudOutput(opt->output);
       io::CloudData data = readInput(opt->input);
       const auto start = std::chrono::steady_clock::now();
@@ -202,23 +203,13 @@ registerCurvature(CLI::App& root, Action& action)
           static_cast<unsigned int>(opt->common.threads));
       est.setInputCloud(data.cloud);
       est.setInputNormals(data.cloud);
-      RobustCurvatureOptions options;
-      options.region_factor = opt->region;
-      options.boundary_radius = opt->boundary;
-      options.equation =
-          opt->two_row ? SampleEquation::TwoRowSymmetric : SampleEquation::ThreeRow;
-      options.adaptive_region = opt->adaptive;
-      options.adaptive_max_factor = opt->adaptive_max;
-      options.max_pairs = opt->max_pairs;
-      options.tolerance = opt->tolerance;
-      est.setOptions(options);
-      est.setPasses(opt->passes);
-      est.setOutputCorrectedNormals(opt->corrected);
+      est.setOptions(opt->stage);
       est.setProgressCallback(progress.callback());
       pcl::PointCloud<PointCurvature> out;
       est.compute(out);
-      if (out.size() != data.cloud->size())
-        throw Error(opt->input + ": curvature estimation failed");
+      const CurvatureReport& report = est.getReport();
+      if (!report.success || out.size() != data.cloud->size())
+        throw Error(opt->input + ": curvature estimation failed: " + report.message);
       progress.done();
       out.width = data.cloud->width;
       out.height = data.cloud->height;
@@ -228,36 +219,20 @@ registerCurvature(CLI::App& root, Action& action)
       if (!io::writeCloud(opt->output, out, &data.extra, &err, !opt->ascii))
         throw Error(err);
       const double seconds = secondsSince(start);
-      const auto model = est.getModel();
-      const std::size_t n = out.size();
-      const std::size_t not_est = model->countFlag(FLAG_NOT_ESTIMATED);
       std::printf("%s: %zu points, %zu estimated, %zu boundary, %zu umbilic (%.2f s)\n",
                   opt->output.c_str(),
-                  n,
-                  n - not_est,
-                  model->countFlag(FLAG_BOUNDARY),
-                  model->countFlag(FLAG_UMBILIC),
+                  report.points,
+                  report.estimated,
+                  report.boundary,
+                  report.umbilic,
                   seconds);
-      writeReport(opt->common,
-                  {{"command", "curvature"},
+      nlohmann::json json = toJson(report);
+      json.update({{"command", "curvature"},
                    {"input", opt->input},
                    {"output", opt->output},
-                   {"points", n},
-                   {"estimated", n - not_est},
-                   {"not_estimated", not_est},
-                   {"boundary", model->countFlag(FLAG_BOUNDARY)},
-                   {"umbilic", model->countFlag(FLAG_UMBILIC)},
-                   {"spacing", model->spacing()},
-                   {"passes", opt->passes},
-                   {"region_factor", opt->region},
-                   {"adaptive_region", opt->adaptive},
-                   {"max_pairs", opt->max_pairs},
-                   {"tolerance", opt->tolerance},
-                   {"sample_equation", opt->two_row ? "two-row" : "three-row"},
-                   {"corrected_normals", opt->corrected},
-                   {"seconds", seconds},
-                   {"points_per_second",
-                    seconds > 0 ? static_cast<double>(n) / seconds : 0.0}});
+                   {"options", toJson(opt->stage)},
+                   {"seconds", seconds}});
+      writeReport(opt->common, json);
     };
   });
 }

@@ -1,5 +1,6 @@
 // locus denoise IN OUT: the global normal energy of Kalogerakis et al. 2009.
 #include "app.h"
+#include "report_json.h"
 
 #include <locus/filters/irls_outlier_removal.h>
 #include <locus/filters/normal_driven_denoising.h>
@@ -19,11 +20,8 @@ registerDenoise(CLI::App& root, Action& action)
     std::string input, output;
     bool remove_outliers{false}, ascii{false}, along_normal{false}, no_crease{false},
         no_transport{false};
-    int iterations{50};
-    int outer{3};
     std::string motion{"bounded"};
-    double epsilon{0.01};
-    double noise_scale{0.0};
+    NormalDenoisingOptions stage; ///< the defaults are the filter's
     Common common;
   };
   auto opt = std::make_shared<Options>();
@@ -42,31 +40,35 @@ registerDenoise(CLI::App& root, Action& action)
                 opt->remove_outliers,
                 "run IRLSOutlierRemoval first (the output then holds the survivors, in "
                 "input order)");
-  cmd->add_option("--iterations", opt->iterations, "L-BFGS iteration cap")
-      ->default_val(50)
-      ->check(CLI::Range(0, 100000));
+  cmd->add_option("--iterations", opt->stage.max_iterations, "L-BFGS iteration cap")
+      ->capture_default_str();
   cmd->add_option("--outer",
-                  opt->outer,
+                  opt->stage.outer_iterations,
                   "outer iterations (each further one re-estimates the neighbourhoods "
                   "and corrected normals on the moved points)")
-      ->default_val(3)
-      ->check(CLI::Range(1, 100));
-  cmd->add_option("--epsilon", opt->epsilon, "smoothing of the square root at zero")
-      ->default_val(0.01)
-      ->check(CLI::PositiveNumber);
+      ->capture_default_str();
+  cmd->add_option(
+         "--epsilon", opt->stage.epsilon, "smoothing of the square root at zero")
+      ->capture_default_str();
+  cmd->add_option("--tangent-bound",
+                  opt->stage.tangent_bound,
+                  "bounded motion: the tangential bound over all outer iterations, in h")
+      ->capture_default_str();
+  cmd->add_option("--spacing", opt->stage.spacing, "the spacing h (0 = computed)")
+      ->capture_default_str();
   cmd->add_option("--noise-scale",
-                  opt->noise_scale,
+                  opt->stage.noise_scale,
                   "the noise's standard deviation along the normal, in the cloud's "
                   "units, when known (default: estimated robustly from the cloud); "
                   "it scales the crease detection and the motion bound")
-      ->check(CLI::NonNegativeNumber);
+      ->capture_default_str();
   cmd->add_option("--motion",
                   opt->motion,
                   "bounded: each coordinate in the frame of the target normal, "
                   "smoothly bounded (0.3 h tangentially in all, four noise scales "
                   "along the normal); free: every coordinate (the paper's); "
                   "along-normal: along the target normal only")
-      ->default_val("bounded")
+      ->capture_default_str()
       ->check(CLI::IsMember({"bounded", "free", "along-normal"}));
   cmd->add_flag(
       "--along-normal", opt->along_normal, "the same as --motion along-normal");
@@ -84,6 +86,17 @@ registerDenoise(CLI::App& root, Action& action)
   cmd->callback([opt, &action]() {
     action = [opt]() {
       applyCommon(opt->common);
+      NormalDenoisingOptions& stage = opt->stage;
+      if (opt->along_normal)
+        opt->motion = "along-normal";
+      stage.motion = opt->motion == "free"           ? DenoisingMotion::Free
+                     : opt->motion == "along-normal" ? DenoisingMotion::AlongNormal
+                                                     : DenoisingMotion::Bounded;
+      stage.crease_targets = !opt->no_crease;
+      stage.transport_targets = !opt->no_transport;
+      detail::OptionCheck check("denoise");
+      detail::checkOptions(stage, check);
+      requireValid(check);
       requireCloudOutput(opt->output);
       io::CloudData data = readInput(opt->input);
       const auto start = std::chrono::steady_clock::now();
@@ -105,8 +118,9 @@ registerDenoise(CLI::App& root, Action& action)
         sor.setInputCloud(data.cloud);
         pcl::PointCloud<pcl::PointNormal> kept;
         sor.filter(kept);
-        if (!sor.getReport().ok)
-          throw Error(opt->input + ": outlier removal failed");
+        if (!sor.getReport().success)
+          throw Error(opt->input + ": outlier removal failed: " +
+                      sor.getReport().message);
         progress.done();
         const pcl::Indices& survivors = sor.getSurvivorIndices();
         cloud = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
@@ -114,6 +128,7 @@ registerDenoise(CLI::App& root, Action& action)
         if (extra.width * extra.height > 0)
           pcl::copyPointCloud(data.extra, survivors, extra);
         model = sor.getCurvatureModel();
+        report["outlier_removal"] = toJson(sor.getReport());
         report["outliers_removed"] = data.cloud->size() - survivors.size();
       }
 
@@ -122,23 +137,13 @@ registerDenoise(CLI::App& root, Action& action)
       denoiser.setInputCloud(cloud);
       if (model && model->matches(*cloud))
         denoiser.setCurvatureModel(model);
-      denoiser.setMaxIterations(opt->iterations);
-      denoiser.setOuterIterations(opt->outer);
-      denoiser.setEpsilon(opt->epsilon);
-      denoiser.setNoiseScale(opt->noise_scale);
-      if (opt->along_normal)
-        opt->motion = "along-normal";
-      denoiser.setMotion(opt->motion == "free"           ? DenoisingMotion::Free
-                         : opt->motion == "along-normal" ? DenoisingMotion::AlongNormal
-                                                         : DenoisingMotion::Bounded);
-      denoiser.setCreaseTargets(!opt->no_crease);
-      denoiser.setTransportTargets(!opt->no_transport);
+      denoiser.setOptions(stage);
       denoiser.setProgressCallback(progress.callback());
       pcl::PointCloud<pcl::PointNormal> out;
       denoiser.filter(out);
-      if (!denoiser.succeeded() || out.size() != cloud->size())
-        throw Error(opt->input + ": denoising failed (too few valid points, or "
-                                 "cancelled)");
+      const DenoisingReport& result = denoiser.getReport();
+      if (!result.success || out.size() != cloud->size())
+        throw Error(opt->input + ": denoising failed: " + result.message);
       progress.done();
       if (!opt->remove_outliers) {
         out.width = data.cloud->width;
@@ -153,31 +158,15 @@ registerDenoise(CLI::App& root, Action& action)
       std::printf("%s: %zu points moved, %zu held fixed; energy %.6g -> %.6g in %d "
                   "iterations (%.2f s)\n",
                   opt->output.c_str(),
-                  out.size() - denoiser.getFixedPoints(),
-                  denoiser.getFixedPoints(),
-                  denoiser.getInitialEnergy(),
-                  denoiser.getFinalEnergy(),
-                  denoiser.getIterations(),
+                  out.size() - result.fixed_points,
+                  result.fixed_points,
+                  result.initial_energy,
+                  result.final_energy,
+                  result.iterations,
                   seconds);
-      report["points"] = out.size();
-      report["fixed_points"] = denoiser.getFixedPoints();
-      report["triangles"] = denoiser.getTriangles();
-      report["initial_energy"] = denoiser.getInitialEnergy();
-      report["final_energy"] = denoiser.getFinalEnergy();
-      report["iterations"] = denoiser.getIterations();
-      report["outer_iterations"] = opt->outer;
-      report["epsilon"] = opt->epsilon;
-      report["motion"] = opt->motion;
-      report["crease_targets"] = !opt->no_crease;
-      report["transport_targets"] = !opt->no_transport;
-      report["retargeted"] = denoiser.getRetargeted();
-      report["edge_points"] = denoiser.getEdgePoints();
-      report["crease_zone_points"] = denoiser.getZonePoints();
-      report["noise_scale"] = denoiser.getNoiseScale();
-      report["solver_summary"] = denoiser.getSolverSummary();
-      report["spacing"] =
-          denoiser.getCurvatureModel() ? denoiser.getCurvatureModel()->spacing() : 0.0;
-      report["denoise_seconds"] = denoiser.getSeconds();
+      report.update(toJson(result));
+      report["options"] = toJson(stage);
+      report["denoise_seconds"] = result.seconds;
       report["seconds"] = seconds;
       writeReport(opt->common, report);
     };

@@ -2,9 +2,10 @@
 // principal directions and the singularity count (Kalogerakis et al. 2009,
 // sections 4.3 and 5.1).
 #include "app.h"
+#include "report_json.h"
 
 #include <locus/common/point_types.h>
-#include <locus/filters/principal_direction_field.h>
+#include <locus/features/principal_direction_field.h>
 
 #include <pcl/PCLPointField.h>
 
@@ -66,9 +67,7 @@ registerDirections(CLI::App& root, Action& action)
   struct Options
   {
     std::string input, output;
-    double alpha{0.0};
-    double clamp{10.0};
-    int iterations{200};
+    DirectionFieldOptions stage; ///< the defaults are the field's
     bool ascii{false};
     Common common;
   };
@@ -85,24 +84,29 @@ registerDirections(CLI::App& root, Action& action)
                   "flags umbilic_region")
       ->required();
   cmd->add_option("--smooth",
-                  opt->alpha,
+                  opt->stage.smoothing,
                   "smooth the directions globally with this weight alpha in [0, 1) "
                   "(0 = off)")
-      ->default_val(0.0)
-      ->check(CLI::Range(0.0, 0.999999));
+      ->capture_default_str();
   cmd->add_option("--anisotropy-clamp",
-                  opt->clamp,
+                  opt->stage.anisotropy_clamp,
                   "clamp of the data term's weight max|k| / min|k|")
-      ->default_val(10.0)
-      ->check(CLI::Range(1.0, 1e6));
-  cmd->add_option("--iterations", opt->iterations, "L-BFGS iteration cap")
-      ->default_val(200)
-      ->check(CLI::Range(0, 100000));
+      ->capture_default_str();
+  cmd->add_option("--iterations", opt->stage.max_iterations, "L-BFGS iteration cap")
+      ->capture_default_str();
+  cmd->add_option("--region-normal-angle",
+                  opt->stage.region_normal_angle,
+                  "umbilic neighbours join a region only when their corrected normals "
+                  "are within this angle (degrees)")
+      ->capture_default_str();
   cmd->add_flag("--ascii", opt->ascii, "ASCII instead of binary output");
   addCommonOptions(*cmd, opt->common);
   cmd->callback([opt, &action]() {
     action = [opt]() {
       applyCommon(opt->common);
+      detail::OptionCheck check("directions");
+      detail::checkOptions(opt->stage, check);
+      requireValid(check);
       requireCloudOutput(opt->output);
       io::CloudData data = readInput(opt->input);
       const auto start = std::chrono::steady_clock::now();
@@ -111,14 +115,12 @@ registerDirections(CLI::App& root, Action& action)
       PrincipalDirectionField<pcl::PointNormal> field(
           static_cast<unsigned int>(opt->common.threads));
       field.setInputCloud(data.cloud);
-      field.setSmoothing(opt->alpha);
-      field.setAnisotropyClamp(opt->clamp);
-      field.setMaxIterations(opt->iterations);
+      field.setOptions(opt->stage);
       field.setProgressCallback(progress.callback());
       CurvatureModel model;
+      const DirectionFieldReport& report = field.getReport();
       if (!field.compute(model) || model.size() != data.cloud->size())
-        throw Error(opt->input + ": direction field failed (no point could be "
-                                 "estimated, or cancelled)");
+        throw Error(opt->input + ": direction field failed: " + report.message);
       progress.done();
 
       pcl::PointCloud<PointCurvature> out;
@@ -152,7 +154,7 @@ registerDirections(CLI::App& root, Action& action)
       const double seconds = secondsSince(start);
       const auto& sing = field.getSingularities();
       const std::string smoothed =
-          opt->alpha > 0
+          opt->stage.smoothing > 0
               ? ", smoothed from " +
                     std::to_string(field.getSingularitiesBeforeSmoothing().size())
               : std::string();
@@ -162,12 +164,12 @@ registerDirections(CLI::App& root, Action& action)
                   model.size(),
                   model.umbilicRegionCount(),
                   sing.size(),
-                  field.getIndexSum(),
+                  report.index_sum,
                   smoothed.c_str(),
                   seconds);
       nlohmann::json regions = nlohmann::json::array();
       for (const auto& r : field.getUmbilicRegions())
-        if (r.size >= field.getMinRegionSize())
+        if (r.size >= opt->stage.min_region_size)
           regions.push_back(
               {{"label", r.label},
                {"points", r.size},
@@ -186,31 +188,21 @@ registerDirections(CLI::App& root, Action& action)
              {"position", {s.position.x(), s.position.y(), s.position.z()}}});
       const std::size_t n = model.size();
       const std::size_t not_est = model.countFlag(FLAG_NOT_ESTIMATED);
-      writeReport(opt->common,
-                  {{"command", "directions"},
+      nlohmann::json json = toJson(report);
+      json.update({{"command", "directions"},
                    {"input", opt->input},
                    {"output", opt->output},
-                   {"points", n},
+                   {"options", toJson(opt->stage)},
                    {"estimated", n - not_est},
                    {"not_estimated", not_est},
                    {"umbilic", model.countFlag(FLAG_UMBILIC)},
-                   {"umbilic_regions", model.umbilicRegionCount()},
                    {"regions", regions},
-                   {"singularity_count", sing.size()},
-                   {"singularity_count_before_smoothing",
-                    field.getSingularitiesBeforeSmoothing().size()},
-                   {"index_sum", field.getIndexSum()},
                    {"singularities", singular},
-                   {"alpha", opt->alpha},
-                   {"anisotropy_clamp", opt->clamp},
-                   {"iterations", field.getIterations()},
-                   {"initial_energy", field.getInitialEnergy()},
-                   {"final_energy", field.getFinalEnergy()},
-                   {"solver_summary", field.getSolverSummary()},
                    {"spacing", model.spacing()},
                    {"seconds", seconds},
                    {"points_per_second",
                     seconds > 0 ? static_cast<double>(n) / seconds : 0.0}});
+      writeReport(opt->common, json);
     };
   });
 }

@@ -1,5 +1,6 @@
 // locus outliers IN OUT: IRLSOutlierRemoval on a file (paper section 4.1).
 #include "app.h"
+#include "report_json.h"
 
 #include <locus/common/point_types.h>
 #include <locus/features/normal_orientation.h>
@@ -118,8 +119,7 @@ registerOutliers(CLI::App& root, Action& action)
   {
     std::string input, output, removed;
     bool keep_all{false}, ascii{false}, no_components{false};
-    double vote_fraction{0.5};
-    int iterations{1};
+    IRLSOutlierOptions stage; ///< the defaults are the filter's
     Common common;
   };
   auto opt = std::make_shared<Options>();
@@ -141,15 +141,17 @@ registerOutliers(CLI::App& root, Action& action)
                 "write every point, with the outlier bit (4) of 'flags' set on the "
                 "removed ones");
   cmd->add_option("--vote-fraction",
-                  opt->vote_fraction,
+                  opt->stage.vote_fraction,
                   "a point is an outlier when more than this share of its votes say so")
-      ->check(CLI::Range(0.0, 0.999))
-      ->default_val(0.5);
+      ->capture_default_str();
   cmd->add_option("--iterations",
-                  opt->iterations,
+                  opt->stage.max_iterations,
                   "vote rounds (re-estimating the survivors between rounds)")
-      ->check(CLI::Range(1, 100))
-      ->default_val(1);
+      ->capture_default_str();
+  cmd->add_option("--spacing",
+                  opt->stage.spacing,
+                  "the spacing h of the length rules (0 = from the survivors)")
+      ->capture_default_str();
   cmd->add_flag("--no-components",
                 opt->no_components,
                 "keep small clusters far from the surface (no component rule)");
@@ -158,6 +160,11 @@ registerOutliers(CLI::App& root, Action& action)
   cmd->callback([opt, &action]() {
     action = [opt]() {
       applyCommon(opt->common);
+      opt->stage.component_removal = !opt->no_components;
+      opt->stage.compute_survivor_model = false; // the tool writes points only
+      detail::OptionCheck check("outliers");
+      detail::checkOptions(opt->stage, check);
+      requireValid(check);
       checkOutputPath(opt->output, "OUT");
       if (!opt->removed.empty())
         checkFolder(opt->removed, "--removed-indices");
@@ -169,12 +176,13 @@ registerOutliers(CLI::App& root, Action& action)
       auto cloud = data.cloud;
       const bool estimate_normals = !data.has_normals;
       if (estimate_normals) {
+        OrientedNormalsOptions normal_options;
         if (!opt->common.quiet)
           std::fprintf(stderr,
-                       "%s has no normals: estimating oriented PCA normals (k = 16, "
+                       "%s has no normals: estimating oriented PCA normals (k = %d, "
                        "minimum spanning tree orientation)\n",
-                       opt->input.c_str());
-        OrientedNormalsOptions normal_options;
+                       opt->input.c_str(),
+                       normal_options.k);
         normal_options.threads = threads;
         auto oriented = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
         if (!estimateOrientedNormals(*data.cloud, *oriented, normal_options))
@@ -186,16 +194,13 @@ registerOutliers(CLI::App& root, Action& action)
       IRLSOutlierRemoval<pcl::PointNormal> filter(true);
       filter.setInputCloud(cloud);
       filter.setNumberOfThreads(threads);
-      filter.setVoteFraction(opt->vote_fraction);
-      filter.setMaxIterations(opt->iterations);
-      filter.setComponentRemoval(!opt->no_components);
-      filter.setComputeSurvivorModel(false); // the tool writes points only
+      filter.setOptions(opt->stage);
       filter.setProgressCallback(progress.callback());
       pcl::Indices kept;
       filter.filter(kept);
       const IRLSOutlierReport& report = filter.getReport();
-      if (!report.ok)
-        throw Error(opt->input + ": outlier removal failed");
+      if (!report.success)
+        throw Error(opt->input + ": outlier removal failed: " + report.message);
       progress.done();
       const pcl::Indices& removed = *filter.getRemovedIndices();
 
@@ -238,24 +243,16 @@ registerOutliers(CLI::App& root, Action& action)
           report.small_components,
           report.components_removed,
           opt->keep_all ? "; every point written, outliers flagged" : "");
-      nlohmann::json json = {{"command", "outliers"},
-                             {"input", opt->input},
-                             {"output", opt->output},
-                             {"points", n},
-                             {"kept", kept.size()},
-                             {"removed", removed.size()},
-                             {"non_finite", report.non_finite},
-                             {"voted_out", report.voted_out},
-                             {"isolated_boundary", report.isolated_boundary},
-                             {"unsupported", report.unsupported},
-                             {"small_components", report.small_components},
-                             {"components_removed", report.components_removed},
-                             {"iterations", report.iterations},
-                             {"converged", report.converged},
-                             {"spacing", report.spacing},
-                             {"normals_estimated", estimate_normals},
-                             {"keep_all", opt->keep_all},
-                             {"seconds", secondsSince(start)}};
+      nlohmann::json json = toJson(report);
+      json.update({{"command", "outliers"},
+                   {"input", opt->input},
+                   {"output", opt->output},
+                   {"options", toJson(opt->stage)},
+                   {"points", n},
+                   {"kept", kept.size()},
+                   {"normals_estimated", estimate_normals},
+                   {"keep_all", opt->keep_all},
+                   {"seconds", secondsSince(start)}});
       if (!opt->removed.empty())
         json["removed_indices"] = opt->removed;
       writeReport(opt->common, json);

@@ -14,19 +14,6 @@ namespace locus {
 namespace detail {
 
 void
-tangentBasis(const Eigen::Vector3d& w, Eigen::Vector3d& u, Eigen::Vector3d& v)
-{
-  // The axis least aligned with w, projected: deterministic and well conditioned.
-  Eigen::Vector3d axis = Eigen::Vector3d::UnitX();
-  if (std::abs(w.y()) < std::abs(w.x()) && std::abs(w.y()) <= std::abs(w.z()))
-    axis = Eigen::Vector3d::UnitY();
-  else if (std::abs(w.z()) < std::abs(w.x()) && std::abs(w.z()) < std::abs(w.y()))
-    axis = Eigen::Vector3d::UnitZ();
-  u = (axis - axis.dot(w) * w).normalized();
-  v = w.cross(u);
-}
-
-void
 alignedTangentBasis(const Eigen::Vector3d& w,
                     const std::vector<Neighbour>& candidates,
                     Eigen::Vector3d& u,
@@ -67,10 +54,10 @@ minimumNeighbourhood(const std::vector<Neighbour>& candidates,
     // Sectors centred on multiples of 60 degrees from u (the nearest
     // candidate's direction sits mid-sector, so a flipped normal, which
     // mirrors the angles, gives the same partition).
-    double angle = std::atan2(y, x) + M_PI / 6.0; // (-5pi/6, 7pi/6]
+    double angle = std::atan2(y, x) + kPi / 6.0; // (-5pi/6, 7pi/6]
     if (angle < 0)
-      angle += 2.0 * M_PI;
-    int sector = static_cast<int>(angle / (M_PI / 3.0));
+      angle += 2.0 * kPi;
+    int sector = static_cast<int>(angle / (kPi / 3.0));
     sector = std::min(std::max(sector, 0), 5);
     if (d2 < best_d2[static_cast<std::size_t>(sector)]) {
       best_d2[static_cast<std::size_t>(sector)] = d2;
@@ -88,22 +75,6 @@ minimumNeighbourhood(const std::vector<Neighbour>& candidates,
     if (empty(s) && empty(s + 1))
       return true;
   return false;
-}
-
-double
-median(std::vector<double>& values)
-{
-  if (values.empty())
-    return 0.0;
-  const std::size_t mid = values.size() / 2;
-  std::nth_element(
-      values.begin(), values.begin() + static_cast<long>(mid), values.end());
-  const double hi = values[mid];
-  if (values.size() % 2)
-    return hi;
-  const double lo =
-      *std::max_element(values.begin(), values.begin() + static_cast<long>(mid));
-  return 0.5 * (lo + hi);
 }
 
 double
@@ -352,7 +323,7 @@ robustFit(const Eigen::Matrix<double, 3, 2>& initial,
   ws.w.resize(n);
   ws.gm.resize(n);
   ws.scratch.resize(n);
-  const bool three = opt.equation == SampleEquation::ThreeRow;
+  const bool three = opt.sample_equation == SampleEquation::ThreeRow;
   // Scale floor: relative to the typical (mean) normal variation of the
   // samples.
   double mean_dn = 0.0;
@@ -372,7 +343,7 @@ robustFit(const Eigen::Matrix<double, 3, 2>& initial,
   const double* bz = ws.bz.data();
   const double* r = ws.r.data();
   for (int it = 0; it < std::max(opt.max_iterations, 1); ++it) {
-    residuals(fit.G, opt.equation, ws, ws.r.data());
+    residuals(fit.G, opt.sample_equation, ws, ws.r.data());
     // The median by selection; from the second iteration on, within a band
     // around the previous one (exact either way, just fewer values to select
     // from).
@@ -395,7 +366,7 @@ robustFit(const Eigen::Matrix<double, 3, 2>& initial,
       ne.count += wt > 0.0;
     }
     Eigen::Matrix<double, 3, 2> G_new;
-    if (ne.count < 2 || !ne.solve(opt.equation, G_new)) {
+    if (ne.count < 2 || !ne.solve(opt.sample_equation, G_new)) {
       if (!have_weights)
         fit.sigma = sigma; // keep the initial guess
       break;
@@ -483,7 +454,7 @@ estimateFromRegion(const Eigen::Vector3d& w,
       ws.minimum.push_back(candidates[static_cast<std::size_t>(c)]);
     buildSamples(
         ws.minimum, ws.minimum.size(), u, v, w, h_i, opt.geometric_floor, 0, ws);
-    if (!solveSampleEquation(ws, nullptr, opt.equation, G0))
+    if (!solveSampleEquation(ws, nullptr, opt.sample_equation, G0))
       G0.setZero(); // degenerate minimum neighbourhood: start from the plane
   }
 
@@ -532,7 +503,7 @@ estimateFromRegion(const Eigen::Vector3d& w,
         // Residuals of the larger fit, split by whether the sample reaches
         // beyond the accepted region (region positions are sorted by
         // distance, so "beyond" is pk >= m).
-        residuals(next.G, opt.equation, ws, ws.r.data());
+        residuals(next.G, opt.sample_equation, ws, ws.r.data());
         ws.scratch.clear();
         ws.acc.clear();
         for (std::size_t s = 0; s < ws.size(); ++s)

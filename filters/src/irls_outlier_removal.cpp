@@ -227,7 +227,7 @@ OutlierRoundResult
 classifyOutliers(const CurvatureModel& model,
                  const std::vector<Eigen::Vector3f>& positions,
                  const std::vector<std::uint8_t>& active,
-                 const OutlierRules& rules,
+                 const IRLSOutlierOptions& rules,
                  unsigned int threads,
                  std::vector<OutlierReason>& reason)
 {
@@ -249,7 +249,7 @@ classifyOutliers(const CurvatureModel& model,
       const auto j = static_cast<std::size_t>(s);
       const CurvatureRecord& r = model[j];
       reliable[j] = active[j] && r.estimated() &&
-                    (rules.max_voter_sigma <= 0 || r.sigma <= rules.max_voter_sigma);
+                    (rules.max_voter_scale <= 0 || r.sigma <= rules.max_voter_scale);
       if (!reliable[j] || rules.acceptance == OutlierAcceptance::Weight)
         continue;
       const auto idx = model.regionIndices(j);
@@ -261,8 +261,8 @@ classifyOutliers(const CurvatureModel& model,
             (active[idx[k]] && w[k] > 0.f && w[k] >= rules.weight_threshold * mean))
           ws.add(r, positions[j], positions[idx[k]]);
       height[j] = fitHeights(ws,
-                             static_cast<float>(rules.position_floor) * r.h,
-                             static_cast<float>(rules.position_band));
+                             static_cast<float>(rules.height_floor) * r.h,
+                             static_cast<float>(rules.height_band));
     }
   }
   // Does the fit at p_j accept p_i (weight w_ji = w_j[p_i])?
@@ -321,7 +321,7 @@ classifyOutliers(const CurvatureModel& model,
         continue;
       bool in_region = false;
       const float w_ji = rowWeight(model, j, static_cast<std::uint32_t>(i), in_region);
-      if (rules.scope == OutlierVoteScope::Mutual && !in_region)
+      if (rules.vote_scope == OutlierVoteScope::Mutual && !in_region)
         continue;
       const double vote = rules.weighted_votes ? static_cast<double>(w[k]) : 1.0;
       total += vote;
@@ -345,9 +345,9 @@ classifyOutliers(const CurvatureModel& model,
       continue;
     }
     if (r.flags & FLAG_BOUNDARY) {
-      const bool few = rules.isolated_minimum > 0 &&
+      const bool few = rules.isolated_minimum_neighbourhood > 0 &&
                        model.minimumNeighbourhood(i).size() <
-                           static_cast<std::size_t>(rules.isolated_minimum);
+                           static_cast<std::size_t>(rules.isolated_minimum_neighbourhood);
       if (few || !used[i]) {
         reason[i] = OutlierReason::IsolatedBoundary;
         continue;
@@ -419,7 +419,7 @@ classifyOutliers(const CurvatureModel& model,
   for (const auto i : act)
     if (reason[i] == OutlierReason::Kept)
       alive.push_back(i);
-  if (alive.empty() || !rules.components)
+  if (alive.empty() || !rules.component_removal)
     return result;
 
   // 4. Components of the support graph among the survivors of the rules above.
@@ -465,8 +465,8 @@ classifyOutliers(const CurvatureModel& model,
   for (const auto i : alive)
     ++size[sets.find(i)];
   const double small_below =
-      std::max(static_cast<double>(rules.component_points),
-               rules.component_fraction * static_cast<double>(n_active));
+      std::max(static_cast<double>(rules.min_component_points),
+               rules.min_component_fraction * static_cast<double>(n_active));
   std::uint32_t largest = alive.front();
   for (const auto i : alive)
     if (sets.find(i) == i && size[i] > size[largest])
@@ -523,16 +523,33 @@ classifyOutliers(const CurvatureModel& model,
   return result;
 }
 
+void
+checkOptions(const IRLSOutlierOptions& o, OptionCheck& check)
+{
+  check.inRange("vote_fraction", o.vote_fraction, 0.0, 1.0, true);
+  check.require(!std::isnan(o.max_voter_scale), "max_voter_scale", o.max_voter_scale,
+                "a number (<= 0: every fit votes)");
+  check.nonNegative("weight_threshold", o.weight_threshold);
+  check.inRange("normal_tolerance", o.normal_tolerance, 0.0, 90.0, true);
+  check.positive("height_band", o.height_band);
+  check.nonNegative("height_floor", o.height_floor);
+  check.atLeast("isolated_minimum_neighbourhood", o.isolated_minimum_neighbourhood, 0);
+  check.nonNegative("isolation_radius", o.isolation_radius);
+  check.inRange("min_component_fraction", o.min_component_fraction, 0.0, 1.0);
+  check.nonNegative("component_distance", o.component_distance);
+  check.nonNegative("spacing", o.spacing);
+  check.atLeast("max_iterations", o.max_iterations, 1);
+  checkOptions(o.curvature_options, check, "curvature_options.");
+}
+
 } // namespace detail
 } // namespace locus
 
 #ifndef PCL_NO_PRECOMPILE
 #include <pcl/filters/impl/filter_indices.hpp>
-#include <pcl/impl/pcl_base.hpp>
 
-// PCL precompiles its bases for its own point types only: the LOCUS point type
-// gets them here, so that users need no PCL implementation headers.
-template class pcl::PCLBase<locus::PointCurvature>;
+// PCL precompiles its filter bases for its own point types only: the LOCUS
+// point type gets FilterIndices here (PCLBase: modules/common/src/pcl_base.cpp).
 template class pcl::FilterIndices<locus::PointCurvature>;
 
 // clang-format off

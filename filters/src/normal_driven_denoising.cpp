@@ -2,8 +2,11 @@
 /// \brief The denoising energy, its gradient and the Ceres solve; explicit
 /// instantiations of NormalDrivenDenoising for common point types. Users with
 /// other point types define PCL_NO_PRECOMPILE.
+#include <locus/common/lbfgs.h>
+#include <locus/common/local_frame.h>
+#include <locus/common/robust_statistics.h>
 #include <locus/filters/impl/normal_driven_denoising.hpp>
-#include <locus/filters/lbfgs.h>
+#include <locus/filters/normal_denoising_energy.h>
 
 #include <Eigen/Eigenvalues>
 
@@ -19,8 +22,6 @@ namespace locus {
 namespace detail {
 
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
 
 bool
 finite(const Eigen::Vector3d& p)
@@ -136,11 +137,11 @@ NormalDenoisingEnergy::NormalDenoisingEnergy(
     noise_scale_ = options.noise_scale;
   // The crease zone: the seeds (coherent edge points of the previous outer
   // iteration), grown `crease_zone_hops` times by the operating regions.
-  if (options.crease_zones && crease_seeds.size() == n) {
+  if (options.crease_options.zones && crease_seeds.size() == n) {
     zone_.assign(n, 0);
     for (std::size_t i = 0; i < n; ++i)
       zone_[i] = crease_seeds[i] ? 1 : 0;
-    for (int hop = 0; hop < options.crease_zone_hops; ++hop) {
+    for (int hop = 0; hop < options.crease_options.zone_hops; ++hop) {
       std::vector<std::uint8_t> grown(zone_);
       for (std::size_t i = 0; i < n && i < model.size(); ++i)
         if (!zone_[i])
@@ -159,19 +160,19 @@ NormalDenoisingEnergy::NormalDenoisingEnergy(
   const bool crease = options.crease_targets;
   if (crease)
     chooseCreaseTargets(positions, model, centre, offset, crease_centre, options);
-  refine_scale_ = options.crease_refine_scale > 0 ? options.crease_refine_scale : 1.0;
-  support_scales_ = options.support_scales;
-  snap_reach_ = options.crease_snap_reach;
+  refine_scale_ = options.crease_options.refine_scale;
+  support_scales_ = options.crease_options.support_scales;
+  snap_reach_ = options.crease_options.snap_reach;
   // A trial energy (choice_only) stops at its targets and edge points.
   if (choice_only)
     return;
-  const double support = options.support_scales * noise_scale_;
+  const double support = options.crease_options.support_scales * noise_scale_;
 
   const bool along = options.motion == DenoisingMotion::AlongNormal;
   bounded_ = options.motion == DenoisingMotion::Bounded;
   dims_ = along ? 1 : 3;
   if (bounded_) {
-    tangent_bound_ = options.tangent_bound > 0 ? options.tangent_bound : 0.3;
+    tangent_bound_ = options.tangent_bound;
     if (options.normal_bound > 0)
       normal_bound_ = options.normal_bound;
     else {
@@ -220,7 +221,7 @@ NormalDenoisingEnergy::NormalDenoisingEnergy(
   std::vector<std::uint8_t> faces;
   std::vector<std::uint32_t> fan;
   std::vector<std::pair<double, std::uint32_t>> near;
-  const double cos_turn = std::cos(options.crease_min_turn * kPi / 180.0);
+  const double cos_turn = std::cos(options.crease_options.min_turn * kPi / 180.0);
   for (std::size_t i = 0; i < n && i < model.size(); ++i) {
     if (!centre[i])
       continue;
@@ -242,13 +243,13 @@ NormalDenoisingEnergy::NormalDenoisingEnergy(
     // Crease-aware centres: the `crease_fan_points` nearest region points
     // (ties by index), others the minimum neighbourhood.
     fan.clear();
-    if (crease_centre[i] && options.crease_fan_points > 0) {
+    if (crease_centre[i] && options.crease_options.fan_points > 0) {
       near.clear();
       for (std::uint32_t j : model.regionIndices(i))
         if (j != i && j < n && finite(positions[j]))
           near.emplace_back((positions[j] - positions[i]).squaredNorm(), j);
       const std::size_t keep =
-          std::min(near.size(), static_cast<std::size_t>(options.crease_fan_points));
+          std::min(near.size(), static_cast<std::size_t>(options.crease_options.fan_points));
       std::partial_sort(
           near.begin(), near.begin() + static_cast<std::ptrdiff_t>(keep), near.end());
       for (std::size_t q = 0; q < keep; ++q)
@@ -279,12 +280,12 @@ NormalDenoisingEnergy::NormalDenoisingEnergy(
       if (options.use_fit_weights && mean_weight > 0)
         c = static_cast<float>(
             std::min(1.0, model.weight(i, j) / (0.25 * mean_weight)));
-      if (options.normal_gate_degrees > 0 && model[j].estimated()) {
+      if (options.normal_gate > 0 && model[j].estimated()) {
         const Eigen::Vector3d nj =
             model[j].corrected_normal.cast<double>().normalized();
         const double angle = std::acos(std::clamp(nj.dot(ni), -1.0, 1.0));
-        const double lo = 0.5 * options.normal_gate_degrees * kPi / 180.0;
-        const double hi = options.normal_gate_degrees * kPi / 180.0;
+        const double lo = 0.5 * options.normal_gate * kPi / 180.0;
+        const double hi = options.normal_gate * kPi / 180.0;
         const double r = std::clamp((hi - angle) / (hi - lo), 0.0, 1.0);
         c *= static_cast<float>(r * r * (3.0 - 2.0 * r));
       }
@@ -453,15 +454,15 @@ NormalDenoisingEnergy::chooseCreaseTargets(
     std::vector<std::uint8_t>& crease_centre,
     const NormalDenoisingOptions& options)
 {
-  const int rounds = options.crease_rounds;
-  const double margin = options.crease_margin;
-  const double gate = options.crease_gate;
-  const bool anchor_planes = options.crease_anchor;
-  const bool refine = options.crease_refine;
-  const bool wedge = options.crease_wedge;
-  const double support_scales = options.support_scales;
-  const bool two_face = options.crease_wedge && options.crease_two_face;
-  const double min_turn_degrees = options.crease_min_turn;
+  const int rounds = options.crease_options.rounds;
+  const double margin = options.crease_options.margin;
+  const double gate = options.crease_options.gate;
+  const bool anchor_planes = options.crease_options.anchor;
+  const bool refine = options.crease_options.refine;
+  const bool wedge = options.crease_options.wedge;
+  const double support_scales = options.crease_options.support_scales;
+  const bool two_face = options.crease_options.wedge && options.crease_options.two_face;
+  const double min_turn_degrees = options.crease_options.min_turn;
   const std::size_t n = positions.size();
   const auto nn = static_cast<std::ptrdiff_t>(n);
   auto median = [](std::vector<double>& v) {
@@ -535,7 +536,7 @@ NormalDenoisingEnergy::chooseCreaseTargets(
   // plane could fit a flank better.
   std::vector<double> own_fit(n, std::numeric_limits<double>::quiet_NaN());
   std::vector<double> quadric_fit(n, std::numeric_limits<double>::quiet_NaN());
-  const double quadric_gate = options.crease_quadric_gate;
+  const double quadric_gate = options.crease_options.quadric_gate;
 #pragma omp parallel num_threads(threads_)
   {
     std::vector<double> r, sorted;
@@ -589,7 +590,7 @@ NormalDenoisingEnergy::chooseCreaseTargets(
   // over the current plane (scale s), the weighted centroid and covariance,
   // the normal its least eigenvector; three steps.
   const double refine_scale =
-      options.crease_refine_scale > 0 ? options.crease_refine_scale : 1.0;
+      options.crease_options.refine_scale;
   const double inv_r2 = inv_s2 / (refine_scale * refine_scale);
   auto refinePlane =
       [&](const std::vector<Eigen::Vector3d>& rel, Eigen::Vector3d& normal, double& c) {
@@ -616,10 +617,10 @@ NormalDenoisingEnergy::chooseCreaseTargets(
   const double cos_apart = std::cos(25.0 * kPi / 180.0);
   const double cos_turn = std::cos(min_turn_degrees * kPi / 180.0);
   const double band = support_scales * s;
-  const double wedge_band = options.crease_wedge_band * s;
-  const double wedge_share = options.crease_wedge_share;
-  const double line_band = std::max(options.crease_line_band * s, spacing_);
-  const double line_share = options.crease_line_share;
+  const double wedge_band = options.crease_options.wedge_band * s;
+  const double wedge_share = options.crease_options.wedge_share;
+  const double line_band = std::max(options.crease_options.line_band * s, spacing_);
+  const double line_share = options.crease_options.line_share;
   const double nan = std::numeric_limits<double>::quiet_NaN();
   if (two_face) {
     second_.assign(n, Eigen::Vector3d::Constant(nan));
@@ -729,12 +730,12 @@ NormalDenoisingEnergy::chooseCreaseTargets(
   };
   // The local set of the choice: it grows as (s / (crease_points_noise h))^2.
   std::size_t local_points = 0;
-  if (options.crease_points > 0) {
-    const double ratio = options.crease_points_noise > 0
-                             ? s / (options.crease_points_noise * spacing_)
+  if (options.crease_options.points > 0) {
+    const double ratio = options.crease_options.points_noise > 0
+                             ? s / (options.crease_options.points_noise * spacing_)
                              : 1.0;
     local_points =
-        static_cast<std::size_t>(options.crease_points * std::max(1.0, ratio * ratio));
+        static_cast<std::size_t>(options.crease_options.points * std::max(1.0, ratio * ratio));
   }
   for (int round = 0; round < rounds; ++round) {
 #pragma omp parallel num_threads(threads_)
@@ -777,7 +778,7 @@ NormalDenoisingEnergy::chooseCreaseTargets(
         };
         consider(own);
         // Another normal must fit clearly better than the centre's own.
-        best_score *= 1.0 - (zones && zone_[i] ? options.crease_zone_margin : margin);
+        best_score *= 1.0 - (zones && zone_[i] ? options.crease_options.zone_margin : margin);
         // Candidates turned by at least `min_turn` from the centre's own: near
         // a crease the faces are far apart, while on a smooth patch a slightly
         // tilted neighbour's plane can fit a little better by chance (a clean
@@ -1070,12 +1071,8 @@ solveNormalDenoising(const NormalDenoisingEnergy& energy,
 
 #ifndef PCL_NO_PRECOMPILE
 #include <pcl/impl/instantiate.hpp>
-#include <pcl/impl/pcl_base.hpp>
 #include <pcl/point_types.h>
 
-// PCL precompiles its bases for its own point types only: the LOCUS point type
-// gets them here (weak symbols: other LOCUS filters may instantiate them too).
-template class pcl::PCLBase<locus::PointCurvature>;
 
 // clang-format off
 PCL_INSTANTIATE(NormalDrivenDenoising,

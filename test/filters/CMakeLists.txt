@@ -2,5 +2,3 @@ locus_add_test(test_irls_outlier_removal SOURCES test_irls_outlier_removal.cpp
                DEPENDS locus::filters locus::synth locus::io LABELS filters)
 locus_add_test(test_normal_driven_denoising SOURCES test_normal_driven_denoising.cpp
                DEPENDS locus::filters locus::synth LABELS filters)
-locus_add_test(test_principal_direction_field SOURCES test_principal_direction_field.cpp
-               DEPENDS locus::filters locus::synth LABELS filters)

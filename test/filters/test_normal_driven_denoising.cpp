@@ -364,9 +364,9 @@ TEST(NormalDrivenDenoising, SideTestAndEdgePointsKeepEdges)
   auto nearEdge = [&](bool wedge, bool two_face, bool snap, std::size_t* edge_points) {
     Denoiser d(2);
     auto o = d.getOptions();
-    o.crease_wedge = wedge;
-    o.crease_two_face = two_face;
-    o.crease_snap = snap;
+    o.crease_options.wedge = wedge;
+    o.crease_options.two_face = two_face;
+    o.crease_options.snap = snap;
     d.setOptions(o);
     const auto out = denoise(cloud, 2, &d);
     if (edge_points) {
@@ -494,9 +494,9 @@ TEST(NormalDrivenDenoising, QuadricGateKeepsCleanCurvedSurfacesStill)
 {
   auto motion = [](double quadric_gate) {
     return cleanSphereMotion([&](locus::NormalDenoisingOptions& o) {
-      o.crease_gate = 0.0;
-      o.crease_margin = 0.0;
-      o.crease_quadric_gate = quadric_gate;
+      o.crease_options.gate = 0.0;
+      o.crease_options.margin = 0.0;
+      o.crease_options.quadric_gate = quadric_gate;
     });
   };
   const double gated = motion(0.1), open = motion(0.0);
@@ -539,7 +539,7 @@ TEST(NormalDrivenDenoising, SnapMovesOnlyEdgePointsWithinTheLimit)
     }
   };
   const double reach =
-      locus::NormalDenoisingOptions().crease_snap_reach * energy.noiseScale();
+      locus::NormalDenoisingOptions().crease_options.snap_reach * energy.noiseScale();
   std::size_t moved = 0;
   double furthest = 0.0;
   snapped(0.2 * h, &moved, &furthest);
@@ -639,7 +639,7 @@ denoisedFilletRms(double radius, double noise, bool line_test)
   Denoiser d(2);
   auto o = d.getOptions();
   if (!line_test)
-    o.crease_line_share = 0.0;
+    o.crease_options.line_share = 0.0;
   d.setOptions(o);
   return filletRms(denoise(cloud, 2, &d), radius);
 }
@@ -704,7 +704,7 @@ TEST(NormalDrivenDenoising, CreaseZonesFollowRealEdges)
     // With zones the cube's near-edge error is lower than without.
     Denoiser with(2), without(2);
     auto o = without.getOptions();
-    o.crease_zones = false;
+    o.crease_options.zones = false;
     without.setOptions(o);
     const double rms_with = rmsOf(s, positionsOf(denoise(cloud, 2, &with)), 1);
     const double rms_without = rmsOf(s, positionsOf(denoise(cloud, 2, &without)), 1);

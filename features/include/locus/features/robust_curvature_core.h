@@ -8,6 +8,9 @@
 
 #include <locus/common/curvature_model.h>
 #include <locus/common/export.h>
+#include <locus/common/local_frame.h>
+#include <locus/common/robust_statistics.h>
+#include <locus/features/robust_curvature_options.h>
 
 #include <Eigen/Core>
 
@@ -15,66 +18,6 @@
 #include <vector>
 
 namespace locus {
-
-/// Which form of the paper's sample equation the fit solves.
-enum class SampleEquation
-{
-  /// The paper's three rows per pair (dn.u, dn.v, dn.w) in the six unknowns of
-  /// the 3x2 normal-derivative matrix; S is its symmetrised top 2x2 block and
-  /// the residual is the 3D norm. The default.
-  ThreeRow,
-  /// The symmetric two-row reduction: unknowns (e, f, g) of S directly,
-  /// residual |dn_t - S dp_t| in the tangent plane.
-  TwoRowSymmetric
-};
-
-/// \brief Options of the estimator. Lengths in multiples of the spacing `h`
-/// (boundary radius) or of the local base `h_i` (operating region).
-struct RobustCurvatureOptions
-{
-  /// k-NN candidates for the minimum neighbourhood (ALGORITHM.md: about 24).
-  int candidates{24};
-  /// A sector is empty when it holds no candidate within this radius (in h).
-  double boundary_radius{6.0};
-  /// Operating region radius, in multiples of h_i.
-  double region_factor{3.0};
-  SampleEquation equation{SampleEquation::ThreeRow};
-  /// IRLS iteration cap and tolerance (relative Frobenius change of S). The
-  /// benchmark (bench/README.md) shows 1e-2 as accurate as 1e-6 to three
-  /// digits of relRMS at a third of the iterations.
-  int max_iterations{20};
-  double tolerance{1e-2};
-  /// Samples with residual above trim * sigma are dropped (paper: 2 sigma).
-  double trim{2.0};
-  /// Floor of sigma, relative to the mean |dn| of the samples (on clean data
-  /// the median residual tends to zero).
-  double sigma_floor{1e-3};
-  /// Floor of the geometric weight 1 / (d^2 + (floor h_i)^2), d^2 the pair's
-  /// mean squared distance to the centre: the paper's quadratic variance model.
-  double geometric_floor{1.0};
-  /// Umbilic rule (ALGORITHM.md): k1 k2 > 0 and min/max magnitude above this
-  /// ratio, or flat: max |k| < flat_curvature / h.
-  double umbilic_ratio{0.95};
-  double flat_curvature{0.01};
-  /// At most this many pairs per operating region (0 = every pair), chosen
-  /// deterministically (evenly strided over the pair list). A uniform 3 h_i
-  /// region has about 45 points (990 pairs); 300 of them lose 2% of relRMS on
-  /// the noisy torus at a third of the cost, and bound the O(m^2) cost where
-  /// noise or density inflates the region.
-  std::size_t max_pairs{300};
-  /// Data-driven operating region (see docs/algorithm.md): starting at
-  /// region_factor h_i, the region grows by adaptive_growth, up to
-  /// adaptive_max_factor h_i, while noise dominates the residuals: the robust
-  /// residual scale of the samples the growth adds stays within
-  /// (1 + adaptive_threshold) of the scale of the samples inside.
-  bool adaptive_region{false};
-  /// Later passes start the IRLS from the previous pass's tensor (in the new
-  /// frame) instead of the least-squares fit over the minimum neighbourhood.
-  bool warm_start{true};
-  double adaptive_max_factor{6.0};
-  double adaptive_growth{1.5};
-  double adaptive_threshold{0.5};
-};
 
 namespace detail {
 
@@ -111,10 +54,6 @@ struct CurvatureWorkspace
   std::size_t size() const { return ax.size(); }
   void clearSamples();
 };
-
-/// Orthonormal tangent basis of a unit normal (deterministic).
-LOCUS_EXPORTS void
-tangentBasis(const Eigen::Vector3d& w, Eigen::Vector3d& u, Eigen::Vector3d& v);
 
 /// \brief Tangent basis with `u` along the projection of the nearest candidate
 /// (the sectors then turn with the cloud: rotation-equivariant, independent of
@@ -170,9 +109,6 @@ LOCUS_EXPORTS void buildSamples(const std::vector<Neighbour>& points,
 LOCUS_EXPORTS FitResult robustFit(const Eigen::Matrix<double, 3, 2>& initial,
                                   const RobustCurvatureOptions& opt,
                                   CurvatureWorkspace& ws);
-
-/// Median by selection (reorders `values`).
-LOCUS_EXPORTS double median(std::vector<double>& values);
 
 /// \brief The same median of `values` (not reordered; `buffer` is scratch),
 /// found faster when `hint` (> 0) is close to it: one branch-free sweep keeps

@@ -6,13 +6,29 @@
 
 #include <locus/common/curvature_model.h>
 #include <locus/common/point_types.h>
+#include <locus/common/stage.h>
 #include <locus/features/robust_curvature_core.h>
+#include <locus/features/robust_curvature_options.h>
 
 #include <pcl/features/feature.h>
 
 #include <functional>
+#include <string>
 
 namespace locus {
+
+/// \brief What the last RobustCurvatureEstimation::compute() did.
+struct CurvatureReport : StageStatus
+{
+  std::size_t points{0};        ///< output records (the indices)
+  std::size_t estimated{0};     ///< records with an estimate
+  std::size_t not_estimated{0}; ///< NaN records (flag 8)
+  std::size_t boundary{0};      ///< boundary points (flag 1)
+  std::size_t umbilic{0};       ///< umbilic or flat points (flag 2)
+  int passes{0};                ///< passes run
+  int candidates{0};            ///< k-NN candidates (0 with a radius search)
+  double spacing{0.0};          ///< the spacing h used
+};
 
 /// \brief Robust statistical estimation of curvature on point clouds
 /// (Kalogerakis, Nowrouzezahrai, Simari, McCrae, Singh, "Extracting lines of
@@ -103,7 +119,6 @@ public:
   using ConstPtr =
       std::shared_ptr<const RobustCurvatureEstimation<PointInT, PointNT, PointOutT>>;
   using PointCloudOut = typename pcl::Feature<PointInT, PointOutT>::PointCloudOut;
-  using ProgressCallback = std::function<bool(double)>;
 
   using pcl::Feature<PointInT, PointOutT>::feature_name_;
   using pcl::Feature<PointInT, PointOutT>::input_;
@@ -120,52 +135,48 @@ public:
     setNumberOfThreads(nr_threads);
   }
 
-  /// Threads (0 = all cores).
+  /// Threads (0 = all cores). Not an option: results do not depend on it.
   void setNumberOfThreads(unsigned int nr_threads);
   unsigned int getNumberOfThreads() const { return threads_; }
 
-  /// All options at once (see RobustCurvatureOptions).
+  /// \brief All options at once (RobustCurvatureOptions documents each field
+  /// and its default); checked by validate() at compute time.
   void setOptions(const RobustCurvatureOptions& options) { options_ = options; }
   const RobustCurvatureOptions& getOptions() const { return options_; }
-  /// Sector-emptiness radius of the boundary test, in h (default 6).
+  /// \brief k-NN candidates of the minimum neighbourhood (field `candidates`;
+  /// PCL's `setKSearch` or `setRadiusSearch`, when set, take precedence).
+  void setCandidates(int k) { options_.candidates = k; }
   void setBoundaryRadius(double h_multiple) { options_.boundary_radius = h_multiple; }
-  /// Operating region radius in multiples of h_i (default 3, the paper's).
   void setRegionFactor(double factor) { options_.region_factor = factor; }
-  /// Sample equation form (default ThreeRow, the paper's).
-  void setSampleEquation(SampleEquation equation) { options_.equation = equation; }
-  /// Data-driven operating region up to `max_factor h_i` (default off, 6).
-  void setAdaptiveRegion(bool on, double max_factor = 6.0)
-  {
-    options_.adaptive_region = on;
-    options_.adaptive_max_factor = max_factor;
-  }
-  /// At most this many pairs per operating region (default 300; 0 = all).
-  void setMaxPairs(std::size_t pairs) { options_.max_pairs = pairs; }
-  /// IRLS iteration cap (default 20) and tolerance (default 1e-2).
+  void setSampleEquation(SampleEquation equation) { options_.sample_equation = equation; }
   void setMaxIterations(int n) { options_.max_iterations = n; }
   void setTolerance(double tol) { options_.tolerance = tol; }
-  /// Umbilic ratio (default 0.95) and flat constant c in 1/h (default 0.01).
-  void setUmbilicThresholds(double ratio, double flat_curvature)
-  {
-    options_.umbilic_ratio = ratio;
-    options_.flat_curvature = flat_curvature;
-  }
-  /// Passes (default 2): 1 = the paper; more re-estimate on the corrected
-  /// normals (the second pass halves the error under noise: bench/README.md).
-  void setPasses(int passes) { passes_ = passes; }
-  int getPasses() const { return passes_; }
-  /// Write the corrected normals into PointCurvature outputs (default false:
-  /// the input normals are kept).
-  void setOutputCorrectedNormals(bool on) { output_corrected_normals_ = on; }
-  /// The cloud spacing h; 0 (default) = computed from the search surface.
-  void setSpacing(double h) { spacing_ = h; }
+  void setTrim(double sigmas) { options_.trim = sigmas; }
+  void setSigmaFloor(double floor) { options_.sigma_floor = floor; }
+  void setGeometricFloor(double floor) { options_.geometric_floor = floor; }
+  void setUmbilicRatio(double ratio) { options_.umbilic_ratio = ratio; }
+  void setFlatCurvature(double c) { options_.flat_curvature = c; }
+  void setMaxPairs(std::size_t pairs) { options_.max_pairs = pairs; }
+  void setAdaptiveRegion(bool on) { options_.adaptive_region = on; }
+  void setWarmStart(bool on) { options_.warm_start = on; }
+  void setAdaptiveMaxFactor(double factor) { options_.adaptive_max_factor = factor; }
+  void setAdaptiveGrowth(double growth) { options_.adaptive_growth = growth; }
+  void setAdaptiveThreshold(double threshold) { options_.adaptive_threshold = threshold; }
+  void setPasses(int passes) { options_.passes = passes; }
+  void setSpacing(double h) { options_.spacing = h; }
+  void setOutputCorrectedNormals(bool on) { options_.output_corrected_normals = on; }
   /// Progress in [0, 1]; return false to cancel (the output is then all NaN).
   void setProgressCallback(ProgressCallback callback)
   {
     progress_ = std::move(callback);
   }
-  /// True when the last compute() was cancelled.
-  bool wasCancelled() const { return cancelled_; }
+
+  /// \brief Checks every option and the input (cloud, normals, sizes); on
+  /// failure prints PCL_ERROR naming the option and its value, writes the
+  /// reason to `message` (when given) and returns false. compute() calls it.
+  bool validate(std::string* message = nullptr) const;
+  /// What the last compute() did (success, counts, spacing, seconds).
+  const CurvatureReport& getReport() const { return report_; }
 
   /// The model of the last compute(): one record per output point (per input
   /// point when no indices are set), neighbour indices into the search surface.
@@ -208,14 +219,17 @@ protected:
                              const Eigen::Matrix3d* prior = nullptr) const;
 
 private:
+  /// Fills report_ from the model after a successful run.
+  void countRecords(std::size_t n_out);
+
   RobustCurvatureOptions options_;
   unsigned int threads_{1};
-  int passes_{2};
-  bool output_corrected_normals_{false};
-  double spacing_{0.0};
   double used_spacing_{0.0};
+  /// The k-NN candidates of the run (options_.candidates unless PCL's k_ was
+  /// set; 0 with a radius search): PCL's k_ itself is left as the user set it.
+  int used_k_{0};
   ProgressCallback progress_;
-  bool cancelled_{false};
+  CurvatureReport report_;
   CurvatureModel::Ptr model_;
 };
 

@@ -6,7 +6,8 @@
 
 #include <locus/common/curvature_model.h>
 #include <locus/common/export.h>
-#include <locus/features/robust_curvature_core.h>
+#include <locus/common/stage.h>
+#include <locus/features/robust_curvature_options.h>
 
 #include <pcl/filters/filter_indices.h>
 
@@ -16,6 +17,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <string>
 #include <vector>
 
 namespace locus {
@@ -70,7 +72,7 @@ enum class OutlierComponentEdges
 /// \brief What the last filter() did. Counts are of points of the input's
 /// indices; each removed point is counted once, under the first rule that
 /// claimed it (rules run in the order of the fields).
-struct IRLSOutlierReport
+struct IRLSOutlierReport : StageStatus
 {
   std::size_t input_points{0};       ///< points considered (the indices)
   std::size_t non_finite{0};         ///< non-finite xyz, zero or non-finite normal
@@ -84,33 +86,73 @@ struct IRLSOutlierReport
   int estimations{0};                ///< curvature estimates computed
   bool converged{false};             ///< the last round removed nothing
   double spacing{0.0};               ///< h used by the length rules
-  bool ok{false};                    ///< false after an error or cancellation
+};
+
+/// \brief Options of IRLSOutlierRemoval (the class documents what each rule
+/// does; the class has a setter of the same name for each field).
+struct IRLSOutlierOptions
+{
+  /// A point is voted out when more than this fraction of its votes say
+  /// "outlier" (the paper's "over half"), in [0, 1).
+  double vote_fraction{0.5};
+  /// Who votes.
+  OutlierVoteScope vote_scope{OutlierVoteScope::Mutual};
+  /// Votes weighted by the voter's weight in the suspect's fit (true), or
+  /// counted, as the paper does (false).
+  bool weighted_votes{false};
+  /// Fits with a robust scale sigma above this do not vote (units of normal
+  /// difference; <= 0 lets every estimated fit vote).
+  double max_voter_scale{1.0};
+  /// A weight `w_j[p_i]` below this fraction of its row's mean weight counts
+  /// as zero (0 = the literal `> 0`).
+  double weight_threshold{0.1};
+  /// A point whose normal is within this angle (degrees, [0, 90)) of the
+  /// normal a fit predicts at it passes that fit's weight test whatever its
+  /// weight (0 = the weight alone).
+  double normal_tolerance{10.0};
+  /// When a fit accepts a point.
+  OutlierAcceptance acceptance{OutlierAcceptance::WeightAndHeight};
+  /// Half-width of the height test, in robust scales of the fitted surface's
+  /// heights (> 0).
+  double height_band{4.0};
+  /// Floor of the height test's robust scale, in h_i.
+  double height_floor{0.05};
+  /// A boundary point whose minimum neighbourhood holds fewer points than this
+  /// is isolated (0 turns the count test off).
+  int isolated_minimum_neighbourhood{3};
+  /// A point with no other point within this distance (in h; the estimator's
+  /// default boundary radius) is isolated; 0 turns it off.
+  double isolation_radius{6.0};
+  /// The unsupported-point rule (extension).
+  bool remove_unsupported{true};
+  /// The small-component rule (extension).
+  bool component_removal{true};
+  /// A component is small below this many points ...
+  std::size_t min_component_points{50};
+  /// ... or below this fraction of the points considered ([0, 1]).
+  double min_component_fraction{0.01};
+  /// Small components farther than this from the surface go (in h).
+  double component_distance{3.0};
+  /// Edges of the component graph.
+  OutlierComponentEdges component_edges{OutlierComponentEdges::Accepted};
+  /// The spacing h of the length rules, absolute (also given to the
+  /// estimator); 0: the mean nearest-neighbour distance of the points that
+  /// survive the votes.
+  double spacing{0.0};
+  /// Vote rounds (>= 1): with more, the survivors are re-estimated and vote
+  /// again until a round removes nothing or the cap is reached.
+  int max_iterations{1};
+  /// Re-estimate the model on the survivors at the end.
+  bool compute_survivor_model{true};
+  /// Options of the estimates the filter computes (the estimator's defaults,
+  /// two passes: estimateCurvatureModel()).
+  RobustCurvatureOptions curvature_options{};
 };
 
 namespace detail {
 
-/// Rules of one vote round (see IRLSOutlierRemoval for their meaning).
-struct OutlierRules
-{
-  double vote_fraction{0.5};
-  OutlierVoteScope scope{OutlierVoteScope::Mutual};
-  bool weighted_votes{false};
-  double max_voter_sigma{1.0};
-  double weight_threshold{0.1};
-  double normal_tolerance{10.0};
-  OutlierAcceptance acceptance{OutlierAcceptance::WeightAndHeight};
-  double position_band{4.0};
-  double position_floor{0.05};
-  int isolated_minimum{3};
-  double isolation_radius{6.0};
-  bool remove_unsupported{true};
-  bool components{true};
-  std::size_t component_points{50};
-  double component_fraction{0.01};
-  double component_distance{3.0};
-  OutlierComponentEdges component_edges{OutlierComponentEdges::Accepted};
-  double spacing{0.0}; ///< 0: mean NN distance of the points surviving the votes
-};
+/// Checks every field of `options` (see OptionCheck).
+LOCUS_EXPORTS void checkOptions(const IRLSOutlierOptions& options, OptionCheck& check);
 
 /// What one round found besides the per-point reasons.
 struct OutlierRoundResult
@@ -129,7 +171,7 @@ LOCUS_EXPORTS OutlierRoundResult
 classifyOutliers(const CurvatureModel& model,
                  const std::vector<Eigen::Vector3f>& positions,
                  const std::vector<std::uint8_t>& active,
-                 const OutlierRules& rules,
+                 const IRLSOutlierOptions& rules,
                  unsigned int threads,
                  std::vector<OutlierReason>& reason);
 
@@ -283,8 +325,6 @@ protected:
 public:
   using Ptr = std::shared_ptr<IRLSOutlierRemoval<PointT>>;
   using ConstPtr = std::shared_ptr<const IRLSOutlierRemoval<PointT>>;
-  /// Progress in [0, 1]; return false to cancel.
-  using ProgressCallback = std::function<bool(double)>;
 
   /// \param[in] extract_removed_indices keep the removed indices
   /// (getRemovedIndices), as in pcl::StatisticalOutlierRemoval
@@ -319,103 +359,56 @@ public:
   /// Counts of the last filter().
   const IRLSOutlierReport& getReport() const { return report_; }
 
-  /// Threads of the estimator and the votes (0 = all cores; default 0).
+  /// Threads of the estimator and the votes (0 = all cores; default 0). Not an
+  /// option: results do not depend on it.
   void setNumberOfThreads(unsigned int nr_threads) { threads_ = nr_threads; }
   unsigned int getNumberOfThreads() const { return threads_; }
 
-  /// \brief A point is voted out when more than this fraction of its votes say
-  /// "outlier" (default 0.5, the paper's "over half"), in [0, 1).
-  void setVoteFraction(double fraction) { rules_.vote_fraction = fraction; }
-  double getVoteFraction() const { return rules_.vote_fraction; }
-  /// Who votes (default OutlierVoteScope::Mutual).
-  void setVoteScope(OutlierVoteScope scope) { rules_.scope = scope; }
-  OutlierVoteScope getVoteScope() const { return rules_.scope; }
-  /// Votes weighted by the voter's weight in the suspect's fit, or counted
-  /// (default false: counted, as the paper does).
-  void setWeightedVotes(bool weighted) { rules_.weighted_votes = weighted; }
-  bool getWeightedVotes() const { return rules_.weighted_votes; }
-  /// \brief Fits with a robust scale sigma above this do not vote (units of
-  /// normal difference; default 1; <= 0 lets every estimated fit vote).
-  void setMaxVoterScale(double sigma) { rules_.max_voter_sigma = sigma; }
-  double getMaxVoterScale() const { return rules_.max_voter_sigma; }
-  /// \brief A weight `w_j[p_i]` below this fraction of its row's mean weight
-  /// counts as zero (default 0.1; 0 = the literal `> 0`).
-  void setWeightThreshold(double fraction) { rules_.weight_threshold = fraction; }
-  double getWeightThreshold() const { return rules_.weight_threshold; }
-  /// \brief A point whose normal is within this angle (degrees) of the normal a
-  /// fit predicts at it passes that fit's weight test whatever its weight
-  /// (default 10; 0 = the weight alone).
-  void setNormalTolerance(double degrees) { rules_.normal_tolerance = degrees; }
-  double getNormalTolerance() const { return rules_.normal_tolerance; }
-  /// When a fit accepts a point (default OutlierAcceptance::WeightAndHeight).
-  void setAcceptance(OutlierAcceptance acceptance) { rules_.acceptance = acceptance; }
-  OutlierAcceptance getAcceptance() const { return rules_.acceptance; }
-  /// \brief Half-width of the height test, in robust scales of the fitted
-  /// surface's heights (default 4).
-  void setHeightBand(double band) { rules_.position_band = band; }
-  double getHeightBand() const { return rules_.position_band; }
-  /// \brief A boundary point whose minimum neighbourhood holds fewer points than
-  /// this is isolated (default 3; 0 turns the count test off).
-  void setIsolatedMinimumNeighbourhood(int points) { rules_.isolated_minimum = points; }
-  int getIsolatedMinimumNeighbourhood() const { return rules_.isolated_minimum; }
-  /// \brief A point with no other point within this distance (in h; default 6,
-  /// the estimator's default boundary radius) is isolated; 0 turns it off.
-  void setIsolationRadius(double h_multiple) { rules_.isolation_radius = h_multiple; }
-  double getIsolationRadius() const { return rules_.isolation_radius; }
-  /// The unsupported-point rule (extension; default on).
-  void setRemoveUnsupported(bool on) { rules_.remove_unsupported = on; }
-  bool getRemoveUnsupported() const { return rules_.remove_unsupported; }
-
-  /// The small-component rule (extension; default on).
-  void setComponentRemoval(bool on) { rules_.components = on; }
-  bool getComponentRemoval() const { return rules_.components; }
-  /// \brief A component is small below `points` points (default 50) or below
-  /// `fraction` of the points considered (default 0.01).
-  void setMinComponentSize(std::size_t points, double fraction)
+  /// \brief All options at once (IRLSOutlierOptions documents each field and
+  /// its default); checked by validate() in filter().
+  void setOptions(const IRLSOutlierOptions& options) { options_ = options; }
+  const IRLSOutlierOptions& getOptions() const { return options_; }
+  void setVoteFraction(double fraction) { options_.vote_fraction = fraction; }
+  void setVoteScope(OutlierVoteScope scope) { options_.vote_scope = scope; }
+  void setWeightedVotes(bool weighted) { options_.weighted_votes = weighted; }
+  void setMaxVoterScale(double sigma) { options_.max_voter_scale = sigma; }
+  void setWeightThreshold(double fraction) { options_.weight_threshold = fraction; }
+  void setNormalTolerance(double degrees) { options_.normal_tolerance = degrees; }
+  void setAcceptance(OutlierAcceptance acceptance) { options_.acceptance = acceptance; }
+  void setHeightBand(double band) { options_.height_band = band; }
+  void setHeightFloor(double floor) { options_.height_floor = floor; }
+  void setIsolatedMinimumNeighbourhood(int points)
   {
-    rules_.component_points = points;
-    rules_.component_fraction = fraction;
+    options_.isolated_minimum_neighbourhood = points;
   }
-  std::size_t getMinComponentPoints() const { return rules_.component_points; }
-  double getMinComponentFraction() const { return rules_.component_fraction; }
-  /// Small components farther than this from the surface go (in h; default 3).
-  void setComponentDistance(double h_multiple)
+  void setIsolationRadius(double h_multiple) { options_.isolation_radius = h_multiple; }
+  void setRemoveUnsupported(bool on) { options_.remove_unsupported = on; }
+  void setComponentRemoval(bool on) { options_.component_removal = on; }
+  void setMinComponentPoints(std::size_t points) { options_.min_component_points = points; }
+  void setMinComponentFraction(double fraction)
   {
-    rules_.component_distance = h_multiple;
+    options_.min_component_fraction = fraction;
   }
-  double getComponentDistance() const { return rules_.component_distance; }
-  /// \brief The spacing h of the length rules, absolute (also given to the
-  /// estimator); 0 (default): the mean nearest-neighbour distance of the points
-  /// that survive the votes.
-  void setSpacing(double h) { rules_.spacing = h; }
-  double getSpacing() const { return rules_.spacing; }
-
-  /// \brief Vote rounds (default 1): with more, the survivors are re-estimated
-  /// and vote again until a round removes nothing or the cap is reached.
-  void setMaxIterations(int iterations) { max_iterations_ = iterations; }
-  int getMaxIterations() const { return max_iterations_; }
-  /// Re-estimate the model on the survivors at the end (default true).
-  void setComputeSurvivorModel(bool on) { survivor_model_wanted_ = on; }
-  bool getComputeSurvivorModel() const { return survivor_model_wanted_; }
-  /// Options of the estimates the filter computes (default: the estimator's).
+  void setComponentDistance(double h_multiple) { options_.component_distance = h_multiple; }
+  void setComponentEdges(OutlierComponentEdges edges) { options_.component_edges = edges; }
+  void setSpacing(double h) { options_.spacing = h; }
+  void setMaxIterations(int iterations) { options_.max_iterations = iterations; }
+  void setComputeSurvivorModel(bool on) { options_.compute_survivor_model = on; }
   void setCurvatureOptions(const RobustCurvatureOptions& options)
   {
-    curvature_options_ = options;
+    options_.curvature_options = options;
   }
-  const RobustCurvatureOptions& getCurvatureOptions() const
-  {
-    return curvature_options_;
-  }
-  /// Passes of the estimates the filter computes (default 2, see the class
-  /// doc; RobustCurvatureEstimation::setPasses).
-  void setCurvaturePasses(int passes) { curvature_passes_ = passes; }
-  int getCurvaturePasses() const { return curvature_passes_; }
   /// Progress over the whole filter() in [0, 1]; return false to cancel (the
-  /// result is then empty and getReport().ok false).
+  /// result is then empty and getReport().success false).
   void setProgressCallback(ProgressCallback callback)
   {
     progress_ = std::move(callback);
   }
+
+  /// \brief Checks every option and the input (a cloud, a model that matches
+  /// it); PCL_ERROR names the bad option; the reason goes to `message` when
+  /// given. filter() calls it (from applyFilter).
+  bool validate(std::string* message = nullptr) const;
 
 protected:
   using pcl::PCLBase<PointT>::input_;
@@ -432,16 +425,18 @@ protected:
   void applyFilter(pcl::Indices& indices) override;
 
 private:
-  /// Estimates a model on `cloud`; null on failure or cancellation.
-  CurvatureModel::ConstPtr
-  estimate(const pcl::PointCloud<pcl::PointNormal>::Ptr& cloud, int stage, int stages);
+  /// Estimates a model on the xyz and normals of `points` (input indices);
+  /// null on failure or cancellation (report_.message says why).
+  CurvatureModel::ConstPtr estimate(const pcl::Indices& points, int stage, int stages);
+  /// \brief The vote rounds on the valid points `current` (shrunk to the
+  /// survivors); `model` returns the model of the survivors when a round
+  /// ended with one, else null. False when an estimate failed.
+  bool voteRounds(pcl::Indices& current, CurvatureModel::ConstPtr& model, int stages);
+  /// Counts a removal in report_.
+  void countRemoval(OutlierReason reason);
 
-  detail::OutlierRules rules_;
-  RobustCurvatureOptions curvature_options_;
+  IRLSOutlierOptions options_;
   unsigned int threads_{0};
-  int max_iterations_{1};
-  int curvature_passes_{2};
-  bool survivor_model_wanted_{true};
   ProgressCallback progress_;
   bool cancelled_{false};
 

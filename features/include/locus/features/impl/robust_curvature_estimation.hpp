@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <utility>
@@ -133,33 +134,57 @@ template <typename PointInT, typename PointNT, typename PointOutT>
 bool
 RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::initCompute()
 {
-  // The class's own default: k-NN candidates of the minimum neighbourhood.
+  report_ = CurvatureReport();
+  if (!validate(&report_.message))
+    return false;
+  // The class's own default, the k-NN candidates of the minimum neighbourhood,
+  // is lent to PCL's k_ for its checks only: k_ stays as the user set it, so a
+  // later setOptions or setRadiusSearch takes effect.
+  const int user_k = k_;
   if (k_ == 0 && search_radius_ == 0.0)
     k_ = options_.candidates;
-  if (options_.region_factor <= 0 || options_.boundary_radius <= 0 ||
-      options_.max_iterations < 1 || !(options_.trim > 0) || passes_ < 1) {
-    PCL_ERROR("[locus::%s::initCompute] invalid options (region factor, boundary "
-              "radius, iterations, trim and passes must be positive)\n",
-              this->getClassName().c_str());
-    return false;
-  }
-  if (!(options_.tolerance >= 0) ||
-      (options_.adaptive_region &&
-       (!(options_.adaptive_growth > 1) || !(options_.adaptive_threshold >= 0) ||
-        !(options_.adaptive_max_factor > 0)))) {
-    PCL_ERROR("[locus::%s::initCompute] invalid options (tolerance and adaptive "
-              "threshold must be >= 0, adaptive growth > 1, adaptive maximum > 0)\n",
-              this->getClassName().c_str());
-    return false;
-  }
-  if (!pcl::FeatureFromNormals<PointInT, PointNT, PointOutT>::initCompute())
-    return false;
-  if (surface_->size() > std::numeric_limits<std::uint32_t>::max()) {
-    PCL_ERROR("[locus::%s::initCompute] more than 2^32 points\n",
-              this->getClassName().c_str());
-    return false;
-  }
-  return true;
+  const bool ok = pcl::FeatureFromNormals<PointInT, PointNT, PointOutT>::initCompute();
+  used_k_ = search_radius_ > 0.0 ? 0 : k_;
+  k_ = user_k;
+  if (!ok)
+    report_.message = "PCL's feature checks failed (input, normals or search)";
+  return ok;
+}
+
+template <typename PointInT, typename PointNT, typename PointOutT>
+bool
+RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::validate(
+    std::string* message) const
+{
+  detail::OptionCheck check(this->getClassName());
+  detail::checkOptions(options_, check);
+  if (!input_ || input_->empty())
+    check.fail("no input cloud, or an empty one");
+  else if (!normals_ || normals_->size() != (surface_ ? surface_ : input_)->size())
+    check.fail("the normals must be given, one per search-surface point");
+  else if ((surface_ ? surface_ : input_)->size() >
+           std::numeric_limits<std::uint32_t>::max())
+    check.fail("more than 2^32 points");
+  if (message)
+    *message = check.message();
+  return check.ok();
+}
+
+template <typename PointInT, typename PointNT, typename PointOutT>
+void
+RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::countRecords(
+    std::size_t n_out)
+{
+  report_.points = n_out;
+  report_.passes = input_ == surface_ ? options_.passes : 1;
+  report_.candidates = used_k_;
+  report_.spacing = used_spacing_;
+  if (!model_)
+    return;
+  report_.estimated = model_->size() - model_->countFlag(FLAG_NOT_ESTIMATED);
+  report_.not_estimated = model_->countFlag(FLAG_NOT_ESTIMATED);
+  report_.boundary = model_->countFlag(FLAG_BOUNDARY);
+  report_.umbilic = model_->countFlag(FLAG_UMBILIC);
 }
 
 template <typename PointInT, typename PointNT, typename PointOutT>
@@ -225,7 +250,8 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computePointCurvature(
   } else {
     pcl::Indices& nn = scratch.nn;
     std::vector<float>& d2 = scratch.d2;
-    const int found = k_ > 0 ? tree_->nearestKSearch(q, k_ + 1, nn, d2)
+    const int k = used_k_;
+    const int found = k > 0 ? tree_->nearestKSearch(q, k + 1, nn, d2)
                              : tree_->radiusSearch(q, search_radius_, nn, d2);
     if (found <= 0)
       return false;
@@ -237,12 +263,12 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computePointCurvature(
         nearest = static_cast<std::size_t>(nn[static_cast<std::size_t>(c)]);
     self = same_surface ? index : nearest;
     gather(nn, candidates);
-    if (k_ > 0 && static_cast<int>(candidates.size()) > k_)
-      candidates.resize(static_cast<std::size_t>(k_));
+    if (k > 0 && static_cast<int>(candidates.size()) > k)
+      candidates.resize(static_cast<std::size_t>(k));
     // The boundary test needs every point within its radius: extend the k-NN
     // candidates when they stop short of it.
     const double threshold = options_.boundary_radius * used_spacing_;
-    if (k_ > 0 && !candidates.empty() &&
+    if (k > 0 && !candidates.empty() &&
         candidates.back().p.squaredNorm() < threshold * threshold) {
       tree_->radiusSearch(q, threshold, scratch.ri, scratch.rd2);
       if (scratch.ri.size() > candidates.size() + 1)
@@ -305,10 +331,15 @@ void
 RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computeFeature(
     PointCloudOut& output)
 {
-  cancelled_ = false;
+  const auto start = std::chrono::steady_clock::now();
+  const auto finish = [&](bool success) {
+    report_.success = success;
+    report_.seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  };
   const std::size_t n_out = indices_->size();
   const std::size_t n_surf = surface_->size();
-  used_spacing_ = spacing_ > 0 ? spacing_ : meanSpacing(*surface_);
+  used_spacing_ = options_.spacing > 0 ? options_.spacing : meanSpacing(*surface_);
   model_ = std::make_shared<CurvatureModel>();
   model_->reset(n_out, CurvatureModel::fingerprint(*input_), used_spacing_);
   output.is_dense = true;
@@ -336,17 +367,20 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computeFeature(
             : Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
   }
   if (!std::isfinite(used_spacing_) || used_spacing_ <= 0) {
-    PCL_ERROR("[locus::%s::compute] the search surface has fewer than two distinct "
-              "finite points\n",
-              this->getClassName().c_str());
+    report_.message = "the search surface has fewer than two distinct finite points";
+    PCL_ERROR("[locus::%s::compute] %s\n",
+              this->getClassName().c_str(),
+              report_.message.c_str());
     fail_all();
+    countRecords(n_out);
+    finish(false);
     return;
   }
 
   std::vector<std::vector<std::uint32_t>> minimum(n_out), region(n_out);
   std::vector<std::vector<float>> weights(n_out);
   const bool same_surface = input_ == surface_;
-  const int passes = same_surface ? passes_ : 1;
+  const int passes = same_surface ? options_.passes : 1;
   std::atomic<bool> cancel{false};
   std::atomic<std::size_t> done{0};
   const std::size_t total_work = n_out * static_cast<std::size_t>(passes);
@@ -413,10 +447,13 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computeFeature(
     }
   }
   if (cancel.load()) {
-    cancelled_ = true;
+    report_.cancelled = true;
+    report_.message = "cancelled";
     PCL_WARN("[locus::%s::compute] cancelled\n", this->getClassName().c_str());
     model_->reset(n_out, CurvatureModel::fingerprint(*input_), used_spacing_);
     fail_all();
+    countRecords(n_out);
+    finish(false);
     return;
   }
   if (progress_)
@@ -434,11 +471,13 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computeFeature(
     detail::writeCurvatureOutput(rec,
                                  Eigen::Vector3f(q.x, q.y, q.z),
                                  normal,
-                                 output_corrected_normals_,
+                                 options_.output_corrected_normals,
                                  output[i]);
     if (!rec.estimated())
       output.is_dense = false;
   }
+  countRecords(n_out);
+  finish(true);
 }
 
 } // namespace locus

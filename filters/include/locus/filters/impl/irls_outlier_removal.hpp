@@ -4,12 +4,14 @@
 
 #include <locus/common/point_tests.h>
 
-#include <locus/features/robust_curvature_estimation.h>
+#include <locus/features/curvature_model_estimation.h>
 #include <locus/filters/irls_outlier_removal.h>
 
 #include <pcl/console/print.h>
 
+#include <chrono>
 #include <cmath>
+#include <string>
 #include <memory>
 
 namespace locus {
@@ -37,126 +39,93 @@ IRLSOutlierRemoval<PointT>::setCurvatureModel(const CurvatureModel::ConstPtr& mo
 }
 
 template <typename PointT>
-CurvatureModel::ConstPtr
-IRLSOutlierRemoval<PointT>::estimate(
-    const pcl::PointCloud<pcl::PointNormal>::Ptr& cloud, int stage, int stages)
+bool
+IRLSOutlierRemoval<PointT>::validate(std::string* message) const
 {
-  RobustCurvatureEstimation<pcl::PointNormal,
-                            pcl::PointNormal,
-                            pcl::PrincipalCurvatures>
-      est(threads_);
-  est.setOptions(curvature_options_);
-  est.setPasses(curvature_passes_);
-  if (rules_.spacing > 0)
-    est.setSpacing(rules_.spacing);
-  est.setInputCloud(cloud);
-  est.setInputNormals(cloud);
-  if (progress_)
-    est.setProgressCallback([this, stage, stages](double f) {
-      return progress_((static_cast<double>(stage) + f) / static_cast<double>(stages));
-    });
-  pcl::PointCloud<pcl::PrincipalCurvatures> curvatures;
-  est.compute(curvatures);
-  ++report_.estimations;
-  if (est.wasCancelled()) {
-    cancelled_ = true;
-    return nullptr;
+  detail::OptionCheck check(getClassName());
+  detail::checkOptions(options_, check);
+  if (!input_)
+    check.fail("no input cloud");
+  else if (input_model_ && !input_model_->matches(*input_))
+    check.fail("the curvature model (" + std::to_string(input_model_->size()) +
+               " records) was not computed on the input cloud (" +
+               std::to_string(input_->size()) + " points)");
+  if (message)
+    *message = check.message();
+  return check.ok();
+}
+
+template <typename PointT>
+CurvatureModel::ConstPtr
+IRLSOutlierRemoval<PointT>::estimate(const pcl::Indices& points, int stage, int stages)
+{
+  auto cloud = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
+  cloud->resize(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const PointT& p = (*input_)[static_cast<std::size_t>(points[i])];
+    pcl::PointNormal& q = (*cloud)[i];
+    q.x = p.x;
+    q.y = p.y;
+    q.z = p.z;
+    q.normal_x = p.normal_x;
+    q.normal_y = p.normal_y;
+    q.normal_z = p.normal_z;
+    q.curvature = 0.f;
   }
-  CurvatureModel::ConstPtr model = est.getModel();
-  if (!model || model->size() != cloud->size())
-    return nullptr;
-  return model;
+  RobustCurvatureOptions curvature = options_.curvature_options;
+  if (options_.spacing > 0)
+    curvature.spacing = options_.spacing;
+  const CurvatureModelResult result = estimateCurvatureModel(
+      cloud,
+      curvature,
+      threads_,
+      progress_,
+      static_cast<double>(stage) / static_cast<double>(stages),
+      static_cast<double>(stage + 1) / static_cast<double>(stages));
+  ++report_.estimations;
+  cancelled_ = result.cancelled;
+  if (!result.model)
+    report_.message = result.message;
+  return result.model;
 }
 
 template <typename PointT>
 void
-IRLSOutlierRemoval<PointT>::applyFilter(pcl::Indices& indices)
+IRLSOutlierRemoval<PointT>::countRemoval(OutlierReason reason)
 {
-  indices.clear();
-  removed_indices_->clear();
-  survivors_.clear();
-  survivor_model_.reset();
-  first_model_.reset();
-  cancelled_ = false;
-  report_ = IRLSOutlierReport();
+  switch (reason) {
+  case OutlierReason::Voted:
+    ++report_.voted_out;
+    break;
+  case OutlierReason::IsolatedBoundary:
+    ++report_.isolated_boundary;
+    break;
+  case OutlierReason::Unsupported:
+    ++report_.unsupported;
+    break;
+  case OutlierReason::SmallComponent:
+    ++report_.small_components;
+    break;
+  default:
+    break;
+  }
+}
+
+template <typename PointT>
+bool
+IRLSOutlierRemoval<PointT>::voteRounds(pcl::Indices& current,
+                                       CurvatureModel::ConstPtr& model,
+                                       int stages)
+{
   const std::size_t n_input = input_->size();
-  reasons_.assign(n_input, OutlierReason::Kept);
-
-  const auto& ru = rules_;
-  if (!(ru.vote_fraction >= 0.0 && ru.vote_fraction < 1.0) || max_iterations_ < 1 ||
-      curvature_passes_ < 1 || !(ru.weight_threshold >= 0.0) ||
-      !(ru.normal_tolerance >= 0.0 && ru.normal_tolerance < 90.0) ||
-      !(ru.position_band > 0.0) || !(ru.position_floor >= 0.0) ||
-      !(ru.isolation_radius >= 0.0) || ru.isolated_minimum < 0 ||
-      !(ru.component_distance >= 0.0) ||
-      !(ru.component_fraction >= 0.0 && ru.component_fraction <= 1.0) ||
-      !(ru.spacing >= 0.0) || !std::isfinite(ru.spacing)) {
-    PCL_ERROR("[locus::%s::applyFilter] invalid options (vote fraction in [0, 1), "
-              "iterations and passes >= 1, normal tolerance in [0, 90) degrees, "
-              "height band > 0, weight threshold, radii, distances and spacing "
-              ">= 0, component fraction in [0, 1])\n",
-              getClassName().c_str());
-    return;
-  }
-  if (input_model_ && !input_model_->matches(*input_)) {
-    PCL_ERROR("[locus::%s::applyFilter] the curvature model (%zu records) was not "
-              "computed on the input cloud (%zu points)\n",
-              getClassName().c_str(),
-              input_model_->size(),
-              n_input);
-    return;
-  }
-  report_.input_points = indices_->size();
-
-  // Valid points of the indices, in index order.
-  pcl::Indices current;
-  current.reserve(indices_->size());
-  for (const auto k : *indices_) {
-    if (detail::isValidOutlierInput((*input_)[static_cast<std::size_t>(k)]))
-      current.push_back(k);
-    else if (reasons_[static_cast<std::size_t>(k)] == OutlierReason::Kept) {
-      reasons_[static_cast<std::size_t>(k)] = OutlierReason::NonFinite;
-      ++report_.non_finite;
-    }
-  }
-
-  auto makeCloud = [this](const pcl::Indices& idx) {
-    auto cloud = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
-    cloud->resize(idx.size());
-    for (std::size_t i = 0; i < idx.size(); ++i) {
-      const PointT& p = (*input_)[static_cast<std::size_t>(idx[i])];
-      pcl::PointNormal& q = (*cloud)[i];
-      q.x = p.x;
-      q.y = p.y;
-      q.z = p.z;
-      q.normal_x = p.normal_x;
-      q.normal_y = p.normal_y;
-      q.normal_z = p.normal_z;
-      q.curvature = 0.f;
-    }
-    return cloud;
-  };
-  auto fail = [this]() {
-    if (cancelled_)
-      PCL_WARN("[locus::%s::applyFilter] cancelled\n", getClassName().c_str());
-    else
-      PCL_ERROR("[locus::%s::applyFilter] the curvature estimate failed\n",
-                getClassName().c_str());
-    survivors_.clear();
-    survivor_model_.reset();
-    reasons_.assign(input_->size(), OutlierReason::Kept);
-    report_.ok = false;
-  };
-
-  const int stages = max_iterations_ + (survivor_model_wanted_ ? 1 : 0);
-  CurvatureModel::ConstPtr model = input_model_;
+  model = input_model_;
   bool model_is_input = static_cast<bool>(input_model_);
   bool model_of_current = false; // the model's records are `current`, in order
-  for (int round = 0; round < max_iterations_ && !current.empty(); ++round) {
+  for (int round = 0; round < options_.max_iterations && !current.empty(); ++round) {
     if (!model) {
-      model = estimate(makeCloud(current), round, stages);
+      model = estimate(current, round, stages);
       if (!model)
-        return fail();
+        return false;
       model_is_input = false;
     }
     if (round == 0)
@@ -164,7 +133,6 @@ IRLSOutlierRemoval<PointT>::applyFilter(pcl::Indices& indices)
     // The model's cloud: the whole input (a model given) or `current`.
     std::vector<Eigen::Vector3f> positions;
     std::vector<std::uint8_t> active;
-    std::vector<OutlierReason> reason;
     if (model_is_input) {
       positions.resize(n_input);
       for (std::size_t i = 0; i < n_input; ++i)
@@ -178,16 +146,15 @@ IRLSOutlierRemoval<PointT>::applyFilter(pcl::Indices& indices)
         positions[i] = (*input_)[static_cast<std::size_t>(current[i])].getVector3fMap();
       active.assign(current.size(), 1);
     }
-    reason.assign(positions.size(), OutlierReason::Kept);
+    std::vector<OutlierReason> reason(positions.size(), OutlierReason::Kept);
     const detail::OutlierRoundResult result =
-        detail::classifyOutliers(*model, positions, active, rules_, threads_, reason);
+        detail::classifyOutliers(*model, positions, active, options_, threads_, reason);
     report_.spacing = result.spacing;
     report_.components_removed += result.components_removed;
     ++report_.iterations;
 
     pcl::Indices next;
     next.reserve(current.size());
-    std::size_t removed_now = 0;
     for (std::size_t c = 0; c < current.size(); ++c) {
       const auto k = current[c];
       const OutlierReason r = reason[model_is_input ? static_cast<std::size_t>(k) : c];
@@ -195,26 +162,10 @@ IRLSOutlierRemoval<PointT>::applyFilter(pcl::Indices& indices)
         next.push_back(k);
         continue;
       }
-      ++removed_now;
       reasons_[static_cast<std::size_t>(k)] = r;
-      switch (r) {
-      case OutlierReason::Voted:
-        ++report_.voted_out;
-        break;
-      case OutlierReason::IsolatedBoundary:
-        ++report_.isolated_boundary;
-        break;
-      case OutlierReason::Unsupported:
-        ++report_.unsupported;
-        break;
-      case OutlierReason::SmallComponent:
-        ++report_.small_components;
-        break;
-      default:
-        break;
-      }
+      countRemoval(r);
     }
-    if (removed_now == 0) {
+    if (next.size() == current.size()) {
       report_.converged = true;
       // The model covers exactly the survivors when it was computed on them,
       // or when a given model's cloud is the survivors (all of the input).
@@ -233,12 +184,68 @@ IRLSOutlierRemoval<PointT>::applyFilter(pcl::Indices& indices)
   }
   if (current.empty())
     report_.converged = true;
+  if (!model_of_current)
+    model.reset();
+  return true;
+}
 
+template <typename PointT>
+void
+IRLSOutlierRemoval<PointT>::applyFilter(pcl::Indices& indices)
+{
+  const auto start = std::chrono::steady_clock::now();
+  indices.clear();
+  removed_indices_->clear();
+  survivors_.clear();
+  survivor_model_.reset();
+  first_model_.reset();
+  cancelled_ = false;
+  report_ = IRLSOutlierReport();
+  auto finish = [&](bool success) {
+    report_.success = success;
+    report_.cancelled = cancelled_;
+    report_.seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  };
+  reasons_.assign(input_ ? input_->size() : 0, OutlierReason::Kept);
+  if (!validate(&report_.message))
+    return finish(false);
+  report_.input_points = indices_->size();
+
+  // Valid points of the indices, in index order.
+  pcl::Indices current;
+  current.reserve(indices_->size());
+  for (const auto k : *indices_) {
+    if (detail::isValidOutlierInput((*input_)[static_cast<std::size_t>(k)]))
+      current.push_back(k);
+    else if (reasons_[static_cast<std::size_t>(k)] == OutlierReason::Kept) {
+      reasons_[static_cast<std::size_t>(k)] = OutlierReason::NonFinite;
+      ++report_.non_finite;
+    }
+  }
+  auto fail = [&]() {
+    if (cancelled_) {
+      report_.message = "cancelled";
+      PCL_WARN("[locus::%s::applyFilter] cancelled\n", getClassName().c_str());
+    } else
+      PCL_ERROR("[locus::%s::applyFilter] %s\n",
+                getClassName().c_str(),
+                report_.message.c_str());
+    survivors_.clear();
+    survivor_model_.reset();
+    reasons_.assign(input_->size(), OutlierReason::Kept);
+    finish(false);
+  };
+
+  const int stages = options_.max_iterations + (options_.compute_survivor_model ? 1 : 0);
+  CurvatureModel::ConstPtr model;
+  if (!voteRounds(current, model, stages))
+    return fail();
   // The model of the survivors.
-  if (model_of_current)
+  if (model)
     survivor_model_ = model;
-  else if (survivor_model_wanted_ && !current.empty()) {
-    survivor_model_ = estimate(makeCloud(current), stages - 1, stages);
+  else if (options_.compute_survivor_model && !current.empty()) {
+    survivor_model_ = estimate(current, stages - 1, stages);
     if (!survivor_model_)
       return fail();
   }
@@ -252,7 +259,6 @@ IRLSOutlierRemoval<PointT>::applyFilter(pcl::Indices& indices)
     if (reasons_[static_cast<std::size_t>(k)] != OutlierReason::Kept)
       removed.push_back(k);
   report_.removed = removed.size();
-  report_.ok = true;
   if (!negative_) {
     indices = survivors_;
     if (extract_removed_indices_)
@@ -262,6 +268,7 @@ IRLSOutlierRemoval<PointT>::applyFilter(pcl::Indices& indices)
     if (extract_removed_indices_)
       *removed_indices_ = survivors_;
   }
+  finish(true);
 }
 
 } // namespace locus

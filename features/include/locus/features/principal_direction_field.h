@@ -2,13 +2,14 @@
 /// \brief PrincipalDirectionField: umbilic regions, their directions, optional
 /// global smoothing of the principal directions (paper sections 4.3 and 5.1)
 /// and the singularities of the resulting line field.
-/// \ingroup filters
+/// \ingroup features
 #pragma once
 
 #include <locus/common/curvature_model.h>
 #include <locus/common/export.h>
-#include <locus/features/robust_curvature_core.h>
-#include <locus/filters/lbfgs.h>
+#include <locus/common/stage.h>
+#include <locus/features/robust_curvature_options.h>
+#include <locus/common/lbfgs.h>
 
 #include <pcl/pcl_base.h>
 
@@ -42,7 +43,7 @@ struct DirectionFieldOptions
   double boundary_agreement{0.5};
   /// Smoothing weight `alpha` in [0, 1) of the global energy; 0 (default) =
   /// no smoothing.
-  double alpha{0.0};
+  double smoothing{0.0};
   /// Clamp of the data term's anisotropy `c_i = max|k| / min|k|` (default 10,
   /// ALGORITHM.md's table).
   double anisotropy_clamp{10.0};
@@ -56,7 +57,15 @@ struct DirectionFieldOptions
   double parameter_tolerance{1e-10};
   /// L-BFGS rank (Ceres' max_lbfgs_rank).
   int lbfgs_rank{20};
+  /// Options of the estimate run when no model is given (the estimator's
+  /// defaults: estimateCurvatureModel()).
+  RobustCurvatureOptions curvature_options{};
 };
+
+namespace detail {
+/// Checks every field of `options` (see OptionCheck).
+LOCUS_EXPORTS void checkOptions(const DirectionFieldOptions& options, OptionCheck& check);
+} // namespace detail
 
 /// Where the directions of an umbilic region came from.
 enum class UmbilicDirectionSource : std::uint8_t
@@ -179,6 +188,22 @@ solveDirectionSmoothing(const DirectionSmoothingEnergy& energy,
 
 } // namespace detail
 
+/// \brief What the last PrincipalDirectionField::compute() did.
+struct DirectionFieldReport : StageStatus
+{
+  std::size_t points{0};                ///< points of the input
+  std::size_t umbilic_points{0};        ///< estimated points flagged umbilic
+  std::size_t umbilic_regions{0};       ///< connected umbilic regions
+  std::size_t singularities{0};         ///< of the output field
+  std::size_t singularities_before{0};  ///< before smoothing
+  double index_sum{0.0};                ///< sum of the output's indices
+  bool smoothed{false};                 ///< the smoothing solve ran and was used
+  double initial_energy{0.0};           ///< smoothing energy before
+  double final_energy{0.0};             ///< and after
+  int iterations{0};                    ///< L-BFGS iterations
+  std::string solver_summary;           ///< Ceres' brief report
+};
+
 /// \brief The principal-direction field of Kalogerakis, Nowrouzezahrai,
 /// Simari, McCrae, Singh, "Extracting lines of curvature from noisy point
 /// clouds", CAD 41(4), 2009: umbilic regions (section 5.1) and optional global
@@ -291,8 +316,6 @@ protected:
 public:
   using Ptr = std::shared_ptr<PrincipalDirectionField<PointT>>;
   using ConstPtr = std::shared_ptr<const PrincipalDirectionField<PointT>>;
-  /// Progress in [0, 1]; return false to cancel (compute() then returns false).
-  using ProgressCallback = std::function<bool(double)>;
 
   /// \param[in] nr_threads threads (0 = all cores)
   explicit PrincipalDirectionField(unsigned int nr_threads = 0)
@@ -300,7 +323,7 @@ public:
     setNumberOfThreads(nr_threads);
   }
 
-  /// Threads (0 = all cores).
+  /// Threads (0 = all cores). Not an option: results do not depend on it.
   void setNumberOfThreads(unsigned int nr_threads);
   unsigned int getNumberOfThreads() const { return threads_; }
 
@@ -309,51 +332,44 @@ public:
   /// checked again in compute().
   bool setCurvatureModel(const CurvatureModel::ConstPtr& model);
   void resetCurvatureModel() { input_model_.reset(); }
-  /// Options of the estimator run when no model is given.
-  void setCurvatureOptions(const RobustCurvatureOptions& options)
-  {
-    curvature_options_ = options;
-  }
-  const RobustCurvatureOptions& getCurvatureOptions() const
-  {
-    return curvature_options_;
-  }
 
-  /// All options at once.
+  /// \brief All options at once (DirectionFieldOptions documents each field
+  /// and its default); checked by validate() in compute().
   void setOptions(const DirectionFieldOptions& options) { options_ = options; }
   const DirectionFieldOptions& getOptions() const { return options_; }
-  /// Smoothing weight alpha in [0, 1); 0 (default) = off.
-  void setSmoothing(double alpha) { options_.alpha = alpha; }
-  double getSmoothing() const { return options_.alpha; }
-  /// Clamp of the anisotropy c_i (default 10).
-  void setAnisotropyClamp(double clamp) { options_.anisotropy_clamp = clamp; }
-  double getAnisotropyClamp() const { return options_.anisotropy_clamp; }
-  /// Smallest region that gets PCA directions (default 4).
   void setMinRegionSize(std::size_t n) { options_.min_region_size = n; }
-  std::size_t getMinRegionSize() const { return options_.min_region_size; }
-  /// Degenerate PCA spectrum: second / first eigenvalue above this (0.8).
-  void setDegenerateRatio(double ratio) { options_.degenerate_ratio = ratio; }
-  double getDegenerateRatio() const { return options_.degenerate_ratio; }
-  /// Umbilic neighbours join a region only when their corrected normals are
-  /// within this angle (degrees; default 30; 180 = the paper's rule alone).
   void setRegionNormalAngle(double degrees) { options_.region_normal_angle = degrees; }
-  double getRegionNormalAngle() const { return options_.region_normal_angle; }
-  /// Agreement the boundary field needs to decide a degenerate region (0.5).
+  void setDegenerateRatio(double ratio) { options_.degenerate_ratio = ratio; }
   void setBoundaryAgreement(double a) { options_.boundary_agreement = a; }
-  double getBoundaryAgreement() const { return options_.boundary_agreement; }
-  /// L-BFGS iteration cap (default 200).
+  void setSmoothing(double alpha) { options_.smoothing = alpha; }
+  void setAnisotropyClamp(double clamp) { options_.anisotropy_clamp = clamp; }
   void setMaxIterations(int n) { options_.max_iterations = n; }
-  int getMaxIterations() const { return options_.max_iterations; }
-  /// Progress callback.
+  void setFunctionTolerance(double tol) { options_.function_tolerance = tol; }
+  void setGradientTolerance(double tol) { options_.gradient_tolerance = tol; }
+  void setParameterTolerance(double tol) { options_.parameter_tolerance = tol; }
+  void setLbfgsRank(int rank) { options_.lbfgs_rank = rank; }
+  void setCurvatureOptions(const RobustCurvatureOptions& options)
+  {
+    options_.curvature_options = options;
+  }
+  /// Progress in [0, 1]; return false to cancel (compute() then returns false).
   void setProgressCallback(ProgressCallback callback)
   {
     progress_ = std::move(callback);
   }
 
-  /// \brief Runs the steps on the input cloud. \return false on bad input or
-  /// cancellation (PCL_ERROR / PCL_WARN say which); `output` is then unchanged.
+  /// \brief Checks every option and the input (a non-empty cloud, a model that
+  /// matches it); PCL_ERROR names the bad option; the reason goes to
+  /// `message` when given. compute() calls it.
+  bool validate(std::string* message = nullptr) const;
+
+  /// \brief Runs the steps on the input cloud. \return getReport().success:
+  /// false on bad input or cancellation (PCL_ERROR / PCL_WARN say which);
+  /// `output` is then unchanged.
   bool compute(CurvatureModel& output);
 
+  /// What the last compute() did: counts, smoothing energies, seconds.
+  const DirectionFieldReport& getReport() const { return report_; }
   /// The model of the last successful compute().
   CurvatureModel::ConstPtr getModel() const { return model_; }
   /// The umbilic regions of the last compute(), by label.
@@ -366,20 +382,14 @@ public:
   {
     return singularities_before_;
   }
-  /// Sum of the singularities' indices.
-  double getIndexSum() const;
-  /// Smoothing: energy before and after, L-BFGS iterations, Ceres' report.
-  double getInitialEnergy() const { return initial_energy_; }
-  double getFinalEnergy() const { return final_energy_; }
-  int getIterations() const { return iterations_; }
-  const std::string& getSolverSummary() const { return summary_; }
-  /// Wall-clock seconds of the last compute() (the estimator's included when
-  /// it ran).
-  double getSeconds() const { return seconds_; }
 
 private:
+  /// The given model, or one estimated with options_.curvature_options.
+  CurvatureModel::ConstPtr modelOfInput();
+  /// Fills report_'s counts from the final state.
+  void countResults();
+
   DirectionFieldOptions options_;
-  RobustCurvatureOptions curvature_options_;
   unsigned int threads_{1};
   ProgressCallback progress_;
   CurvatureModel::ConstPtr input_model_;
@@ -387,15 +397,11 @@ private:
   std::vector<UmbilicRegion> regions_;
   std::vector<Singularity> singularities_;
   std::vector<Singularity> singularities_before_;
-  double initial_energy_{0.0};
-  double final_energy_{0.0};
-  int iterations_{0};
-  std::string summary_;
-  double seconds_{0.0};
+  DirectionFieldReport report_;
 };
 
 } // namespace locus
 
 #ifdef PCL_NO_PRECOMPILE
-#include <locus/filters/impl/principal_direction_field.hpp>
+#include <locus/features/impl/principal_direction_field.hpp>
 #endif

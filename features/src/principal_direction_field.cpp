@@ -3,8 +3,9 @@
 /// smoothing energy with its gradient and the Ceres solve; explicit
 /// instantiations of PrincipalDirectionField for common point types. Users
 /// with other point types define PCL_NO_PRECOMPILE.
-#include <locus/filters/impl/principal_direction_field.hpp>
-#include <locus/filters/lbfgs.h>
+#include <locus/features/impl/principal_direction_field.hpp>
+#include <locus/common/lbfgs.h>
+#include <locus/common/robust_statistics.h>
 
 #include <Eigen/Eigenvalues>
 
@@ -23,7 +24,6 @@ namespace detail {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 /// A direction projected on a plane must keep this much of its length to be
 /// read there (about 73 degrees from the plane's normal at most).
 constexpr double kMinProjection = 0.3;
@@ -587,7 +587,7 @@ DirectionSmoothingEnergy::DirectionSmoothingEnergy(
     const CurvatureModel& model,
     const DirectionFieldOptions& options,
     unsigned int threads) :
-    alpha_(options.alpha), threads_(threads == 0 ? 1 : threads)
+    alpha_(options.smoothing), threads_(threads == 0 ? 1 : threads)
 {
   const std::size_t n = std::min(positions.size(), model.size());
   std::vector<std::int32_t> variable(n, -1);
@@ -742,17 +742,29 @@ solveDirectionSmoothing(const DirectionSmoothingEnergy& energy,
   return minimizeEnergy(energy, options, false, x, progress);
 }
 
+void
+checkOptions(const DirectionFieldOptions& o, OptionCheck& check)
+{
+  check.atLeast("min_region_size", static_cast<double>(o.min_region_size), 1);
+  check.inRange("region_normal_angle", o.region_normal_angle, 0.0, 180.0);
+  check.inRange("degenerate_ratio", o.degenerate_ratio, 0.0, 1.0);
+  check.inRange("boundary_agreement", o.boundary_agreement, 0.0, 1.0);
+  check.inRange("smoothing", o.smoothing, 0.0, 1.0, true);
+  check.atLeast("anisotropy_clamp", o.anisotropy_clamp, 1.0);
+  check.atLeast("max_iterations", o.max_iterations, 0);
+  check.nonNegative("function_tolerance", o.function_tolerance);
+  check.nonNegative("gradient_tolerance", o.gradient_tolerance);
+  check.nonNegative("parameter_tolerance", o.parameter_tolerance);
+  check.atLeast("lbfgs_rank", o.lbfgs_rank, 1);
+  checkOptions(o.curvature_options, check, "curvature_options.");
+}
+
 } // namespace detail
 } // namespace locus
 
 #ifndef PCL_NO_PRECOMPILE
 #include <pcl/impl/instantiate.hpp>
-#include <pcl/impl/pcl_base.hpp>
 #include <pcl/point_types.h>
-
-// PCL precompiles its bases for its own point types only: the LOCUS point type
-// gets them here (weak symbols: other LOCUS filters may instantiate them too).
-template class pcl::PCLBase<locus::PointCurvature>;
 
 // clang-format off
 PCL_INSTANTIATE(PrincipalDirectionField,

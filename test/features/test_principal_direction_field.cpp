@@ -3,7 +3,7 @@
 // and noisy clouds, inward normals, threads, bad input.
 #include "../features/curvature_test_utils.h"
 
-#include <locus/filters/principal_direction_field.h>
+#include <locus/features/principal_direction_field.h>
 
 #include <gtest/gtest.h>
 

@@ -1,6 +1,6 @@
 /// \file lbfgs.cpp
 /// \brief The shared Ceres L-BFGS driver (see lbfgs.h).
-#include <locus/filters/lbfgs.h>
+#include <locus/common/lbfgs.h>
 
 #include <ceres/gradient_problem.h>
 #include <ceres/gradient_problem_solver.h>

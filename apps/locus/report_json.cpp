@@ -1,0 +1,222 @@
+#include "report_json.h"
+
+#include "app.h"
+
+namespace locus {
+namespace app {
+
+nlohmann::json
+toJson(const StageStatus& s)
+{
+  nlohmann::json j = {{"success", s.success}, {"cancelled", s.cancelled},
+                      {"seconds", s.seconds}};
+  if (!s.message.empty())
+    j["message"] = s.message;
+  return j;
+}
+
+nlohmann::json
+toJson(const CurvatureReport& r)
+{
+  nlohmann::json j = toJson(static_cast<const StageStatus&>(r));
+  j.update({{"points", r.points},
+            {"estimated", r.estimated},
+            {"not_estimated", r.not_estimated},
+            {"boundary", r.boundary},
+            {"umbilic", r.umbilic},
+            {"passes", r.passes},
+            {"candidates", r.candidates},
+            {"spacing", r.spacing},
+            {"points_per_second",
+             r.seconds > 0 ? static_cast<double>(r.points) / r.seconds : 0.0}});
+  return j;
+}
+
+nlohmann::json
+toJson(const IRLSOutlierReport& r)
+{
+  nlohmann::json j = toJson(static_cast<const StageStatus&>(r));
+  j.update({{"input_points", r.input_points},
+            {"removed", r.removed},
+            {"non_finite", r.non_finite},
+            {"voted_out", r.voted_out},
+            {"isolated_boundary", r.isolated_boundary},
+            {"unsupported", r.unsupported},
+            {"small_components", r.small_components},
+            {"components_removed", r.components_removed},
+            {"iterations", r.iterations},
+            {"estimations", r.estimations},
+            {"converged", r.converged},
+            {"spacing", r.spacing}});
+  return j;
+}
+
+nlohmann::json
+toJson(const DenoisingReport& r)
+{
+  nlohmann::json j = toJson(static_cast<const StageStatus&>(r));
+  j.update({{"points", r.points},
+            {"fixed_points", r.fixed_points},
+            {"triangles", r.triangles},
+            {"retargeted", r.retargeted},
+            {"edge_points", r.edge_points},
+            {"crease_zone_points", r.zone_points},
+            {"noise_scale", r.noise_scale},
+            {"spacing", r.spacing},
+            {"initial_energy", r.initial_energy},
+            {"final_energy", r.final_energy},
+            {"iterations", r.iterations},
+            {"outer_iterations", r.outer_iterations},
+            {"solver_summary", r.solver_summary}});
+  return j;
+}
+
+nlohmann::json
+toJson(const DirectionFieldReport& r)
+{
+  nlohmann::json j = toJson(static_cast<const StageStatus&>(r));
+  j.update({{"points", r.points},
+            {"umbilic_points", r.umbilic_points},
+            {"umbilic_regions", r.umbilic_regions},
+            {"singularity_count", r.singularities},
+            {"singularity_count_before_smoothing", r.singularities_before},
+            {"index_sum", r.index_sum},
+            {"smoothed", r.smoothed},
+            {"initial_energy", r.initial_energy},
+            {"final_energy", r.final_energy},
+            {"iterations", r.iterations},
+            {"solver_summary", r.solver_summary}});
+  return j;
+}
+
+nlohmann::json
+toJson(const RobustCurvatureOptions& o)
+{
+  return {{"candidates", o.candidates},
+          {"boundary_radius", o.boundary_radius},
+          {"region_factor", o.region_factor},
+          {"sample_equation",
+           o.sample_equation == SampleEquation::ThreeRow ? "three-row" : "two-row"},
+          {"max_iterations", o.max_iterations},
+          {"tolerance", o.tolerance},
+          {"trim", o.trim},
+          {"sigma_floor", o.sigma_floor},
+          {"geometric_floor", o.geometric_floor},
+          {"umbilic_ratio", o.umbilic_ratio},
+          {"flat_curvature", o.flat_curvature},
+          {"max_pairs", o.max_pairs},
+          {"adaptive_region", o.adaptive_region},
+          {"warm_start", o.warm_start},
+          {"adaptive_max_factor", o.adaptive_max_factor},
+          {"adaptive_growth", o.adaptive_growth},
+          {"adaptive_threshold", o.adaptive_threshold},
+          {"passes", o.passes},
+          {"spacing", o.spacing},
+          {"output_corrected_normals", o.output_corrected_normals}};
+}
+
+nlohmann::json
+toJson(const IRLSOutlierOptions& o)
+{
+  return {{"vote_fraction", o.vote_fraction},
+          {"vote_scope", o.vote_scope == OutlierVoteScope::Mutual ? "mutual" : "used"},
+          {"weighted_votes", o.weighted_votes},
+          {"max_voter_scale", o.max_voter_scale},
+          {"weight_threshold", o.weight_threshold},
+          {"normal_tolerance", o.normal_tolerance},
+          {"acceptance",
+           o.acceptance == OutlierAcceptance::Weight   ? "weight"
+           : o.acceptance == OutlierAcceptance::Height ? "height"
+                                                       : "weight-and-height"},
+          {"height_band", o.height_band},
+          {"height_floor", o.height_floor},
+          {"isolated_minimum_neighbourhood", o.isolated_minimum_neighbourhood},
+          {"isolation_radius", o.isolation_radius},
+          {"remove_unsupported", o.remove_unsupported},
+          {"component_removal", o.component_removal},
+          {"min_component_points", o.min_component_points},
+          {"min_component_fraction", o.min_component_fraction},
+          {"component_distance", o.component_distance},
+          {"component_edges",
+           o.component_edges == OutlierComponentEdges::Accepted ? "accepted" : "mutual"},
+          {"spacing", o.spacing},
+          {"max_iterations", o.max_iterations},
+          {"compute_survivor_model", o.compute_survivor_model},
+          {"curvature_options", toJson(o.curvature_options)}};
+}
+
+nlohmann::json
+toJson(const CreaseTargetOptions& o)
+{
+  return {{"support_scales", o.support_scales}, {"rounds", o.rounds},
+          {"margin", o.margin},                 {"gate", o.gate},
+          {"quadric_gate", o.quadric_gate},     {"line_share", o.line_share},
+          {"line_band", o.line_band},           {"zones", o.zones},
+          {"zone_support", o.zone_support},     {"zone_angle", o.zone_angle},
+          {"zone_margin", o.zone_margin},       {"zone_hops", o.zone_hops},
+          {"points", o.points},                 {"points_noise", o.points_noise},
+          {"anchor", o.anchor},                 {"refine", o.refine},
+          {"refine_scale", o.refine_scale},     {"wedge", o.wedge},
+          {"wedge_band", o.wedge_band},         {"wedge_share", o.wedge_share},
+          {"two_face", o.two_face},             {"fan_points", o.fan_points},
+          {"snap", o.snap},                     {"snap_reach", o.snap_reach},
+          {"snap_limit", o.snap_limit},         {"min_turn", o.min_turn},
+          {"input_candidates", o.input_candidates}};
+}
+
+nlohmann::json
+toJson(const NormalDenoisingOptions& o)
+{
+  return {{"epsilon", o.epsilon},
+          {"degenerate_area", o.degenerate_area},
+          {"min_angle", o.min_angle},
+          {"max_angle", o.max_angle},
+          {"max_iterations", o.max_iterations},
+          {"function_tolerance", o.function_tolerance},
+          {"gradient_tolerance", o.gradient_tolerance},
+          {"parameter_tolerance", o.parameter_tolerance},
+          {"lbfgs_rank", o.lbfgs_rank},
+          {"outer_iterations", o.outer_iterations},
+          {"use_fit_weights", o.use_fit_weights},
+          {"normal_gate", o.normal_gate},
+          {"motion",
+           o.motion == DenoisingMotion::Free          ? "free"
+           : o.motion == DenoisingMotion::AlongNormal ? "along-normal"
+                                                      : "bounded"},
+          {"tangent_bound", o.tangent_bound},
+          {"normal_bound", o.normal_bound},
+          {"crease_targets", o.crease_targets},
+          {"crease_options", toJson(o.crease_options)},
+          {"noise_scale", o.noise_scale},
+          {"transport_targets", o.transport_targets},
+          {"noise_neighbours", o.noise_neighbours},
+          {"spacing", o.spacing},
+          {"curvature_options", toJson(o.curvature_options)}};
+}
+
+nlohmann::json
+toJson(const DirectionFieldOptions& o)
+{
+  return {{"min_region_size", o.min_region_size},
+          {"region_normal_angle", o.region_normal_angle},
+          {"degenerate_ratio", o.degenerate_ratio},
+          {"boundary_agreement", o.boundary_agreement},
+          {"smoothing", o.smoothing},
+          {"anisotropy_clamp", o.anisotropy_clamp},
+          {"max_iterations", o.max_iterations},
+          {"function_tolerance", o.function_tolerance},
+          {"gradient_tolerance", o.gradient_tolerance},
+          {"parameter_tolerance", o.parameter_tolerance},
+          {"lbfgs_rank", o.lbfgs_rank},
+          {"curvature_options", toJson(o.curvature_options)}};
+}
+
+void
+requireValid(const detail::OptionCheck& check)
+{
+  if (!check.ok())
+    throw Error("invalid option: " + check.message());
+}
+
+} // namespace app
+} // namespace locus

@@ -1,0 +1,31 @@
+// The JSON of each stage's report and options: one serializer per type, so
+// that every subcommand writes a stage's figures the same way.
+#pragma once
+
+#include <locus/features/principal_direction_field.h>
+#include <locus/features/robust_curvature_estimation.h>
+#include <locus/filters/irls_outlier_removal.h>
+#include <locus/filters/normal_driven_denoising.h>
+
+#include <nlohmann/json.hpp>
+
+namespace locus {
+namespace app {
+
+nlohmann::json toJson(const StageStatus& status);
+nlohmann::json toJson(const CurvatureReport& report);
+nlohmann::json toJson(const IRLSOutlierReport& report);
+nlohmann::json toJson(const DenoisingReport& report);
+nlohmann::json toJson(const DirectionFieldReport& report);
+
+nlohmann::json toJson(const RobustCurvatureOptions& options);
+nlohmann::json toJson(const IRLSOutlierOptions& options);
+nlohmann::json toJson(const CreaseTargetOptions& options);
+nlohmann::json toJson(const NormalDenoisingOptions& options);
+nlohmann::json toJson(const DirectionFieldOptions& options);
+
+/// Throws Error("invalid option: ...") unless every check passed.
+void requireValid(const detail::OptionCheck& check);
+
+} // namespace app
+} // namespace locus

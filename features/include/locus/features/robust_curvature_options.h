@@ -1,0 +1,96 @@
+/// \file robust_curvature_options.h
+/// \brief The options of RobustCurvatureEstimation, apart from the class, so
+/// that every later stage (which estimates a model when none is given) can
+/// hold them without including the estimator.
+/// \ingroup features
+#pragma once
+
+#include <locus/common/export.h>
+#include <locus/common/stage.h>
+
+#include <cstddef>
+
+namespace locus {
+
+/// Which form of the paper's sample equation the fit solves.
+enum class SampleEquation
+{
+  /// The paper's three rows per pair (dn.u, dn.v, dn.w) in the six unknowns of
+  /// the 3x2 normal-derivative matrix; S is its symmetrised top 2x2 block and
+  /// the residual is the 3D norm. The default.
+  ThreeRow,
+  /// The symmetric two-row reduction: unknowns (e, f, g) of S directly,
+  /// residual |dn_t - S dp_t| in the tangent plane.
+  TwoRowSymmetric
+};
+
+/// \brief Options of the estimator. Lengths in multiples of the spacing `h`
+/// (boundary radius) or of the local base `h_i` (operating region).
+struct RobustCurvatureOptions
+{
+  /// k-NN candidates for the minimum neighbourhood (ALGORITHM.md: about 24).
+  int candidates{24};
+  /// A sector is empty when it holds no candidate within this radius (in h).
+  double boundary_radius{6.0};
+  /// Operating region radius, in multiples of h_i.
+  double region_factor{3.0};
+  /// The form of the sample equation.
+  SampleEquation sample_equation{SampleEquation::ThreeRow};
+  /// IRLS iteration cap and tolerance (relative Frobenius change of S). The
+  /// benchmark (bench/README.md) shows 1e-2 as accurate as 1e-6 to three
+  /// digits of relRMS at a third of the iterations.
+  int max_iterations{20};
+  double tolerance{1e-2};
+  /// Samples with residual above trim * sigma are dropped (paper: 2 sigma).
+  double trim{2.0};
+  /// Floor of sigma, relative to the mean |dn| of the samples (on clean data
+  /// the median residual tends to zero).
+  double sigma_floor{1e-3};
+  /// Floor of the geometric weight 1 / (d^2 + (floor h_i)^2), d^2 the pair's
+  /// mean squared distance to the centre: the paper's quadratic variance model.
+  double geometric_floor{1.0};
+  /// Umbilic rule (ALGORITHM.md): k1 k2 > 0 and min/max magnitude above this
+  /// ratio, or flat: max |k| < flat_curvature / h.
+  double umbilic_ratio{0.95};
+  double flat_curvature{0.01};
+  /// At most this many pairs per operating region (0 = every pair), chosen
+  /// deterministically (evenly strided over the pair list). A uniform 3 h_i
+  /// region has about 45 points (990 pairs); 300 of them lose 2% of relRMS on
+  /// the noisy torus at a third of the cost, and bound the O(m^2) cost where
+  /// noise or density inflates the region.
+  std::size_t max_pairs{300};
+  /// Data-driven operating region (see docs/algorithm.md): starting at
+  /// region_factor h_i, the region grows by adaptive_growth, up to
+  /// adaptive_max_factor h_i, while noise dominates the residuals: the robust
+  /// residual scale of the samples the growth adds stays within
+  /// (1 + adaptive_threshold) of the scale of the samples inside.
+  bool adaptive_region{false};
+  /// Later passes start the IRLS from the previous pass's tensor (in the new
+  /// frame) instead of the least-squares fit over the minimum neighbourhood.
+  bool warm_start{true};
+  double adaptive_max_factor{6.0};
+  double adaptive_growth{1.5};
+  double adaptive_threshold{0.5};
+  /// Passes: 1 is the paper's single estimate; each further pass re-runs the
+  /// estimate on the corrected normals of the previous one (ALGORITHM.md's
+  /// measured table: the second halves the error under noise). A stage that
+  /// estimates a model itself uses its own `curvature_options.passes`.
+  int passes{2};
+  /// The cloud spacing h (absolute); 0 = the mean nearest-neighbour distance
+  /// of the search surface.
+  double spacing{0.0};
+  /// With locus::PointCurvature outputs, write the corrected normals (true)
+  /// or keep the input normals (false).
+  bool output_corrected_normals{false};
+};
+
+namespace detail {
+
+/// \brief Checks every field of `options` (each failure names the field,
+/// prefixed by `prefix`, e.g. "curvature_options.").
+LOCUS_EXPORTS void checkOptions(const RobustCurvatureOptions& options,
+                                OptionCheck& check,
+                                const char* prefix = "");
+
+} // namespace detail
+} // namespace locus

@@ -1,0 +1,224 @@
+/// \file normal_denoising_energy.h
+/// \brief The denoising energy of one outer iteration of NormalDrivenDenoising
+/// on plain arrays (compiled once), its crease-aware targets and its solve.
+/// \ingroup filters
+#pragma once
+
+#include <locus/common/curvature_model.h>
+#include <locus/common/export.h>
+#include <locus/common/lbfgs.h>
+#include <locus/filters/normal_driven_denoising_options.h>
+
+#include <Eigen/Core>
+
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+namespace locus {
+
+namespace detail {
+
+/// \brief One fan triangle `(p_i, q_j, q_k)`: `j`, `k` are slots of the centre's
+/// slot list (slot 0 is the centre itself), `sign` is `s = +-1`.
+struct DenoisingTriangle
+{
+  std::uint8_t j{0};
+  std::uint8_t k{0};
+  std::int8_t sign{1};
+  std::uint8_t face{0}; ///< 0: the centre's target, 1: its second face's
+  /// Fixed weight of the fit weights (1 without setUseFitWeights).
+  float weight{1.f};
+};
+
+/// \brief The denoising energy of one outer iteration on plain arrays.
+/// \details Variables: the displacements of the free points in units of the
+/// spacing `h`, `x[3 v + c]` for free point `free_points[v]` (`q = p0 + h x`),
+/// or with DenoisingMotion::AlongNormal one per point, `q = p0 + h x[v] t_v`
+/// (`t_v` the target normal; points without one are then fixed), or with
+/// DenoisingMotion::Bounded three bounded ones in the frame of `t_v`.
+/// Fixed points keep their positions. Evaluation is parallel (OpenMP) and
+/// bit-identical for any number of threads: each centre writes the gradients of
+/// its slots into its own buffer, energies are summed and slot gradients
+/// gathered in a fixed order.
+class LOCUS_EXPORTS NormalDenoisingEnergy
+{
+public:
+  /// \param[in] positions start positions of every point (fixed ones included)
+  /// \param[in] free per point: 1 when the point is a variable
+  /// \param[in] model the curvature model of `positions` (neighbourhoods,
+  /// corrected normals, `h_i`)
+  /// \param[in] centre_ok per point: 1 when the point's fan may form terms
+  /// \param[in] spacing the unit of the variables (h)
+  /// \param[in] candidates extra crease candidates per point (input normals)
+  /// \param[in] crease_seeds per point: 1 at a coherent edge point of the
+  /// previous outer iteration (the crease zone's seeds)
+  /// \param[in] choice_only stop after the crease-aware targets and edge
+  /// points (a trial energy for coherentEdgePoints: no terms, no variables)
+  NormalDenoisingEnergy(const std::vector<Eigen::Vector3d>& positions,
+                        const std::vector<std::uint8_t>& free,
+                        const CurvatureModel& model,
+                        const std::vector<std::uint8_t>& centre_ok,
+                        double spacing,
+                        const NormalDenoisingOptions& options,
+                        unsigned int threads,
+                        const std::vector<Eigen::Vector3d>& candidates = {},
+                        const std::vector<std::uint8_t>& crease_seeds = {},
+                        bool choice_only = false);
+
+  /// Number of variables (3 per free point, or 1 with DenoisingMotion::AlongNormal).
+  /// The normal bound used (in h) with DenoisingMotion::Bounded.
+  double normalBound() const { return normal_bound_; }
+  int numParameters() const { return static_cast<int>(dims_ * free_points_.size()); }
+  /// Fan triangles over all centres.
+  std::size_t numTriangles() const { return triangles_.size(); }
+  /// Energy (and gradient when `gradient` is not null) at `x`.
+  bool evaluate(const double* x, double* cost, double* gradient) const;
+  /// Positions of every point at `x`.
+  void positions(const double* x, std::vector<Eigen::Vector3d>& out) const;
+  /// Per point: the unit target normal of its fan (the corrected normal, or
+  /// the crease-aware choice), NaN for points with no fan.
+  const std::vector<Eigen::Vector3d>& targetNormals() const { return targets_; }
+  /// Centres whose crease-aware target is not their own corrected normal.
+  std::size_t numRetargeted() const { return retargeted_; }
+  std::size_t numEdgePoints() const
+  {
+    std::size_t k = 0;
+    for (std::size_t i = 0; i < second_.size(); ++i)
+      k += twoFace(i);
+    return k;
+  }
+  /// Places each free edge point on the line of its two faces, both refitted
+  /// to its operating region of `positions` (crease_snap).
+  /// A point moves towards its line only so far as it stays within `limit`
+  /// (absolute) of its position in `origin` (the input).
+  /// Points flagged in `unlimited` (coherent edge points) are limited by the
+  /// reach only.
+  void snapEdgePoints(std::vector<Eigen::Vector3d>& positions,
+                      const CurvatureModel& model,
+                      const std::vector<Eigen::Vector3d>& origin,
+                      double limit,
+                      const std::vector<std::uint8_t>& unlimited = {}) const;
+  /// Per point: 1 where it is a coherent edge point: at least `support` other
+  /// edge points of its operating region in `model` have a line within
+  /// `angle_degrees` of its own and their line point within the support band
+  /// (support_scales noise scales) of its line (crease_zones).
+  std::vector<std::uint8_t> coherentEdgePoints(const CurvatureModel& model,
+                                               double angle_degrees,
+                                               int support) const;
+  /// Points in a crease zone (crease_zones) in this energy.
+  std::size_t numZonePoints() const { return zone_points_; }
+  /// Per point: 1 where it is an edge point (two faces).
+  std::vector<std::uint8_t> edgePointMask() const
+  {
+    std::vector<std::uint8_t> m(start_.size(), 0);
+    for (std::size_t i = 0; i < second_.size(); ++i)
+      m[i] = twoFace(i) ? 1 : 0;
+    return m;
+  }
+  /// The robust noise scale (absolute) of the crease-aware targets and of
+  /// the automatic normal bound (0 when neither is used).
+  double noiseScale() const { return noise_scale_; }
+
+private:
+  void chooseCreaseTargets(const std::vector<Eigen::Vector3d>& positions,
+                           const CurvatureModel& model,
+                           const std::vector<std::uint8_t>& centre,
+                           std::vector<double>& offset,
+                           std::vector<std::uint8_t>& crease_centre,
+                           const NormalDenoisingOptions& options);
+  Eigen::Vector3d displacement(const double* x, std::size_t v) const
+  {
+    if (dims_ == 1)
+      return spacing_ * x[v] * directions_[v];
+    if (bounded_) {
+      const Eigen::Vector3d* f = &directions_[3 * v];
+      const double b1 = boundOf(v, 1);
+      return spacing_ *
+             (tangent_bound_ * std::tanh(x[3 * v] / tangent_bound_) * f[0] +
+              b1 * std::tanh(x[3 * v + 1] / b1) * f[1] +
+              normal_bound_ * std::tanh(x[3 * v + 2] / normal_bound_) * f[2]);
+    }
+    return spacing_ * Eigen::Vector3d(x[3 * v], x[3 * v + 1], x[3 * v + 2]);
+  }
+  /// Bound of frame axis e of variable v (an edge point's second axis, across
+  /// the edge, takes the normal bound).
+  double boundOf(std::size_t v, std::size_t e) const
+  {
+    if (e == 2)
+      return normal_bound_;
+    if (e == 1 && !wide_.empty() && wide_[v])
+      return std::min(normal_bound_, 3.0 * tangent_bound_);
+    return tangent_bound_;
+  }
+  bool twoFace(std::size_t i) const
+  {
+    return !second_.empty() && second_[i].allFinite();
+  }
+  void estimateNoiseScale(const std::vector<Eigen::Vector3d>& positions,
+                          const CurvatureModel& model,
+                          const std::vector<std::uint8_t>& centre);
+
+  std::vector<Eigen::Vector3d> start_;
+  std::vector<Eigen::Vector3d> candidates_; // extra crease candidates per point
+  std::vector<std::uint8_t> zone_;          // per point: in a crease zone
+  std::size_t zone_points_{0};
+  std::vector<Eigen::Vector3d> line_point_; // edge point: its line's nearest
+                                            // point, relative to it
+  double refine_scale_{0.5};                // crease_refine_scale
+  double support_scales_{3.0};
+  double snap_reach_{3.0};               // crease_snap_reach
+  std::vector<Eigen::Vector3d> targets_; // per point, NaN = no fan
+  std::size_t retargeted_{0};
+  double noise_scale_{0.0};
+  std::size_t noise_neighbours_{16};
+  std::vector<std::uint32_t> free_points_;  // variable v -> point
+  std::vector<Eigen::Vector3d> directions_; // AlongNormal: unit direction per
+                                            // v; Bounded: frame (u, v, n) per v
+  bool bounded_{false};
+  double tangent_bound_{0.3};
+  double normal_bound_{1.0};
+  std::size_t dims_{3};                         // variables per free point
+  std::vector<std::int32_t> variable_;          // point -> variable or -1
+  std::vector<std::uint32_t> centres_;          // points with terms
+  std::vector<Eigen::Vector3d> normals_;        // n_i' per centre
+  std::vector<Eigen::Vector3d> second_normals_; // second face per centre
+  std::vector<Eigen::Vector3d> tri_normals_;    // per triangle (transport_)
+  bool transport_{false};
+  std::vector<Eigen::Vector3d> second_; // per point, NaN = one face
+  std::vector<double> second_offset_;
+  std::vector<Eigen::Vector3d> edge_dir_;
+  std::vector<std::uint8_t> wide_;          // per variable: an edge point's frame
+  std::vector<double> area_scale_;          // degenerate area per centre
+  std::vector<std::uint64_t> slot_offsets_; // per centre, into slots_
+  std::vector<std::uint32_t> slots_;        // point of each slot
+  std::vector<std::uint64_t> tri_offsets_;  // per centre, into triangles_
+  std::vector<DenoisingTriangle> triangles_;
+  std::vector<std::uint64_t> gather_offsets_; // per variable, into gather_
+  std::vector<std::uint64_t> gather_;         // slot ids, ascending
+  mutable std::vector<double> slot_gradient_; // 3 per slot
+  mutable std::vector<double> centre_energy_;
+  mutable std::vector<Eigen::Vector3d> current_;
+  double spacing_{1.0};
+  double epsilon_{0.05};
+  double sqrt_epsilon_{0.0};
+  unsigned int threads_{1};
+};
+
+/// What one solve did.
+using NormalDenoisingSolveResult = LbfgsResult;
+
+/// \brief Minimises `energy` from `x` (in place) with Ceres'
+/// GradientProblemSolver (L-BFGS, Wolfe line search). `progress` (may be empty)
+/// receives the fraction of the iteration cap done; false aborts.
+LOCUS_EXPORTS NormalDenoisingSolveResult
+solveNormalDenoising(const NormalDenoisingEnergy& energy,
+                     const NormalDenoisingOptions& options,
+                     std::vector<double>& x,
+                     const std::function<bool(double)>& progress);
+
+} // namespace detail
+
+} // namespace locus

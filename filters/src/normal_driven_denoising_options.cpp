@@ -1,0 +1,66 @@
+/// \file normal_driven_denoising_options.cpp
+/// \brief The checks of NormalDenoisingOptions and CreaseTargetOptions.
+#include <locus/filters/normal_driven_denoising_options.h>
+
+#include <string>
+
+namespace locus {
+namespace detail {
+
+void
+checkOptions(const CreaseTargetOptions& o, OptionCheck& check, const char* prefix)
+{
+  const std::string p(prefix);
+  const auto name = [&p](const char* field) {
+    thread_local std::string text;
+    text = p + field;
+    return text.c_str();
+  };
+  check.positive(name("support_scales"), o.support_scales);
+  check.atLeast(name("rounds"), o.rounds, 0);
+  check.inRange(name("margin"), o.margin, 0.0, 1.0, true);
+  check.nonNegative(name("gate"), o.gate);
+  check.nonNegative(name("quadric_gate"), o.quadric_gate);
+  check.inRange(name("line_share"), o.line_share, 0.0, 1.0);
+  check.positive(name("line_band"), o.line_band);
+  check.atLeast(name("zone_support"), o.zone_support, 0);
+  check.inRange(name("zone_angle"), o.zone_angle, 0.0, 90.0);
+  check.inRange(name("zone_margin"), o.zone_margin, 0.0, 1.0, true);
+  check.atLeast(name("zone_hops"), o.zone_hops, 0);
+  check.atLeast(name("points"), o.points, 0);
+  check.positive(name("points_noise"), o.points_noise);
+  check.positive(name("refine_scale"), o.refine_scale);
+  check.positive(name("wedge_band"), o.wedge_band);
+  check.inRange(name("wedge_share"), o.wedge_share, 0.0, 1.0);
+  check.atLeast(name("fan_points"), o.fan_points, 0);
+  check.nonNegative(name("snap_reach"), o.snap_reach);
+  check.nonNegative(name("snap_limit"), o.snap_limit);
+  check.inRange(name("min_turn"), o.min_turn, 0.0, 180.0);
+}
+
+void
+checkOptions(const NormalDenoisingOptions& o, OptionCheck& check)
+{
+  check.positive("epsilon", o.epsilon);
+  check.nonNegative("degenerate_area", o.degenerate_area);
+  check.inRange("min_angle", o.min_angle, 0.0, 180.0);
+  check.inRange("max_angle", o.max_angle, 0.0, 180.0);
+  check.require(o.min_angle <= o.max_angle, "max_angle", o.max_angle, ">= min_angle");
+  check.atLeast("max_iterations", o.max_iterations, 0);
+  check.nonNegative("function_tolerance", o.function_tolerance);
+  check.nonNegative("gradient_tolerance", o.gradient_tolerance);
+  check.nonNegative("parameter_tolerance", o.parameter_tolerance);
+  check.atLeast("lbfgs_rank", o.lbfgs_rank, 1);
+  check.atLeast("outer_iterations", o.outer_iterations, 1);
+  check.inRange("normal_gate", o.normal_gate, 0.0, 180.0);
+  check.positive("tangent_bound", o.tangent_bound);
+  check.nonNegative("normal_bound", o.normal_bound);
+  check.nonNegative("noise_scale", o.noise_scale);
+  check.atLeast("noise_neighbours", o.noise_neighbours, 0);
+  check.nonNegative("spacing", o.spacing);
+  checkOptions(o.crease_options, check, "crease_options.");
+  checkOptions(o.curvature_options, check, "curvature_options.");
+}
+
+} // namespace detail
+} // namespace locus

@@ -1,0 +1,53 @@
+/// \file robust_statistics.h
+/// \brief The robust statistics every stage shares: one median, one quantile,
+/// one pi.
+/// \ingroup common
+#pragma once
+
+#include <algorithm>
+#include <cstddef>
+#include <vector>
+
+namespace locus {
+
+/// Pi, once for the library.
+constexpr double kPi = 3.14159265358979323846;
+
+namespace detail {
+
+/// \brief The median of `values` by selection (reorders them): the middle
+/// value of an odd count, the mean of the two middle values of an even count,
+/// 0 for none.
+template <typename T>
+T
+median(std::vector<T>& values)
+{
+  if (values.empty())
+    return T(0);
+  const std::size_t mid = values.size() / 2;
+  const auto at = values.begin() + static_cast<std::ptrdiff_t>(mid);
+  std::nth_element(values.begin(), at, values.end());
+  const T hi = *at;
+  if (values.size() % 2)
+    return hi;
+  const T lo = *std::max_element(values.begin(), at);
+  return T(0.5) * (lo + hi);
+}
+
+/// \brief The value of rank `floor(q (n - 1))` of `values` by selection
+/// (reorders them; `q` in [0, 1]), 0 for none: the lower quartile is `q =
+/// 0.25`.
+template <typename T>
+T
+quantile(std::vector<T>& values, double q)
+{
+  if (values.empty())
+    return T(0);
+  const double r = std::clamp(q, 0.0, 1.0) * static_cast<double>(values.size() - 1);
+  const auto at = values.begin() + static_cast<std::ptrdiff_t>(r);
+  std::nth_element(values.begin(), at, values.end());
+  return *at;
+}
+
+} // namespace detail
+} // namespace locus

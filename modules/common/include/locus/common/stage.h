@@ -1,0 +1,78 @@
+/// \file stage.h
+/// \brief What every LOCUS stage shares: the progress callback, the status
+/// every report starts with, and the option checks of `validate()`.
+/// \ingroup common
+#pragma once
+
+#include <locus/common/export.h>
+
+#include <functional>
+#include <string>
+
+namespace locus {
+
+/// \brief Progress in [0, 1] of a long computation; return false to cancel
+/// (as CGAL's callbacks). Every long-running stage takes one.
+using ProgressCallback = std::function<bool(double)>;
+
+/// \brief The part every stage report starts with (each report derives from
+/// it): whether the last run succeeded, and why not.
+/// \details `success` is the one way every stage says its output is valid. A
+/// stage that failed leaves `message` with the reason (the text of its
+/// `PCL_ERROR`), and its output as its documentation says (NaN records, the
+/// input unchanged, or empty).
+struct StageStatus
+{
+  /// The last run finished and its output is valid.
+  bool success{false};
+  /// The progress callback stopped the last run.
+  bool cancelled{false};
+  /// Why the last run failed (empty on success).
+  std::string message;
+  /// Wall-clock seconds of the last run.
+  double seconds{0.0};
+};
+
+namespace detail {
+
+/// \brief The checks of a stage's `validate()`: each failed check prints one
+/// `PCL_ERROR` naming the option and its bad value, and the first failure is
+/// kept as the message.
+/// \code
+/// detail::OptionCheck check("RobustCurvatureEstimation");
+/// check.positive("region_factor", options.region_factor);
+/// check.atLeast("passes", options.passes, 1);
+/// if (!check.ok()) report.message = check.message();
+/// \endcode
+class LOCUS_EXPORTS OptionCheck
+{
+public:
+  /// \param[in] stage the class name, as in the messages `[locus::stage::validate]`
+  explicit OptionCheck(std::string stage);
+
+  /// Finite and > 0.
+  OptionCheck& positive(const char* name, double value);
+  /// Finite and >= 0.
+  OptionCheck& nonNegative(const char* name, double value);
+  /// Finite and >= `low`.
+  OptionCheck& atLeast(const char* name, double value, double low);
+  /// Finite and in [low, high] (or [low, high) when `open_high`).
+  OptionCheck&
+  inRange(const char* name, double value, double low, double high, bool open_high = false);
+  /// A rule of its own: `ok`, else "option NAME = VALUE: must be RULE".
+  OptionCheck& require(bool ok, const char* name, double value, const char* rule);
+  /// A failure that is not one option's (the input, the model): `what` as it is.
+  OptionCheck& fail(const std::string& what);
+
+  /// True when every check so far passed.
+  bool ok() const { return message_.empty(); }
+  /// The first failure (empty when ok()).
+  const std::string& message() const { return message_; }
+
+private:
+  std::string stage_;
+  std::string message_;
+};
+
+} // namespace detail
+} // namespace locus

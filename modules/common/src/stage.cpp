@@ -1,0 +1,64 @@
+#include <locus/common/stage.h>
+
+#include <pcl/console/print.h>
+
+#include <cmath>
+#include <cstdio>
+#include <utility>
+
+namespace locus {
+namespace detail {
+
+OptionCheck::OptionCheck(std::string stage) : stage_(std::move(stage)) {}
+
+OptionCheck&
+OptionCheck::require(bool ok, const char* name, double value, const char* rule)
+{
+  if (ok)
+    return *this;
+  char text[256];
+  std::snprintf(text, sizeof text, "option %s = %g: must be %s", name, value, rule);
+  return fail(text);
+}
+
+OptionCheck&
+OptionCheck::fail(const std::string& what)
+{
+  PCL_ERROR("[locus::%s::validate] %s\n", stage_.c_str(), what.c_str());
+  if (message_.empty())
+    message_ = what;
+  return *this;
+}
+
+OptionCheck&
+OptionCheck::positive(const char* name, double value)
+{
+  return require(std::isfinite(value) && value > 0.0, name, value, "finite and > 0");
+}
+
+OptionCheck&
+OptionCheck::nonNegative(const char* name, double value)
+{
+  return require(std::isfinite(value) && value >= 0.0, name, value, "finite and >= 0");
+}
+
+OptionCheck&
+OptionCheck::atLeast(const char* name, double value, double low)
+{
+  char rule[64];
+  std::snprintf(rule, sizeof rule, ">= %g", low);
+  return require(std::isfinite(value) && value >= low, name, value, rule);
+}
+
+OptionCheck&
+OptionCheck::inRange(const char* name, double value, double low, double high, bool open_high)
+{
+  char rule[96];
+  std::snprintf(rule, sizeof rule, "in [%g, %g%s", low, high, open_high ? ")" : "]");
+  const bool ok = std::isfinite(value) && value >= low &&
+                  (open_high ? value < high : value <= high);
+  return require(ok, name, value, rule);
+}
+
+} // namespace detail
+} // namespace locus

@@ -1,0 +1,8 @@
+# The surface module: stages that return lines or meshes (SurfaceCells, the
+# restricted Voronoi cells and segment registry; CurvatureLineTracer;
+# CurvatureQuadMesher). Headers under include/locus/surface/, sources under
+# src/, tests under test/surface/ (docs/architecture.md, "Adding a stage").
+set(LOCUS_SURFACE_SOURCES)
+locus_add_module(surface
+  SOURCES ${LOCUS_SURFACE_SOURCES}
+  DEPENDS locus::features)

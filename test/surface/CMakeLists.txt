@@ -1,0 +1,2 @@
+# Tests of the surface module, one file per class (test_<class>.cpp), added with
+# locus_add_test(... DEPENDS locus::surface locus::synth LABELS surface).
