@@ -149,7 +149,7 @@ makeMethods(const Args& a)
     adaptive.options.adaptive_region = true;
     locus("LOCUS adaptive region", adaptive, false);
     LocusConfig two_row;
-    two_row.options.equation = locus::SampleEquation::TwoRowSymmetric;
+    two_row.options.sample_equation = locus::SampleEquation::TwoRowSymmetric;
     locus("LOCUS two-row", two_row, true);
     LocusConfig region;
     region.options.region_factor = 5.0;

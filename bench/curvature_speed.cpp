@@ -104,7 +104,7 @@ registerAll()
   one_pass.passes = 1;
   configs.emplace_back("passes=1", one_pass);
   LocusConfig two_row;
-  two_row.options.equation = locus::SampleEquation::TwoRowSymmetric;
+  two_row.options.sample_equation = locus::SampleEquation::TwoRowSymmetric;
   configs.emplace_back("two-row", two_row);
   LocusConfig all_pairs;
   all_pairs.options.max_pairs = 0;

@@ -56,7 +56,7 @@ applyKey(LocusConfig& c, const std::string& key, const std::string& value)
   else if (key == "iterations")
     o.max_iterations = static_cast<int>(v);
   else if (key == "equation")
-    o.equation = value == "two" ? locus::SampleEquation::TwoRowSymmetric
+    o.sample_equation = value == "two" ? locus::SampleEquation::TwoRowSymmetric
                                 : locus::SampleEquation::ThreeRow;
   else if (key == "trim")
     o.trim = v;

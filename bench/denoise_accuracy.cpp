@@ -555,7 +555,7 @@ applySetting(locus::NormalDrivenDenoising<pcl::PointNormal>& d,
   else if (k == "support")
     o.crease_options.support_scales = x;
   else if (k == "passes")
-    d.setCurvaturePasses(static_cast<int>(x));
+    o.curvature_options.passes = static_cast<int>(x);
   else if (k == "motion")
     o.motion = x == 1   ? locus::DenoisingMotion::AlongNormal
                : x == 2 ? locus::DenoisingMotion::Bounded
@@ -595,7 +595,7 @@ runLocus(const Dataset& d, const std::vector<std::string>& settings, bool diagno
                                      pcl::PointNormal,
                                      pcl::PrincipalCurvatures>
         est(0);
-    est.setPasses(f.getCurvaturePasses());
+    est.setPasses(f.getOptions().curvature_options.passes);
     est.setInputCloud(d.cloud);
     est.setInputNormals(d.cloud);
     pcl::PointCloud<pcl::PrincipalCurvatures> curvatures;
@@ -674,7 +674,7 @@ runLocus(const Dataset& d, const std::vector<std::string>& settings, bool diagno
                  "others rms %.5f; near but off: %zu edge points rms %.5f, %zu others "
                  "rms %.5f\n",
                  params.c_str(),
-                 f.getNoiseScale() / d.h,
+                 f.getReport().noise_scale / d.h,
                  c[0],
                  rms(0),
                  c[1],
@@ -731,10 +731,10 @@ runLocus(const Dataset& d, const std::vector<std::string>& settings, bool diagno
                  "%.3f h, largest "
                  "tangential move %.2f h, %zu points over 1 h\n",
                  params.c_str(),
-                 f.getRetargeted(),
-                 f.getEdgePoints(),
-                 f.getZonePoints(),
-                 f.getNoiseScale() / d.h,
+                 f.getReport().retargeted,
+                 f.getReport().edge_points,
+                 f.getReport().zone_points,
+                 f.getReport().noise_scale / d.h,
                  max_move,
                  over);
   }

@@ -143,7 +143,7 @@ main(int argc, char** argv)
         std::snprintf(
             smoothed_text, sizeof(smoothed_text), "%.2f", meanD1Error(s, result));
         const double per20k =
-            (stage1 + field.getSeconds()) * 20000.0 / static_cast<double>(points);
+            (stage1 + field.getReport().seconds) * 20000.0 / static_cast<double>(points);
         std::snprintf(buf,
                       sizeof(buf),
                       "| %s | %.2f h | %s | %.2f | %.2f | %s | %zu | %zu | %g | %d | "
@@ -156,9 +156,9 @@ main(int argc, char** argv)
                       alpha == 0.0 ? "-" : smoothed_text,
                       field.getSingularitiesBeforeSmoothing().size(),
                       field.getSingularities().size(),
-                      field.getIndexSum(),
-                      field.getIterations(),
-                      field.getSeconds(),
+                      field.getReport().index_sum,
+                      field.getReport().iterations,
+                      field.getReport().seconds,
                       per20k);
         emit(buf);
       }

@@ -22,6 +22,14 @@ public:
   using std::runtime_error::runtime_error;
 };
 
+/// A bad option value found by a stage's checks: printed as one line, exit
+/// code 2 (as CLI11's own usage errors).
+class UsageError : public Error
+{
+public:
+  using Error::Error;
+};
+
 /// Options every subcommand has.
 struct Common
 {

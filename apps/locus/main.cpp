@@ -41,6 +41,9 @@ main(int argc, char** argv)
   try {
     if (action)
       action();
+  } catch (const locus::app::UsageError& e) {
+    std::fprintf(stderr, "locus: error: %s (see --help)\n", e.what());
+    return 2;
   } catch (const locus::app::Error& e) {
     std::fprintf(stderr, "locus: error: %s\n", e.what());
     return 1;

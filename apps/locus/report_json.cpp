@@ -215,7 +215,7 @@ void
 requireValid(const detail::OptionCheck& check)
 {
   if (!check.ok())
-    throw Error("invalid option: " + check.message());
+    throw UsageError("invalid option: " + check.message());
 }
 
 } // namespace app

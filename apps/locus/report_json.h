@@ -24,7 +24,8 @@ nlohmann::json toJson(const CreaseTargetOptions& options);
 nlohmann::json toJson(const NormalDenoisingOptions& options);
 nlohmann::json toJson(const DirectionFieldOptions& options);
 
-/// Throws Error("invalid option: ...") unless every check passed.
+/// Throws UsageError("invalid option: ...") (exit code 2) unless every check
+/// passed.
 void requireValid(const detail::OptionCheck& check);
 
 } // namespace app

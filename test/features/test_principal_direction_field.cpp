@@ -111,7 +111,7 @@ TEST(PrincipalDirectionField, GradientMatchesCentralDifferences)
   const auto cloud = toPcl(s);
   const auto model = modelOf(cloud, 1);
   locus::DirectionFieldOptions opt;
-  opt.alpha = 0.4;
+  opt.smoothing = 0.4;
   const locus::detail::DirectionSmoothingEnergy energy(
       positionsOf(*cloud), *model, opt, 1);
   ASSERT_GT(energy.numParameters(), 400);
@@ -145,7 +145,7 @@ TEST(PrincipalDirectionField, EnergyIsALineFieldEnergy)
   const auto cloud = toPcl(s);
   const auto model = modelOf(cloud, 1);
   locus::DirectionFieldOptions opt;
-  opt.alpha = 0.3;
+  opt.smoothing = 0.3;
   const locus::detail::DirectionSmoothingEnergy energy(
       positionsOf(*cloud), *model, opt, 1);
   std::vector<double> x = energy.initialAngles();
@@ -158,7 +158,7 @@ TEST(PrincipalDirectionField, EnergyIsALineFieldEnergy)
   z[5] += 0.5 * kPi;
   EXPECT_GT(energyAt(energy, z), e0 + 1e-3);
   // Alpha 0: the data term alone, zero at the start angles.
-  opt.alpha = 0.0;
+  opt.smoothing = 0.0;
   const locus::detail::DirectionSmoothingEnergy data_only(
       positionsOf(*cloud), *model, opt, 1);
   EXPECT_NEAR(energyAt(data_only, data_only.initialAngles()), 0.0, 1e-9);
@@ -197,7 +197,7 @@ TEST(PrincipalDirectionField, SphereIsOneRegionWithTheReferenceField)
     EXPECT_GT(std::abs(sg.position.z()), 0.95);
   }
   EXPECT_LT(sing[0].position.z() * sing[1].position.z(), 0.0);
-  EXPECT_DOUBLE_EQ(f.getIndexSum(), 2.0);
+  EXPECT_DOUBLE_EQ(f.getReport().index_sum, 2.0);
 }
 
 TEST(PrincipalDirectionField, CubeFacesAreSixRegionsAlignedWithTheirEdges)
@@ -292,7 +292,7 @@ TEST(PrincipalDirectionField, EllipsoidHasFourUmbilicsOfIndexOneHalf)
   }
   for (std::size_t k = 0; k < 4; ++k)
     EXPECT_TRUE(hit[k]) << "umbilic " << k;
-  EXPECT_DOUBLE_EQ(f.getIndexSum(), 2.0);
+  EXPECT_DOUBLE_EQ(f.getReport().index_sum, 2.0);
 }
 
 TEST(PrincipalDirectionField, CleanTorusHasNoUmbilicsAndSmoothingKeepsItsField)
@@ -307,8 +307,8 @@ TEST(PrincipalDirectionField, CleanTorusHasNoUmbilicsAndSmoothingKeepsItsField)
   EXPECT_EQ(a.countFlag(locus::FLAG_UMBILIC), 0u);
   EXPECT_TRUE(plain.getSingularities().empty());
   EXPECT_TRUE(smooth.getSingularities().empty());
-  EXPECT_GT(smooth.getIterations(), 0);
-  EXPECT_LE(smooth.getFinalEnergy(), smooth.getInitialEnergy());
+  EXPECT_GT(smooth.getReport().iterations, 0);
+  EXPECT_LE(smooth.getReport().final_energy, smooth.getReport().initial_energy);
   double change = 0.0;
   std::size_t counted = 0;
   for (std::size_t i = 0; i < a.size(); ++i) {
@@ -376,7 +376,7 @@ TEST(PrincipalDirectionField, InwardNormalsGiveTheSameField)
     }
     EXPECT_GE(same, (alpha > 0 ? 0.99 : 0.995) * counted) << "alpha " << alpha;
     EXPECT_EQ(fo.getSingularities().size(), fi.getSingularities().size());
-    EXPECT_DOUBLE_EQ(fo.getIndexSum(), fi.getIndexSum());
+    EXPECT_DOUBLE_EQ(fo.getReport().index_sum, fi.getReport().index_sum);
     if (alpha > 0) {
       // Smoothed, the noisy ellipsoid keeps exactly its four +1/2 umbilics.
       const auto umbilics = ellipsoidUmbilics();
@@ -403,8 +403,8 @@ TEST(PrincipalDirectionField, SameResultForOneAndTwoThreads)
   const locus::CurvatureModel a = runField(cloud, model, 0.3, &f1, 1);
   const locus::CurvatureModel b = runField(cloud, model, 0.3, &f2, 2);
   ASSERT_EQ(a.size(), b.size());
-  EXPECT_EQ(f1.getIterations(), f2.getIterations());
-  EXPECT_EQ(f1.getFinalEnergy(), f2.getFinalEnergy());
+  EXPECT_EQ(f1.getReport().iterations, f2.getReport().iterations);
+  EXPECT_EQ(f1.getReport().final_energy, f2.getReport().final_energy);
   for (std::size_t i = 0; i < a.size(); ++i) {
     EXPECT_EQ(a[i].d1, b[i].d1) << i;
     EXPECT_EQ(a.umbilicRegion(i), b.umbilicRegion(i));

@@ -439,11 +439,11 @@ TEST(RobustCurvatureEstimation, ProgressAndCancel)
   });
   estimate(cloud, est);
   EXPECT_DOUBLE_EQ(last, 1.0);
-  EXPECT_FALSE(est.wasCancelled());
+  EXPECT_FALSE(est.getReport().cancelled);
   CurvatureEstimator stop(1);
   stop.setProgressCallback([](double) { return false; });
   const auto out = estimate(cloud, stop);
-  EXPECT_TRUE(stop.wasCancelled());
+  EXPECT_TRUE(stop.getReport().cancelled);
   EXPECT_FALSE(out.is_dense);
   EXPECT_TRUE(std::isnan(out[5].k1));
 }
@@ -651,12 +651,12 @@ TEST(RobustCurvatureEstimation, AdaptiveRegionGrowsOnlyUnderNoise)
 {
   locus::RobustCurvatureOptions adaptive;
   adaptive.adaptive_region = true;
+  adaptive.passes = 1; // setOptions replaces every field, passes included
   {
     const auto s = makeSynth("torus", 4000, 0.0, true);
     const auto cloud = toPcl(s);
     CurvatureEstimator fixed, grown;
     fixed.setPasses(1);
-    grown.setPasses(1);
     grown.setOptions(adaptive);
     const double e_fixed = score(s, estimate(cloud, fixed)).rel_rms;
     const double e_grown = score(s, estimate(cloud, grown)).rel_rms;
@@ -669,7 +669,6 @@ TEST(RobustCurvatureEstimation, AdaptiveRegionGrowsOnlyUnderNoise)
     const auto cloud = toPcl(s);
     CurvatureEstimator fixed, grown;
     fixed.setPasses(1);
-    grown.setPasses(1);
     grown.setOptions(adaptive);
     const double e_fixed = score(s, estimate(cloud, fixed)).rel_rms;
     const double e_grown = score(s, estimate(cloud, grown)).rel_rms;

@@ -134,7 +134,7 @@ expectScores(const std::string& shape,
               r.isolated_boundary,
               r.unsupported,
               r.small_components);
-  EXPECT_TRUE(r.ok);
+  EXPECT_TRUE(r.success);
   EXPECT_GE(sc.precision, min_precision) << shape;
   EXPECT_GE(sc.recall, min_recall) << shape;
   EXPECT_GE(sc.f1, min_f1) << shape;
@@ -557,11 +557,11 @@ TEST(IRLSOutlierRemoval, ModelOfAnotherCloudIsRejected)
   pcl::Indices kept;
   g.filter(kept);
   EXPECT_TRUE(kept.empty());
-  EXPECT_FALSE(g.getReport().ok);
+  EXPECT_FALSE(g.getReport().success);
   // The model of its own cloud is taken.
   g.setInputCloud(a.cloud);
   g.filter(kept);
-  EXPECT_TRUE(g.getReport().ok);
+  EXPECT_TRUE(g.getReport().success);
   EXPECT_GT(kept.size(), a.cloud->size() * 9 / 10);
 }
 
@@ -574,11 +574,11 @@ TEST(IRLSOutlierRemoval, InvalidOptions)
   pcl::Indices kept;
   f.filter(kept);
   EXPECT_TRUE(kept.empty());
-  EXPECT_FALSE(f.getReport().ok);
+  EXPECT_FALSE(f.getReport().success);
   f.setVoteFraction(0.5);
   f.setMaxIterations(0);
   f.filter(kept);
-  EXPECT_FALSE(f.getReport().ok);
+  EXPECT_FALSE(f.getReport().success);
 }
 
 TEST(IRLSOutlierRemoval, ProgressAndCancellation)
@@ -600,5 +600,5 @@ TEST(IRLSOutlierRemoval, ProgressAndCancellation)
   f.setProgressCallback([](double) { return false; });
   f.filter(kept);
   EXPECT_TRUE(kept.empty());
-  EXPECT_FALSE(f.getReport().ok);
+  EXPECT_FALSE(f.getReport().success);
 }

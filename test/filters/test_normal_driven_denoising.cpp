@@ -2,6 +2,7 @@
 // analytic shapes, sharp edges, bounded drift, clean clouds, threads, bad input.
 #include "../features/curvature_test_utils.h"
 
+#include <locus/filters/normal_denoising_energy.h>
 #include <locus/filters/normal_driven_denoising.h>
 
 #include <gtest/gtest.h>
@@ -193,9 +194,9 @@ TEST(NormalDrivenDenoising, NoisySphereAndTorusGetCloser)
     const double before = rmsOf(s, positionsOf(*cloud));
     const double after = rmsOf(s, positionsOf(out));
     EXPECT_LT(after, 0.8 * before) << shape;
-    EXPECT_LT(d.getFinalEnergy(), d.getInitialEnergy()) << shape;
-    EXPECT_GT(d.getIterations(), 0) << shape;
-    EXPECT_FALSE(d.getSolverSummary().empty());
+    EXPECT_LT(d.getReport().final_energy, d.getReport().initial_energy) << shape;
+    EXPECT_GT(d.getReport().iterations, 0) << shape;
+    EXPECT_FALSE(d.getReport().solver_summary.empty());
   }
 }
 
@@ -226,7 +227,7 @@ TEST(NormalDrivenDenoising, CubeEdgesEndCloser)
   Denoiser d(2);
   const auto out = denoise(cloud, 2, &d);
   EXPECT_LT(rmsOf(s, positionsOf(out), 1), 0.9 * rmsOf(s, positionsOf(*cloud), 1));
-  EXPECT_GT(d.getRetargeted(), 0u);
+  EXPECT_GT(d.getReport().retargeted, 0u);
 }
 
 TEST(NormalDrivenDenoising, CreaseTargetsPickAFace)
@@ -370,7 +371,7 @@ TEST(NormalDrivenDenoising, SideTestAndEdgePointsKeepEdges)
     d.setOptions(o);
     const auto out = denoise(cloud, 2, &d);
     if (edge_points) {
-      *edge_points = d.getEdgePoints();
+      *edge_points = d.getReport().edge_points;
       const auto& mask = d.getEdgePointMask();
       EXPECT_EQ(mask.size(), cloud->size());
       EXPECT_EQ(static_cast<std::size_t>(std::count(mask.begin(), mask.end(), 1)),
@@ -406,13 +407,13 @@ TEST(NormalDrivenDenoising, NoiseScaleEstimatedOrGiven)
   Denoiser d(2);
   d.setOuterIterations(1);
   denoise(cloud, 2, &d);
-  EXPECT_GT(d.getNoiseScale(), 0.8 * s.noise_sigma);
-  EXPECT_LT(d.getNoiseScale(), 1.25 * s.noise_sigma);
+  EXPECT_GT(d.getReport().noise_scale, 0.8 * s.noise_sigma);
+  EXPECT_LT(d.getReport().noise_scale, 1.25 * s.noise_sigma);
   Denoiser given(2);
   given.setOuterIterations(1);
   given.setNoiseScale(0.5 * s.noise_sigma);
   denoise(cloud, 2, &given);
-  EXPECT_DOUBLE_EQ(given.getNoiseScale(), 0.5 * s.noise_sigma);
+  EXPECT_DOUBLE_EQ(given.getReport().noise_scale, 0.5 * s.noise_sigma);
 }
 
 TEST(NormalDrivenDenoising, DriftIsBounded)
@@ -444,7 +445,7 @@ TEST(NormalDrivenDenoising, DriftUnderOneSpacingPerPoint)
   const auto s = makeSynth("torus", 5000, 0.5, false);
   const auto cloud = toPcl(s);
   Denoiser d(2);
-  ASSERT_EQ(d.getMotion(), locus::DenoisingMotion::Bounded);
+  ASSERT_EQ(d.getOptions().motion, locus::DenoisingMotion::Bounded);
   const Drift drift = driftOf(s, *cloud, denoise(cloud, 2, &d));
   EXPECT_LT(drift.max_tangential, 1.0);
   EXPECT_LT(drift.max_shrink, 1.0);
@@ -710,16 +711,16 @@ TEST(NormalDrivenDenoising, CreaseZonesFollowRealEdges)
     const double rms_without = rmsOf(s, positionsOf(denoise(cloud, 2, &without)), 1);
     std::printf("cube near-edge RMS: %.5f with zones (%zu points), %.5f without\n",
                 rms_with,
-                with.getZonePoints(),
+                with.getReport().zone_points,
                 rms_without);
-    EXPECT_GT(with.getZonePoints(), 0u);
+    EXPECT_GT(with.getReport().zone_points, 0u);
     EXPECT_LT(rms_with, rms_without);
   }
   {
     const auto s = makeSynth("torus", 5000, 0.5, false);
     Denoiser d(2);
     denoise(toPcl(s), 2, &d);
-    EXPECT_EQ(d.getZonePoints(), 0u);
+    EXPECT_EQ(d.getReport().zone_points, 0u);
   }
 }
 
@@ -734,7 +735,7 @@ TEST(NormalDrivenDenoising, InvariantToPlacementScaleAndOrder)
   Denoiser ref(2);
   const double base = rmsOf(s, positionsOf(denoise(cloud, 2, &ref)), 1);
   const double input = rmsOf(s, positionsOf(*cloud), 1);
-  ASSERT_GT(ref.getZonePoints(), 0u);
+  ASSERT_GT(ref.getReport().zone_points, 0u);
   const Eigen::Matrix3d rot =
       Eigen::AngleAxisd(0.7, Eigen::Vector3d(1.0, 2.0, -0.5).normalized())
           .toRotationMatrix();
@@ -783,13 +784,13 @@ TEST(NormalDrivenDenoising, InvariantToPlacementScaleAndOrder)
                 rms,
                 base,
                 input,
-                d.getZonePoints(),
-                ref.getZonePoints());
+                d.getReport().zone_points,
+                ref.getReport().zone_points);
     EXPECT_LT(std::abs(rms - base), 0.15 * base) << pl.name;
     EXPECT_LT(rms, 0.6 * input) << pl.name;
-    EXPECT_NEAR(static_cast<double>(d.getZonePoints()),
-                static_cast<double>(ref.getZonePoints()),
-                0.1 * static_cast<double>(ref.getZonePoints()))
+    EXPECT_NEAR(static_cast<double>(d.getReport().zone_points),
+                static_cast<double>(ref.getReport().zone_points),
+                0.1 * static_cast<double>(ref.getReport().zone_points))
         << pl.name;
   }
 }
@@ -813,12 +814,12 @@ TEST(NormalDrivenDenoising, OneAndTwoThreadsIdentical)
       ASSERT_EQ(a[i].z, b[i].z) << shape << " " << i;
       ASSERT_EQ(a[i].normal_x, b[i].normal_x) << shape << " " << i;
     }
-    EXPECT_EQ(d1.getFinalEnergy(), d2.getFinalEnergy()) << shape;
-    EXPECT_EQ(d1.getIterations(), d2.getIterations()) << shape;
-    EXPECT_EQ(d1.getZonePoints(), d2.getZonePoints()) << shape;
+    EXPECT_EQ(d1.getReport().final_energy, d2.getReport().final_energy) << shape;
+    EXPECT_EQ(d1.getReport().iterations, d2.getReport().iterations) << shape;
+    EXPECT_EQ(d1.getReport().zone_points, d2.getReport().zone_points) << shape;
     if (std::string(shape) == "cube") {
-      EXPECT_GT(d1.getZonePoints(), 0u);
-      EXPECT_GT(d1.getEdgePoints(), 0u);
+      EXPECT_GT(d1.getReport().zone_points, 0u);
+      EXPECT_GT(d1.getReport().edge_points, 0u);
     }
   }
 }
@@ -835,11 +836,11 @@ TEST(NormalDrivenDenoising, UsesAGivenModelAndRejectsAForeignOne)
   EXPECT_TRUE(d.setCurvatureModel(est.getModel()));
   pcl::PointCloud<pcl::PointNormal> with_model;
   d.filter(with_model);
-  EXPECT_TRUE(d.succeeded());
+  EXPECT_TRUE(d.getReport().success);
   EXPECT_EQ(d.getCurvatureModel(), est.getModel());
   Denoiser own(2);
   own.setOuterIterations(1);
-  own.setCurvaturePasses(0); // the estimator's defaults, as est's
+  own.setCurvatureOptions(locus::RobustCurvatureOptions()); // est's defaults
   const auto without_model = denoise(cloud, 2, &own);
   for (std::size_t i = 0; i < cloud->size(); i += 97)
     EXPECT_EQ(with_model[i].x, without_model[i].x);
@@ -853,7 +854,7 @@ TEST(NormalDrivenDenoising, UsesAGivenModelAndRejectsAForeignOne)
   e.setInputCloud(other);
   pcl::PointCloud<pcl::PointNormal> out;
   e.filter(out);
-  EXPECT_FALSE(e.succeeded());
+  EXPECT_FALSE(e.getReport().success);
   ASSERT_EQ(out.size(), other->size());
   EXPECT_EQ(out[5].x, (*other)[5].x);
   EXPECT_FALSE(e.setCurvatureModel(est.getModel()));
@@ -905,7 +906,7 @@ TEST(NormalDrivenDenoising, BadInputIsHeldFixed)
   tiny->push_back((*tiny)[0]); // a seventh point, but a duplicate
   Denoiser d(1);
   const auto tiny_out = denoise(tiny, 1, &d);
-  EXPECT_FALSE(d.succeeded());
+  EXPECT_FALSE(d.getReport().success);
   ASSERT_EQ(tiny_out.size(), tiny->size());
   for (std::size_t i = 0; i < tiny->size(); ++i)
     EXPECT_EQ(tiny_out[i].getVector3fMap(), (*tiny)[i].getVector3fMap());
@@ -955,5 +956,5 @@ TEST(NormalDrivenDenoising, OtherPointTypes)
   EXPECT_EQ(ra[3].r, 200);
   EXPECT_EQ(rb[3].k1, 3.f);
   EXPECT_EQ(ra[3].x, rb[3].x); // same xyz and normals in, same result out
-  EXPECT_TRUE(a.succeeded());
+  EXPECT_TRUE(a.getReport().success);
 }
