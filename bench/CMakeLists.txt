@@ -74,37 +74,40 @@ locus_set_warnings(outlier_accuracy)
 
 # denoise_accuracy: NormalDrivenDenoising against PCL MovingLeastSquares (best
 # radius of a sweep), RMS distance to the true surface overall and near edges.
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/denoise_accuracy.cpp)
-  add_executable(denoise_accuracy denoise_accuracy.cpp)
-  target_link_libraries(denoise_accuracy PRIVATE locus::filters locus::synth locus::io)
-  locus_set_warnings(denoise_accuracy)
-  # denoise_accuracy_cgal: the same program with CGAL jet and bilateral
-  # smoothing rows; Parallel_tag when CGAL finds TBB, Sequential_tag otherwise.
-  if(LOCUS_BENCH_WITH_CGAL)
-    add_executable(denoise_accuracy_cgal denoise_accuracy.cpp cgal_smoothing.cpp)
-    target_link_libraries(denoise_accuracy_cgal PRIVATE locus::filters locus::synth
-                                                        locus::io CGAL::CGAL Eigen3::Eigen)
-    if(LOCUS_BENCH_CGAL_INCLUDES)
-      target_include_directories(denoise_accuracy_cgal SYSTEM PRIVATE
-                                 ${LOCUS_BENCH_CGAL_INCLUDES})
-    endif()
-    find_package(TBB QUIET)
-    if(TBB_FOUND)
-      include(CGAL_TBB_support)
-    endif()
-    if(TARGET CGAL::TBB_support)
-      target_link_libraries(denoise_accuracy_cgal PRIVATE CGAL::TBB_support)
-    endif()
-    target_compile_definitions(denoise_accuracy_cgal PRIVATE LOCUS_BENCH_HAVE_CGAL=1
-                                                             CGAL_EIGEN3_ENABLED)
-    locus_set_warnings(denoise_accuracy_cgal)
+add_executable(denoise_accuracy denoise_accuracy.cpp)
+target_link_libraries(denoise_accuracy PRIVATE locus::filters locus::synth locus::io)
+locus_set_warnings(denoise_accuracy)
+# denoise_accuracy_cgal: the same program with CGAL jet and bilateral
+# smoothing rows; Parallel_tag when CGAL finds TBB, Sequential_tag otherwise.
+if(LOCUS_BENCH_WITH_CGAL)
+  add_executable(denoise_accuracy_cgal denoise_accuracy.cpp cgal_smoothing.cpp)
+  target_link_libraries(denoise_accuracy_cgal PRIVATE locus::filters locus::synth
+                                                      locus::io CGAL::CGAL Eigen3::Eigen)
+  if(LOCUS_BENCH_CGAL_INCLUDES)
+    target_include_directories(denoise_accuracy_cgal SYSTEM PRIVATE
+                               ${LOCUS_BENCH_CGAL_INCLUDES})
   endif()
+  find_package(TBB QUIET)
+  if(TBB_FOUND)
+    include(CGAL_TBB_support)
+  endif()
+  if(TARGET CGAL::TBB_support)
+    target_link_libraries(denoise_accuracy_cgal PRIVATE CGAL::TBB_support)
+  endif()
+  target_compile_definitions(denoise_accuracy_cgal PRIVATE LOCUS_BENCH_HAVE_CGAL=1
+                                                           CGAL_EIGEN3_ENABLED)
+  locus_set_warnings(denoise_accuracy_cgal)
 endif()
 
 # direction_field: PrincipalDirectionField, d1 error and singularity counts
 # before and after global smoothing.
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/direction_field.cpp)
-  add_executable(direction_field direction_field.cpp)
-  target_link_libraries(direction_field PRIVATE locus::filters locus::synth)
-  locus_set_warnings(direction_field)
-endif()
+add_executable(direction_field direction_field.cpp)
+target_link_libraries(direction_field PRIVATE locus::features locus::synth)
+locus_set_warnings(direction_field)
+
+# surface_cells: SurfaceCells build time and memory (20k, 200k, 1M points),
+# proximity queries per second, and Qhull's full 3D diagram beside them.
+find_package(Qhull REQUIRED)
+add_executable(surface_cells surface_cells.cpp)
+target_link_libraries(surface_cells PRIVATE locus::surface locus::synth Qhull::qhull_r)
+locus_set_warnings(surface_cells)

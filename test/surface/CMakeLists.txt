@@ -1,2 +1,4 @@
-# Tests of the surface module, one file per class (test_<class>.cpp), added with
-# locus_add_test(... DEPENDS locus::surface locus::synth LABELS surface).
+# Tests of the surface module, one file per class (test_<class>.cpp).
+find_package(Qhull REQUIRED)
+locus_add_test(test_surface_cells SOURCES test_surface_cells.cpp
+               DEPENDS locus::surface locus::synth Qhull::qhull_r LABELS surface)

@@ -210,7 +210,7 @@ classifyOutliers(const CurvatureModel& model,
 ///     never bridges two components: the fits of a blob and of the surface
 ///     under it may both accept a point between them). A
 ///     component is small when it has fewer than 50 points or less than 1% of
-///     the points considered (`setMinComponentSize`); a small component farther
+///     the points considered (`setMinComponentPoints`, `setMinComponentFraction`); a small component farther
 ///     than 3 h (`setComponentDistance`) from every component that is not small
 ///     (the largest always counts) is removed. Votes need surface points within
 ///     reach: a dense blob off the surface only sees itself.
@@ -240,12 +240,11 @@ classifyOutliers(const CurvatureModel& model,
 ///    anything: it casts no vote, accepts nobody, and only joins components
 ///    through the reliable fits that accept it.
 ///
-/// **Estimates.** Without a model the filter runs RobustCurvatureEstimation on
-/// the valid points of the indices with **two passes** (the second on the
-/// corrected normals, `setCurvaturePasses`; the estimator's own default is one):
-/// a surface point whose PCA normal a nearby outlier tilted is voted out by
-/// its neighbours in a single pass (sphere with 5% outliers: precision 0.90
-/// with one pass, 0.97 with two). `setCurvatureOptions` passes other options.
+/// **Estimates.** Without a model the filter runs RobustCurvatureEstimation
+/// (estimateCurvatureModel()) on the valid points of the indices with
+/// `curvature_options`: the estimator's defaults, **two passes** (the second on
+/// the corrected normals; with one, a surface point whose PCA normal a nearby
+/// outlier tilted is voted out by its neighbours: docs/algorithm.md).
 /// With `setMaxIterations(n > 1)` the survivors get new minimum neighbourhoods
 /// and a new estimate (as the paper prescribes after rejection) and vote again
 /// until a round removes nothing or n rounds ran (measured: a few points more
@@ -272,18 +271,8 @@ classifyOutliers(const CurvatureModel& model,
 /// **Threads.** `setNumberOfThreads` (0 = all cores) reaches the estimator and
 /// the votes; the result is identical for any thread count.
 ///
-/// Measured (noise 0.25 h, PCA normals, defaults; precision / recall with
-/// QUALITY.md's rule that outliers within `3 sigma + 2 h` of the surface count
-/// neither way): torus 5k points with 5% / 20% uniform outliers 0.995 / 1.000
-/// and 0.998 / 1.000; sphere 0.974 / 1.000 and 0.996 / 1.000; 5% blob outliers
-/// on 10k points: F1 0.989 (torus), 0.979 (sphere). On 20k points (QUALITY.md's
-/// reference clouds): torus 0.983 / 1.000 and 0.997 / 1.000, sphere 0.982 /
-/// 1.000 and 0.997 / 1.000, blobs F1 0.989 and 0.990 (PCL's tuned
-/// StatisticalOutlierRemoval: F1 0.972, 0.983 and 0.495 on the torus).
-/// Outlier-free surfaces (plane, cylinder, saddle, helicoid, noise 0.25 h to
-/// 1 h): under 0.6% removed. The paper's rule alone (the literal weight test
-/// `> 0`, one pass, isolated points, no extension) reaches precision / recall
-/// 0.987 / 0.76 and 0.994 / 0.57 on the 5k torus at 5% and 20%.
+/// The measured precision and recall of these defaults, and of the paper's
+/// rule alone, are in docs/algorithm.md ("Outlier rejection as measured").
 ///
 /// | option | default | unit |
 /// |---|---|---|
@@ -298,7 +287,7 @@ classifyOutliers(const CurvatureModel& model,
 /// | small component: below | 50 or 1% | points / of the points |
 /// | small component: farther than | 3 | h |
 /// | vote rounds | 1 | - |
-/// | estimator passes | 2 | - |
+/// | estimator passes (`curvature_options.passes`) | 2 | - |
 ///
 /// \code
 /// pcl::PointCloud<pcl::PointNormal>::Ptr cloud = ...;  // oriented normals
