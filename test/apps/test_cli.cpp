@@ -1,14 +1,52 @@
 // The locus tool as users run it: exit codes, messages, reports.
 #include "cli_runner.h"
 
+#include <locus/io/cloud_io.h>
+
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include <filesystem>
 
 namespace fs = std::filesystem;
+using Json = nlohmann::json;
 
 namespace {
 const std::string kData = std::string(LOCUS_SOURCE_DIR) + "/data/";
+
+/// A --report file (null when missing or not JSON).
+Json
+readJson(const std::string& path)
+{
+  const Json j = Json::parse(slurp(path), nullptr, false);
+  return j.is_discarded() ? Json() : j;
+}
+
+/// The cloud of an output file (empty when it cannot be read).
+locus::io::CloudData
+readOutput(const std::string& path)
+{
+  locus::io::CloudData data;
+  std::string err;
+  EXPECT_TRUE(locus::io::readCloud(path, data, &err)) << err;
+  return data;
+}
+
+/// One field of every point of a cloud read by readOutput.
+std::vector<double>
+field(const locus::io::CloudData& data, const std::string& name)
+{
+  std::vector<double> v;
+  EXPECT_TRUE(locus::io::readField(data.extra, name, v)) << name;
+  return v;
+}
+
+/// True when a PCD file is written as ASCII.
+bool
+asciiPcd(const std::string& path)
+{
+  return slurp(path).find("\nDATA ascii\n") != std::string::npos;
+}
 
 fs::path
 scratch(const std::string& name)
@@ -217,18 +255,56 @@ TEST(Cli, OutliersThenDenoise)
   ASSERT_EQ(r.code, 0) << r.err;
   const std::string kept = (dir / "kept.pcd").string();
   const std::string removed = (dir / "removed.txt").string();
+  const std::string report = (dir / "o.json").string();
   r = runLocus("outliers '" + gt + "' '" + kept + "' --removed-indices '" + removed +
-               "' -q");
+               "' -q --report '" + report + "'");
   ASSERT_EQ(r.code, 0) << r.err;
-  r = runLocus("eval '" + kept + "' '" + gt + "' --removed-indices '" + removed + "'");
+  // The report with no option given: the filter's documented defaults.
+  const Json o = readJson(report);
+  ASSERT_TRUE(o.is_object()) << slurp(report);
+  EXPECT_EQ(o["success"], true);
+  EXPECT_EQ(o["cancelled"], false);
+  EXPECT_GT(o["seconds"].get<double>(), 0.0);
+  EXPECT_EQ(o["input_points"], 4200);
+  EXPECT_EQ(o["removed"].get<int>() + o["kept"].get<int>(), 4200);
+  EXPECT_EQ(o["options"]["vote_fraction"], 0.5);
+  EXPECT_EQ(o["options"]["max_iterations"], 1);
+  EXPECT_EQ(o["options"]["spacing"], 0.0);
+  EXPECT_EQ(o["options"]["component_removal"], true);
+  EXPECT_EQ(o["options"]["curvature_options"]["passes"], 2);
+  EXPECT_EQ(o["iterations"], 1);
+  EXPECT_EQ(o["removed_indices"], removed);
+  // The component rule is on: it removes the two small clusters here (what
+  // --no-components turns off in OutlierOptions).
+  EXPECT_GT(o["components_removed"].get<int>(), 0);
+  // Scored against the truth through the removed indices: measured precision
+  // 0.975 (156 true, 4 false positives) and recall 1.0 (no outlier missed; 44
+  // outliers lie within the noise band and are ignored). A filter removing
+  // nothing (recall 0) or everything (precision 0.04) fails.
+  const std::string scores = (dir / "e.json").string();
+  r = runLocus("eval '" + kept + "' '" + gt + "' --removed-indices '" + removed +
+               "' --report '" + scores + "'");
   ASSERT_EQ(r.code, 0) << r.err;
-  const auto pos = r.out.find("outliers precision / recall / F1 | ");
-  ASSERT_NE(pos, std::string::npos) << r.out;
-  EXPECT_GT(std::stod(r.out.substr(pos + 35)), 0.9) << r.out; // precision
-  // --keep-all marks instead of removing.
+  EXPECT_NE(r.out.find("outliers precision / recall / F1 | "), std::string::npos)
+      << r.out;
+  const Json e = readJson(scores);
+  ASSERT_TRUE(e.contains("outliers")) << slurp(scores);
+  EXPECT_EQ(e["matching"], "removed indices");
+  EXPECT_GT(e["outliers"]["precision"].get<double>(), 0.95) << e.dump();
+  EXPECT_GT(e["outliers"]["recall"].get<double>(), 0.97) << e.dump();
+  EXPECT_LE(e["outliers"]["false_negatives"].get<int>(), 5) << e.dump();
+  // --keep-all marks instead of removing: every point, the same ones flagged.
   const std::string all = (dir / "all.pcd").string();
   r = runLocus("outliers '" + gt + "' '" + all + "' --keep-all -q");
   ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("every point written, outliers flagged"), std::string::npos)
+      << r.out;
+  const auto flags = field(readOutput(all), "flags");
+  ASSERT_EQ(flags.size(), 4200u);
+  int flagged = 0;
+  for (double f : flags)
+    flagged += (static_cast<unsigned>(f) & 4u) ? 1 : 0;
+  EXPECT_EQ(flagged, o["removed"].get<int>());
   r = runLocus("eval '" + all + "' '" + gt + "'");
   EXPECT_NE(r.out.find("4200 / 4200"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("outliers precision"), std::string::npos) << r.out;
@@ -237,16 +313,38 @@ TEST(Cli, OutliersThenDenoise)
   r = runLocus("denoise '" + kept + "' '" + moved + "' -q --report '" +
                (dir / "d.json").string() + "'");
   ASSERT_EQ(r.code, 0) << r.err;
-  const std::string report = slurp((dir / "d.json").string());
-  EXPECT_NE(report.find("energy"), std::string::npos);
-  EXPECT_NE(report.find("noise_scale"), std::string::npos);
-  EXPECT_NE(report.find("edge_points"), std::string::npos);
-  r = runLocus("eval '" + moved + "' '" + gt + "'");
+  const Json d = readJson((dir / "d.json").string());
+  ASSERT_TRUE(d.is_object());
+  EXPECT_EQ(d["success"], true);
+  EXPECT_EQ(d["cancelled"], false);
+  EXPECT_GT(d["seconds"].get<double>(), 0.0);
+  EXPECT_EQ(d["points"], o["kept"]);
+  EXPECT_GT(d["final_energy"].get<double>(), 0.0);
+  EXPECT_LT(d["final_energy"].get<double>(), d["initial_energy"].get<double>());
+  EXPECT_GT(d["noise_scale"].get<double>(), 0.0);
+  EXPECT_TRUE(d.contains("edge_points"));
+  EXPECT_EQ(d["outer_iterations"], 3);
+  // The defaults documented in normal_driven_denoising_options.h.
+  const Json& dopt = d["options"];
+  EXPECT_EQ(dopt["outer_iterations"], 3);
+  EXPECT_EQ(dopt["max_iterations"], 50);
+  EXPECT_EQ(dopt["epsilon"], 0.01);
+  EXPECT_EQ(dopt["tangent_bound"], 0.3);
+  EXPECT_EQ(dopt["noise_scale"], 0.0);
+  EXPECT_EQ(dopt["spacing"], 0.0);
+  EXPECT_EQ(dopt["motion"], "bounded");
+  EXPECT_EQ(dopt["crease_targets"], true);
+  EXPECT_EQ(dopt["transport_targets"], true);
+  EXPECT_EQ(dopt["curvature_options"]["passes"], 1);
+  EXPECT_EQ(dopt["curvature_options"]["region_factor"], 3.0);
+  const std::string denoised = (dir / "de.json").string();
+  r = runLocus("eval '" + moved + "' '" + gt + "' --report '" + denoised + "'");
   ASSERT_EQ(r.code, 0) << r.err;
-  const auto red = r.out.find("% reduction");
-  ASSERT_NE(red, std::string::npos) << r.out;
-  const auto open = r.out.rfind('(', red);
-  EXPECT_GT(std::stod(r.out.substr(open + 1)), 10.0) << r.out;
+  EXPECT_NE(r.out.find("% reduction"), std::string::npos) << r.out;
+  // Measured: RMS distance 0.00775 -> 0.00538, a 30.6% reduction.
+  const Json de = readJson(denoised);
+  ASSERT_TRUE(de.contains("positions")) << slurp(denoised);
+  EXPECT_GT(de["positions"]["reduction"].get<double>(), 0.25) << de.dump();
   // Bad input.
   r = runLocus("outliers /nonexistent.pcd '" + kept + "'");
   EXPECT_EQ(r.code, 1);
@@ -256,6 +354,39 @@ TEST(Cli, OutliersThenDenoise)
   EXPECT_EQ(lineCount(r.err), 1) << r.err;
   r = runLocus("denoise '" + kept + "' '" + moved + "' --noise-scale -1");
   EXPECT_EQ(r.code, 2);
+}
+
+TEST(Cli, OutlierOptions)
+{
+  const auto dir = scratch("outlier_options");
+  const std::string gt = (dir / "torus.pcd").string();
+  auto r = runLocus("synth torus '" + gt +
+                    "' --points 2000 --noise 0.25h --outliers 0.05 -q");
+  ASSERT_EQ(r.code, 0) << r.err;
+  // Each option lands in the report's options and shows its effect: two vote
+  // rounds run (the default runs one), the given spacing is the one used, no
+  // component is removed, and the output is ASCII.
+  const std::string kept = (dir / "kept.pcd").string();
+  const std::string report = (dir / "o.json").string();
+  r = runLocus("outliers '" + gt + "' '" + kept +
+               "' --vote-fraction 0.7 --iterations 2 --spacing 0.05 --no-components "
+               "--ascii -q --report '" +
+               report + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const Json o = readJson(report);
+  ASSERT_TRUE(o.is_object()) << slurp(report);
+  EXPECT_EQ(o["options"]["vote_fraction"], 0.7);
+  EXPECT_EQ(o["options"]["max_iterations"], 2);
+  EXPECT_EQ(o["iterations"], 2);
+  EXPECT_EQ(o["options"]["spacing"], 0.05);
+  EXPECT_EQ(o["spacing"], 0.05);
+  EXPECT_EQ(o["options"]["component_removal"], false);
+  EXPECT_EQ(o["small_components"], 0);
+  EXPECT_EQ(o["components_removed"], 0);
+  EXPECT_EQ(o["keep_all"], false);
+  EXPECT_GT(o["removed"].get<int>(), 0);
+  EXPECT_TRUE(asciiPcd(kept));
+  EXPECT_EQ(readOutput(kept).cloud->size(), o["kept"].get<std::size_t>());
 }
 
 TEST(Cli, Directions)
