@@ -389,6 +389,69 @@ TEST(Cli, OutlierOptions)
   EXPECT_EQ(readOutput(kept).cloud->size(), o["kept"].get<std::size_t>());
 }
 
+TEST(Cli, DenoiseOptions)
+{
+  const auto dir = scratch("denoise_options");
+  const std::string gt = (dir / "torus.pcd").string();
+  auto r = runLocus("synth torus '" + gt +
+                    "' --points 2000 --noise 0.25h --outliers 0.05 -q");
+  ASSERT_EQ(r.code, 0) << r.err;
+  // The paper's energy (free motion, one target per point, no creases), with
+  // the scales given: each option in the report's options, and its effect in
+  // the report (one outer iteration of at most 5 steps, the given noise scale
+  // and spacing used, no crease retargeting).
+  const std::string moved = (dir / "moved.pcd").string();
+  const std::string report = (dir / "d.json").string();
+  r = runLocus("denoise '" + gt + "' '" + moved +
+               "' --motion free --no-crease --no-transport --noise-scale 0.011 "
+               "--tangent-bound 0.2 --spacing 0.044 --epsilon 0.02 --outer 1 "
+               "--iterations 5 --ascii -q --report '" +
+               report + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  Json d = readJson(report);
+  ASSERT_TRUE(d.is_object()) << slurp(report);
+  const Json& o = d["options"];
+  EXPECT_EQ(o["motion"], "free");
+  EXPECT_EQ(o["crease_targets"], false);
+  EXPECT_EQ(o["transport_targets"], false);
+  EXPECT_EQ(o["noise_scale"], 0.011);
+  EXPECT_EQ(o["tangent_bound"], 0.2);
+  EXPECT_EQ(o["spacing"], 0.044);
+  EXPECT_EQ(o["epsilon"], 0.02);
+  EXPECT_EQ(o["outer_iterations"], 1);
+  EXPECT_EQ(o["max_iterations"], 5);
+  EXPECT_EQ(d["outer_iterations"], 1);
+  EXPECT_GT(d["iterations"].get<int>(), 0);
+  EXPECT_LE(d["iterations"].get<int>(), 5);
+  EXPECT_EQ(d["noise_scale"], 0.011);
+  EXPECT_EQ(d["spacing"], 0.044);
+  EXPECT_EQ(d["retargeted"], 0);
+  EXPECT_EQ(d["edge_points"], 0);
+  EXPECT_FALSE(d.contains("outlier_removal"));
+  EXPECT_TRUE(asciiPcd(moved));
+  EXPECT_EQ(readOutput(moved).cloud->size(), 2100u);
+  // --along-normal, after --remove-outliers: the survivors only, each moved
+  // along its target normal.
+  r = runLocus("denoise '" + gt + "' '" + moved +
+               "' --along-normal --remove-outliers --outer 1 --iterations 5 -q "
+               "--report '" +
+               report + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  d = readJson(report);
+  ASSERT_TRUE(d.is_object()) << slurp(report);
+  EXPECT_EQ(d["options"]["motion"], "along-normal");
+  EXPECT_EQ(d["input_points"], 2100);
+  ASSERT_TRUE(d.contains("outlier_removal")) << d.dump();
+  EXPECT_EQ(d["outlier_removal"]["success"], true);
+  const int dropped = d["outliers_removed"].get<int>();
+  EXPECT_GT(dropped, 50);
+  EXPECT_EQ(d["points"], 2100 - dropped);
+  EXPECT_EQ(readOutput(moved).cloud->size(), static_cast<std::size_t>(2100 - dropped));
+  EXPECT_FALSE(asciiPcd(moved));
+  r = runLocus("denoise '" + gt + "' '" + moved + "' --motion sideways");
+  EXPECT_EQ(r.code, 2);
+}
+
 TEST(Cli, Directions)
 {
   const auto dir = scratch("directions");
