@@ -183,7 +183,7 @@ TEST(Cli, SynthThenEval)
   EXPECT_NE(r.err.find("sidecar"), std::string::npos) << r.err;
 }
 
-TEST(Cli, NormalsThenCurvatureThenEval)
+TEST(Cli, CurvatureThenEval)
 {
   const auto dir = scratch("curvature");
   const std::string gt = (dir / "sphere.pcd").string();
@@ -191,16 +191,49 @@ TEST(Cli, NormalsThenCurvatureThenEval)
   ASSERT_EQ(r.code, 0) << r.err;
   const std::string est = (dir / "est.pcd").string();
   const std::string report = (dir / "c.json").string();
-  r = runLocus("curvature '" + gt + "' '" + est + "' --threads 2 --report '" + report +
-               "'");
+  r = runLocus("curvature '" + gt + "' '" + est + "' --report '" + report + "'");
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("3000 points, 3000 estimated"), std::string::npos) << r.out;
-  EXPECT_NE(slurp(report).find("\"points_per_second\""), std::string::npos);
-  // Every contract field is there, and the ground-truth fields came along.
+  // The report with no option given: the estimator's documented defaults
+  // (robust_curvature_options.h).
+  const Json c = readJson(report);
+  ASSERT_TRUE(c.is_object()) << slurp(report);
+  EXPECT_EQ(c["success"], true);
+  EXPECT_EQ(c["cancelled"], false);
+  EXPECT_GT(c["seconds"].get<double>(), 0.0);
+  EXPECT_GT(c["points_per_second"].get<double>(), 0.0);
+  EXPECT_EQ(c["points"], 3000);
+  EXPECT_EQ(c["estimated"], 3000);
+  EXPECT_EQ(c["passes"], 2);
+  EXPECT_EQ(c["candidates"], 24);
+  EXPECT_GT(c["spacing"].get<double>(), 0.0);
+  const Json& o = c["options"];
+  EXPECT_EQ(o["region_factor"], 3.0);
+  EXPECT_EQ(o["passes"], 2);
+  EXPECT_EQ(o["candidates"], 24);
+  EXPECT_EQ(o["boundary_radius"], 6.0);
+  EXPECT_EQ(o["max_pairs"], 300);
+  EXPECT_EQ(o["tolerance"], 0.01);
+  EXPECT_EQ(o["sample_equation"], "three-row");
+  EXPECT_EQ(o["adaptive_region"], false);
+  EXPECT_EQ(o["adaptive_max_factor"], 6.0);
+  EXPECT_EQ(o["spacing"], 0.0);
+  EXPECT_EQ(o["output_corrected_normals"], false);
+  // Every contract field is there, and the ground-truth fields came along;
+  // without --corrected-normals the input's normals are written unchanged.
   r = runLocus("info '" + est + "'");
   for (const std::string f :
        {"k1 k2 d1_x d1_y d1_z d2_x d2_y d2_z confidence flags", "gt_k1", "index"})
     EXPECT_NE(r.out.find(f), std::string::npos) << f << r.out;
+  EXPECT_FALSE(asciiPcd(est));
+  {
+    const auto in = readOutput(gt), out = readOutput(est);
+    ASSERT_EQ(out.cloud->size(), in.cloud->size());
+    for (std::size_t i = 0; i < in.cloud->size(); ++i)
+      ASSERT_EQ((*out.cloud)[i].getNormalVector3fMap(),
+                (*in.cloud)[i].getNormalVector3fMap())
+          << i;
+  }
   r = runLocus("eval '" + est + "' '" + gt + "'");
   ASSERT_EQ(r.code, 0) << r.err;
   const auto pos = r.out.find("curvature relRMS | ");
@@ -208,18 +241,10 @@ TEST(Cli, NormalsThenCurvatureThenEval)
   EXPECT_LT(std::stod(r.out.substr(pos + 19)), 0.01) << r.out;
 
   // A cloud without normals gets oriented PCA normals first (said on stderr).
-  const std::string bare = std::string(LOCUS_SOURCE_DIR) + "/data/sphere_20k.xyz";
-  r = runLocus("curvature '" + bare + "' '" + (dir / "s.ply").string() + "'");
+  r = runLocus("curvature '" + kData + "cow.off' '" + (dir / "cow.ply").string() + "'");
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.err.find("has no normals"), std::string::npos) << r.err;
-  // The normals subcommand on its own, both modes.
-  r = runLocus("normals '" + bare + "' '" + (dir / "n.pcd").string() + "' -q");
-  ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_NE(r.out.find("21000 points with oriented normals"), std::string::npos)
-      << r.out;
-  r = runLocus("normals '" + bare + "' '" + (dir / "v.pcd").string() +
-               "' --mode viewpoint --viewpoint 0 0 0 -q");
-  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("2904 points"), std::string::npos) << r.out;
   // Bad output extension, bad option values.
   r = runLocus("curvature '" + gt + "' '" + (dir / "x.las").string() + "'");
   EXPECT_EQ(r.code, 1);
@@ -232,17 +257,136 @@ TEST(Cli, NormalsThenCurvatureThenEval)
   // report and as accurate on this clean sphere.
   r = runLocus("curvature '" + gt + "' '" + est +
                "' --passes 1 --max-pairs 0 --tolerance 1e-6 --adaptive-region "
-               "--adaptive-max 5 --report '" +
+               "--adaptive-max 5 -q --report '" +
                report + "'");
   ASSERT_EQ(r.code, 0) << r.err;
-  const std::string levers = slurp(report);
-  EXPECT_NE(levers.find("\"adaptive_region\": true"), std::string::npos) << levers;
-  EXPECT_NE(levers.find("\"max_pairs\": 0"), std::string::npos) << levers;
+  const Json levers = readJson(report);
+  ASSERT_TRUE(levers.is_object()) << slurp(report);
+  EXPECT_EQ(levers["options"]["adaptive_region"], true);
+  EXPECT_EQ(levers["options"]["adaptive_max_factor"], 5.0);
+  EXPECT_EQ(levers["options"]["max_pairs"], 0);
+  EXPECT_EQ(levers["options"]["tolerance"], 1e-6);
+  EXPECT_EQ(levers["options"]["passes"], 1);
+  EXPECT_EQ(levers["passes"], 1);
   r = runLocus("eval '" + est + "' '" + gt + "'");
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_LT(std::stod(r.out.substr(r.out.find("curvature relRMS | ") + 19)), 0.01)
       << r.out;
-  r = runLocus("normals '" + gt + "' '" + est + "' --mode sideways");
+}
+
+TEST(Cli, CurvatureOptions)
+{
+  const auto dir = scratch("curvature_options");
+  const std::string gt = (dir / "torus.pcd").string();
+  auto r = runLocus("synth torus '" + gt + "' --points 2000 --noise 0.25h -q");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string est = (dir / "est.pcd").string();
+  const std::string report = (dir / "c.json").string();
+  r = runLocus("curvature '" + gt + "' '" + est +
+               "' --passes 1 --candidates 16 --region 2.5 --boundary-radius 5 "
+               "--spacing 0.045 --two-row --corrected-normals --ascii -q --report '" +
+               report + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const Json c = readJson(report);
+  ASSERT_TRUE(c.is_object()) << slurp(report);
+  const Json& o = c["options"];
+  EXPECT_EQ(o["passes"], 1);
+  EXPECT_EQ(c["passes"], 1);
+  EXPECT_EQ(o["candidates"], 16);
+  EXPECT_EQ(c["candidates"], 16);
+  EXPECT_EQ(o["region_factor"], 2.5);
+  EXPECT_EQ(o["boundary_radius"], 5.0);
+  EXPECT_EQ(o["spacing"], 0.045);
+  EXPECT_EQ(c["spacing"], 0.045);
+  EXPECT_EQ(o["sample_equation"], "two-row");
+  EXPECT_EQ(o["output_corrected_normals"], true);
+  EXPECT_TRUE(asciiPcd(est));
+  // The corrected normals replace the noisy PCA ones (CurvatureThenEval: they
+  // are kept unchanged without the flag).
+  const auto in = readOutput(gt), out = readOutput(est);
+  ASSERT_EQ(out.cloud->size(), 2000u);
+  ASSERT_EQ(in.cloud->size(), 2000u);
+  double moved = 0;
+  for (std::size_t i = 0; i < 2000; ++i)
+    moved = std::max<double>(
+        moved,
+        ((*out.cloud)[i].getNormalVector3fMap() - (*in.cloud)[i].getNormalVector3fMap())
+            .norm());
+  EXPECT_GT(moved, 0.01);
+}
+
+TEST(Cli, Normals)
+{
+  const auto dir = scratch("normals");
+  // The sphere is centred at the origin, its exact normals point outwards.
+  const std::string gt = (dir / "sphere.pcd").string();
+  auto r = runLocus("synth sphere '" + gt + "' --points 2000 --exact-normals -q");
+  ASSERT_EQ(r.code, 0) << r.err;
+  auto facing = [](const locus::io::CloudData& d, const Eigen::Vector3f& vp) {
+    int n = 0;
+    for (const auto& p : d.cloud->points)
+      n += p.getNormalVector3fMap().dot(vp - p.getVector3fMap()) > 0 ? 1 : 0;
+    return n;
+  };
+  const Eigen::Vector3f origin = Eigen::Vector3f::Zero();
+  // Default: minimum spanning tree, the top point's normal up: all outwards.
+  const std::string mst = (dir / "mst.pcd").string();
+  const std::string report = (dir / "n.json").string();
+  r = runLocus("normals '" + gt + "' '" + mst + "' --report '" + report + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("2000 points with oriented normals"), std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("the input's normals were replaced"), std::string::npos);
+  Json n = readJson(report);
+  EXPECT_EQ(n["k"], 16);
+  EXPECT_EQ(n["mode"], "mst");
+  EXPECT_EQ(n["points"], 2000);
+  const auto base = readOutput(mst);
+  EXPECT_EQ(facing(base, origin), 0);
+  EXPECT_FALSE(asciiPcd(mst));
+  // Facing the file's viewpoint (the origin): all inwards.
+  const std::string vp = (dir / "vp.pcd").string();
+  r = runLocus("normals '" + gt + "' '" + vp + "' --mode viewpoint -q --report '" +
+               report + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(readJson(report)["mode"], "viewpoint");
+  EXPECT_EQ(facing(readOutput(vp), origin), 2000);
+  // Facing a viewpoint above: up everywhere, so outwards on the upper half and
+  // inwards on the lower.
+  const Eigen::Vector3f above(0, 0, 10);
+  r = runLocus("normals '" + gt + "' '" + vp +
+               "' --mode viewpoint --viewpoint 0 0 10 --ascii -q");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto up = readOutput(vp);
+  EXPECT_EQ(facing(up, above), 2000);
+  EXPECT_GT(facing(up, origin), 500);
+  EXPECT_LT(facing(up, origin), 1500);
+  EXPECT_TRUE(asciiPcd(vp));
+  // Other neighbourhoods: k neighbours (in the report) or a radius: other
+  // normals.
+  auto largest = [&](const std::string& file) {
+    const auto d = readOutput(file);
+    EXPECT_EQ(d.cloud->size(), 2000u);
+    double m = 0;
+    for (std::size_t i = 0; i < std::min<std::size_t>(d.cloud->size(), 2000); ++i)
+      m = std::max<double>(m,
+                           ((*d.cloud)[i].getNormalVector3fMap() -
+                            (*base.cloud)[i].getNormalVector3fMap())
+                               .norm());
+    return m;
+  };
+  const std::string k = (dir / "k.pcd").string();
+  r = runLocus("normals '" + gt + "' '" + k + "' --k 6 -q --report '" + report + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(readJson(report)["k"], 6);
+  EXPECT_GT(largest(k), 0.01);
+  const std::string radius = (dir / "radius.pcd").string();
+  r = runLocus("normals '" + gt + "' '" + radius + "' --radius 4 -q");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_GT(largest(radius), 0.01);
+  r = runLocus("normals '" + gt + "' '" + k + "' --mode sideways");
+  EXPECT_EQ(r.code, 2);
+  r = runLocus("normals '" + gt + "' '" + k + "' --k 2");
   EXPECT_EQ(r.code, 2);
 }
 
