@@ -607,9 +607,31 @@ TEST(Cli, Directions)
   const std::string raw = (dir / "raw.pcd").string();
   const std::string smooth = (dir / "smooth.pcd").string();
   const std::string report = (dir / "d.json").string();
-  r = runLocus("directions '" + gt + "' '" + raw + "' -q");
+  r = runLocus("directions '" + gt + "' '" + raw + "' -q --report '" + report + "'");
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("singularities"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("smoothed from"), std::string::npos) << r.out;
+  // The report with no option given: the field's documented defaults
+  // (principal_direction_field.h), no smoothing.
+  {
+    const Json d = readJson(report);
+    ASSERT_TRUE(d.is_object()) << slurp(report);
+    EXPECT_EQ(d["success"], true);
+    EXPECT_EQ(d["cancelled"], false);
+    EXPECT_GT(d["seconds"].get<double>(), 0.0);
+    EXPECT_EQ(d["points"], 3000);
+    EXPECT_EQ(d["smoothed"], false);
+    EXPECT_EQ(d["iterations"], 0);
+    EXPECT_EQ(d["singularity_count"], d["singularity_count_before_smoothing"]);
+    const Json& o = d["options"];
+    EXPECT_EQ(o["smoothing"], 0.0);
+    EXPECT_EQ(o["anisotropy_clamp"], 10.0);
+    EXPECT_EQ(o["max_iterations"], 200);
+    EXPECT_EQ(o["region_normal_angle"], 30.0);
+    EXPECT_EQ(o["min_region_size"], 4);
+    EXPECT_EQ(o["curvature_options"]["passes"], 2);
+    EXPECT_FALSE(asciiPcd(raw));
+  }
   r = runLocus("directions '" + gt + "' '" + smooth + "' --smooth 0.3 -q --report '" +
                report + "'");
   ASSERT_EQ(r.code, 0) << r.err;
@@ -626,7 +648,7 @@ TEST(Cli, Directions)
   EXPECT_GE(number("singularity_count_before_smoothing"), count);
   EXPECT_NE(json.find("\"singularities\": ["), std::string::npos);
   EXPECT_GT(number("umbilic_regions"), 0.0);
-  EXPECT_GT(number("iterations"), 0.0);
+  EXPECT_GT(number("iterations"), 3.0); // 65 measured: more than the cap below
   r = runLocus("info '" + smooth + "'");
   EXPECT_NE(r.out.find("umbilic_region"), std::string::npos) << r.out;
   auto d1Error = [&](const std::string& file) {
@@ -637,6 +659,25 @@ TEST(Cli, Directions)
     return pos == std::string::npos ? 0.0 : std::stod(e.out.substr(pos + 19));
   };
   EXPECT_LT(d1Error(smooth), 0.8 * d1Error(raw));
+  // The other options: in the report's options; the iteration cap stops the
+  // solve (it runs 65 iterations at --smooth 0.3); ASCII output.
+  const std::string capped = (dir / "capped.pcd").string();
+  r = runLocus("directions '" + gt + "' '" + capped +
+               "' --smooth 0.2 --anisotropy-clamp 5 --iterations 3 "
+               "--region-normal-angle 20 --ascii -q --report '" +
+               report + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("smoothed from"), std::string::npos) << r.out;
+  const Json c = readJson(report);
+  ASSERT_TRUE(c.is_object()) << slurp(report);
+  EXPECT_EQ(c["options"]["smoothing"], 0.2);
+  EXPECT_EQ(c["options"]["anisotropy_clamp"], 5.0);
+  EXPECT_EQ(c["options"]["max_iterations"], 3);
+  EXPECT_EQ(c["options"]["region_normal_angle"], 20.0);
+  EXPECT_EQ(c["smoothed"], true);
+  EXPECT_GT(c["iterations"].get<int>(), 0);
+  EXPECT_LE(c["iterations"].get<int>(), 3);
+  EXPECT_TRUE(asciiPcd(capped));
   // Bad input exits 1 with one line; bad usage exits 2.
   for (const std::string& args :
        {std::string("directions /nonexistent.pcd '") + raw + "'",
