@@ -694,3 +694,38 @@ TEST(Cli, Directions)
     EXPECT_EQ(lineCount(r.err), 1) << r.err;
   }
 }
+
+TEST(Cli, InvalidOptionValuesExitTwoBeforeAnyWork)
+{
+  const auto dir = scratch("invalid");
+  const std::string gt = (dir / "torus.pcd").string();
+  auto r = runLocus("synth torus '" + gt + "' --points 2000 -q");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string out = (dir / "out.pcd").string();
+  const std::string report = (dir / "r.json").string();
+  struct Case
+  {
+    std::string command, option, names;
+  };
+  // The message names the option of the stage that the flag sets.
+  for (const auto& c :
+       std::vector<Case>{{"curvature", "--region -1", "region_factor = -1"},
+                         {"outliers", "--vote-fraction 1.5", "vote_fraction = 1.5"},
+                         {"denoise", "--epsilon 0", "epsilon = 0"},
+                         {"directions", "--smooth 1", "smoothing = 1"}}) {
+    r = runLocus(c.command + " '" + gt + "' '" + out + "' " + c.option + " --report '" +
+                 report + "'");
+    EXPECT_EQ(r.code, 2) << c.command << " " << c.option << ": " << r.err;
+    EXPECT_EQ(lineCount(r.err), 1) << r.err;
+    EXPECT_EQ(r.err.rfind("locus: error:", 0), 0u) << r.err;
+    EXPECT_NE(r.err.find(c.names), std::string::npos) << r.err;
+    EXPECT_TRUE(r.out.empty()) << r.out;
+    EXPECT_FALSE(fs::exists(out)) << c.command << " " << c.option;
+    EXPECT_FALSE(fs::exists(report)) << c.command << " " << c.option;
+    // Checked before the input is read: a missing input is not what fails.
+    r = runLocus(c.command + " '" + (dir / "missing.pcd").string() + "' '" + out +
+                 "' " + c.option);
+    EXPECT_EQ(r.code, 2) << c.command << " " << c.option << ": " << r.err;
+    EXPECT_NE(r.err.find(c.names), std::string::npos) << r.err;
+  }
+}
