@@ -183,6 +183,160 @@ TEST(Cli, SynthThenEval)
   EXPECT_NE(r.err.find("sidecar"), std::string::npos) << r.err;
 }
 
+TEST(Cli, SynthOptions)
+{
+  const auto dir = scratch("synth_options");
+  auto synth = [&](const std::string& name, const std::string& args) {
+    const std::string file = (dir / name).string();
+    const auto r = runLocus("synth sphere '" + file + "' --points 1000 " + args +
+                            " -q --report '" + file + ".report'");
+    EXPECT_EQ(r.code, 0) << args << ": " << r.err;
+    EXPECT_NE(r.out.find(" points ("), std::string::npos) << r.out;
+    return file;
+  };
+  auto report = [](const std::string& file) { return readJson(file + ".report"); };
+  auto sidecar = [](const std::string& file) {
+    return readJson(file + ".json")["options"];
+  };
+  auto largest =
+      [](const locus::io::CloudData& a, const locus::io::CloudData& b, bool normals) {
+        double m = 0;
+        EXPECT_EQ(a.cloud->size(), b.cloud->size());
+        for (std::size_t i = 0; i < std::min(a.cloud->size(), b.cloud->size()); ++i)
+          m = std::max<double>(m,
+                               normals ? ((*a.cloud)[i].getNormalVector3fMap() -
+                                          (*b.cloud)[i].getNormalVector3fMap())
+                                             .norm()
+                                       : ((*a.cloud)[i].getVector3fMap() -
+                                          (*b.cloud)[i].getVector3fMap())
+                                             .norm());
+        return m;
+      };
+
+  // --points, absolute noise, --seed, --pca-k, --param, --ascii.
+  const std::string a =
+      synth("a.pcd", "--noise 0.002abs --seed 8 --pca-k 8 --param r=2 --ascii");
+  Json ra = report(a);
+  EXPECT_EQ(ra["points"], 1000);
+  EXPECT_EQ(ra["outliers"], 0);
+  EXPECT_EQ(ra["noise_sigma"], 0.002);
+  EXPECT_EQ(ra["seed"], 8);
+  EXPECT_EQ(ra["parameters"]["r"], 2.0);
+  EXPECT_NEAR(
+      ra["diagonal"].get<double>(), 4 * std::sqrt(3.0), 1e-9); // r = 1: 2 sqrt(3)
+  EXPECT_EQ(sidecar(a)["pca_k"], 8);
+  EXPECT_EQ(sidecar(a)["seed"], 8);
+  EXPECT_EQ(sidecar(a)["noise_unit"], "absolute");
+  EXPECT_EQ(sidecar(a)["normals"], "pca");
+  EXPECT_TRUE(asciiPcd(a));
+  // The same seed: the same points; another --pca-k: other normals.
+  const std::string b = synth("b.pcd", "--noise 0.002abs --seed 8 --param r=2");
+  EXPECT_EQ(sidecar(b)["pca_k"], 16);
+  EXPECT_FALSE(asciiPcd(b));
+  const auto ca = readOutput(a), cb = readOutput(b);
+  EXPECT_LT(largest(ca, cb, false), 1e-6);
+  EXPECT_GT(largest(ca, cb, true), 1e-3);
+  // Another seed: other points.
+  const std::string c = synth("c.pcd", "--noise 0.002abs --param r=2");
+  EXPECT_EQ(report(c)["seed"], 7);
+  const auto cc = readOutput(c);
+  EXPECT_GT(largest(cb, cc, false), 1e-2);
+  // --exact-normals: the written normals are the true ones (the PCA ones are
+  // not).
+  const std::string e = synth("e.pcd", "--noise 0.002abs --param r=2 --exact-normals");
+  EXPECT_EQ(sidecar(e)["normals"], "exact");
+  auto trueNormalError = [](const locus::io::CloudData& d) {
+    const auto nx = field(d, "gt_normal_x"), ny = field(d, "gt_normal_y"),
+               nz = field(d, "gt_normal_z");
+    double m = 0;
+    for (std::size_t i = 0; i < std::min(nx.size(), d.cloud->size()); ++i)
+      m = std::max<double>(m,
+                           ((*d.cloud)[i].getNormalVector3fMap().cast<double>() -
+                            Eigen::Vector3d(nx[i], ny[i], nz[i]))
+                               .norm());
+    return m;
+  };
+  EXPECT_LT(trueNormalError(readOutput(e)), 1e-6);
+  EXPECT_GT(trueNormalError(cc), 1e-3);
+
+  // Noise in diagonals and in spacings.
+  const Json rd = report(synth("d.pcd", "--noise 0.01diag"));
+  EXPECT_NEAR(
+      rd["noise_sigma"].get<double>(), 0.01 * rd["diagonal"].get<double>(), 1e-12);
+  const Json rh = report(synth("h.pcd", "--noise 0.5"));
+  EXPECT_NEAR(
+      rh["noise_sigma"].get<double>(), 0.5 * rh["spacing"].get<double>(), 1e-12);
+
+  // Holes: the widest gap between the samples of the unit sphere (the
+  // farthest a probe on it is from them) grows to about the hole radius.
+  auto gap = [](const std::string& file) {
+    const auto d = readOutput(file);
+    double widest = 0;
+    const int probes = 2000;
+    for (int k = 0; k < probes; ++k) { // a Fibonacci grid on the sphere
+      const double z = 1 - (2 * k + 1.0) / probes, r = std::sqrt(1 - z * z);
+      const double phi = 2.399963229728653 * k;
+      const Eigen::Vector3f q(r * std::cos(phi), r * std::sin(phi), z);
+      double nearest = 1e9;
+      for (const auto& p : d.cloud->points)
+        nearest = std::min<double>(nearest, (p.getVector3fMap() - q).norm());
+      widest = std::max(widest, nearest);
+    }
+    return widest;
+  };
+  // Measured: 0.19 without holes (also with --hole-radius alone), 0.19 with
+  // two holes of the default radius (0.05 diagonals: 0.17), 0.36 with two of
+  // 0.1 diagonals (0.35).
+  const std::string none = synth("none.pcd", "--hole-radius 0.1");
+  const std::string small = synth("small.pcd", "--holes 2");
+  const std::string large = synth("large.pcd", "--holes 2 --hole-radius 0.1");
+  EXPECT_EQ(sidecar(small)["holes"], 2);
+  EXPECT_EQ(sidecar(small)["hole_radius"], 0.05);
+  EXPECT_EQ(sidecar(large)["hole_radius"], 0.1);
+  EXPECT_LT(gap(none), 0.25);
+  EXPECT_LT(gap(small), 0.25);
+  EXPECT_GT(gap(large), 0.3);
+  EXPECT_LT(gap(large), 0.45);
+
+  // Density growing along x: more points on the x > 0 half.
+  const std::string v = synth("v.pcd", "--density-variation 3");
+  EXPECT_EQ(sidecar(v)["density_variation"], 3.0);
+  const auto cv = readOutput(v);
+  const auto right = std::count_if(
+      cv.cloud->begin(), cv.cloud->end(), [](const auto& p) { return p.x > 0; });
+  // Measured 639 of 1000; the expected share is (1 + 3 * 3/4) / (2 + 3) = 0.65
+  // (a sphere's area is uniform in x), 0.5 when uniform.
+  EXPECT_GT(right, 600);
+  EXPECT_LT(right, 700);
+
+  // Blobs: --blobs of --points outliers in tight clusters (0.5 h) of
+  // --blob-size: each outlier has about blob-size - 1 outliers near it.
+  auto neighbours = [&](const std::string& file) {
+    const auto d = readOutput(file);
+    const auto outlier = field(d, "gt_outlier");
+    const double h = report(file)["spacing"].get<double>();
+    std::vector<Eigen::Vector3f> o;
+    for (std::size_t i = 0; i < std::min(outlier.size(), d.cloud->size()); ++i)
+      if (outlier[i] != 0)
+        o.push_back((*d.cloud)[i].getVector3fMap());
+    EXPECT_EQ(o.size(), 100u);
+    double n = 0;
+    for (const auto& p : o)
+      for (const auto& q : o)
+        n += &p != &q && (p - q).norm() < 5 * h ? 1 : 0;
+    return n / std::max<std::size_t>(o.size(), 1);
+  };
+  const std::string b10 = synth("b10.pcd", "--blobs 0.1 --blob-size 10");
+  EXPECT_EQ(report(b10)["outliers"], 100);
+  EXPECT_EQ(sidecar(b10)["blob_fraction"], 0.1);
+  EXPECT_EQ(sidecar(b10)["blob_size"], 10);
+  // Measured: 10.8 (two blobs touch) and 24 (the default 25).
+  const double n10 = neighbours(b10);
+  EXPECT_GT(n10, 8.0);
+  EXPECT_LT(n10, 14.0);
+  EXPECT_GT(neighbours(synth("b25.pcd", "--blobs 0.1")), 20.0);
+}
+
 TEST(Cli, CurvatureThenEval)
 {
   const auto dir = scratch("curvature");
