@@ -123,6 +123,47 @@ TEST(Cli, InfoReport)
   EXPECT_EQ(lineCount(bad.err), 1) << bad.err;
 }
 
+TEST(Cli, CommonOptions)
+{
+  const auto dir = scratch("common");
+  const std::string gt = (dir / "torus.pcd").string();
+  // Progress on stderr unless --quiet (one line per stage when not a
+  // terminal).
+  auto r = runLocus("synth torus '" + gt + "' --points 2000 --noise 0.25h");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("synth: done in"), std::string::npos) << r.err;
+  const std::string one = (dir / "one.pcd").string();
+  const std::string two = (dir / "two.pcd").string();
+  r = runLocus("curvature '" + gt + "' '" + one + "' --threads 1");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("curvature: done in"), std::string::npos) << r.err;
+  r = runLocus("curvature '" + gt + "' '" + two + "' --threads 2 --quiet");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(r.err.empty()) << r.err;
+  EXPECT_FALSE(r.out.empty());
+  r = runLocus("synth torus '" + gt + "' --points 2000 --noise 0.25h -q");
+  EXPECT_TRUE(r.err.empty()) << r.err;
+  // The thread count changes no result.
+  ASSERT_TRUE(fs::exists(one) && fs::exists(two));
+  EXPECT_EQ(slurp(one), slurp(two));
+  // --verbose lets the library's own messages through (here the reader's,
+  // besides the one-line error).
+  std::ofstream(dir / "short.pcd")
+      << "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 "
+         "4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 5\nHEIGHT "
+         "1\nPOINTS 5\nDATA ascii\n0 0 0\n1 0 0\n";
+  const std::string bad = "info '" + (dir / "short.pcd").string() + "'";
+  r = runLocus(bad);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(lineCount(r.err), 1) << r.err;
+  EXPECT_EQ(r.err.find("[locus::io]"), std::string::npos) << r.err;
+  r = runLocus(bad + " --verbose");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("[locus::io]"), std::string::npos) << r.err;
+  EXPECT_GT(lineCount(r.err), 1) << r.err;
+  EXPECT_NE(r.err.find("locus: error:"), std::string::npos) << r.err;
+}
+
 TEST(Cli, BadInputsExitOneWithOneLine)
 {
   const auto dir = scratch("bad");
@@ -152,17 +193,33 @@ TEST(Cli, SynthThenEval)
 {
   const auto dir = scratch("synth");
   const std::string gt = (dir / "torus.pcd").string();
+  const std::string synthReport = (dir / "s.json").string();
   auto r = runLocus("synth torus '" + gt +
-                    "' --points 2000 --noise 0.25h --outliers 0.05 -q");
+                    "' --points 2000 --noise 0.25h --outliers 0.05 -q --report '" +
+                    synthReport + "'");
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("2100 points (100 outliers)"), std::string::npos) << r.out;
   EXPECT_TRUE(fs::exists(gt + ".json"));
+  const Json s = readJson(synthReport);
+  ASSERT_TRUE(s.is_object()) << slurp(synthReport);
+  EXPECT_EQ(s["command"], "synth");
+  EXPECT_EQ(s["points"], 2100);
+  EXPECT_EQ(s["outliers"], 100);
+  EXPECT_NEAR(s["noise_sigma"].get<double>(), 0.25 * s["spacing"].get<double>(), 1e-12);
+  EXPECT_EQ(readJson(gt + ".json")["options"]["outlier_fraction"], 0.05);
   // The input scored against itself: no curvature fields, positions unchanged.
-  r = runLocus("eval '" + gt + "' '" + gt + "' --report '" + (dir / "e.json").string() +
-               "'");
+  const std::string evalReport = (dir / "e.json").string();
+  r = runLocus("eval '" + gt + "' '" + gt + "' --report '" + evalReport + "'");
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("0.0% reduction"), std::string::npos) << r.out;
-  EXPECT_NE(slurp((dir / "e.json").string()).find("\"rms_before\""), std::string::npos);
+  const Json e = readJson(evalReport);
+  ASSERT_TRUE(e.is_object()) << slurp(evalReport);
+  EXPECT_EQ(e["command"], "eval");
+  EXPECT_EQ(e["shape"], "torus");
+  EXPECT_EQ(e["estimate_points"], 2100);
+  EXPECT_EQ(e["positions"]["reduction"], 0.0);
+  EXPECT_GT(e["positions"]["rms_before"].get<double>(), 0.0);
+  EXPECT_FALSE(e.contains("curvature"));
   // Removing every point listed as an outlier... here: the first ten points.
   std::ofstream(dir / "removed.txt") << "0\n1\n2\n3\n4\n5\n6\n7\n8\n9\n";
   r = runLocus("eval '" + gt + "' '" + gt + "' --removed-indices '" +
