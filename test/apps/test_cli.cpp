@@ -7,6 +7,9 @@
 #include <nlohmann/json.hpp>
 
 #include <filesystem>
+#include <map>
+#include <regex>
+#include <set>
 
 namespace fs = std::filesystem;
 using Json = nlohmann::json;
@@ -70,6 +73,50 @@ TEST(Cli, HelpAndVersion)
   r = runLocus("--version");
   EXPECT_EQ(r.code, 0);
   EXPECT_FALSE(r.out.empty());
+}
+
+// The flags each subcommand's --help lists are the ones the tests here run and
+// check (add a flag to the tool: add a test of it, then list it here).
+TEST(Cli, HelpListsTheTestedFlags)
+{
+  const std::string common = " --help --threads --report --quiet --verbose";
+  const std::map<std::string, std::string> tested = {
+      {"info", common},
+      {"synth",
+       common + " --points --noise --outliers --blobs --blob-size --holes --hole-radius"
+                " --density-variation --seed --pca-k --exact-normals --param --ascii"},
+      {"eval", common + " --removed-indices"},
+      {"normals", common + " --k --radius --mode --viewpoint --ascii"},
+      {"curvature",
+       common + " --corrected-normals --passes --candidates --region --boundary-radius"
+                " --adaptive-region --adaptive-max --max-pairs --tolerance --spacing"
+                " --two-row --ascii"},
+      {"outliers",
+       common + " --removed-indices --keep-all --vote-fraction --iterations --spacing"
+                " --no-components --ascii"},
+      {"denoise",
+       common + " --remove-outliers --iterations --outer --epsilon --tangent-bound"
+                " --spacing --noise-scale --motion --along-normal --no-transport"
+                " --no-crease --ascii"},
+      {"directions",
+       common + " --smooth --anisotropy-clamp --iterations --region-normal-angle"
+                " --ascii"}};
+  const std::regex flag("^  (?:-[A-Za-z],)?(--[A-Za-z0-9-]+)");
+  for (const auto& [command, flags] : tested) {
+    const auto r = runLocus(command + " --help");
+    ASSERT_EQ(r.code, 0) << command;
+    std::set<std::string> listed, expected;
+    std::istringstream lines(r.out);
+    for (std::string line; std::getline(lines, line);) {
+      std::smatch m;
+      if (std::regex_search(line, m, flag))
+        listed.insert(m[1]);
+    }
+    std::istringstream words(flags);
+    for (std::string w; words >> w;)
+      expected.insert(w);
+    EXPECT_EQ(listed, expected) << command << " --help:\n" << r.out;
+  }
 }
 
 TEST(Cli, UsageErrorsExitTwoWithOneLine)
