@@ -58,11 +58,11 @@ makeTorus(std::size_t n)
   return t;
 }
 
-/// Runs `work` in a child; returns its seconds (written by the child) and
-/// peak resident memory in MB.
-template <typename Work>
+/// Runs this program again as `--one WHAT N THREADS` (a fresh process: fork
+/// alone would inherit OpenMP's thread pool); returns the seconds it prints
+/// and its peak resident memory in MB.
 std::pair<double, double>
-measure(Work work)
+measure(const char* self, const std::string& what, std::size_t n, unsigned int threads)
 {
   int fd[2];
   if (pipe(fd) != 0)
@@ -70,19 +70,19 @@ measure(Work work)
   const pid_t pid = fork();
   if (pid == 0) {
     close(fd[0]);
-    const double s = work();
-    if (write(fd[1], &s, sizeof s) != sizeof s)
-      _exit(1);
-    _exit(0);
+    dup2(fd[1], 1);
+    const std::string ns = std::to_string(n), ts = std::to_string(threads);
+    execl(self, self, "--one", what.c_str(), ns.c_str(), ts.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
   }
   close(fd[1]);
-  double s = -1;
-  if (read(fd[0], &s, sizeof s) != sizeof s)
-    s = -1;
+  char buffer[64] = {0};
+  const ssize_t got = read(fd[0], buffer, sizeof buffer - 1);
   close(fd[0]);
   int status = 0;
   rusage usage{};
   wait4(pid, &status, 0, &usage);
+  const double s = got > 0 ? std::atof(buffer) : -1.0;
   return {s, static_cast<double>(usage.ru_maxrss) / 1024.0};
 }
 
@@ -115,6 +115,23 @@ qhullDelaunay(const pcl::PointCloud<pcl::PointXYZ>& cloud)
 int
 main(int argc, char** argv)
 {
+  if (argc == 5 && std::string(argv[1]) == "--one") {
+    // One measurement in this process: print its seconds.
+    const std::string what = argv[2];
+    const auto n = static_cast<std::size_t>(std::atol(argv[3]));
+    const auto threads = static_cast<unsigned int>(std::atoi(argv[4]));
+    const Torus t = makeTorus(n);
+    double s = 0.0;
+    if (what == "qhull")
+      s = qhullDelaunay(t.cloud);
+    else if (what == "cells") {
+      locus::SurfaceCells cells(threads);
+      cells.compute(t.cloud, t.model);
+      s = cells.getReport().seconds;
+    }
+    std::printf("%.6f\n", s);
+    return 0;
+  }
   std::vector<std::size_t> sizes{20000, 200000, 1000000};
   bool qhull_large = true;
   for (int a = 1; a < argc; ++a) {
@@ -125,19 +142,17 @@ main(int argc, char** argv)
     }
   }
   std::printf("| points | threads | build s | points/s | cells bytes/point | peak RSS MB "
-              "(child) | boundary cells | mean neighbours |\n|---|---|---|---|---|---|---|---|\n");
+              "over the cloud and model | boundary cells | mean neighbours |\n"
+              "|---|---|---|---|---|---|---|---|\n");
   for (const std::size_t n : sizes) {
     const Torus t = makeTorus(n);
+    const double base = measure(argv[0], "none", n, 1).second;
     for (const unsigned int threads : {1u, 2u}) {
-      locus::SurfaceCellsReport report;
-      const auto m = measure([&]() {
-        locus::SurfaceCells cells(threads);
-        cells.compute(t.cloud, t.model);
-        return cells.getReport().seconds;
-      });
+      auto m = measure(argv[0], "cells", n, threads);
+      m.second -= base;
       locus::SurfaceCells cells(threads);
       cells.compute(t.cloud, t.model);
-      report = cells.getReport();
+      const locus::SurfaceCellsReport& report = cells.getReport();
       std::printf("| %zu | %u | %.2f | %.0f | %.1f | %.0f | %zu | %.2f |\n", n, threads, m.first,
                   n / m.first, report.bytes_per_point, m.second, report.boundary_cells,
                   report.mean_neighbours);
@@ -183,12 +198,13 @@ main(int argc, char** argv)
       std::printf("| %.0f h | %.0f | %.1f |\n", d, queries / s, static_cast<double>(total) / queries);
     }
   }
-  std::printf("\n| points | Qhull 3D Delaunay s | peak RSS MB (child) |\n|---|---|---|\n");
+  std::printf("\n| points | Qhull 3D Delaunay s | peak RSS MB over the cloud and model |\n"
+              "|---|---|---|\n");
   for (const std::size_t n : {std::size_t(20000), std::size_t(200000)}) {
     if (n > 20000 && !qhull_large)
       break;
-    const Torus t = makeTorus(n);
-    const auto m = measure([&]() { return qhullDelaunay(t.cloud); });
+    auto m = measure(argv[0], "qhull", n, 1);
+    m.second -= measure(argv[0], "none", n, 1).second;
     std::printf("| %zu | %.2f | %.0f |\n", n, m.first, m.second);
     std::fflush(stdout);
   }

@@ -1,5 +1,7 @@
 #include "app.h"
 
+#include <locus/common/threads.h>
+
 #include <pcl/console/print.h>
 
 #include <omp.h>
@@ -50,7 +52,9 @@ writeReport(const Common& common, const nlohmann::json& report)
     std::ofstream out(tmp);
     if (!out)
       throw Error(common.report + ": cannot write the report");
-    out << report.dump(2) << "\n";
+    nlohmann::json full = report;
+    full["threads"] = resolveThreads(static_cast<unsigned int>(common.threads));
+    out << full.dump(2) << "\n";
     if (!out)
       throw Error(common.report + ": cannot write the report");
   }

@@ -50,6 +50,9 @@ registerNormals(CLI::App& root, Action& action)
   cmd->callback([opt, &action]() {
     action = [opt]() {
       applyCommon(opt->common);
+      if (!(std::isfinite(opt->radius) && opt->radius >= 0.0))
+        throw UsageError("--radius (radius_h) = " + std::to_string(opt->radius) +
+                         ": must be finite and >= 0");
       io::CloudData data = readInput(opt->input);
       const auto start = std::chrono::steady_clock::now();
       Progress progress(opt->common, "normals");
@@ -87,8 +90,19 @@ registerNormals(CLI::App& root, Action& action)
                    {"output", opt->output},
                    {"points", out.size()},
                    {"not_estimated", failed},
+                   {"success", true},
+                   {"cancelled", false},
                    {"k", opt->k},
                    {"mode", opt->mode},
+                   {"options",
+                    {{"k", o.k},
+                     {"radius_h", o.radius_h},
+                     {"mode", opt->mode},
+                     {"viewpoint",
+                      o.viewpoint ? nlohmann::json::array({o.viewpoint->x(),
+                                                           o.viewpoint->y(),
+                                                           o.viewpoint->z()})
+                                  : nlohmann::json()}}},
                    {"seconds", secondsSince(start)}});
     };
   });
@@ -193,7 +207,14 @@ registerCurvature(CLI::App& root, Action& action)
         opt->stage.sample_equation = SampleEquation::TwoRowSymmetric;
       detail::OptionCheck check("curvature");
       detail::checkOptions(opt->stage, check);
-      requireValid(check);
+      requireValid(check,
+                   {{"passes", "--passes"},
+                    {"candidates", "--candidates"},
+                    {"region_factor", "--region"},
+                    {"boundary_radius", "--boundary-radius"},
+                    {"adaptive_max_factor", "--adaptive-max"},
+                    {"tolerance", "--tolerance"},
+                    {"spacing", "--spacing"}});
       requireCloudOutput(opt->output);
       io::CloudData data = readInput(opt->input);
       const auto start = std::chrono::steady_clock::now();

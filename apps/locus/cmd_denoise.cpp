@@ -96,7 +96,13 @@ registerDenoise(CLI::App& root, Action& action)
       stage.transport_targets = !opt->no_transport;
       detail::OptionCheck check("denoise");
       detail::checkOptions(stage, check);
-      requireValid(check);
+      requireValid(check,
+                   {{"max_iterations", "--iterations"},
+                    {"outer_iterations", "--outer"},
+                    {"epsilon", "--epsilon"},
+                    {"tangent_bound", "--tangent-bound"},
+                    {"spacing", "--spacing"},
+                    {"noise_scale", "--noise-scale"}});
       requireCloudOutput(opt->output);
       io::CloudData data = readInput(opt->input);
       const auto start = std::chrono::steady_clock::now();

@@ -106,7 +106,11 @@ registerDirections(CLI::App& root, Action& action)
       applyCommon(opt->common);
       detail::OptionCheck check("directions");
       detail::checkOptions(opt->stage, check);
-      requireValid(check);
+      requireValid(check,
+                   {{"smoothing", "--smooth"},
+                    {"anisotropy_clamp", "--anisotropy-clamp"},
+                    {"max_iterations", "--iterations"},
+                    {"region_normal_angle", "--region-normal-angle"}});
       requireCloudOutput(opt->output);
       io::CloudData data = readInput(opt->input);
       const auto start = std::chrono::steady_clock::now();

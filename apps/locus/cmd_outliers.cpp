@@ -164,7 +164,10 @@ registerOutliers(CLI::App& root, Action& action)
       opt->stage.compute_survivor_model = false; // the tool writes points only
       detail::OptionCheck check("outliers");
       detail::checkOptions(opt->stage, check);
-      requireValid(check);
+      requireValid(check,
+                   {{"vote_fraction", "--vote-fraction"},
+                    {"max_iterations", "--iterations"},
+                    {"spacing", "--spacing"}});
       checkOutputPath(opt->output, "OUT");
       if (!opt->removed.empty())
         checkFolder(opt->removed, "--removed-indices");

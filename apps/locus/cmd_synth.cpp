@@ -19,7 +19,7 @@ parseLength(const std::string& text, double& value, synth::LengthUnit& unit)
   try {
     value = std::stod(text, &end);
   } catch (const std::exception&) {
-    throw Error("--noise '" + text +
+    throw UsageError("--noise '" + text +
                 "': expected a number with an optional h, diag or abs");
   }
   const std::string suffix = text.substr(end);
@@ -30,10 +30,10 @@ parseLength(const std::string& text, double& value, synth::LengthUnit& unit)
   else if (suffix == "abs")
     unit = synth::LengthUnit::Absolute;
   else
-    throw Error("--noise '" + text + "': unknown unit '" + suffix +
+    throw UsageError("--noise '" + text + "': unknown unit '" + suffix +
                 "' (h, diag or abs)");
   if (!std::isfinite(value) || value < 0)
-    throw Error("--noise '" + text + "': must be finite and >= 0");
+    throw UsageError("--noise '" + text + "': must be finite and >= 0");
 }
 
 } // namespace
@@ -105,7 +105,7 @@ registerSynth(CLI::App& root, Action& action)
             throw std::invalid_argument("no =");
           v = std::stod(kv.substr(eq + 1));
         } catch (const std::exception&) {
-          throw Error("--param '" + kv + "': expected KEY=VALUE");
+          throw UsageError("--param '" + kv + "': expected KEY=VALUE");
         }
         params[kv.substr(0, eq)] = v;
       }
@@ -117,7 +117,7 @@ registerSynth(CLI::App& root, Action& action)
       opt->gen.normals =
           opt->exact_normals ? synth::NormalMode::Exact : synth::NormalMode::Pca;
       if (opt->gen.points < 10)
-        throw Error("--points must be at least 10");
+        throw UsageError("--points must be at least 10");
       Progress progress(opt->common, "synth");
       synth::SynthCloud cloud;
       try {

@@ -212,10 +212,21 @@ toJson(const DirectionFieldOptions& o)
 }
 
 void
-requireValid(const detail::OptionCheck& check)
+requireValid(const detail::OptionCheck& check, std::initializer_list<FlagName> flags)
 {
-  if (!check.ok())
-    throw UsageError("invalid option: " + check.message());
+  if (check.ok())
+    return;
+  // The checks say "option FIELD = VALUE: must be ...".
+  std::string message = check.message();
+  const std::string prefix = "option ";
+  const auto eq = message.find(" = ");
+  if (message.rfind(prefix, 0) == 0 && eq != std::string::npos) {
+    const std::string field = message.substr(prefix.size(), eq - prefix.size());
+    for (const FlagName& f : flags)
+      if (field == f.field)
+        throw UsageError(std::string(f.flag) + " (" + field + ")" + message.substr(eq));
+  }
+  throw UsageError(message);
 }
 
 } // namespace app

@@ -9,6 +9,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include <initializer_list>
+
 namespace locus {
 namespace app {
 
@@ -24,9 +26,16 @@ nlohmann::json toJson(const CreaseTargetOptions& options);
 nlohmann::json toJson(const NormalDenoisingOptions& options);
 nlohmann::json toJson(const DirectionFieldOptions& options);
 
-/// Throws UsageError("invalid option: ...") (exit code 2) unless every check
-/// passed.
-void requireValid(const detail::OptionCheck& check);
+/// The command-line flag of an options field, for the messages.
+struct FlagName
+{
+  const char* field;
+  const char* flag;
+};
+
+/// \brief Throws UsageError (exit code 2) unless every check passed: the
+/// message names the flag of the bad field (from `flags`) and the field.
+void requireValid(const detail::OptionCheck& check, std::initializer_list<FlagName> flags);
 
 } // namespace app
 } // namespace locus
