@@ -123,6 +123,50 @@ public:
   double noiseScale() const { return noise_scale_; }
 
 private:
+  struct Fan; // one centre's fan under construction (normal_denoising_energy.cpp)
+  /// Sets the targets to the unit corrected normals; returns per point 1 where
+  /// it may be a centre (a target and `centre_ok`).
+  std::vector<std::uint8_t>
+  initialTargets(const std::vector<Eigen::Vector3d>& positions,
+                 const CurvatureModel& model,
+                 const std::vector<std::uint8_t>& centre_ok);
+  /// The crease zone: `crease_seeds` grown `hops` times by the operating regions.
+  void growCreaseZone(const CurvatureModel& model,
+                      const std::vector<std::uint8_t>& crease_seeds,
+                      int hops);
+  /// The motion (bounds, frames) and the variables of the free points.
+  void makeVariables(const std::vector<Eigen::Vector3d>& positions,
+                     const std::vector<std::uint8_t>& free,
+                     const CurvatureModel& model,
+                     const std::vector<std::uint8_t>& centre,
+                     const NormalDenoisingOptions& options);
+  /// The fans of every centre: their slots, triangles and per-centre data.
+  void buildFans(const std::vector<Eigen::Vector3d>& positions,
+                 const CurvatureModel& model,
+                 const std::vector<std::uint8_t>& centre,
+                 const std::vector<double>& offset,
+                 const std::vector<std::uint8_t>& crease_centre,
+                 double support,
+                 const NormalDenoisingOptions& options);
+  /// The slots of centre `i`'s fan (crease-aware centres: only the neighbours
+  /// within `support` of a face's plane) with their fixed weights.
+  void collectFan(std::size_t i,
+                  const std::vector<Eigen::Vector3d>& positions,
+                  const CurvatureModel& model,
+                  const std::vector<double>& offset,
+                  const std::vector<std::uint8_t>& crease_centre,
+                  double support,
+                  const NormalDenoisingOptions& options,
+                  Fan& fan) const;
+  /// Appends the triangles of centre `i`'s fan (and their transported target
+  /// normals with transport_targets).
+  void addFanTriangles(std::size_t i,
+                       const CurvatureRecord& rec,
+                       bool crease_centre,
+                       const NormalDenoisingOptions& options,
+                       const Fan& fan);
+  /// The gather lists: the slots of each variable, ascending.
+  void buildGatherLists();
   void chooseCreaseTargets(const std::vector<Eigen::Vector3d>& positions,
                            const CurvatureModel& model,
                            const std::vector<std::uint8_t>& centre,

@@ -1,0 +1,532 @@
+/// \file normal_denoising_energy.cpp
+/// \brief The denoising energy of NormalDrivenDenoising: its construction
+/// (targets, crease zone, variables, fans, gather lists), its evaluation and
+/// gradient, and the Ceres solve. The crease-aware targets are in
+/// crease_targets.cpp.
+#include "denoising_detail.h"
+
+#include <locus/common/lbfgs.h>
+#include <locus/common/local_frame.h>
+#include <locus/common/robust_statistics.h>
+#include <locus/filters/normal_denoising_energy.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <utility>
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+namespace locus {
+namespace detail {
+
+/// \brief One centre's fan under construction: slot 0 is the centre itself,
+/// the further slots its neighbours, with their directions from the centre,
+/// their fixed weights (fit weights, normal gate) and their face bits (bit 1
+/// the first face, bit 2 the second). `fan`, `near` are scratch.
+struct NormalDenoisingEnergy::Fan
+{
+  std::vector<std::uint32_t> slots;
+  std::vector<Eigen::Vector3d> dirs;
+  std::vector<float> conf;
+  std::vector<std::uint8_t> faces;
+  std::vector<std::uint32_t> fan;
+  std::vector<std::pair<double, std::uint32_t>> near;
+};
+
+NormalDenoisingEnergy::NormalDenoisingEnergy(
+    const std::vector<Eigen::Vector3d>& positions,
+    const std::vector<std::uint8_t>& free,
+    const CurvatureModel& model,
+    const std::vector<std::uint8_t>& centre_ok,
+    double spacing,
+    const NormalDenoisingOptions& options,
+    unsigned int threads,
+    const std::vector<Eigen::Vector3d>& candidates,
+    const std::vector<std::uint8_t>& crease_seeds,
+    bool choice_only) :
+    start_(positions),
+    candidates_(candidates),
+    spacing_(spacing > 0 && std::isfinite(spacing) ? spacing : 1.0),
+    epsilon_(options.epsilon),
+    sqrt_epsilon_(std::sqrt(options.epsilon)),
+    threads_(threads == 0 ? 1 : threads)
+{
+  const std::size_t n = positions.size();
+  const std::vector<std::uint8_t> centre = initialTargets(positions, model, centre_ok);
+  noise_neighbours_ = options.noise_neighbours > 0
+                          ? static_cast<std::size_t>(options.noise_neighbours)
+                          : 0;
+  if (options.noise_scale > 0 && std::isfinite(options.noise_scale))
+    noise_scale_ = options.noise_scale;
+  if (options.crease_options.zones && crease_seeds.size() == n)
+    growCreaseZone(model, crease_seeds, options.crease_options.zone_hops);
+  std::vector<double> offset(n, 0.0);
+  std::vector<std::uint8_t> crease_centre(n, 0);
+  const bool crease = options.crease_targets;
+  if (crease)
+    chooseCreaseTargets(positions, model, centre, offset, crease_centre, options);
+  refine_scale_ = options.crease_options.refine_scale;
+  support_scales_ = options.crease_options.support_scales;
+  snap_reach_ = options.crease_options.snap_reach;
+  // A trial energy (choice_only) stops at its targets and edge points.
+  if (choice_only)
+    return;
+  // The support band of the crease-aware fans, before makeVariables (which may
+  // estimate the noise scale for the normal bound).
+  const double support = options.crease_options.support_scales * noise_scale_;
+  makeVariables(positions, free, model, centre, options);
+  transport_ = options.transport_targets;
+  buildFans(positions, model, centre, offset, crease_centre, support, options);
+  buildGatherLists();
+  slot_gradient_.assign(3 * slots_.size(), 0.0);
+  centre_energy_.assign(centres_.size(), 0.0);
+  current_ = start_;
+}
+
+std::vector<std::uint8_t>
+NormalDenoisingEnergy::initialTargets(const std::vector<Eigen::Vector3d>& positions,
+                                      const CurvatureModel& model,
+                                      const std::vector<std::uint8_t>& centre_ok)
+{
+  const std::size_t n = positions.size();
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  // Unit corrected normals; the targets start as them.
+  targets_.assign(n, Eigen::Vector3d::Constant(nan));
+  std::vector<std::uint8_t> centre(n, 0);
+  for (std::size_t i = 0; i < n && i < model.size(); ++i) {
+    if (!model[i].estimated() || !finite(positions[i]))
+      continue;
+    const Eigen::Vector3d nrm = model[i].corrected_normal.cast<double>();
+    const double len = nrm.norm();
+    if (!std::isfinite(len) || len < 1e-12)
+      continue;
+    targets_[i] = nrm / len;
+    centre[i] = centre_ok[i];
+  }
+  return centre;
+}
+
+void
+NormalDenoisingEnergy::growCreaseZone(const CurvatureModel& model,
+                                      const std::vector<std::uint8_t>& crease_seeds,
+                                      int hops)
+{
+  // The crease zone: the seeds (coherent edge points of the previous outer
+  // iteration), grown `crease_zone_hops` times by the operating regions.
+  const std::size_t n = crease_seeds.size();
+  zone_.assign(n, 0);
+  for (std::size_t i = 0; i < n; ++i)
+    zone_[i] = crease_seeds[i] ? 1 : 0;
+  for (int hop = 0; hop < hops; ++hop) {
+    std::vector<std::uint8_t> grown(zone_);
+    for (std::size_t i = 0; i < n && i < model.size(); ++i)
+      if (!zone_[i])
+        for (std::uint32_t j : model.regionIndices(i))
+          if (j < n && zone_[j]) {
+            grown[i] = 1;
+            break;
+          }
+    zone_.swap(grown);
+  }
+  for (std::uint8_t z : zone_)
+    zone_points_ += z;
+}
+
+void
+NormalDenoisingEnergy::makeVariables(const std::vector<Eigen::Vector3d>& positions,
+                                     const std::vector<std::uint8_t>& free,
+                                     const CurvatureModel& model,
+                                     const std::vector<std::uint8_t>& centre,
+                                     const NormalDenoisingOptions& options)
+{
+  const std::size_t n = positions.size();
+  const bool along = options.motion == DenoisingMotion::AlongNormal;
+  bounded_ = options.motion == DenoisingMotion::Bounded;
+  dims_ = along ? 1 : 3;
+  if (bounded_) {
+    tangent_bound_ = options.tangent_bound;
+    if (options.normal_bound > 0)
+      normal_bound_ = options.normal_bound;
+    else {
+      if (!(noise_scale_ > 0))
+        estimateNoiseScale(positions, model, centre);
+      normal_bound_ = std::max(4.0 * noise_scale_ / spacing_, 1.0);
+    }
+  }
+  variable_.assign(n, -1);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!free[i] || !finite(positions[i]))
+      continue;
+    if (along || bounded_) {
+      if (!targets_[i].allFinite())
+        continue;
+      if (bounded_) {
+        Eigen::Vector3d u, v;
+        const bool edge = twoFace(i);
+        if (edge) {
+          // Along the edge the tangential bound; across it, in the first face,
+          // the normal bound: the point may have to reach the edge line.
+          u = edge_dir_[i];
+          v = u.cross(targets_[i]).normalized();
+        } else
+          tangentBasis(targets_[i], u, v);
+        directions_.push_back(u);
+        directions_.push_back(v);
+        wide_.push_back(edge ? 1 : 0);
+      }
+      directions_.push_back(targets_[i]);
+    }
+    variable_[i] = static_cast<std::int32_t>(free_points_.size());
+    free_points_.push_back(static_cast<std::uint32_t>(i));
+  }
+}
+
+void
+NormalDenoisingEnergy::buildFans(const std::vector<Eigen::Vector3d>& positions,
+                                 const CurvatureModel& model,
+                                 const std::vector<std::uint8_t>& centre,
+                                 const std::vector<double>& offset,
+                                 const std::vector<std::uint8_t>& crease_centre,
+                                 double support,
+                                 const NormalDenoisingOptions& options)
+{
+  const std::size_t n = positions.size();
+  // Fans: the centre is slot 0, its minimum neighbourhood the further slots.
+  slot_offsets_.push_back(0);
+  tri_offsets_.push_back(0);
+  Fan fan;
+  for (std::size_t i = 0; i < n && i < model.size(); ++i) {
+    if (!centre[i])
+      continue;
+    collectFan(i, positions, model, offset, crease_centre, support, options, fan);
+    const std::size_t tri_begin = triangles_.size();
+    addFanTriangles(i, model[i], crease_centre[i] != 0, options, fan);
+    if (triangles_.size() == tri_begin)
+      continue;
+    const CurvatureRecord& rec = model[i];
+    centres_.push_back(static_cast<std::uint32_t>(i));
+    normals_.push_back(targets_[i]);
+    second_normals_.push_back(twoFace(i) ? second_[i] : targets_[i]);
+    const double hi = std::isfinite(rec.h) && rec.h > 0 ? rec.h : 2.0 * spacing_;
+    area_scale_.push_back(std::max(options.degenerate_area, 1e-12) * hi * hi);
+    slots_.insert(slots_.end(), fan.slots.begin(), fan.slots.end());
+    slot_offsets_.push_back(slots_.size());
+    tri_offsets_.push_back(triangles_.size());
+  }
+}
+
+void
+NormalDenoisingEnergy::collectFan(std::size_t i,
+                                  const std::vector<Eigen::Vector3d>& positions,
+                                  const CurvatureModel& model,
+                                  const std::vector<double>& offset,
+                                  const std::vector<std::uint8_t>& crease_centre,
+                                  double support,
+                                  const NormalDenoisingOptions& options,
+                                  Fan& fan) const
+{
+  const std::size_t n = positions.size();
+  const Eigen::Vector3d ni = targets_[i];
+  fan.slots.assign(1, static_cast<std::uint32_t>(i));
+  fan.dirs.assign(1, Eigen::Vector3d::Zero());
+  fan.conf.assign(1, 1.f);
+  double mean_weight = 0.0;
+  if (options.use_fit_weights) {
+    const auto rw = model.regionWeights(i);
+    for (float w : rw)
+      mean_weight += w;
+    mean_weight = rw.empty() ? 0.0 : mean_weight / static_cast<double>(rw.size());
+  }
+  const bool edge = twoFace(i);
+  const Eigen::Vector3d nb = edge ? second_[i] : ni;
+  fan.faces.assign(1, 3);
+  // Crease-aware centres: the `crease_fan_points` nearest region points
+  // (ties by index), others the minimum neighbourhood.
+  fan.fan.clear();
+  if (crease_centre[i] && options.crease_options.fan_points > 0) {
+    fan.near.clear();
+    for (std::uint32_t j : model.regionIndices(i))
+      if (j != i && j < n && finite(positions[j]))
+        fan.near.emplace_back((positions[j] - positions[i]).squaredNorm(), j);
+    const std::size_t keep = std::min(
+        fan.near.size(), static_cast<std::size_t>(options.crease_options.fan_points));
+    std::partial_sort(fan.near.begin(),
+                      fan.near.begin() + static_cast<std::ptrdiff_t>(keep),
+                      fan.near.end());
+    for (std::size_t q = 0; q < keep; ++q)
+      fan.fan.push_back(fan.near[q].second);
+  } else
+    for (std::uint32_t j : model.minimumNeighbourhood(i))
+      fan.fan.push_back(j);
+  for (std::uint32_t j : fan.fan) {
+    if (j == i || j >= n || !finite(positions[j]) ||
+        std::find(fan.slots.begin(), fan.slots.end(), j) != fan.slots.end())
+      continue;
+    Eigen::Vector3d d = positions[j] - positions[i];
+    // Crease-aware fans: only neighbours the centre's plane supports (at an
+    // edge point: either face's plane; bit 1 the first face, bit 2 the
+    // second).
+    std::uint8_t face = 1;
+    if (crease_centre[i]) {
+      face = std::abs(d.dot(ni) - offset[i]) <= support ? 1 : 0;
+      if (edge && std::abs(d.dot(nb) - second_offset_[i]) <= support)
+        face |= 2;
+      if (!face)
+        continue;
+    }
+    fan.slots.push_back(j);
+    fan.dirs.push_back(d);
+    fan.faces.push_back(face);
+    float c = 1.f;
+    if (options.use_fit_weights && mean_weight > 0)
+      c = static_cast<float>(std::min(1.0, model.weight(i, j) / (0.25 * mean_weight)));
+    if (options.normal_gate > 0 && model[j].estimated()) {
+      const Eigen::Vector3d nj = model[j].corrected_normal.cast<double>().normalized();
+      const double angle = std::acos(std::clamp(nj.dot(ni), -1.0, 1.0));
+      const double lo = 0.5 * options.normal_gate * kPi / 180.0;
+      const double hi = options.normal_gate * kPi / 180.0;
+      const double r = std::clamp((hi - angle) / (hi - lo), 0.0, 1.0);
+      c *= static_cast<float>(r * r * (3.0 - 2.0 * r));
+    }
+    fan.conf.push_back(c);
+  }
+}
+
+void
+NormalDenoisingEnergy::addFanTriangles(std::size_t i,
+                                       const CurvatureRecord& rec,
+                                       bool crease_centre,
+                                       const NormalDenoisingOptions& options,
+                                       const Fan& fan)
+{
+  const bool transport = options.transport_targets;
+  const double min_angle = options.min_angle * kPi / 180.0;
+  const double max_angle = options.max_angle * kPi / 180.0;
+  const double cos_turn = std::cos(options.crease_options.min_turn * kPi / 180.0);
+  const Eigen::Vector3d ni = targets_[i];
+  const bool edge = twoFace(i);
+  const Eigen::Vector3d nb = edge ? second_[i] : ni;
+  const std::vector<Eigen::Vector3d>& dirs = fan.dirs;
+  // Transport by the tensor only where the target is (near) the corrected
+  // normal: a retargeted centre's target is a face's plane (flat), and an
+  // edge point's are two.
+  const Eigen::Vector3d own = rec.corrected_normal.cast<double>().normalized();
+  const bool near_own = !crease_centre || (!edge && ni.dot(own) > cos_turn);
+  const bool curved = transport && near_own && rec.u.allFinite() && rec.v.allFinite() &&
+                      std::isfinite(rec.s_uu) && std::isfinite(rec.s_uv) &&
+                      std::isfinite(rec.s_vv);
+  Eigen::Vector3d fu = Eigen::Vector3d::Zero(), fv = Eigen::Vector3d::Zero();
+  double s_uu = 0.0, s_uv = 0.0, s_vv = 0.0;
+  if (curved) {
+    fu = rec.u.cast<double>();
+    fv = rec.v.cast<double>();
+    // The tensor belongs to the frame (u, v, w); with the target oriented
+    // against w, dn flips with it.
+    const double sgn =
+        rec.w.allFinite() && rec.w.cast<double>().dot(ni) < 0 ? -1.0 : 1.0;
+    s_uu = sgn * rec.s_uu;
+    s_uv = sgn * rec.s_uv;
+    s_vv = sgn * rec.s_vv;
+  }
+  for (std::uint8_t f = 0; f < (edge ? 2 : 1); ++f)
+    for (std::size_t a = 1; a < fan.slots.size(); ++a)
+      for (std::size_t b = a + 1; b < fan.slots.size(); ++b) {
+        // Both neighbours on face f; directions in that face's plane.
+        const std::uint8_t bit = static_cast<std::uint8_t>(1u << f);
+        if (!(fan.faces[a] & fan.faces[b] & bit))
+          continue;
+        const Eigen::Vector3d& nf = f ? nb : ni;
+        const Eigen::Vector3d da = dirs[a] - dirs[a].dot(nf) * nf;
+        const Eigen::Vector3d db = dirs[b] - dirs[b].dot(nf) * nf;
+        if (da.squaredNorm() <= 0 || db.squaredNorm() <= 0)
+          continue;
+        const double angle = std::atan2(nf.dot(da.cross(db)), da.dot(db));
+        const double mag = std::abs(angle);
+        if (mag < min_angle || mag > max_angle)
+          continue;
+        DenoisingTriangle t;
+        t.j = static_cast<std::uint8_t>(a);
+        t.k = static_cast<std::uint8_t>(b);
+        t.face = f;
+        t.sign = angle > 0 ? 1 : -1;
+        t.weight = fan.conf[a] * fan.conf[b];
+        if (!(t.weight > 0.f))
+          continue;
+        triangles_.push_back(t);
+        if (transport) {
+          // The target normal transported from p_i to the triangle's
+          // centroid by the fitted tensor (dn = S dp, stage 1's model), so
+          // that a triangle inscribed in a curved surface is not asked to
+          // be parallel to the tangent plane at p_i (which flattens it).
+          Eigen::Vector3d target = nf;
+          if (curved) {
+            const Eigen::Vector3d c = (dirs[a] + dirs[b]) / 3.0;
+            const double cu = c.dot(fu), cv = c.dot(fv);
+            const Eigen::Vector3d dn =
+                (s_uu * cu + s_uv * cv) * fu + (s_uv * cu + s_vv * cv) * fv;
+            const Eigen::Vector3d m = nf + dn;
+            if (m.allFinite() && m.norm() > 0.5)
+              target = m.normalized();
+          }
+          tri_normals_.push_back(target);
+        }
+      }
+}
+
+void
+NormalDenoisingEnergy::buildGatherLists()
+{
+  // Gather lists: the slots of each variable, ascending (a fixed order).
+  gather_offsets_.assign(free_points_.size() + 1, 0);
+  for (std::uint32_t p : slots_)
+    if (variable_[p] >= 0)
+      ++gather_offsets_[static_cast<std::size_t>(variable_[p]) + 1];
+  for (std::size_t v = 0; v < free_points_.size(); ++v)
+    gather_offsets_[v + 1] += gather_offsets_[v];
+  gather_.resize(gather_offsets_.back());
+  std::vector<std::uint64_t> fill(gather_offsets_.begin(), gather_offsets_.end() - 1);
+  for (std::size_t s = 0; s < slots_.size(); ++s) {
+    const std::int32_t v = variable_[slots_[s]];
+    if (v >= 0)
+      gather_[fill[static_cast<std::size_t>(v)]++] = s;
+  }
+}
+
+void
+NormalDenoisingEnergy::positions(const double* x,
+                                 std::vector<Eigen::Vector3d>& out) const
+{
+  out = start_;
+  for (std::size_t v = 0; v < free_points_.size(); ++v)
+    out[free_points_[v]] += displacement(x, v);
+}
+
+bool
+NormalDenoisingEnergy::evaluate(const double* x, double* cost, double* gradient) const
+{
+  const auto nv = static_cast<std::ptrdiff_t>(free_points_.size());
+  const auto nc = static_cast<std::ptrdiff_t>(centres_.size());
+  const double eps2 = epsilon_ * epsilon_;
+  const bool want_gradient = gradient != nullptr;
+  bool ok = true;
+#pragma omp parallel num_threads(threads_) reduction(&& : ok)
+  {
+#pragma omp for schedule(static)
+    for (std::ptrdiff_t v = 0; v < nv; ++v) {
+      const auto u = static_cast<std::size_t>(v);
+      current_[free_points_[u]] = start_[free_points_[u]] + displacement(x, u);
+    }
+#pragma omp for schedule(dynamic, 256)
+    for (std::ptrdiff_t ci = 0; ci < nc; ++ci) {
+      const auto c = static_cast<std::size_t>(ci);
+      const std::size_t s0 = slot_offsets_[c];
+      const std::size_t ns = slot_offsets_[c + 1] - s0;
+      double* g = slot_gradient_.data() + 3 * s0;
+      if (want_gradient)
+        std::fill(g, g + 3 * ns, 0.0);
+      const Eigen::Vector3d& p = current_[slots_[s0]];
+      const double area_scale = area_scale_[c];
+      double energy = 0.0;
+      for (std::size_t t = tri_offsets_[c]; t < tri_offsets_[c + 1]; ++t) {
+        const DenoisingTriangle& tri = triangles_[t];
+        const Eigen::Vector3d& n = transport_ ? tri_normals_[t]
+                                   : tri.face ? second_normals_[c]
+                                              : normals_[c];
+        const Eigen::Vector3d a = current_[slots_[s0 + tri.j]] - p;
+        const Eigen::Vector3d b = current_[slots_[s0 + tri.k]] - p;
+        const Eigen::Vector3d cr = a.cross(b);
+        const double len = cr.norm();
+        // A collapsed triangle has weight 0 and (ramp'(0) = 0) no gradient.
+        if (!(len > 0.0)) {
+          if (!std::isfinite(len))
+            ok = false;
+          continue;
+        }
+        const Eigen::Vector3d tn = cr / len;
+        const double s = tri.sign;
+        const double d = n.dot(tn);
+        // phi = (|n - s t|^2 + eps^2)^(1/4) - sqrt(eps), |n - s t|^2 = 2 - 2 s d.
+        const double q = std::max(2.0 - 2.0 * s * d, 0.0) + eps2;
+        const double root = std::sqrt(std::sqrt(q));
+        const double f = root - sqrt_epsilon_;
+        // Smooth area ramp: w = 3 r^2 - 2 r^3, r = area / area_scale, on [0, 1].
+        const double r = 0.5 * len / area_scale;
+        const double fixed_weight = tri.weight;
+        double w = fixed_weight, dw_dlen = 0.0;
+        if (r < 1.0) {
+          w = fixed_weight * r * r * (3.0 - 2.0 * r);
+          dw_dlen = fixed_weight * 6.0 * r * (1.0 - r) * 0.5 / area_scale;
+        }
+        energy += w * f;
+        if (!want_gradient)
+          continue;
+        // dE/dd = w dphi/dd = -w s / (2 q^(3/4)); d(unit c)/dc = (I - t t^T)/|c|.
+        const double de_dd = -w * s / (2.0 * root * root * root);
+        const Eigen::Vector3d gc = (de_dd / len) * (n - d * tn) + (f * dw_dlen) * tn;
+        // c = a x b: dE/da = b x gc, dE/db = gc x a, dE/dp = -(dE/da + dE/db).
+        const Eigen::Vector3d ga = b.cross(gc);
+        const Eigen::Vector3d gb = gc.cross(a);
+        double* gj = g + 3 * tri.j;
+        double* gk = g + 3 * tri.k;
+        for (int e = 0; e < 3; ++e) {
+          gj[e] += ga[e];
+          gk[e] += gb[e];
+          g[e] -= ga[e] + gb[e];
+        }
+      }
+      centre_energy_[c] = energy;
+    }
+    if (want_gradient) {
+#pragma omp for schedule(static)
+      for (std::ptrdiff_t v = 0; v < nv; ++v) {
+        const auto u = static_cast<std::size_t>(v);
+        double sum[3] = {0.0, 0.0, 0.0};
+        for (std::uint64_t k = gather_offsets_[u]; k < gather_offsets_[u + 1]; ++k) {
+          const double* gs = slot_gradient_.data() + 3 * gather_[k];
+          sum[0] += gs[0];
+          sum[1] += gs[1];
+          sum[2] += gs[2];
+        }
+        // Variables are displacements in units of h: dq/dx = h (times the
+        // direction when moving along the normal).
+        if (dims_ == 1) {
+          const Eigen::Vector3d& dir = directions_[u];
+          gradient[u] =
+              spacing_ * (sum[0] * dir.x() + sum[1] * dir.y() + sum[2] * dir.z());
+        } else if (bounded_) {
+          // d/dx (b tanh(x / b)) = 1 - tanh^2(x / b).
+          const Eigen::Vector3d g(sum[0], sum[1], sum[2]);
+          for (std::size_t e = 0; e < 3; ++e) {
+            const double b = boundOf(u, e);
+            const double t = std::tanh(x[3 * u + e] / b);
+            gradient[3 * u + e] =
+                spacing_ * (1.0 - t * t) * g.dot(directions_[3 * u + e]);
+          }
+        } else
+          for (int e = 0; e < 3; ++e)
+            gradient[3 * u + static_cast<std::size_t>(e)] = spacing_ * sum[e];
+      }
+    }
+  }
+  double total = 0.0;
+  for (double e : centre_energy_)
+    total += e;
+  if (cost)
+    *cost = total;
+  return ok && std::isfinite(total);
+}
+
+NormalDenoisingSolveResult
+solveNormalDenoising(const NormalDenoisingEnergy& energy,
+                     const NormalDenoisingOptions& options,
+                     std::vector<double>& x,
+                     const std::function<bool(double)>& progress)
+{
+  return minimizeEnergy(energy, options, true, x, progress);
+}
+
+} // namespace detail
+} // namespace locus
