@@ -221,26 +221,19 @@ threadCount(unsigned int threads)
   return static_cast<int>(resolveThreads(threads));
 }
 
-} // namespace
-
-OutlierRoundResult
-classifyOutliers(const CurvatureModel& model,
-                 const std::vector<Eigen::Vector3f>& positions,
-                 const std::vector<std::uint8_t>& active,
-                 const IRLSOutlierOptions& rules,
-                 unsigned int threads,
-                 std::vector<OutlierReason>& reason)
+/// \brief Per fit: reliable or not (`reliable`), and the height model of its
+/// fitted surface (`height`; not with OutlierAcceptance::Weight).
+void
+fitHeightModels(const CurvatureModel& model,
+                const std::vector<Eigen::Vector3f>& positions,
+                const std::vector<std::uint8_t>& active,
+                const IRLSOutlierOptions& rules,
+                int nthreads,
+                std::vector<std::uint8_t>& reliable,
+                std::vector<HeightModel>& height)
 {
-  OutlierRoundResult result;
   const std::size_t n = model.size();
-  if (positions.size() != n || active.size() != n || reason.size() != n)
-    return result;
-  const int nthreads = threadCount(threads);
   const std::ptrdiff_t count = static_cast<std::ptrdiff_t>(n);
-
-  // Per fit: reliable or not, and the height model of its fitted surface.
-  std::vector<std::uint8_t> reliable(n, 0);
-  std::vector<HeightModel> height(n);
 #pragma omp parallel num_threads(nthreads)
   {
     HeightWorkspace ws;
@@ -265,14 +258,29 @@ classifyOutliers(const CurvatureModel& model,
                              static_cast<float>(rules.height_band));
     }
   }
-  // Does the fit at p_j accept p_i (weight w_ji = w_j[p_i])?
-  const bool use_weight = rules.acceptance != OutlierAcceptance::Height;
-  const float cos_tolerance =
-      rules.normal_tolerance > 0
-          ? static_cast<float>(std::cos(rules.normal_tolerance * M_PI / 180.0))
-          : 2.f; // never
-  const bool use_height = rules.acceptance != OutlierAcceptance::Weight;
-  auto accepts = [&](std::size_t j, std::size_t i, float w_ji) {
+}
+
+/// \brief Does the fit at p_j accept p_i (weight w_ji = w_j[p_i])? By its
+/// weight or normal agreement (unless OutlierAcceptance::Height) and by its
+/// height band (unless OutlierAcceptance::Weight).
+struct Acceptance
+{
+  Acceptance(const CurvatureModel& m,
+             const std::vector<Eigen::Vector3f>& p,
+             const std::vector<HeightModel>& h,
+             const IRLSOutlierOptions& r) :
+      model(m),
+      positions(p),
+      height(h),
+      rules(r),
+      use_weight(r.acceptance != OutlierAcceptance::Height),
+      cos_tolerance(r.normal_tolerance > 0 ? static_cast<float>(std::cos(
+                                                 r.normal_tolerance * M_PI / 180.0))
+                                           : 2.f), // never
+      use_height(r.acceptance != OutlierAcceptance::Weight)
+  {}
+  bool operator()(std::size_t j, std::size_t i, float w_ji) const
+  {
     if (use_weight) {
       const auto m = model.regionIndices(j).size();
       const bool weighty =
@@ -286,10 +294,26 @@ classifyOutliers(const CurvatureModel& model,
       return true;
     return std::abs(height[j].residual(model[j], positions[j], positions[i])) <=
            height[j].band;
-  };
+  }
 
-  // used[i]: some other active reliable fit accepts p_i (serial scatter over
-  // the fits: deterministic).
+  const CurvatureModel& model;
+  const std::vector<Eigen::Vector3f>& positions;
+  const std::vector<HeightModel>& height;
+  const IRLSOutlierOptions& rules;
+  const bool use_weight;
+  const float cos_tolerance;
+  const bool use_height;
+};
+
+/// used[i]: some other active reliable fit accepts p_i (serial scatter over
+/// the fits: deterministic).
+std::vector<std::uint8_t>
+acceptedPoints(const CurvatureModel& model,
+               const std::vector<std::uint8_t>& active,
+               const std::vector<std::uint8_t>& reliable,
+               const Acceptance& accepts)
+{
+  const std::size_t n = model.size();
   std::vector<std::uint8_t> used(n, 0);
   for (std::size_t j = 0; j < n; ++j) {
     if (!reliable[j])
@@ -302,9 +326,24 @@ classifyOutliers(const CurvatureModel& model,
         used[i] = 1;
     }
   }
+  return used;
+}
 
-  // 1. Votes about p_i by the reliable points its fit uses.
-  result.against.assign(n, std::numeric_limits<float>::quiet_NaN());
+/// \brief 1. Votes about p_i by the reliable points its fit uses: the share
+/// against into `against`, OutlierReason::Voted beyond the vote fraction.
+void
+voteOutliers(const CurvatureModel& model,
+             const std::vector<std::uint8_t>& active,
+             const std::vector<std::uint8_t>& reliable,
+             const IRLSOutlierOptions& rules,
+             const Acceptance& accepts,
+             int nthreads,
+             std::vector<float>& against_share,
+             std::vector<OutlierReason>& reason)
+{
+  const std::size_t n = model.size();
+  const std::ptrdiff_t count = static_cast<std::ptrdiff_t>(n);
+  against_share.assign(n, std::numeric_limits<float>::quiet_NaN());
 #pragma omp parallel for schedule(dynamic, 256) num_threads(nthreads)
   for (std::ptrdiff_t s = 0; s < count; ++s) {
     const auto i = static_cast<std::size_t>(s);
@@ -329,12 +368,21 @@ classifyOutliers(const CurvatureModel& model,
         against += vote;
     }
     if (total > 0.0)
-      result.against[i] = static_cast<float>(against / total);
+      against_share[i] = static_cast<float>(against / total);
     if (total > 0.0 && against > rules.vote_fraction * total)
       reason[i] = OutlierReason::Voted;
   }
+}
 
-  // 2. Isolated boundary points; 3. unsupported points.
+/// 2. Isolated boundary points; 3. unsupported points.
+void
+ruleOutliers(const CurvatureModel& model,
+             const std::vector<std::uint8_t>& active,
+             const std::vector<std::uint8_t>& used,
+             const IRLSOutlierOptions& rules,
+             std::vector<OutlierReason>& reason)
+{
+  const std::size_t n = model.size();
   for (std::size_t i = 0; i < n; ++i) {
     if (!active[i] || reason[i] != OutlierReason::Kept)
       continue;
@@ -345,9 +393,10 @@ classifyOutliers(const CurvatureModel& model,
       continue;
     }
     if (r.flags & FLAG_BOUNDARY) {
-      const bool few = rules.isolated_minimum_neighbourhood > 0 &&
-                       model.minimumNeighbourhood(i).size() <
-                           static_cast<std::size_t>(rules.isolated_minimum_neighbourhood);
+      const bool few =
+          rules.isolated_minimum_neighbourhood > 0 &&
+          model.minimumNeighbourhood(i).size() <
+              static_cast<std::size_t>(rules.isolated_minimum_neighbourhood);
       if (few || !used[i]) {
         reason[i] = OutlierReason::IsolatedBoundary;
         continue;
@@ -356,6 +405,204 @@ classifyOutliers(const CurvatureModel& model,
     if (rules.remove_unsupported && !used[i])
       reason[i] = OutlierReason::Unsupported;
   }
+}
+
+/// Nearest-neighbour distance of every active point `act` among the active
+/// points (per point of the cloud, infinity for the others).
+std::vector<float>
+nearestDistances(const std::vector<Eigen::Vector3f>& positions,
+                 const std::vector<std::uint32_t>& act,
+                 std::size_t n,
+                 int nthreads)
+{
+  std::vector<float> nn(n, std::numeric_limits<float>::infinity());
+  auto cloud = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+  cloud->resize(act.size());
+  for (std::size_t a = 0; a < act.size(); ++a)
+    (*cloud)[a].getVector3fMap() = positions[act[a]];
+  pcl::KdTreeFLANN<pcl::PointXYZ> tree(false);
+  tree.setInputCloud(cloud);
+  const std::ptrdiff_t m = static_cast<std::ptrdiff_t>(act.size());
+#pragma omp parallel num_threads(nthreads)
+  {
+    constexpr int k = 8; // exact duplicates are skipped
+    pcl::Indices k_idx(k);
+    std::vector<float> k_d2(k);
+#pragma omp for schedule(static)
+    for (std::ptrdiff_t a = 0; a < m; ++a) {
+      const auto ua = static_cast<std::size_t>(a);
+      const int found = tree.nearestKSearch((*cloud)[ua], k, k_idx, k_d2);
+      for (int f = 0; f < found; ++f)
+        if (k_d2[static_cast<std::size_t>(f)] > 0.f) {
+          nn[act[ua]] = std::sqrt(k_d2[static_cast<std::size_t>(f)]);
+          break;
+        }
+    }
+  }
+  return nn;
+}
+
+/// \brief The components of the support graph among the survivors `alive`
+/// (`alive_mask`): reliable fits that accept each other (each pair once, from
+/// its smaller end). An unreliable point (its own fit found no surface) then
+/// joins the component of the nearest reliable fit that accepts it, so that it
+/// never bridges two components (a blob's fit and the surface's may both
+/// accept it).
+void
+supportComponents(const CurvatureModel& model,
+                  const std::vector<Eigen::Vector3f>& positions,
+                  const std::vector<std::uint8_t>& reliable,
+                  const std::vector<std::uint32_t>& alive,
+                  const std::vector<std::uint8_t>& alive_mask,
+                  const IRLSOutlierOptions& rules,
+                  const Acceptance& accepts,
+                  DisjointSets& sets)
+{
+  const std::size_t n = model.size();
+  std::vector<std::uint32_t> host(n, std::numeric_limits<std::uint32_t>::max());
+  std::vector<float> host_d2(n, std::numeric_limits<float>::infinity());
+  for (const auto i : alive) {
+    if (!reliable[i])
+      continue;
+    const auto idx = model.regionIndices(i);
+    const auto w = model.regionWeights(i);
+    for (std::size_t k = 0; k < idx.size(); ++k) {
+      const std::uint32_t j = idx[k];
+      if (j == i || !alive_mask[j])
+        continue;
+      if (reliable[j]) {
+        if (j > i && accepts(i, j, w[k])) {
+          bool in_region = false;
+          if (accepts(j, i, rowWeight(model, j, i, in_region)))
+            sets.unite(i, j);
+        }
+      } else if (rules.component_edges == OutlierComponentEdges::Accepted &&
+                 accepts(i, j, w[k])) {
+        const float d2 = (positions[i] - positions[j]).squaredNorm();
+        if (d2 < host_d2[j] || (d2 == host_d2[j] && i < host[j])) {
+          host_d2[j] = d2;
+          host[j] = i;
+        }
+      }
+    }
+  }
+  for (const auto j : alive)
+    if (host[j] != std::numeric_limits<std::uint32_t>::max())
+      sets.unite(j, host[j]);
+}
+
+/// \brief 4. Small components of the support graph among the survivors
+/// `alive` (of `n_active` active points) farther than component_distance `h`
+/// from the large ones: OutlierReason::SmallComponent. Returns how many
+/// components it removed.
+std::size_t
+removeSmallComponents(const CurvatureModel& model,
+                      const std::vector<Eigen::Vector3f>& positions,
+                      const std::vector<std::uint8_t>& reliable,
+                      const std::vector<std::uint32_t>& alive,
+                      std::size_t n_active,
+                      double h,
+                      const IRLSOutlierOptions& rules,
+                      const Acceptance& accepts,
+                      int nthreads,
+                      std::vector<OutlierReason>& reason)
+{
+  const std::size_t n = model.size();
+  std::vector<std::uint8_t> alive_mask(n, 0);
+  for (const auto i : alive)
+    alive_mask[i] = 1;
+  DisjointSets sets(n);
+  supportComponents(
+      model, positions, reliable, alive, alive_mask, rules, accepts, sets);
+  std::vector<std::uint32_t> size(n, 0);
+  for (const auto i : alive)
+    ++size[sets.find(i)];
+  const double small_below =
+      std::max(static_cast<double>(rules.min_component_points),
+               rules.min_component_fraction * static_cast<double>(n_active));
+  std::uint32_t largest = alive.front();
+  for (const auto i : alive)
+    if (sets.find(i) == i && size[i] > size[largest])
+      largest = i;
+  auto isLarge = [&](std::uint32_t root) {
+    return root == largest || static_cast<double>(size[root]) >= small_below;
+  };
+  // Points of the large components: the surface the distances refer to.
+  auto surface = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+  std::vector<std::uint32_t> small_points;
+  for (const auto i : alive) {
+    if (isLarge(sets.find(i))) {
+      pcl::PointXYZ p;
+      p.getVector3fMap() = positions[i];
+      surface->push_back(p);
+    } else
+      small_points.push_back(i);
+  }
+  if (small_points.empty() || surface->empty())
+    return 0;
+  pcl::KdTreeFLANN<pcl::PointXYZ> surface_tree(false);
+  surface_tree.setInputCloud(surface);
+  // Distance of each small component to the surface: the minimum over its points.
+  std::vector<double> comp_dist(n, std::numeric_limits<double>::infinity());
+  std::vector<double> point_dist(small_points.size(), 0.0);
+  const std::ptrdiff_t ns = static_cast<std::ptrdiff_t>(small_points.size());
+#pragma omp parallel num_threads(nthreads)
+  {
+    pcl::Indices k_idx(1);
+    std::vector<float> k_d2(1);
+#pragma omp for schedule(static)
+    for (std::ptrdiff_t s = 0; s < ns; ++s) {
+      pcl::PointXYZ p;
+      p.getVector3fMap() = positions[small_points[static_cast<std::size_t>(s)]];
+      const int found = surface_tree.nearestKSearch(p, 1, k_idx, k_d2);
+      point_dist[static_cast<std::size_t>(s)] =
+          found > 0 ? std::sqrt(static_cast<double>(k_d2[0]))
+                    : std::numeric_limits<double>::infinity();
+    }
+  }
+  for (std::size_t s = 0; s < small_points.size(); ++s) {
+    const std::uint32_t root = sets.find(small_points[s]);
+    comp_dist[root] = std::min(comp_dist[root], point_dist[s]);
+  }
+  const double far = rules.component_distance * h;
+  std::size_t removed = 0;
+  for (const auto i : small_points) {
+    const std::uint32_t root = sets.find(i);
+    if (comp_dist[root] > far) {
+      reason[i] = OutlierReason::SmallComponent;
+      if (root == i)
+        ++removed;
+    }
+  }
+  return removed;
+}
+
+} // namespace
+
+OutlierRoundResult
+classifyOutliers(const CurvatureModel& model,
+                 const std::vector<Eigen::Vector3f>& positions,
+                 const std::vector<std::uint8_t>& active,
+                 const IRLSOutlierOptions& rules,
+                 unsigned int threads,
+                 std::vector<OutlierReason>& reason)
+{
+  OutlierRoundResult result;
+  const std::size_t n = model.size();
+  if (positions.size() != n || active.size() != n || reason.size() != n)
+    return result;
+  const int nthreads = threadCount(threads);
+
+  // Per fit: reliable or not, and the height model of its fitted surface.
+  std::vector<std::uint8_t> reliable(n, 0);
+  std::vector<HeightModel> height(n);
+  fitHeightModels(model, positions, active, rules, nthreads, reliable, height);
+  const Acceptance accepts(model, positions, height, rules);
+  const std::vector<std::uint8_t> used =
+      acceptedPoints(model, active, reliable, accepts);
+  voteOutliers(
+      model, active, reliable, rules, accepts, nthreads, result.against, reason);
+  ruleOutliers(model, active, used, rules, reason);
 
   // Nearest-neighbour distance of every active point among the active points.
   std::vector<std::uint32_t> act;
@@ -365,32 +612,7 @@ classifyOutliers(const CurvatureModel& model,
       act.push_back(static_cast<std::uint32_t>(i));
   if (act.empty())
     return result;
-  std::vector<float> nn(n, std::numeric_limits<float>::infinity());
-  {
-    auto cloud = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
-    cloud->resize(act.size());
-    for (std::size_t a = 0; a < act.size(); ++a)
-      (*cloud)[a].getVector3fMap() = positions[act[a]];
-    pcl::KdTreeFLANN<pcl::PointXYZ> tree(false);
-    tree.setInputCloud(cloud);
-    const std::ptrdiff_t m = static_cast<std::ptrdiff_t>(act.size());
-#pragma omp parallel num_threads(nthreads)
-    {
-      constexpr int k = 8; // exact duplicates are skipped
-      pcl::Indices k_idx(k);
-      std::vector<float> k_d2(k);
-#pragma omp for schedule(static)
-      for (std::ptrdiff_t a = 0; a < m; ++a) {
-        const auto ua = static_cast<std::size_t>(a);
-        const int found = tree.nearestKSearch((*cloud)[ua], k, k_idx, k_d2);
-        for (int f = 0; f < found; ++f)
-          if (k_d2[static_cast<std::size_t>(f)] > 0.f) {
-            nn[act[ua]] = std::sqrt(k_d2[static_cast<std::size_t>(f)]);
-            break;
-          }
-      }
-    }
-  }
+  const std::vector<float> nn = nearestDistances(positions, act, n, nthreads);
   // The spacing h: mean nearest-neighbour distance of the survivors of the votes.
   double h = rules.spacing;
   if (!(h > 0.0)) {
@@ -423,103 +645,8 @@ classifyOutliers(const CurvatureModel& model,
     return result;
 
   // 4. Components of the support graph among the survivors of the rules above.
-  std::vector<std::uint8_t> alive_mask(n, 0);
-  for (const auto i : alive)
-    alive_mask[i] = 1;
-  DisjointSets sets(n);
-  // Reliable fits that accept each other (each pair once, from its smaller end).
-  // An unreliable point (its own fit found no surface) then joins the component
-  // of the nearest reliable fit that accepts it, so that it never bridges two
-  // components (a blob's fit and the surface's may both accept it).
-  std::vector<std::uint32_t> host(n, std::numeric_limits<std::uint32_t>::max());
-  std::vector<float> host_d2(n, std::numeric_limits<float>::infinity());
-  for (const auto i : alive) {
-    if (!reliable[i])
-      continue;
-    const auto idx = model.regionIndices(i);
-    const auto w = model.regionWeights(i);
-    for (std::size_t k = 0; k < idx.size(); ++k) {
-      const std::uint32_t j = idx[k];
-      if (j == i || !alive_mask[j])
-        continue;
-      if (reliable[j]) {
-        if (j > i && accepts(i, j, w[k])) {
-          bool in_region = false;
-          if (accepts(j, i, rowWeight(model, j, i, in_region)))
-            sets.unite(i, j);
-        }
-      } else if (rules.component_edges == OutlierComponentEdges::Accepted &&
-                 accepts(i, j, w[k])) {
-        const float d2 = (positions[i] - positions[j]).squaredNorm();
-        if (d2 < host_d2[j] || (d2 == host_d2[j] && i < host[j])) {
-          host_d2[j] = d2;
-          host[j] = i;
-        }
-      }
-    }
-  }
-  for (const auto j : alive)
-    if (host[j] != std::numeric_limits<std::uint32_t>::max())
-      sets.unite(j, host[j]);
-  std::vector<std::uint32_t> size(n, 0);
-  for (const auto i : alive)
-    ++size[sets.find(i)];
-  const double small_below =
-      std::max(static_cast<double>(rules.min_component_points),
-               rules.min_component_fraction * static_cast<double>(n_active));
-  std::uint32_t largest = alive.front();
-  for (const auto i : alive)
-    if (sets.find(i) == i && size[i] > size[largest])
-      largest = i;
-  auto isLarge = [&](std::uint32_t root) {
-    return root == largest || static_cast<double>(size[root]) >= small_below;
-  };
-  // Points of the large components: the surface the distances refer to.
-  auto surface = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
-  std::vector<std::uint32_t> small_points;
-  for (const auto i : alive) {
-    if (isLarge(sets.find(i))) {
-      pcl::PointXYZ p;
-      p.getVector3fMap() = positions[i];
-      surface->push_back(p);
-    } else
-      small_points.push_back(i);
-  }
-  if (small_points.empty() || surface->empty())
-    return result;
-  pcl::KdTreeFLANN<pcl::PointXYZ> surface_tree(false);
-  surface_tree.setInputCloud(surface);
-  // Distance of each small component to the surface: the minimum over its points.
-  std::vector<double> comp_dist(n, std::numeric_limits<double>::infinity());
-  std::vector<double> point_dist(small_points.size(), 0.0);
-  const std::ptrdiff_t ns = static_cast<std::ptrdiff_t>(small_points.size());
-#pragma omp parallel num_threads(nthreads)
-  {
-    pcl::Indices k_idx(1);
-    std::vector<float> k_d2(1);
-#pragma omp for schedule(static)
-    for (std::ptrdiff_t s = 0; s < ns; ++s) {
-      pcl::PointXYZ p;
-      p.getVector3fMap() = positions[small_points[static_cast<std::size_t>(s)]];
-      const int found = surface_tree.nearestKSearch(p, 1, k_idx, k_d2);
-      point_dist[static_cast<std::size_t>(s)] =
-          found > 0 ? std::sqrt(static_cast<double>(k_d2[0]))
-                    : std::numeric_limits<double>::infinity();
-    }
-  }
-  for (std::size_t s = 0; s < small_points.size(); ++s) {
-    const std::uint32_t root = sets.find(small_points[s]);
-    comp_dist[root] = std::min(comp_dist[root], point_dist[s]);
-  }
-  const double far = rules.component_distance * h;
-  for (const auto i : small_points) {
-    const std::uint32_t root = sets.find(i);
-    if (comp_dist[root] > far) {
-      reason[i] = OutlierReason::SmallComponent;
-      if (root == i)
-        ++result.components_removed;
-    }
-  }
+  result.components_removed += removeSmallComponents(
+      model, positions, reliable, alive, n_active, h, rules, accepts, nthreads, reason);
   return result;
 }
 
@@ -527,7 +654,9 @@ void
 checkOptions(const IRLSOutlierOptions& o, OptionCheck& check)
 {
   check.inRange("vote_fraction", o.vote_fraction, 0.0, 1.0, true);
-  check.require(!std::isnan(o.max_voter_scale), "max_voter_scale", o.max_voter_scale,
+  check.require(!std::isnan(o.max_voter_scale),
+                "max_voter_scale",
+                o.max_voter_scale,
                 "a number (<= 0: every fit votes)");
   check.nonNegative("weight_threshold", o.weight_threshold);
   check.inRange("normal_tolerance", o.normal_tolerance, 0.0, 90.0, true);
