@@ -3,9 +3,9 @@
 /// smoothing energy with its gradient and the Ceres solve; explicit
 /// instantiations of PrincipalDirectionField for common point types. Users
 /// with other point types define PCL_NO_PRECOMPILE.
-#include <locus/features/impl/principal_direction_field.hpp>
 #include <locus/common/lbfgs.h>
 #include <locus/common/robust_statistics.h>
+#include <locus/features/impl/principal_direction_field.hpp>
 
 #include <Eigen/Eigenvalues>
 
@@ -360,20 +360,17 @@ assignUmbilicDirections(const std::vector<Eigen::Vector3d>& positions,
   return regions;
 }
 
-std::vector<Singularity>
-findSingularities(const std::vector<Eigen::Vector3d>& positions,
-                  const CurvatureModel& model,
-                  std::vector<UmbilicRegion>& regions,
-                  bool region_cells,
-                  unsigned int threads,
-                  std::vector<std::int8_t>* ring_index)
-{
-  const std::size_t n = std::min(positions.size(), model.size());
-  std::vector<std::uint8_t> ok(n, 0);
-  for (std::size_t i = 0; i < n; ++i)
-    ok[i] = usableRecord(model[i]) && finite3(positions[i]);
+namespace {
 
-  // 1. Ring indices: the loop of each point's minimum neighbourhood.
+/// 1. Ring indices: twice the index of the loop of each usable point's
+/// minimum neighbourhood (0 where none).
+std::vector<std::int8_t>
+ringIndices(const std::vector<Eigen::Vector3d>& positions,
+            const CurvatureModel& model,
+            const std::vector<std::uint8_t>& ok,
+            unsigned int threads)
+{
+  const std::size_t n = ok.size();
   std::vector<std::int8_t> twice_index(n, 0);
   const auto sn = static_cast<std::ptrdiff_t>(n);
 #pragma omp parallel for num_threads(threads == 0 ? 1 : threads) schedule(dynamic, 512)
@@ -396,10 +393,19 @@ findSingularities(const std::vector<Eigen::Vector3d>& positions,
     if (loopIndex2(model, ring, u, v, w, twice))
       twice_index[i] = static_cast<std::int8_t>(std::clamp(twice, -100, 100));
   }
+  return twice_index;
+}
 
-  // 2. Seeds: points with a non-zero ring index, and the cells (points plus
-  // non-umbilic neighbours) of the umbilic regions that get region directions
-  // and have neighbours.
+/// 2. Seeds: points with a non-zero ring index, and the cells (points plus
+/// non-umbilic neighbours) of the umbilic regions that get region directions
+/// and have neighbours. Resets the regions' loops.
+std::vector<std::uint8_t>
+singularitySeeds(const CurvatureModel& model,
+                 const std::vector<std::int8_t>& twice_index,
+                 std::vector<UmbilicRegion>& regions,
+                 bool region_cells)
+{
+  const std::size_t n = twice_index.size();
   std::vector<std::vector<std::uint32_t>> members, neighbours;
   regionMembers(model, members, neighbours);
   std::vector<std::uint8_t> seed(n, 0);
@@ -416,20 +422,26 @@ findSingularities(const std::vector<Eigen::Vector3d>& positions,
     for (std::uint32_t p : neighbours[r])
       seed[p] = 1;
   }
+  return seed;
+}
 
-  // 3. Clusters: the seeds dilated by one ring of the symmetrised
-  // minimum-neighbourhood graph, connected components of that set.
-  std::vector<std::uint64_t> adj_offsets(n + 1, 0);
-  for (std::size_t i = 0; i < n; ++i)
-    for (std::uint32_t j : model.minimumNeighbourhood(i))
-      if (j < n && j != i) {
-        ++adj_offsets[i + 1];
-        ++adj_offsets[j + 1];
-      }
-  for (std::size_t i = 0; i < n; ++i)
-    adj_offsets[i + 1] += adj_offsets[i];
-  std::vector<std::uint32_t> adj(adj_offsets.back());
+/// The symmetrised minimum-neighbourhood graph of the first `n` points
+/// (compressed rows; a pair listed by both ends appears twice).
+struct SymmetricGraph
+{
+  std::vector<std::uint64_t> adj_offsets;
+  std::vector<std::uint32_t> adj;
+  SymmetricGraph(const CurvatureModel& model, std::size_t n) : adj_offsets(n + 1, 0)
   {
+    for (std::size_t i = 0; i < n; ++i)
+      for (std::uint32_t j : model.minimumNeighbourhood(i))
+        if (j < n && j != i) {
+          ++adj_offsets[i + 1];
+          ++adj_offsets[j + 1];
+        }
+    for (std::size_t i = 0; i < n; ++i)
+      adj_offsets[i + 1] += adj_offsets[i];
+    adj.resize(adj_offsets.back());
     std::vector<std::uint64_t> fill(adj_offsets.begin(), adj_offsets.end() - 1);
     for (std::size_t i = 0; i < n; ++i)
       for (std::uint32_t j : model.minimumNeighbourhood(i))
@@ -438,31 +450,47 @@ findSingularities(const std::vector<Eigen::Vector3d>& positions,
           adj[fill[j]++] = static_cast<std::uint32_t>(i);
         }
   }
-  auto neighboursOf = [&](std::size_t i) {
+  CurvatureModel::Span<std::uint32_t> neighboursOf(std::size_t i) const
+  {
     return CurvatureModel::Span<std::uint32_t>{
         adj.data() + adj_offsets[i],
         static_cast<std::size_t>(adj_offsets[i + 1] - adj_offsets[i])};
-  };
-  std::vector<std::uint8_t> member(n, 0);
+  }
+};
+
+/// \brief 3. Clusters: the seeds dilated by one ring of `graph` (`member`),
+/// connected components of that set (`clusters`, each in ascending order;
+/// `cluster_of` per point, -1 outside). `parent` holds the union-find forest.
+void
+clusterSeeds(const SymmetricGraph& graph,
+             const std::vector<std::uint8_t>& seed,
+             const std::vector<std::uint8_t>& ok,
+             std::vector<std::uint8_t>& member,
+             std::vector<std::uint32_t>& parent,
+             std::vector<std::int64_t>& cluster_of,
+             std::vector<std::vector<std::uint32_t>>& clusters)
+{
+  const std::size_t n = seed.size();
+  member.assign(n, 0);
   for (std::size_t i = 0; i < n; ++i) {
     if (!seed[i])
       continue;
     member[i] = 1;
-    for (std::uint32_t j : neighboursOf(i))
+    for (std::uint32_t j : graph.neighboursOf(i))
       if (ok[j])
         member[j] = 1;
   }
-  std::vector<std::uint32_t> parent(n);
+  parent.resize(n);
   std::iota(parent.begin(), parent.end(), 0u);
   for (std::size_t i = 0; i < n; ++i) {
     if (!member[i])
       continue;
-    for (std::uint32_t j : neighboursOf(i))
+    for (std::uint32_t j : graph.neighboursOf(i))
       if (member[j])
         unite(parent, static_cast<std::uint32_t>(i), j);
   }
-  std::vector<std::int64_t> cluster_of(n, -1);
-  std::vector<std::vector<std::uint32_t>> clusters;
+  cluster_of.assign(n, -1);
+  clusters.clear();
   for (std::size_t i = 0; i < n; ++i) {
     if (!member[i])
       continue;
@@ -475,6 +503,132 @@ findSingularities(const std::vector<Eigen::Vector3d>& positions,
     clusters[static_cast<std::size_t>(cluster_of[root])].push_back(
         static_cast<std::uint32_t>(i));
   }
+}
+
+/// The outer neighbours of cluster `pts` (graph neighbours outside the
+/// clusters) into `loop`, in order of discovery; false when one of them is not
+/// usable (the loop is open). `mark` is scratch, all 0 before and after.
+bool
+outerNeighbours(const std::vector<std::uint32_t>& pts,
+                const SymmetricGraph& graph,
+                const std::vector<std::uint8_t>& member,
+                const std::vector<std::uint8_t>& ok,
+                std::vector<std::uint8_t>& mark,
+                std::vector<std::uint32_t>& loop)
+{
+  loop.clear();
+  bool closed = true;
+  for (std::uint32_t p : pts) {
+    for (std::uint32_t j : graph.neighboursOf(p)) {
+      if (member[j])
+        continue;
+      if (!ok[j]) {
+        closed = false;
+        continue;
+      }
+      if (!mark[j]) {
+        mark[j] = 1;
+        loop.push_back(j);
+      }
+    }
+  }
+  for (std::uint32_t j : loop)
+    mark[j] = 0;
+  return closed;
+}
+
+/// The smallest umbilic region among the cluster's points whose directions
+/// are not estimated (-1 for none).
+std::int32_t
+clusterLabel(const std::vector<std::uint32_t>& pts,
+             const CurvatureModel& model,
+             const std::vector<UmbilicRegion>& regions)
+{
+  std::int32_t label = -1;
+  for (std::uint32_t p : pts) {
+    const std::int32_t r = model.umbilicRegion(p);
+    if (r >= 0 && static_cast<std::size_t>(r) < regions.size() &&
+        regions[static_cast<std::size_t>(r)].source !=
+            UmbilicDirectionSource::Estimate &&
+        (label < 0 || r < label))
+      label = r;
+  }
+  return label;
+}
+
+/// \brief The fallback of a cluster `c` (`pts`) without a loop: its connected
+/// ring points with the same non-zero index each count as one singularity
+/// (appended to `out`). Resets and reuses the cluster's entries of `parent`.
+void
+ringSingularities(std::size_t c,
+                  const std::vector<std::uint32_t>& pts,
+                  const std::vector<Eigen::Vector3d>& positions,
+                  const CurvatureModel& model,
+                  const SymmetricGraph& graph,
+                  const std::vector<std::int8_t>& twice_index,
+                  const std::vector<std::int64_t>& cluster_of,
+                  std::vector<std::uint32_t>& parent,
+                  std::vector<Singularity>& out)
+{
+  for (std::uint32_t p : pts)
+    parent[p] = p;
+  for (std::uint32_t p : pts) {
+    if (twice_index[p] == 0)
+      continue;
+    for (std::uint32_t j : graph.neighboursOf(p))
+      if (cluster_of[j] == static_cast<std::int64_t>(c) &&
+          twice_index[j] == twice_index[p])
+        unite(parent, p, j);
+  }
+  std::vector<std::pair<std::uint32_t, std::size_t>> slots; // root -> out slot
+  for (std::uint32_t p : pts) {
+    if (twice_index[p] == 0)
+      continue;
+    const std::uint32_t root = findRoot(parent, p);
+    std::size_t slot = out.size();
+    for (const auto& rs : slots)
+      if (rs.first == root)
+        slot = rs.second;
+    if (slot == out.size()) {
+      slots.emplace_back(root, slot);
+      Singularity s;
+      s.point = p;
+      s.index = 0.5 * twice_index[p];
+      s.umbilic_region = model.umbilicRegion(p);
+      out.push_back(s);
+    }
+    out[slot].position += positions[p];
+    ++out[slot].points;
+  }
+  for (const auto& rs : slots)
+    out[rs.second].position /= static_cast<double>(out[rs.second].points);
+}
+
+} // namespace
+
+std::vector<Singularity>
+findSingularities(const std::vector<Eigen::Vector3d>& positions,
+                  const CurvatureModel& model,
+                  std::vector<UmbilicRegion>& regions,
+                  bool region_cells,
+                  unsigned int threads,
+                  std::vector<std::int8_t>* ring_index)
+{
+  const std::size_t n = std::min(positions.size(), model.size());
+  std::vector<std::uint8_t> ok(n, 0);
+  for (std::size_t i = 0; i < n; ++i)
+    ok[i] = usableRecord(model[i]) && finite3(positions[i]);
+
+  // 1. Ring indices; 2. seeds; 3. their clusters.
+  std::vector<std::int8_t> twice_index = ringIndices(positions, model, ok, threads);
+  const std::vector<std::uint8_t> seed =
+      singularitySeeds(model, twice_index, regions, region_cells);
+  const SymmetricGraph graph(model, n);
+  std::vector<std::uint8_t> member;
+  std::vector<std::uint32_t> parent;
+  std::vector<std::int64_t> cluster_of;
+  std::vector<std::vector<std::uint32_t>> clusters;
+  clusterSeeds(graph, seed, ok, member, parent, cluster_of, clusters);
 
   // 4. Each cluster: the index along the loop of its outer neighbours; when
   // there is no such loop, its connected same-index ring points each count.
@@ -483,32 +637,8 @@ findSingularities(const std::vector<Eigen::Vector3d>& positions,
   for (std::size_t c = 0; c < clusters.size(); ++c) {
     const auto& pts = clusters[c];
     std::vector<std::uint32_t> loop;
-    bool closed = true;
-    for (std::uint32_t p : pts) {
-      for (std::uint32_t j : neighboursOf(p)) {
-        if (member[j])
-          continue;
-        if (!ok[j]) {
-          closed = false;
-          continue;
-        }
-        if (!mark[j]) {
-          mark[j] = 1;
-          loop.push_back(j);
-        }
-      }
-    }
-    for (std::uint32_t j : loop)
-      mark[j] = 0;
-    std::int32_t label = -1;
-    for (std::uint32_t p : pts) {
-      const std::int32_t r = model.umbilicRegion(p);
-      if (r >= 0 && static_cast<std::size_t>(r) < regions.size() &&
-          regions[static_cast<std::size_t>(r)].source !=
-              UmbilicDirectionSource::Estimate &&
-          (label < 0 || r < label))
-        label = r;
-    }
+    const bool closed = outerNeighbours(pts, graph, member, ok, mark, loop);
+    const std::int32_t label = clusterLabel(pts, model, regions);
     int twice = 0;
     bool resolved = false;
     if (closed && loop.size() >= 3 && pts.size() <= kMaxLoopCluster) {
@@ -520,60 +650,30 @@ findSingularities(const std::vector<Eigen::Vector3d>& positions,
           orderAround(positions, pca.centroid, pca.e0, pca.e1, loop, kMaxLoopGap) &&
           loopIndex2(model, loop, pca.e0, pca.e1, pca.e2, twice);
     }
-    if (resolved) {
-      for (std::uint32_t p : pts) {
-        const std::int32_t r = model.umbilicRegion(p);
-        if (r >= 0 && static_cast<std::size_t>(r) < regions.size()) {
-          regions[static_cast<std::size_t>(r)].has_loop = true;
-          regions[static_cast<std::size_t>(r)].loop_index = 0.5 * twice;
-        }
-      }
-      if (twice == 0)
-        continue;
-      Singularity s;
-      s.point = pts.front();
-      s.points = static_cast<std::uint32_t>(pts.size());
-      s.index = 0.5 * twice;
-      s.umbilic_region = label;
-      for (std::uint32_t p : pts)
-        s.position += positions[p];
-      s.position /= static_cast<double>(pts.size());
-      out.push_back(s);
+    if (!resolved) {
+      // Fallback: connected ring points with the same non-zero index.
+      ringSingularities(
+          c, pts, positions, model, graph, twice_index, cluster_of, parent, out);
       continue;
     }
-    // Fallback: connected ring points with the same non-zero index.
-    for (std::uint32_t p : pts)
-      parent[p] = p;
     for (std::uint32_t p : pts) {
-      if (twice_index[p] == 0)
-        continue;
-      for (std::uint32_t j : neighboursOf(p))
-        if (cluster_of[j] == static_cast<std::int64_t>(c) &&
-            twice_index[j] == twice_index[p])
-          unite(parent, p, j);
-    }
-    std::vector<std::pair<std::uint32_t, std::size_t>> slots; // root -> out slot
-    for (std::uint32_t p : pts) {
-      if (twice_index[p] == 0)
-        continue;
-      const std::uint32_t root = findRoot(parent, p);
-      std::size_t slot = out.size();
-      for (const auto& rs : slots)
-        if (rs.first == root)
-          slot = rs.second;
-      if (slot == out.size()) {
-        slots.emplace_back(root, slot);
-        Singularity s;
-        s.point = p;
-        s.index = 0.5 * twice_index[p];
-        s.umbilic_region = model.umbilicRegion(p);
-        out.push_back(s);
+      const std::int32_t r = model.umbilicRegion(p);
+      if (r >= 0 && static_cast<std::size_t>(r) < regions.size()) {
+        regions[static_cast<std::size_t>(r)].has_loop = true;
+        regions[static_cast<std::size_t>(r)].loop_index = 0.5 * twice;
       }
-      out[slot].position += positions[p];
-      ++out[slot].points;
     }
-    for (const auto& rs : slots)
-      out[rs.second].position /= static_cast<double>(out[rs.second].points);
+    if (twice == 0)
+      continue;
+    Singularity s;
+    s.point = pts.front();
+    s.points = static_cast<std::uint32_t>(pts.size());
+    s.index = 0.5 * twice;
+    s.umbilic_region = label;
+    for (std::uint32_t p : pts)
+      s.position += positions[p];
+    s.position /= static_cast<double>(pts.size());
+    out.push_back(s);
   }
   if (ring_index)
     *ring_index = std::move(twice_index);
