@@ -417,26 +417,24 @@ localFrame(const Eigen::Vector3d& normal,
   return h_i > 0.0;
 }
 
-bool
-estimateFromRegion(const Eigen::Vector3d& w,
-                   const Eigen::Vector3d& u,
-                   const Eigen::Vector3d& v,
-                   std::uint32_t centre_index,
-                   const std::vector<Neighbour>& candidates,
-                   const std::vector<int>& chosen,
-                   const Eigen::Matrix3d* prior,
-                   bool boundary,
-                   double h_i,
-                   const std::vector<Neighbour>& region,
-                   double spacing,
-                   const RobustCurvatureOptions& opt,
-                   CurvatureWorkspace& ws,
-                   CurvatureRecord& record,
-                   std::size_t& used,
-                   std::vector<float>& region_weights)
+namespace {
+
+/// The starting tensor of a fit: the previous pass's tensor `prior` in the
+/// frame (u, v, w), or least squares over every pair of the minimum
+/// neighbourhood `chosen` of `candidates`, the centre included (zero, the
+/// plane, when that is degenerate).
+Eigen::Matrix<double, 3, 2>
+initialTensor(const Eigen::Vector3d& w,
+              const Eigen::Vector3d& u,
+              const Eigen::Vector3d& v,
+              std::uint32_t centre_index,
+              const std::vector<Neighbour>& candidates,
+              const std::vector<int>& chosen,
+              const Eigen::Matrix3d* prior,
+              double h_i,
+              const RobustCurvatureOptions& opt,
+              CurvatureWorkspace& ws)
 {
-  used = 0;
-  region_weights.clear();
   Eigen::Matrix<double, 3, 2> G0;
   if (prior && prior->allFinite()) {
     // A later pass: start from the previous pass's tensor in this frame.
@@ -457,88 +455,98 @@ estimateFromRegion(const Eigen::Vector3d& w,
     if (!solveSampleEquation(ws, nullptr, opt.sample_equation, G0))
       G0.setZero(); // degenerate minimum neighbourhood: start from the plane
   }
+  return G0;
+}
 
-  // The region of radius `radius` is a prefix of `region` (sorted by distance).
-  const auto prefix = [&](double radius) {
-    const double r2 = radius * radius;
-    std::size_t m = 0;
-    while (m < region.size() && region[m].p.squaredNorm() <= r2)
-      ++m;
-    return m;
-  };
-  double radius = opt.region_factor * h_i;
-  std::size_t m = prefix(radius);
-  buildSamples(region, m, u, v, w, h_i, opt.geometric_floor, opt.max_pairs, ws);
-  if (ws.size() < 3)
-    return false;
-  FitResult fit = robustFit(G0, opt, ws);
-  if (!fit.ok)
-    return false;
+/// The region of radius `radius` is a prefix of `region` (sorted by
+/// distance): its length.
+std::size_t
+regionPrefix(const std::vector<Neighbour>& region, double radius)
+{
+  const double r2 = radius * radius;
+  std::size_t m = 0;
+  while (m < region.size() && region[m].p.squaredNorm() <= r2)
+    ++m;
+  return m;
+}
 
-  // Data-driven operating region (an extension; docs/algorithm.md): grow the
-  // ball while the residuals say noise dominates. Noise in the normals gives
-  // residuals of the same scale at any distance; the model's bias (the
-  // curvature varying over the region) grows with the distance from p_i. So
-  // the larger fit is accepted while the median residual of its new samples
-  // (those reaching a point beyond the accepted radius) stays within
-  // (1 + adaptive_threshold) of the median residual of the samples inside.
-  if (opt.adaptive_region && opt.adaptive_growth > 1.0) {
-    const double max_radius = maxRegionFactor(opt) * h_i;
-    while (radius < max_radius * (1.0 - 1e-12)) {
-      const double next_radius = std::min(radius * opt.adaptive_growth, max_radius);
-      const std::size_t next_m = prefix(next_radius);
-      if (next_m == m) {
-        radius = next_radius;
-        continue;
+/// \brief Data-driven operating region (an extension; docs/algorithm.md):
+/// grows the ball (`radius`, its prefix `m` of `region`, its `fit`, the
+/// samples in `ws`) while the residuals say noise dominates. Noise in the
+/// normals gives residuals of the same scale at any distance; the model's bias
+/// (the curvature varying over the region) grows with the distance from p_i.
+/// So the larger fit is accepted while the median residual of its new samples
+/// (those reaching a point beyond the accepted radius) stays within
+/// (1 + adaptive_threshold) of the median residual of the samples inside.
+void
+growRegion(const std::vector<Neighbour>& region,
+           const Eigen::Vector3d& w,
+           const Eigen::Vector3d& u,
+           const Eigen::Vector3d& v,
+           double h_i,
+           const RobustCurvatureOptions& opt,
+           CurvatureWorkspace& ws,
+           FitResult& fit,
+           std::size_t& m,
+           double& radius)
+{
+  const double max_radius = maxRegionFactor(opt) * h_i;
+  while (radius < max_radius * (1.0 - 1e-12)) {
+    const double next_radius = std::min(radius * opt.adaptive_growth, max_radius);
+    const std::size_t next_m = regionPrefix(region, next_radius);
+    if (next_m == m) {
+      radius = next_radius;
+      continue;
+    }
+    std::swap(ws.w, ws.keep_w);
+    std::swap(ws.gm, ws.keep_gm);
+    std::swap(ws.pj, ws.keep_pj);
+    std::swap(ws.pk, ws.keep_pk);
+    buildSamples(region, next_m, u, v, w, h_i, opt.geometric_floor, opt.max_pairs, ws);
+    const FitResult next = ws.size() >= 3 ? robustFit(fit.G, opt, ws) : FitResult();
+    bool accept = false;
+    if (next.ok) {
+      // Residuals of the larger fit, split by whether the sample reaches
+      // beyond the accepted region (region positions are sorted by
+      // distance, so "beyond" is pk >= m).
+      residuals(next.G, opt.sample_equation, ws, ws.r.data());
+      ws.scratch.clear();
+      ws.acc.clear();
+      for (std::size_t s = 0; s < ws.size(); ++s)
+        (ws.pk[s] >= m ? ws.acc : ws.scratch).push_back(ws.r[s]);
+      if (ws.scratch.size() >= 3 && ws.acc.size() >= 3) {
+        const double inner = median(ws.scratch), outer = median(ws.acc);
+        accept = outer <= (1.0 + opt.adaptive_threshold) * inner;
       }
+    }
+    if (!accept) {
+      // Back to the accepted fit's weights and pairs.
       std::swap(ws.w, ws.keep_w);
       std::swap(ws.gm, ws.keep_gm);
       std::swap(ws.pj, ws.keep_pj);
       std::swap(ws.pk, ws.keep_pk);
-      buildSamples(
-          region, next_m, u, v, w, h_i, opt.geometric_floor, opt.max_pairs, ws);
-      const FitResult next = ws.size() >= 3 ? robustFit(fit.G, opt, ws) : FitResult();
-      bool accept = false;
-      if (next.ok) {
-        // Residuals of the larger fit, split by whether the sample reaches
-        // beyond the accepted region (region positions are sorted by
-        // distance, so "beyond" is pk >= m).
-        residuals(next.G, opt.sample_equation, ws, ws.r.data());
-        ws.scratch.clear();
-        ws.acc.clear();
-        for (std::size_t s = 0; s < ws.size(); ++s)
-          (ws.pk[s] >= m ? ws.acc : ws.scratch).push_back(ws.r[s]);
-        if (ws.scratch.size() >= 3 && ws.acc.size() >= 3) {
-          const double inner = median(ws.scratch), outer = median(ws.acc);
-          accept = outer <= (1.0 + opt.adaptive_threshold) * inner;
-        }
-      }
-      if (!accept) {
-        // Back to the accepted fit's weights and pairs.
-        std::swap(ws.w, ws.keep_w);
-        std::swap(ws.gm, ws.keep_gm);
-        std::swap(ws.pj, ws.keep_pj);
-        std::swap(ws.pk, ws.keep_pk);
-        break;
-      }
-      fit = next;
-      m = next_m;
-      radius = next_radius;
+      break;
     }
+    fit = next;
+    m = next_m;
+    radius = next_radius;
   }
-  used = m;
+}
+
+/// \brief The final weights w_i[p_j] of the region's first `m` points
+/// (`region_weights`, normalised to sum 1) and the corrected normal n_i' =
+/// unit(sum_j W_j (n_j + G (p_i - p_j))), never flipped against `w`.
+Eigen::Vector3d
+correctedNormal(const std::vector<Neighbour>& region,
+                std::size_t m,
+                const Eigen::Vector3d& w,
+                const Eigen::Vector3d& u,
+                const Eigen::Vector3d& v,
+                const Eigen::Matrix<double, 3, 2>& G,
+                CurvatureWorkspace& ws,
+                std::vector<float>& region_weights)
+{
   const std::size_t samples = ws.pj.size();
-
-  const Eigen::Matrix2d S = shapeOperator(fit.G);
-  // Closed-form eigen-decomposition of the symmetric 2x2 S.
-  const double e = S(0, 0), f = S(0, 1), g = S(1, 1);
-  const double mean = 0.5 * (e + g);
-  const double rad = std::sqrt(0.25 * (e - g) * (e - g) + f * f);
-  const double k1 = mean + rad, k2 = mean - rad;
-  const double theta = 0.5 * std::atan2(2.0 * f, e - g);
-  const Eigen::Vector3d d1 = (std::cos(theta) * u + std::sin(theta) * v).normalized();
-  const Eigen::Vector3d d2 = w.cross(d1);
-
   // Final weights w_i[p_j] = sum_k w^i_jk, normalised to sum 1.
   double total = 0.0;
   ws.acc.assign(m, 0.0);
@@ -556,12 +564,39 @@ estimateFromRegion(const Eigen::Vector3d& w,
     if (W <= 0.0)
       continue;
     const Eigen::Vector3d dp = -region[j].p; // p_i - p_j
-    const Eigen::Vector3d pred = fit.G * Eigen::Vector2d(dp.dot(u), dp.dot(v));
+    const Eigen::Vector3d pred = G * Eigen::Vector2d(dp.dot(u), dp.dot(v));
     nsum += W * (region[j].n + pred.x() * u + pred.y() * v + pred.z() * w);
   }
   Eigen::Vector3d corrected = nsum.norm() > 0 ? nsum.normalized() : w;
   if (corrected.dot(w) < 0) // never flip the orientation
     corrected = w;
+  return corrected;
+}
+
+/// The record of a fit: its frame, shape operator (S = shapeOperator(G)) and
+/// principal curvatures and directions, corrected normal, spacing, fit
+/// statistics and flags (boundary, umbilic).
+void
+writeRecord(const FitResult& fit,
+            const Eigen::Vector3d& w,
+            const Eigen::Vector3d& u,
+            const Eigen::Vector3d& v,
+            const Eigen::Vector3d& corrected,
+            bool boundary,
+            double h_i,
+            double spacing,
+            const RobustCurvatureOptions& opt,
+            CurvatureRecord& record)
+{
+  const Eigen::Matrix2d S = shapeOperator(fit.G);
+  // Closed-form eigen-decomposition of the symmetric 2x2 S.
+  const double e = S(0, 0), f = S(0, 1), g = S(1, 1);
+  const double mean = 0.5 * (e + g);
+  const double rad = std::sqrt(0.25 * (e - g) * (e - g) + f * f);
+  const double k1 = mean + rad, k2 = mean - rad;
+  const double theta = 0.5 * std::atan2(2.0 * f, e - g);
+  const Eigen::Vector3d d1 = (std::cos(theta) * u + std::sin(theta) * v).normalized();
+  const Eigen::Vector3d d2 = w.cross(d1);
 
   record.u = u.cast<float>();
   record.v = v.cast<float>();
@@ -588,6 +623,47 @@ estimateFromRegion(const Eigen::Vector3d& w,
   if (flat || round)
     flags |= FLAG_UMBILIC;
   record.flags = flags;
+}
+
+} // namespace
+
+bool
+estimateFromRegion(const Eigen::Vector3d& w,
+                   const Eigen::Vector3d& u,
+                   const Eigen::Vector3d& v,
+                   std::uint32_t centre_index,
+                   const std::vector<Neighbour>& candidates,
+                   const std::vector<int>& chosen,
+                   const Eigen::Matrix3d* prior,
+                   bool boundary,
+                   double h_i,
+                   const std::vector<Neighbour>& region,
+                   double spacing,
+                   const RobustCurvatureOptions& opt,
+                   CurvatureWorkspace& ws,
+                   CurvatureRecord& record,
+                   std::size_t& used,
+                   std::vector<float>& region_weights)
+{
+  used = 0;
+  region_weights.clear();
+  const Eigen::Matrix<double, 3, 2> G0 =
+      initialTensor(w, u, v, centre_index, candidates, chosen, prior, h_i, opt, ws);
+
+  double radius = opt.region_factor * h_i;
+  std::size_t m = regionPrefix(region, radius);
+  buildSamples(region, m, u, v, w, h_i, opt.geometric_floor, opt.max_pairs, ws);
+  if (ws.size() < 3)
+    return false;
+  FitResult fit = robustFit(G0, opt, ws);
+  if (!fit.ok)
+    return false;
+  if (opt.adaptive_region && opt.adaptive_growth > 1.0)
+    growRegion(region, w, u, v, h_i, opt, ws, fit, m, radius);
+  used = m;
+  const Eigen::Vector3d corrected =
+      correctedNormal(region, m, w, u, v, fit.G, ws, region_weights);
+  writeRecord(fit, w, u, v, corrected, boundary, h_i, spacing, opt, record);
   return true;
 }
 
