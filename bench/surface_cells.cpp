@@ -8,6 +8,7 @@
 
 #include <libqhull_r/qhull_ra.h>
 
+#include <malloc.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -15,6 +16,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <random>
 #include <string>
 #include <vector>
@@ -58,6 +60,23 @@ makeTorus(std::size_t n)
   return t;
 }
 
+/// A field of /proc/self/status in kB (VmRSS:, VmHWM:).
+double
+statusKb(const char* key)
+{
+  FILE* f = std::fopen("/proc/self/status", "r");
+  if (!f)
+    return 0.0;
+  char line[256];
+  double kb = 0.0;
+  const std::size_t n = std::strlen(key);
+  while (std::fgets(line, sizeof line, f))
+    if (std::strncmp(line, key, n) == 0)
+      kb = std::atof(line + n);
+  std::fclose(f);
+  return kb;
+}
+
 /// Runs this program again as `--one WHAT N THREADS` (a fresh process: fork
 /// alone would inherit OpenMP's thread pool); returns the seconds it prints
 /// and its peak resident memory in MB.
@@ -76,14 +95,15 @@ measure(const char* self, const std::string& what, std::size_t n, unsigned int t
     _exit(127);
   }
   close(fd[1]);
-  char buffer[64] = {0};
+  char buffer[128] = {0};
   const ssize_t got = read(fd[0], buffer, sizeof buffer - 1);
   close(fd[0]);
   int status = 0;
-  rusage usage{};
-  wait4(pid, &status, 0, &usage);
-  const double s = got > 0 ? std::atof(buffer) : -1.0;
-  return {s, static_cast<double>(usage.ru_maxrss) / 1024.0};
+  waitpid(pid, &status, 0);
+  double s = -1.0, mb = -1.0;
+  if (got > 0 && std::sscanf(buffer, "%lf %lf", &s, &mb) != 2)
+    s = mb = -1.0;
+  return {s, mb};
 }
 
 double
@@ -121,6 +141,14 @@ main(int argc, char** argv)
     const auto n = static_cast<std::size_t>(std::atol(argv[3]));
     const auto threads = static_cast<unsigned int>(std::atoi(argv[4]));
     const Torus t = makeTorus(n);
+    // The peak resident memory of the work alone: the generator's peak is
+    // forgotten (clear_refs 5 resets VmHWM), then VmHWM - VmRSS.
+    malloc_trim(0);
+    if (FILE* f = std::fopen("/proc/self/clear_refs", "w")) {
+      std::fputs("5", f);
+      std::fclose(f);
+    }
+    const double base = statusKb("VmRSS:");
     double s = 0.0;
     if (what == "qhull")
       s = qhullDelaunay(t.cloud);
@@ -129,7 +157,7 @@ main(int argc, char** argv)
       cells.compute(t.cloud, t.model);
       s = cells.getReport().seconds;
     }
-    std::printf("%.6f\n", s);
+    std::printf("%.6f %.3f\n", s, (statusKb("VmHWM:") - base) / 1024.0);
     return 0;
   }
   std::vector<std::size_t> sizes{20000, 200000, 1000000};
@@ -146,10 +174,8 @@ main(int argc, char** argv)
               "|---|---|---|---|---|---|---|---|\n");
   for (const std::size_t n : sizes) {
     const Torus t = makeTorus(n);
-    const double base = measure(argv[0], "none", n, 1).second;
     for (const unsigned int threads : {1u, 2u}) {
-      auto m = measure(argv[0], "cells", n, threads);
-      m.second -= base;
+      const auto m = measure(argv[0], "cells", n, threads);
       locus::SurfaceCells cells(threads);
       cells.compute(t.cloud, t.model);
       const locus::SurfaceCellsReport& report = cells.getReport();
@@ -203,8 +229,7 @@ main(int argc, char** argv)
   for (const std::size_t n : {std::size_t(20000), std::size_t(200000)}) {
     if (n > 20000 && !qhull_large)
       break;
-    auto m = measure(argv[0], "qhull", n, 1);
-    m.second -= measure(argv[0], "none", n, 1).second;
+    const auto m = measure(argv[0], "qhull", n, 1);
     std::printf("| %zu | %.2f | %.0f |\n", n, m.first, m.second);
     std::fflush(stdout);
   }

@@ -5,6 +5,7 @@
 /// to their faces' line and the coherent edge points of the crease zones.
 #include "denoising_detail.h"
 
+#include <locus/common/local_frame.h>
 #include <locus/common/robust_statistics.h>
 #include <locus/filters/normal_denoising_energy.h>
 
@@ -65,9 +66,8 @@ weightedPlane(const std::vector<Eigen::Vector3d>& q,
 }
 
 /// Heights of `rel` (positions relative to the centre) over the quadric of
-/// `rec` (stage 1's tensor) on the unit normal `normal`: z = -x^T S x / 2 along
-/// the normal (dN = S dp), S flipped with the normal. False without a finite
-/// tensor.
+/// `rec` (stage 1's tensor) on the unit normal `normal` (detail::quadricHeight;
+/// S flipped with the normal). False without a finite tensor.
 bool
 quadricHeights(const CurvatureRecord& rec,
                const Eigen::Vector3d& normal,
@@ -81,12 +81,8 @@ quadricHeights(const CurvatureRecord& rec,
   const double sgn =
       rec.w.allFinite() && rec.w.cast<double>().dot(normal) < 0 ? -1.0 : 1.0;
   r.resize(rel.size());
-  for (std::size_t k = 0; k < rel.size(); ++k) {
-    const double x = rel[k].dot(fu), y = rel[k].dot(fv);
-    const double quad =
-        -0.5 * sgn * (rec.s_uu * x * x + 2.0 * rec.s_uv * x * y + rec.s_vv * y * y);
-    r[k] = rel[k].dot(normal) - quad;
-  }
+  for (std::size_t k = 0; k < rel.size(); ++k)
+    r[k] = quadricHeight<double>(rel[k], normal, fu, fv, rec.s_uu, rec.s_uv, rec.s_vv, sgn);
   return true;
 }
 
@@ -105,16 +101,10 @@ struct EdgeLine
 /// \brief The scales, bands and per-centre steps of the crease-aware choice
 /// (NormalDenoisingEnergy::chooseCreaseTargets) at the robust noise scale `s`:
 /// robust plane offsets and scores, the robust refit, the best candidate plane
-/// of a centre and the two-plane (wedge) side test. `Median` is the choice's
-/// median (it reorders its argument).
-template <typename Median>
+/// of a centre and the two-plane (wedge) side test.
 struct CreaseChoice
 {
-  CreaseChoice(const Median& median_of,
-               const CreaseTargetOptions& o,
-               double scale,
-               double spacing) :
-      median(median_of),
+  CreaseChoice(const CreaseTargetOptions& o, double scale, double spacing) :
       s(scale),
       inv_s2(1.0 / (scale * scale)),
       inv_r2(inv_s2 / (o.refine_scale * o.refine_scale)),
@@ -377,7 +367,6 @@ struct CreaseChoice
     return true;
   }
 
-  const Median& median;
   const double s;
   const double inv_s2;
   const double inv_r2; ///< with the refine scale
@@ -399,9 +388,8 @@ struct CreaseChoice
 /// (mean rho above `gate` times the lower quartile over centres; every centre
 /// in a crease zone) and whose quadric leaves more than noise unexplained are
 /// flagged in `crease_centre`. False (nothing flagged) without any fit.
-template <typename Median>
 bool
-gateCreaseCentres(const CreaseChoice<Median>& choice,
+gateCreaseCentres(const CreaseChoice& choice,
                   const std::vector<Eigen::Vector3d>& positions,
                   const CurvatureModel& model,
                   const std::vector<std::uint8_t>& centre,
@@ -417,7 +405,7 @@ gateCreaseCentres(const CreaseChoice<Median>& choice,
   const double gate = o.gate;
   const double s = choice.s;
   // Only centres whose own plane fits poorly (mean rho above `gate` times the
-  // median over centres) look for another normal: on smooth shapes the own
+  // lower quartile over centres) look for another normal: on smooth shapes the own
   // plane's misfit is curvature, alike everywhere, and a tilted neighbour's
   // plane could fit a flank better.
   std::vector<double> own_fit(n, std::numeric_limits<double>::quiet_NaN());
@@ -458,9 +446,7 @@ gateCreaseCentres(const CreaseChoice<Median>& choice,
     return false;
   // The lower quartile: where a third of the points are near creases (CAD
   // parts), the median is already a crease's misfit.
-  const auto quartile = fits.begin() + static_cast<std::ptrdiff_t>(fits.size() / 4);
-  std::nth_element(fits.begin(), quartile, fits.end());
-  const double fit_limit = gate * *quartile;
+  const double fit_limit = gate * quantile(fits, 0.25);
   // Pure Gaussian noise of scale s leaves E[x^2 / (1 + x^2)] = 0.344 per
   // point (x = N(0, 1)): the quadric gate's unit.
   constexpr double kNoiseMisfit = 0.3443;
@@ -510,11 +496,6 @@ NormalDenoisingEnergy::estimateNoiseScale(const std::vector<Eigen::Vector3d>& po
 {
   const std::size_t n = positions.size();
   const auto nn = static_cast<std::ptrdiff_t>(n);
-  auto median = [](std::vector<double>& v) {
-    const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
-    std::nth_element(v.begin(), mid, v.end());
-    return *mid;
-  };
   // The robust noise scale: 1.4826 times the median over centres of the
   // median absolute deviation of the heights of the region's nearest
   // `noise_neighbours` points over the plane of the corrected normal (edge
@@ -576,17 +557,11 @@ NormalDenoisingEnergy::chooseCreaseTargets(
   const bool two_face = options.crease_options.wedge && options.crease_options.two_face;
   const std::size_t n = positions.size();
   const auto nn = static_cast<std::ptrdiff_t>(n);
-  auto median = [](std::vector<double>& v) {
-    const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
-    std::nth_element(v.begin(), mid, v.end());
-    return *mid;
-  };
   if (!(noise_scale_ > 0))
     estimateNoiseScale(positions, model, centre);
   if (!(noise_scale_ > 0))
     return;
-  const CreaseChoice<decltype(median)> choice(
-      median, options.crease_options, noise_scale_, spacing_);
+  const CreaseChoice choice(options.crease_options, noise_scale_, spacing_);
 
   // Per centre: the candidate normal (its own target first, then those of its
   // region within 90 degrees of it) of the best-fitting plane, score sum_j

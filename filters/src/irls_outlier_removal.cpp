@@ -1,6 +1,8 @@
 /// \file irls_outlier_removal.cpp
 /// \brief The vote rounds of IRLSOutlierRemoval (Kalogerakis et al. 2009,
 /// section 4.1; ALGORITHM.md stage 2) and the explicit instantiations.
+#include <locus/common/local_frame.h>
+#include <locus/common/robust_statistics.h>
 #include <locus/common/threads.h>
 #include <locus/filters/impl/irls_outlier_removal.hpp>
 
@@ -68,31 +70,15 @@ struct DisjointSets
 };
 
 /// Height of `q` over the surface fitted at a point `p` (record `r`): along the
-/// corrected normal, minus the quadric's height `-t^T S t / 2` (dN = S dp, so a
-/// sphere with outward normals bends away from them).
+/// corrected normal, over the quadric of its shape operator
+/// (detail::quadricHeight; dN = S dp, so a sphere with outward normals bends
+/// away from them).
 inline float
 surfaceHeight(const CurvatureRecord& r,
               const Eigen::Vector3f& p,
               const Eigen::Vector3f& q)
 {
-  const Eigen::Vector3f d = q - p;
-  const Eigen::Vector3f& nrm = r.corrected_normal;
-  const float z = nrm.dot(d);
-  const Eigen::Vector3f t = d - z * nrm;
-  const float a = t.dot(r.u), b = t.dot(r.v);
-  const float quad = 0.5f * (r.s_uu * a * a + 2.f * r.s_uv * a * b + r.s_vv * b * b);
-  return z + quad;
-}
-
-/// Median by selection (reorders `values`); 0 for none.
-inline float
-medianOf(std::vector<float>& values)
-{
-  if (values.empty())
-    return 0.f;
-  const auto mid = values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2);
-  std::nth_element(values.begin(), mid, values.end());
-  return *mid;
+  return quadricHeight<float>(q - p, r.corrected_normal, r.u, r.v, r.s_uu, r.s_uv, r.s_vv);
 }
 
 /// Heights of points over a fit's quadric, with their tangent coordinates.
@@ -143,7 +129,7 @@ fitHeights(HeightWorkspace& ws, float floor, float band_factor)
   if (m == 0)
     return hm;
   ws.scratch.assign(ws.y.begin(), ws.y.end());
-  hm.c = medianOf(ws.scratch);
+  hm.c = median(ws.scratch);
   ws.r.resize(m);
   // Tangent coordinates in units of their RMS: a scale-free normal system.
   double s2 = 0.0;
@@ -158,7 +144,7 @@ fitHeights(HeightWorkspace& ws, float floor, float band_factor)
     ws.scratch.resize(m);
     for (std::size_t k = 0; k < m; ++k)
       ws.scratch[k] = std::abs(ws.r[k]);
-    scale = std::max(1.4826f * medianOf(ws.scratch), floor);
+    scale = std::max(1.4826f * median(ws.scratch), floor);
     if (m < 4 || !(unit > 0.0))
       break; // too few for a plane: the median offset only
     // Weighted least squares of (c, g1, g2).
@@ -191,7 +177,7 @@ fitHeights(HeightWorkspace& ws, float floor, float band_factor)
   for (std::size_t k = 0; k < m; ++k)
     ws.scratch[k] = std::abs(ws.y[k] - (hm.c + hm.g1 * ws.a[k] + hm.g2 * ws.b[k]));
   ws.scratch.resize(m);
-  scale = std::max(1.4826f * medianOf(ws.scratch), floor);
+  scale = std::max(1.4826f * median(ws.scratch), floor);
   hm.band = band_factor * scale;
   return hm;
 }

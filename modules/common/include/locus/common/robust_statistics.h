@@ -34,16 +34,18 @@ median(std::vector<T>& values)
   return T(0.5) * (lo + hi);
 }
 
-/// \brief The value of rank `floor(q (n - 1))` of `values` by selection
-/// (reorders them; `q` in [0, 1]), 0 for none: the lower quartile is `q =
-/// 0.25`.
+/// \brief The value of rank `min(n - 1, floor(q n))` of the `n` values by
+/// selection (reorders them; `q` in [0, 1]), 0 for none: the lower quartile is
+/// `q = 0.25`.
 template <typename T>
 T
 quantile(std::vector<T>& values, double q)
 {
   if (values.empty())
     return T(0);
-  const double r = std::clamp(q, 0.0, 1.0) * static_cast<double>(values.size() - 1);
+  const auto r = std::min(values.size() - 1,
+                          static_cast<std::size_t>(std::clamp(q, 0.0, 1.0) *
+                                                   static_cast<double>(values.size())));
   const auto at = values.begin() + static_cast<std::ptrdiff_t>(r);
   std::nth_element(values.begin(), at, values.end());
   return *at;
