@@ -1,6 +1,12 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+# The helpers the tests share (support/locus_test_support.h).
+add_library(locus_test_support STATIC support/locus_test_support.cpp)
+target_include_directories(locus_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
+target_link_libraries(locus_test_support PUBLIC locus::features locus::synth)
+locus_set_warnings(locus_test_support)
+
 locus_add_test(test_point_types SOURCES common/test_point_types.cpp
                DEPENDS locus::common LABELS common)
 locus_add_test(test_io SOURCES io/test_io.cpp DEPENDS locus::io LABELS io)
@@ -8,13 +14,14 @@ locus_add_test(test_synth SOURCES synth/test_shapes.cpp synth/test_generator.cpp
                synth/test_metrics.cpp synth/test_ground_truth_io.cpp DEPENDS locus::synth LABELS synth)
 
 locus_add_test(test_normal_orientation SOURCES features/test_normal_orientation.cpp
-               DEPENDS locus::features locus::synth locus::io LABELS features)
+               DEPENDS locus::features locus::synth locus::io locus_test_support
+               LABELS features)
 locus_add_test(test_robust_curvature_estimation
                SOURCES features/test_robust_curvature_estimation.cpp
-               DEPENDS locus::features locus::synth LABELS features)
+               DEPENDS locus::features locus::synth locus_test_support LABELS features)
 locus_add_test(test_principal_direction_field
                SOURCES features/test_principal_direction_field.cpp
-               DEPENDS locus::features locus::synth LABELS features)
+               DEPENDS locus::features locus::synth locus_test_support LABELS features)
 
 add_subdirectory(filters)
 add_subdirectory(surface)

@@ -6,6 +6,8 @@
 /// "Agreement" is the fraction of valid points (finite xyz, finite non-zero
 /// oriented normal, finite non-zero reference) whose oriented normal has a
 /// positive dot product with the reference normal.
+#include "locus_test_support.h"
+
 #include <locus/common/point_types.h>
 #include <locus/features/normal_orientation.h>
 #include <locus/io/cloud_io.h>
@@ -29,6 +31,7 @@
 #include <string>
 #include <vector>
 
+using namespace locus_test;
 using locus::estimateOrientedNormals;
 using locus::NormalOrientation;
 using locus::NormalOrientationMode;
@@ -41,7 +44,6 @@ using locus::synth::NormalMode;
 using locus::synth::Shape;
 using locus::synth::SynthCloud;
 
-using Cloud = pcl::PointCloud<pcl::PointNormal>;
 using References = std::vector<Eigen::Vector3d>;
 
 namespace {
@@ -96,7 +98,7 @@ truthNormals(const SynthCloud& s)
 }
 
 pcl::PointCloud<pcl::PointXYZ>
-positionsOf(const Cloud& c)
+xyzOf(const Cloud& c)
 {
   pcl::PointCloud<pcl::PointXYZ> xyz;
   for (const auto& p : c)
@@ -131,20 +133,6 @@ agreement(const Cloud& c, const References& ref, std::size_t* valid = nullptr)
   return n ? static_cast<double>(good) / static_cast<double>(n) : 0.0;
 }
 
-bool
-sameBits(float a, float b)
-{
-  return std::memcmp(&a, &b, sizeof(float)) == 0;
-}
-
-bool
-samePoint(const pcl::PointNormal& a, const pcl::PointNormal& b)
-{
-  return sameBits(a.x, b.x) && sameBits(a.y, b.y) && sameBits(a.z, b.z) &&
-         sameBits(a.normal_x, b.normal_x) && sameBits(a.normal_y, b.normal_y) &&
-         sameBits(a.normal_z, b.normal_z) && sameBits(a.curvature, b.curvature);
-}
-
 /// Normal of `after` equals that of `before` or its exact negation.
 bool
 sameOrNegated(const pcl::PointNormal& before, const pcl::PointNormal& after)
@@ -156,17 +144,6 @@ sameOrNegated(const pcl::PointNormal& before, const pcl::PointNormal& after)
                        sameBits(-before.normal_y, after.normal_y) &&
                        sameBits(-before.normal_z, after.normal_z);
   return same || negated;
-}
-
-std::vector<std::size_t>
-permutation(std::size_t n, std::uint32_t seed)
-{
-  std::vector<std::size_t> p(n);
-  std::iota(p.begin(), p.end(), std::size_t{0});
-  std::mt19937 mt(seed);
-  for (std::size_t i = n; i > 1; --i)
-    std::swap(p[i - 1], p[mt() % i]);
-  return p;
 }
 
 /// Restores OpenMP's thread count at the end of a test.
@@ -221,7 +198,7 @@ TEST(EstimateOrientedNormals, CleanSphereFromPositions)
   const SynthCloud s = sample("sphere", 20000);
   const Cloud exact = toCloud(s, false);
   Cloud out;
-  ASSERT_TRUE(estimateOrientedNormals(positionsOf(exact), out));
+  ASSERT_TRUE(estimateOrientedNormals(xyzOf(exact), out));
   ASSERT_EQ(out.size(), exact.size());
   const double a = agreement(out, truthNormals(s));
   std::printf("[ sphere r=1, 20k, PCA k=16 ] agreement %.5f\n", a);
@@ -237,7 +214,7 @@ TEST(EstimateOrientedNormals, CleanTorus)
 {
   const SynthCloud s = sample("torus", 20000);
   Cloud out;
-  ASSERT_TRUE(estimateOrientedNormals(positionsOf(toCloud(s, false)), out));
+  ASSERT_TRUE(estimateOrientedNormals(xyzOf(toCloud(s, false)), out));
   const double a = agreement(out, truthNormals(s));
   std::printf("[ torus clean, PCA k=16 ] agreement %.5f\n", a);
   EXPECT_GE(a, 0.999);
@@ -247,7 +224,7 @@ TEST(EstimateOrientedNormals, NoisyTorus)
 {
   const SynthCloud s = sample("torus", 20000, 0.5);
   Cloud out;
-  ASSERT_TRUE(estimateOrientedNormals(positionsOf(toCloud(s, false)), out));
+  ASSERT_TRUE(estimateOrientedNormals(xyzOf(toCloud(s, false)), out));
   const double a = agreement(out, truthNormals(s));
   std::printf("[ torus noise 0.5 h, PCA k=16 ] agreement %.5f\n", a);
   EXPECT_GE(a, 0.99);
@@ -259,7 +236,7 @@ TEST(EstimateOrientedNormals, TorusWithRadiusInSpacings)
   OrientedNormalsOptions opt;
   opt.radius_h = 3.0;
   Cloud out;
-  ASSERT_TRUE(estimateOrientedNormals(positionsOf(toCloud(s, false)), out, opt));
+  ASSERT_TRUE(estimateOrientedNormals(xyzOf(toCloud(s, false)), out, opt));
   const double a = agreement(out, truthNormals(s));
   std::printf("[ torus clean, PCA radius 3 h ] agreement %.5f\n", a);
   EXPECT_GE(a, 0.999);
@@ -330,7 +307,7 @@ TEST(EstimateOrientedNormals, StanfordBunny)
   const References reference = vertexNormals(vertices, data.faces);
 
   Cloud out;
-  ASSERT_TRUE(estimateOrientedNormals(positionsOf(vertices), out));
+  ASSERT_TRUE(estimateOrientedNormals(xyzOf(vertices), out));
   std::size_t valid = 0;
   const double a = agreement(out, reference, &valid);
   std::printf("[ bunny, %zu vertices, PCA k=16 ] agreement %.5f over %zu\n",
@@ -623,7 +600,7 @@ TEST(NormalOrientation, OneAndTwoThreadsIdentical)
 {
   ThreadCountGuard guard;
   const SynthCloud s = sample("torus", 20000, 0.5);
-  const pcl::PointCloud<pcl::PointXYZ> xyz = positionsOf(toCloud(s, false));
+  const pcl::PointCloud<pcl::PointXYZ> xyz = xyzOf(toCloud(s, false));
   Cloud one, two;
   setThreads(1);
   ASSERT_TRUE(estimateOrientedNormals(xyz, one));

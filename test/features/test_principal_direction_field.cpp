@@ -1,7 +1,7 @@
 // Tests of PrincipalDirectionField: the smoothing gradient, umbilic regions and
 // their directions on analytic shapes, singularity counts, smoothing on clean
 // and noisy clouds, inward normals, threads, bad input.
-#include "../features/curvature_test_utils.h"
+#include "locus_test_support.h"
 
 #include <locus/features/principal_direction_field.h>
 
@@ -13,31 +13,12 @@
 #include <map>
 #include <random>
 
+using namespace locus_test;
+
 namespace {
 
 using Field = locus::PrincipalDirectionField<pcl::PointNormal>;
 constexpr double kPi = 3.14159265358979323846;
-
-std::vector<Eigen::Vector3d>
-positionsOf(const pcl::PointCloud<pcl::PointNormal>& cloud)
-{
-  std::vector<Eigen::Vector3d> out;
-  for (const auto& p : cloud.points)
-    out.push_back(p.getVector3fMap().cast<double>());
-  return out;
-}
-
-locus::CurvatureModel::ConstPtr
-modelOf(const pcl::PointCloud<pcl::PointNormal>::Ptr& cloud,
-        unsigned int threads = 2,
-        int passes = 0) // 0 = the estimator's default
-{
-  CurvatureEstimator est(threads);
-  if (passes > 0)
-    est.setPasses(passes);
-  estimate(cloud, est);
-  return est.getModel();
-}
 
 /// Runs the field; fails the test when compute() fails.
 locus::CurvatureModel
@@ -95,14 +76,6 @@ ellipsoidUmbilics()
   return {{x, 0, z}, {x, 0, -z}, {-x, 0, z}, {-x, 0, -z}};
 }
 
-double
-energyAt(const locus::detail::DirectionSmoothingEnergy& e, const std::vector<double>& x)
-{
-  double c = 0.0;
-  e.evaluate(x.data(), &c, nullptr);
-  return c;
-}
-
 } // namespace
 
 TEST(PrincipalDirectionField, GradientMatchesCentralDifferences)
@@ -121,21 +94,10 @@ TEST(PrincipalDirectionField, GradientMatchesCentralDifferences)
   std::vector<double> x = energy.initialAngles();
   for (auto& v : x)
     v += g(mt);
-  std::vector<double> grad(x.size());
-  double cost = 0.0;
-  ASSERT_TRUE(energy.evaluate(x.data(), &cost, grad.data()));
-  double max_err = 0.0, max_grad = 0.0;
-  const double step = 1e-6;
-  for (std::size_t k = 0; k < x.size(); k += 7) {
-    std::vector<double> xp = x, xm = x;
-    xp[k] += step;
-    xm[k] -= step;
-    const double numeric = (energyAt(energy, xp) - energyAt(energy, xm)) / (2 * step);
-    max_err = std::max(max_err, std::abs(numeric - grad[k]));
-    max_grad = std::max(max_grad, std::abs(grad[k]));
-  }
-  EXPECT_GT(max_grad, 0.1);
-  EXPECT_LT(max_err, 1e-5 * std::max(1.0, max_grad));
+  const GradientCheck check = checkGradient(energy, x, 7);
+  ASSERT_TRUE(check.evaluated);
+  EXPECT_GT(check.max_gradient, 0.1);
+  EXPECT_LT(check.max_error, 1e-5 * std::max(1.0, check.max_gradient));
 }
 
 TEST(PrincipalDirectionField, EnergyIsALineFieldEnergy)

@@ -1,6 +1,6 @@
 // RobustCurvatureEstimation on analytic shapes with exact answers,
 // invariances, the PCL output type and bad input.
-#include "curvature_test_utils.h"
+#include "locus_test_support.h"
 
 #include <locus/common/spacing.h>
 
@@ -16,6 +16,7 @@
 #include <numeric>
 #include <random>
 
+using namespace locus_test;
 using locus::FLAG_BOUNDARY;
 using locus::FLAG_NOT_ESTIMATED;
 using locus::FLAG_UMBILIC;
@@ -285,23 +286,6 @@ TEST(RobustCurvatureEstimation, Invariances)
     compare(back, 1.0, "shuffle");
   }
 }
-
-namespace {
-bool
-sameBits(float a, float b)
-{
-  return std::memcmp(&a, &b, sizeof(float)) == 0;
-}
-bool
-samePoint(const locus::PointCurvature& a, const locus::PointCurvature& b)
-{
-  return sameBits(a.x, b.x) && sameBits(a.normal_z, b.normal_z) &&
-         sameBits(a.k1, b.k1) && sameBits(a.k2, b.k2) && sameBits(a.d1_x, b.d1_x) &&
-         sameBits(a.d1_y, b.d1_y) && sameBits(a.d1_z, b.d1_z) &&
-         sameBits(a.d2_x, b.d2_x) && sameBits(a.confidence, b.confidence) &&
-         a.flags == b.flags;
-}
-} // namespace
 
 TEST(RobustCurvatureEstimation, ThreadCountDoesNotChangeResults)
 {

@@ -2,14 +2,14 @@
 // blob outliers (QUALITY.md's near-surface rule), false positives on clean
 // surfaces, a real scan, PCL semantics (negative, removed indices, organized
 // clouds, indices), threads, the model interface and bad input.
+#include "locus_test_support.h"
+
 #include <locus/common/point_types.h>
 #include <locus/common/spacing.h>
 #include <locus/features/normal_orientation.h>
 #include <locus/features/robust_curvature_estimation.h>
 #include <locus/filters/irls_outlier_removal.h>
 #include <locus/io/cloud_io.h>
-#include <locus/synth/generator.h>
-#include <locus/synth/metrics.h>
 
 #include <pcl/ModelCoefficients.h>
 #include <pcl/PointIndices.h>
@@ -28,16 +28,15 @@
 #include <numeric>
 #include <set>
 
+using namespace locus_test;
 using locus::IRLSOutlierRemoval;
 using locus::OutlierReason;
-using Cloud = pcl::PointCloud<pcl::PointNormal>;
 
 namespace {
 
 struct Synthetic
 {
   locus::synth::SynthCloud synth;
-  locus::synth::Shape::Ptr shape;
   Cloud::Ptr cloud;
 };
 
@@ -51,41 +50,9 @@ makeCloud(const std::string& shape,
           std::uint64_t seed = 7)
 {
   Synthetic s;
-  s.shape = locus::synth::makeShape(shape, {});
-  locus::synth::GeneratorOptions o;
-  o.points = points;
-  o.noise = noise_h;
-  o.outlier_fraction = outliers;
-  o.blob_fraction = blobs;
-  o.seed = seed;
-  s.synth = locus::synth::generate(*s.shape, o);
-  s.cloud = std::make_shared<Cloud>();
-  for (const auto& p : s.synth.points) {
-    pcl::PointNormal q;
-    q.getVector3fMap() = p.position.cast<float>();
-    q.getNormalVector3fMap() = p.normal.cast<float>();
-    q.curvature = 0.f;
-    s.cloud->push_back(q);
-  }
+  s.synth = makeSynth(shape, points, noise_h, false, outliers, seed, {}, blobs);
+  s.cloud = toPcl(s.synth);
   return s;
-}
-
-/// QUALITY.md's outlier scores of the points not in `kept`.
-locus::synth::OutlierScores
-score(const Synthetic& s, const pcl::Indices& kept)
-{
-  const std::size_t n = s.synth.points.size();
-  std::vector<bool> removed(n, true), is_outlier(n, false);
-  std::vector<double> distance(n, 0.0);
-  for (const auto k : kept)
-    removed[static_cast<std::size_t>(k)] = false;
-  for (std::size_t i = 0; i < n; ++i) {
-    is_outlier[i] = s.synth.points[i].outlier;
-    if (is_outlier[i])
-      distance[i] = s.shape->distance(s.synth.points[i].position);
-  }
-  return locus::synth::outlierScores(
-      removed, is_outlier, distance, 3.0 * s.synth.noise_sigma + 2.0 * s.synth.spacing);
 }
 
 /// Runs the filter at its defaults (2 threads, no survivor model: not scored).
@@ -114,7 +81,7 @@ expectScores(const std::string& shape,
   const Synthetic s = makeCloud(shape, points, outliers, blobs);
   IRLSOutlierRemoval<pcl::PointNormal> f(true);
   const pcl::Indices kept = runFilter(s.cloud, &f);
-  const auto sc = score(s, kept);
+  const auto sc = outlierScore(s.synth, kept);
   const auto& r = f.getReport();
   std::printf("[ scores   ] %s %zu points, %.0f%% uniform, %.0f%% blobs: P %.4f R %.4f "
               "F1 %.4f (TP %zu FP %zu FN %zu ignored %zu; voted %zu, isolated %zu, "
@@ -464,7 +431,7 @@ TEST(IRLSOutlierRemoval, IterationsReestimateOnTheSurvivors)
   Cloud survivors;
   pcl::copyPointCloud(*s.cloud, kept, survivors);
   EXPECT_TRUE(f.getCurvatureModel()->matches(survivors));
-  const auto sc = score(s, kept);
+  const auto sc = outlierScore(s.synth, kept);
   EXPECT_GE(sc.precision, 0.95);
   EXPECT_GE(sc.recall, 0.95);
 }

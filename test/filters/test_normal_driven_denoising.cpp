@@ -1,6 +1,6 @@
 // Tests of NormalDrivenDenoising: the analytic gradient, noise reduction on
 // analytic shapes, sharp edges, bounded drift, clean clouds, threads, bad input.
-#include "../features/curvature_test_utils.h"
+#include "locus_test_support.h"
 
 #include <locus/filters/normal_denoising_energy.h>
 #include <locus/filters/normal_driven_denoising.h>
@@ -13,31 +13,11 @@
 #include <limits>
 #include <random>
 
+using namespace locus_test;
+
 namespace {
 
 using Denoiser = locus::NormalDrivenDenoising<pcl::PointNormal>;
-
-std::vector<Eigen::Vector3d>
-positionsOf(const pcl::PointCloud<pcl::PointNormal>& cloud)
-{
-  std::vector<Eigen::Vector3d> out;
-  for (const auto& p : cloud.points)
-    out.push_back(p.getVector3fMap().cast<double>());
-  return out;
-}
-
-double
-rmsOf(const locus::synth::SynthCloud& s,
-      const std::vector<Eigen::Vector3d>& positions,
-      int near_edge = -1) // -1 all, 0 away from edges, 1 near edges
-{
-  auto shape = locus::synth::makeShape(s.shape, s.parameters);
-  std::vector<Eigen::Vector3d> chosen;
-  for (std::size_t i = 0; i < positions.size(); ++i)
-    if (near_edge < 0 || s.points[i].truth.near_edge == (near_edge == 1))
-      chosen.push_back(positions[i]);
-  return locus::synth::rmsDistance(*shape, chosen);
-}
 
 pcl::PointCloud<pcl::PointNormal>
 denoise(const pcl::PointCloud<pcl::PointNormal>::Ptr& cloud,
@@ -51,50 +31,6 @@ denoise(const pcl::PointCloud<pcl::PointNormal>::Ptr& cloud,
   pcl::PointCloud<pcl::PointNormal> out;
   d.filter(out);
   return out;
-}
-
-/// RMS displacement between two clouds of the same points (same order).
-double
-rmsMotion(const pcl::PointCloud<pcl::PointNormal>& a,
-          const pcl::PointCloud<pcl::PointNormal>& b)
-{
-  double sum = 0.0;
-  for (std::size_t i = 0; i < a.size(); ++i)
-    sum += (a[i].getVector3fMap() - b[i].getVector3fMap()).squaredNorm();
-  return std::sqrt(sum / static_cast<double>(std::max<std::size_t>(a.size(), 1)));
-}
-
-/// The largest difference between the analytic gradient of `energy` at `x`
-/// and central differences (every `stride`-th variable), relative to the
-/// largest gradient component; infinity when the evaluation fails or the
-/// gradient vanishes.
-double
-gradientError(const locus::detail::NormalDenoisingEnergy& energy,
-              const std::vector<double>& x,
-              std::size_t stride)
-{
-  const double inf = std::numeric_limits<double>::infinity();
-  std::vector<double> grad(x.size());
-  double e = 0.0;
-  if (!energy.evaluate(x.data(), &e, grad.data()))
-    return inf;
-  double max_grad = 0.0;
-  for (double v : grad)
-    max_grad = std::max(max_grad, std::abs(v));
-  if (!(max_grad > 0.0))
-    return inf;
-  double max_err = 0.0;
-  const double step = 1e-6;
-  for (std::size_t k = 0; k < x.size(); k += stride) {
-    std::vector<double> xp = x, xm = x;
-    xp[k] += step;
-    xm[k] -= step;
-    double ep = 0.0, em = 0.0;
-    energy.evaluate(xp.data(), &ep, nullptr);
-    energy.evaluate(xm.data(), &em, nullptr);
-    max_err = std::max(max_err, std::abs((ep - em) / (2 * step) - grad[k]));
-  }
-  return max_err / max_grad;
 }
 
 /// The energy tests' setup: a synthetic cloud and its one-thread model.
@@ -112,9 +48,7 @@ modelled(const char* shape, std::size_t points, double noise, std::uint64_t seed
   Modelled m;
   m.synth = makeSynth(shape, points, noise, false, 0.0, seed);
   m.cloud = toPcl(m.synth);
-  CurvatureEstimator est(1);
-  estimate(m.cloud, est);
-  m.model = est.getModel();
+  m.model = modelOf(m.cloud, 1);
   m.n = m.cloud->size();
   return m;
 }
@@ -143,7 +77,7 @@ TEST(NormalDrivenDenoising, GradientMatchesCentralDifferences)
   std::vector<double> x(static_cast<std::size_t>(energy.numParameters()));
   for (auto& v : x)
     v = g(mt);
-  EXPECT_LT(gradientError(energy, x, 5), 1e-5);
+  EXPECT_LT(checkGradient(energy, x, 5).relative(), 1e-5);
 
   // The same with one variable per point (motion along the corrected normal).
   opt.motion = locus::DenoisingMotion::AlongNormal;
@@ -153,7 +87,7 @@ TEST(NormalDrivenDenoising, GradientMatchesCentralDifferences)
   ASSERT_EQ(y.size() * 3, x.size());
   for (auto& v : y)
     v = g(mt);
-  EXPECT_LT(gradientError(along, y, 3), 1e-5);
+  EXPECT_LT(checkGradient(along, y, 3).relative(), 1e-5);
 
   // Bounded motion in the frame of the crease-aware targets, with large
   // enough displacements that the tanh bounds bend.
@@ -166,7 +100,7 @@ TEST(NormalDrivenDenoising, GradientMatchesCentralDifferences)
   std::normal_distribution<double> wide(0.0, 0.6);
   for (auto& v : z)
     v = wide(mt);
-  EXPECT_LT(gradientError(bounded, z, 5), 1e-5);
+  EXPECT_LT(checkGradient(bounded, z, 5).relative(), 1e-5);
   // The bounds hold for any variables.
   std::vector<double> huge(z.size(), 1e3);
   std::vector<Eigen::Vector3d> moved;
@@ -191,8 +125,8 @@ TEST(NormalDrivenDenoising, NoisySphereAndTorusGetCloser)
     Denoiser d;
     const auto out = denoise(cloud, 2, &d);
     ASSERT_EQ(out.size(), cloud->size());
-    const double before = rmsOf(s, positionsOf(*cloud));
-    const double after = rmsOf(s, positionsOf(out));
+    const double before = rmsToSurface(s, positionsOf(*cloud));
+    const double after = rmsToSurface(s, positionsOf(out));
     EXPECT_LT(after, 0.8 * before) << shape;
     EXPECT_LT(d.getReport().final_energy, d.getReport().initial_energy) << shape;
     EXPECT_GT(d.getReport().iterations, 0) << shape;
@@ -206,7 +140,8 @@ TEST(NormalDrivenDenoising, CubeFacesFlatten)
   const auto cloud = toPcl(s);
   const auto out = denoise(cloud);
   const auto before = positionsOf(*cloud), after = positionsOf(out);
-  EXPECT_LT(rmsOf(s, after, 0), 0.6 * rmsOf(s, before, 0)); // faces flatten
+  EXPECT_LT(rmsToSurface(s, after, 0),
+            0.6 * rmsToSurface(s, before, 0)); // faces flatten
   // The paper's reading (free motion, corrected normals, one solve) rounds
   // the edges: fans that straddle an edge pull their far-side neighbours into
   // the centre's plane, and the corrected normals there bisect the faces.
@@ -215,7 +150,7 @@ TEST(NormalDrivenDenoising, CubeFacesFlatten)
   paper.setMotion(locus::DenoisingMotion::Free);
   paper.setOuterIterations(1);
   const auto rounded = positionsOf(denoise(cloud, 2, &paper));
-  EXPECT_GT(rmsOf(s, rounded, 1), rmsOf(s, after, 1));
+  EXPECT_GT(rmsToSurface(s, rounded, 1), rmsToSurface(s, after, 1));
 }
 
 // The requirement: points near the cube's edges end closer to the
@@ -226,7 +161,8 @@ TEST(NormalDrivenDenoising, CubeEdgesEndCloser)
   const auto cloud = toPcl(s);
   Denoiser d(2);
   const auto out = denoise(cloud, 2, &d);
-  EXPECT_LT(rmsOf(s, positionsOf(out), 1), 0.9 * rmsOf(s, positionsOf(*cloud), 1));
+  EXPECT_LT(rmsToSurface(s, positionsOf(out), 1),
+            0.9 * rmsToSurface(s, positionsOf(*cloud), 1));
   EXPECT_GT(d.getReport().retargeted, 0u);
 }
 
@@ -352,7 +288,7 @@ TEST(NormalDrivenDenoising, EdgePointGradientMatchesCentralDifferences)
   std::vector<double> x(static_cast<std::size_t>(energy.numParameters()));
   for (auto& v : x)
     v = g(mt);
-  EXPECT_LT(gradientError(energy, x, 3), 1e-5);
+  EXPECT_LT(checkGradient(energy, x, 3).relative(), 1e-5);
 }
 
 // Each step of the crease-aware choice pays near the cube's edges: the
@@ -377,7 +313,7 @@ TEST(NormalDrivenDenoising, SideTestAndEdgePointsKeepEdges)
       EXPECT_EQ(static_cast<std::size_t>(std::count(mask.begin(), mask.end(), 1)),
                 *edge_points);
     }
-    return rmsOf(s, positionsOf(out), 1);
+    return rmsToSurface(s, positionsOf(out), 1);
   };
   std::size_t none = 0, some = 0;
   const double planes = nearEdge(false, false, false, &none);
@@ -707,8 +643,9 @@ TEST(NormalDrivenDenoising, CreaseZonesFollowRealEdges)
     auto o = without.getOptions();
     o.crease_options.zones = false;
     without.setOptions(o);
-    const double rms_with = rmsOf(s, positionsOf(denoise(cloud, 2, &with)), 1);
-    const double rms_without = rmsOf(s, positionsOf(denoise(cloud, 2, &without)), 1);
+    const double rms_with = rmsToSurface(s, positionsOf(denoise(cloud, 2, &with)), 1);
+    const double rms_without =
+        rmsToSurface(s, positionsOf(denoise(cloud, 2, &without)), 1);
     std::printf("cube near-edge RMS: %.5f with zones (%zu points), %.5f without\n",
                 rms_with,
                 with.getReport().zone_points,
@@ -733,8 +670,8 @@ TEST(NormalDrivenDenoising, InvariantToPlacementScaleAndOrder)
   const auto s = makeSynth("cube", 4000, 0.5, false);
   const auto cloud = toPcl(s);
   Denoiser ref(2);
-  const double base = rmsOf(s, positionsOf(denoise(cloud, 2, &ref)), 1);
-  const double input = rmsOf(s, positionsOf(*cloud), 1);
+  const double base = rmsToSurface(s, positionsOf(denoise(cloud, 2, &ref)), 1);
+  const double input = rmsToSurface(s, positionsOf(*cloud), 1);
   ASSERT_GT(ref.getReport().zone_points, 0u);
   const Eigen::Matrix3d rot =
       Eigen::AngleAxisd(0.7, Eigen::Vector3d(1.0, 2.0, -0.5).normalized())
@@ -778,7 +715,7 @@ TEST(NormalDrivenDenoising, InvariantToPlacementScaleAndOrder)
     for (std::size_t k = 0; k < order.size(); ++k)
       back[order[k]] = pl.rotation.transpose() *
                        ((out[k].getVector3fMap().cast<double>() - pl.shift) / pl.scale);
-    const double rms = rmsOf(s, back, 1);
+    const double rms = rmsToSurface(s, back, 1);
     std::printf("%s: near-edge RMS %.5f (reference %.5f, input %.5f), zone %zu (%zu)\n",
                 pl.name,
                 rms,
