@@ -13,6 +13,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <numeric>
 #include <random>
 
@@ -163,6 +164,23 @@ TEST(RobustCurvatureEstimation, HelicoidIsMinimal)
   EXPECT_LT(mean_sum / scale, 0.01); // k1 = -k2
 }
 
+// The synth default helicoid (pitch 0.2, k up to 5 = 1 / (19 h) at 20k
+// points), which HelicoidIsMinimal avoids: KNOWN GAP, its clean error is above
+// docs/quality.md's target for clean data with exact normals (relRMS 0.01).
+// Measured relRMS 0.0288; the bound (18% above) guards that figure, not the
+// target.
+TEST(RobustCurvatureEstimation, DefaultHelicoidKnownGap)
+{
+  const ShapeRun r = runShape("helicoid", 20000, 0.0, true);
+  ASSERT_DOUBLE_EQ(r.synth.parameters.at("c"), 0.2);
+  const auto e = score(r.synth, r.out);
+  std::printf("[ measured ] default helicoid 20k, exact normals: relRMS %.4f (target "
+              "0.01)\n",
+              e.rel_rms);
+  EXPECT_LT(e.rel_rms, 0.034);
+  EXPECT_DOUBLE_EQ(e.valid_fraction, 1.0);
+}
+
 TEST(RobustCurvatureEstimation, PlaneIsFlatAndUmbilic)
 {
   const ShapeRun r = runShape("plane", 20000, 0.0, true);
@@ -176,13 +194,17 @@ TEST(RobustCurvatureEstimation, PlaneIsFlatAndUmbilic)
 
 TEST(RobustCurvatureEstimation, TorusWithPcaNormals)
 {
-  // Bounded as the literal prototype of ALGORITHM.md measured it (0.073, 0.189,
-  // 0.330 at 0, 0.25 h, 0.5 h), with some margin.
-  const double bound[] = {0.085, 0.21, 0.36};
+  // Measured relRMS (defaults, two passes): 0.0322, 0.0753, 0.1283 at 0,
+  // 0.25 h, 0.5 h; bounds about 20% above (were 0.085, 0.21, 0.36: the
+  // literal prototype's 0.073, 0.189, 0.330 of ALGORITHM.md).
+  const double bound[] = {0.039, 0.09, 0.155};
   const double noise[] = {0.0, 0.25, 0.5};
   for (int k = 0; k < 3; ++k) {
     const ShapeRun r = runShape("torus", 20000, noise[k], false);
     const auto e = score(r.synth, r.out);
+    std::printf("[ measured ] torus 20k, PCA normals, noise %.2f h: relRMS %.4f\n",
+                noise[k],
+                e.rel_rms);
     EXPECT_LT(e.rel_rms, bound[k]) << "noise " << noise[k];
     EXPECT_DOUBLE_EQ(e.valid_fraction, 1.0);
   }
@@ -194,7 +216,13 @@ TEST(RobustCurvatureEstimation, UniformOutliersBarelyMatter)
   const ShapeRun dirty = runShape("torus", 20000, 0.25, false, {}, 0.05);
   const double e0 = score(clean.synth, clean.out).rel_rms;
   const double e1 = score(dirty.synth, dirty.out).rel_rms;
-  EXPECT_LT(e1, 1.5 * e0) << e0 << " -> " << e1;
+  std::printf("[ measured ] torus 20k, 0.25 h: relRMS %.4f clean, %.4f with 5%% "
+              "outliers (%.3fx)\n",
+              e0,
+              e1,
+              e1 / e0);
+  // Target 1.25x (docs/quality.md); measured 1.007x (0.0753 -> 0.0759).
+  EXPECT_LT(e1, 1.2 * e0) << e0 << " -> " << e1;
 }
 
 TEST(RobustCurvatureEstimation, InwardNormalsFlipSigns)

@@ -127,7 +127,14 @@ TEST(NormalDrivenDenoising, NoisySphereAndTorusGetCloser)
     ASSERT_EQ(out.size(), cloud->size());
     const double before = rmsToSurface(s, positionsOf(*cloud));
     const double after = rmsToSurface(s, positionsOf(out));
-    EXPECT_LT(after, 0.8 * before) << shape;
+    std::printf("[ measured ] %s 5k at 0.5 h: RMS to the surface %.5f -> %.5f (%.3f)\n",
+                shape.c_str(),
+                before,
+                after,
+                after / before);
+    // Measured after / before: sphere 0.236, torus 0.359 (a 76% and a 64% cut);
+    // bounds about 20% above (was 0.8 for both).
+    EXPECT_LT(after, (shape == "sphere" ? 0.28 : 0.43) * before) << shape;
     EXPECT_LT(d.getReport().final_energy, d.getReport().initial_energy) << shape;
     EXPECT_GT(d.getReport().iterations, 0) << shape;
     EXPECT_FALSE(d.getReport().solver_summary.empty());
@@ -140,8 +147,13 @@ TEST(NormalDrivenDenoising, CubeFacesFlatten)
   const auto cloud = toPcl(s);
   const auto out = denoise(cloud);
   const auto before = positionsOf(*cloud), after = positionsOf(out);
-  EXPECT_LT(rmsToSurface(s, after, 0),
-            0.6 * rmsToSurface(s, before, 0)); // faces flatten
+  std::printf("[ measured ] cube 6k at 0.5 h, away from edges: RMS %.5f -> %.5f "
+              "(%.3f)\n",
+              rmsToSurface(s, before, 0),
+              rmsToSurface(s, after, 0),
+              rmsToSurface(s, after, 0) / rmsToSurface(s, before, 0));
+  // Faces flatten: measured 0.251 of the input RMS (bound was 0.6).
+  EXPECT_LT(rmsToSurface(s, after, 0), 0.3 * rmsToSurface(s, before, 0));
   // The paper's reading (free motion, corrected normals, one solve) rounds
   // the edges: fans that straddle an edge pull their far-side neighbours into
   // the centre's plane, and the corrected normals there bisect the faces.
@@ -161,8 +173,14 @@ TEST(NormalDrivenDenoising, CubeEdgesEndCloser)
   const auto cloud = toPcl(s);
   Denoiser d(2);
   const auto out = denoise(cloud, 2, &d);
+  std::printf("[ measured ] cube 6k at 0.5 h, near edges: RMS %.5f -> %.5f (%.3f)\n",
+              rmsToSurface(s, positionsOf(*cloud), 1),
+              rmsToSurface(s, positionsOf(out), 1),
+              rmsToSurface(s, positionsOf(out), 1) /
+                  rmsToSurface(s, positionsOf(*cloud), 1));
+  // Measured 0.407 of the input RMS (bound was 0.9, the "closer").
   EXPECT_LT(rmsToSurface(s, positionsOf(out), 1),
-            0.9 * rmsToSurface(s, positionsOf(*cloud), 1));
+            0.49 * rmsToSurface(s, positionsOf(*cloud), 1));
   EXPECT_GT(d.getReport().retargeted, 0u);
 }
 
