@@ -5,6 +5,7 @@
 #include <locus/common/spacing.h>
 
 #include <pcl/common/transforms.h>
+#include <pcl/features/principal_curvatures.h>
 #include <pcl/search/kdtree.h>
 
 #include <gtest/gtest.h>
@@ -14,8 +15,11 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <numeric>
 #include <random>
+#include <string>
+#include <vector>
 
 using namespace locus_test;
 using locus::FLAG_BOUNDARY;
@@ -729,4 +733,238 @@ TEST(RobustCurvatureEstimation, MedianBySelection)
       EXPECT_DOUBLE_EQ(locus::detail::medianNear(v.data(), n, hint, 0.2, buffer), exact)
           << n << " " << hint;
   }
+}
+
+// ---- Options -----------------------------------------------------------------
+
+namespace {
+
+using EstimatorBad = BadOption<locus::RobustCurvatureOptions>;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+#define LOCUS_BAD(field, value)                                        \
+  EstimatorBad                                                         \
+  {                                                                    \
+#field, [](locus::RobustCurvatureOptions & o) { o.field = value; } \
+  }
+
+/// Every rule of checkOptions(RobustCurvatureOptions): NaN, infinite,
+/// negative, zero and out-of-range values.
+std::vector<EstimatorBad>
+badEstimatorOptions()
+{
+  return {LOCUS_BAD(candidates, 2),
+          LOCUS_BAD(candidates, -1),
+          LOCUS_BAD(boundary_radius, 0.0),
+          LOCUS_BAD(boundary_radius, -1.0),
+          LOCUS_BAD(boundary_radius, kNaN),
+          LOCUS_BAD(boundary_radius, kInf),
+          LOCUS_BAD(region_factor, 0.0),
+          LOCUS_BAD(region_factor, kNaN),
+          LOCUS_BAD(max_iterations, 0),
+          LOCUS_BAD(tolerance, -1e-3),
+          LOCUS_BAD(tolerance, kNaN),
+          LOCUS_BAD(trim, 0.0),
+          LOCUS_BAD(trim, kNaN),
+          LOCUS_BAD(sigma_floor, -1.0),
+          LOCUS_BAD(sigma_floor, kNaN),
+          LOCUS_BAD(geometric_floor, 0.0),
+          LOCUS_BAD(geometric_floor, kNaN),
+          LOCUS_BAD(umbilic_ratio, 1.5),
+          LOCUS_BAD(umbilic_ratio, -0.1),
+          LOCUS_BAD(umbilic_ratio, kNaN),
+          LOCUS_BAD(flat_curvature, -1.0),
+          LOCUS_BAD(flat_curvature, kNaN),
+          LOCUS_BAD(adaptive_max_factor, 0.0),
+          LOCUS_BAD(adaptive_max_factor, kNaN),
+          LOCUS_BAD(adaptive_growth, 1.0),
+          LOCUS_BAD(adaptive_growth, 0.5),
+          LOCUS_BAD(adaptive_growth, kNaN),
+          LOCUS_BAD(adaptive_threshold, -0.5),
+          LOCUS_BAD(adaptive_threshold, kNaN),
+          LOCUS_BAD(passes, 0),
+          LOCUS_BAD(spacing, -1.0),
+          LOCUS_BAD(spacing, kNaN)};
+}
+
+#undef LOCUS_BAD
+
+} // namespace
+
+TEST(RobustCurvatureEstimation, DefaultOptionsValidate)
+{
+  auto cloud = toPcl(makeSynth("sphere", 2000, 0.0, true));
+  CurvatureEstimator est;
+  std::string message = "untouched";
+  EXPECT_FALSE(est.validate(&message)); // no input yet
+  EXPECT_FALSE(message.empty());
+  est.setInputCloud(cloud);
+  est.setInputNormals(cloud);
+  EXPECT_TRUE(est.validate(&message)) << message;
+  EXPECT_TRUE(message.empty());
+  pcl::PointCloud<locus::PointCurvature> out;
+  est.compute(out);
+  EXPECT_TRUE(est.getReport().success);
+  EXPECT_TRUE(est.getReport().message.empty());
+  EXPECT_EQ(out.size(), cloud->size());
+}
+
+// Each bad option is refused by validate() with its name, and compute()
+// fails cleanly: no output, the report says which option.
+TEST(RobustCurvatureEstimation, RejectsEachBadOption)
+{
+  auto cloud = toPcl(makeSynth("sphere", 500, 0.0, true));
+  for (const auto& bad : badEstimatorOptions()) {
+    locus::RobustCurvatureOptions o;
+    bad.set(o);
+    CurvatureEstimator est(1);
+    est.setOptions(o);
+    est.setInputCloud(cloud);
+    est.setInputNormals(cloud);
+    std::string message;
+    EXPECT_FALSE(est.validate(&message)) << bad.name;
+    EXPECT_TRUE(namesOption(message, bad.name)) << bad.name << ": " << message;
+    pcl::PointCloud<locus::PointCurvature> out;
+    out.resize(3); // compute() must not leave stale records
+    est.compute(out);
+    const auto& r = est.getReport();
+    EXPECT_FALSE(r.success) << bad.name;
+    EXPECT_TRUE(namesOption(r.message, bad.name)) << bad.name << ": " << r.message;
+    bool all_nan = true;
+    for (const auto& p : out.points)
+      all_nan = all_nan && std::isnan(p.k1) && std::isnan(p.k2);
+    EXPECT_TRUE(out.empty() || all_nan) << bad.name;
+  }
+}
+
+// A compute() does not freeze the neighbourhood settings: setOptions with
+// other candidates, and a later setRadiusSearch, take effect on the next one.
+TEST(RobustCurvatureEstimation, LaterOptionsAndSearchTakeEffect)
+{
+  const auto s = makeSynth("ellipsoid", 3000, 0.25, false);
+  auto cloud = toPcl(s);
+  CurvatureEstimator est(2);
+  const auto first = estimate(cloud, est);
+  ASSERT_TRUE(est.getReport().success);
+  EXPECT_EQ(est.getReport().candidates, 24);
+
+  locus::RobustCurvatureOptions o = est.getOptions();
+  o.candidates = 8;
+  est.setOptions(o);
+  const auto second = estimate(cloud, est);
+  ASSERT_TRUE(est.getReport().success);
+  EXPECT_EQ(est.getReport().candidates, 8);
+  std::size_t differ = 0;
+  for (std::size_t i = 0; i < first.size(); ++i)
+    differ += first[i].k1 != second[i].k1 ? 1 : 0;
+  EXPECT_GT(differ, first.size() / 50); // measured 259 of 3000
+
+  // A radius search now: no "both radius and K" error, every point estimated.
+  est.setRadiusSearch(6.0 * locus::meanSpacing(*cloud));
+  const auto third = estimate(cloud, est);
+  EXPECT_TRUE(est.getReport().success) << est.getReport().message;
+  EXPECT_EQ(est.getReport().candidates, 0);
+  ASSERT_EQ(third.size(), cloud->size());
+  EXPECT_EQ(est.getReport().not_estimated, 0u);
+  EXPECT_LT(score(s, third).rel_rms, 2.0 * score(s, first).rel_rms);
+  // And back to k-NN candidates of PCL's setKSearch.
+  est.setRadiusSearch(0.0);
+  est.setKSearch(16);
+  estimate(cloud, est);
+  EXPECT_TRUE(est.getReport().success);
+  EXPECT_EQ(est.getReport().candidates, 16);
+}
+
+// ---- Against PCL ---------------------------------------------------------------
+
+// The same cloud through pcl::PrincipalCurvaturesEstimation and LOCUS: the same
+// records in the same order, the same principal direction (up to sign) where
+// the surface is anisotropic, but LOCUS's pc1 / pc2 are the signed curvatures
+// (cylinder of radius r: 1 / r and 0, negated with inward normals) where
+// PCL's are eigenvalues of the normals' covariance (unsigned).
+TEST(RobustCurvatureEstimation, AgreesWithPclPrincipalCurvaturesEstimation)
+{
+  const auto s = makeSynth("cylinder", 4000, 0.0, true);
+  const double r = s.parameters.at("r");
+  auto xyz = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+  auto outward = std::make_shared<pcl::PointCloud<pcl::Normal>>();
+  auto inward = std::make_shared<pcl::PointCloud<pcl::Normal>>();
+  for (const auto& p : s.points) {
+    xyz->push_back(pcl::PointXYZ(static_cast<float>(p.position.x()),
+                                 static_cast<float>(p.position.y()),
+                                 static_cast<float>(p.position.z())));
+    const Eigen::Vector3f n = p.normal.cast<float>();
+    outward->push_back(pcl::Normal(n.x(), n.y(), n.z()));
+    inward->push_back(pcl::Normal(-n.x(), -n.y(), -n.z()));
+  }
+  using Curvatures = pcl::PointCloud<pcl::PrincipalCurvatures>;
+  const auto runPcl = [&](const pcl::PointCloud<pcl::Normal>::Ptr& normals) {
+    pcl::PrincipalCurvaturesEstimation<pcl::PointXYZ,
+                                       pcl::Normal,
+                                       pcl::PrincipalCurvatures>
+        pcl_est;
+    pcl_est.setInputCloud(xyz);
+    pcl_est.setInputNormals(normals);
+    pcl_est.setSearchMethod(std::make_shared<pcl::search::KdTree<pcl::PointXYZ>>());
+    pcl_est.setKSearch(24);
+    Curvatures out;
+    pcl_est.compute(out);
+    return out;
+  };
+  const auto runLocus = [&](const pcl::PointCloud<pcl::Normal>::Ptr& normals) {
+    locus::
+        RobustCurvatureEstimation<pcl::PointXYZ, pcl::Normal, pcl::PrincipalCurvatures>
+            est(2);
+    est.setInputCloud(xyz);
+    est.setInputNormals(normals);
+    Curvatures out;
+    est.compute(out);
+    EXPECT_TRUE(est.getReport().success);
+    return out;
+  };
+  const Curvatures pcl_out = runPcl(outward), pcl_in = runPcl(inward);
+  const Curvatures ours = runLocus(outward), ours_in = runLocus(inward);
+  ASSERT_EQ(pcl_out.size(), xyz->size());
+  ASSERT_EQ(ours.size(), pcl_out.size());
+  ASSERT_EQ(ours_in.size(), pcl_out.size());
+  std::size_t interior = 0, aligned = 0, signed_ok = 0, pcl_near_1_over_r = 0;
+  std::size_t first_interior = 0;
+  for (std::size_t i = 0; i < ours.size(); ++i) {
+    // Far from the rims (the records are in input order: the truth matches).
+    if (std::abs(std::abs(s.points[i].truth.position.z()) - 1.0) < 8 * s.spacing)
+      continue;
+    if (interior++ == 0)
+      first_interior = i;
+    const Eigen::Vector3f a(ours[i].principal_curvature_x,
+                            ours[i].principal_curvature_y,
+                            ours[i].principal_curvature_z);
+    const Eigen::Vector3f b(pcl_out[i].principal_curvature_x,
+                            pcl_out[i].principal_curvature_y,
+                            pcl_out[i].principal_curvature_z);
+    aligned += std::abs(a.normalized().dot(b.normalized())) > 0.99f ? 1 : 0;
+    signed_ok += std::abs(ours[i].pc1 - 1.0 / r) < 0.02 / r &&
+                         std::abs(ours[i].pc2) < 0.02 / r &&
+                         std::abs(ours_in[i].pc1) < 0.02 / r &&
+                         std::abs(ours_in[i].pc2 + 1.0 / r) < 0.02 / r
+                     ? 1
+                     : 0;
+    pcl_near_1_over_r += std::abs(pcl_out[i].pc1 - 1.0 / r) < 0.2 / r ? 1 : 0;
+    // PCL's values do not change sign with the normals.
+    EXPECT_NEAR(pcl_in[i].pc1, pcl_out[i].pc1, 1e-4f + 1e-3f * pcl_out[i].pc1) << i;
+    EXPECT_GE(pcl_out[i].pc1, 0.f);
+    EXPECT_GE(pcl_out[i].pc2, -1e-6f);
+  }
+  ASSERT_GT(interior, ours.size() / 2);
+  std::printf(
+      "[ measured ] cylinder r = %.2f: LOCUS pc1 %.4f pc2 %.4f, PCL pc1 %.4f pc2 "
+      "%.4f (point 0 of the interior)\n",
+      r,
+      ours[first_interior].pc1,
+      ours[first_interior].pc2,
+      pcl_out[first_interior].pc1,
+      pcl_out[first_interior].pc2);
+  EXPECT_GE(aligned, 0.99 * interior);
+  EXPECT_EQ(signed_ok, interior);
+  EXPECT_EQ(pcl_near_1_over_r, 0u);
 }

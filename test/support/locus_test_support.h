@@ -22,6 +22,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <map>
 #include <string>
@@ -161,6 +162,24 @@ energyAt(const Energy& energy, const std::vector<double>& x)
   energy.evaluate(x.data(), &c, nullptr);
   return c;
 }
+
+// ---- Options ---------------------------------------------------------------------
+
+/// The message of a rejected option names it: "option NAME = VALUE: must be ...".
+inline bool
+namesOption(const std::string& message, const std::string& name)
+{
+  return message.find("option " + name + " =") != std::string::npos;
+}
+
+/// One bad value of one option of `Options`: its name (as validate() spells
+/// it) and the edit that sets it.
+template <typename Options>
+struct BadOption
+{
+  std::string name;
+  std::function<void(Options&)> set;
+};
 
 // ---- Exact comparisons ---------------------------------------------------------
 
