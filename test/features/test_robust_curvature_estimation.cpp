@@ -968,3 +968,147 @@ TEST(RobustCurvatureEstimation, AgreesWithPclPrincipalCurvaturesEstimation)
   EXPECT_EQ(signed_ok, interior);
   EXPECT_EQ(pcl_near_1_over_r, 0u);
 }
+
+// ---- Setters -------------------------------------------------------------------
+
+namespace {
+
+/// One run of the estimator with some setters called.
+struct SetterRun
+{
+  PointCloudOut out;
+  locus::CurvatureReport report;
+  locus::RobustCurvatureOptions options;
+  double region{0.0}; ///< mean operating-region size
+};
+
+template <typename Edit>
+SetterRun
+runWith(const pcl::PointCloud<pcl::PointNormal>::Ptr& cloud, Edit edit)
+{
+  CurvatureEstimator est(2);
+  edit(est);
+  SetterRun r;
+  r.out = estimate(cloud, est);
+  r.report = est.getReport();
+  r.options = est.getOptions();
+  r.region = meanRegionSize(*est.getModel());
+  EXPECT_TRUE(r.report.success) << r.report.message;
+  return r;
+}
+
+/// Records whose k1 or k2 differ.
+std::size_t
+changed(const PointCloudOut& a, const PointCloudOut& b)
+{
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < a.size() && i < b.size(); ++i)
+    n += (a[i].k1 != b[i].k1 || a[i].k2 != b[i].k2) ? 1 : 0;
+  return n;
+}
+
+} // namespace
+
+// Every setter reaches getOptions() and changes the result the way its option
+// says (noisy ellipsoid, 2k points: every point has k1 k2 > 0).
+TEST(RobustCurvatureEstimation, EverySetterTakesEffect)
+{
+  const auto s = makeSynth("ellipsoid", 2000, 0.5, false);
+  const auto cloud = toPcl(s);
+  const SetterRun base = runWith(cloud, [](CurvatureEstimator&) {});
+  const std::size_t n = base.out.size();
+  ASSERT_EQ(base.report.estimated, n);
+
+  const auto candidates = runWith(cloud, [](auto& e) { e.setCandidates(10); });
+  EXPECT_EQ(candidates.options.candidates, 10);
+  EXPECT_EQ(candidates.report.candidates, 10);
+  EXPECT_GT(changed(candidates.out, base.out), 0u);
+
+  // A sector empty within 0.8 h: many more boundary points.
+  const auto boundary = runWith(cloud, [](auto& e) { e.setBoundaryRadius(0.8); });
+  EXPECT_EQ(boundary.options.boundary_radius, 0.8);
+  EXPECT_GT(boundary.report.boundary, base.report.boundary + n / 10);
+
+  const auto region = runWith(cloud, [](auto& e) { e.setRegionFactor(2.0); });
+  EXPECT_EQ(region.options.region_factor, 2.0);
+  EXPECT_LT(region.region, 0.7 * base.region);
+
+  const auto iterations = runWith(cloud, [](auto& e) { e.setMaxIterations(1); });
+  EXPECT_EQ(iterations.options.max_iterations, 1);
+  EXPECT_GT(changed(iterations.out, base.out), n / 10);
+
+  const auto tolerance = runWith(cloud, [](auto& e) { e.setTolerance(1e-8); });
+  EXPECT_EQ(tolerance.options.tolerance, 1e-8);
+  EXPECT_GT(changed(tolerance.out, base.out), n / 10);
+
+  const auto trim = runWith(cloud, [](auto& e) { e.setTrim(1.0); });
+  EXPECT_EQ(trim.options.trim, 1.0);
+  EXPECT_GT(changed(trim.out, base.out), n / 10);
+
+  const auto sigma = runWith(cloud, [](auto& e) { e.setSigmaFloor(0.5); });
+  EXPECT_EQ(sigma.options.sigma_floor, 0.5);
+  EXPECT_GT(changed(sigma.out, base.out), n / 10);
+
+  const auto geometric = runWith(cloud, [](auto& e) { e.setGeometricFloor(20.0); });
+  EXPECT_EQ(geometric.options.geometric_floor, 20.0);
+  EXPECT_GT(changed(geometric.out, base.out), n / 10);
+
+  // Umbilic ratio 0: every point with k1 k2 > 0 is umbilic.
+  const auto umbilic = runWith(cloud, [](auto& e) { e.setUmbilicRatio(0.0); });
+  EXPECT_EQ(umbilic.options.umbilic_ratio, 0.0);
+  EXPECT_LT(base.report.umbilic, n / 2);
+  EXPECT_GT(umbilic.report.umbilic, 0.95 * n);
+  // Flat below a huge curvature: every point is umbilic (flat).
+  const auto flat = runWith(cloud, [](auto& e) { e.setFlatCurvature(1e6); });
+  EXPECT_EQ(flat.options.flat_curvature, 1e6);
+  EXPECT_EQ(flat.report.umbilic, n);
+
+  const auto pairs = runWith(cloud, [](auto& e) { e.setMaxPairs(30); });
+  EXPECT_EQ(pairs.options.max_pairs, 30u);
+  EXPECT_GT(changed(pairs.out, base.out), n / 10);
+
+  const auto warm = runWith(cloud, [](auto& e) { e.setWarmStart(false); });
+  EXPECT_FALSE(warm.options.warm_start);
+  EXPECT_GT(changed(warm.out, base.out), 0u);
+
+  // A tenth of the spacing: the boundary radius (6 h) shrinks with it.
+  const double h = base.report.spacing;
+  const auto spacing = runWith(cloud, [&](auto& e) { e.setSpacing(0.1 * h); });
+  EXPECT_EQ(spacing.options.spacing, 0.1 * h);
+  EXPECT_EQ(spacing.report.spacing, 0.1 * h);
+  EXPECT_GT(spacing.report.boundary, base.report.boundary + n / 10);
+
+  // The data-driven region grows under noise (one pass: a second pass on the
+  // corrected normals sees little noise; measured mean region 49 fixed, 142
+  // adaptive with one pass, 54 with two); not beyond a max factor equal to the
+  // region factor; less with a zero threshold; differently with another
+  // growth.
+  const auto fixed = runWith(cloud, [](auto& e) { e.setPasses(1); });
+  const auto adaptive = runWith(cloud, [](auto& e) {
+    e.setPasses(1);
+    e.setAdaptiveRegion(true);
+  });
+  EXPECT_TRUE(adaptive.options.adaptive_region);
+  EXPECT_GT(adaptive.region, 2.0 * fixed.region);
+  const auto capped = runWith(cloud, [](auto& e) {
+    e.setPasses(1);
+    e.setAdaptiveRegion(true);
+    e.setAdaptiveMaxFactor(3.0);
+  });
+  EXPECT_EQ(capped.options.adaptive_max_factor, 3.0);
+  EXPECT_LT(capped.region, 1.02 * fixed.region);
+  const auto strict = runWith(cloud, [](auto& e) {
+    e.setPasses(1);
+    e.setAdaptiveRegion(true);
+    e.setAdaptiveThreshold(0.0);
+  });
+  EXPECT_EQ(strict.options.adaptive_threshold, 0.0);
+  EXPECT_LT(strict.region, adaptive.region);
+  const auto growth = runWith(cloud, [](auto& e) {
+    e.setPasses(1);
+    e.setAdaptiveRegion(true);
+    e.setAdaptiveGrowth(1.1);
+  });
+  EXPECT_EQ(growth.options.adaptive_growth, 1.1);
+  EXPECT_GT(changed(growth.out, adaptive.out), n / 10);
+}
