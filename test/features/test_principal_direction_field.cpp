@@ -467,3 +467,254 @@ TEST(PrincipalDirectionField, ModelLabels)
   EXPECT_EQ(m.umbilicRegionCount(), 0u);
   EXPECT_EQ(m.umbilicRegion(5), -1);
 }
+
+// A negative index: the monkey saddle z = a (x^3 - 3 x y^2) has one umbilic
+// (a flat one) at the origin, where the principal directions turn by -pi
+// around it (the Hessian's eigenvectors lie at -phi / 2): index -1/2, found
+// once, near the origin, with and without smoothing (a = 3: a flat region of
+// 11 points; measured: one -1/2 within 0.07 of the origin either way).
+// The default a = 1 (a flat region of 365 points at 4k) is only right after
+// smoothing: unsmoothed, the region's reference directions (the tangent
+// projection of +z, which follows the graph's gradient there) wind around the
+// origin, and the field shows -1 and +1/2 (sum -1/2) instead of one -1/2.
+TEST(PrincipalDirectionField, MonkeySaddleUmbilicHasIndexMinusOneHalf)
+{
+  struct Case
+  {
+    double a, alpha;
+  };
+  for (const Case c : {Case{3.0, 0.0}, Case{3.0, 0.3}, Case{1.0, 0.3}}) {
+    const auto s = makeSynth("monkey_saddle", 4000, 0.0, true, 0.0, 7, {{"a", c.a}});
+    const auto cloud = toPcl(s);
+    Field f;
+    runField(cloud, modelOf(cloud), c.alpha, &f);
+    const auto& sing = f.getSingularities();
+    ASSERT_EQ(sing.size(), 1u) << "a " << c.a << ", alpha " << c.alpha;
+    EXPECT_DOUBLE_EQ(sing[0].index, -0.5) << "a " << c.a << ", alpha " << c.alpha;
+    EXPECT_LT(sing[0].position.head<2>().norm(), 0.15)
+        << "a " << c.a << ", alpha " << c.alpha;
+    EXPECT_DOUBLE_EQ(f.getReport().index_sum, -0.5);
+    ASSERT_EQ(f.getUmbilicRegions().size(), 1u);
+    EXPECT_LT(f.getUmbilicRegions()[0].centroid.norm(), 0.05);
+  }
+}
+
+// ---- Options -------------------------------------------------------------------
+
+namespace {
+
+using FieldBad = BadOption<locus::DirectionFieldOptions>;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+#define LOCUS_BAD(field, value)                                       \
+  FieldBad                                                            \
+  {                                                                   \
+#field, [](locus::DirectionFieldOptions & o) { o.field = value; } \
+  }
+
+/// Every rule of checkOptions(DirectionFieldOptions), and the estimator's
+/// options it holds.
+std::vector<FieldBad>
+badFieldOptions()
+{
+  return {LOCUS_BAD(min_region_size, 0),
+          LOCUS_BAD(region_normal_angle, -1.0),
+          LOCUS_BAD(region_normal_angle, 181.0),
+          LOCUS_BAD(region_normal_angle, kNaN),
+          LOCUS_BAD(degenerate_ratio, -0.1),
+          LOCUS_BAD(degenerate_ratio, 1.1),
+          LOCUS_BAD(degenerate_ratio, kNaN),
+          LOCUS_BAD(boundary_agreement, -0.1),
+          LOCUS_BAD(boundary_agreement, 1.5),
+          LOCUS_BAD(boundary_agreement, kNaN),
+          LOCUS_BAD(smoothing, 1.0),
+          LOCUS_BAD(smoothing, -0.1),
+          LOCUS_BAD(smoothing, kNaN),
+          LOCUS_BAD(anisotropy_clamp, 0.5),
+          LOCUS_BAD(anisotropy_clamp, kNaN),
+          LOCUS_BAD(max_iterations, -1),
+          LOCUS_BAD(function_tolerance, -1.0),
+          LOCUS_BAD(function_tolerance, kNaN),
+          LOCUS_BAD(gradient_tolerance, -1.0),
+          LOCUS_BAD(gradient_tolerance, kNaN),
+          LOCUS_BAD(parameter_tolerance, -1.0),
+          LOCUS_BAD(parameter_tolerance, kNaN),
+          LOCUS_BAD(lbfgs_rank, 0),
+          LOCUS_BAD(curvature_options.candidates, 2),
+          LOCUS_BAD(curvature_options.region_factor, -1.0),
+          LOCUS_BAD(curvature_options.umbilic_ratio, kNaN),
+          LOCUS_BAD(curvature_options.passes, 0)};
+}
+
+#undef LOCUS_BAD
+
+} // namespace
+
+TEST(PrincipalDirectionField, DefaultOptionsValidate)
+{
+  const auto cloud = toPcl(makeSynth("sphere", 800, 0.0, true));
+  Field f(1);
+  std::string message;
+  EXPECT_FALSE(f.validate(&message)); // no input yet
+  EXPECT_FALSE(message.empty());
+  f.setInputCloud(cloud);
+  EXPECT_TRUE(f.validate(&message)) << message;
+  EXPECT_TRUE(message.empty());
+  locus::CurvatureModel out;
+  EXPECT_TRUE(f.compute(out));
+  EXPECT_TRUE(f.getReport().success);
+  EXPECT_TRUE(f.getReport().message.empty());
+}
+
+// Each bad option is refused by validate() with its name; compute() returns
+// false, leaves its output as it was and says which option in the report.
+TEST(PrincipalDirectionField, RejectsEachBadOption)
+{
+  const auto cloud = toPcl(makeSynth("sphere", 500, 0.0, true));
+  for (const auto& bad : badFieldOptions()) {
+    locus::DirectionFieldOptions o;
+    bad.set(o);
+    Field f(1);
+    f.setOptions(o);
+    f.setInputCloud(cloud);
+    std::string message;
+    EXPECT_FALSE(f.validate(&message)) << bad.name;
+    EXPECT_TRUE(namesOption(message, bad.name)) << bad.name << ": " << message;
+    locus::CurvatureModel untouched;
+    EXPECT_FALSE(f.compute(untouched)) << bad.name;
+    EXPECT_EQ(untouched.size(), 0u) << bad.name;
+    EXPECT_FALSE(f.getModel()) << bad.name;
+    EXPECT_FALSE(f.getReport().success) << bad.name;
+    EXPECT_TRUE(namesOption(f.getReport().message, bad.name))
+        << bad.name << ": " << f.getReport().message;
+  }
+}
+
+// ---- Setters -------------------------------------------------------------------
+
+namespace {
+
+/// Regions of at least `min_size` points by the source of their directions.
+std::map<locus::UmbilicDirectionSource, std::size_t>
+sourcesOf(const Field& f, std::uint32_t min_size = 20)
+{
+  std::map<locus::UmbilicDirectionSource, std::size_t> n;
+  for (const auto& r : f.getUmbilicRegions())
+    if (r.size >= min_size)
+      ++n[r.source];
+  return n;
+}
+
+} // namespace
+
+// The region setters on the faces of a clean cube: each reaches getOptions()
+// and changes the regions or their directions' source as its option says.
+TEST(PrincipalDirectionField, RegionSettersTakeEffect)
+{
+  const auto cloud = toPcl(makeSynth("cube", 3000, 0.0, false));
+  const auto model = modelOf(cloud);
+  const auto run = [&](auto edit) {
+    auto f = std::make_unique<Field>(2);
+    edit(*f);
+    runField(cloud, model, 0.0, f.get());
+    return f;
+  };
+  using Source = locus::UmbilicDirectionSource;
+  // Measured (3k points): 7 regions, the 6 faces 3 by PCA and 3 by the
+  // boundary field.
+  const auto base = run([](Field&) {});
+  auto sources = sourcesOf(*base);
+  ASSERT_EQ(base->getUmbilicRegions().size(), 7u);
+  EXPECT_GT(sources[Source::Pca], 0u);
+  EXPECT_GT(sources[Source::Boundary], 0u);
+  EXPECT_EQ(sources[Source::Pca] + sources[Source::Boundary], 6u);
+
+  // Regions too small for PCA keep their estimates.
+  const auto min_size = run([](Field& f) { f.setMinRegionSize(100000); });
+  EXPECT_EQ(min_size->getOptions().min_region_size, 100000u);
+  sources = sourcesOf(*min_size);
+  EXPECT_EQ(sources[Source::Estimate], 6u);
+  // A stricter normal test splits the faces (measured 48 regions).
+  const auto angle = run([](Field& f) { f.setRegionNormalAngle(1.0); });
+  EXPECT_EQ(angle->getOptions().region_normal_angle, 1.0);
+  EXPECT_GT(angle->getUmbilicRegions().size(), 2 * base->getUmbilicRegions().size());
+  // Every spectrum degenerate: no PCA; none: PCA only.
+  const auto all_degenerate = run([](Field& f) { f.setDegenerateRatio(0.0); });
+  EXPECT_EQ(all_degenerate->getOptions().degenerate_ratio, 0.0);
+  sources = sourcesOf(*all_degenerate);
+  EXPECT_EQ(sources[Source::Pca], 0u);
+  EXPECT_EQ(sources[Source::Boundary], 6u);
+  const auto none_degenerate = run([](Field& f) { f.setDegenerateRatio(1.0); });
+  EXPECT_EQ(none_degenerate->getOptions().degenerate_ratio, 1.0);
+  EXPECT_EQ(sourcesOf(*none_degenerate)[Source::Pca], 6u);
+  // A boundary field that must agree perfectly is never used: the reference.
+  const auto agreement = run([](Field& f) { f.setBoundaryAgreement(1.0); });
+  EXPECT_EQ(agreement->getOptions().boundary_agreement, 1.0);
+  sources = sourcesOf(*agreement);
+  EXPECT_EQ(sources[Source::Boundary], 0u);
+  EXPECT_EQ(sources[Source::Reference], sourcesOf(*base)[Source::Boundary]);
+}
+
+// The solver setters on a noisy torus (one pass: a field worth smoothing):
+// each reaches getOptions() and stops the solve earlier, or changes it.
+// Measured: 60 iterations at the defaults, energy 2040 -> 1322.6.
+TEST(PrincipalDirectionField, SmoothingSettersTakeEffect)
+{
+  const auto s = makeSynth("torus", 2000, 1.0, false);
+  const auto cloud = toPcl(s);
+  const auto model = modelOf(cloud, 2, 1);
+  const auto run = [&](auto edit) {
+    auto f = std::make_unique<Field>(2);
+    edit(*f);
+    runField(cloud, model, 0.3, f.get());
+    EXPECT_TRUE(f->getReport().smoothed);
+    return f;
+  };
+  const auto base = run([](Field&) {});
+  const int iterations = base->getReport().iterations;
+  ASSERT_GT(iterations, 20);
+
+  const auto capped = run([](Field& f) { f.setMaxIterations(2); });
+  EXPECT_EQ(capped->getOptions().max_iterations, 2);
+  EXPECT_LE(capped->getReport().iterations, 2);
+  EXPECT_GT(capped->getReport().final_energy, base->getReport().final_energy);
+  const auto function = run([](Field& f) { f.setFunctionTolerance(1e-2); });
+  EXPECT_EQ(function->getOptions().function_tolerance, 1e-2);
+  EXPECT_LT(function->getReport().iterations, iterations / 2);
+  const auto gradient = run([](Field& f) { f.setGradientTolerance(1.0); });
+  EXPECT_EQ(gradient->getOptions().gradient_tolerance, 1.0);
+  EXPECT_LT(gradient->getReport().iterations, iterations);
+  const auto parameter = run([](Field& f) { f.setParameterTolerance(1e-2); });
+  EXPECT_EQ(parameter->getOptions().parameter_tolerance, 1e-2);
+  EXPECT_LT(parameter->getReport().iterations, iterations / 2);
+  const auto rank = run([](Field& f) { f.setLbfgsRank(1); });
+  EXPECT_EQ(rank->getOptions().lbfgs_rank, 1);
+  EXPECT_NE(rank->getReport().iterations, iterations);
+  // Clamp 1: every data weight 1 instead of up to 10: a weaker data term, a
+  // lower minimum (measured 1247 against 1323).
+  const auto clamp = run([](Field& f) { f.setAnisotropyClamp(1.0); });
+  EXPECT_EQ(clamp->getOptions().anisotropy_clamp, 1.0);
+  EXPECT_LT(clamp->getReport().final_energy, 0.97 * base->getReport().final_energy);
+}
+
+// Without a model the field estimates one with its curvature options.
+TEST(PrincipalDirectionField, CurvatureOptionsReachItsEstimate)
+{
+  const auto cloud = toPcl(makeSynth("ellipsoid", 2000, 0.25, false));
+  locus::RobustCurvatureOptions small;
+  small.region_factor = 2.0;
+  Field a(2), b(2);
+  b.setCurvatureOptions(small);
+  EXPECT_EQ(b.getOptions().curvature_options.region_factor, 2.0);
+  locus::CurvatureModel ma, mb;
+  a.setInputCloud(cloud);
+  b.setInputCloud(cloud);
+  ASSERT_TRUE(a.compute(ma));
+  ASSERT_TRUE(b.compute(mb));
+  double ra = 0.0, rb = 0.0;
+  for (std::size_t i = 0; i < ma.size(); ++i) {
+    ra += static_cast<double>(ma.regionIndices(i).size());
+    rb += static_cast<double>(mb.regionIndices(i).size());
+  }
+  EXPECT_LT(rb, 0.7 * ra);
+}
