@@ -569,3 +569,345 @@ TEST(IRLSOutlierRemoval, ProgressAndCancellation)
   EXPECT_TRUE(kept.empty());
   EXPECT_FALSE(f.getReport().success);
 }
+
+// ---- Options -------------------------------------------------------------------
+
+namespace {
+
+using FilterBad = BadOption<locus::IRLSOutlierOptions>;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+#define LOCUS_BAD(field, value)                                    \
+  FilterBad                                                        \
+  {                                                                \
+#field, [](locus::IRLSOutlierOptions & o) { o.field = value; } \
+  }
+
+/// Every rule of checkOptions(IRLSOutlierOptions), and the estimator's
+/// options it holds.
+std::vector<FilterBad>
+badFilterOptions()
+{
+  return {LOCUS_BAD(vote_fraction, 1.0),
+          LOCUS_BAD(vote_fraction, -0.1),
+          LOCUS_BAD(vote_fraction, kNaN),
+          LOCUS_BAD(max_voter_scale, kNaN),
+          LOCUS_BAD(weight_threshold, -0.1),
+          LOCUS_BAD(weight_threshold, kNaN),
+          LOCUS_BAD(normal_tolerance, 90.0),
+          LOCUS_BAD(normal_tolerance, -1.0),
+          LOCUS_BAD(normal_tolerance, kNaN),
+          LOCUS_BAD(height_band, 0.0),
+          LOCUS_BAD(height_band, kNaN),
+          LOCUS_BAD(height_floor, -1.0),
+          LOCUS_BAD(height_floor, kNaN),
+          LOCUS_BAD(isolated_minimum_neighbourhood, -1),
+          LOCUS_BAD(isolation_radius, -1.0),
+          LOCUS_BAD(isolation_radius, kNaN),
+          LOCUS_BAD(min_component_fraction, 1.5),
+          LOCUS_BAD(min_component_fraction, -0.1),
+          LOCUS_BAD(min_component_fraction, kNaN),
+          LOCUS_BAD(component_distance, -1.0),
+          LOCUS_BAD(component_distance, kNaN),
+          LOCUS_BAD(spacing, -1.0),
+          LOCUS_BAD(spacing, kNaN),
+          LOCUS_BAD(max_iterations, 0),
+          LOCUS_BAD(curvature_options.candidates, 2),
+          LOCUS_BAD(curvature_options.region_factor, 0.0),
+          LOCUS_BAD(curvature_options.tolerance, kNaN),
+          LOCUS_BAD(curvature_options.passes, 0)};
+}
+
+#undef LOCUS_BAD
+
+} // namespace
+
+TEST(IRLSOutlierRemoval, DefaultOptionsValidate)
+{
+  const Synthetic s = makeCloud("sphere", 800, 0.0);
+  IRLSOutlierRemoval<pcl::PointNormal> f(true);
+  std::string message;
+  EXPECT_FALSE(f.validate(&message)); // no input yet
+  EXPECT_FALSE(message.empty());
+  f.setInputCloud(s.cloud);
+  EXPECT_TRUE(f.validate(&message)) << message;
+  EXPECT_TRUE(message.empty());
+  pcl::Indices kept;
+  f.filter(kept);
+  EXPECT_TRUE(f.getReport().success);
+  EXPECT_TRUE(f.getReport().message.empty());
+  EXPECT_FALSE(kept.empty());
+}
+
+// Each bad option is refused by validate() with its name; filter() returns
+// nothing (positive or negative), removes nothing and says which option.
+TEST(IRLSOutlierRemoval, RejectsEachBadOption)
+{
+  const Synthetic s = makeCloud("sphere", 500, 0.0);
+  for (const auto& bad : badFilterOptions()) {
+    locus::IRLSOutlierOptions o;
+    bad.set(o);
+    for (const bool negative : {false, true}) {
+      IRLSOutlierRemoval<pcl::PointNormal> f(true);
+      f.setOptions(o);
+      f.setInputCloud(s.cloud);
+      f.setNegative(negative);
+      std::string message;
+      EXPECT_FALSE(f.validate(&message)) << bad.name;
+      EXPECT_TRUE(namesOption(message, bad.name)) << bad.name << ": " << message;
+      pcl::Indices kept{1, 2, 3}; // filter() must clear it
+      f.filter(kept);
+      EXPECT_TRUE(kept.empty()) << bad.name;
+      EXPECT_TRUE(f.getRemovedIndices()->empty()) << bad.name;
+      EXPECT_FALSE(f.getCurvatureModel()) << bad.name;
+      const auto& r = f.getReport();
+      EXPECT_FALSE(r.success) << bad.name;
+      EXPECT_TRUE(namesOption(r.message, bad.name)) << bad.name << ": " << r.message;
+      EXPECT_EQ(r.removed, 0u) << bad.name;
+    }
+  }
+}
+
+// ---- Setters -------------------------------------------------------------------
+
+namespace {
+
+/// A torus of 4k points with 5% uniform and 5% blob outliers and its model
+/// (two passes, as the filter's own), shared by the setter tests.
+struct SetterCase
+{
+  Synthetic s;
+  locus::CurvatureModel::ConstPtr model;
+};
+
+const SetterCase&
+setterCase()
+{
+  static const SetterCase c = [] {
+    SetterCase k;
+    k.s = makeCloud("torus", 4000, 0.05, 0.05);
+    k.model = modelOf(k.s.cloud, 2, 2);
+    return k;
+  }();
+  return c;
+}
+
+/// One filter() on the setter case with the model given and no survivor model
+/// (no estimate), after `edit`.
+struct FilterRun
+{
+  locus::IRLSOutlierReport report;
+  locus::IRLSOutlierOptions options;
+  std::vector<OutlierReason> reasons;
+};
+
+template <typename Edit>
+FilterRun
+filterWith(Edit edit)
+{
+  const SetterCase& c = setterCase();
+  IRLSOutlierRemoval<pcl::PointNormal> f(true);
+  f.setInputCloud(c.s.cloud);
+  f.setNumberOfThreads(2);
+  f.setComputeSurvivorModel(false);
+  EXPECT_TRUE(f.setCurvatureModel(c.model));
+  edit(f);
+  pcl::Indices kept;
+  f.filter(kept);
+  EXPECT_TRUE(f.getReport().success) << f.getReport().message;
+  EXPECT_EQ(f.getReport().estimations, 0);
+  return {f.getReport(), f.getOptions(), f.getRemovalReasons()};
+}
+
+using Filter = IRLSOutlierRemoval<pcl::PointNormal>;
+
+} // namespace
+
+// The vote rules. Measured at the defaults: 362 removed, 304 voted out, 13
+// isolated, 4 unsupported, 41 small components.
+TEST(IRLSOutlierRemoval, VoteSettersTakeEffect)
+{
+  const FilterRun base = filterWith([](Filter&) {});
+  ASSERT_GT(base.report.voted_out, 100u);
+
+  // A lower fraction of "outlier" votes suffices: more voted out (measured
+  // 367); a higher one: fewer (225).
+  const auto low = filterWith([](Filter& f) { f.setVoteFraction(0.2); });
+  EXPECT_EQ(low.options.vote_fraction, 0.2);
+  EXPECT_GT(low.report.voted_out, base.report.voted_out);
+  const auto high = filterWith([](Filter& f) { f.setVoteFraction(0.9); });
+  EXPECT_LT(high.report.voted_out, base.report.voted_out);
+  // Every point a fit uses votes, zero weights included: more voted out (321).
+  const auto used =
+      filterWith([](Filter& f) { f.setVoteScope(locus::OutlierVoteScope::Used); });
+  EXPECT_EQ(used.options.vote_scope, locus::OutlierVoteScope::Used);
+  EXPECT_GT(used.report.voted_out, base.report.voted_out);
+  // Weighted votes: another count (306), other reasons.
+  const auto weighted = filterWith([](Filter& f) { f.setWeightedVotes(true); });
+  EXPECT_TRUE(weighted.options.weighted_votes);
+  EXPECT_NE(weighted.reasons, base.reasons);
+  EXPECT_NE(weighted.report.voted_out, base.report.voted_out);
+  // Hardly any reliable fit: most points unsupported (1142); every fit
+  // votes (<= 0): the unreliable ones accept outliers, fewer go (278 removed).
+  const auto strict = filterWith([](Filter& f) { f.setMaxVoterScale(0.05); });
+  EXPECT_EQ(strict.options.max_voter_scale, 0.05);
+  EXPECT_GT(strict.report.unsupported, base.report.unsupported + 500);
+  const auto everyone = filterWith([](Filter& f) { f.setMaxVoterScale(0.0); });
+  EXPECT_LT(everyone.report.removed, base.report.removed);
+  // A higher weight threshold turns more weights to zero: more voted out
+  // (320); the literal > 0: fewer (296).
+  const auto threshold = filterWith([](Filter& f) { f.setWeightThreshold(0.5); });
+  EXPECT_EQ(threshold.options.weight_threshold, 0.5);
+  EXPECT_GT(threshold.report.voted_out, base.report.voted_out);
+  const auto literal = filterWith([](Filter& f) { f.setWeightThreshold(0.0); });
+  EXPECT_LT(literal.report.voted_out, base.report.voted_out);
+  // A wider normal tolerance accepts more: fewer voted out (294).
+  const auto tolerant = filterWith([](Filter& f) { f.setNormalTolerance(45.0); });
+  EXPECT_EQ(tolerant.options.normal_tolerance, 45.0);
+  EXPECT_LT(tolerant.report.voted_out, base.report.voted_out);
+}
+
+// The acceptance rules (height test).
+TEST(IRLSOutlierRemoval, AcceptanceSettersTakeEffect)
+{
+  const FilterRun base = filterWith([](Filter&) {});
+  // The weight test alone keeps the outliers whose normals agree: fewer
+  // removed (217); the height test alone: fewer voted out (269).
+  const auto weight =
+      filterWith([](Filter& f) { f.setAcceptance(locus::OutlierAcceptance::Weight); });
+  EXPECT_EQ(weight.options.acceptance, locus::OutlierAcceptance::Weight);
+  EXPECT_LT(weight.report.removed, 0.8 * base.report.removed);
+  const auto height =
+      filterWith([](Filter& f) { f.setAcceptance(locus::OutlierAcceptance::Height); });
+  EXPECT_EQ(height.options.acceptance, locus::OutlierAcceptance::Height);
+  EXPECT_LT(height.report.voted_out, base.report.voted_out);
+  // A narrow band rejects surface points too (1440 voted out); a wide one
+  // keeps outliers (194).
+  const auto narrow = filterWith([](Filter& f) { f.setHeightBand(1.0); });
+  EXPECT_EQ(narrow.options.height_band, 1.0);
+  EXPECT_GT(narrow.report.voted_out, 2 * base.report.voted_out);
+  const auto wide = filterWith([](Filter& f) { f.setHeightBand(20.0); });
+  EXPECT_LT(wide.report.voted_out, base.report.voted_out);
+  // A floor of one h_i under the heights' scale: a wider band (179).
+  const auto floor = filterWith([](Filter& f) { f.setHeightFloor(1.0); });
+  EXPECT_EQ(floor.options.height_floor, 1.0);
+  EXPECT_LT(floor.report.voted_out, base.report.voted_out);
+}
+
+// The isolated-point and component rules.
+TEST(IRLSOutlierRemoval, IsolationAndComponentSettersTakeEffect)
+{
+  const FilterRun base = filterWith([](Filter&) {});
+  ASSERT_GT(base.report.small_components, 0u);
+  // A larger minimum neighbourhood isolates more boundary points (20).
+  const auto minimum =
+      filterWith([](Filter& f) { f.setIsolatedMinimumNeighbourhood(6); });
+  EXPECT_EQ(minimum.options.isolated_minimum_neighbourhood, 6);
+  EXPECT_GT(minimum.report.isolated_boundary, base.report.isolated_boundary);
+  // An isolation radius of 1.5 h isolates many points (626), 0 fewer (11).
+  const auto radius = filterWith([](Filter& f) { f.setIsolationRadius(1.5); });
+  EXPECT_EQ(radius.options.isolation_radius, 1.5);
+  EXPECT_GT(radius.report.isolated_boundary, 10 * base.report.isolated_boundary);
+  const auto no_radius = filterWith([](Filter& f) { f.setIsolationRadius(0.0); });
+  EXPECT_LT(no_radius.report.isolated_boundary, base.report.isolated_boundary);
+  // The extensions off.
+  const auto supported = filterWith([](Filter& f) { f.setRemoveUnsupported(false); });
+  EXPECT_FALSE(supported.options.remove_unsupported);
+  EXPECT_GT(base.report.unsupported, 0u);
+  EXPECT_EQ(supported.report.unsupported, 0u);
+  const auto no_components =
+      filterWith([](Filter& f) { f.setComponentRemoval(false); });
+  EXPECT_FALSE(no_components.options.component_removal);
+  EXPECT_EQ(no_components.report.small_components, 0u);
+  EXPECT_EQ(no_components.report.components_removed, 0u);
+  // The small components left here are single points: small below 2 points
+  // (or 0.05% of 4400) they go, below 1 point (or a zero fraction) none is small.
+  const auto sized = [](std::size_t points, double fraction) {
+    return filterWith([&](Filter& f) {
+      f.setMinComponentPoints(points);
+      f.setMinComponentFraction(fraction);
+    });
+  };
+  const auto by_points = sized(2, 0.0);
+  EXPECT_EQ(by_points.options.min_component_points, 2u);
+  EXPECT_EQ(by_points.options.min_component_fraction, 0.0);
+  EXPECT_EQ(by_points.report.small_components, base.report.small_components);
+  EXPECT_EQ(sized(1, 0.0).report.small_components, 0u);
+  const auto by_fraction = sized(0, 0.0005);
+  EXPECT_EQ(by_fraction.options.min_component_fraction, 0.0005);
+  EXPECT_EQ(by_fraction.report.small_components, base.report.small_components);
+  EXPECT_EQ(sized(0, 0.0).report.small_components, 0u);
+  // Small components at any distance go (57); none is far enough at 20 h.
+  const auto near = filterWith([](Filter& f) { f.setComponentDistance(0.0); });
+  EXPECT_EQ(near.options.component_distance, 0.0);
+  EXPECT_GT(near.report.small_components, base.report.small_components);
+  const auto far = filterWith([](Filter& f) { f.setComponentDistance(20.0); });
+  EXPECT_EQ(far.report.small_components, 0u);
+  // Mutual edges only: fewer links, more small components (52).
+  const auto mutual = filterWith(
+      [](Filter& f) { f.setComponentEdges(locus::OutlierComponentEdges::Mutual); });
+  EXPECT_EQ(mutual.options.component_edges, locus::OutlierComponentEdges::Mutual);
+  EXPECT_GT(mutual.report.components_removed, base.report.components_removed);
+  // The spacing of the length rules: 3x the measured one (0.0326) puts every
+  // small component within the component distance (3 left).
+  const auto spacing = filterWith([&](Filter& f) { f.setSpacing(0.1); });
+  EXPECT_EQ(spacing.options.spacing, 0.1);
+  EXPECT_EQ(spacing.report.spacing, 0.1);
+  EXPECT_LT(spacing.report.small_components, base.report.small_components / 4);
+}
+
+// The setters of the estimates the filter runs itself.
+TEST(IRLSOutlierRemoval, EstimateSettersTakeEffect)
+{
+  const Synthetic s = makeCloud("torus", 2000, 0.1);
+  const auto run = [&](auto edit) {
+    auto f = std::make_unique<Filter>(true);
+    f->setInputCloud(s.cloud);
+    f->setNumberOfThreads(2);
+    edit(*f);
+    pcl::Indices kept;
+    f->filter(kept);
+    EXPECT_TRUE(f->getReport().success);
+    return f;
+  };
+  const auto base = run([](Filter&) {});
+  EXPECT_EQ(base->getReport().estimations, 2); // the votes and the survivors
+  ASSERT_TRUE(base->getCurvatureModel());
+  // No survivor model: one estimate less, no model of the survivors.
+  const auto no_model = run([](Filter& f) { f.setComputeSurvivorModel(false); });
+  EXPECT_FALSE(no_model->getOptions().compute_survivor_model);
+  EXPECT_EQ(no_model->getReport().estimations, 1);
+  EXPECT_FALSE(no_model->getCurvatureModel());
+  // More rounds: a second estimate on the survivors, more removed.
+  const auto rounds = run([](Filter& f) {
+    f.setMaxIterations(3);
+    f.setComputeSurvivorModel(false);
+  });
+  EXPECT_EQ(rounds->getOptions().max_iterations, 3);
+  EXPECT_GT(rounds->getReport().iterations, 1);
+  EXPECT_GE(rounds->getReport().removed, base->getReport().removed);
+  // The estimator's options reach its estimates: smaller operating regions.
+  locus::RobustCurvatureOptions small;
+  small.region_factor = 2.0;
+  const auto curvature = run([&](Filter& f) {
+    f.setCurvatureOptions(small);
+    f.setComputeSurvivorModel(false);
+  });
+  EXPECT_EQ(curvature->getOptions().curvature_options.region_factor, 2.0);
+  const auto meanRegion = [](const locus::CurvatureModel& m) {
+    double sum = 0.0;
+    for (std::size_t i = 0; i < m.size(); ++i)
+      sum += static_cast<double>(m.regionIndices(i).size());
+    return sum / static_cast<double>(m.size());
+  };
+  EXPECT_LT(meanRegion(*curvature->getInputModel()),
+            0.7 * meanRegion(*base->getInputModel()));
+  // A spacing given reaches the estimator too.
+  const double h = base->getInputModel()->spacing();
+  const auto spacing = run([&](Filter& f) {
+    f.setSpacing(1.5 * h);
+    f.setComputeSurvivorModel(false);
+  });
+  EXPECT_DOUBLE_EQ(spacing->getInputModel()->spacing(), 1.5 * h);
+  EXPECT_DOUBLE_EQ(spacing->getReport().spacing, 1.5 * h);
+}
