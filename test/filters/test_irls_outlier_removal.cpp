@@ -14,6 +14,7 @@
 #include <pcl/ModelCoefficients.h>
 #include <pcl/PointIndices.h>
 #include <pcl/common/io.h>
+#include <pcl/filters/statistical_outlier_removal.h>
 #include <pcl/kdtree/kdtree_flann.h>
 #include <pcl/sample_consensus/method_types.h>
 #include <pcl/sample_consensus/model_types.h>
@@ -291,6 +292,121 @@ TEST(IRLSOutlierRemoval, NegativeModeAndRemovedIndices)
   g.filter(kept_g);
   EXPECT_EQ(kept_g, kept);
   EXPECT_TRUE(g.getRemovedIndices()->empty());
+}
+
+namespace {
+
+/// The points of `indices` not in `result`, in the order of `indices`.
+pcl::Indices
+complementWithin(const pcl::Indices& indices, const pcl::Indices& result)
+{
+  const std::set<pcl::index_t> in(result.begin(), result.end());
+  pcl::Indices out;
+  for (const auto k : indices)
+    if (!in.count(k))
+      out.push_back(k);
+  return out;
+}
+
+/// The FilterIndices contract of `make()`'s filter on `cloud` restricted to
+/// `indices` (as pcl::StatisticalOutlierRemoval keeps it): negative mode
+/// returns the complement of the positive result within the indices, the
+/// removed indices complement the result, an organized output keeps the
+/// cloud's size with the xyz of the removed points set to the user value.
+template <typename Make>
+void
+expectFilterIndicesSemantics(Make make,
+                             const Cloud::Ptr& cloud,
+                             const pcl::IndicesPtr& indices,
+                             const char* name)
+{
+  SCOPED_TRACE(name);
+  auto positive = make();
+  positive->setInputCloud(cloud);
+  positive->setIndices(indices);
+  pcl::Indices kept;
+  positive->filter(kept);
+  const pcl::Indices removed = *positive->getRemovedIndices();
+  ASSERT_FALSE(kept.empty());
+  ASSERT_FALSE(removed.empty());
+  EXPECT_EQ(complementWithin(*indices, kept), removed);
+  EXPECT_TRUE(complementWithin(kept, *indices).empty()); // kept within the indices
+
+  auto negative = make();
+  negative->setInputCloud(cloud);
+  negative->setIndices(indices);
+  negative->setNegative(true);
+  pcl::Indices flipped;
+  negative->filter(flipped);
+  EXPECT_EQ(flipped, complementWithin(*indices, kept));
+  EXPECT_EQ(*negative->getRemovedIndices(), kept);
+
+  for (const float value : {std::numeric_limits<float>::quiet_NaN(), -7.f}) {
+    auto organized = make();
+    organized->setInputCloud(cloud);
+    organized->setIndices(indices);
+    organized->setKeepOrganized(true);
+    if (!std::isnan(value))
+      organized->setUserFilterValue(value);
+    Cloud out;
+    organized->filter(out);
+    ASSERT_EQ(out.size(), cloud->size());
+    EXPECT_EQ(out.width, cloud->width);
+    EXPECT_EQ(out.height, cloud->height);
+    EXPECT_EQ(out.is_dense, !std::isnan(value));
+    std::vector<std::uint8_t> gone(cloud->size(), 0);
+    for (const auto k : removed)
+      gone[static_cast<std::size_t>(k)] = 1;
+    std::size_t mismatches = 0;
+    for (std::size_t i = 0; i < out.size(); ++i) {
+      const auto& p = out[i];
+      const auto& q = (*cloud)[i];
+      // Only xyz is filtered; every other field is the input's.
+      bool ok = sameBits(p.normal_x, q.normal_x) && sameBits(p.normal_z, q.normal_z);
+      if (gone[i])
+        ok = ok &&
+             (std::isnan(value) ? std::isnan(p.x) && std::isnan(p.y) && std::isnan(p.z)
+                                : p.x == value && p.y == value && p.z == value);
+      else // returned, or outside the indices: unchanged
+        ok = ok && samePoint(p, q);
+      mismatches += ok ? 0 : 1;
+    }
+    EXPECT_EQ(mismatches, 0u) << "user value " << value;
+  }
+}
+
+} // namespace
+
+// The same contract as pcl::StatisticalOutlierRemoval, checked on both with
+// the same cloud and the same setIndices.
+TEST(IRLSOutlierRemoval, SameIndicesSemanticsAsStatisticalOutlierRemoval)
+{
+  const Synthetic s = makeCloud("torus", 2000, 0.05);
+  auto indices = std::make_shared<pcl::Indices>();
+  for (std::size_t i = 0; i < s.cloud->size(); ++i)
+    if (i % 3 != 0)
+      indices->push_back(static_cast<pcl::index_t>(i));
+  expectFilterIndicesSemantics(
+      [] {
+        auto f = std::make_shared<IRLSOutlierRemoval<pcl::PointNormal>>(true);
+        f->setNumberOfThreads(2);
+        f->setComputeSurvivorModel(false);
+        return f;
+      },
+      s.cloud,
+      indices,
+      "IRLSOutlierRemoval");
+  expectFilterIndicesSemantics(
+      [] {
+        auto f =
+            std::make_shared<pcl::StatisticalOutlierRemoval<pcl::PointNormal>>(true);
+        f->setMeanK(16);
+        f->setStddevMulThresh(1.0);
+        return f;
+      },
+      s.cloud,
+      indices,
+      "pcl::StatisticalOutlierRemoval");
 }
 
 TEST(IRLSOutlierRemoval, IndicesRestrictTheFilter)
