@@ -913,3 +913,310 @@ TEST(NormalDrivenDenoising, OtherPointTypes)
   EXPECT_EQ(ra[3].x, rb[3].x); // same xyz and normals in, same result out
   EXPECT_TRUE(a.getReport().success);
 }
+
+// ---- Options -------------------------------------------------------------------
+
+namespace {
+
+using DenoiserBad = BadOption<locus::NormalDenoisingOptions>;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+#define LOCUS_BAD(field, value)                                        \
+  DenoiserBad                                                          \
+  {                                                                    \
+#field, [](locus::NormalDenoisingOptions & o) { o.field = value; } \
+  }
+
+/// Every rule of checkOptions(NormalDenoisingOptions) and
+/// checkOptions(CreaseTargetOptions), and a few of the estimator's.
+std::vector<DenoiserBad>
+badDenoiserOptions()
+{
+  return {LOCUS_BAD(epsilon, 0.0),
+          LOCUS_BAD(epsilon, kNaN),
+          LOCUS_BAD(degenerate_area, -1.0),
+          LOCUS_BAD(degenerate_area, kNaN),
+          LOCUS_BAD(min_angle, -1.0),
+          LOCUS_BAD(min_angle, 181.0),
+          LOCUS_BAD(min_angle, kNaN),
+          LOCUS_BAD(max_angle, 181.0),
+          LOCUS_BAD(max_angle, kNaN),
+          DenoiserBad{"max_angle",
+                      [](locus::NormalDenoisingOptions& o) {
+                        o.min_angle = 100.0;
+                        o.max_angle = 50.0; // below min_angle
+                      }},
+          LOCUS_BAD(max_iterations, -1),
+          LOCUS_BAD(function_tolerance, -1.0),
+          LOCUS_BAD(function_tolerance, kNaN),
+          LOCUS_BAD(gradient_tolerance, -1.0),
+          LOCUS_BAD(gradient_tolerance, kNaN),
+          LOCUS_BAD(parameter_tolerance, -1.0),
+          LOCUS_BAD(parameter_tolerance, kNaN),
+          LOCUS_BAD(lbfgs_rank, 0),
+          LOCUS_BAD(outer_iterations, 0),
+          LOCUS_BAD(normal_gate, -1.0),
+          LOCUS_BAD(normal_gate, 181.0),
+          LOCUS_BAD(normal_gate, kNaN),
+          LOCUS_BAD(tangent_bound, 0.0),
+          LOCUS_BAD(tangent_bound, kNaN),
+          LOCUS_BAD(normal_bound, -1.0),
+          LOCUS_BAD(normal_bound, kNaN),
+          LOCUS_BAD(noise_scale, -1.0),
+          LOCUS_BAD(noise_scale, kNaN),
+          LOCUS_BAD(noise_neighbours, -1),
+          LOCUS_BAD(spacing, -1.0),
+          LOCUS_BAD(spacing, kNaN),
+          LOCUS_BAD(crease_options.support_scales, 0.0),
+          LOCUS_BAD(crease_options.support_scales, kNaN),
+          LOCUS_BAD(crease_options.rounds, -1),
+          LOCUS_BAD(crease_options.margin, 1.0),
+          LOCUS_BAD(crease_options.margin, -0.1),
+          LOCUS_BAD(crease_options.gate, -1.0),
+          LOCUS_BAD(crease_options.gate, kNaN),
+          LOCUS_BAD(crease_options.quadric_gate, -1.0),
+          LOCUS_BAD(crease_options.line_share, 1.5),
+          LOCUS_BAD(crease_options.line_band, 0.0),
+          LOCUS_BAD(crease_options.zone_support, -1),
+          LOCUS_BAD(crease_options.zone_angle, 91.0),
+          LOCUS_BAD(crease_options.zone_margin, 1.0),
+          LOCUS_BAD(crease_options.zone_hops, -1),
+          LOCUS_BAD(crease_options.points, -1),
+          LOCUS_BAD(crease_options.points_noise, 0.0),
+          LOCUS_BAD(crease_options.refine_scale, 0.0),
+          LOCUS_BAD(crease_options.wedge_band, 0.0),
+          LOCUS_BAD(crease_options.wedge_share, 1.5),
+          LOCUS_BAD(crease_options.fan_points, -1),
+          LOCUS_BAD(crease_options.snap_reach, -1.0),
+          LOCUS_BAD(crease_options.snap_limit, -1.0),
+          LOCUS_BAD(crease_options.snap_limit, kNaN),
+          LOCUS_BAD(crease_options.min_turn, 181.0),
+          LOCUS_BAD(curvature_options.candidates, 2),
+          LOCUS_BAD(curvature_options.trim, kNaN),
+          LOCUS_BAD(curvature_options.passes, 0)};
+}
+
+#undef LOCUS_BAD
+
+} // namespace
+
+TEST(NormalDrivenDenoising, DefaultOptionsValidate)
+{
+  const auto cloud = toPcl(makeSynth("sphere", 800, 0.5, false));
+  Denoiser d(1);
+  std::string message;
+  EXPECT_FALSE(d.validate(&message)); // no input yet
+  EXPECT_FALSE(message.empty());
+  d.setInputCloud(cloud);
+  EXPECT_TRUE(d.validate(&message)) << message;
+  EXPECT_TRUE(message.empty());
+  d.setOuterIterations(1);
+  const auto out = denoise(cloud, 1, &d);
+  EXPECT_TRUE(d.getReport().success);
+  EXPECT_TRUE(d.getReport().message.empty());
+  EXPECT_GT(rmsMotion(out, *cloud), 0.0);
+}
+
+// Each bad option is refused by validate() with its name; filter() leaves the
+// output equal to the input and says which option.
+TEST(NormalDrivenDenoising, RejectsEachBadOption)
+{
+  const auto cloud = toPcl(makeSynth("sphere", 500, 0.5, false));
+  for (const auto& bad : badDenoiserOptions()) {
+    locus::NormalDenoisingOptions o;
+    bad.set(o);
+    Denoiser d(1);
+    d.setOptions(o);
+    d.setInputCloud(cloud);
+    std::string message;
+    EXPECT_FALSE(d.validate(&message)) << bad.name;
+    EXPECT_TRUE(namesOption(message, bad.name)) << bad.name << ": " << message;
+    pcl::PointCloud<pcl::PointNormal> out;
+    d.filter(out);
+    const auto& r = d.getReport();
+    EXPECT_FALSE(r.success) << bad.name;
+    EXPECT_TRUE(namesOption(r.message, bad.name)) << bad.name << ": " << r.message;
+    ASSERT_EQ(out.size(), cloud->size()) << bad.name;
+    std::size_t same = 0;
+    for (std::size_t i = 0; i < out.size(); ++i)
+      same += samePoint(out[i], (*cloud)[i]) ? 1 : 0;
+    EXPECT_EQ(same, cloud->size()) << bad.name;
+  }
+}
+
+// ---- Setters -------------------------------------------------------------------
+
+namespace {
+
+/// One outer iteration on a noisy 2k sphere after `edit`.
+struct DenoiseRun
+{
+  pcl::PointCloud<pcl::PointNormal> out;
+  locus::DenoisingReport report;
+  locus::NormalDenoisingOptions options;
+  double motion{0.0}; ///< RMS motion
+};
+
+template <typename Edit>
+DenoiseRun
+denoiseWith(const pcl::PointCloud<pcl::PointNormal>::Ptr& cloud, Edit edit)
+{
+  Denoiser d(2);
+  d.setOuterIterations(1);
+  edit(d);
+  DenoiseRun r;
+  r.out = denoise(cloud, 2, &d);
+  r.report = d.getReport();
+  r.options = d.getOptions();
+  r.motion = rmsMotion(r.out, *cloud);
+  EXPECT_TRUE(r.report.success) << r.report.message;
+  return r;
+}
+
+/// Points whose output position differs.
+std::size_t
+moved(const pcl::PointCloud<pcl::PointNormal>& a,
+      const pcl::PointCloud<pcl::PointNormal>& b)
+{
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < a.size() && i < b.size(); ++i)
+    n += a[i].getVector3fMap() != b[i].getVector3fMap() ? 1 : 0;
+  return n;
+}
+
+} // namespace
+
+// The solver's setters: each reaches getOptions() and stops the solve earlier
+// or changes it. Measured (2k sphere at 0.5 h, one outer iteration): 50
+// iterations (the cap), energy 18346 -> 7596; the gradient's max norm at the
+// start is between 10 and 100 (the tolerance is absolute).
+TEST(NormalDrivenDenoising, SolverSettersTakeEffect)
+{
+  const auto cloud = toPcl(makeSynth("sphere", 2000, 0.5, false));
+  const auto base = denoiseWith(cloud, [](Denoiser&) {});
+  ASSERT_EQ(base.report.iterations, 50);
+  const std::size_t n = cloud->size();
+
+  const auto capped = denoiseWith(cloud, [](Denoiser& d) { d.setMaxIterations(3); });
+  EXPECT_EQ(capped.options.max_iterations, 3);
+  EXPECT_LE(capped.report.iterations, 3);
+  EXPECT_GT(capped.report.final_energy, base.report.final_energy);
+  // Measured 9 iterations.
+  const auto function =
+      denoiseWith(cloud, [](Denoiser& d) { d.setFunctionTolerance(1e-2); });
+  EXPECT_EQ(function.options.function_tolerance, 1e-2);
+  EXPECT_LT(function.report.iterations, 25);
+  const auto gradient =
+      denoiseWith(cloud, [](Denoiser& d) { d.setGradientTolerance(100.0); });
+  EXPECT_EQ(gradient.options.gradient_tolerance, 100.0);
+  EXPECT_EQ(gradient.report.iterations, 0);
+  // Measured 6 iterations.
+  const auto parameter =
+      denoiseWith(cloud, [](Denoiser& d) { d.setParameterTolerance(1e-1); });
+  EXPECT_EQ(parameter.options.parameter_tolerance, 1e-1);
+  EXPECT_LT(parameter.report.iterations, 25);
+  const auto rank = denoiseWith(cloud, [](Denoiser& d) { d.setLbfgsRank(1); });
+  EXPECT_EQ(rank.options.lbfgs_rank, 1);
+  EXPECT_NE(rank.report.final_energy, base.report.final_energy);
+  EXPECT_GT(moved(rank.out, base.out), n / 2);
+  // The energy itself: another smoothing, another area ramp.
+  const auto epsilon = denoiseWith(cloud, [](Denoiser& d) { d.setEpsilon(0.1); });
+  EXPECT_EQ(epsilon.options.epsilon, 0.1);
+  EXPECT_LT(epsilon.report.initial_energy, base.report.initial_energy);
+  EXPECT_GT(moved(epsilon.out, base.out), n / 2);
+  const auto area = denoiseWith(cloud, [](Denoiser& d) { d.setDegenerateArea(0.3); });
+  EXPECT_EQ(area.options.degenerate_area, 0.3);
+  EXPECT_LT(area.report.initial_energy, base.report.initial_energy);
+  EXPECT_GT(moved(area.out, base.out), n / 2);
+}
+
+// The fan, target and motion setters. Measured (2k sphere at 0.5 h, one outer
+// iteration): 32021 triangles, 306 retargeted, RMS motion 0.0224.
+TEST(NormalDrivenDenoising, FanAndMotionSettersTakeEffect)
+{
+  const auto s = makeSynth("sphere", 2000, 0.5, false);
+  const auto cloud = toPcl(s);
+  const auto base = denoiseWith(cloud, [](Denoiser&) {});
+  const std::size_t n = cloud->size();
+
+  // Narrower fans: fewer triangles (24068, 17542); the normal gate drops
+  // neighbours whose normals disagree (22859).
+  const auto min_angle = denoiseWith(cloud, [](Denoiser& d) { d.setMinAngle(60.0); });
+  EXPECT_EQ(min_angle.options.min_angle, 60.0);
+  EXPECT_LT(min_angle.report.triangles, 0.9 * base.report.triangles);
+  const auto max_angle = denoiseWith(cloud, [](Denoiser& d) { d.setMaxAngle(100.0); });
+  EXPECT_EQ(max_angle.options.max_angle, 100.0);
+  EXPECT_LT(max_angle.report.triangles, 0.9 * base.report.triangles);
+  const auto gate = denoiseWith(cloud, [](Denoiser& d) { d.setNormalGate(10.0); });
+  EXPECT_EQ(gate.options.normal_gate, 10.0);
+  EXPECT_LT(gate.report.triangles, 0.9 * base.report.triangles);
+  // Fit weights scale the triangles: another energy.
+  const auto weights =
+      denoiseWith(cloud, [](Denoiser& d) { d.setUseFitWeights(true); });
+  EXPECT_TRUE(weights.options.use_fit_weights);
+  EXPECT_LT(weights.report.initial_energy, base.report.initial_energy);
+  EXPECT_GT(moved(weights.out, base.out), n / 2);
+  // Tighter bounds: less motion (0.0186 and 0.0184).
+  const auto tangent = denoiseWith(cloud, [](Denoiser& d) { d.setTangentBound(0.05); });
+  EXPECT_EQ(tangent.options.tangent_bound, 0.05);
+  EXPECT_LT(tangent.motion, 0.9 * base.motion);
+  const auto normal = denoiseWith(cloud, [](Denoiser& d) { d.setNormalBound(0.2); });
+  EXPECT_EQ(normal.options.normal_bound, 0.2);
+  EXPECT_LT(normal.motion, 0.9 * base.motion);
+  // Every centre choosing (no gate, no margin): every point retargeted.
+  const auto crease = denoiseWith(cloud, [](Denoiser& d) {
+    auto c = d.getOptions().crease_options;
+    c.gate = 0.0;
+    c.margin = 0.0;
+    d.setCreaseOptions(c);
+  });
+  EXPECT_EQ(crease.options.crease_options.gate, 0.0);
+  EXPECT_EQ(crease.options.crease_options.margin, 0.0);
+  EXPECT_GT(crease.report.retargeted, 3 * base.report.retargeted);
+  // The noise scale from the whole region instead of 16 neighbours: another
+  // scale (0.0246 against 0.0201).
+  const auto neighbours =
+      denoiseWith(cloud, [](Denoiser& d) { d.setNoiseNeighbours(0); });
+  EXPECT_EQ(neighbours.options.noise_neighbours, 0);
+  EXPECT_GT(neighbours.report.noise_scale, 1.1 * base.report.noise_scale);
+  // The spacing given is the one used.
+  const auto spacing =
+      denoiseWith(cloud, [&](Denoiser& d) { d.setSpacing(1.5 * s.spacing); });
+  EXPECT_EQ(spacing.options.spacing, 1.5 * s.spacing);
+  EXPECT_DOUBLE_EQ(spacing.report.spacing, 1.5 * s.spacing);
+  // The estimator's options reach the estimate: smaller operating regions.
+  locus::RobustCurvatureOptions small = locus::NormalDenoisingOptions::onePass();
+  small.region_factor = 2.0;
+  Denoiser own(2);
+  own.setOuterIterations(1);
+  own.setCurvatureOptions(small);
+  EXPECT_EQ(own.getOptions().curvature_options.region_factor, 2.0);
+  denoise(cloud, 2, &own);
+  Denoiser plain(2);
+  plain.setOuterIterations(1);
+  denoise(cloud, 2, &plain);
+  const auto meanRegion = [](const locus::CurvatureModel& m) {
+    double sum = 0.0;
+    for (std::size_t i = 0; i < m.size(); ++i)
+      sum += static_cast<double>(m.regionIndices(i).size());
+    return sum / static_cast<double>(m.size());
+  };
+  EXPECT_LT(meanRegion(*own.getCurvatureModel()),
+            0.7 * meanRegion(*plain.getCurvatureModel()));
+}
+
+// Without transported targets a clean curved surface is flattened towards
+// each point's tangent plane: it moves more.
+TEST(NormalDrivenDenoising, TransportTargetsSetterTakesEffect)
+{
+  const auto s = makeSynth("sphere", 2000, 0.0, true);
+  const auto cloud = toPcl(s);
+  const auto with = denoiseWith(cloud, [](Denoiser&) {});
+  const auto without =
+      denoiseWith(cloud, [](Denoiser& d) { d.setTransportTargets(false); });
+  EXPECT_FALSE(without.options.transport_targets);
+  std::printf("clean 2k sphere, RMS motion: transported %.5f h, plain %.5f h\n",
+              with.motion / s.spacing,
+              without.motion / s.spacing);
+  EXPECT_LT(with.motion, 0.6 * without.motion);
+}
