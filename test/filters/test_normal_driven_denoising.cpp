@@ -1092,10 +1092,20 @@ moved(const pcl::PointCloud<pcl::PointNormal>& a,
 // start is between 10 and 100 (the tolerance is absolute).
 TEST(NormalDrivenDenoising, SolverSettersTakeEffect)
 {
-  const auto cloud = toPcl(makeSynth("sphere", 2000, 0.5, false));
+  const auto s = makeSynth("sphere", 2000, 0.5, false);
+  const auto cloud = toPcl(s);
   const auto base = denoiseWith(cloud, [](Denoiser&) {});
   ASSERT_EQ(base.report.iterations, 50);
+  EXPECT_EQ(base.report.outer_iterations, 1);
   const std::size_t n = cloud->size();
+
+  // A second outer iteration re-estimates on the moved points and solves again.
+  const auto outer = denoiseWith(cloud, [](Denoiser& d) { d.setOuterIterations(2); });
+  EXPECT_EQ(outer.options.outer_iterations, 2);
+  EXPECT_EQ(outer.report.outer_iterations, 2);
+  EXPECT_GT(outer.report.iterations, base.report.iterations);
+  EXPECT_LT(rmsToSurface(s, positionsOf(outer.out)),
+            rmsToSurface(s, positionsOf(base.out)));
 
   const auto capped = denoiseWith(cloud, [](Denoiser& d) { d.setMaxIterations(3); });
   EXPECT_EQ(capped.options.max_iterations, 3);
