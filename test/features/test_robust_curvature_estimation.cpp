@@ -1,10 +1,11 @@
 // RobustCurvatureEstimation on analytic shapes with exact answers,
 // invariances, the PCL output type and bad input.
-#include "curvature_test_utils.h"
+#include "locus_test_support.h"
 
 #include <locus/common/spacing.h>
 
 #include <pcl/common/transforms.h>
+#include <pcl/features/principal_curvatures.h>
 #include <pcl/search/kdtree.h>
 
 #include <gtest/gtest.h>
@@ -13,9 +14,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <limits>
 #include <numeric>
 #include <random>
+#include <string>
+#include <vector>
 
+using namespace locus_test;
 using locus::FLAG_BOUNDARY;
 using locus::FLAG_NOT_ESTIMATED;
 using locus::FLAG_UMBILIC;
@@ -162,6 +168,23 @@ TEST(RobustCurvatureEstimation, HelicoidIsMinimal)
   EXPECT_LT(mean_sum / scale, 0.01); // k1 = -k2
 }
 
+// The synth default helicoid (pitch 0.2, k up to 5 = 1 / (19 h) at 20k
+// points), which HelicoidIsMinimal avoids: KNOWN GAP, its clean error is above
+// docs/quality.md's target for clean data with exact normals (relRMS 0.01).
+// Measured relRMS 0.0288; the bound (18% above) guards that figure, not the
+// target.
+TEST(RobustCurvatureEstimation, DefaultHelicoidKnownGap)
+{
+  const ShapeRun r = runShape("helicoid", 20000, 0.0, true);
+  ASSERT_DOUBLE_EQ(r.synth.parameters.at("c"), 0.2);
+  const auto e = score(r.synth, r.out);
+  std::printf("[ measured ] default helicoid 20k, exact normals: relRMS %.4f (target "
+              "0.01)\n",
+              e.rel_rms);
+  EXPECT_LT(e.rel_rms, 0.034);
+  EXPECT_DOUBLE_EQ(e.valid_fraction, 1.0);
+}
+
 TEST(RobustCurvatureEstimation, PlaneIsFlatAndUmbilic)
 {
   const ShapeRun r = runShape("plane", 20000, 0.0, true);
@@ -175,13 +198,17 @@ TEST(RobustCurvatureEstimation, PlaneIsFlatAndUmbilic)
 
 TEST(RobustCurvatureEstimation, TorusWithPcaNormals)
 {
-  // Bounded as the literal prototype of ALGORITHM.md measured it (0.073, 0.189,
-  // 0.330 at 0, 0.25 h, 0.5 h), with some margin.
-  const double bound[] = {0.085, 0.21, 0.36};
+  // Measured relRMS (defaults, two passes): 0.0322, 0.0753, 0.1283 at 0,
+  // 0.25 h, 0.5 h; bounds about 20% above (were 0.085, 0.21, 0.36: the
+  // literal prototype's 0.073, 0.189, 0.330 of ALGORITHM.md).
+  const double bound[] = {0.039, 0.09, 0.155};
   const double noise[] = {0.0, 0.25, 0.5};
   for (int k = 0; k < 3; ++k) {
     const ShapeRun r = runShape("torus", 20000, noise[k], false);
     const auto e = score(r.synth, r.out);
+    std::printf("[ measured ] torus 20k, PCA normals, noise %.2f h: relRMS %.4f\n",
+                noise[k],
+                e.rel_rms);
     EXPECT_LT(e.rel_rms, bound[k]) << "noise " << noise[k];
     EXPECT_DOUBLE_EQ(e.valid_fraction, 1.0);
   }
@@ -193,7 +220,13 @@ TEST(RobustCurvatureEstimation, UniformOutliersBarelyMatter)
   const ShapeRun dirty = runShape("torus", 20000, 0.25, false, {}, 0.05);
   const double e0 = score(clean.synth, clean.out).rel_rms;
   const double e1 = score(dirty.synth, dirty.out).rel_rms;
-  EXPECT_LT(e1, 1.5 * e0) << e0 << " -> " << e1;
+  std::printf("[ measured ] torus 20k, 0.25 h: relRMS %.4f clean, %.4f with 5%% "
+              "outliers (%.3fx)\n",
+              e0,
+              e1,
+              e1 / e0);
+  // Target 1.25x (docs/quality.md); measured 1.007x (0.0753 -> 0.0759).
+  EXPECT_LT(e1, 1.2 * e0) << e0 << " -> " << e1;
 }
 
 TEST(RobustCurvatureEstimation, InwardNormalsFlipSigns)
@@ -285,23 +318,6 @@ TEST(RobustCurvatureEstimation, Invariances)
     compare(back, 1.0, "shuffle");
   }
 }
-
-namespace {
-bool
-sameBits(float a, float b)
-{
-  return std::memcmp(&a, &b, sizeof(float)) == 0;
-}
-bool
-samePoint(const locus::PointCurvature& a, const locus::PointCurvature& b)
-{
-  return sameBits(a.x, b.x) && sameBits(a.normal_z, b.normal_z) &&
-         sameBits(a.k1, b.k1) && sameBits(a.k2, b.k2) && sameBits(a.d1_x, b.d1_x) &&
-         sameBits(a.d1_y, b.d1_y) && sameBits(a.d1_z, b.d1_z) &&
-         sameBits(a.d2_x, b.d2_x) && sameBits(a.confidence, b.confidence) &&
-         a.flags == b.flags;
-}
-} // namespace
 
 TEST(RobustCurvatureEstimation, ThreadCountDoesNotChangeResults)
 {
@@ -717,4 +733,382 @@ TEST(RobustCurvatureEstimation, MedianBySelection)
       EXPECT_DOUBLE_EQ(locus::detail::medianNear(v.data(), n, hint, 0.2, buffer), exact)
           << n << " " << hint;
   }
+}
+
+// ---- Options -----------------------------------------------------------------
+
+namespace {
+
+using EstimatorBad = BadOption<locus::RobustCurvatureOptions>;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+#define LOCUS_BAD(field, value)                                        \
+  EstimatorBad                                                         \
+  {                                                                    \
+#field, [](locus::RobustCurvatureOptions & o) { o.field = value; } \
+  }
+
+/// Every rule of checkOptions(RobustCurvatureOptions): NaN, infinite,
+/// negative, zero and out-of-range values.
+std::vector<EstimatorBad>
+badEstimatorOptions()
+{
+  return {LOCUS_BAD(candidates, 2),
+          LOCUS_BAD(candidates, -1),
+          LOCUS_BAD(boundary_radius, 0.0),
+          LOCUS_BAD(boundary_radius, -1.0),
+          LOCUS_BAD(boundary_radius, kNaN),
+          LOCUS_BAD(boundary_radius, kInf),
+          LOCUS_BAD(region_factor, 0.0),
+          LOCUS_BAD(region_factor, kNaN),
+          LOCUS_BAD(max_iterations, 0),
+          LOCUS_BAD(tolerance, -1e-3),
+          LOCUS_BAD(tolerance, kNaN),
+          LOCUS_BAD(trim, 0.0),
+          LOCUS_BAD(trim, kNaN),
+          LOCUS_BAD(sigma_floor, -1.0),
+          LOCUS_BAD(sigma_floor, kNaN),
+          LOCUS_BAD(geometric_floor, 0.0),
+          LOCUS_BAD(geometric_floor, kNaN),
+          LOCUS_BAD(umbilic_ratio, 1.5),
+          LOCUS_BAD(umbilic_ratio, -0.1),
+          LOCUS_BAD(umbilic_ratio, kNaN),
+          LOCUS_BAD(flat_curvature, -1.0),
+          LOCUS_BAD(flat_curvature, kNaN),
+          LOCUS_BAD(adaptive_max_factor, 0.0),
+          LOCUS_BAD(adaptive_max_factor, kNaN),
+          LOCUS_BAD(adaptive_growth, 1.0),
+          LOCUS_BAD(adaptive_growth, 0.5),
+          LOCUS_BAD(adaptive_growth, kNaN),
+          LOCUS_BAD(adaptive_threshold, -0.5),
+          LOCUS_BAD(adaptive_threshold, kNaN),
+          LOCUS_BAD(passes, 0),
+          LOCUS_BAD(spacing, -1.0),
+          LOCUS_BAD(spacing, kNaN)};
+}
+
+#undef LOCUS_BAD
+
+} // namespace
+
+TEST(RobustCurvatureEstimation, DefaultOptionsValidate)
+{
+  auto cloud = toPcl(makeSynth("sphere", 2000, 0.0, true));
+  CurvatureEstimator est;
+  std::string message = "untouched";
+  EXPECT_FALSE(est.validate(&message)); // no input yet
+  EXPECT_FALSE(message.empty());
+  est.setInputCloud(cloud);
+  est.setInputNormals(cloud);
+  EXPECT_TRUE(est.validate(&message)) << message;
+  EXPECT_TRUE(message.empty());
+  pcl::PointCloud<locus::PointCurvature> out;
+  est.compute(out);
+  EXPECT_TRUE(est.getReport().success);
+  EXPECT_TRUE(est.getReport().message.empty());
+  EXPECT_EQ(out.size(), cloud->size());
+}
+
+// Each bad option is refused by validate() with its name, and compute()
+// fails cleanly: no output, the report says which option.
+TEST(RobustCurvatureEstimation, RejectsEachBadOption)
+{
+  auto cloud = toPcl(makeSynth("sphere", 500, 0.0, true));
+  for (const auto& bad : badEstimatorOptions()) {
+    locus::RobustCurvatureOptions o;
+    bad.set(o);
+    CurvatureEstimator est(1);
+    est.setOptions(o);
+    est.setInputCloud(cloud);
+    est.setInputNormals(cloud);
+    std::string message;
+    EXPECT_FALSE(est.validate(&message)) << bad.name;
+    EXPECT_TRUE(namesOption(message, bad.name)) << bad.name << ": " << message;
+    pcl::PointCloud<locus::PointCurvature> out;
+    out.resize(3); // compute() must not leave stale records
+    est.compute(out);
+    const auto& r = est.getReport();
+    EXPECT_FALSE(r.success) << bad.name;
+    EXPECT_TRUE(namesOption(r.message, bad.name)) << bad.name << ": " << r.message;
+    bool all_nan = true;
+    for (const auto& p : out.points)
+      all_nan = all_nan && std::isnan(p.k1) && std::isnan(p.k2);
+    EXPECT_TRUE(out.empty() || all_nan) << bad.name;
+  }
+}
+
+// A compute() does not freeze the neighbourhood settings: setOptions with
+// other candidates, and a later setRadiusSearch, take effect on the next one.
+TEST(RobustCurvatureEstimation, LaterOptionsAndSearchTakeEffect)
+{
+  const auto s = makeSynth("ellipsoid", 3000, 0.25, false);
+  auto cloud = toPcl(s);
+  CurvatureEstimator est(2);
+  const auto first = estimate(cloud, est);
+  ASSERT_TRUE(est.getReport().success);
+  EXPECT_EQ(est.getReport().candidates, 24);
+
+  locus::RobustCurvatureOptions o = est.getOptions();
+  o.candidates = 8;
+  est.setOptions(o);
+  const auto second = estimate(cloud, est);
+  ASSERT_TRUE(est.getReport().success);
+  EXPECT_EQ(est.getReport().candidates, 8);
+  std::size_t differ = 0;
+  for (std::size_t i = 0; i < first.size(); ++i)
+    differ += first[i].k1 != second[i].k1 ? 1 : 0;
+  EXPECT_GT(differ, first.size() / 50); // measured 259 of 3000
+
+  // A radius search now: no "both radius and K" error, every point estimated.
+  est.setRadiusSearch(6.0 * locus::meanSpacing(*cloud));
+  const auto third = estimate(cloud, est);
+  EXPECT_TRUE(est.getReport().success) << est.getReport().message;
+  EXPECT_EQ(est.getReport().candidates, 0);
+  ASSERT_EQ(third.size(), cloud->size());
+  EXPECT_EQ(est.getReport().not_estimated, 0u);
+  EXPECT_LT(score(s, third).rel_rms, 2.0 * score(s, first).rel_rms);
+  // And back to k-NN candidates of PCL's setKSearch.
+  est.setRadiusSearch(0.0);
+  est.setKSearch(16);
+  estimate(cloud, est);
+  EXPECT_TRUE(est.getReport().success);
+  EXPECT_EQ(est.getReport().candidates, 16);
+}
+
+// ---- Against PCL ---------------------------------------------------------------
+
+// The same cloud through pcl::PrincipalCurvaturesEstimation and LOCUS: the same
+// records in the same order, the same principal direction (up to sign) where
+// the surface is anisotropic, but LOCUS's pc1 / pc2 are the signed curvatures
+// (cylinder of radius r: 1 / r and 0, negated with inward normals) where
+// PCL's are eigenvalues of the normals' covariance (unsigned).
+TEST(RobustCurvatureEstimation, AgreesWithPclPrincipalCurvaturesEstimation)
+{
+  const auto s = makeSynth("cylinder", 4000, 0.0, true);
+  const double r = s.parameters.at("r");
+  auto xyz = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+  auto outward = std::make_shared<pcl::PointCloud<pcl::Normal>>();
+  auto inward = std::make_shared<pcl::PointCloud<pcl::Normal>>();
+  for (const auto& p : s.points) {
+    xyz->push_back(pcl::PointXYZ(static_cast<float>(p.position.x()),
+                                 static_cast<float>(p.position.y()),
+                                 static_cast<float>(p.position.z())));
+    const Eigen::Vector3f n = p.normal.cast<float>();
+    outward->push_back(pcl::Normal(n.x(), n.y(), n.z()));
+    inward->push_back(pcl::Normal(-n.x(), -n.y(), -n.z()));
+  }
+  using Curvatures = pcl::PointCloud<pcl::PrincipalCurvatures>;
+  const auto runPcl = [&](const pcl::PointCloud<pcl::Normal>::Ptr& normals) {
+    pcl::PrincipalCurvaturesEstimation<pcl::PointXYZ,
+                                       pcl::Normal,
+                                       pcl::PrincipalCurvatures>
+        pcl_est;
+    pcl_est.setInputCloud(xyz);
+    pcl_est.setInputNormals(normals);
+    pcl_est.setSearchMethod(std::make_shared<pcl::search::KdTree<pcl::PointXYZ>>());
+    pcl_est.setKSearch(24);
+    Curvatures out;
+    pcl_est.compute(out);
+    return out;
+  };
+  const auto runLocus = [&](const pcl::PointCloud<pcl::Normal>::Ptr& normals) {
+    locus::
+        RobustCurvatureEstimation<pcl::PointXYZ, pcl::Normal, pcl::PrincipalCurvatures>
+            est(2);
+    est.setInputCloud(xyz);
+    est.setInputNormals(normals);
+    Curvatures out;
+    est.compute(out);
+    EXPECT_TRUE(est.getReport().success);
+    return out;
+  };
+  const Curvatures pcl_out = runPcl(outward), pcl_in = runPcl(inward);
+  const Curvatures ours = runLocus(outward), ours_in = runLocus(inward);
+  ASSERT_EQ(pcl_out.size(), xyz->size());
+  ASSERT_EQ(ours.size(), pcl_out.size());
+  ASSERT_EQ(ours_in.size(), pcl_out.size());
+  std::size_t interior = 0, aligned = 0, signed_ok = 0, pcl_near_1_over_r = 0;
+  std::size_t first_interior = 0;
+  for (std::size_t i = 0; i < ours.size(); ++i) {
+    // Far from the rims (the records are in input order: the truth matches).
+    if (std::abs(std::abs(s.points[i].truth.position.z()) - 1.0) < 8 * s.spacing)
+      continue;
+    if (interior++ == 0)
+      first_interior = i;
+    const Eigen::Vector3f a(ours[i].principal_curvature_x,
+                            ours[i].principal_curvature_y,
+                            ours[i].principal_curvature_z);
+    const Eigen::Vector3f b(pcl_out[i].principal_curvature_x,
+                            pcl_out[i].principal_curvature_y,
+                            pcl_out[i].principal_curvature_z);
+    aligned += std::abs(a.normalized().dot(b.normalized())) > 0.99f ? 1 : 0;
+    signed_ok += std::abs(ours[i].pc1 - 1.0 / r) < 0.02 / r &&
+                         std::abs(ours[i].pc2) < 0.02 / r &&
+                         std::abs(ours_in[i].pc1) < 0.02 / r &&
+                         std::abs(ours_in[i].pc2 + 1.0 / r) < 0.02 / r
+                     ? 1
+                     : 0;
+    pcl_near_1_over_r += std::abs(pcl_out[i].pc1 - 1.0 / r) < 0.2 / r ? 1 : 0;
+    // PCL's values do not change sign with the normals.
+    EXPECT_NEAR(pcl_in[i].pc1, pcl_out[i].pc1, 1e-4f + 1e-3f * pcl_out[i].pc1) << i;
+    EXPECT_GE(pcl_out[i].pc1, 0.f);
+    EXPECT_GE(pcl_out[i].pc2, -1e-6f);
+  }
+  ASSERT_GT(interior, ours.size() / 2);
+  std::printf(
+      "[ measured ] cylinder r = %.2f: LOCUS pc1 %.4f pc2 %.4f, PCL pc1 %.4f pc2 "
+      "%.4f (point 0 of the interior)\n",
+      r,
+      ours[first_interior].pc1,
+      ours[first_interior].pc2,
+      pcl_out[first_interior].pc1,
+      pcl_out[first_interior].pc2);
+  EXPECT_GE(aligned, 0.99 * interior);
+  EXPECT_EQ(signed_ok, interior);
+  EXPECT_EQ(pcl_near_1_over_r, 0u);
+}
+
+// ---- Setters -------------------------------------------------------------------
+
+namespace {
+
+/// One run of the estimator with some setters called.
+struct SetterRun
+{
+  PointCloudOut out;
+  locus::CurvatureReport report;
+  locus::RobustCurvatureOptions options;
+  double region{0.0}; ///< mean operating-region size
+};
+
+template <typename Edit>
+SetterRun
+runWith(const pcl::PointCloud<pcl::PointNormal>::Ptr& cloud, Edit edit)
+{
+  CurvatureEstimator est(2);
+  edit(est);
+  SetterRun r;
+  r.out = estimate(cloud, est);
+  r.report = est.getReport();
+  r.options = est.getOptions();
+  r.region = meanRegionSize(*est.getModel());
+  EXPECT_TRUE(r.report.success) << r.report.message;
+  return r;
+}
+
+/// Records whose k1 or k2 differ.
+std::size_t
+changed(const PointCloudOut& a, const PointCloudOut& b)
+{
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < a.size() && i < b.size(); ++i)
+    n += (a[i].k1 != b[i].k1 || a[i].k2 != b[i].k2) ? 1 : 0;
+  return n;
+}
+
+} // namespace
+
+// Every setter reaches getOptions() and changes the result the way its option
+// says (noisy ellipsoid, 2k points: every point has k1 k2 > 0).
+TEST(RobustCurvatureEstimation, EverySetterTakesEffect)
+{
+  const auto s = makeSynth("ellipsoid", 2000, 0.5, false);
+  const auto cloud = toPcl(s);
+  const SetterRun base = runWith(cloud, [](CurvatureEstimator&) {});
+  const std::size_t n = base.out.size();
+  ASSERT_EQ(base.report.estimated, n);
+
+  const auto candidates = runWith(cloud, [](auto& e) { e.setCandidates(10); });
+  EXPECT_EQ(candidates.options.candidates, 10);
+  EXPECT_EQ(candidates.report.candidates, 10);
+  EXPECT_GT(changed(candidates.out, base.out), 0u);
+
+  // A sector empty within 0.8 h: many more boundary points.
+  const auto boundary = runWith(cloud, [](auto& e) { e.setBoundaryRadius(0.8); });
+  EXPECT_EQ(boundary.options.boundary_radius, 0.8);
+  EXPECT_GT(boundary.report.boundary, base.report.boundary + n / 10);
+
+  const auto region = runWith(cloud, [](auto& e) { e.setRegionFactor(2.0); });
+  EXPECT_EQ(region.options.region_factor, 2.0);
+  EXPECT_LT(region.region, 0.7 * base.region);
+
+  const auto iterations = runWith(cloud, [](auto& e) { e.setMaxIterations(1); });
+  EXPECT_EQ(iterations.options.max_iterations, 1);
+  EXPECT_GT(changed(iterations.out, base.out), n / 10);
+
+  const auto tolerance = runWith(cloud, [](auto& e) { e.setTolerance(1e-8); });
+  EXPECT_EQ(tolerance.options.tolerance, 1e-8);
+  EXPECT_GT(changed(tolerance.out, base.out), n / 10);
+
+  const auto trim = runWith(cloud, [](auto& e) { e.setTrim(1.0); });
+  EXPECT_EQ(trim.options.trim, 1.0);
+  EXPECT_GT(changed(trim.out, base.out), n / 10);
+
+  const auto sigma = runWith(cloud, [](auto& e) { e.setSigmaFloor(0.5); });
+  EXPECT_EQ(sigma.options.sigma_floor, 0.5);
+  EXPECT_GT(changed(sigma.out, base.out), n / 10);
+
+  const auto geometric = runWith(cloud, [](auto& e) { e.setGeometricFloor(20.0); });
+  EXPECT_EQ(geometric.options.geometric_floor, 20.0);
+  EXPECT_GT(changed(geometric.out, base.out), n / 10);
+
+  // Umbilic ratio 0: every point with k1 k2 > 0 is umbilic.
+  const auto umbilic = runWith(cloud, [](auto& e) { e.setUmbilicRatio(0.0); });
+  EXPECT_EQ(umbilic.options.umbilic_ratio, 0.0);
+  EXPECT_LT(base.report.umbilic, n / 2);
+  EXPECT_GT(umbilic.report.umbilic, 0.95 * n);
+  // Flat below a huge curvature: every point is umbilic (flat).
+  const auto flat = runWith(cloud, [](auto& e) { e.setFlatCurvature(1e6); });
+  EXPECT_EQ(flat.options.flat_curvature, 1e6);
+  EXPECT_EQ(flat.report.umbilic, n);
+
+  const auto pairs = runWith(cloud, [](auto& e) { e.setMaxPairs(30); });
+  EXPECT_EQ(pairs.options.max_pairs, 30u);
+  EXPECT_GT(changed(pairs.out, base.out), n / 10);
+
+  const auto warm = runWith(cloud, [](auto& e) { e.setWarmStart(false); });
+  EXPECT_FALSE(warm.options.warm_start);
+  EXPECT_GT(changed(warm.out, base.out), 0u);
+
+  // A tenth of the spacing: the boundary radius (6 h) shrinks with it.
+  const double h = base.report.spacing;
+  const auto spacing = runWith(cloud, [&](auto& e) { e.setSpacing(0.1 * h); });
+  EXPECT_EQ(spacing.options.spacing, 0.1 * h);
+  EXPECT_EQ(spacing.report.spacing, 0.1 * h);
+  EXPECT_GT(spacing.report.boundary, base.report.boundary + n / 10);
+
+  // The data-driven region grows under noise (one pass: a second pass on the
+  // corrected normals sees little noise; measured mean region 49 fixed, 142
+  // adaptive with one pass, 54 with two); not beyond a max factor equal to the
+  // region factor; less with a zero threshold; differently with another
+  // growth.
+  const auto fixed = runWith(cloud, [](auto& e) { e.setPasses(1); });
+  const auto adaptive = runWith(cloud, [](auto& e) {
+    e.setPasses(1);
+    e.setAdaptiveRegion(true);
+  });
+  EXPECT_TRUE(adaptive.options.adaptive_region);
+  EXPECT_GT(adaptive.region, 2.0 * fixed.region);
+  const auto capped = runWith(cloud, [](auto& e) {
+    e.setPasses(1);
+    e.setAdaptiveRegion(true);
+    e.setAdaptiveMaxFactor(3.0);
+  });
+  EXPECT_EQ(capped.options.adaptive_max_factor, 3.0);
+  EXPECT_LT(capped.region, 1.02 * fixed.region);
+  const auto strict = runWith(cloud, [](auto& e) {
+    e.setPasses(1);
+    e.setAdaptiveRegion(true);
+    e.setAdaptiveThreshold(0.0);
+  });
+  EXPECT_EQ(strict.options.adaptive_threshold, 0.0);
+  EXPECT_LT(strict.region, adaptive.region);
+  const auto growth = runWith(cloud, [](auto& e) {
+    e.setPasses(1);
+    e.setAdaptiveRegion(true);
+    e.setAdaptiveGrowth(1.1);
+  });
+  EXPECT_EQ(growth.options.adaptive_growth, 1.1);
+  EXPECT_GT(changed(growth.out, adaptive.out), n / 10);
 }

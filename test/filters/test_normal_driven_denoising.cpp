@@ -1,6 +1,6 @@
 // Tests of NormalDrivenDenoising: the analytic gradient, noise reduction on
 // analytic shapes, sharp edges, bounded drift, clean clouds, threads, bad input.
-#include "../features/curvature_test_utils.h"
+#include "locus_test_support.h"
 
 #include <locus/filters/normal_denoising_energy.h>
 #include <locus/filters/normal_driven_denoising.h>
@@ -13,31 +13,11 @@
 #include <limits>
 #include <random>
 
+using namespace locus_test;
+
 namespace {
 
 using Denoiser = locus::NormalDrivenDenoising<pcl::PointNormal>;
-
-std::vector<Eigen::Vector3d>
-positionsOf(const pcl::PointCloud<pcl::PointNormal>& cloud)
-{
-  std::vector<Eigen::Vector3d> out;
-  for (const auto& p : cloud.points)
-    out.push_back(p.getVector3fMap().cast<double>());
-  return out;
-}
-
-double
-rmsOf(const locus::synth::SynthCloud& s,
-      const std::vector<Eigen::Vector3d>& positions,
-      int near_edge = -1) // -1 all, 0 away from edges, 1 near edges
-{
-  auto shape = locus::synth::makeShape(s.shape, s.parameters);
-  std::vector<Eigen::Vector3d> chosen;
-  for (std::size_t i = 0; i < positions.size(); ++i)
-    if (near_edge < 0 || s.points[i].truth.near_edge == (near_edge == 1))
-      chosen.push_back(positions[i]);
-  return locus::synth::rmsDistance(*shape, chosen);
-}
 
 pcl::PointCloud<pcl::PointNormal>
 denoise(const pcl::PointCloud<pcl::PointNormal>::Ptr& cloud,
@@ -51,50 +31,6 @@ denoise(const pcl::PointCloud<pcl::PointNormal>::Ptr& cloud,
   pcl::PointCloud<pcl::PointNormal> out;
   d.filter(out);
   return out;
-}
-
-/// RMS displacement between two clouds of the same points (same order).
-double
-rmsMotion(const pcl::PointCloud<pcl::PointNormal>& a,
-          const pcl::PointCloud<pcl::PointNormal>& b)
-{
-  double sum = 0.0;
-  for (std::size_t i = 0; i < a.size(); ++i)
-    sum += (a[i].getVector3fMap() - b[i].getVector3fMap()).squaredNorm();
-  return std::sqrt(sum / static_cast<double>(std::max<std::size_t>(a.size(), 1)));
-}
-
-/// The largest difference between the analytic gradient of `energy` at `x`
-/// and central differences (every `stride`-th variable), relative to the
-/// largest gradient component; infinity when the evaluation fails or the
-/// gradient vanishes.
-double
-gradientError(const locus::detail::NormalDenoisingEnergy& energy,
-              const std::vector<double>& x,
-              std::size_t stride)
-{
-  const double inf = std::numeric_limits<double>::infinity();
-  std::vector<double> grad(x.size());
-  double e = 0.0;
-  if (!energy.evaluate(x.data(), &e, grad.data()))
-    return inf;
-  double max_grad = 0.0;
-  for (double v : grad)
-    max_grad = std::max(max_grad, std::abs(v));
-  if (!(max_grad > 0.0))
-    return inf;
-  double max_err = 0.0;
-  const double step = 1e-6;
-  for (std::size_t k = 0; k < x.size(); k += stride) {
-    std::vector<double> xp = x, xm = x;
-    xp[k] += step;
-    xm[k] -= step;
-    double ep = 0.0, em = 0.0;
-    energy.evaluate(xp.data(), &ep, nullptr);
-    energy.evaluate(xm.data(), &em, nullptr);
-    max_err = std::max(max_err, std::abs((ep - em) / (2 * step) - grad[k]));
-  }
-  return max_err / max_grad;
 }
 
 /// The energy tests' setup: a synthetic cloud and its one-thread model.
@@ -112,9 +48,7 @@ modelled(const char* shape, std::size_t points, double noise, std::uint64_t seed
   Modelled m;
   m.synth = makeSynth(shape, points, noise, false, 0.0, seed);
   m.cloud = toPcl(m.synth);
-  CurvatureEstimator est(1);
-  estimate(m.cloud, est);
-  m.model = est.getModel();
+  m.model = modelOf(m.cloud, 1);
   m.n = m.cloud->size();
   return m;
 }
@@ -143,7 +77,7 @@ TEST(NormalDrivenDenoising, GradientMatchesCentralDifferences)
   std::vector<double> x(static_cast<std::size_t>(energy.numParameters()));
   for (auto& v : x)
     v = g(mt);
-  EXPECT_LT(gradientError(energy, x, 5), 1e-5);
+  EXPECT_LT(checkGradient(energy, x, 5).relative(), 1e-5);
 
   // The same with one variable per point (motion along the corrected normal).
   opt.motion = locus::DenoisingMotion::AlongNormal;
@@ -153,7 +87,7 @@ TEST(NormalDrivenDenoising, GradientMatchesCentralDifferences)
   ASSERT_EQ(y.size() * 3, x.size());
   for (auto& v : y)
     v = g(mt);
-  EXPECT_LT(gradientError(along, y, 3), 1e-5);
+  EXPECT_LT(checkGradient(along, y, 3).relative(), 1e-5);
 
   // Bounded motion in the frame of the crease-aware targets, with large
   // enough displacements that the tanh bounds bend.
@@ -166,7 +100,7 @@ TEST(NormalDrivenDenoising, GradientMatchesCentralDifferences)
   std::normal_distribution<double> wide(0.0, 0.6);
   for (auto& v : z)
     v = wide(mt);
-  EXPECT_LT(gradientError(bounded, z, 5), 1e-5);
+  EXPECT_LT(checkGradient(bounded, z, 5).relative(), 1e-5);
   // The bounds hold for any variables.
   std::vector<double> huge(z.size(), 1e3);
   std::vector<Eigen::Vector3d> moved;
@@ -191,9 +125,16 @@ TEST(NormalDrivenDenoising, NoisySphereAndTorusGetCloser)
     Denoiser d;
     const auto out = denoise(cloud, 2, &d);
     ASSERT_EQ(out.size(), cloud->size());
-    const double before = rmsOf(s, positionsOf(*cloud));
-    const double after = rmsOf(s, positionsOf(out));
-    EXPECT_LT(after, 0.8 * before) << shape;
+    const double before = rmsToSurface(s, positionsOf(*cloud));
+    const double after = rmsToSurface(s, positionsOf(out));
+    std::printf("[ measured ] %s 5k at 0.5 h: RMS to the surface %.5f -> %.5f (%.3f)\n",
+                shape.c_str(),
+                before,
+                after,
+                after / before);
+    // Measured after / before: sphere 0.236, torus 0.359 (a 76% and a 64% cut);
+    // bounds about 20% above (was 0.8 for both).
+    EXPECT_LT(after, (shape == "sphere" ? 0.28 : 0.43) * before) << shape;
     EXPECT_LT(d.getReport().final_energy, d.getReport().initial_energy) << shape;
     EXPECT_GT(d.getReport().iterations, 0) << shape;
     EXPECT_FALSE(d.getReport().solver_summary.empty());
@@ -206,7 +147,13 @@ TEST(NormalDrivenDenoising, CubeFacesFlatten)
   const auto cloud = toPcl(s);
   const auto out = denoise(cloud);
   const auto before = positionsOf(*cloud), after = positionsOf(out);
-  EXPECT_LT(rmsOf(s, after, 0), 0.6 * rmsOf(s, before, 0)); // faces flatten
+  std::printf("[ measured ] cube 6k at 0.5 h, away from edges: RMS %.5f -> %.5f "
+              "(%.3f)\n",
+              rmsToSurface(s, before, 0),
+              rmsToSurface(s, after, 0),
+              rmsToSurface(s, after, 0) / rmsToSurface(s, before, 0));
+  // Faces flatten: measured 0.251 of the input RMS (bound was 0.6).
+  EXPECT_LT(rmsToSurface(s, after, 0), 0.3 * rmsToSurface(s, before, 0));
   // The paper's reading (free motion, corrected normals, one solve) rounds
   // the edges: fans that straddle an edge pull their far-side neighbours into
   // the centre's plane, and the corrected normals there bisect the faces.
@@ -215,7 +162,7 @@ TEST(NormalDrivenDenoising, CubeFacesFlatten)
   paper.setMotion(locus::DenoisingMotion::Free);
   paper.setOuterIterations(1);
   const auto rounded = positionsOf(denoise(cloud, 2, &paper));
-  EXPECT_GT(rmsOf(s, rounded, 1), rmsOf(s, after, 1));
+  EXPECT_GT(rmsToSurface(s, rounded, 1), rmsToSurface(s, after, 1));
 }
 
 // The requirement: points near the cube's edges end closer to the
@@ -226,7 +173,14 @@ TEST(NormalDrivenDenoising, CubeEdgesEndCloser)
   const auto cloud = toPcl(s);
   Denoiser d(2);
   const auto out = denoise(cloud, 2, &d);
-  EXPECT_LT(rmsOf(s, positionsOf(out), 1), 0.9 * rmsOf(s, positionsOf(*cloud), 1));
+  std::printf("[ measured ] cube 6k at 0.5 h, near edges: RMS %.5f -> %.5f (%.3f)\n",
+              rmsToSurface(s, positionsOf(*cloud), 1),
+              rmsToSurface(s, positionsOf(out), 1),
+              rmsToSurface(s, positionsOf(out), 1) /
+                  rmsToSurface(s, positionsOf(*cloud), 1));
+  // Measured 0.407 of the input RMS (bound was 0.9, the "closer").
+  EXPECT_LT(rmsToSurface(s, positionsOf(out), 1),
+            0.49 * rmsToSurface(s, positionsOf(*cloud), 1));
   EXPECT_GT(d.getReport().retargeted, 0u);
 }
 
@@ -352,7 +306,7 @@ TEST(NormalDrivenDenoising, EdgePointGradientMatchesCentralDifferences)
   std::vector<double> x(static_cast<std::size_t>(energy.numParameters()));
   for (auto& v : x)
     v = g(mt);
-  EXPECT_LT(gradientError(energy, x, 3), 1e-5);
+  EXPECT_LT(checkGradient(energy, x, 3).relative(), 1e-5);
 }
 
 // Each step of the crease-aware choice pays near the cube's edges: the
@@ -377,7 +331,7 @@ TEST(NormalDrivenDenoising, SideTestAndEdgePointsKeepEdges)
       EXPECT_EQ(static_cast<std::size_t>(std::count(mask.begin(), mask.end(), 1)),
                 *edge_points);
     }
-    return rmsOf(s, positionsOf(out), 1);
+    return rmsToSurface(s, positionsOf(out), 1);
   };
   std::size_t none = 0, some = 0;
   const double planes = nearEdge(false, false, false, &none);
@@ -707,8 +661,9 @@ TEST(NormalDrivenDenoising, CreaseZonesFollowRealEdges)
     auto o = without.getOptions();
     o.crease_options.zones = false;
     without.setOptions(o);
-    const double rms_with = rmsOf(s, positionsOf(denoise(cloud, 2, &with)), 1);
-    const double rms_without = rmsOf(s, positionsOf(denoise(cloud, 2, &without)), 1);
+    const double rms_with = rmsToSurface(s, positionsOf(denoise(cloud, 2, &with)), 1);
+    const double rms_without =
+        rmsToSurface(s, positionsOf(denoise(cloud, 2, &without)), 1);
     std::printf("cube near-edge RMS: %.5f with zones (%zu points), %.5f without\n",
                 rms_with,
                 with.getReport().zone_points,
@@ -733,8 +688,8 @@ TEST(NormalDrivenDenoising, InvariantToPlacementScaleAndOrder)
   const auto s = makeSynth("cube", 4000, 0.5, false);
   const auto cloud = toPcl(s);
   Denoiser ref(2);
-  const double base = rmsOf(s, positionsOf(denoise(cloud, 2, &ref)), 1);
-  const double input = rmsOf(s, positionsOf(*cloud), 1);
+  const double base = rmsToSurface(s, positionsOf(denoise(cloud, 2, &ref)), 1);
+  const double input = rmsToSurface(s, positionsOf(*cloud), 1);
   ASSERT_GT(ref.getReport().zone_points, 0u);
   const Eigen::Matrix3d rot =
       Eigen::AngleAxisd(0.7, Eigen::Vector3d(1.0, 2.0, -0.5).normalized())
@@ -778,7 +733,7 @@ TEST(NormalDrivenDenoising, InvariantToPlacementScaleAndOrder)
     for (std::size_t k = 0; k < order.size(); ++k)
       back[order[k]] = pl.rotation.transpose() *
                        ((out[k].getVector3fMap().cast<double>() - pl.shift) / pl.scale);
-    const double rms = rmsOf(s, back, 1);
+    const double rms = rmsToSurface(s, back, 1);
     std::printf("%s: near-edge RMS %.5f (reference %.5f, input %.5f), zone %zu (%zu)\n",
                 pl.name,
                 rms,
@@ -957,4 +912,321 @@ TEST(NormalDrivenDenoising, OtherPointTypes)
   EXPECT_EQ(rb[3].k1, 3.f);
   EXPECT_EQ(ra[3].x, rb[3].x); // same xyz and normals in, same result out
   EXPECT_TRUE(a.getReport().success);
+}
+
+// ---- Options -------------------------------------------------------------------
+
+namespace {
+
+using DenoiserBad = BadOption<locus::NormalDenoisingOptions>;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+#define LOCUS_BAD(field, value)                                        \
+  DenoiserBad                                                          \
+  {                                                                    \
+#field, [](locus::NormalDenoisingOptions & o) { o.field = value; } \
+  }
+
+/// Every rule of checkOptions(NormalDenoisingOptions) and
+/// checkOptions(CreaseTargetOptions), and a few of the estimator's.
+std::vector<DenoiserBad>
+badDenoiserOptions()
+{
+  return {LOCUS_BAD(epsilon, 0.0),
+          LOCUS_BAD(epsilon, kNaN),
+          LOCUS_BAD(degenerate_area, -1.0),
+          LOCUS_BAD(degenerate_area, kNaN),
+          LOCUS_BAD(min_angle, -1.0),
+          LOCUS_BAD(min_angle, 181.0),
+          LOCUS_BAD(min_angle, kNaN),
+          LOCUS_BAD(max_angle, 181.0),
+          LOCUS_BAD(max_angle, kNaN),
+          DenoiserBad{"max_angle",
+                      [](locus::NormalDenoisingOptions& o) {
+                        o.min_angle = 100.0;
+                        o.max_angle = 50.0; // below min_angle
+                      }},
+          LOCUS_BAD(max_iterations, -1),
+          LOCUS_BAD(function_tolerance, -1.0),
+          LOCUS_BAD(function_tolerance, kNaN),
+          LOCUS_BAD(gradient_tolerance, -1.0),
+          LOCUS_BAD(gradient_tolerance, kNaN),
+          LOCUS_BAD(parameter_tolerance, -1.0),
+          LOCUS_BAD(parameter_tolerance, kNaN),
+          LOCUS_BAD(lbfgs_rank, 0),
+          LOCUS_BAD(outer_iterations, 0),
+          LOCUS_BAD(normal_gate, -1.0),
+          LOCUS_BAD(normal_gate, 181.0),
+          LOCUS_BAD(normal_gate, kNaN),
+          LOCUS_BAD(tangent_bound, 0.0),
+          LOCUS_BAD(tangent_bound, kNaN),
+          LOCUS_BAD(normal_bound, -1.0),
+          LOCUS_BAD(normal_bound, kNaN),
+          LOCUS_BAD(noise_scale, -1.0),
+          LOCUS_BAD(noise_scale, kNaN),
+          LOCUS_BAD(noise_neighbours, -1),
+          LOCUS_BAD(spacing, -1.0),
+          LOCUS_BAD(spacing, kNaN),
+          LOCUS_BAD(crease_options.support_scales, 0.0),
+          LOCUS_BAD(crease_options.support_scales, kNaN),
+          LOCUS_BAD(crease_options.rounds, -1),
+          LOCUS_BAD(crease_options.margin, 1.0),
+          LOCUS_BAD(crease_options.margin, -0.1),
+          LOCUS_BAD(crease_options.gate, -1.0),
+          LOCUS_BAD(crease_options.gate, kNaN),
+          LOCUS_BAD(crease_options.quadric_gate, -1.0),
+          LOCUS_BAD(crease_options.line_share, 1.5),
+          LOCUS_BAD(crease_options.line_band, 0.0),
+          LOCUS_BAD(crease_options.zone_support, -1),
+          LOCUS_BAD(crease_options.zone_angle, 91.0),
+          LOCUS_BAD(crease_options.zone_margin, 1.0),
+          LOCUS_BAD(crease_options.zone_hops, -1),
+          LOCUS_BAD(crease_options.points, -1),
+          LOCUS_BAD(crease_options.points_noise, 0.0),
+          LOCUS_BAD(crease_options.refine_scale, 0.0),
+          LOCUS_BAD(crease_options.wedge_band, 0.0),
+          LOCUS_BAD(crease_options.wedge_share, 1.5),
+          LOCUS_BAD(crease_options.fan_points, -1),
+          LOCUS_BAD(crease_options.snap_reach, -1.0),
+          LOCUS_BAD(crease_options.snap_limit, -1.0),
+          LOCUS_BAD(crease_options.snap_limit, kNaN),
+          LOCUS_BAD(crease_options.min_turn, 181.0),
+          LOCUS_BAD(curvature_options.candidates, 2),
+          LOCUS_BAD(curvature_options.trim, kNaN),
+          LOCUS_BAD(curvature_options.passes, 0)};
+}
+
+#undef LOCUS_BAD
+
+} // namespace
+
+TEST(NormalDrivenDenoising, DefaultOptionsValidate)
+{
+  const auto cloud = toPcl(makeSynth("sphere", 800, 0.5, false));
+  Denoiser d(1);
+  std::string message;
+  EXPECT_FALSE(d.validate(&message)); // no input yet
+  EXPECT_FALSE(message.empty());
+  d.setInputCloud(cloud);
+  EXPECT_TRUE(d.validate(&message)) << message;
+  EXPECT_TRUE(message.empty());
+  d.setOuterIterations(1);
+  const auto out = denoise(cloud, 1, &d);
+  EXPECT_TRUE(d.getReport().success);
+  EXPECT_TRUE(d.getReport().message.empty());
+  EXPECT_GT(rmsMotion(out, *cloud), 0.0);
+}
+
+// Each bad option is refused by validate() with its name; filter() leaves the
+// output equal to the input and says which option.
+TEST(NormalDrivenDenoising, RejectsEachBadOption)
+{
+  const auto cloud = toPcl(makeSynth("sphere", 500, 0.5, false));
+  for (const auto& bad : badDenoiserOptions()) {
+    locus::NormalDenoisingOptions o;
+    bad.set(o);
+    Denoiser d(1);
+    d.setOptions(o);
+    d.setInputCloud(cloud);
+    std::string message;
+    EXPECT_FALSE(d.validate(&message)) << bad.name;
+    EXPECT_TRUE(namesOption(message, bad.name)) << bad.name << ": " << message;
+    pcl::PointCloud<pcl::PointNormal> out;
+    d.filter(out);
+    const auto& r = d.getReport();
+    EXPECT_FALSE(r.success) << bad.name;
+    EXPECT_TRUE(namesOption(r.message, bad.name)) << bad.name << ": " << r.message;
+    ASSERT_EQ(out.size(), cloud->size()) << bad.name;
+    std::size_t same = 0;
+    for (std::size_t i = 0; i < out.size(); ++i)
+      same += samePoint(out[i], (*cloud)[i]) ? 1 : 0;
+    EXPECT_EQ(same, cloud->size()) << bad.name;
+  }
+}
+
+// ---- Setters -------------------------------------------------------------------
+
+namespace {
+
+/// One outer iteration on a noisy 2k sphere after `edit`.
+struct DenoiseRun
+{
+  pcl::PointCloud<pcl::PointNormal> out;
+  locus::DenoisingReport report;
+  locus::NormalDenoisingOptions options;
+  double motion{0.0}; ///< RMS motion
+};
+
+template <typename Edit>
+DenoiseRun
+denoiseWith(const pcl::PointCloud<pcl::PointNormal>::Ptr& cloud, Edit edit)
+{
+  Denoiser d(2);
+  d.setOuterIterations(1);
+  edit(d);
+  DenoiseRun r;
+  r.out = denoise(cloud, 2, &d);
+  r.report = d.getReport();
+  r.options = d.getOptions();
+  r.motion = rmsMotion(r.out, *cloud);
+  EXPECT_TRUE(r.report.success) << r.report.message;
+  return r;
+}
+
+/// Points whose output position differs.
+std::size_t
+moved(const pcl::PointCloud<pcl::PointNormal>& a,
+      const pcl::PointCloud<pcl::PointNormal>& b)
+{
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < a.size() && i < b.size(); ++i)
+    n += a[i].getVector3fMap() != b[i].getVector3fMap() ? 1 : 0;
+  return n;
+}
+
+} // namespace
+
+// The solver's setters: each reaches getOptions() and stops the solve earlier
+// or changes it. Measured (2k sphere at 0.5 h, one outer iteration): 50
+// iterations (the cap), energy 18346 -> 7596; the gradient's max norm at the
+// start is between 10 and 100 (the tolerance is absolute).
+TEST(NormalDrivenDenoising, SolverSettersTakeEffect)
+{
+  const auto s = makeSynth("sphere", 2000, 0.5, false);
+  const auto cloud = toPcl(s);
+  const auto base = denoiseWith(cloud, [](Denoiser&) {});
+  ASSERT_EQ(base.report.iterations, 50);
+  EXPECT_EQ(base.report.outer_iterations, 1);
+  const std::size_t n = cloud->size();
+
+  // A second outer iteration re-estimates on the moved points and solves again.
+  const auto outer = denoiseWith(cloud, [](Denoiser& d) { d.setOuterIterations(2); });
+  EXPECT_EQ(outer.options.outer_iterations, 2);
+  EXPECT_EQ(outer.report.outer_iterations, 2);
+  EXPECT_GT(outer.report.iterations, base.report.iterations);
+  EXPECT_LT(rmsToSurface(s, positionsOf(outer.out)),
+            rmsToSurface(s, positionsOf(base.out)));
+
+  const auto capped = denoiseWith(cloud, [](Denoiser& d) { d.setMaxIterations(3); });
+  EXPECT_EQ(capped.options.max_iterations, 3);
+  EXPECT_LE(capped.report.iterations, 3);
+  EXPECT_GT(capped.report.final_energy, base.report.final_energy);
+  // Measured 9 iterations.
+  const auto function =
+      denoiseWith(cloud, [](Denoiser& d) { d.setFunctionTolerance(1e-2); });
+  EXPECT_EQ(function.options.function_tolerance, 1e-2);
+  EXPECT_LT(function.report.iterations, 25);
+  const auto gradient =
+      denoiseWith(cloud, [](Denoiser& d) { d.setGradientTolerance(100.0); });
+  EXPECT_EQ(gradient.options.gradient_tolerance, 100.0);
+  EXPECT_EQ(gradient.report.iterations, 0);
+  // Measured 6 iterations.
+  const auto parameter =
+      denoiseWith(cloud, [](Denoiser& d) { d.setParameterTolerance(1e-1); });
+  EXPECT_EQ(parameter.options.parameter_tolerance, 1e-1);
+  EXPECT_LT(parameter.report.iterations, 25);
+  const auto rank = denoiseWith(cloud, [](Denoiser& d) { d.setLbfgsRank(1); });
+  EXPECT_EQ(rank.options.lbfgs_rank, 1);
+  EXPECT_NE(rank.report.final_energy, base.report.final_energy);
+  EXPECT_GT(moved(rank.out, base.out), n / 2);
+  // The energy itself: another smoothing, another area ramp.
+  const auto epsilon = denoiseWith(cloud, [](Denoiser& d) { d.setEpsilon(0.1); });
+  EXPECT_EQ(epsilon.options.epsilon, 0.1);
+  EXPECT_LT(epsilon.report.initial_energy, base.report.initial_energy);
+  EXPECT_GT(moved(epsilon.out, base.out), n / 2);
+  const auto area = denoiseWith(cloud, [](Denoiser& d) { d.setDegenerateArea(0.3); });
+  EXPECT_EQ(area.options.degenerate_area, 0.3);
+  EXPECT_LT(area.report.initial_energy, base.report.initial_energy);
+  EXPECT_GT(moved(area.out, base.out), n / 2);
+}
+
+// The fan, target and motion setters. Measured (2k sphere at 0.5 h, one outer
+// iteration): 32021 triangles, 306 retargeted, RMS motion 0.0224.
+TEST(NormalDrivenDenoising, FanAndMotionSettersTakeEffect)
+{
+  const auto s = makeSynth("sphere", 2000, 0.5, false);
+  const auto cloud = toPcl(s);
+  const auto base = denoiseWith(cloud, [](Denoiser&) {});
+  const std::size_t n = cloud->size();
+
+  // Narrower fans: fewer triangles (24068, 17542); the normal gate drops
+  // neighbours whose normals disagree (22859).
+  const auto min_angle = denoiseWith(cloud, [](Denoiser& d) { d.setMinAngle(60.0); });
+  EXPECT_EQ(min_angle.options.min_angle, 60.0);
+  EXPECT_LT(min_angle.report.triangles, 0.9 * base.report.triangles);
+  const auto max_angle = denoiseWith(cloud, [](Denoiser& d) { d.setMaxAngle(100.0); });
+  EXPECT_EQ(max_angle.options.max_angle, 100.0);
+  EXPECT_LT(max_angle.report.triangles, 0.9 * base.report.triangles);
+  const auto gate = denoiseWith(cloud, [](Denoiser& d) { d.setNormalGate(10.0); });
+  EXPECT_EQ(gate.options.normal_gate, 10.0);
+  EXPECT_LT(gate.report.triangles, 0.9 * base.report.triangles);
+  // Fit weights scale the triangles: another energy.
+  const auto weights =
+      denoiseWith(cloud, [](Denoiser& d) { d.setUseFitWeights(true); });
+  EXPECT_TRUE(weights.options.use_fit_weights);
+  EXPECT_LT(weights.report.initial_energy, base.report.initial_energy);
+  EXPECT_GT(moved(weights.out, base.out), n / 2);
+  // Tighter bounds: less motion (0.0186 and 0.0184).
+  const auto tangent = denoiseWith(cloud, [](Denoiser& d) { d.setTangentBound(0.05); });
+  EXPECT_EQ(tangent.options.tangent_bound, 0.05);
+  EXPECT_LT(tangent.motion, 0.9 * base.motion);
+  const auto normal = denoiseWith(cloud, [](Denoiser& d) { d.setNormalBound(0.2); });
+  EXPECT_EQ(normal.options.normal_bound, 0.2);
+  EXPECT_LT(normal.motion, 0.9 * base.motion);
+  // Every centre choosing (no gate, no margin): every point retargeted.
+  const auto crease = denoiseWith(cloud, [](Denoiser& d) {
+    auto c = d.getOptions().crease_options;
+    c.gate = 0.0;
+    c.margin = 0.0;
+    d.setCreaseOptions(c);
+  });
+  EXPECT_EQ(crease.options.crease_options.gate, 0.0);
+  EXPECT_EQ(crease.options.crease_options.margin, 0.0);
+  EXPECT_GT(crease.report.retargeted, 3 * base.report.retargeted);
+  // The noise scale from the whole region instead of 16 neighbours: another
+  // scale (0.0246 against 0.0201).
+  const auto neighbours =
+      denoiseWith(cloud, [](Denoiser& d) { d.setNoiseNeighbours(0); });
+  EXPECT_EQ(neighbours.options.noise_neighbours, 0);
+  EXPECT_GT(neighbours.report.noise_scale, 1.1 * base.report.noise_scale);
+  // The spacing given is the one used.
+  const auto spacing =
+      denoiseWith(cloud, [&](Denoiser& d) { d.setSpacing(1.5 * s.spacing); });
+  EXPECT_EQ(spacing.options.spacing, 1.5 * s.spacing);
+  EXPECT_DOUBLE_EQ(spacing.report.spacing, 1.5 * s.spacing);
+  // The estimator's options reach the estimate: smaller operating regions.
+  locus::RobustCurvatureOptions small = locus::NormalDenoisingOptions::onePass();
+  small.region_factor = 2.0;
+  Denoiser own(2);
+  own.setOuterIterations(1);
+  own.setCurvatureOptions(small);
+  EXPECT_EQ(own.getOptions().curvature_options.region_factor, 2.0);
+  denoise(cloud, 2, &own);
+  Denoiser plain(2);
+  plain.setOuterIterations(1);
+  denoise(cloud, 2, &plain);
+  const auto meanRegion = [](const locus::CurvatureModel& m) {
+    double sum = 0.0;
+    for (std::size_t i = 0; i < m.size(); ++i)
+      sum += static_cast<double>(m.regionIndices(i).size());
+    return sum / static_cast<double>(m.size());
+  };
+  EXPECT_LT(meanRegion(*own.getCurvatureModel()),
+            0.7 * meanRegion(*plain.getCurvatureModel()));
+}
+
+// Without transported targets a clean curved surface is flattened towards
+// each point's tangent plane: it moves more.
+TEST(NormalDrivenDenoising, TransportTargetsSetterTakesEffect)
+{
+  const auto s = makeSynth("sphere", 2000, 0.0, true);
+  const auto cloud = toPcl(s);
+  const auto with = denoiseWith(cloud, [](Denoiser&) {});
+  const auto without =
+      denoiseWith(cloud, [](Denoiser& d) { d.setTransportTargets(false); });
+  EXPECT_FALSE(without.options.transport_targets);
+  std::printf("clean 2k sphere, RMS motion: transported %.5f h, plain %.5f h\n",
+              with.motion / s.spacing,
+              without.motion / s.spacing);
+  EXPECT_LT(with.motion, 0.6 * without.motion);
 }

@@ -1,4 +1,6 @@
-# Tests of the surface module, one file per class (test_<class>.cpp).
+# Tests of the surface module, one file per class (test_<class>.cpp), with the
+# shared helpers of test/support (locus_test_support).
 find_package(Qhull REQUIRED)
 locus_add_test(test_surface_cells SOURCES test_surface_cells.cpp
-               DEPENDS locus::surface locus::synth Qhull::qhull_r LABELS surface)
+               DEPENDS locus::surface locus::synth locus_test_support Qhull::qhull_r
+               LABELS surface)
