@@ -273,13 +273,13 @@ TEST(Cli, SynthThenEval)
                (dir / "removed.txt").string() + "'");
   EXPECT_EQ(r.code, 1); // the estimate still has every point: sizes disagree
   EXPECT_EQ(lineCount(r.err), 1) << r.err;
-  // Bad shape, bad parameter, bad noise unit.
+  // Bad shape, bad parameter (exit 1); a bad noise value is a usage error (2).
   for (const std::string args : {"synth blob x.pcd",
                                  "synth torus x.pcd --param R=0.1",
                                  "synth torus x.pcd --noise 3parsecs",
                                  "synth torus x.pcd --param Q=1"}) {
     r = runLocus(args + " -q");
-    EXPECT_EQ(r.code, 1) << args;
+    EXPECT_EQ(r.code, args.find("--noise") != std::string::npos ? 2 : 1) << args;
     EXPECT_EQ(lineCount(r.err), 1) << args << r.err;
   }
   r = runLocus("eval '" + gt + "' /nonexistent.pcd");
@@ -967,10 +967,12 @@ TEST(Cli, InvalidOptionValuesExitTwoBeforeAnyWork)
   };
   // The message names the option of the stage that the flag sets.
   for (const auto& c :
-       std::vector<Case>{{"curvature", "--region -1", "region_factor = -1"},
-                         {"outliers", "--vote-fraction 1.5", "vote_fraction = 1.5"},
-                         {"denoise", "--epsilon 0", "epsilon = 0"},
-                         {"directions", "--smooth 1", "smoothing = 1"}}) {
+       std::vector<Case>{{"curvature", "--region -1", "--region (region_factor) = -1"},
+                         {"outliers",
+                          "--vote-fraction 1.5",
+                          "--vote-fraction (vote_fraction) = 1.5"},
+                         {"denoise", "--epsilon 0", "--epsilon (epsilon) = 0"},
+                         {"directions", "--smooth 1", "--smooth (smoothing) = 1"}}) {
     r = runLocus(c.command + " '" + gt + "' '" + out + "' " + c.option + " --report '" +
                  report + "'");
     EXPECT_EQ(r.code, 2) << c.command << " " << c.option << ": " << r.err;

@@ -1,12 +1,15 @@
 // SurfaceCells: restricted Voronoi cells, exits, the registry and proximity,
 // each against brute force; the adjacency against the full 3D Qhull diagram.
-#include <locus/features/robust_curvature_estimation.h>
 #include <locus/surface/surface_cells.h>
 #include <locus/synth/generator.h>
 
 #include <libqhull_r/qhull_ra.h>
 
 #include <gtest/gtest.h>
+
+#include "locus_test_support.h"
+
+using namespace locus_test;
 
 #include <algorithm>
 #include <cmath>
@@ -15,8 +18,6 @@
 #include <set>
 
 namespace {
-
-using Cloud = pcl::PointCloud<pcl::PointNormal>;
 
 struct Sample
 {
@@ -28,40 +29,15 @@ struct Sample
 locus::synth::SynthCloud
 synthOf(const std::string& shape, std::size_t n, std::uint64_t seed, double density = 0.0)
 {
+  if (density == 0.0)
+    return makeSynth(shape, n, 0.0, true, 0.0, seed);
   auto s = locus::synth::makeShape(shape, {});
   locus::synth::GeneratorOptions o;
   o.points = n;
-  o.noise = 0.0;
   o.normals = locus::synth::NormalMode::Exact;
   o.seed = seed;
   o.density_variation = density;
   return locus::synth::generate(*s, o);
-}
-
-Cloud::Ptr
-toCloud(const locus::synth::SynthCloud& s)
-{
-  auto cloud = std::make_shared<Cloud>();
-  for (const auto& p : s.points) {
-    pcl::PointNormal q;
-    q.getVector3fMap() = p.position.cast<float>();
-    q.getNormalVector3fMap() = p.normal.cast<float>();
-    cloud->push_back(q);
-  }
-  return cloud;
-}
-
-locus::CurvatureModel::ConstPtr
-modelOf(const Cloud::Ptr& cloud)
-{
-  locus::RobustCurvatureEstimation<pcl::PointNormal, pcl::PointNormal, pcl::PrincipalCurvatures>
-      est(2);
-  est.setPasses(1);
-  est.setInputCloud(cloud);
-  est.setInputNormals(cloud);
-  pcl::PointCloud<pcl::PrincipalCurvatures> out;
-  est.compute(out);
-  return est.getModel();
 }
 
 Sample
@@ -69,8 +45,8 @@ sampleOf(const std::string& shape, std::size_t n, double density = 0.0)
 {
   Sample s;
   s.synth = synthOf(shape, n, 7, density);
-  s.cloud = toCloud(s.synth);
-  s.model = modelOf(s.cloud);
+  s.cloud = toPcl(s.synth);
+  s.model = modelOf(s.cloud, 2, 1);
   return s;
 }
 
@@ -448,7 +424,7 @@ TEST(SurfaceCells, DegenerateAndBadInput)
     p.normal_z = 1.f;
     strip->push_back(p);
   }
-  const auto model = modelOf(strip);
+  const auto model = modelOf(strip, 2, 1);
   locus::SurfaceCells cells(2);
   ASSERT_TRUE(cells.compute(*strip, *model)) << cells.getReport().message;
   EXPECT_EQ(cells.getReport().cells + cells.getReport().no_cell, 2000u);
@@ -467,7 +443,7 @@ TEST(SurfaceCells, DegenerateAndBadInput)
   EXPECT_FALSE(cells.getReport().message.empty());
   Cloud one;
   one.push_back(strip->front());
-  const auto one_model = modelOf(std::make_shared<Cloud>(one));
+  const auto one_model = modelOf(std::make_shared<Cloud>(one), 2, 1);
   EXPECT_FALSE(cells.compute(one, *one_model));
   const Sample other = sampleOf("plane", 500);
   EXPECT_FALSE(cells.compute(*strip, *other.model));
