@@ -57,7 +57,7 @@ applyKey(LocusConfig& c, const std::string& key, const std::string& value)
     o.max_iterations = static_cast<int>(v);
   else if (key == "equation")
     o.sample_equation = value == "two" ? locus::SampleEquation::TwoRowSymmetric
-                                : locus::SampleEquation::ThreeRow;
+                                       : locus::SampleEquation::ThreeRow;
   else if (key == "trim")
     o.trim = v;
   else if (key == "candidates")

@@ -3,8 +3,8 @@
 // error against the truth and singularity count before and after global
 // smoothing, for several smoothing weights alpha; seconds. See
 // bench/README.md.
-#include <locus/features/robust_curvature_estimation.h>
 #include <locus/features/principal_direction_field.h>
+#include <locus/features/robust_curvature_estimation.h>
 #include <locus/synth/generator.h>
 #include <locus/synth/metrics.h>
 
@@ -142,8 +142,8 @@ main(int argc, char** argv)
         std::snprintf(alpha_text, sizeof(alpha_text), "%.1f", alpha);
         std::snprintf(
             smoothed_text, sizeof(smoothed_text), "%.2f", meanD1Error(s, result));
-        const double per20k =
-            (stage1 + field.getReport().seconds) * 20000.0 / static_cast<double>(points);
+        const double per20k = (stage1 + field.getReport().seconds) * 20000.0 /
+                              static_cast<double>(points);
         std::snprintf(buf,
                       sizeof(buf),
                       "| %s | %.2f h | %s | %.2f | %.2f | %s | %zu | %zu | %g | %d | "

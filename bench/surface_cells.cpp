@@ -26,7 +26,8 @@ namespace {
 double
 since(std::chrono::steady_clock::time_point start)
 {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+      .count();
 }
 
 struct Torus
@@ -91,7 +92,13 @@ measure(const char* self, const std::string& what, std::size_t n, unsigned int t
     close(fd[0]);
     dup2(fd[1], 1);
     const std::string ns = std::to_string(n), ts = std::to_string(threads);
-    execl(self, self, "--one", what.c_str(), ns.c_str(), ts.c_str(), static_cast<char*>(nullptr));
+    execl(self,
+          self,
+          "--one",
+          what.c_str(),
+          ns.c_str(),
+          ts.c_str(),
+          static_cast<char*>(nullptr));
     _exit(127);
   }
   close(fd[1]);
@@ -117,7 +124,13 @@ qhullDelaunay(const pcl::PointCloud<pcl::PointXYZ>& cloud)
   qhT* qh = &qh_qh;
   qh_zero(qh, stderr);
   char flags[] = "qhull d Qbb Qt";
-  qh_new_qhull(qh, 3, static_cast<int>(cloud.size()), coords.data(), False, flags, nullptr,
+  qh_new_qhull(qh,
+               3,
+               static_cast<int>(cloud.size()),
+               coords.data(),
+               False,
+               flags,
+               nullptr,
                stderr);
   const double s = since(start);
   std::size_t tets = 0;
@@ -169,9 +182,10 @@ main(int argc, char** argv)
       qhull_large = false;
     }
   }
-  std::printf("| points | threads | build s | points/s | cells bytes/point | peak RSS MB "
-              "over the cloud and model | boundary cells | mean neighbours |\n"
-              "|---|---|---|---|---|---|---|---|\n");
+  std::printf(
+      "| points | threads | build s | points/s | cells bytes/point | peak RSS MB "
+      "over the cloud and model | boundary cells | mean neighbours |\n"
+      "|---|---|---|---|---|---|---|---|\n");
   for (const std::size_t n : sizes) {
     const Torus t = makeTorus(n);
     for (const unsigned int threads : {1u, 2u}) {
@@ -179,8 +193,14 @@ main(int argc, char** argv)
       locus::SurfaceCells cells(threads);
       cells.compute(t.cloud, t.model);
       const locus::SurfaceCellsReport& report = cells.getReport();
-      std::printf("| %zu | %u | %.2f | %.0f | %.1f | %.0f | %zu | %.2f |\n", n, threads, m.first,
-                  n / m.first, report.bytes_per_point, m.second, report.boundary_cells,
+      std::printf("| %zu | %u | %.2f | %.0f | %.1f | %.0f | %zu | %.2f |\n",
+                  n,
+                  threads,
+                  m.first,
+                  n / m.first,
+                  report.bytes_per_point,
+                  m.second,
+                  report.boundary_cells,
                   report.mean_neighbours);
       std::fflush(stdout);
     }
@@ -207,9 +227,11 @@ main(int argc, char** argv)
         c = next;
       }
     }
-    std::printf("\nregistry: %zu pieces, %.1f MB\n\n| query distance | queries/s (1 thread) "
-                "| mean hits |\n|---|---|---|\n",
-                cells.segmentCount(0), cells.registryBytes() / 1048576.0);
+    std::printf(
+        "\nregistry: %zu pieces, %.1f MB\n\n| query distance | queries/s (1 thread) "
+        "| mean hits |\n|---|---|---|\n",
+        cells.segmentCount(0),
+        cells.registryBytes() / 1048576.0);
     for (const double d : {2.0, 6.0}) {
       std::vector<locus::SegmentHit> hits;
       std::size_t total = 0;
@@ -221,11 +243,15 @@ main(int argc, char** argv)
         total += hits.size();
       }
       const double s = since(start);
-      std::printf("| %.0f h | %.0f | %.1f |\n", d, queries / s, static_cast<double>(total) / queries);
+      std::printf("| %.0f h | %.0f | %.1f |\n",
+                  d,
+                  queries / s,
+                  static_cast<double>(total) / queries);
     }
   }
-  std::printf("\n| points | Qhull 3D Delaunay s | peak RSS MB over the cloud and model |\n"
-              "|---|---|---|\n");
+  std::printf(
+      "\n| points | Qhull 3D Delaunay s | peak RSS MB over the cloud and model |\n"
+      "|---|---|---|\n");
   for (const std::size_t n : {std::size_t(20000), std::size_t(200000)}) {
     if (n > 20000 && !qhull_large)
       break;

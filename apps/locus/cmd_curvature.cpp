@@ -84,26 +84,26 @@ registerNormals(CLI::App& root, Action& action)
           out.size(),
           failed,
           data.has_normals ? "; the input's normals were replaced" : "");
-      writeReport(opt->common,
-                  {{"command", "normals"},
-                   {"input", opt->input},
-                   {"output", opt->output},
-                   {"points", out.size()},
-                   {"not_estimated", failed},
-                   {"success", true},
-                   {"cancelled", false},
-                   {"k", opt->k},
-                   {"mode", opt->mode},
-                   {"options",
-                    {{"k", o.k},
-                     {"radius_h", o.radius_h},
-                     {"mode", opt->mode},
-                     {"viewpoint",
-                      o.viewpoint ? nlohmann::json::array({o.viewpoint->x(),
-                                                           o.viewpoint->y(),
-                                                           o.viewpoint->z()})
-                                  : nlohmann::json()}}},
-                   {"seconds", secondsSince(start)}});
+      writeReport(
+          opt->common,
+          {{"command", "normals"},
+           {"input", opt->input},
+           {"output", opt->output},
+           {"points", out.size()},
+           {"not_estimated", failed},
+           {"success", true},
+           {"cancelled", false},
+           {"k", opt->k},
+           {"mode", opt->mode},
+           {"options",
+            {{"k", o.k},
+             {"radius_h", o.radius_h},
+             {"mode", opt->mode},
+             {"viewpoint",
+              o.viewpoint ? nlohmann::json::array(
+                                {o.viewpoint->x(), o.viewpoint->y(), o.viewpoint->z()})
+                          : nlohmann::json()}}},
+           {"seconds", secondsSince(start)}});
     };
   });
 }
@@ -167,9 +167,11 @@ registerCurvature(CLI::App& root, Action& action)
   cmd->add_flag("--corrected-normals",
                 o.output_corrected_normals,
                 "write the robustly corrected normals instead of the input ones");
-  cmd->add_option("--passes", o.passes, "re-estimate on the corrected normals N-1 times")
+  cmd->add_option(
+         "--passes", o.passes, "re-estimate on the corrected normals N-1 times")
       ->capture_default_str();
-  cmd->add_option("--candidates", o.candidates, "k-NN candidates of the minimum neighbourhood")
+  cmd->add_option(
+         "--candidates", o.candidates, "k-NN candidates of the minimum neighbourhood")
       ->capture_default_str();
   cmd->add_option("--region", o.region_factor, "operating region radius in h_i")
       ->capture_default_str();

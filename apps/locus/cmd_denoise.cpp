@@ -50,9 +50,10 @@ registerDenoise(CLI::App& root, Action& action)
   cmd->add_option(
          "--epsilon", opt->stage.epsilon, "smoothing of the square root at zero")
       ->capture_default_str();
-  cmd->add_option("--tangent-bound",
-                  opt->stage.tangent_bound,
-                  "bounded motion: the tangential bound over all outer iterations, in h")
+  cmd->add_option(
+         "--tangent-bound",
+         opt->stage.tangent_bound,
+         "bounded motion: the tangential bound over all outer iterations, in h")
       ->capture_default_str();
   cmd->add_option("--spacing", opt->stage.spacing, "the spacing h (0 = computed)")
       ->capture_default_str();
@@ -125,8 +126,8 @@ registerDenoise(CLI::App& root, Action& action)
         pcl::PointCloud<pcl::PointNormal> kept;
         sor.filter(kept);
         if (!sor.getReport().success)
-          throw Error(opt->input + ": outlier removal failed: " +
-                      sor.getReport().message);
+          throw Error(opt->input +
+                      ": outlier removal failed: " + sor.getReport().message);
         progress.done();
         const pcl::Indices& survivors = sor.getSurvivorIndices();
         cloud = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();

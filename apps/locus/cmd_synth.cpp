@@ -20,7 +20,7 @@ parseLength(const std::string& text, double& value, synth::LengthUnit& unit)
     value = std::stod(text, &end);
   } catch (const std::exception&) {
     throw UsageError("--noise '" + text +
-                "': expected a number with an optional h, diag or abs");
+                     "': expected a number with an optional h, diag or abs");
   }
   const std::string suffix = text.substr(end);
   if (suffix.empty() || suffix == "h")
@@ -31,7 +31,7 @@ parseLength(const std::string& text, double& value, synth::LengthUnit& unit)
     unit = synth::LengthUnit::Absolute;
   else
     throw UsageError("--noise '" + text + "': unknown unit '" + suffix +
-                "' (h, diag or abs)");
+                     "' (h, diag or abs)");
   if (!std::isfinite(value) || value < 0)
     throw UsageError("--noise '" + text + "': must be finite and >= 0");
 }

@@ -8,8 +8,8 @@ namespace app {
 nlohmann::json
 toJson(const StageStatus& s)
 {
-  nlohmann::json j = {{"success", s.success}, {"cancelled", s.cancelled},
-                      {"seconds", s.seconds}};
+  nlohmann::json j = {
+      {"success", s.success}, {"cancelled", s.cancelled}, {"seconds", s.seconds}};
   if (!s.message.empty())
     j["message"] = s.message;
   return j;
@@ -118,49 +118,63 @@ toJson(const RobustCurvatureOptions& o)
 nlohmann::json
 toJson(const IRLSOutlierOptions& o)
 {
-  return {{"vote_fraction", o.vote_fraction},
-          {"vote_scope", o.vote_scope == OutlierVoteScope::Mutual ? "mutual" : "used"},
-          {"weighted_votes", o.weighted_votes},
-          {"max_voter_scale", o.max_voter_scale},
-          {"weight_threshold", o.weight_threshold},
-          {"normal_tolerance", o.normal_tolerance},
-          {"acceptance",
-           o.acceptance == OutlierAcceptance::Weight   ? "weight"
-           : o.acceptance == OutlierAcceptance::Height ? "height"
-                                                       : "weight-and-height"},
-          {"height_band", o.height_band},
-          {"height_floor", o.height_floor},
-          {"isolated_minimum_neighbourhood", o.isolated_minimum_neighbourhood},
-          {"isolation_radius", o.isolation_radius},
-          {"remove_unsupported", o.remove_unsupported},
-          {"component_removal", o.component_removal},
-          {"min_component_points", o.min_component_points},
-          {"min_component_fraction", o.min_component_fraction},
-          {"component_distance", o.component_distance},
-          {"component_edges",
-           o.component_edges == OutlierComponentEdges::Accepted ? "accepted" : "mutual"},
-          {"spacing", o.spacing},
-          {"max_iterations", o.max_iterations},
-          {"compute_survivor_model", o.compute_survivor_model},
-          {"curvature_options", toJson(o.curvature_options)}};
+  return {
+      {"vote_fraction", o.vote_fraction},
+      {"vote_scope", o.vote_scope == OutlierVoteScope::Mutual ? "mutual" : "used"},
+      {"weighted_votes", o.weighted_votes},
+      {"max_voter_scale", o.max_voter_scale},
+      {"weight_threshold", o.weight_threshold},
+      {"normal_tolerance", o.normal_tolerance},
+      {"acceptance",
+       o.acceptance == OutlierAcceptance::Weight   ? "weight"
+       : o.acceptance == OutlierAcceptance::Height ? "height"
+                                                   : "weight-and-height"},
+      {"height_band", o.height_band},
+      {"height_floor", o.height_floor},
+      {"isolated_minimum_neighbourhood", o.isolated_minimum_neighbourhood},
+      {"isolation_radius", o.isolation_radius},
+      {"remove_unsupported", o.remove_unsupported},
+      {"component_removal", o.component_removal},
+      {"min_component_points", o.min_component_points},
+      {"min_component_fraction", o.min_component_fraction},
+      {"component_distance", o.component_distance},
+      {"component_edges",
+       o.component_edges == OutlierComponentEdges::Accepted ? "accepted" : "mutual"},
+      {"spacing", o.spacing},
+      {"max_iterations", o.max_iterations},
+      {"compute_survivor_model", o.compute_survivor_model},
+      {"curvature_options", toJson(o.curvature_options)}};
 }
 
 nlohmann::json
 toJson(const CreaseTargetOptions& o)
 {
-  return {{"support_scales", o.support_scales}, {"rounds", o.rounds},
-          {"margin", o.margin},                 {"gate", o.gate},
-          {"quadric_gate", o.quadric_gate},     {"line_share", o.line_share},
-          {"line_band", o.line_band},           {"zones", o.zones},
-          {"zone_support", o.zone_support},     {"zone_angle", o.zone_angle},
-          {"zone_margin", o.zone_margin},       {"zone_hops", o.zone_hops},
-          {"points", o.points},                 {"points_noise", o.points_noise},
-          {"anchor", o.anchor},                 {"refine", o.refine},
-          {"refine_scale", o.refine_scale},     {"wedge", o.wedge},
-          {"wedge_band", o.wedge_band},         {"wedge_share", o.wedge_share},
-          {"two_face", o.two_face},             {"fan_points", o.fan_points},
-          {"snap", o.snap},                     {"snap_reach", o.snap_reach},
-          {"snap_limit", o.snap_limit},         {"min_turn", o.min_turn},
+  return {{"support_scales", o.support_scales},
+          {"rounds", o.rounds},
+          {"margin", o.margin},
+          {"gate", o.gate},
+          {"quadric_gate", o.quadric_gate},
+          {"line_share", o.line_share},
+          {"line_band", o.line_band},
+          {"zones", o.zones},
+          {"zone_support", o.zone_support},
+          {"zone_angle", o.zone_angle},
+          {"zone_margin", o.zone_margin},
+          {"zone_hops", o.zone_hops},
+          {"points", o.points},
+          {"points_noise", o.points_noise},
+          {"anchor", o.anchor},
+          {"refine", o.refine},
+          {"refine_scale", o.refine_scale},
+          {"wedge", o.wedge},
+          {"wedge_band", o.wedge_band},
+          {"wedge_share", o.wedge_share},
+          {"two_face", o.two_face},
+          {"fan_points", o.fan_points},
+          {"snap", o.snap},
+          {"snap_reach", o.snap_reach},
+          {"snap_limit", o.snap_limit},
+          {"min_turn", o.min_turn},
           {"input_candidates", o.input_candidates}};
 }
 

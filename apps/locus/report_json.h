@@ -35,7 +35,8 @@ struct FlagName
 
 /// \brief Throws UsageError (exit code 2) unless every check passed: the
 /// message names the flag of the bad field (from `flags`) and the field.
-void requireValid(const detail::OptionCheck& check, std::initializer_list<FlagName> flags);
+void requireValid(const detail::OptionCheck& check,
+                  std::initializer_list<FlagName> flags);
 
 } // namespace app
 } // namespace locus

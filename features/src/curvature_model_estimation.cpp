@@ -14,21 +14,25 @@ estimateCurvatureModel(const pcl::PointCloud<pcl::PointNormal>::ConstPtr& cloud,
                        double end)
 {
   CurvatureModelResult result;
-  RobustCurvatureEstimation<pcl::PointNormal, pcl::PointNormal, pcl::PrincipalCurvatures>
+  RobustCurvatureEstimation<pcl::PointNormal,
+                            pcl::PointNormal,
+                            pcl::PrincipalCurvatures>
       est(threads);
   est.setOptions(options);
   est.setInputCloud(cloud);
   est.setInputNormals(cloud);
   if (progress)
-    est.setProgressCallback(
-        [&progress, begin, end](double f) { return progress(begin + (end - begin) * f); });
+    est.setProgressCallback([&progress, begin, end](double f) {
+      return progress(begin + (end - begin) * f);
+    });
   pcl::PointCloud<pcl::PrincipalCurvatures> curvatures;
   est.compute(curvatures);
   const CurvatureReport& report = est.getReport();
   result.cancelled = report.cancelled;
   if (!report.success || !est.getModel() || est.getModel()->size() != cloud->size()) {
-    result.message = "curvature estimation failed: " +
-                     (report.message.empty() ? std::string("no model") : report.message);
+    result.message =
+        "curvature estimation failed: " +
+        (report.message.empty() ? std::string("no model") : report.message);
     return result;
   }
   result.model = est.getModel();

@@ -82,7 +82,8 @@ quadricHeights(const CurvatureRecord& rec,
       rec.w.allFinite() && rec.w.cast<double>().dot(normal) < 0 ? -1.0 : 1.0;
   r.resize(rel.size());
   for (std::size_t k = 0; k < rel.size(); ++k)
-    r[k] = quadricHeight<double>(rel[k], normal, fu, fv, rec.s_uu, rec.s_uv, rec.s_vv, sgn);
+    r[k] = quadricHeight<double>(
+        rel[k], normal, fu, fv, rec.s_uu, rec.s_uv, rec.s_vv, sgn);
   return true;
 }
 

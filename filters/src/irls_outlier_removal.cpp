@@ -78,7 +78,8 @@ surfaceHeight(const CurvatureRecord& r,
               const Eigen::Vector3f& p,
               const Eigen::Vector3f& q)
 {
-  return quadricHeight<float>(q - p, r.corrected_normal, r.u, r.v, r.s_uu, r.s_uv, r.s_vv);
+  return quadricHeight<float>(
+      q - p, r.corrected_normal, r.u, r.v, r.s_uu, r.s_uv, r.s_vv);
 }
 
 /// Heights of points over a fit's quadric, with their tangent coordinates.

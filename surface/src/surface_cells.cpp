@@ -37,7 +37,9 @@ struct ChunkCells
 };
 
 double
-pointSegmentDistance(const Eigen::Vector3d& x, const Eigen::Vector3d& a, const Eigen::Vector3d& b)
+pointSegmentDistance(const Eigen::Vector3d& x,
+                     const Eigen::Vector3d& a,
+                     const Eigen::Vector3d& b)
 {
   const Eigen::Vector3d ab = b - a;
   const double len2 = ab.squaredNorm();
@@ -47,7 +49,10 @@ pointSegmentDistance(const Eigen::Vector3d& x, const Eigen::Vector3d& a, const E
 
 } // namespace
 
-SurfaceCells::SurfaceCells(unsigned int nr_threads) { setNumberOfThreads(nr_threads); }
+SurfaceCells::SurfaceCells(unsigned int nr_threads)
+{
+  setNumberOfThreads(nr_threads);
+}
 
 void
 SurfaceCells::setNumberOfThreads(unsigned int nr_threads)
@@ -240,7 +245,8 @@ SurfaceCells::build(const std::vector<Eigen::Vector3f>& positions,
     normals_[i] = normalOf(model[i]);
     if (positions_[i].allFinite() && normals_[i].allFinite()) {
       valid_[i] = 1;
-      tree_cloud->push_back(pcl::PointXYZ(positions_[i].x(), positions_[i].y(), positions_[i].z()));
+      tree_cloud->push_back(
+          pcl::PointXYZ(positions_[i].x(), positions_[i].y(), positions_[i].z()));
       tree_index.push_back(static_cast<std::uint32_t>(i));
     }
   }
@@ -273,7 +279,8 @@ SurfaceCells::build(const std::vector<Eigen::Vector3f>& positions,
         polygon.clear();
         edges.clear();
         if (valid_[i]) {
-          const pcl::PointXYZ q(positions_[i].x(), positions_[i].y(), positions_[i].z());
+          const pcl::PointXYZ q(
+              positions_[i].x(), positions_[i].y(), positions_[i].z());
           // Every compatible site within the searched radius clips the cell;
           // the search grows until no site beyond it can reach the cell (the
           // security radius: twice the circumradius), or up to the cap for
@@ -288,7 +295,8 @@ SurfaceCells::build(const std::vector<Eigen::Vector3f>& positions,
             }
             buildCell(i, sites, polygon, edges, radius, open);
             const bool exhausted = static_cast<int>(nn.size()) < want || want >= k_max;
-            const double reach = nn.empty() ? 0.0 : std::sqrt(static_cast<double>(d2.back()));
+            const double reach =
+                nn.empty() ? 0.0 : std::sqrt(static_cast<double>(d2.back()));
             const bool enough = static_cast<int>(sites.size()) >= options_.neighbours;
             if (exhausted || (enough && 2.0 * radius <= reach) ||
                 (enough && open && want >= 4 * options_.candidates))
@@ -311,8 +319,10 @@ SurfaceCells::build(const std::vector<Eigen::Vector3f>& positions,
   for (ChunkCells& c : results) {
     std::size_t v = 0;
     for (std::size_t r = 0; r < c.radius.size(); ++r, ++i) {
-      polygon_.insert(polygon_.end(), c.vertices.begin() + static_cast<std::ptrdiff_t>(v),
-                      c.vertices.begin() + static_cast<std::ptrdiff_t>(v + c.vertex_counts[r]));
+      polygon_.insert(polygon_.end(),
+                      c.vertices.begin() + static_cast<std::ptrdiff_t>(v),
+                      c.vertices.begin() +
+                          static_cast<std::ptrdiff_t>(v + c.vertex_counts[r]));
       v += c.vertex_counts[r];
       polygon_offsets_[i + 1] = static_cast<std::uint32_t>(polygon_.size());
       radius_[i] = c.radius[r];
@@ -347,7 +357,8 @@ SurfaceCells::countReport()
     ++report_.cells;
     report_.boundary_cells += valid_[i] == 2;
     vertices += polygon_offsets_[i + 1] - polygon_offsets_[i];
-    report_.max_circumradius = std::max(report_.max_circumradius, static_cast<double>(radius_[i]));
+    report_.max_circumradius =
+        std::max(report_.max_circumradius, static_cast<double>(radius_[i]));
   }
   if (report_.cells > 0) {
     report_.mean_vertices = static_cast<double>(vertices) / report_.cells;
@@ -426,7 +437,9 @@ SurfaceCells::locate(const Eigen::Vector3f& x, std::uint32_t hint) const
 }
 
 CellExit
-SurfaceCells::exitCell(std::size_t i, const Eigen::Vector3f& a, const Eigen::Vector3f& b) const
+SurfaceCells::exitCell(std::size_t i,
+                       const Eigen::Vector3f& a,
+                       const Eigen::Vector3f& b) const
 {
   CellExit e;
   if (!valid_[i])
@@ -464,7 +477,8 @@ SurfaceCells::splitSegment(const Eigen::Vector3f& a,
   for (std::size_t guard = 0; guard < 4 * max_pieces + 16; ++guard) {
     const Eigen::Vector3f from = (da + t * ab).cast<float>();
     const CellExit e = exitCell(cell, from, b);
-    const double t1 = e.next < 0 || pieces.size() + 1 >= max_pieces ? 1.0 : t + e.t * (1.0 - t);
+    const double t1 =
+        e.next < 0 || pieces.size() + 1 >= max_pieces ? 1.0 : t + e.t * (1.0 - t);
     if (t1 > t || pieces.empty())
       pieces.push_back(CellPiece{cell, t, t1});
     if (t1 >= 1.0)
@@ -514,7 +528,9 @@ SurfaceCells::addSegment(int family,
 }
 
 void
-SurfaceCells::segmentsInCell(int family, std::size_t i, std::vector<std::uint32_t>& out) const
+SurfaceCells::segmentsInCell(int family,
+                             std::size_t i,
+                             std::vector<std::uint32_t>& out) const
 {
   out.clear();
   const auto& segs = segments_[family & 1];

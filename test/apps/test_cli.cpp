@@ -966,13 +966,11 @@ TEST(Cli, InvalidOptionValuesExitTwoBeforeAnyWork)
     std::string command, option, names;
   };
   // The message names the option of the stage that the flag sets.
-  for (const auto& c :
-       std::vector<Case>{{"curvature", "--region -1", "--region (region_factor) = -1"},
-                         {"outliers",
-                          "--vote-fraction 1.5",
-                          "--vote-fraction (vote_fraction) = 1.5"},
-                         {"denoise", "--epsilon 0", "--epsilon (epsilon) = 0"},
-                         {"directions", "--smooth 1", "--smooth (smoothing) = 1"}}) {
+  for (const auto& c : std::vector<Case>{
+           {"curvature", "--region -1", "--region (region_factor) = -1"},
+           {"outliers", "--vote-fraction 1.5", "--vote-fraction (vote_fraction) = 1.5"},
+           {"denoise", "--epsilon 0", "--epsilon (epsilon) = 0"},
+           {"directions", "--smooth 1", "--smooth (smoothing) = 1"}}) {
     r = runLocus(c.command + " '" + gt + "' '" + out + "' " + c.option + " --report '" +
                  report + "'");
     EXPECT_EQ(r.code, 2) << c.command << " " << c.option << ": " << r.err;

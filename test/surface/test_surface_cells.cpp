@@ -27,7 +27,10 @@ struct Sample
 };
 
 locus::synth::SynthCloud
-synthOf(const std::string& shape, std::size_t n, std::uint64_t seed, double density = 0.0)
+synthOf(const std::string& shape,
+        std::size_t n,
+        std::uint64_t seed,
+        double density = 0.0)
 {
   if (density == 0.0)
     return makeSynth(shape, n, 0.0, true, 0.0, seed);
@@ -52,7 +55,9 @@ sampleOf(const std::string& shape, std::size_t n, double density = 0.0)
 
 /// The nearest site to x whose normal agrees with `n` (brute force).
 std::uint32_t
-nearestSite(const locus::SurfaceCells& cells, const Eigen::Vector3f& x, const Eigen::Vector3f& n)
+nearestSite(const locus::SurfaceCells& cells,
+            const Eigen::Vector3f& x,
+            const Eigen::Vector3f& n)
 {
   std::uint32_t best = locus::SurfaceCells::kNone;
   double bd = std::numeric_limits<double>::infinity();
@@ -113,10 +118,22 @@ checkMembership(const Sample& s, double density = 0.0)
 
 } // namespace
 
-TEST(SurfaceCells, MembershipSphere) { checkMembership(sampleOf("sphere", 4000)); }
-TEST(SurfaceCells, MembershipTorus) { checkMembership(sampleOf("torus", 5000)); }
-TEST(SurfaceCells, MembershipPlane) { checkMembership(sampleOf("plane", 3000)); }
-TEST(SurfaceCells, MembershipCube) { checkMembership(sampleOf("cube", 6000)); }
+TEST(SurfaceCells, MembershipSphere)
+{
+  checkMembership(sampleOf("sphere", 4000));
+}
+TEST(SurfaceCells, MembershipTorus)
+{
+  checkMembership(sampleOf("torus", 5000));
+}
+TEST(SurfaceCells, MembershipPlane)
+{
+  checkMembership(sampleOf("plane", 3000));
+}
+TEST(SurfaceCells, MembershipCube)
+{
+  checkMembership(sampleOf("cube", 6000));
+}
 TEST(SurfaceCells, MembershipDensityVaryingTenfold)
 {
   checkMembership(sampleOf("plane", 4000, 9.0), 9.0);
@@ -141,7 +158,8 @@ TEST(SurfaceCells, ReportOnTorus)
   for (std::size_t i = 0; i < cells.size(); ++i)
     for (const auto j : cells.neighbours(i)) {
       const auto back = cells.neighbours(j);
-      EXPECT_TRUE(std::binary_search(back.begin(), back.end(), static_cast<std::uint32_t>(i)));
+      EXPECT_TRUE(
+          std::binary_search(back.begin(), back.end(), static_cast<std::uint32_t>(i)));
     }
   // A plane's rim cells are open.
   const Sample p = sampleOf("plane", 2000);
@@ -166,7 +184,8 @@ TEST(SurfaceCells, ExitMatchesBruteForce)
     const std::uint32_t cell = nearestSite(cells, a, n);
     Eigen::Vector3f t = n.unitOrthogonal();
     const double phi = angle(rng);
-    t = static_cast<float>(std::cos(phi)) * t + static_cast<float>(std::sin(phi)) * n.cross(t);
+    t = static_cast<float>(std::cos(phi)) * t +
+        static_cast<float>(std::sin(phi)) * n.cross(t);
     const Eigen::Vector3f b = a + static_cast<float>(1.5 * h) * t;
     const locus::CellExit e = cells.exitCell(cell, a, b);
     // Brute force: the first parameter where another site is nearer.
@@ -257,7 +276,8 @@ TEST(SurfaceCells, FindNearMatchesBruteForce)
     std::size_t hits = 0;
     for (const auto& q : queries.points) {
       const Eigen::Vector3f x = q.position.cast<float>();
-      const std::uint32_t hint = farHint(cells, nearestSite(cells, x, q.normal.cast<float>()), 3);
+      const std::uint32_t hint =
+          farHint(cells, nearestSite(cells, x, q.normal.cast<float>()), 3);
       for (int family = 0; family < 2; ++family) {
         std::vector<locus::SegmentHit> near;
         cells.findNear(family, x, d, hint, near);
@@ -267,7 +287,10 @@ TEST(SurfaceCells, FindNearMatchesBruteForce)
           const Eigen::Vector3d sa = seg.a.cast<double>(), sb = seg.b.cast<double>();
           const Eigen::Vector3d ab = sb - sa;
           const double tt =
-              ab.squaredNorm() > 0 ? std::clamp((x.cast<double>() - sa).dot(ab) / ab.squaredNorm(), 0.0, 1.0) : 0.0;
+              ab.squaredNorm() > 0
+                  ? std::clamp(
+                        (x.cast<double>() - sa).dot(ab) / ab.squaredNorm(), 0.0, 1.0)
+                  : 0.0;
           if ((sa + tt * ab - x.cast<double>()).norm() <= d)
             expect.push_back(id);
         }
@@ -314,8 +337,14 @@ restrictedDelaunay(const std::vector<Eigen::Vector3d>& sites, double R, double r
   std::map<std::pair<std::uint32_t, std::uint32_t>, std::pair<bool, bool>> signs;
   std::map<std::array<std::uint32_t, 3>, int> faces;
   std::vector<std::array<std::uint32_t, 4>> tets;
-  if (qh_new_qhull(qh, 3, static_cast<int>(sites.size()), coords.data(), False, flags,
-                   nullptr, stderr) == 0) {
+  if (qh_new_qhull(qh,
+                   3,
+                   static_cast<int>(sites.size()),
+                   coords.data(),
+                   False,
+                   flags,
+                   nullptr,
+                   stderr) == 0) {
     facetT* facet;
     FORALLfacets
     {
@@ -327,7 +356,8 @@ restrictedDelaunay(const std::vector<Eigen::Vector3d>& sites, double R, double r
       FOREACHvertex_(facet->vertices)
       {
         if (k < 4)
-          t[static_cast<std::size_t>(k)] = static_cast<std::uint32_t>(qh_pointid(qh, vertex->point));
+          t[static_cast<std::size_t>(k)] =
+              static_cast<std::uint32_t>(qh_pointid(qh, vertex->point));
         ++k;
       }
       if (k == 4)
@@ -351,7 +381,8 @@ restrictedDelaunay(const std::vector<Eigen::Vector3d>& sites, double R, double r
     const bool inside = F(c) < 0;
     for (int e0 = 0; e0 < 4; ++e0)
       for (int e1 = e0 + 1; e1 < 4; ++e1) {
-        auto key = std::minmax(t[static_cast<std::size_t>(e0)], t[static_cast<std::size_t>(e1)]);
+        auto key = std::minmax(t[static_cast<std::size_t>(e0)],
+                               t[static_cast<std::size_t>(e1)]);
         auto& sg = signs[{key.first, key.second}];
         (inside ? sg.first : sg.second) = true;
       }
@@ -369,7 +400,8 @@ restrictedDelaunay(const std::vector<Eigen::Vector3d>& sites, double R, double r
     if (count == 1) // a hull face: its edges' Voronoi faces reach infinity
       for (int e0 = 0; e0 < 3; ++e0)
         for (int e1 = e0 + 1; e1 < 3; ++e1)
-          signs[{f[static_cast<std::size_t>(e0)], f[static_cast<std::size_t>(e1)]}].second = true;
+          signs[{f[static_cast<std::size_t>(e0)], f[static_cast<std::size_t>(e1)]}]
+              .second = true;
   std::set<std::pair<std::uint32_t, std::uint32_t>> edges;
   for (const auto& [e, sg] : signs)
     if (sg.first && sg.second)
@@ -400,10 +432,14 @@ TEST(SurfaceCells, AdjacencyMatchesQhullOnTorus)
   std::size_t common = 0;
   for (const auto& e : ours)
     common += reference.count(e);
-  const double union_size = static_cast<double>(ours.size() + reference.size() - common);
+  const double union_size =
+      static_cast<double>(ours.size() + reference.size() - common);
   const double match = static_cast<double>(common) / union_size;
-  std::printf("[ SurfaceCells ] adjacency: %zu ours, %zu Qhull restricted, match %.4f\n",
-              ours.size(), reference.size(), match);
+  std::printf(
+      "[ SurfaceCells ] adjacency: %zu ours, %zu Qhull restricted, match %.4f\n",
+      ours.size(),
+      reference.size(),
+      match);
   EXPECT_GT(reference.size(), 14000u);
   EXPECT_GE(match, 0.99);
 }
@@ -478,4 +514,3 @@ TEST(SurfaceCells, DeterministicAcrossThreads)
     ASSERT_EQ(one.circumradius(i), two.circumradius(i));
   }
 }
-

@@ -51,7 +51,8 @@ OptionCheck::atLeast(const char* name, double value, double low)
 }
 
 OptionCheck&
-OptionCheck::inRange(const char* name, double value, double low, double high, bool open_high)
+OptionCheck::inRange(
+    const char* name, double value, double low, double high, bool open_high)
 {
   char rule[96];
   std::snprintf(rule, sizeof rule, "in [%g, %g%s", low, high, open_high ? ")" : "]");

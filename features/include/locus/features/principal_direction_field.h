@@ -7,9 +7,9 @@
 
 #include <locus/common/curvature_model.h>
 #include <locus/common/export.h>
+#include <locus/common/lbfgs.h>
 #include <locus/common/stage.h>
 #include <locus/features/robust_curvature_options.h>
-#include <locus/common/lbfgs.h>
 
 #include <pcl/pcl_base.h>
 
@@ -64,7 +64,8 @@ struct DirectionFieldOptions
 
 namespace detail {
 /// Checks every field of `options` (see OptionCheck).
-LOCUS_EXPORTS void checkOptions(const DirectionFieldOptions& options, OptionCheck& check);
+LOCUS_EXPORTS void checkOptions(const DirectionFieldOptions& options,
+                                OptionCheck& check);
 } // namespace detail
 
 /// Where the directions of an umbilic region came from.
@@ -191,17 +192,17 @@ solveDirectionSmoothing(const DirectionSmoothingEnergy& energy,
 /// \brief What the last PrincipalDirectionField::compute() did.
 struct DirectionFieldReport : StageStatus
 {
-  std::size_t points{0};                ///< points of the input
-  std::size_t umbilic_points{0};        ///< estimated points flagged umbilic
-  std::size_t umbilic_regions{0};       ///< connected umbilic regions
-  std::size_t singularities{0};         ///< of the output field
-  std::size_t singularities_before{0};  ///< before smoothing
-  double index_sum{0.0};                ///< sum of the output's indices
-  bool smoothed{false};                 ///< the smoothing solve ran and was used
-  double initial_energy{0.0};           ///< smoothing energy before
-  double final_energy{0.0};             ///< and after
-  int iterations{0};                    ///< L-BFGS iterations
-  std::string solver_summary;           ///< Ceres' brief report
+  std::size_t points{0};               ///< points of the input
+  std::size_t umbilic_points{0};       ///< estimated points flagged umbilic
+  std::size_t umbilic_regions{0};      ///< connected umbilic regions
+  std::size_t singularities{0};        ///< of the output field
+  std::size_t singularities_before{0}; ///< before smoothing
+  double index_sum{0.0};               ///< sum of the output's indices
+  bool smoothed{false};                ///< the smoothing solve ran and was used
+  double initial_energy{0.0};          ///< smoothing energy before
+  double final_energy{0.0};            ///< and after
+  int iterations{0};                   ///< L-BFGS iterations
+  std::string solver_summary;          ///< Ceres' brief report
 };
 
 /// \brief The principal-direction field of Kalogerakis, Nowrouzezahrai,

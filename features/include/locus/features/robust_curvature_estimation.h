@@ -148,7 +148,10 @@ public:
   void setCandidates(int k) { options_.candidates = k; }
   void setBoundaryRadius(double h_multiple) { options_.boundary_radius = h_multiple; }
   void setRegionFactor(double factor) { options_.region_factor = factor; }
-  void setSampleEquation(SampleEquation equation) { options_.sample_equation = equation; }
+  void setSampleEquation(SampleEquation equation)
+  {
+    options_.sample_equation = equation;
+  }
   void setMaxIterations(int n) { options_.max_iterations = n; }
   void setTolerance(double tol) { options_.tolerance = tol; }
   void setTrim(double sigmas) { options_.trim = sigmas; }
@@ -161,7 +164,10 @@ public:
   void setWarmStart(bool on) { options_.warm_start = on; }
   void setAdaptiveMaxFactor(double factor) { options_.adaptive_max_factor = factor; }
   void setAdaptiveGrowth(double growth) { options_.adaptive_growth = growth; }
-  void setAdaptiveThreshold(double threshold) { options_.adaptive_threshold = threshold; }
+  void setAdaptiveThreshold(double threshold)
+  {
+    options_.adaptive_threshold = threshold;
+  }
   void setPasses(int passes) { options_.passes = passes; }
   void setSpacing(double h) { options_.spacing = h; }
   void setOutputCorrectedNormals(bool on) { options_.output_corrected_normals = on; }

@@ -210,10 +210,10 @@ classifyOutliers(const CurvatureModel& model,
 ///     never bridges two components: the fits of a blob and of the surface
 ///     under it may both accept a point between them). A
 ///     component is small when it has fewer than 50 points or less than 1% of
-///     the points considered (`setMinComponentPoints`, `setMinComponentFraction`); a small component farther
-///     than 3 h (`setComponentDistance`) from every component that is not small
-///     (the largest always counts) is removed. Votes need surface points within
-///     reach: a dense blob off the surface only sees itself.
+///     the points considered (`setMinComponentPoints`, `setMinComponentFraction`); a
+///     small component farther than 3 h (`setComponentDistance`) from every component
+///     that is not small (the largest always counts) is removed. Votes need surface
+///     points within reach: a dense blob off the surface only sees itself.
 ///
 /// **Acceptance.** "The fit at `p_j` accepts `p_i`" reads the paper's
 /// `w_j[p_i] > 0` with three documented refinements, each measured necessary:
@@ -373,13 +373,22 @@ public:
   void setIsolationRadius(double h_multiple) { options_.isolation_radius = h_multiple; }
   void setRemoveUnsupported(bool on) { options_.remove_unsupported = on; }
   void setComponentRemoval(bool on) { options_.component_removal = on; }
-  void setMinComponentPoints(std::size_t points) { options_.min_component_points = points; }
+  void setMinComponentPoints(std::size_t points)
+  {
+    options_.min_component_points = points;
+  }
   void setMinComponentFraction(double fraction)
   {
     options_.min_component_fraction = fraction;
   }
-  void setComponentDistance(double h_multiple) { options_.component_distance = h_multiple; }
-  void setComponentEdges(OutlierComponentEdges edges) { options_.component_edges = edges; }
+  void setComponentDistance(double h_multiple)
+  {
+    options_.component_distance = h_multiple;
+  }
+  void setComponentEdges(OutlierComponentEdges edges)
+  {
+    options_.component_edges = edges;
+  }
   void setSpacing(double h) { options_.spacing = h; }
   void setMaxIterations(int iterations) { options_.max_iterations = iterations; }
   void setComputeSurvivorModel(bool on) { options_.compute_survivor_model = on; }

@@ -112,7 +112,8 @@ struct NormalDenoisingOptions
 
 namespace detail {
 /// Checks every field of `options` (see OptionCheck).
-LOCUS_EXPORTS void checkOptions(const NormalDenoisingOptions& options, OptionCheck& check);
+LOCUS_EXPORTS void checkOptions(const NormalDenoisingOptions& options,
+                                OptionCheck& check);
 } // namespace detail
 
 } // namespace locus

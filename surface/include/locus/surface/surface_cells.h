@@ -199,7 +199,8 @@ public:
   std::uint32_t locate(const Eigen::Vector3f& x, std::uint32_t hint) const;
   /// \brief Where the segment `a -> b` (with `a` in cell i) leaves the cell: the
   /// first bisector of the adjacency it crosses.
-  CellExit exitCell(std::size_t i, const Eigen::Vector3f& a, const Eigen::Vector3f& b) const;
+  CellExit
+  exitCell(std::size_t i, const Eigen::Vector3f& a, const Eigen::Vector3f& b) const;
   /// \brief The segment `a -> b` (with `a` in cell `start`) cut into per-cell
   /// pieces, in order; at most `max_pieces` (the rest stays in the last).
   void splitSegment(const Eigen::Vector3f& a,

@@ -13,8 +13,8 @@
 #include <pcl/point_types.h>
 
 #include <chrono>
-#include <string>
 #include <cmath>
+#include <string>
 
 namespace locus {
 
@@ -81,7 +81,8 @@ PrincipalDirectionField<PointT>::countResults()
     report_.index_sum += s.index;
   if (model_)
     for (std::size_t i = 0; i < model_->size(); ++i)
-      report_.umbilic_points += (*model_)[i].estimated() && ((*model_)[i].flags & FLAG_UMBILIC);
+      report_.umbilic_points +=
+          (*model_)[i].estimated() && ((*model_)[i].flags & FLAG_UMBILIC);
 }
 
 template <typename PointT>
@@ -115,13 +116,15 @@ PrincipalDirectionField<PointT>::compute(CurvatureModel& output)
   const std::size_t n = input_->size();
   const CurvatureModel::ConstPtr given = modelOfInput();
   if (!given) {
-    PCL_ERROR("[locus::PrincipalDirectionField::compute] %s\n", report_.message.c_str());
+    PCL_ERROR("[locus::PrincipalDirectionField::compute] %s\n",
+              report_.message.c_str());
     return finish(false);
   }
   if (given->countFlag(FLAG_NOT_ESTIMATED) == n) {
     report_.message = "no point has a curvature estimate (missing normals or too few "
                       "valid points?)";
-    PCL_ERROR("[locus::PrincipalDirectionField::compute] %s\n", report_.message.c_str());
+    PCL_ERROR("[locus::PrincipalDirectionField::compute] %s\n",
+              report_.message.c_str());
     return finish(false);
   }
   if (progress_ && !progress_(0.1))

@@ -172,8 +172,7 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::validate(
 
 template <typename PointInT, typename PointNT, typename PointOutT>
 void
-RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::countRecords(
-    std::size_t n_out)
+RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::countRecords(std::size_t n_out)
 {
   report_.points = n_out;
   report_.passes = input_ == surface_ ? options_.passes : 1;
@@ -252,7 +251,7 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computePointCurvature(
     std::vector<float>& d2 = scratch.d2;
     const int k = used_k_;
     const int found = k > 0 ? tree_->nearestKSearch(q, k + 1, nn, d2)
-                             : tree_->radiusSearch(q, search_radius_, nn, d2);
+                            : tree_->radiusSearch(q, search_radius_, nn, d2);
     if (found <= 0)
       return false;
     // The nearest surface point stands for the centre when the surface

@@ -11,8 +11,8 @@
 
 #include <chrono>
 #include <cmath>
-#include <string>
 #include <memory>
+#include <string>
 
 namespace locus {
 
@@ -237,7 +237,8 @@ IRLSOutlierRemoval<PointT>::applyFilter(pcl::Indices& indices)
     finish(false);
   };
 
-  const int stages = options_.max_iterations + (options_.compute_survivor_model ? 1 : 0);
+  const int stages =
+      options_.max_iterations + (options_.compute_survivor_model ? 1 : 0);
   CurvatureModel::ConstPtr model;
   if (!voteRounds(current, model, stages))
     return fail();

@@ -184,18 +184,17 @@ NormalDrivenDenoising<PointT>::runRound(Working& work,
   // first outer iteration finds its zone with a trial energy that stops after
   // the crease choice.
   auto makeEnergy = [&](const std::vector<std::uint8_t>& zone_seeds, bool trial) {
-    return detail::NormalDenoisingEnergy(work.positions,
-                                         work.free,
-                                         *model,
-                                         work.centre_ok,
-                                         h,
-                                         round_options,
-                                         threads_,
-                                         crease.input_candidates
-                                             ? work.input_normals
-                                             : std::vector<Eigen::Vector3d>(),
-                                         zone_seeds,
-                                         trial);
+    return detail::NormalDenoisingEnergy(
+        work.positions,
+        work.free,
+        *model,
+        work.centre_ok,
+        h,
+        round_options,
+        threads_,
+        crease.input_candidates ? work.input_normals : std::vector<Eigen::Vector3d>(),
+        zone_seeds,
+        trial);
   };
   if (round == 0 && zones)
     work.seeds = makeEnergy({}, true).coherentEdgePoints(
@@ -222,7 +221,8 @@ NormalDrivenDenoising<PointT>::runRound(Working& work,
   // edge points snapped without the drift limit.
   std::vector<std::uint8_t> coherent;
   if (zones)
-    coherent = energy.coherentEdgePoints(*model, crease.zone_angle, crease.zone_support);
+    coherent =
+        energy.coherentEdgePoints(*model, crease.zone_angle, crease.zone_support);
   // The last outer iteration places its edge points on their faces' line.
   if (round + 1 == rounds && crease.snap && options_.crease_targets && crease.wedge &&
       crease.two_face && options_.motion != DenoisingMotion::AlongNormal) {
@@ -268,7 +268,8 @@ NormalDrivenDenoising<PointT>::runRound(Working& work,
     // target normals of this one.
     for (std::size_t i = 0; i < n; ++i)
       if (work.free[i] && work.targets[i].allFinite())
-        (*work.cloud)[i].getNormalVector3fMap() = work.targets[i].template cast<float>();
+        (*work.cloud)[i].getNormalVector3fMap() =
+            work.targets[i].template cast<float>();
     model.reset();
   }
   return true;
@@ -276,7 +277,8 @@ NormalDrivenDenoising<PointT>::runRound(Working& work,
 
 template <typename PointT>
 void
-NormalDrivenDenoising<PointT>::writeOutput(const Working& work, PointCloud& output) const
+NormalDrivenDenoising<PointT>::writeOutput(const Working& work,
+                                           PointCloud& output) const
 {
   for (std::size_t i = 0; i < output.size(); ++i) {
     if (!work.free[i])

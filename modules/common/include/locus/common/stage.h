@@ -57,8 +57,8 @@ public:
   /// Finite and >= `low`.
   OptionCheck& atLeast(const char* name, double value, double low);
   /// Finite and in [low, high] (or [low, high) when `open_high`).
-  OptionCheck&
-  inRange(const char* name, double value, double low, double high, bool open_high = false);
+  OptionCheck& inRange(
+      const char* name, double value, double low, double high, bool open_high = false);
   /// A rule of its own: `ok`, else "option NAME = VALUE: must be RULE".
   OptionCheck& require(bool ok, const char* name, double value, const char* rule);
   /// A failure that is not one option's (the input, the model): `what` as it is.
