@@ -12,6 +12,39 @@
 namespace locus {
 namespace app {
 
+namespace {
+
+/// IRLSOutlierRemoval at its defaults on `data`: the survivors (in input order)
+/// into `cloud` and `extra`, its report into `report`; the survivors' model.
+CurvatureModel::ConstPtr
+removeOutliers(const io::CloudData& data,
+               const Common& common,
+               const std::string& input,
+               pcl::PointCloud<pcl::PointNormal>::Ptr& cloud,
+               pcl::PCLPointCloud2& extra,
+               nlohmann::json& report)
+{
+  Progress progress(common, "outliers");
+  IRLSOutlierRemoval<pcl::PointNormal> sor;
+  sor.setNumberOfThreads(static_cast<unsigned int>(common.threads));
+  sor.setInputCloud(data.cloud);
+  pcl::PointCloud<pcl::PointNormal> kept;
+  sor.filter(kept);
+  if (!sor.getReport().success)
+    throw Error(input + ": outlier removal failed: " + sor.getReport().message);
+  progress.done();
+  const pcl::Indices& survivors = sor.getSurvivorIndices();
+  cloud = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
+  pcl::copyPointCloud(*data.cloud, survivors, *cloud);
+  if (extra.width * extra.height > 0)
+    pcl::copyPointCloud(data.extra, survivors, extra);
+  report["outlier_removal"] = toJson(sor.getReport());
+  report["outliers_removed"] = data.cloud->size() - survivors.size();
+  return sor.getCurvatureModel();
+}
+
+} // namespace
+
 void
 registerDenoise(CLI::App& root, Action& action)
 {
@@ -118,26 +151,8 @@ registerDenoise(CLI::App& root, Action& action)
       pcl::PointCloud<pcl::PointNormal>::Ptr cloud = data.cloud;
       pcl::PCLPointCloud2 extra = data.extra;
       CurvatureModel::ConstPtr model;
-      if (opt->remove_outliers) {
-        Progress progress(opt->common, "outliers");
-        IRLSOutlierRemoval<pcl::PointNormal> sor;
-        sor.setNumberOfThreads(threads);
-        sor.setInputCloud(data.cloud);
-        pcl::PointCloud<pcl::PointNormal> kept;
-        sor.filter(kept);
-        if (!sor.getReport().success)
-          throw Error(opt->input +
-                      ": outlier removal failed: " + sor.getReport().message);
-        progress.done();
-        const pcl::Indices& survivors = sor.getSurvivorIndices();
-        cloud = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
-        pcl::copyPointCloud(*data.cloud, survivors, *cloud);
-        if (extra.width * extra.height > 0)
-          pcl::copyPointCloud(data.extra, survivors, extra);
-        model = sor.getCurvatureModel();
-        report["outlier_removal"] = toJson(sor.getReport());
-        report["outliers_removed"] = data.cloud->size() - survivors.size();
-      }
+      if (opt->remove_outliers)
+        model = removeOutliers(data, opt->common, opt->input, cloud, extra, report);
 
       Progress progress(opt->common, "denoise");
       NormalDrivenDenoising<pcl::PointNormal> denoiser(threads);

@@ -10,32 +10,28 @@ namespace detail {
 void
 checkOptions(const CreaseTargetOptions& o, OptionCheck& check, const char* prefix)
 {
-  const std::string p(prefix);
-  const auto name = [&p](const char* field) {
-    thread_local std::string text;
-    text = p + field;
-    return text.c_str();
-  };
-  check.positive(name("support_scales"), o.support_scales);
-  check.atLeast(name("rounds"), o.rounds, 0);
-  check.inRange(name("margin"), o.margin, 0.0, 1.0, true);
-  check.nonNegative(name("gate"), o.gate);
-  check.nonNegative(name("quadric_gate"), o.quadric_gate);
-  check.inRange(name("line_share"), o.line_share, 0.0, 1.0);
-  check.positive(name("line_band"), o.line_band);
-  check.atLeast(name("zone_support"), o.zone_support, 0);
-  check.inRange(name("zone_angle"), o.zone_angle, 0.0, 90.0);
-  check.inRange(name("zone_margin"), o.zone_margin, 0.0, 1.0, true);
-  check.atLeast(name("zone_hops"), o.zone_hops, 0);
-  check.atLeast(name("points"), o.points, 0);
-  check.positive(name("points_noise"), o.points_noise);
-  check.positive(name("refine_scale"), o.refine_scale);
-  check.positive(name("wedge_band"), o.wedge_band);
-  check.inRange(name("wedge_share"), o.wedge_share, 0.0, 1.0);
-  check.atLeast(name("fan_points"), o.fan_points, 0);
-  check.nonNegative(name("snap_reach"), o.snap_reach);
-  check.nonNegative(name("snap_limit"), o.snap_limit);
-  check.inRange(name("min_turn"), o.min_turn, 0.0, 180.0);
+  const std::string outer = check.setPrefix(check.prefix() + prefix);
+  check.positive("support_scales", o.support_scales);
+  check.atLeast("rounds", o.rounds, 0);
+  check.inRange("margin", o.margin, 0.0, 1.0, true);
+  check.nonNegative("gate", o.gate);
+  check.nonNegative("quadric_gate", o.quadric_gate);
+  check.inRange("line_share", o.line_share, 0.0, 1.0);
+  check.positive("line_band", o.line_band);
+  check.atLeast("zone_support", o.zone_support, 0);
+  check.inRange("zone_angle", o.zone_angle, 0.0, 90.0);
+  check.inRange("zone_margin", o.zone_margin, 0.0, 1.0, true);
+  check.atLeast("zone_hops", o.zone_hops, 0);
+  check.atLeast("points", o.points, 0);
+  check.positive("points_noise", o.points_noise);
+  check.positive("refine_scale", o.refine_scale);
+  check.positive("wedge_band", o.wedge_band);
+  check.inRange("wedge_share", o.wedge_share, 0.0, 1.0);
+  check.atLeast("fan_points", o.fan_points, 0);
+  check.nonNegative("snap_reach", o.snap_reach);
+  check.nonNegative("snap_limit", o.snap_limit);
+  check.inRange("min_turn", o.min_turn, 0.0, 180.0);
+  check.setPrefix(outer);
 }
 
 void

@@ -78,9 +78,7 @@ SurfaceCells::validate(std::string* message) const
                 "extent",
                 options_.extent,
                 "finite and >= 1");
-  if (message)
-    *message = check.message();
-  return check.ok();
+  return check.result(message);
 }
 
 Eigen::Vector3f

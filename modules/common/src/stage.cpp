@@ -16,9 +16,22 @@ OptionCheck::require(bool ok, const char* name, double value, const char* rule)
 {
   if (ok)
     return *this;
-  char text[256];
-  std::snprintf(text, sizeof text, "option %s = %g: must be %s", name, value, rule);
+  char text[320];
+  std::snprintf(text,
+                sizeof text,
+                "option %s%s = %g: must be %s",
+                prefix_.c_str(),
+                name,
+                value,
+                rule);
   return fail(text);
+}
+
+std::string
+OptionCheck::setPrefix(std::string prefix)
+{
+  std::swap(prefix, prefix_);
+  return prefix;
 }
 
 OptionCheck&

@@ -42,15 +42,8 @@ PrincipalDirectionField<PointT>::validate(std::string* message) const
 {
   detail::OptionCheck check("PrincipalDirectionField");
   detail::checkOptions(options_, check);
-  if (!input_ || input_->empty())
-    check.fail("no input cloud, or an empty one");
-  else if (input_model_ && !input_model_->matches(*input_))
-    check.fail("the curvature model (" + std::to_string(input_model_->size()) +
-               " records) does not match the input cloud (" +
-               std::to_string(input_->size()) + " points)");
-  if (message)
-    *message = check.message();
-  return check.ok();
+  detail::checkCloudAndModel(check, input_, input_model_, true);
+  return check.result(message);
 }
 
 template <typename PointT>

@@ -165,9 +165,7 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::validate(
   else if ((surface_ ? surface_ : input_)->size() >
            std::numeric_limits<std::uint32_t>::max())
     check.fail("more than 2^32 points");
-  if (message)
-    *message = check.message();
-  return check.ok();
+  return check.result(message);
 }
 
 template <typename PointInT, typename PointNT, typename PointOutT>

@@ -63,15 +63,8 @@ NormalDrivenDenoising<PointT>::validate(std::string* message) const
 {
   detail::OptionCheck check(this->getClassName());
   detail::checkOptions(options_, check);
-  if (!input_)
-    check.fail("no input cloud");
-  else if (input_model_ && !input_model_->matches(*input_))
-    check.fail("the curvature model (" + std::to_string(input_model_->size()) +
-               " records) does not match the input cloud (" +
-               std::to_string(input_->size()) + " points)");
-  if (message)
-    *message = check.message();
-  return check.ok();
+  detail::checkCloudAndModel(check, input_, input_model_, false);
+  return check.result(message);
 }
 
 template <typename PointT>

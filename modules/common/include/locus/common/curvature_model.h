@@ -7,6 +7,7 @@
 
 #include <locus/common/export.h>
 #include <locus/common/point_types.h>
+#include <locus/common/stage.h>
 
 #include <pcl/console/print.h>
 #include <pcl/point_cloud.h>
@@ -184,4 +185,25 @@ modelFitsCloud(const CurvatureModel::ConstPtr& model,
   return false;
 }
 
+namespace detail {
+
+/// \brief The input checks every stage's validate() shares: a cloud (and not
+/// an empty one, when `non_empty`) and, when a model is given, one computed on
+/// that cloud.
+template <typename PointT>
+void
+checkCloudAndModel(OptionCheck& check,
+                   const std::shared_ptr<const pcl::PointCloud<PointT>>& cloud,
+                   const CurvatureModel::ConstPtr& model,
+                   bool non_empty)
+{
+  if (!cloud || (non_empty && cloud->empty()))
+    check.fail(non_empty ? "no input cloud, or an empty one" : "no input cloud");
+  else if (model && !model->matches(*cloud))
+    check.fail("the curvature model (" + std::to_string(model->size()) +
+               " records) was not computed on the input cloud (" +
+               std::to_string(cloud->size()) + " points)");
+}
+
+} // namespace detail
 } // namespace locus

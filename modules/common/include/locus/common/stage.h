@@ -63,14 +63,29 @@ public:
   OptionCheck& require(bool ok, const char* name, double value, const char* rule);
   /// A failure that is not one option's (the input, the model): `what` as it is.
   OptionCheck& fail(const std::string& what);
+  /// \brief Names the options checked from now on `prefix` + name (a nested
+  /// struct: "curvature_options."); returns the previous prefix, which
+  /// setPrefix(previous) restores.
+  std::string setPrefix(std::string prefix);
+  /// The prefix of the names now.
+  const std::string& prefix() const { return prefix_; }
 
   /// True when every check so far passed.
   bool ok() const { return message_.empty(); }
   /// The first failure (empty when ok()).
   const std::string& message() const { return message_; }
+  /// What validate() returns: ok(), with the message copied to `message`
+  /// (when given).
+  bool result(std::string* message) const
+  {
+    if (message)
+      *message = message_;
+    return ok();
+  }
 
 private:
   std::string stage_;
+  std::string prefix_;
   std::string message_;
 };
 
