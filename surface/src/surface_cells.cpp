@@ -4,6 +4,7 @@
 #include <locus/surface/surface_cells.h>
 
 #include <locus/common/local_frame.h>
+#include <locus/common/morton_order.h>
 #include <locus/common/threads.h>
 
 #include <pcl/kdtree/kdtree_flann.h>
@@ -20,21 +21,24 @@
 
 namespace locus {
 
+namespace detail {
+/// What one chunk of sites (consecutive in Morton order) built, flat.
+struct ChunkCells
+{
+  std::vector<std::uint32_t> sites;
+  std::vector<std::uint32_t> vertex_counts, edge_counts;
+  std::vector<Eigen::Vector2f> vertices;
+  std::vector<std::uint32_t> edges;
+  std::vector<float> radius;
+  std::vector<std::uint8_t> open;
+};
+} // namespace detail
+
 namespace {
 
 /// Sites per work item of the construction: results are concatenated in
 /// chunk order, so they do not depend on the thread count.
 constexpr std::size_t kChunk = 2048;
-
-/// What one chunk of sites built.
-struct ChunkCells
-{
-  std::vector<std::uint32_t> vertex_counts;
-  std::vector<Eigen::Vector2f> vertices;
-  std::vector<std::vector<std::uint32_t>> edge_sites;
-  std::vector<float> radius;
-  std::vector<std::uint8_t> open;
-};
 
 double
 pointSegmentDistance(const Eigen::Vector3d& x,
@@ -95,6 +99,7 @@ SurfaceCells::normalOf(const CurvatureRecord& record)
 void
 SurfaceCells::buildCell(std::size_t i,
                         const std::vector<std::uint32_t>& sites,
+                        ClipScratch& scratch,
                         std::vector<Eigen::Vector2f>& polygon,
                         std::vector<std::int64_t>& edges,
                         float& radius,
@@ -111,11 +116,12 @@ SurfaceCells::buildCell(std::size_t i,
   // The polygon in the tangent frame (site at the origin), counter-clockwise;
   // label k: the site whose bisector holds the edge from vertex k (-1: the
   // initial square).
-  std::vector<Eigen::Vector2d> poly = {
-      {-half, -half}, {half, -half}, {half, half}, {-half, half}};
-  std::vector<std::int64_t> label(4, -1);
-  std::vector<Eigen::Vector2d> next_poly;
-  std::vector<std::int64_t> next_label;
+  std::vector<Eigen::Vector2d>& poly = scratch.poly;
+  std::vector<std::int64_t>& label = scratch.label;
+  std::vector<Eigen::Vector2d>& next_poly = scratch.next_poly;
+  std::vector<std::int64_t>& next_label = scratch.next_label;
+  poly.assign({{-half, -half}, {half, -half}, {half, half}, {-half, half}});
+  label.assign(4, -1);
   for (const auto j : sites) {
     const Eigen::Vector3d d = positions_[j].cast<double>() - p;
     const Eigen::Vector2d a(d.dot(u), d.dot(v));
@@ -161,12 +167,19 @@ SurfaceCells::buildCell(std::size_t i,
 }
 
 void
-SurfaceCells::symmetrize(const std::vector<std::vector<std::uint32_t>>& edge_sites)
+SurfaceCells::symmetrize(const std::vector<std::uint32_t>& edge_offsets,
+                         const std::vector<std::uint32_t>& edge_sites)
 {
   const std::size_t n = positions_.size();
+  const auto edges_of = [&](std::size_t i) {
+    CurvatureModel::Span<std::uint32_t> e;
+    e.first = edge_sites.data() + edge_offsets[i];
+    e.count = edge_offsets[i + 1] - edge_offsets[i];
+    return e;
+  };
   std::vector<std::uint32_t> degree(n + 1, 0);
   for (std::size_t i = 0; i < n; ++i)
-    for (const auto j : edge_sites[i]) {
+    for (const auto j : edges_of(i)) {
       ++degree[i];
       ++degree[j];
     }
@@ -176,7 +189,7 @@ SurfaceCells::symmetrize(const std::vector<std::vector<std::uint32_t>>& edge_sit
   std::vector<std::uint32_t> all(start[n]);
   std::vector<std::uint64_t> fill(start.begin(), start.end() - 1);
   for (std::size_t i = 0; i < n; ++i)
-    for (const auto j : edge_sites[i]) {
+    for (const auto j : edges_of(i)) {
       all[fill[i]++] = j;
       all[fill[j]++] = static_cast<std::uint32_t>(i);
     }
@@ -192,6 +205,48 @@ SurfaceCells::symmetrize(const std::vector<std::vector<std::uint32_t>>& edge_sit
     adjacency_offsets_[i + 1] = static_cast<std::uint32_t>(adjacency_.size());
   }
   adjacency_.shrink_to_fit();
+}
+
+void
+SurfaceCells::assemble(std::vector<detail::ChunkCells>& results)
+{
+  const std::size_t n = positions_.size();
+  // Where each site's result is: chunk, position, vertex and edge offsets.
+  struct Where
+  {
+    std::uint32_t chunk{0}, row{0};
+    std::uint64_t vertex{0}, edge{0};
+  };
+  std::vector<Where> where(n);
+  for (std::size_t c = 0; c < results.size(); ++c) {
+    std::uint64_t v = 0, e = 0;
+    for (std::size_t r = 0; r < results[c].sites.size(); ++r) {
+      where[results[c].sites[r]] =
+          Where{static_cast<std::uint32_t>(c), static_cast<std::uint32_t>(r), v, e};
+      v += results[c].vertex_counts[r];
+      e += results[c].edge_counts[r];
+    }
+  }
+  radius_.assign(n, 0.f);
+  polygon_offsets_.assign(n + 1, 0);
+  std::vector<std::uint32_t> edge_offsets(n + 1, 0), edge_sites;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (valid_[i]) {
+      const Where& w = where[i];
+      const detail::ChunkCells& c = results[w.chunk];
+      const auto vb = c.vertices.begin() + static_cast<std::ptrdiff_t>(w.vertex);
+      polygon_.insert(polygon_.end(), vb, vb + c.vertex_counts[w.row]);
+      const auto eb = c.edges.begin() + static_cast<std::ptrdiff_t>(w.edge);
+      edge_sites.insert(edge_sites.end(), eb, eb + c.edge_counts[w.row]);
+      radius_[i] = c.radius[w.row];
+      if (c.open[w.row])
+        valid_[i] = 2;
+    }
+    polygon_offsets_[i + 1] = static_cast<std::uint32_t>(polygon_.size());
+    edge_offsets[i + 1] = static_cast<std::uint32_t>(edge_sites.size());
+  }
+  results.clear();
+  symmetrize(edge_offsets, edge_sites);
 }
 
 bool
@@ -254,8 +309,15 @@ SurfaceCells::build(const std::vector<Eigen::Vector3f>& positions,
   tree.setSortedResults(true);
   tree.setInputCloud(tree_cloud);
 
-  const std::size_t chunks = (n + kChunk - 1) / kChunk;
-  std::vector<ChunkCells> results(chunks);
+  // Sites in Morton order (cache-friendly searches); each site's result
+  // depends on itself alone, so the order changes nothing but speed.
+  pcl::Indices all_sites(tree_cloud->size());
+  for (std::size_t k = 0; k < all_sites.size(); ++k)
+    all_sites[k] = static_cast<int>(k);
+  const std::vector<std::size_t> order = detail::mortonOrder(*tree_cloud, all_sites);
+  const std::size_t m = order.size();
+  const std::size_t chunks = (m + kChunk - 1) / kChunk;
+  std::vector<detail::ChunkCells> results(chunks);
   const int k_max =
       std::min<int>(options_.max_candidates + 1, static_cast<int>(tree_cloud->size()));
   const int k = std::min<int>(options_.candidates + 1, k_max);
@@ -266,72 +328,51 @@ SurfaceCells::build(const std::vector<Eigen::Vector3f>& positions,
     std::vector<std::uint32_t> sites;
     std::vector<Eigen::Vector2f> polygon;
     std::vector<std::int64_t> edges;
+    ClipScratch scratch;
 #pragma omp for schedule(dynamic, 1)
     for (std::ptrdiff_t c = 0; c < static_cast<std::ptrdiff_t>(chunks); ++c) {
-      ChunkCells& out = results[static_cast<std::size_t>(c)];
+      detail::ChunkCells& out = results[static_cast<std::size_t>(c)];
       const std::size_t first = static_cast<std::size_t>(c) * kChunk;
-      const std::size_t last = std::min(n, first + kChunk);
-      for (std::size_t i = first; i < last; ++i) {
+      const std::size_t last = std::min(m, first + kChunk);
+      for (std::size_t o = first; o < last; ++o) {
+        const std::uint32_t i = tree_index[order[o]];
         float radius = 0.f;
         bool open = false;
-        polygon.clear();
-        edges.clear();
-        if (valid_[i]) {
-          const pcl::PointXYZ q(
-              positions_[i].x(), positions_[i].y(), positions_[i].z());
-          // Every compatible site within the searched radius clips the cell;
-          // the search grows until no site beyond it can reach the cell (the
-          // security radius: twice the circumradius), or up to the cap for
-          // cells that stay open.
-          for (int want = k;; want = std::min(2 * want, k_max)) {
-            tree.nearestKSearch(q, want, nn, d2);
-            sites.clear();
-            for (std::size_t r = 0; r < nn.size(); ++r) {
-              const std::uint32_t j = tree_index[static_cast<std::size_t>(nn[r])];
-              if (j != i && d2[r] > 0.f && normals_[i].dot(normals_[j]) > 0.f)
-                sites.push_back(j);
-            }
-            buildCell(i, sites, polygon, edges, radius, open);
-            const bool exhausted = static_cast<int>(nn.size()) < want || want >= k_max;
-            const double reach =
-                nn.empty() ? 0.0 : std::sqrt(static_cast<double>(d2.back()));
-            const bool enough = static_cast<int>(sites.size()) >= options_.neighbours;
-            if (exhausted || (enough && 2.0 * radius <= reach) ||
-                (enough && open && want >= 4 * options_.candidates))
-              break;
+        const pcl::PointXYZ& q = (*tree_cloud)[order[o]];
+        // Every compatible site within the searched radius clips the cell;
+        // the search grows until no site beyond it can reach the cell (the
+        // security radius: twice the circumradius), or up to the cap for
+        // cells that stay open.
+        for (int want = k;; want = std::min(2 * want, k_max)) {
+          tree.nearestKSearch(q, want, nn, d2);
+          sites.clear();
+          for (std::size_t r = 0; r < nn.size(); ++r) {
+            const std::uint32_t j = tree_index[static_cast<std::size_t>(nn[r])];
+            if (j != i && d2[r] > 0.f && normals_[i].dot(normals_[j]) > 0.f)
+              sites.push_back(j);
           }
+          buildCell(i, sites, scratch, polygon, edges, radius, open);
+          const bool exhausted = static_cast<int>(nn.size()) < want || want >= k_max;
+          const double reach =
+              nn.empty() ? 0.0 : std::sqrt(static_cast<double>(d2.back()));
+          const bool enough = static_cast<int>(sites.size()) >= options_.neighbours;
+          if (exhausted || (enough && 2.0 * radius <= reach) ||
+              (enough && open && want >= 4 * options_.candidates))
+            break;
         }
+        out.sites.push_back(i);
         out.vertex_counts.push_back(static_cast<std::uint32_t>(polygon.size()));
         out.vertices.insert(out.vertices.end(), polygon.begin(), polygon.end());
-        out.edge_sites.emplace_back(edges.begin(), edges.end());
+        out.edge_counts.push_back(static_cast<std::uint32_t>(edges.size()));
+        for (const auto e : edges)
+          out.edges.push_back(static_cast<std::uint32_t>(e));
         out.radius.push_back(radius);
         out.open.push_back(open ? 1 : 0);
       }
     }
   }
-  radius_.resize(n);
-  polygon_offsets_.assign(n + 1, 0);
-  std::vector<std::vector<std::uint32_t>> edge_sites;
-  edge_sites.reserve(n);
-  std::size_t i = 0;
-  for (ChunkCells& c : results) {
-    std::size_t v = 0;
-    for (std::size_t r = 0; r < c.radius.size(); ++r, ++i) {
-      polygon_.insert(polygon_.end(),
-                      c.vertices.begin() + static_cast<std::ptrdiff_t>(v),
-                      c.vertices.begin() +
-                          static_cast<std::ptrdiff_t>(v + c.vertex_counts[r]));
-      v += c.vertex_counts[r];
-      polygon_offsets_[i + 1] = static_cast<std::uint32_t>(polygon_.size());
-      radius_[i] = c.radius[r];
-      if (valid_[i] && c.open[r])
-        valid_[i] = 2;
-      edge_sites.push_back(std::move(c.edge_sites[r]));
-    }
-    c = ChunkCells();
-  }
+  assemble(results);
   polygon_.shrink_to_fit();
-  symmetrize(edge_sites);
   heads_[0].assign(n, kNone);
   heads_[1].assign(n, kNone);
   countReport();

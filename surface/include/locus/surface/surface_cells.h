@@ -22,6 +22,10 @@
 
 namespace locus {
 
+namespace detail {
+struct ChunkCells; // the construction's per-chunk results (surface_cells.cpp)
+} // namespace detail
+
 /// \brief Options of SurfaceCells (the class has a setter of the same name for
 /// each field).
 struct SurfaceCellsOptions
@@ -246,15 +250,25 @@ private:
              bool model_matches);
   /// The unit normal of record i (corrected, else input), or NaN.
   static Eigen::Vector3f normalOf(const CurvatureRecord& record);
+  /// Buffers of the polygon clipping (one per thread).
+  struct ClipScratch
+  {
+    std::vector<Eigen::Vector2d> poly, next_poly;
+    std::vector<std::int64_t> label, next_label;
+  };
   /// The polygon and the edge sites of cell i (one thread's work).
   void buildCell(std::size_t i,
                  const std::vector<std::uint32_t>& sites,
+                 ClipScratch& scratch,
                  std::vector<Eigen::Vector2f>& polygon,
                  std::vector<std::int64_t>& edges,
                  float& radius,
                  bool& open) const;
-  /// The symmetric adjacency from the edge sites of every polygon.
-  void symmetrize(const std::vector<std::vector<std::uint32_t>>& edge_sites);
+  /// The per-chunk results in site order, then the symmetric adjacency.
+  void assemble(std::vector<detail::ChunkCells>& results);
+  /// The symmetric adjacency from the edge sites of every polygon (CSR).
+  void symmetrize(const std::vector<std::uint32_t>& edge_offsets,
+                  const std::vector<std::uint32_t>& edge_sites);
   void countReport();
 
   SurfaceCellsOptions options_;
