@@ -4,7 +4,7 @@ include(GoogleTest)
 # The helpers the tests share (support/locus_test_support.h).
 add_library(locus_test_support STATIC support/locus_test_support.cpp)
 target_include_directories(locus_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
-target_link_libraries(locus_test_support PUBLIC locus::features locus::synth)
+target_link_libraries(locus_test_support PUBLIC locus::features locus::synth GTest::gtest)
 locus_set_warnings(locus_test_support)
 
 locus_add_test(test_point_types SOURCES common/test_point_types.cpp

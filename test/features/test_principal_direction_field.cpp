@@ -39,22 +39,35 @@ runField(const pcl::PointCloud<pcl::PointNormal>::Ptr& cloud,
   return out;
 }
 
+/// The field of `f` on the synthetic cloud `s` and its estimated model.
+locus::CurvatureModel
+runField(const locus::synth::SynthCloud& s, Field& f, double alpha = 0.0)
+{
+  const auto cloud = toPcl(s);
+  return runField(cloud, modelOf(cloud), alpha, &f);
+}
+
 double
 meanD1Error(const locus::synth::SynthCloud& s, const locus::CurvatureModel& m)
 {
-  std::vector<locus::synth::SurfacePoint> truth;
-  std::vector<locus::synth::CurvatureEstimate> est;
-  std::vector<bool> mask;
-  for (std::size_t i = 0; i < s.points.size(); ++i) {
-    truth.push_back(s.points[i].truth);
-    locus::synth::CurvatureEstimate e;
-    e.k1 = m[i].k1;
-    e.k2 = m[i].k2;
-    e.d1 = m[i].d1.cast<double>();
-    est.push_back(e);
-    mask.push_back(!s.points[i].outlier && !(m[i].flags & locus::FLAG_BOUNDARY));
-  }
-  return locus::synth::curvatureErrors(truth, est, mask).d1_error_deg;
+  return score(s, m).d1_error_deg;
+}
+
+/// The noisy torus of the energy tests (500 points at 0.5 h, seed 11).
+Cloud::Ptr
+noisyTorus()
+{
+  return toPcl(makeSynth("torus", 500, 0.5, false, 0.0, 11));
+}
+
+/// The smoothing energy of `cloud` and its `model` at smoothing `alpha`, on
+/// one thread.
+locus::detail::DirectionSmoothingEnergy
+energyOf(const Cloud::Ptr& cloud, const locus::CurvatureModel& model, double alpha)
+{
+  locus::DirectionFieldOptions opt;
+  opt.smoothing = alpha;
+  return {positionsOf(*cloud), model, opt, 1};
 }
 
 /// Angle in [0, 45] degrees between two cross fields' lines (directions modulo
@@ -80,13 +93,8 @@ ellipsoidUmbilics()
 
 TEST(PrincipalDirectionField, GradientMatchesCentralDifferences)
 {
-  const auto s = makeSynth("torus", 500, 0.5, false, 0.0, 11);
-  const auto cloud = toPcl(s);
-  const auto model = modelOf(cloud, 1);
-  locus::DirectionFieldOptions opt;
-  opt.smoothing = 0.4;
-  const locus::detail::DirectionSmoothingEnergy energy(
-      positionsOf(*cloud), *model, opt, 1);
+  const auto cloud = noisyTorus();
+  const auto energy = energyOf(cloud, *modelOf(cloud, 1), 0.4);
   ASSERT_GT(energy.numParameters(), 400);
   ASSERT_GT(energy.numPairs(), 5000u);
   std::mt19937 mt(42);
@@ -103,13 +111,9 @@ TEST(PrincipalDirectionField, GradientMatchesCentralDifferences)
 TEST(PrincipalDirectionField, EnergyIsALineFieldEnergy)
 {
   // Invariant to n pi in any theta_i, not to pi / 2; zero data term at theta_0.
-  const auto s = makeSynth("torus", 500, 0.5, false, 0.0, 11);
-  const auto cloud = toPcl(s);
+  const auto cloud = noisyTorus();
   const auto model = modelOf(cloud, 1);
-  locus::DirectionFieldOptions opt;
-  opt.smoothing = 0.3;
-  const locus::detail::DirectionSmoothingEnergy energy(
-      positionsOf(*cloud), *model, opt, 1);
+  const auto energy = energyOf(cloud, *model, 0.3);
   std::vector<double> x = energy.initialAngles();
   const double e0 = energyAt(energy, x);
   std::vector<double> y = x;
@@ -120,19 +124,15 @@ TEST(PrincipalDirectionField, EnergyIsALineFieldEnergy)
   z[5] += 0.5 * kPi;
   EXPECT_GT(energyAt(energy, z), e0 + 1e-3);
   // Alpha 0: the data term alone, zero at the start angles.
-  opt.smoothing = 0.0;
-  const locus::detail::DirectionSmoothingEnergy data_only(
-      positionsOf(*cloud), *model, opt, 1);
+  const auto data_only = energyOf(cloud, *model, 0.0);
   EXPECT_NEAR(energyAt(data_only, data_only.initialAngles()), 0.0, 1e-9);
 }
 
 TEST(PrincipalDirectionField, SphereIsOneRegionWithTheReferenceField)
 {
   const auto s = makeSynth("sphere", 4000, 0.0, true);
-  const auto cloud = toPcl(s);
-  const auto model = modelOf(cloud);
   Field f;
-  const locus::CurvatureModel out = runField(cloud, model, 0.0, &f);
+  const locus::CurvatureModel out = runField(s, f);
   ASSERT_EQ(out.umbilicRegionCount(), 1u);
   ASSERT_EQ(f.getUmbilicRegions().size(), 1u);
   EXPECT_EQ(f.getUmbilicRegions()[0].source, locus::UmbilicDirectionSource::Reference);
@@ -165,10 +165,8 @@ TEST(PrincipalDirectionField, SphereIsOneRegionWithTheReferenceField)
 TEST(PrincipalDirectionField, CubeFacesAreSixRegionsAlignedWithTheirEdges)
 {
   const auto s = makeSynth("cube", 6000, 0.0, false);
-  const auto cloud = toPcl(s);
-  const auto model = modelOf(cloud);
   Field f;
-  const locus::CurvatureModel out = runField(cloud, model, 0.0, &f);
+  const locus::CurvatureModel out = runField(s, f);
   // The six largest regions: one face each, all faces.
   std::vector<locus::UmbilicRegion> regions = f.getUmbilicRegions();
   std::sort(regions.begin(), regions.end(), [](const auto& a, const auto& b) {
@@ -221,10 +219,8 @@ TEST(PrincipalDirectionField, CubeFacesAreSixRegionsAlignedWithTheirEdges)
 TEST(PrincipalDirectionField, EllipsoidHasFourUmbilicsOfIndexOneHalf)
 {
   const auto s = makeSynth("ellipsoid", 6000, 0.0, true);
-  const auto cloud = toPcl(s);
-  const auto model = modelOf(cloud);
   Field f;
-  const locus::CurvatureModel out = runField(cloud, model, 0.0, &f);
+  const locus::CurvatureModel out = runField(s, f);
   const auto umbilics = ellipsoidUmbilics();
   // Every region lies near an analytic umbilic, and each one has a region.
   std::vector<bool> has_region(4, false);
@@ -503,47 +499,25 @@ TEST(PrincipalDirectionField, MonkeySaddleUmbilicHasIndexMinusOneHalf)
 
 namespace {
 
-using FieldBad = BadOption<locus::DirectionFieldOptions>;
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-
-#define LOCUS_BAD(field, value)                                       \
-  FieldBad                                                            \
-  {                                                                   \
-#field, [](locus::DirectionFieldOptions & o) { o.field = value; } \
-  }
+using FieldOptions = locus::DirectionFieldOptions;
+#define LOCUS_BAD(field, ...) LOCUS_BAD_OPTION(FieldOptions, field, __VA_ARGS__)
 
 /// Every rule of checkOptions(DirectionFieldOptions), and the estimator's
 /// options it holds.
-std::vector<FieldBad>
+std::vector<BadOption<FieldOptions>>
 badFieldOptions()
 {
-  return {LOCUS_BAD(min_region_size, 0),
-          LOCUS_BAD(region_normal_angle, -1.0),
-          LOCUS_BAD(region_normal_angle, 181.0),
-          LOCUS_BAD(region_normal_angle, kNaN),
-          LOCUS_BAD(degenerate_ratio, -0.1),
-          LOCUS_BAD(degenerate_ratio, 1.1),
-          LOCUS_BAD(degenerate_ratio, kNaN),
-          LOCUS_BAD(boundary_agreement, -0.1),
-          LOCUS_BAD(boundary_agreement, 1.5),
-          LOCUS_BAD(boundary_agreement, kNaN),
-          LOCUS_BAD(smoothing, 1.0),
-          LOCUS_BAD(smoothing, -0.1),
-          LOCUS_BAD(smoothing, kNaN),
-          LOCUS_BAD(anisotropy_clamp, 0.5),
-          LOCUS_BAD(anisotropy_clamp, kNaN),
-          LOCUS_BAD(max_iterations, -1),
-          LOCUS_BAD(function_tolerance, -1.0),
-          LOCUS_BAD(function_tolerance, kNaN),
-          LOCUS_BAD(gradient_tolerance, -1.0),
-          LOCUS_BAD(gradient_tolerance, kNaN),
-          LOCUS_BAD(parameter_tolerance, -1.0),
-          LOCUS_BAD(parameter_tolerance, kNaN),
-          LOCUS_BAD(lbfgs_rank, 0),
-          LOCUS_BAD(curvature_options.candidates, 2),
-          LOCUS_BAD(curvature_options.region_factor, -1.0),
-          LOCUS_BAD(curvature_options.umbilic_ratio, kNaN),
-          LOCUS_BAD(curvature_options.passes, 0)};
+  return joinBad<FieldOptions>({LOCUS_BAD(min_region_size, 0),
+                                LOCUS_BAD(region_normal_angle, -1.0, 181.0, kNaN),
+                                LOCUS_BAD(degenerate_ratio, -0.1, 1.1, kNaN),
+                                LOCUS_BAD(boundary_agreement, -0.1, 1.5, kNaN),
+                                LOCUS_BAD(smoothing, 1.0, -0.1, kNaN),
+                                LOCUS_BAD(anisotropy_clamp, 0.5, kNaN),
+                                LOCUS_BAD(curvature_options.candidates, 2),
+                                LOCUS_BAD(curvature_options.region_factor, -1.0),
+                                LOCUS_BAD(curvature_options.umbilic_ratio, kNaN),
+                                LOCUS_BAD(curvature_options.passes, 0),
+                                badSolverOptions<FieldOptions>()});
 }
 
 #undef LOCUS_BAD
@@ -554,16 +528,10 @@ TEST(PrincipalDirectionField, DefaultOptionsValidate)
 {
   const auto cloud = toPcl(makeSynth("sphere", 800, 0.0, true));
   Field f(1);
-  std::string message;
-  EXPECT_FALSE(f.validate(&message)); // no input yet
-  EXPECT_FALSE(message.empty());
-  f.setInputCloud(cloud);
-  EXPECT_TRUE(f.validate(&message)) << message;
-  EXPECT_TRUE(message.empty());
+  expectDefaultsValidate(f, [&](Field& g) { g.setInputCloud(cloud); });
   locus::CurvatureModel out;
   EXPECT_TRUE(f.compute(out));
-  EXPECT_TRUE(f.getReport().success);
-  EXPECT_TRUE(f.getReport().message.empty());
+  expectAccepted(f.getReport());
 }
 
 // Each bad option is refused by validate() with its name; compute() returns
@@ -571,23 +539,17 @@ TEST(PrincipalDirectionField, DefaultOptionsValidate)
 TEST(PrincipalDirectionField, RejectsEachBadOption)
 {
   const auto cloud = toPcl(makeSynth("sphere", 500, 0.0, true));
-  for (const auto& bad : badFieldOptions()) {
-    locus::DirectionFieldOptions o;
-    bad.set(o);
-    Field f(1);
-    f.setOptions(o);
-    f.setInputCloud(cloud);
-    std::string message;
-    EXPECT_FALSE(f.validate(&message)) << bad.name;
-    EXPECT_TRUE(namesOption(message, bad.name)) << bad.name << ": " << message;
-    locus::CurvatureModel untouched;
-    EXPECT_FALSE(f.compute(untouched)) << bad.name;
-    EXPECT_EQ(untouched.size(), 0u) << bad.name;
-    EXPECT_FALSE(f.getModel()) << bad.name;
-    EXPECT_FALSE(f.getReport().success) << bad.name;
-    EXPECT_TRUE(namesOption(f.getReport().message, bad.name))
-        << bad.name << ": " << f.getReport().message;
-  }
+  expectRejectsEachBadOption<Field>(
+      badFieldOptions(),
+      1,
+      [&](Field& f) { f.setInputCloud(cloud); },
+      [](Field& f, const std::string& name) {
+        locus::CurvatureModel untouched;
+        EXPECT_FALSE(f.compute(untouched)) << name;
+        EXPECT_EQ(untouched.size(), 0u) << name;
+        EXPECT_FALSE(f.getModel()) << name;
+        expectRefused(f.getReport(), name);
+      });
 }
 
 // ---- Setters -------------------------------------------------------------------

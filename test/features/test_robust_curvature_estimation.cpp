@@ -15,6 +15,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <limits>
 #include <numeric>
 #include <random>
@@ -739,53 +740,29 @@ TEST(RobustCurvatureEstimation, MedianBySelection)
 
 namespace {
 
-using EstimatorBad = BadOption<locus::RobustCurvatureOptions>;
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-constexpr double kInf = std::numeric_limits<double>::infinity();
-
-#define LOCUS_BAD(field, value)                                        \
-  EstimatorBad                                                         \
-  {                                                                    \
-#field, [](locus::RobustCurvatureOptions & o) { o.field = value; } \
-  }
+using EstimatorOptions = locus::RobustCurvatureOptions;
+#define LOCUS_BAD(field, ...) LOCUS_BAD_OPTION(EstimatorOptions, field, __VA_ARGS__)
 
 /// Every rule of checkOptions(RobustCurvatureOptions): NaN, infinite,
 /// negative, zero and out-of-range values.
-std::vector<EstimatorBad>
+std::vector<BadOption<EstimatorOptions>>
 badEstimatorOptions()
 {
-  return {LOCUS_BAD(candidates, 2),
-          LOCUS_BAD(candidates, -1),
-          LOCUS_BAD(boundary_radius, 0.0),
-          LOCUS_BAD(boundary_radius, -1.0),
-          LOCUS_BAD(boundary_radius, kNaN),
-          LOCUS_BAD(boundary_radius, kInf),
-          LOCUS_BAD(region_factor, 0.0),
-          LOCUS_BAD(region_factor, kNaN),
-          LOCUS_BAD(max_iterations, 0),
-          LOCUS_BAD(tolerance, -1e-3),
-          LOCUS_BAD(tolerance, kNaN),
-          LOCUS_BAD(trim, 0.0),
-          LOCUS_BAD(trim, kNaN),
-          LOCUS_BAD(sigma_floor, -1.0),
-          LOCUS_BAD(sigma_floor, kNaN),
-          LOCUS_BAD(geometric_floor, 0.0),
-          LOCUS_BAD(geometric_floor, kNaN),
-          LOCUS_BAD(umbilic_ratio, 1.5),
-          LOCUS_BAD(umbilic_ratio, -0.1),
-          LOCUS_BAD(umbilic_ratio, kNaN),
-          LOCUS_BAD(flat_curvature, -1.0),
-          LOCUS_BAD(flat_curvature, kNaN),
-          LOCUS_BAD(adaptive_max_factor, 0.0),
-          LOCUS_BAD(adaptive_max_factor, kNaN),
-          LOCUS_BAD(adaptive_growth, 1.0),
-          LOCUS_BAD(adaptive_growth, 0.5),
-          LOCUS_BAD(adaptive_growth, kNaN),
-          LOCUS_BAD(adaptive_threshold, -0.5),
-          LOCUS_BAD(adaptive_threshold, kNaN),
-          LOCUS_BAD(passes, 0),
-          LOCUS_BAD(spacing, -1.0),
-          LOCUS_BAD(spacing, kNaN)};
+  return joinBad<EstimatorOptions>({LOCUS_BAD(candidates, 2, -1),
+                                    LOCUS_BAD(boundary_radius, 0.0, -1.0, kNaN, kInf),
+                                    LOCUS_BAD(region_factor, 0.0, kNaN),
+                                    LOCUS_BAD(max_iterations, 0),
+                                    LOCUS_BAD(tolerance, -1e-3, kNaN),
+                                    LOCUS_BAD(trim, 0.0, kNaN),
+                                    LOCUS_BAD(sigma_floor, -1.0, kNaN),
+                                    LOCUS_BAD(geometric_floor, 0.0, kNaN),
+                                    LOCUS_BAD(umbilic_ratio, 1.5, -0.1, kNaN),
+                                    LOCUS_BAD(flat_curvature, -1.0, kNaN),
+                                    LOCUS_BAD(adaptive_max_factor, 0.0, kNaN),
+                                    LOCUS_BAD(adaptive_growth, 1.0, 0.5, kNaN),
+                                    LOCUS_BAD(adaptive_threshold, -0.5, kNaN),
+                                    LOCUS_BAD(passes, 0),
+                                    LOCUS_BAD(spacing, -1.0, kNaN)});
 }
 
 #undef LOCUS_BAD
@@ -796,17 +773,13 @@ TEST(RobustCurvatureEstimation, DefaultOptionsValidate)
 {
   auto cloud = toPcl(makeSynth("sphere", 2000, 0.0, true));
   CurvatureEstimator est;
-  std::string message = "untouched";
-  EXPECT_FALSE(est.validate(&message)); // no input yet
-  EXPECT_FALSE(message.empty());
-  est.setInputCloud(cloud);
-  est.setInputNormals(cloud);
-  EXPECT_TRUE(est.validate(&message)) << message;
-  EXPECT_TRUE(message.empty());
+  expectDefaultsValidate(est, [&](CurvatureEstimator& e) {
+    e.setInputCloud(cloud);
+    e.setInputNormals(cloud);
+  });
   pcl::PointCloud<locus::PointCurvature> out;
   est.compute(out);
-  EXPECT_TRUE(est.getReport().success);
-  EXPECT_TRUE(est.getReport().message.empty());
+  expectAccepted(est.getReport());
   EXPECT_EQ(out.size(), cloud->size());
 }
 
@@ -815,27 +788,23 @@ TEST(RobustCurvatureEstimation, DefaultOptionsValidate)
 TEST(RobustCurvatureEstimation, RejectsEachBadOption)
 {
   auto cloud = toPcl(makeSynth("sphere", 500, 0.0, true));
-  for (const auto& bad : badEstimatorOptions()) {
-    locus::RobustCurvatureOptions o;
-    bad.set(o);
-    CurvatureEstimator est(1);
-    est.setOptions(o);
-    est.setInputCloud(cloud);
-    est.setInputNormals(cloud);
-    std::string message;
-    EXPECT_FALSE(est.validate(&message)) << bad.name;
-    EXPECT_TRUE(namesOption(message, bad.name)) << bad.name << ": " << message;
-    pcl::PointCloud<locus::PointCurvature> out;
-    out.resize(3); // compute() must not leave stale records
-    est.compute(out);
-    const auto& r = est.getReport();
-    EXPECT_FALSE(r.success) << bad.name;
-    EXPECT_TRUE(namesOption(r.message, bad.name)) << bad.name << ": " << r.message;
-    bool all_nan = true;
-    for (const auto& p : out.points)
-      all_nan = all_nan && std::isnan(p.k1) && std::isnan(p.k2);
-    EXPECT_TRUE(out.empty() || all_nan) << bad.name;
-  }
+  expectRejectsEachBadOption<CurvatureEstimator>(
+      badEstimatorOptions(),
+      1u,
+      [&](CurvatureEstimator& est) {
+        est.setInputCloud(cloud);
+        est.setInputNormals(cloud);
+      },
+      [](CurvatureEstimator& est, const std::string& name) {
+        pcl::PointCloud<locus::PointCurvature> out;
+        out.resize(3); // compute() must not leave stale records
+        est.compute(out);
+        expectRefused(est.getReport(), name);
+        bool all_nan = true;
+        for (const auto& p : out.points)
+          all_nan = all_nan && std::isnan(p.k1) && std::isnan(p.k2);
+        EXPECT_TRUE(out.empty() || all_nan) << name;
+      });
 }
 
 // A compute() does not freeze the neighbourhood settings: setOptions with
@@ -1033,25 +1002,37 @@ TEST(RobustCurvatureEstimation, EverySetterTakesEffect)
   EXPECT_EQ(region.options.region_factor, 2.0);
   EXPECT_LT(region.region, 0.7 * base.region);
 
-  const auto iterations = runWith(cloud, [](auto& e) { e.setMaxIterations(1); });
-  EXPECT_EQ(iterations.options.max_iterations, 1);
-  EXPECT_GT(changed(iterations.out, base.out), n / 10);
-
-  const auto tolerance = runWith(cloud, [](auto& e) { e.setTolerance(1e-8); });
-  EXPECT_EQ(tolerance.options.tolerance, 1e-8);
-  EXPECT_GT(changed(tolerance.out, base.out), n / 10);
-
-  const auto trim = runWith(cloud, [](auto& e) { e.setTrim(1.0); });
-  EXPECT_EQ(trim.options.trim, 1.0);
-  EXPECT_GT(changed(trim.out, base.out), n / 10);
-
-  const auto sigma = runWith(cloud, [](auto& e) { e.setSigmaFloor(0.5); });
-  EXPECT_EQ(sigma.options.sigma_floor, 0.5);
-  EXPECT_GT(changed(sigma.out, base.out), n / 10);
-
-  const auto geometric = runWith(cloud, [](auto& e) { e.setGeometricFloor(20.0); });
-  EXPECT_EQ(geometric.options.geometric_floor, 20.0);
-  EXPECT_GT(changed(geometric.out, base.out), n / 10);
+  // The setters whose option changes over a tenth of the records.
+  struct ManyRow
+  {
+    const char* name;
+    std::function<void(CurvatureEstimator&)> edit;
+    std::function<bool(const locus::RobustCurvatureOptions&)> holds;
+  };
+  const std::vector<ManyRow> many = {
+      {"max_iterations",
+       [](auto& e) { e.setMaxIterations(1); },
+       [](const auto& o) { return o.max_iterations == 1; }},
+      {"tolerance",
+       [](auto& e) { e.setTolerance(1e-8); },
+       [](const auto& o) { return o.tolerance == 1e-8; }},
+      {"trim",
+       [](auto& e) { e.setTrim(1.0); },
+       [](const auto& o) { return o.trim == 1.0; }},
+      {"sigma_floor",
+       [](auto& e) { e.setSigmaFloor(0.5); },
+       [](const auto& o) { return o.sigma_floor == 0.5; }},
+      {"geometric_floor",
+       [](auto& e) { e.setGeometricFloor(20.0); },
+       [](const auto& o) { return o.geometric_floor == 20.0; }},
+      {"max_pairs",
+       [](auto& e) { e.setMaxPairs(30); },
+       [](const auto& o) { return o.max_pairs == 30u; }}};
+  for (const ManyRow& row : many) {
+    const auto r = runWith(cloud, row.edit);
+    EXPECT_TRUE(row.holds(r.options)) << row.name;
+    EXPECT_GT(changed(r.out, base.out), n / 10) << row.name;
+  }
 
   // Umbilic ratio 0: every point with k1 k2 > 0 is umbilic.
   const auto umbilic = runWith(cloud, [](auto& e) { e.setUmbilicRatio(0.0); });
@@ -1062,10 +1043,6 @@ TEST(RobustCurvatureEstimation, EverySetterTakesEffect)
   const auto flat = runWith(cloud, [](auto& e) { e.setFlatCurvature(1e6); });
   EXPECT_EQ(flat.options.flat_curvature, 1e6);
   EXPECT_EQ(flat.report.umbilic, n);
-
-  const auto pairs = runWith(cloud, [](auto& e) { e.setMaxPairs(30); });
-  EXPECT_EQ(pairs.options.max_pairs, 30u);
-  EXPECT_GT(changed(pairs.out, base.out), n / 10);
 
   const auto warm = runWith(cloud, [](auto& e) { e.setWarmStart(false); });
   EXPECT_FALSE(warm.options.warm_start);

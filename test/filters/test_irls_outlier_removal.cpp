@@ -690,48 +690,30 @@ TEST(IRLSOutlierRemoval, ProgressAndCancellation)
 
 namespace {
 
-using FilterBad = BadOption<locus::IRLSOutlierOptions>;
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-
-#define LOCUS_BAD(field, value)                                    \
-  FilterBad                                                        \
-  {                                                                \
-#field, [](locus::IRLSOutlierOptions & o) { o.field = value; } \
-  }
+using FilterOptions = locus::IRLSOutlierOptions;
+#define LOCUS_BAD(field, ...) LOCUS_BAD_OPTION(FilterOptions, field, __VA_ARGS__)
 
 /// Every rule of checkOptions(IRLSOutlierOptions), and the estimator's
 /// options it holds.
-std::vector<FilterBad>
+std::vector<BadOption<FilterOptions>>
 badFilterOptions()
 {
-  return {LOCUS_BAD(vote_fraction, 1.0),
-          LOCUS_BAD(vote_fraction, -0.1),
-          LOCUS_BAD(vote_fraction, kNaN),
-          LOCUS_BAD(max_voter_scale, kNaN),
-          LOCUS_BAD(weight_threshold, -0.1),
-          LOCUS_BAD(weight_threshold, kNaN),
-          LOCUS_BAD(normal_tolerance, 90.0),
-          LOCUS_BAD(normal_tolerance, -1.0),
-          LOCUS_BAD(normal_tolerance, kNaN),
-          LOCUS_BAD(height_band, 0.0),
-          LOCUS_BAD(height_band, kNaN),
-          LOCUS_BAD(height_floor, -1.0),
-          LOCUS_BAD(height_floor, kNaN),
-          LOCUS_BAD(isolated_minimum_neighbourhood, -1),
-          LOCUS_BAD(isolation_radius, -1.0),
-          LOCUS_BAD(isolation_radius, kNaN),
-          LOCUS_BAD(min_component_fraction, 1.5),
-          LOCUS_BAD(min_component_fraction, -0.1),
-          LOCUS_BAD(min_component_fraction, kNaN),
-          LOCUS_BAD(component_distance, -1.0),
-          LOCUS_BAD(component_distance, kNaN),
-          LOCUS_BAD(spacing, -1.0),
-          LOCUS_BAD(spacing, kNaN),
-          LOCUS_BAD(max_iterations, 0),
-          LOCUS_BAD(curvature_options.candidates, 2),
-          LOCUS_BAD(curvature_options.region_factor, 0.0),
-          LOCUS_BAD(curvature_options.tolerance, kNaN),
-          LOCUS_BAD(curvature_options.passes, 0)};
+  return joinBad<FilterOptions>({LOCUS_BAD(vote_fraction, 1.0, -0.1, kNaN),
+                                 LOCUS_BAD(max_voter_scale, kNaN),
+                                 LOCUS_BAD(weight_threshold, -0.1, kNaN),
+                                 LOCUS_BAD(normal_tolerance, 90.0, -1.0, kNaN),
+                                 LOCUS_BAD(height_band, 0.0, kNaN),
+                                 LOCUS_BAD(height_floor, -1.0, kNaN),
+                                 LOCUS_BAD(isolated_minimum_neighbourhood, -1),
+                                 LOCUS_BAD(isolation_radius, -1.0, kNaN),
+                                 LOCUS_BAD(min_component_fraction, 1.5, -0.1, kNaN),
+                                 LOCUS_BAD(component_distance, -1.0, kNaN),
+                                 LOCUS_BAD(spacing, -1.0, kNaN),
+                                 LOCUS_BAD(max_iterations, 0),
+                                 LOCUS_BAD(curvature_options.candidates, 2),
+                                 LOCUS_BAD(curvature_options.region_factor, 0.0),
+                                 LOCUS_BAD(curvature_options.tolerance, kNaN),
+                                 LOCUS_BAD(curvature_options.passes, 0)});
 }
 
 #undef LOCUS_BAD
@@ -742,16 +724,11 @@ TEST(IRLSOutlierRemoval, DefaultOptionsValidate)
 {
   const Synthetic s = makeCloud("sphere", 800, 0.0);
   IRLSOutlierRemoval<pcl::PointNormal> f(true);
-  std::string message;
-  EXPECT_FALSE(f.validate(&message)); // no input yet
-  EXPECT_FALSE(message.empty());
-  f.setInputCloud(s.cloud);
-  EXPECT_TRUE(f.validate(&message)) << message;
-  EXPECT_TRUE(message.empty());
+  expectDefaultsValidate(
+      f, [&](IRLSOutlierRemoval<pcl::PointNormal>& g) { g.setInputCloud(s.cloud); });
   pcl::Indices kept;
   f.filter(kept);
-  EXPECT_TRUE(f.getReport().success);
-  EXPECT_TRUE(f.getReport().message.empty());
+  expectAccepted(f.getReport());
   EXPECT_FALSE(kept.empty());
 }
 
@@ -759,29 +736,25 @@ TEST(IRLSOutlierRemoval, DefaultOptionsValidate)
 // nothing (positive or negative), removes nothing and says which option.
 TEST(IRLSOutlierRemoval, RejectsEachBadOption)
 {
+  using Stage = IRLSOutlierRemoval<pcl::PointNormal>;
   const Synthetic s = makeCloud("sphere", 500, 0.0);
-  for (const auto& bad : badFilterOptions()) {
-    locus::IRLSOutlierOptions o;
-    bad.set(o);
-    for (const bool negative : {false, true}) {
-      IRLSOutlierRemoval<pcl::PointNormal> f(true);
-      f.setOptions(o);
-      f.setInputCloud(s.cloud);
-      f.setNegative(negative);
-      std::string message;
-      EXPECT_FALSE(f.validate(&message)) << bad.name;
-      EXPECT_TRUE(namesOption(message, bad.name)) << bad.name << ": " << message;
-      pcl::Indices kept{1, 2, 3}; // filter() must clear it
-      f.filter(kept);
-      EXPECT_TRUE(kept.empty()) << bad.name;
-      EXPECT_TRUE(f.getRemovedIndices()->empty()) << bad.name;
-      EXPECT_FALSE(f.getCurvatureModel()) << bad.name;
-      const auto& r = f.getReport();
-      EXPECT_FALSE(r.success) << bad.name;
-      EXPECT_TRUE(namesOption(r.message, bad.name)) << bad.name << ": " << r.message;
-      EXPECT_EQ(r.removed, 0u) << bad.name;
-    }
-  }
+  for (const bool negative : {false, true})
+    expectRejectsEachBadOption<Stage>(
+        badFilterOptions(),
+        true,
+        [&](Stage& f) {
+          f.setInputCloud(s.cloud);
+          f.setNegative(negative);
+        },
+        [](Stage& f, const std::string& name) {
+          pcl::Indices kept{1, 2, 3}; // filter() must clear it
+          f.filter(kept);
+          EXPECT_TRUE(kept.empty()) << name;
+          EXPECT_TRUE(f.getRemovedIndices()->empty()) << name;
+          EXPECT_FALSE(f.getCurvatureModel()) << name;
+          expectRefused(f.getReport(), name);
+          EXPECT_EQ(f.getReport().removed, 0u) << name;
+        });
 }
 
 // ---- Setters -------------------------------------------------------------------

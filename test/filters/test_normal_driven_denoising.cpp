@@ -921,82 +921,56 @@ TEST(NormalDrivenDenoising, OtherPointTypes)
 
 namespace {
 
-using DenoiserBad = BadOption<locus::NormalDenoisingOptions>;
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-
-#define LOCUS_BAD(field, value)                                        \
-  DenoiserBad                                                          \
-  {                                                                    \
-#field, [](locus::NormalDenoisingOptions & o) { o.field = value; } \
-  }
+using DenoiserOptions = locus::NormalDenoisingOptions;
+using DenoiserBad = BadOption<DenoiserOptions>;
+#define LOCUS_BAD(field, ...) LOCUS_BAD_OPTION(DenoiserOptions, field, __VA_ARGS__)
 
 /// Every rule of checkOptions(NormalDenoisingOptions) and
 /// checkOptions(CreaseTargetOptions), and a few of the estimator's.
 std::vector<DenoiserBad>
 badDenoiserOptions()
 {
-  return {LOCUS_BAD(epsilon, 0.0),
-          LOCUS_BAD(epsilon, kNaN),
-          LOCUS_BAD(degenerate_area, -1.0),
-          LOCUS_BAD(degenerate_area, kNaN),
-          LOCUS_BAD(min_angle, -1.0),
-          LOCUS_BAD(min_angle, 181.0),
-          LOCUS_BAD(min_angle, kNaN),
-          LOCUS_BAD(max_angle, 181.0),
-          LOCUS_BAD(max_angle, kNaN),
-          DenoiserBad{"max_angle",
-                      [](locus::NormalDenoisingOptions& o) {
-                        o.min_angle = 100.0;
-                        o.max_angle = 50.0; // below min_angle
-                      }},
-          LOCUS_BAD(max_iterations, -1),
-          LOCUS_BAD(function_tolerance, -1.0),
-          LOCUS_BAD(function_tolerance, kNaN),
-          LOCUS_BAD(gradient_tolerance, -1.0),
-          LOCUS_BAD(gradient_tolerance, kNaN),
-          LOCUS_BAD(parameter_tolerance, -1.0),
-          LOCUS_BAD(parameter_tolerance, kNaN),
-          LOCUS_BAD(lbfgs_rank, 0),
-          LOCUS_BAD(outer_iterations, 0),
-          LOCUS_BAD(normal_gate, -1.0),
-          LOCUS_BAD(normal_gate, 181.0),
-          LOCUS_BAD(normal_gate, kNaN),
-          LOCUS_BAD(tangent_bound, 0.0),
-          LOCUS_BAD(tangent_bound, kNaN),
-          LOCUS_BAD(normal_bound, -1.0),
-          LOCUS_BAD(normal_bound, kNaN),
-          LOCUS_BAD(noise_scale, -1.0),
-          LOCUS_BAD(noise_scale, kNaN),
-          LOCUS_BAD(noise_neighbours, -1),
-          LOCUS_BAD(spacing, -1.0),
-          LOCUS_BAD(spacing, kNaN),
-          LOCUS_BAD(crease_options.support_scales, 0.0),
-          LOCUS_BAD(crease_options.support_scales, kNaN),
-          LOCUS_BAD(crease_options.rounds, -1),
-          LOCUS_BAD(crease_options.margin, 1.0),
-          LOCUS_BAD(crease_options.margin, -0.1),
-          LOCUS_BAD(crease_options.gate, -1.0),
-          LOCUS_BAD(crease_options.gate, kNaN),
-          LOCUS_BAD(crease_options.quadric_gate, -1.0),
-          LOCUS_BAD(crease_options.line_share, 1.5),
-          LOCUS_BAD(crease_options.line_band, 0.0),
-          LOCUS_BAD(crease_options.zone_support, -1),
-          LOCUS_BAD(crease_options.zone_angle, 91.0),
-          LOCUS_BAD(crease_options.zone_margin, 1.0),
-          LOCUS_BAD(crease_options.zone_hops, -1),
-          LOCUS_BAD(crease_options.points, -1),
-          LOCUS_BAD(crease_options.points_noise, 0.0),
-          LOCUS_BAD(crease_options.refine_scale, 0.0),
-          LOCUS_BAD(crease_options.wedge_band, 0.0),
-          LOCUS_BAD(crease_options.wedge_share, 1.5),
-          LOCUS_BAD(crease_options.fan_points, -1),
-          LOCUS_BAD(crease_options.snap_reach, -1.0),
-          LOCUS_BAD(crease_options.snap_limit, -1.0),
-          LOCUS_BAD(crease_options.snap_limit, kNaN),
-          LOCUS_BAD(crease_options.min_turn, 181.0),
-          LOCUS_BAD(curvature_options.candidates, 2),
-          LOCUS_BAD(curvature_options.trim, kNaN),
-          LOCUS_BAD(curvature_options.passes, 0)};
+  return joinBad<DenoiserOptions>({LOCUS_BAD(epsilon, 0.0, kNaN),
+                                   LOCUS_BAD(degenerate_area, -1.0, kNaN),
+                                   LOCUS_BAD(min_angle, -1.0, 181.0, kNaN),
+                                   LOCUS_BAD(max_angle, 181.0, kNaN),
+                                   std::vector<BadOption<DenoiserOptions>>{DenoiserBad{
+                                       "max_angle",
+                                       [](locus::NormalDenoisingOptions& o) {
+                                         o.min_angle = 100.0;
+                                         o.max_angle = 50.0; // below min_angle
+                                       }}},
+                                   LOCUS_BAD(outer_iterations, 0),
+                                   LOCUS_BAD(normal_gate, -1.0, 181.0, kNaN),
+                                   LOCUS_BAD(tangent_bound, 0.0, kNaN),
+                                   LOCUS_BAD(normal_bound, -1.0, kNaN),
+                                   LOCUS_BAD(noise_scale, -1.0, kNaN),
+                                   LOCUS_BAD(noise_neighbours, -1),
+                                   LOCUS_BAD(spacing, -1.0, kNaN),
+                                   LOCUS_BAD(crease_options.support_scales, 0.0, kNaN),
+                                   LOCUS_BAD(crease_options.rounds, -1),
+                                   LOCUS_BAD(crease_options.margin, 1.0, -0.1),
+                                   LOCUS_BAD(crease_options.gate, -1.0, kNaN),
+                                   LOCUS_BAD(crease_options.quadric_gate, -1.0),
+                                   LOCUS_BAD(crease_options.line_share, 1.5),
+                                   LOCUS_BAD(crease_options.line_band, 0.0),
+                                   LOCUS_BAD(crease_options.zone_support, -1),
+                                   LOCUS_BAD(crease_options.zone_angle, 91.0),
+                                   LOCUS_BAD(crease_options.zone_margin, 1.0),
+                                   LOCUS_BAD(crease_options.zone_hops, -1),
+                                   LOCUS_BAD(crease_options.points, -1),
+                                   LOCUS_BAD(crease_options.points_noise, 0.0),
+                                   LOCUS_BAD(crease_options.refine_scale, 0.0),
+                                   LOCUS_BAD(crease_options.wedge_band, 0.0),
+                                   LOCUS_BAD(crease_options.wedge_share, 1.5),
+                                   LOCUS_BAD(crease_options.fan_points, -1),
+                                   LOCUS_BAD(crease_options.snap_reach, -1.0),
+                                   LOCUS_BAD(crease_options.snap_limit, -1.0, kNaN),
+                                   LOCUS_BAD(crease_options.min_turn, 181.0),
+                                   LOCUS_BAD(curvature_options.candidates, 2),
+                                   LOCUS_BAD(curvature_options.trim, kNaN),
+                                   LOCUS_BAD(curvature_options.passes, 0),
+                                   badSolverOptions<DenoiserOptions>()});
 }
 
 #undef LOCUS_BAD
@@ -1007,16 +981,10 @@ TEST(NormalDrivenDenoising, DefaultOptionsValidate)
 {
   const auto cloud = toPcl(makeSynth("sphere", 800, 0.5, false));
   Denoiser d(1);
-  std::string message;
-  EXPECT_FALSE(d.validate(&message)); // no input yet
-  EXPECT_FALSE(message.empty());
-  d.setInputCloud(cloud);
-  EXPECT_TRUE(d.validate(&message)) << message;
-  EXPECT_TRUE(message.empty());
+  expectDefaultsValidate(d, [&](Denoiser& e) { e.setInputCloud(cloud); });
   d.setOuterIterations(1);
   const auto out = denoise(cloud, 1, &d);
-  EXPECT_TRUE(d.getReport().success);
-  EXPECT_TRUE(d.getReport().message.empty());
+  expectAccepted(d.getReport());
   EXPECT_GT(rmsMotion(out, *cloud), 0.0);
 }
 
@@ -1025,26 +993,20 @@ TEST(NormalDrivenDenoising, DefaultOptionsValidate)
 TEST(NormalDrivenDenoising, RejectsEachBadOption)
 {
   const auto cloud = toPcl(makeSynth("sphere", 500, 0.5, false));
-  for (const auto& bad : badDenoiserOptions()) {
-    locus::NormalDenoisingOptions o;
-    bad.set(o);
-    Denoiser d(1);
-    d.setOptions(o);
-    d.setInputCloud(cloud);
-    std::string message;
-    EXPECT_FALSE(d.validate(&message)) << bad.name;
-    EXPECT_TRUE(namesOption(message, bad.name)) << bad.name << ": " << message;
-    pcl::PointCloud<pcl::PointNormal> out;
-    d.filter(out);
-    const auto& r = d.getReport();
-    EXPECT_FALSE(r.success) << bad.name;
-    EXPECT_TRUE(namesOption(r.message, bad.name)) << bad.name << ": " << r.message;
-    ASSERT_EQ(out.size(), cloud->size()) << bad.name;
-    std::size_t same = 0;
-    for (std::size_t i = 0; i < out.size(); ++i)
-      same += samePoint(out[i], (*cloud)[i]) ? 1 : 0;
-    EXPECT_EQ(same, cloud->size()) << bad.name;
-  }
+  expectRejectsEachBadOption<Denoiser>(
+      badDenoiserOptions(),
+      1,
+      [&](Denoiser& d) { d.setInputCloud(cloud); },
+      [&](Denoiser& d, const std::string& name) {
+        pcl::PointCloud<pcl::PointNormal> out;
+        d.filter(out);
+        expectRefused(d.getReport(), name);
+        ASSERT_EQ(out.size(), cloud->size()) << name;
+        std::size_t same = 0;
+        for (std::size_t i = 0; i < out.size(); ++i)
+          same += samePoint(out[i], (*cloud)[i]) ? 1 : 0;
+        EXPECT_EQ(same, cloud->size()) << name;
+      });
 }
 
 // ---- Setters -------------------------------------------------------------------

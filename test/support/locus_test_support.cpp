@@ -85,26 +85,61 @@ modelOf(const Cloud::Ptr& cloud, unsigned int threads, int passes)
   return est.getModel();
 }
 
+namespace {
+
+/// The errors of the estimates `at(i)` on the points neither outliers nor
+/// `skip(i)`.
+template <typename EstimateAt, typename Skip>
 locus::synth::CurvatureErrors
-score(const locus::synth::SynthCloud& s,
-      const pcl::PointCloud<locus::PointCurvature>& out,
-      bool skip_boundary)
+errorsOf(const locus::synth::SynthCloud& s, EstimateAt at, Skip skip)
 {
   std::vector<locus::synth::SurfacePoint> truth;
   std::vector<locus::synth::CurvatureEstimate> est;
   std::vector<bool> mask;
   for (std::size_t i = 0; i < s.points.size(); ++i) {
     truth.push_back(s.points[i].truth);
-    locus::synth::CurvatureEstimate e;
-    e.k1 = out[i].k1;
-    e.k2 = out[i].k2;
-    e.d1 = out[i].getD1Vector3fMap().cast<double>();
-    est.push_back(e);
-    const bool rim =
-        s.points[i].truth.boundary || (out[i].flags & locus::FLAG_BOUNDARY);
-    mask.push_back(!s.points[i].outlier && !(skip_boundary && rim));
+    est.push_back(at(i));
+    mask.push_back(!s.points[i].outlier && !skip(i));
   }
   return locus::synth::curvatureErrors(truth, est, mask);
+}
+
+} // namespace
+
+locus::synth::CurvatureErrors
+score(const locus::synth::SynthCloud& s,
+      const pcl::PointCloud<locus::PointCurvature>& out,
+      bool skip_boundary)
+{
+  return errorsOf(
+      s,
+      [&](std::size_t i) {
+        locus::synth::CurvatureEstimate e;
+        e.k1 = out[i].k1;
+        e.k2 = out[i].k2;
+        e.d1 = out[i].getD1Vector3fMap().cast<double>();
+        return e;
+      },
+      [&](std::size_t i) {
+        const bool rim =
+            s.points[i].truth.boundary || (out[i].flags & locus::FLAG_BOUNDARY);
+        return skip_boundary && rim;
+      });
+}
+
+locus::synth::CurvatureErrors
+score(const locus::synth::SynthCloud& s, const locus::CurvatureModel& model)
+{
+  return errorsOf(
+      s,
+      [&](std::size_t i) {
+        locus::synth::CurvatureEstimate e;
+        e.k1 = model[i].k1;
+        e.k2 = model[i].k2;
+        e.d1 = model[i].d1.cast<double>();
+        return e;
+      },
+      [&](std::size_t i) { return (model[i].flags & locus::FLAG_BOUNDARY) != 0; });
 }
 
 double

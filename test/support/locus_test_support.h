@@ -18,11 +18,14 @@
 
 #include <Eigen/Core>
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <functional>
+#include <initializer_list>
 #include <limits>
 #include <map>
 #include <string>
@@ -88,6 +91,11 @@ modelOf(const Cloud::Ptr& cloud, unsigned int threads = 2, int passes = 0);
 locus::synth::CurvatureErrors score(const locus::synth::SynthCloud& s,
                                     const pcl::PointCloud<locus::PointCurvature>& out,
                                     bool skip_boundary = true);
+
+/// Scores a curvature model against the truth, leaving out the outliers and
+/// the points the model flags boundary (not those the truth marks).
+locus::synth::CurvatureErrors score(const locus::synth::SynthCloud& s,
+                                    const locus::CurvatureModel& model);
 
 // ---- Positions -----------------------------------------------------------------
 
@@ -180,6 +188,110 @@ struct BadOption
   std::string name;
   std::function<void(Options&)> set;
 };
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+/// The rows of `Options` that set `field` (a member, or a member's member) to
+/// each of `values`, named as validate() spells it.
+template <typename Options, typename Set, typename Value>
+std::vector<BadOption<Options>>
+badValues(const std::string& field, Set set, std::initializer_list<Value> values)
+{
+  std::vector<BadOption<Options>> rows;
+  for (const Value& v : values)
+    rows.push_back({field, [set, v](Options& o) { set(o, v); }});
+  return rows;
+}
+
+/// LOCUS_BAD_OPTION(Options, field, value...): badValues() for `o.field`.
+#define LOCUS_BAD_OPTION(Options, field, ...) \
+  ::locus_test::badValues<Options>(           \
+      #field, [](Options& o, const auto& v) { o.field = v; }, {__VA_ARGS__})
+
+/// The tables one after the other.
+template <typename Options>
+std::vector<BadOption<Options>>
+joinBad(std::initializer_list<std::vector<BadOption<Options>>> tables)
+{
+  std::vector<BadOption<Options>> rows;
+  for (const auto& t : tables)
+    rows.insert(rows.end(), t.begin(), t.end());
+  return rows;
+}
+
+/// The rows of the L-BFGS solver's options (max_iterations, the three
+/// tolerances, lbfgs_rank), for the stages that run one.
+template <typename Options>
+std::vector<BadOption<Options>>
+badSolverOptions()
+{
+  return joinBad<Options>({LOCUS_BAD_OPTION(Options, max_iterations, -1),
+                           LOCUS_BAD_OPTION(Options, function_tolerance, -1.0, kNaN),
+                           LOCUS_BAD_OPTION(Options, gradient_tolerance, -1.0, kNaN),
+                           LOCUS_BAD_OPTION(Options, parameter_tolerance, -1.0, kNaN),
+                           LOCUS_BAD_OPTION(Options, lbfgs_rank, 0)});
+}
+
+/// A stage's report after a run it refused: no success, the message names
+/// the option `name`.
+template <typename Report>
+void
+expectRefused(const Report& r, const std::string& name)
+{
+  EXPECT_FALSE(r.success) << name;
+  EXPECT_TRUE(namesOption(r.message, name)) << name << ": " << r.message;
+}
+
+/// A stage's report after a run it accepted: success and no message.
+template <typename Report>
+void
+expectAccepted(const Report& r)
+{
+  EXPECT_TRUE(r.success) << r.message;
+  EXPECT_TRUE(r.message.empty()) << r.message;
+}
+
+/// A stage at its default options: validate() refuses it without input (and
+/// says why), accepts it once `give_input(stage)` has set its input.
+template <typename Stage, typename GiveInput>
+void
+expectDefaultsValidate(Stage& stage, GiveInput give_input)
+{
+  std::string message;
+  EXPECT_FALSE(stage.validate(&message)); // no input yet
+  EXPECT_FALSE(message.empty());
+  give_input(stage);
+  EXPECT_TRUE(stage.validate(&message)) << message;
+  EXPECT_TRUE(message.empty()) << message;
+}
+
+/// For each row of `table`: a `Stage(arg)` given the bad options and then
+/// `give_input(stage)`; validate() refuses it naming the option, then
+/// `run_and_check(stage, name)` runs it and checks what the refusal left.
+template <typename Stage,
+          typename Options,
+          typename Arg,
+          typename GiveInput,
+          typename RunAndCheck>
+void
+expectRejectsEachBadOption(const std::vector<BadOption<Options>>& table,
+                           Arg arg,
+                           GiveInput give_input,
+                           RunAndCheck run_and_check)
+{
+  for (const auto& bad : table) {
+    Options o;
+    bad.set(o);
+    Stage stage(arg);
+    stage.setOptions(o);
+    give_input(stage);
+    std::string message;
+    EXPECT_FALSE(stage.validate(&message)) << bad.name;
+    EXPECT_TRUE(namesOption(message, bad.name)) << bad.name << ": " << message;
+    run_and_check(stage, bad.name);
+  }
+}
 
 // ---- Exact comparisons ---------------------------------------------------------
 
