@@ -1061,31 +1061,24 @@ TEST(RobustCurvatureEstimation, EverySetterTakesEffect)
   // region factor; less with a zero threshold; differently with another
   // growth.
   const auto fixed = runWith(cloud, [](auto& e) { e.setPasses(1); });
-  const auto adaptive = runWith(cloud, [](auto& e) {
-    e.setPasses(1);
-    e.setAdaptiveRegion(true);
-  });
+  // One pass with the adaptive region, then `edit`.
+  const auto adaptiveWith = [&](auto edit) {
+    return runWith(cloud, [&](auto& e) {
+      e.setPasses(1);
+      e.setAdaptiveRegion(true);
+      edit(e);
+    });
+  };
+  const auto adaptive = adaptiveWith([](auto&) {});
   EXPECT_TRUE(adaptive.options.adaptive_region);
   EXPECT_GT(adaptive.region, 2.0 * fixed.region);
-  const auto capped = runWith(cloud, [](auto& e) {
-    e.setPasses(1);
-    e.setAdaptiveRegion(true);
-    e.setAdaptiveMaxFactor(3.0);
-  });
+  const auto capped = adaptiveWith([](auto& e) { e.setAdaptiveMaxFactor(3.0); });
   EXPECT_EQ(capped.options.adaptive_max_factor, 3.0);
   EXPECT_LT(capped.region, 1.02 * fixed.region);
-  const auto strict = runWith(cloud, [](auto& e) {
-    e.setPasses(1);
-    e.setAdaptiveRegion(true);
-    e.setAdaptiveThreshold(0.0);
-  });
+  const auto strict = adaptiveWith([](auto& e) { e.setAdaptiveThreshold(0.0); });
   EXPECT_EQ(strict.options.adaptive_threshold, 0.0);
   EXPECT_LT(strict.region, adaptive.region);
-  const auto growth = runWith(cloud, [](auto& e) {
-    e.setPasses(1);
-    e.setAdaptiveRegion(true);
-    e.setAdaptiveGrowth(1.1);
-  });
+  const auto growth = adaptiveWith([](auto& e) { e.setAdaptiveGrowth(1.1); });
   EXPECT_EQ(growth.options.adaptive_growth, 1.1);
   EXPECT_GT(changed(growth.out, adaptive.out), n / 10);
 }
