@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <memory>
 #include <unordered_set>
 
 #ifdef _OPENMP
@@ -305,9 +306,9 @@ SurfaceCells::build(const std::vector<Eigen::Vector3f>& positions,
   }
   if (tree_cloud->size() < 2)
     return fail("fewer than two sites with a finite position and a normal");
-  pcl::KdTreeFLANN<pcl::PointXYZ> tree;
-  tree.setSortedResults(true);
-  tree.setInputCloud(tree_cloud);
+  auto tree = std::make_unique<pcl::KdTreeFLANN<pcl::PointXYZ>>();
+  tree->setSortedResults(true);
+  tree->setInputCloud(tree_cloud);
 
   // Sites in Morton order (cache-friendly searches); each site's result
   // depends on itself alone, so the order changes nothing but speed.
@@ -344,7 +345,7 @@ SurfaceCells::build(const std::vector<Eigen::Vector3f>& positions,
         // security radius: twice the circumradius), or up to the cap for
         // cells that stay open.
         for (int want = k;; want = std::min(2 * want, k_max)) {
-          tree.nearestKSearch(q, want, nn, d2);
+          tree->nearestKSearch(q, want, nn, d2);
           sites.clear();
           for (std::size_t r = 0; r < nn.size(); ++r) {
             const std::uint32_t j = tree_index[static_cast<std::size_t>(nn[r])];
@@ -371,6 +372,10 @@ SurfaceCells::build(const std::vector<Eigen::Vector3f>& positions,
       }
     }
   }
+  // The search structures go before the assembly: a lower peak.
+  tree.reset();
+  tree_cloud.reset();
+  std::vector<std::uint32_t>().swap(tree_index);
   assemble(results);
   polygon_.shrink_to_fit();
   heads_[0].assign(n, kNone);
