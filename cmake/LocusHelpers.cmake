@@ -15,23 +15,9 @@ endfunction()
 # locus_add_module(NAME SOURCES a.cpp ... [DEPENDS targets...])
 # Builds library locus_<NAME> (alias locus::<NAME>) from the module folder's
 # include/ and the given sources, exports and installs it.
-# A module without sources yet (headers only) is an INTERFACE library.
 function(locus_add_module name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPENDS" ${ARGN})
   set(target locus_${name})
-  if(NOT ARG_SOURCES)
-    add_library(${target} INTERFACE)
-    add_library(locus::${name} ALIAS ${target})
-    set_target_properties(${target} PROPERTIES EXPORT_NAME ${name})
-    target_include_directories(${target} INTERFACE
-      $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
-      $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-    target_link_libraries(${target} INTERFACE ${ARG_DEPENDS})
-    install(TARGETS ${target} EXPORT locusTargets)
-    install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-    set(LOCUS_MODULE_TARGETS ${LOCUS_MODULE_TARGETS} ${target} CACHE INTERNAL "")
-    return()
-  endif()
   add_library(${target} ${ARG_SOURCES})
   add_library(locus::${name} ALIAS ${target})
   set_target_properties(${target} PROPERTIES EXPORT_NAME ${name}

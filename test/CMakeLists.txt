@@ -7,7 +7,7 @@ target_include_directories(locus_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
 target_link_libraries(locus_test_support PUBLIC locus::features locus::synth GTest::gtest)
 locus_set_warnings(locus_test_support)
 
-locus_add_test(test_point_types SOURCES common/test_point_types.cpp
+locus_add_test(test_point_types SOURCES common/test_point_types.cpp common/test_stage_common.cpp
                DEPENDS locus::common LABELS common)
 locus_add_test(test_io SOURCES io/test_io.cpp DEPENDS locus::io LABELS io)
 locus_add_test(test_synth SOURCES synth/test_shapes.cpp synth/test_generator.cpp

@@ -599,6 +599,17 @@ TEST(Cli, Normals)
   EXPECT_EQ(n["k"], 16);
   EXPECT_EQ(n["mode"], "mst");
   EXPECT_EQ(n["points"], 2000);
+  EXPECT_EQ(n["success"], true);
+  EXPECT_EQ(n["options"]["k"], 16);
+  EXPECT_EQ(n["options"]["radius_h"], 0.0);
+  EXPECT_TRUE(n["options"]["viewpoint"].is_null());
+  EXPECT_GE(n["threads"].get<int>(), 1); // every report has the thread count
+  // A bad radius is a usage error, before the input is read.
+  r = runLocus("normals '" + (dir / "missing.pcd").string() + "' '" + mst +
+               "' --radius -1");
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_EQ(lineCount(r.err), 1) << r.err;
+  EXPECT_NE(r.err.find("--radius"), std::string::npos) << r.err;
   const auto base = readOutput(mst);
   EXPECT_EQ(facing(base, origin), 0);
   EXPECT_FALSE(asciiPcd(mst));

@@ -225,6 +225,8 @@ protected:
                              const Eigen::Matrix3d* prior = nullptr) const;
 
 private:
+  /// The normal field of the search surface: unit, or NaN where unusable.
+  std::vector<Eigen::Vector3d> unitNormals() const;
   /// Fills report_ from the model after a successful run.
   void countRecords(std::size_t n_out);
 

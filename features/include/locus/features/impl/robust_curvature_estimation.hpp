@@ -276,6 +276,23 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computePointCurvature(
 }
 
 template <typename PointInT, typename PointNT, typename PointOutT>
+std::vector<Eigen::Vector3d>
+RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::unitNormals() const
+{
+  std::vector<Eigen::Vector3d> normals(surface_->size());
+  for (std::size_t j = 0; j < normals.size(); ++j) {
+    const auto& nj = (*normals_)[j];
+    const Eigen::Vector3d v(nj.normal_x, nj.normal_y, nj.normal_z);
+    const double len = v.norm();
+    normals[j] =
+        (std::isfinite(len) && len > 1e-12)
+            ? Eigen::Vector3d(v / len)
+            : Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+  }
+  return normals;
+}
+
+template <typename PointInT, typename PointNT, typename PointOutT>
 void
 RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computeFeature(
     PointCloudOut& output)
@@ -287,7 +304,6 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computeFeature(
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   };
   const std::size_t n_out = indices_->size();
-  const std::size_t n_surf = surface_->size();
   used_spacing_ = options_.spacing > 0 ? options_.spacing : meanSpacing(*surface_);
   model_ = std::make_shared<CurvatureModel>();
   model_->reset(n_out, CurvatureModel::fingerprint(*input_), used_spacing_);
@@ -304,17 +320,7 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computeFeature(
     output.is_dense = false;
   };
 
-  // Normal field of the search surface: unit, or NaN when unusable.
-  std::vector<Eigen::Vector3d> normals(n_surf);
-  for (std::size_t j = 0; j < n_surf; ++j) {
-    const auto& nj = (*normals_)[j];
-    const Eigen::Vector3d v(nj.normal_x, nj.normal_y, nj.normal_z);
-    const double len = v.norm();
-    normals[j] =
-        (std::isfinite(len) && len > 1e-12)
-            ? Eigen::Vector3d(v / len)
-            : Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
-  }
+  std::vector<Eigen::Vector3d> normals = unitNormals();
   if (!std::isfinite(used_spacing_) || used_spacing_ <= 0) {
     report_.message = "the search surface has fewer than two distinct finite points";
     PCL_ERROR("[locus::%s::compute] %s\n",
