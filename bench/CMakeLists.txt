@@ -111,3 +111,10 @@ find_package(Qhull REQUIRED)
 add_executable(surface_cells surface_cells.cpp)
 target_link_libraries(surface_cells PRIVATE locus::surface locus::synth Qhull::qhull_r)
 locus_set_warnings(surface_cells)
+
+# umbilic_flags: the umbilic and flat flags under the ratio and significance
+# rules, and the calibration of the fit's covariance (docs/algorithm.md).
+add_executable(umbilic_flags umbilic_flags.cpp)
+target_link_libraries(umbilic_flags PRIVATE locus::features locus::synth
+                                            OpenMP::OpenMP_CXX)
+locus_set_warnings(umbilic_flags)

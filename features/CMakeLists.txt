@@ -1,6 +1,7 @@
 set(LOCUS_FEATURES_SOURCES src/normal_orientation.cpp src/robust_curvature_core.cpp
     src/robust_curvature_options.cpp src/robust_curvature_estimation.cpp
-    src/curvature_model_estimation.cpp src/principal_direction_field.cpp)
+    src/curvature_model_estimation.cpp src/principal_direction_field.cpp
+    src/umbilic_components.cpp)
 locus_add_module(features
   SOURCES ${LOCUS_FEATURES_SOURCES}
   DEPENDS locus::common)

@@ -171,7 +171,10 @@ buildSamples(const std::vector<Neighbour>& points,
   for (std::size_t j = 0; j < m; ++j) {
     for (std::size_t k = j + 1; k < m; ++k) {
       if (skip) {
-        --skip;
+        // Jump over the skipped pairs of this row at once.
+        const std::size_t jump = std::min(skip, m - k);
+        skip -= jump;
+        k += jump - 1;
         continue;
       }
       skip = stride - 1;
@@ -217,6 +220,20 @@ struct NormalEquations
     r1x += wy * bx;
     r1y += wy * by;
     r1z += wy * bz;
+  }
+
+  /// These sums without those of `o` (a replicate without some samples).
+  void subtract(const NormalEquations& o)
+  {
+    m00 -= o.m00;
+    m01 -= o.m01;
+    m11 -= o.m11;
+    r0x -= o.r0x;
+    r0y -= o.r0y;
+    r0z -= o.r0z;
+    r1x -= o.r1x;
+    r1y -= o.r1y;
+    r1z -= o.r1z;
   }
 
   /// Solves for G; false when the system is degenerate.
@@ -290,6 +307,62 @@ residuals(const Eigen::Matrix<double, 3, 2>& G,
     const double ez = zc * (bz[s] - (g20 * ax[s] + g21 * ay[s]));
     r[s] = std::sqrt(ex * ex + ey * ey + ez * ez);
   }
+}
+
+/// \brief The delete-one-point jackknife covariance of `s = (s_uu, s_uv,
+/// s_vv)` of the weighted fit held in `ws` (its final weights `ws.w` over the
+/// pairs `ws.pj`, `ws.pk` of the region's first `m` points), the weights held
+/// fixed: each replicate drops every pair that uses one point (a normal enters
+/// all its pairs, so the point is the unit the samples share). False when
+/// fewer than three replicates solve or one that should does not.
+bool
+jackknifeShapeCovariance(const CurvatureWorkspace& ws,
+                         std::size_t m,
+                         SampleEquation equation,
+                         std::vector<NormalEquations>& per_point,
+                         Eigen::Matrix3d& cov)
+{
+  NormalEquations total;
+  per_point.assign(m, NormalEquations());
+  // The samples from the per-point frame coordinates (ws.ax... may hold a
+  // larger region's samples when the data-driven region rejected a growth).
+  for (std::size_t s = 0; s < ws.pj.size(); ++s) {
+    const double w = ws.w[s];
+    if (!(w > 0.0))
+      continue;
+    const std::size_t j = ws.pj[s], k = ws.pk[s];
+    const double x = ws.qx[k] - ws.qx[j], y = ws.qy[k] - ws.qy[j];
+    const double bx = ws.mx[k] - ws.mx[j], by = ws.my[k] - ws.my[j],
+                 bz = ws.mz[k] - ws.mz[j];
+    total.add(w, x, y, bx, by, bz);
+    for (const std::size_t p : {j, k}) {
+      per_point[p].add(w, x, y, bx, by, bz);
+      ++per_point[p].count;
+    }
+  }
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d outer = Eigen::Matrix3d::Zero();
+  std::size_t n = 0;
+  for (std::size_t p = 0; p < m; ++p) {
+    if (per_point[p].count == 0)
+      continue; // the point is in no pair the fit kept: no replicate
+    NormalEquations replicate = total;
+    replicate.subtract(per_point[p]);
+    Eigen::Matrix<double, 3, 2> G;
+    if (!replicate.solve(equation, G))
+      return false; // the fit hangs on one point: its variance is not known
+    const Eigen::Vector3d sp(G(0, 0), 0.5 * (G(0, 1) + G(1, 0)), G(1, 1));
+    sum += sp;
+    outer += sp * sp.transpose();
+    ++n;
+  }
+  if (n < 3)
+    return false;
+  const double dn = static_cast<double>(n);
+  const Eigen::Vector3d mean = sum / dn;
+  // (n - 1) / n * sum (s_p - mean)(s_p - mean)^T
+  cov = (dn - 1.0) / dn * (outer - dn * mean * mean.transpose());
+  return cov.allFinite();
 }
 
 } // namespace
@@ -470,6 +543,28 @@ regionPrefix(const std::vector<Neighbour>& region, double radius)
   return m;
 }
 
+/// \brief The data-driven region's test of a fit `next` over a region grown
+/// from its first `m` points (samples in `ws`): the median residual of the
+/// samples reaching beyond the first `m` points (region positions are sorted
+/// by distance, so "beyond" is pk >= m) stays within (1 + adaptive_threshold)
+/// of the median residual of the samples inside.
+bool
+modelHolds(const FitResult& next,
+           std::size_t m,
+           const RobustCurvatureOptions& opt,
+           CurvatureWorkspace& ws)
+{
+  residuals(next.G, opt.sample_equation, ws, ws.r.data());
+  ws.scratch.clear();
+  ws.acc.clear();
+  for (std::size_t s = 0; s < ws.size(); ++s)
+    (ws.pk[s] >= m ? ws.acc : ws.scratch).push_back(ws.r[s]);
+  if (ws.scratch.size() < 3 || ws.acc.size() < 3)
+    return false;
+  const double inner = median(ws.scratch), outer = median(ws.acc);
+  return outer <= (1.0 + opt.adaptive_threshold) * inner;
+}
+
 /// \brief Data-driven operating region (an extension; docs/algorithm.md):
 /// grows the ball (`radius`, its prefix `m` of `region`, its `fit`, the
 /// samples in `ws`) while the residuals say noise dominates. Noise in the
@@ -504,22 +599,7 @@ growRegion(const std::vector<Neighbour>& region,
     std::swap(ws.pk, ws.keep_pk);
     buildSamples(region, next_m, u, v, w, h_i, opt.geometric_floor, opt.max_pairs, ws);
     const FitResult next = ws.size() >= 3 ? robustFit(fit.G, opt, ws) : FitResult();
-    bool accept = false;
-    if (next.ok) {
-      // Residuals of the larger fit, split by whether the sample reaches
-      // beyond the accepted region (region positions are sorted by
-      // distance, so "beyond" is pk >= m).
-      residuals(next.G, opt.sample_equation, ws, ws.r.data());
-      ws.scratch.clear();
-      ws.acc.clear();
-      for (std::size_t s = 0; s < ws.size(); ++s)
-        (ws.pk[s] >= m ? ws.acc : ws.scratch).push_back(ws.r[s]);
-      if (ws.scratch.size() >= 3 && ws.acc.size() >= 3) {
-        const double inner = median(ws.scratch), outer = median(ws.acc);
-        accept = outer <= (1.0 + opt.adaptive_threshold) * inner;
-      }
-    }
-    if (!accept) {
+    if (!next.ok || !modelHolds(next, m, opt, ws)) {
       // Back to the accepted fit's weights and pairs.
       std::swap(ws.w, ws.keep_w);
       std::swap(ws.gm, ws.keep_gm);
@@ -573,56 +653,156 @@ correctedNormal(const std::vector<Neighbour>& region,
   return corrected;
 }
 
-/// The record of a fit: its frame, shape operator (S = shapeOperator(G)) and
-/// principal curvatures and directions, corrected normal, spacing, fit
-/// statistics and flags (boundary, umbilic).
-void
-writeRecord(const FitResult& fit,
-            const Eigen::Vector3d& w,
-            const Eigen::Vector3d& u,
-            const Eigen::Vector3d& v,
-            const Eigen::Vector3d& corrected,
-            bool boundary,
-            double h_i,
-            double spacing,
-            const RobustCurvatureOptions& opt,
-            CurvatureRecord& record)
+/// The chi-square quantile of probability p, cached per thread (a handful of
+/// (p, dof) pairs recur for every point).
+double
+cachedQuantile(double p, int dof)
 {
-  const Eigen::Matrix2d S = shapeOperator(fit.G);
+  struct Entry
+  {
+    double p{-1.0};
+    int dof{0};
+    double q{0.0};
+  };
+  thread_local Entry cache[8];
+  thread_local std::size_t next = 0;
+  for (const Entry& e : cache)
+    if (e.p == p && e.dof == dof)
+      return e.q;
+  Entry& e = cache[next++ % 8];
+  e = Entry{p, dof, chiSquareQuantile(p, dof)};
+  return e.q;
+}
+
+} // namespace
+
+int
+significanceScales(const RobustCurvatureOptions& opt)
+{
+  if (!(opt.umbilic_max_factor > opt.region_factor) || !(opt.umbilic_growth > 1.0))
+    return 1;
+  const double steps = std::log(opt.umbilic_max_factor / opt.region_factor) /
+                       std::log(opt.umbilic_growth);
+  return 1 + static_cast<int>(std::ceil(std::min(steps, 64.0) - 1e-9));
+}
+
+std::uint32_t
+shapeFlags(const CurvatureRecord& r, double spacing, const RobustCurvatureOptions& opt)
+{
+  const double k1 = r.k1, k2 = r.k2;
+  if (!std::isfinite(k1) || !std::isfinite(k2))
+    return 0u;
+  const double amax = std::max(std::abs(k1), std::abs(k2));
+  if (opt.umbilic_rule == UmbilicRule::Ratio) {
+    const double amin = std::min(std::abs(k1), std::abs(k2));
+    const bool flat = amax < opt.flat_curvature / spacing;
+    const bool round = k1 * k2 > 0.0 && amin > opt.umbilic_ratio * amax;
+    return (flat ? FLAG_FLAT | FLAG_UMBILIC : 0u) | (round ? FLAG_UMBILIC : 0u);
+  }
+  const Eigen::Matrix3d cs = r.shapeCovariance();
+  const Eigen::Matrix2d ct = r.anisotropyCovariance();
+  if (!cs.allFinite())
+    return FLAG_UMBILIC; // the anisotropy is not known: no direction to trust
+  // Each scale is tested at the Bonferroni level, so that the confidence
+  // holds for the whole test across scales.
+  const double scales = significanceScales(opt);
+  const double p_umbilic = 1.0 - (1.0 - opt.umbilic_confidence) / scales;
+  const double p_flat = 1.0 - (1.0 - opt.flat_confidence) / scales;
+  std::uint32_t flags = 0u;
+  const Eigen::Vector2d T = r.anisotropy();
+  const Eigen::LDLT<Eigen::Matrix2d> lt(ct);
+  const double wald_t = lt.info() == Eigen::Success && lt.isPositive()
+                            ? T.dot(lt.solve(T))
+                            : std::numeric_limits<double>::quiet_NaN();
+  if (!(wald_t >= cachedQuantile(p_umbilic, 2)) ||
+      k1 - k2 <= opt.umbilic_floor * amax)
+    flags |= FLAG_UMBILIC;
+  const Eigen::Vector3d s(r.s_uu, r.s_uv, r.s_vv);
+  const Eigen::LDLT<Eigen::Matrix3d> ls(cs);
+  const double wald_s = ls.info() == Eigen::Success && ls.isPositive()
+                            ? s.dot(ls.solve(s))
+                            : std::numeric_limits<double>::quiet_NaN();
+  if (!(wald_s >= cachedQuantile(p_flat, 3)))
+    flags |= FLAG_FLAT | FLAG_UMBILIC;
+  return flags;
+}
+
+namespace {
+
+/// The frame, shape operator S = shapeOperator(G) and principal curvatures
+/// and directions of a record.
+void
+setShape(const Eigen::Matrix<double, 3, 2>& G,
+         const Eigen::Vector3d& w,
+         const Eigen::Vector3d& u,
+         const Eigen::Vector3d& v,
+         CurvatureRecord& record)
+{
+  const Eigen::Matrix2d S = shapeOperator(G);
   // Closed-form eigen-decomposition of the symmetric 2x2 S.
   const double e = S(0, 0), f = S(0, 1), g = S(1, 1);
   const double mean = 0.5 * (e + g);
   const double rad = std::sqrt(0.25 * (e - g) * (e - g) + f * f);
-  const double k1 = mean + rad, k2 = mean - rad;
   const double theta = 0.5 * std::atan2(2.0 * f, e - g);
   const Eigen::Vector3d d1 = (std::cos(theta) * u + std::sin(theta) * v).normalized();
-  const Eigen::Vector3d d2 = w.cross(d1);
-
   record.u = u.cast<float>();
   record.v = v.cast<float>();
   record.w = w.cast<float>();
   record.s_uu = static_cast<float>(e);
   record.s_uv = static_cast<float>(f);
   record.s_vv = static_cast<float>(g);
-  record.k1 = static_cast<float>(k1);
-  record.k2 = static_cast<float>(k2);
+  record.k1 = static_cast<float>(mean + rad);
+  record.k2 = static_cast<float>(mean - rad);
   record.d1 = d1.cast<float>();
-  record.d2 = d2.cast<float>();
+  record.d2 = w.cross(d1).cast<float>();
+}
+
+/// The record's covariance of s: the jackknife's `cov`, calibrated, and
+/// floored at float precision (normals carry about 1e-7 relative error, so s
+/// is never known better than about 1e-7 / h_i).
+void
+setCovariance(const Eigen::Matrix3d& cov,
+              double h_i,
+              const RobustCurvatureOptions& opt,
+              CurvatureRecord& record)
+{
+  const double floor = 1e-6 / h_i;
+  const Eigen::Matrix3d c =
+      opt.covariance_inflation * cov + floor * floor * Eigen::Matrix3d::Identity();
+  record.s_cov = {{static_cast<float>(c(0, 0)),
+                   static_cast<float>(c(0, 1)),
+                   static_cast<float>(c(0, 2)),
+                   static_cast<float>(c(1, 1)),
+                   static_cast<float>(c(1, 2)),
+                   static_cast<float>(c(2, 2))}};
+}
+
+/// The record of a fit: its frame, shape operator (S = shapeOperator(G)) and
+/// principal curvatures and directions, corrected normal, spacing, fit
+/// statistics, the covariance of S (`cov`, the jackknife's; null when not
+/// known) and flags (boundary, umbilic, flat).
+void
+writeRecord(const FitResult& fit,
+            const Eigen::Vector3d& w,
+            const Eigen::Vector3d& u,
+            const Eigen::Vector3d& v,
+            const Eigen::Vector3d& corrected,
+            const Eigen::Matrix3d* cov,
+            bool boundary,
+            double h_i,
+            double spacing,
+            const RobustCurvatureOptions& opt,
+            CurvatureRecord& record)
+{
+  setShape(fit.G, w, u, v, record);
   record.corrected_normal = corrected.cast<float>();
   record.h = static_cast<float>(h_i);
   record.confidence = static_cast<float>(fit.confidence);
   record.sigma = static_cast<float>(fit.sigma);
   record.iterations = static_cast<std::uint16_t>(fit.iterations);
-  std::uint32_t flags = 0;
-  if (boundary)
-    flags |= FLAG_BOUNDARY;
-  const double amax = std::max(std::abs(k1), std::abs(k2));
-  const double amin = std::min(std::abs(k1), std::abs(k2));
-  const bool flat = amax < opt.flat_curvature / spacing;
-  const bool round = k1 * k2 > 0.0 && amin > opt.umbilic_ratio * amax;
-  if (flat || round)
-    flags |= FLAG_UMBILIC;
-  record.flags = flags;
+  if (cov)
+    setCovariance(*cov, h_i, opt, record);
+  record.flags = (boundary ? FLAG_BOUNDARY : 0u) | shapeFlags(record, spacing, opt);
 }
 
 } // namespace
@@ -663,8 +843,96 @@ estimateFromRegion(const Eigen::Vector3d& w,
   used = m;
   const Eigen::Vector3d corrected =
       correctedNormal(region, m, w, u, v, fit.G, ws, region_weights);
-  writeRecord(fit, w, u, v, corrected, boundary, h_i, spacing, opt, record);
+  thread_local std::vector<NormalEquations> per_point;
+  Eigen::Matrix3d cov;
+  const bool have_cov =
+      jackknifeShapeCovariance(ws, m, opt.sample_equation, per_point, cov);
+  writeRecord(fit,
+              w,
+              u,
+              v,
+              corrected,
+              have_cov ? &cov : nullptr,
+              boundary,
+              h_i,
+              spacing,
+              opt,
+              record);
   return true;
+}
+
+namespace {
+/// \brief A wider fit agrees with the narrower one it grew from: the change
+/// of s is within the narrower fit's error (the wider one's is smaller, and
+/// the two share their inner samples), at the chi-square(3) quantile of
+/// `flat_confidence`. A bias the larger region brings in (the curvature
+/// changing across it) shows as a significant change.
+bool
+consistent(const CurvatureRecord& narrow,
+           const CurvatureRecord& wide,
+           const RobustCurvatureOptions& opt)
+{
+  const Eigen::Vector3d d(wide.s_uu - narrow.s_uu,
+                          wide.s_uv - narrow.s_uv,
+                          wide.s_vv - narrow.s_vv);
+  const Eigen::LDLT<Eigen::Matrix3d> l(narrow.shapeCovariance());
+  if (l.info() != Eigen::Success || !l.isPositive())
+    return false;
+  return d.dot(l.solve(d)) < cachedQuantile(opt.flat_confidence, 3);
+}
+} // namespace
+
+void
+widenShapeTest(const std::vector<Neighbour>& region,
+               std::size_t used,
+               double h_i,
+               double spacing,
+               const RobustCurvatureOptions& opt,
+               CurvatureWorkspace& ws,
+               CurvatureRecord& record)
+{
+  constexpr std::uint32_t kShape = FLAG_UMBILIC | FLAG_FLAT;
+  std::uint32_t keep = record.flags & kShape;
+  if (!keep || used == 0 || used > region.size() || !(opt.umbilic_growth > 1.0))
+    return;
+  const Eigen::Vector3d u = record.u.cast<double>(), v = record.v.cast<double>(),
+                        w = record.w.cast<double>();
+  Eigen::Matrix<double, 3, 2> G = Eigen::Matrix<double, 3, 2>::Zero();
+  G(0, 0) = record.s_uu;
+  G(0, 1) = G(1, 0) = record.s_uv;
+  G(1, 1) = record.s_vv;
+  const double max_radius = opt.umbilic_max_factor * h_i;
+  double radius = std::max(opt.region_factor * h_i, region[used - 1].p.norm());
+  std::size_t m = used;
+  thread_local std::vector<NormalEquations> per_point;
+  CurvatureRecord previous = record;
+  while (keep && radius < max_radius * (1.0 - 1e-12)) {
+    const double next_radius = std::min(radius * opt.umbilic_growth, max_radius);
+    const std::size_t next_m = regionPrefix(region, next_radius);
+    radius = next_radius;
+    if (next_m <= m)
+      continue;
+    // Pairs in proportion to the radius: the larger fit's error shrinks with
+    // the region, and so must the pair subset's.
+    const auto pairs = static_cast<std::size_t>(
+        static_cast<double>(opt.max_pairs) * radius / (opt.region_factor * h_i));
+    buildSamples(region, next_m, u, v, w, h_i, opt.geometric_floor, pairs, ws);
+    const FitResult next = ws.size() >= 3 ? robustFit(G, opt, ws) : FitResult();
+    Eigen::Matrix3d cov;
+    if (!next.ok ||
+        !jackknifeShapeCovariance(ws, next_m, opt.sample_equation, per_point, cov))
+      break; // the fit or its error is not known at this scale
+    CurvatureRecord wider;
+    setShape(next.G, w, u, v, wider);
+    setCovariance(cov, h_i, opt, wider);
+    if (!consistent(previous, wider, opt))
+      break; // the larger region brings in a significant change: bias
+    previous = wider;
+    keep &= shapeFlags(wider, spacing, opt);
+    G = next.G;
+    m = next_m;
+  }
+  record.flags = (record.flags & ~kShape) | keep;
 }
 
 } // namespace detail

@@ -19,6 +19,32 @@ checkOptions(const RobustCurvatureOptions& o, OptionCheck& check, const char* pr
   check.positive("trim", o.trim);
   check.nonNegative("sigma_floor", o.sigma_floor);
   check.positive("geometric_floor", o.geometric_floor);
+  check.require(o.umbilic_rule == UmbilicRule::Significance ||
+                    o.umbilic_rule == UmbilicRule::Ratio,
+                "umbilic_rule",
+                static_cast<int>(o.umbilic_rule),
+                "Significance or Ratio");
+  check.require(o.umbilic_confidence > 0.0 && o.umbilic_confidence < 1.0,
+                "umbilic_confidence",
+                o.umbilic_confidence,
+                "in (0, 1)");
+  check.inRange("umbilic_floor", o.umbilic_floor, 0.0, 1.0);
+  check.require(o.flat_confidence > 0.0 && o.flat_confidence < 1.0,
+                "flat_confidence",
+                o.flat_confidence,
+                "in (0, 1)");
+  check.require(o.covariance_inflation > 0.0 && o.covariance_inflation < 1e12,
+                "covariance_inflation",
+                o.covariance_inflation,
+                "> 0");
+  check.require(o.umbilic_max_factor >= 0.0 && o.umbilic_max_factor < 1e6,
+                "umbilic_max_factor",
+                o.umbilic_max_factor,
+                ">= 0 and finite");
+  check.require(o.umbilic_growth > 1.0 && o.umbilic_growth < 1e6,
+                "umbilic_growth",
+                o.umbilic_growth,
+                "> 1");
   check.inRange("umbilic_ratio", o.umbilic_ratio, 0.0, 1.0);
   check.nonNegative("flat_curvature", o.flat_curvature);
   check.positive("adaptive_max_factor", o.adaptive_max_factor);

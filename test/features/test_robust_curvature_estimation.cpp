@@ -756,6 +756,12 @@ badEstimatorOptions()
                                     LOCUS_BAD(trim, 0.0, kNaN),
                                     LOCUS_BAD(sigma_floor, -1.0, kNaN),
                                     LOCUS_BAD(geometric_floor, 0.0, kNaN),
+                                    LOCUS_BAD(umbilic_confidence, 0.0, 1.0, kNaN),
+                                    LOCUS_BAD(umbilic_floor, -0.1, 1.5, kNaN),
+                                    LOCUS_BAD(flat_confidence, 0.0, 1.0, -1.0, kNaN),
+                                    LOCUS_BAD(covariance_inflation, 0.0, -1.0, kNaN, kInf),
+                                    LOCUS_BAD(umbilic_max_factor, -1.0, kNaN, kInf),
+                                    LOCUS_BAD(umbilic_growth, 1.0, 0.5, kNaN, kInf),
                                     LOCUS_BAD(umbilic_ratio, 1.5, -0.1, kNaN),
                                     LOCUS_BAD(flat_curvature, -1.0, kNaN),
                                     LOCUS_BAD(adaptive_max_factor, 0.0, kNaN),
@@ -1034,15 +1040,47 @@ TEST(RobustCurvatureEstimation, EverySetterTakesEffect)
     EXPECT_GT(changed(r.out, base.out), n / 10) << row.name;
   }
 
-  // Umbilic ratio 0: every point with k1 k2 > 0 is umbilic.
-  const auto umbilic = runWith(cloud, [](auto& e) { e.setUmbilicRatio(0.0); });
+  // The paper's rule with umbilic ratio 0: every point with k1 k2 > 0 is
+  // umbilic.
+  const auto umbilic = runWith(cloud, [](auto& e) {
+    e.setUmbilicRule(locus::UmbilicRule::Ratio);
+    e.setUmbilicRatio(0.0);
+  });
+  EXPECT_EQ(umbilic.options.umbilic_rule, locus::UmbilicRule::Ratio);
   EXPECT_EQ(umbilic.options.umbilic_ratio, 0.0);
   EXPECT_LT(base.report.umbilic, n / 2);
   EXPECT_GT(umbilic.report.umbilic, 0.95 * n);
   // Flat below a huge curvature: every point is umbilic (flat).
-  const auto flat = runWith(cloud, [](auto& e) { e.setFlatCurvature(1e6); });
+  const auto flat = runWith(cloud, [](auto& e) {
+    e.setUmbilicRule(locus::UmbilicRule::Ratio);
+    e.setFlatCurvature(1e6);
+  });
   EXPECT_EQ(flat.options.flat_curvature, 1e6);
   EXPECT_EQ(flat.report.umbilic, n);
+  EXPECT_EQ(flat.report.flat, n);
+  // The significance rule's settings: a confidence near 1 and a huge
+  // inflation call everything umbilic; a floor of 1 as well; without the
+  // wider scales or the region step the flags change.
+  const auto sure = runWith(cloud, [](auto& e) {
+    e.setUmbilicConfidence(1.0 - 1e-12);
+    e.setFlatConfidence(1.0 - 1e-12);
+    e.setCovarianceInflation(1e6);
+  });
+  EXPECT_EQ(sure.options.covariance_inflation, 1e6);
+  EXPECT_EQ(sure.report.umbilic, sure.report.estimated);
+  EXPECT_GT(sure.report.flat, n / 2);
+  const auto floor1 = runWith(cloud, [](auto& e) { e.setUmbilicFloor(1.0); });
+  EXPECT_EQ(floor1.options.umbilic_floor, 1.0);
+  EXPECT_GT(floor1.report.umbilic, base.report.umbilic);
+  const auto narrow = runWith(cloud, [](auto& e) {
+    e.setUmbilicMaxFactor(0.0);
+    e.setUmbilicGrowth(3.0);
+    e.setUmbilicMinComponent(0);
+  });
+  EXPECT_EQ(narrow.options.umbilic_max_factor, 0.0);
+  EXPECT_EQ(narrow.options.umbilic_growth, 3.0);
+  EXPECT_EQ(narrow.options.umbilic_min_component, 0u);
+  EXPECT_EQ(narrow.report.umbilic_settled, 0u);
 
   const auto warm = runWith(cloud, [](auto& e) { e.setWarmStart(false); });
   EXPECT_FALSE(warm.options.warm_start);

@@ -232,12 +232,14 @@ generate(const Shape& shape, const GeneratorOptions& options)
   }
   std::vector<SynthPoint>& points = cloud.points;
   points.reserve(clean.size());
+  Random noise_rng(options.noise_seed);
+  Random& noise = options.noise_seed ? noise_rng : rng;
   for (const SurfacePoint& sp : clean) {
     SynthPoint p;
     p.truth = sp;
     p.position = sp.position;
     if (cloud.noise_sigma > 0.0)
-      p.position += cloud.noise_sigma * gaussianVector(rng);
+      p.position += cloud.noise_sigma * gaussianVector(noise);
     p.normal = sp.normal;
     points.push_back(p);
   }

@@ -1449,5 +1449,51 @@ makeShape(const std::string& name,
   return fail("unhandled shape '" + name + "'");
 }
 
+Shape::Ptr
+makePatch(const std::string& surface, double r, double half_width)
+{
+  const double L = half_width;
+  if (!(L > 0.0) || !std::isfinite(L) || !(r > 0.0) || !std::isfinite(r))
+    return nullptr;
+  const double pad = 0.05 * L;
+  ImplicitFunctions f;
+  Eigen::AlignedBox3d box;
+  if (surface == "plane") {
+    f.value = [](const Eigen::Vector3d& p) { return p.z(); };
+    f.gradient = [](const Eigen::Vector3d&) { return Eigen::Vector3d(0.0, 0.0, 1.0); };
+    f.hessian = [](const Eigen::Vector3d&) { return Eigen::Matrix3d::Zero().eval(); };
+    box = Eigen::AlignedBox3d(Eigen::Vector3d(-L, -L, -pad), Eigen::Vector3d(L, L, pad));
+  } else if (surface == "sphere" || surface == "cylinder") {
+    const bool sphere = surface == "sphere";
+    if (!(sphere ? std::sqrt(2.0) * L < r : L < r))
+      return nullptr;
+    // F = |q|^2 - r^2 with q = p + r e_z (the y part dropped for the cylinder).
+    const double cy = sphere ? 1.0 : 0.0;
+    f.value = [r, cy](const Eigen::Vector3d& p) {
+      return p.x() * p.x() + cy * p.y() * p.y() + (p.z() + r) * (p.z() + r) - r * r;
+    };
+    f.gradient = [r, cy](const Eigen::Vector3d& p) {
+      return Eigen::Vector3d(2.0 * p.x(), 2.0 * cy * p.y(), 2.0 * (p.z() + r));
+    };
+    f.hessian = [cy](const Eigen::Vector3d&) {
+      return Eigen::Vector3d(2.0, 2.0 * cy, 2.0).asDiagonal().toDenseMatrix();
+    };
+    box = Eigen::AlignedBox3d(Eigen::Vector3d(-L, -L, -r), Eigen::Vector3d(L, L, pad));
+  } else if (surface == "paraboloid") {
+    f.value = [r](const Eigen::Vector3d& p) { return p.z() + p.x() * p.x() / (2.0 * r); };
+    f.gradient = [r](const Eigen::Vector3d& p) {
+      return Eigen::Vector3d(p.x() / r, 0.0, 1.0);
+    };
+    f.hessian = [r](const Eigen::Vector3d&) {
+      return Eigen::Vector3d(1.0 / r, 0.0, 0.0).asDiagonal().toDenseMatrix();
+    };
+    box = Eigen::AlignedBox3d(Eigen::Vector3d(-L, -L, -L * L / (2.0 * r) - pad),
+                              Eigen::Vector3d(L, L, pad));
+  } else {
+    return nullptr;
+  }
+  return makeImplicitShape(surface + "_patch", f, box);
+}
+
 } // namespace synth
 } // namespace locus

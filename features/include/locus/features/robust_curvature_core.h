@@ -14,12 +14,22 @@
 
 #include <Eigen/Core>
 
+#include <algorithm>
 #include <cstdint>
 #include <vector>
 
 namespace locus {
 
 namespace detail {
+
+/// At most this many operating-region points (the nearest) enter a fit: a
+/// safeguard that bounds the O(m^2) pairs on pathological inputs (heavy
+/// duplication, outliers far off the surface, a huge region factor); far above
+/// the ~40 points of a 3 h_i region on a uniform sample. The umbilic test
+/// across scales scales it with the area of its largest region.
+constexpr std::size_t kMaxRegionPoints = 192;
+/// The cap of the widest region (pair endpoints are 16-bit).
+constexpr double kMaxWideRegionPoints = 8192.0;
 
 /// Neighbour data of one point, relative to the centre (double precision).
 struct Neighbour
@@ -144,6 +154,51 @@ LOCUS_EXPORTS bool estimateFromRegion(const Eigen::Vector3d& w,
                                       std::size_t& used,
                                       std::vector<float>& region_weights);
 
+/// The number of scales the significance rule tests (1 + the growth steps
+/// from region_factor to umbilic_max_factor); each test runs at the
+/// Bonferroni level `1 - (1 - confidence) / scales`.
+LOCUS_EXPORTS int significanceScales(const RobustCurvatureOptions& opt);
+
+/// \brief The umbilic and flat flags (FLAG_UMBILIC, FLAG_FLAT) of a record
+/// with its curvatures and covariance set, by `opt.umbilic_rule` (point by
+/// point; the estimator then settles small regions, see
+/// settleUmbilicComponents). A flat point is umbilic too; a point whose
+/// covariance is unknown is umbilic (its directions cannot be trusted).
+LOCUS_EXPORTS std::uint32_t shapeFlags(const CurvatureRecord& record,
+                                       double spacing,
+                                       const RobustCurvatureOptions& opt);
+
+/// \brief Settles the umbilic flags by region (significance rule): over the
+/// graph of the minimum neighbourhoods (made symmetric), a connected set of
+/// umbilic points, or of non-umbilic points, with fewer than `min_component`
+/// points takes the other label when every neighbour it has carries it
+/// (decided on the point-by-point labels, so the result does not depend on
+/// the order); then the same for the flat flag (a point made flat is made
+/// umbilic, one made non-umbilic is made non-flat). A test at probability p calls about 1 - p of the points of a
+/// round surface anisotropic by chance, as isolated specks; this removes them
+/// (and isolated umbilic specks on a clearly anisotropic surface).
+/// \param position_of the model record of each surface point (-1 = none)
+/// \return the number of flag changes
+LOCUS_EXPORTS std::size_t settleUmbilicComponents(CurvatureModel& model,
+                                                  const std::vector<std::int64_t>& position_of,
+                                                  std::size_t min_component);
+
+/// \brief The significance rule across scales
+/// (RobustCurvatureOptions::umbilic_max_factor): when `record` is umbilic or
+/// flat over its operating region (the first `used` points of `region`),
+/// fits over regions grown by `adaptive_growth` up to `umbilic_max_factor h_i`
+/// while the quadratic model holds (the data-driven region's residual test),
+/// and clears each flag some scale contradicts. Only the flags change.
+/// `region` holds the points within `umbilic_max_factor h_i`, sorted, the
+/// centre first.
+LOCUS_EXPORTS void widenShapeTest(const std::vector<Neighbour>& region,
+                                  std::size_t used,
+                                  double h_i,
+                                  double spacing,
+                                  const RobustCurvatureOptions& opt,
+                                  CurvatureWorkspace& ws,
+                                  CurvatureRecord& record);
+
 /// The largest operating-region radius the options may use, in h_i.
 inline double
 maxRegionFactor(const RobustCurvatureOptions& opt)
@@ -168,14 +223,16 @@ LOCUS_EXPORTS bool localFrame(const Eigen::Vector3d& normal,
 
 /// \brief The whole estimate at one point.
 /// \param candidates k-NN candidates (relative, sorted by distance, centre out)
-/// \param region_of callback filling the operating region for a radius
-///        (relative positions, the centre first with p = 0, then sorted by
-///        distance; at most kMaxRegionPoints)
+/// \param region_of callback `(radius, out, max_points)` filling the region
+///        of a radius (relative positions, the centre first with p = 0, then
+///        sorted by distance; at most max_points)
 /// \param prior optional starting tensor (see estimateFromRegion)
 /// \param spacing the cloud's h
 /// \param record out: the curvature record
 /// \param minimum out: cloud indices of the minimum neighbourhood
 /// \param region_indices, region_weights out: w_i[p_j] normalised to sum 1
+/// \param final_pass run the umbilic test across scales (the flags of earlier
+///        passes are not used)
 template <typename RegionFn>
 bool
 estimatePoint(const Eigen::Vector3d& normal,
@@ -190,7 +247,8 @@ estimatePoint(const Eigen::Vector3d& normal,
               CurvatureRecord& record,
               std::vector<std::uint32_t>& minimum,
               std::vector<std::uint32_t>& region_indices,
-              std::vector<float>& region_weights)
+              std::vector<float>& region_weights,
+              bool final_pass = true)
 {
   record = CurvatureRecord();
   minimum.clear();
@@ -211,7 +269,7 @@ estimatePoint(const Eigen::Vector3d& normal,
     return false;
   for (int c : ws.chosen)
     minimum.push_back(candidates[static_cast<std::size_t>(c)].index);
-  region_of(maxRegionFactor(opt) * h_i, region);
+  region_of(maxRegionFactor(opt) * h_i, region, kMaxRegionPoints);
   std::size_t used = 0;
   if (!estimateFromRegion(w,
                           u,
@@ -232,6 +290,17 @@ estimatePoint(const Eigen::Vector3d& normal,
     return false;
   for (std::size_t j = 0; j < used; ++j)
     region_indices.push_back(region[j].index);
+  if (final_pass && opt.umbilic_rule == UmbilicRule::Significance &&
+      (record.flags & (FLAG_UMBILIC | FLAG_FLAT)) &&
+      opt.umbilic_max_factor * h_i > region[used - 1].p.norm()) {
+    const double grow = opt.umbilic_max_factor / maxRegionFactor(opt);
+    if (grow > 1.0)
+      region_of(opt.umbilic_max_factor * h_i,
+                region,
+                static_cast<std::size_t>(std::min(kMaxRegionPoints * grow * grow,
+                                                  kMaxWideRegionPoints)));
+    widenShapeTest(region, used, h_i, spacing, opt, ws, record);
+  }
   return true;
 }
 

@@ -24,7 +24,10 @@ struct CurvatureReport : StageStatus
   std::size_t estimated{0};     ///< records with an estimate
   std::size_t not_estimated{0}; ///< NaN records (flag 8)
   std::size_t boundary{0};      ///< boundary points (flag 1)
-  std::size_t umbilic{0};       ///< umbilic or flat points (flag 2)
+  std::size_t umbilic{0};       ///< umbilic points, flat ones included (flag 2)
+  std::size_t flat{0};          ///< flat points (flag 16)
+  /// Points whose umbilic flag the region step changed (significance rule).
+  std::size_t umbilic_settled{0};
   int passes{0};                ///< passes run
   int candidates{0};            ///< k-NN candidates (0 with a radius search)
   double spacing{0.0};          ///< the spacing h used
@@ -57,9 +60,18 @@ struct CurvatureReport : StageStatus
 ///     than the tolerance (relative Frobenius, default 1e-2) or at the cap.
 ///  6. **Corrected normal** `n_i' = unit(sum_j W_j (n_j + G (p_i - p_j)))` with
 ///     the final weights `W_j = w_i[p_j]`.
-///  7. `k1 >= k2`, `d1`, `d2 = n x d1` from S; umbilic when `k1 k2 > 0` and
-///     `min/max |k| > 0.95`, or flat (`max |k| < c / h`); confidence = the mean
+///  7. `k1 >= k2`, `d1`, `d2 = n x d1` from S; confidence = the mean
 ///     Geman-McClure weight of the samples over its maximum.
+///  8. **Umbilic and flat by significance** (default; an extension of the
+///     paper, whose ratio rule stays as `UmbilicRule::Ratio`): the covariance
+///     `Sigma_S` of `s = (s_uu, s_uv, s_vv)` by a delete-one-point jackknife of
+///     the final fit, calibrated (`covariance_inflation`); umbilic (flag 2)
+///     when the anisotropy `T = ((s_uu - s_vv) / 2, s_uv)` has `T' Sigma_T^-1
+///     T` below the chi-square(2) quantile of `umbilic_confidence`, or `k1 - k2
+///     <= umbilic_floor max |k|`; flat (flags 16 and 2) when `s' Sigma_S^-1 s`
+///     is below the chi-square(3) quantile of `flat_confidence`. Then by
+///     region: connected specks smaller than `umbilic_min_component` take the
+///     label around them. The test does not depend on the sampling density.
 ///
 /// **Passes (default 2).** The second pass re-runs everything on the
 /// corrected normals of the first (ALGORITHM.md's measured table: it halves
@@ -157,6 +169,17 @@ public:
   void setTrim(double sigmas) { options_.trim = sigmas; }
   void setSigmaFloor(double floor) { options_.sigma_floor = floor; }
   void setGeometricFloor(double floor) { options_.geometric_floor = floor; }
+  void setUmbilicRule(UmbilicRule rule) { options_.umbilic_rule = rule; }
+  void setUmbilicConfidence(double p) { options_.umbilic_confidence = p; }
+  void setUmbilicFloor(double floor) { options_.umbilic_floor = floor; }
+  void setFlatConfidence(double p) { options_.flat_confidence = p; }
+  void setCovarianceInflation(double factor) { options_.covariance_inflation = factor; }
+  void setUmbilicMaxFactor(double factor) { options_.umbilic_max_factor = factor; }
+  void setUmbilicGrowth(double growth) { options_.umbilic_growth = growth; }
+  void setUmbilicMinComponent(std::size_t points)
+  {
+    options_.umbilic_min_component = points;
+  }
   void setUmbilicRatio(double ratio) { options_.umbilic_ratio = ratio; }
   void setFlatCurvature(double c) { options_.flat_curvature = c; }
   void setMaxPairs(std::size_t pairs) { options_.max_pairs = pairs; }
@@ -222,7 +245,8 @@ protected:
                              std::vector<float>& weights,
                              Scratch& scratch,
                              NeighbourCache* cache,
-                             const Eigen::Matrix3d* prior = nullptr) const;
+                             const Eigen::Matrix3d* prior = nullptr,
+                             bool final_pass = true) const;
 
 private:
   /// The normal field of the search surface: unit, or NaN where unusable.

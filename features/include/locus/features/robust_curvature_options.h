@@ -24,6 +24,19 @@ enum class SampleEquation
   TwoRowSymmetric
 };
 
+/// How the umbilic (flag 2) and flat (flag 16) points are decided.
+enum class UmbilicRule
+{
+  /// A significance test on the fit's own covariance (the default; see
+  /// RobustCurvatureOptions::umbilic_confidence): umbilic where the anisotropy
+  /// is not significantly non-zero, flat where neither curvature is; a
+  /// criterion that does not depend on the sampling density.
+  Significance,
+  /// The paper's rule: umbilic when `k1 k2 > 0` and `min/max |k| >
+  /// umbilic_ratio`, flat when `max |k| < flat_curvature / h`.
+  Ratio
+};
+
 /// \brief Options of the estimator. Lengths in multiples of the spacing `h`
 /// (boundary radius) or of the local base `h_i` (operating region).
 struct RobustCurvatureOptions
@@ -49,8 +62,42 @@ struct RobustCurvatureOptions
   /// Floor of the geometric weight 1 / (d^2 + (floor h_i)^2), d^2 the pair's
   /// mean squared distance to the centre: the paper's quadratic variance model.
   double geometric_floor{1.0};
-  /// Umbilic rule (ALGORITHM.md): k1 k2 > 0 and min/max magnitude above this
-  /// ratio, or flat: max |k| < flat_curvature / h.
+  /// How umbilic and flat points are decided.
+  UmbilicRule umbilic_rule{UmbilicRule::Significance};
+  /// Significance rule: with `T = ((s_uu - s_vv) / 2, s_uv)` (`|k1 - k2| =
+  /// 2 |T|`) and its covariance `Sigma_T` (CurvatureRecord::s_cov), a point is
+  /// umbilic when `T' Sigma_T^-1 T` is below the chi-square(2) quantile of this
+  /// probability, or when `|k1 - k2| <= umbilic_floor max(|k1|, |k2|)`.
+  double umbilic_confidence{0.99};
+  double umbilic_floor{0.05};
+  /// Significance rule: flat (flag 16, and umbilic) when `s' Sigma_S^-1 s`,
+  /// `s = (s_uu, s_uv, s_vv)`, is below the chi-square(3) quantile of this
+  /// probability: neither curvature significantly non-zero.
+  double flat_confidence{0.99};
+  /// The jackknife variance of the final fit is multiplied by this: the
+  /// samples reuse each normal in many pairs and neighbouring normals share
+  /// their errors (PCA over overlapping neighbourhoods, then the corrected
+  /// normals of the first pass), which no within-region estimate sees. The
+  /// value is calibrated against the spread of repeated noise draws
+  /// (docs/algorithm.md, "Umbilics by significance").
+  double covariance_inflation{40.0};
+  /// Significance rule, across scales: a point whose anisotropy (or
+  /// curvature) is not significant over its operating region is tested again
+  /// over regions grown by `umbilic_growth` up to this many h_i (with pairs
+  /// in proportion to the radius), as long as each larger fit agrees with the
+  /// previous one within its error; it is umbilic (flat) only when no scale
+  /// shows a significant anisotropy (curvature). A denser scan needs a larger
+  /// region in h_i to see the same curvature through the same relative noise.
+  /// The record's curvature stays that of the operating region. 0 = the
+  /// operating region only.
+  double umbilic_max_factor{12.0};
+  double umbilic_growth{2.0};
+  /// Significance rule, by region: a connected set of umbilic points (or of
+  /// non-umbilic points) with fewer than this many points, every neighbour of
+  /// which has the other label, takes that label (0 = point by point only).
+  std::size_t umbilic_min_component{4};
+  /// Ratio rule (the paper's): umbilic when k1 k2 > 0 and min/max magnitude
+  /// above this ratio, or flat: max |k| < flat_curvature / h.
   double umbilic_ratio{0.95};
   double flat_curvature{0.01};
   /// At most this many pairs per operating region (0 = every pair), chosen

@@ -26,12 +26,6 @@ namespace locus {
 
 namespace detail {
 
-/// At most this many operating-region points (the nearest) enter a fit: a
-/// safeguard that bounds the O(m^2) pairs on pathological inputs (heavy
-/// duplication, outliers far off the surface, a huge region factor); far above
-/// the ~40 points of a 3 h_i region on a uniform sample.
-constexpr std::size_t kMaxRegionPoints = 192;
-
 inline void
 writeCurvatureOutput(const CurvatureRecord& r,
                      const Eigen::Vector3f& /*xyz*/,
@@ -70,6 +64,8 @@ writeCurvatureOutput(const CurvatureRecord& r,
   out.confidence =
       r.estimated() ? r.confidence : std::numeric_limits<float>::quiet_NaN();
   out.flags = r.flags;
+  out.aniso_sigma =
+      r.estimated() ? r.anisotropySigma() : std::numeric_limits<float>::quiet_NaN();
 }
 
 } // namespace detail
@@ -134,6 +130,7 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::countRecords(std::size_
   report_.not_estimated = model_->countFlag(FLAG_NOT_ESTIMATED);
   report_.boundary = model_->countFlag(FLAG_BOUNDARY);
   report_.umbilic = model_->countFlag(FLAG_UMBILIC);
+  report_.flat = model_->countFlag(FLAG_FLAT);
 }
 
 template <typename PointInT, typename PointNT, typename PointOutT>
@@ -147,7 +144,8 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computePointCurvature(
     std::vector<float>& weights,
     Scratch& scratch,
     NeighbourCache* cache,
-    const Eigen::Matrix3d* prior) const
+    const Eigen::Matrix3d* prior,
+    bool final_pass) const
 {
   record = CurvatureRecord();
   minimum.clear();
@@ -230,7 +228,9 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computePointCurvature(
     }
   }
   const Eigen::Vector3d normal = normals[self];
-  auto region_of = [&](double radius, std::vector<detail::Neighbour>& out) {
+  auto region_of = [&](double radius,
+                       std::vector<detail::Neighbour>& out,
+                       std::size_t max_points) {
     if (cached && radius <= cache->radius) {
       recall(cache->region, out);
     } else {
@@ -247,12 +247,11 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computePointCurvature(
         cache->valid = true;
       }
     }
-    // Within `radius`, at most kMaxRegionPoints, the centre first at the
-    // origin of the relative frame.
+    // Within `radius`, at most max_points, the centre first at the origin of
+    // the relative frame.
     const double r2 = radius * radius;
     std::size_t m = 0;
-    while (m < out.size() && m + 1 < detail::kMaxRegionPoints &&
-           out[m].p.squaredNorm() <= r2)
+    while (m < out.size() && m + 1 < max_points && out[m].p.squaredNorm() <= r2)
       ++m;
     out.resize(m);
     out.insert(out.begin(),
@@ -272,7 +271,8 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computePointCurvature(
                                record,
                                minimum,
                                region,
-                               weights);
+                               weights,
+                               final_pass);
 }
 
 template <typename PointInT, typename PointNT, typename PointOutT>
@@ -374,7 +374,8 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computeFeature(
                                    weights[idx],
                                    scratch,
                                    caches.empty() ? nullptr : &caches[idx],
-                                   has_prior ? &prior : nullptr)) {
+                                   has_prior ? &prior : nullptr,
+                                   pass + 1 == passes)) {
           rec = CurvatureRecord();
           minimum[idx].clear();
           region[idx].clear();
@@ -414,6 +415,14 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computeFeature(
   if (progress_)
     progress_(1.0);
   model_->setRows(minimum, region, weights);
+  if (options_.umbilic_rule == UmbilicRule::Significance && same_surface) {
+    std::vector<std::int64_t> position_of(surface_->size(), -1);
+    for (std::size_t i = 0; i < n_out; ++i)
+      position_of[static_cast<std::size_t>((*indices_)[i])] =
+          static_cast<std::int64_t>(i);
+    report_.umbilic_settled = detail::settleUmbilicComponents(
+        *model_, position_of, options_.umbilic_min_component);
+  }
   for (std::size_t i = 0; i < n_out; ++i) {
     const auto index = static_cast<std::size_t>((*indices_)[i]);
     const auto& q = (*input_)[index];

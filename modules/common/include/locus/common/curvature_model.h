@@ -14,6 +14,8 @@
 
 #include <Eigen/Core>
 
+#include <array>
+#include <cmath>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -51,8 +53,43 @@ struct CurvatureRecord
   float sigma{NAN};
   /// IRLS iterations run.
   std::uint16_t iterations{0};
+  /// Covariance of the shape operator's entries `s = (s_uu, s_uv, s_vv)`,
+  /// upper triangle row by row (uu.uu, uu.uv, uu.vv, uv.uv, uv.vv, vv.vv): the
+  /// delete-one-point jackknife of the final fit, calibrated
+  /// (RobustCurvatureOptions::covariance_inflation) and floored at float
+  /// precision. NaN when unknown. Decides the umbilic and flat flags.
+  std::array<float, 6> s_cov{{NAN, NAN, NAN, NAN, NAN, NAN}};
 
   bool estimated() const { return !(flags & FLAG_NOT_ESTIMATED); }
+
+  /// The 3x3 covariance of (s_uu, s_uv, s_vv) (NaN when unknown).
+  Eigen::Matrix3d shapeCovariance() const
+  {
+    Eigen::Matrix3d c;
+    c << s_cov[0], s_cov[1], s_cov[2], s_cov[1], s_cov[3], s_cov[4], s_cov[2], s_cov[4],
+        s_cov[5];
+    return c;
+  }
+  /// The anisotropy `T = ((s_uu - s_vv) / 2, s_uv)`, so `|k1 - k2| = 2 |T|`.
+  Eigen::Vector2d anisotropy() const
+  {
+    return Eigen::Vector2d(0.5 * (double(s_uu) - double(s_vv)), double(s_uv));
+  }
+  /// The 2x2 covariance of `T` (`L Sigma_S L^T`, `L = [1/2 0 -1/2; 0 1 0]`).
+  Eigen::Matrix2d anisotropyCovariance() const
+  {
+    Eigen::Matrix<double, 2, 3> L;
+    L << 0.5, 0.0, -0.5, 0.0, 1.0, 0.0;
+    return L * shapeCovariance() * L.transpose();
+  }
+  /// The standard error of `k1 - k2` averaged over the directions of `T`:
+  /// `sqrt(2 trace Sigma_T)` (1/length; NaN when unknown). `(k1 - k2) /
+  /// anisotropySigma()` is how many standard errors the anisotropy stands
+  /// from zero.
+  float anisotropySigma() const
+  {
+    return static_cast<float>(std::sqrt(2.0 * anisotropyCovariance().trace()));
+  }
 };
 
 /// \brief The model of one cloud: what stage 1 computes and every later stage

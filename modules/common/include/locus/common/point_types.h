@@ -19,17 +19,23 @@ enum PointFlag : std::uint32_t
 {
   FLAG_NONE = 0u,
   FLAG_BOUNDARY = 1u,     ///< boundary point (two or more contiguous empty sectors)
-  FLAG_UMBILIC = 2u,      ///< umbilic (equal principal curvatures, or flat)
-  FLAG_OUTLIER = 4u,      ///< rejected as an outlier
-  FLAG_NOT_ESTIMATED = 8u ///< no estimate (too little support, bad input)
+  FLAG_UMBILIC = 2u,       ///< umbilic: no significant anisotropy (k1 = k2 within
+                           ///< the fit's error), or flat
+  FLAG_OUTLIER = 4u,       ///< rejected as an outlier
+  FLAG_NOT_ESTIMATED = 8u, ///< no estimate (too little support, bad input)
+  FLAG_FLAT = 16u          ///< flat: neither curvature significantly non-zero
+                           ///< (always with FLAG_UMBILIC)
 };
 
 /// \brief A point with its normal and its principal curvatures.
 /// \details Fields: `x y z normal_x normal_y normal_z k1 k2 d1_x d1_y d1_z
-/// d2_x d2_y d2_z confidence flags`. `k1 >= k2` are signed curvatures in
+/// d2_x d2_y d2_z confidence flags aniso_sigma`. `k1 >= k2` are signed curvatures in
 /// 1/length with the convention dN = S dp (a sphere with outward normals has
 /// `k1 = k2 = +1/r`); `d1` is the direction of `k1`, `d2 = n x d1`. A point
 /// that could not be estimated has NaN curvature fields and `FLAG_NOT_ESTIMATED`.
+/// `aniso_sigma` is the standard error of `k1 - k2` (1/length, NaN when not
+/// known): `(k1 - k2) / aniso_sigma` says how many standard errors the
+/// anisotropy, and so the principal directions, stand from noise.
 ///
 /// \code
 /// pcl::PointCloud<locus::PointCurvature> cloud;
@@ -50,6 +56,7 @@ struct EIGEN_ALIGN16 PointCurvature
   float d2_z;
   float confidence;
   std::uint32_t flags;
+  float aniso_sigma;
 
   PointCurvature() : x(0.f), y(0.f), z(0.f), normal_x(0.f), normal_y(0.f), normal_z(0.f)
   {
@@ -60,6 +67,7 @@ struct EIGEN_ALIGN16 PointCurvature
     d2_x = d2_y = d2_z = 0.f;
     confidence = 0.f;
     flags = FLAG_NONE;
+    aniso_sigma = 0.f;
   }
 
   /// Principal direction d1 as an Eigen map.
@@ -103,6 +111,7 @@ POINT_CLOUD_REGISTER_POINT_STRUCT(locus::PointCurvature,
     (float, d2_y, d2_y)
     (float, d2_z, d2_z)
     (float, confidence, confidence)
-    (std::uint32_t, flags, flags))
+    (std::uint32_t, flags, flags)
+    (float, aniso_sigma, aniso_sigma))
 
 // clang-format on

@@ -4,6 +4,8 @@
 /// \ingroup common
 #pragma once
 
+#include <locus/common/export.h>
+
 #include <algorithm>
 #include <cstddef>
 #include <vector>
@@ -50,6 +52,15 @@ quantile(std::vector<T>& values, double q)
   std::nth_element(values.begin(), at, values.end());
   return *at;
 }
+
+/// \brief The chi-square distribution function with `dof` degrees of
+/// freedom (1, 2 or 3, the cases LOCUS tests: closed forms), at `x >= 0`.
+LOCUS_EXPORTS double chiSquareCdf(double x, int dof);
+
+/// \brief The chi-square quantile of probability `p` in (0, 1) with `dof` in
+/// {1, 2, 3} degrees of freedom (closed form for 2, bisection otherwise;
+/// relative accuracy 1e-12).
+LOCUS_EXPORTS double chiSquareQuantile(double p, int dof);
 
 } // namespace detail
 } // namespace locus

@@ -51,6 +51,9 @@ struct GeneratorOptions
   int holes{0};                  ///< number of circular holes
   double hole_radius{0.05};      ///< hole radius, fraction of the diagonal
   std::uint64_t seed{7};
+  /// Seed of the position noise alone (0 = drawn from `seed`'s stream): the
+  /// same clean samples, in the same order, under independent noise draws.
+  std::uint64_t noise_seed{0};
 };
 
 /// One point of a synthetic cloud.

@@ -126,5 +126,15 @@ LOCUS_EXPORTS Shape::Ptr makeImplicitShape(const std::string& name,
                                            const ImplicitFunctions& f,
                                            const Eigen::AlignedBox3d& box);
 
+/// \brief A square patch `|x|, |y| <= half_width` of an analytic surface
+/// through the origin with normal +z there (an implicit shape: exact ground
+/// truth, area-uniform sampling). `surface`: "plane"; "sphere" (radius `r`,
+/// centre `(0, 0, -r)`, `k1 = k2 = 1/r`; needs `half_width < r / sqrt(2)`);
+/// "cylinder" (radius `r`, axis along y through `(0, 0, -r)`: `k1 = 1/r`,
+/// `k2 = 0`; needs `half_width < r`); "paraboloid" (the sheet `z = -x^2 / (2
+/// r)`: `|k|` = 1/r at x = 0 falling off with |x|, `k2 = 0`). Returns nullptr
+/// for an unknown surface or bad sizes.
+LOCUS_EXPORTS Shape::Ptr makePatch(const std::string& surface, double r, double half_width);
+
 } // namespace synth
 } // namespace locus
