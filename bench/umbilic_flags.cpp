@@ -39,11 +39,11 @@ struct Settings
   double confidence{-1.0};
   int draws{12};
   bool quick{false};
-  int passes{0};       ///< 0: the default
-  double region{0.0};  ///< operating region factor (0: the default)
-  double spacing{0.0}; ///< > 0: patches at this spacing only
+  int passes{0};           ///< 0: the default
+  double region{0.0};      ///< operating region factor (0: the default)
+  double spacing{0.0};     ///< > 0: patches at this spacing only
   double max_factor{-1.0}; ///< umbilic_max_factor (< 0: the default)
-  std::string shape;   ///< non-empty: patch surfaces containing this only
+  std::string shape;       ///< non-empty: patch surfaces containing this only
   bool adaptive{false};
 };
 
@@ -165,7 +165,8 @@ printRow(const char* shape, const Run& run, double noise_h, const Fractions& f)
               shape,
               run.synth.points.size(),
               run.synth.spacing,
-              noise_h == 0.0 ? "0" : (std::to_string(noise_h).substr(0, 4) + " h").c_str(),
+              noise_h == 0.0 ? "0"
+                             : (std::to_string(noise_h).substr(0, 4) + " h").c_str(),
               f.ratio_umbilic,
               f.ratio_flat,
               f.sig_umbilic,
@@ -180,10 +181,10 @@ patchFractions(const Settings& s)
               "significance rule\n\n");
   std::printf("| shape | points | h | noise | ratio: umbilic / flat %% | "
               "significance: umbilic / flat %% |\n|---|---|---|---|---|---|\n");
-  const std::vector<double> spacings =
-      s.spacing > 0.0 ? std::vector<double>{s.spacing}
-      : s.quick       ? std::vector<double>{0.005}
-                      : std::vector<double>{0.01, 0.005, 0.0025};
+  const std::vector<double> spacings = s.spacing > 0.0 ? std::vector<double>{s.spacing}
+                                       : s.quick
+                                           ? std::vector<double>{0.005}
+                                           : std::vector<double>{0.01, 0.005, 0.0025};
   struct P
   {
     const char* name;
@@ -237,7 +238,10 @@ closedShapes(const Settings& s)
       g.points = n;
       g.noise = noise;
       const Run run = estimate(*torus, g, s);
-      printRow("torus R = 1, r = 0.4", run, noise, fractions(run, interior(run.synth, 0, 0)));
+      printRow("torus R = 1, r = 0.4",
+               run,
+               noise,
+               fractions(run, interior(run.synth, 0, 0)));
     }
   const auto sphere = locus::synth::makeShape("sphere", {});
   for (const double noise : {0.0, 0.5, 1.0}) {
@@ -304,7 +308,11 @@ anisotropyInTruthFrame(const CurvatureRecord& r, const locus::synth::SurfacePoin
 }
 
 void
-calibrationRow(const char* name, const Shape& shape, double h, double L, double noise,
+calibrationRow(const char* name,
+               const Shape& shape,
+               double h,
+               double L,
+               double noise,
                const Settings& s)
 {
   GeneratorOptions g = generatorFor(shape, h, noise);
@@ -372,15 +380,16 @@ calibrationRow(const char* name, const Shape& shape, double h, double L, double 
 void
 calibration(const Settings& s)
 {
-  std::printf("\n## Calibration: the spread of T over %d noise draws (same samples) "
-              "against the prediction\n\nobserved / predicted = trace of the "
-              "draws' covariance of T (in the truth's frame) over the mean "
-              "predicted trace (sum over points, and the median of the per-point "
-              "ratios); coverage: draws whose |T - T_true|^2 / (trace / 2) is "
-              "below the chi-square(2) 95%% quantile.\n\n| shape | h | noise | "
-              "draws | points | observed sd | predicted sd | obs / pred (sum) | "
-              "median ratio | coverage %% |\n|---|---|---|---|---|---|---|---|---|---|\n",
-              s.draws);
+  std::printf(
+      "\n## Calibration: the spread of T over %d noise draws (same samples) "
+      "against the prediction\n\nobserved / predicted = trace of the "
+      "draws' covariance of T (in the truth's frame) over the mean "
+      "predicted trace (sum over points, and the median of the per-point "
+      "ratios); coverage: draws whose |T - T_true|^2 / (trace / 2) is "
+      "below the chi-square(2) 95%% quantile.\n\n| shape | h | noise | "
+      "draws | points | observed sd | predicted sd | obs / pred (sum) | "
+      "median ratio | coverage %% |\n|---|---|---|---|---|---|---|---|---|---|\n",
+      s.draws);
   const std::vector<double> spacings =
       s.quick ? std::vector<double>{0.005} : std::vector<double>{0.01, 0.0025};
   for (const double h : spacings) {

@@ -9,6 +9,8 @@
 
 #include <cmath>
 #include <cstdio>
+#include <map>
+#include <string>
 
 namespace locus {
 namespace app {
@@ -142,6 +144,49 @@ ensureNormals(io::CloudData& data, const Common& common, const std::string& inpu
   data.has_normals = true;
 }
 
+namespace {
+
+/// The umbilic rule and its settings (RobustCurvatureOptions).
+void
+addUmbilicOptions(CLI::App& cmd, RobustCurvatureOptions& o)
+{
+  const std::map<std::string, UmbilicRule> rules = {
+      {"significance", UmbilicRule::Significance}, {"ratio", UmbilicRule::Ratio}};
+  cmd.add_option("--umbilic-rule",
+                 o.umbilic_rule,
+                 "significance (default: the anisotropy tested against the fit's "
+                 "error) or ratio (the paper's k2/k1 > ratio or flat below c/h)")
+      ->transform(CLI::CheckedTransformer(rules, CLI::ignore_case));
+  cmd.add_option("--umbilic-confidence",
+                 o.umbilic_confidence,
+                 "significance rule: umbilic unless the anisotropy is significant at "
+                 "this confidence")
+      ->capture_default_str();
+  cmd.add_option("--flat-confidence",
+                 o.flat_confidence,
+                 "significance rule: flat unless the curvature is significant at this "
+                 "confidence")
+      ->capture_default_str();
+  cmd.add_option("--umbilic-floor",
+                 o.umbilic_floor,
+                 "significance rule: umbilic when k1 - k2 <= this times max |k|")
+      ->capture_default_str();
+  cmd.add_option("--umbilic-max",
+                 o.umbilic_max_factor,
+                 "significance rule: test again over regions up to this many h_i "
+                 "(0 = the operating region only)")
+      ->capture_default_str();
+  cmd.add_option(
+         "--umbilic-ratio", o.umbilic_ratio, "ratio rule: the min/max |k| ratio")
+      ->capture_default_str();
+  cmd.add_option("--flat-curvature",
+                 o.flat_curvature,
+                 "ratio rule: flat when max |k| < this / h")
+      ->capture_default_str();
+}
+
+} // namespace
+
 void
 registerCurvature(CLI::App& root, Action& action)
 {
@@ -162,7 +207,8 @@ registerCurvature(CLI::App& root, Action& action)
   cmd->add_option(
          "OUT",
          opt->output,
-         "output cloud (.pcd .ply .xyz): x y z normal k1 k2 d1 d2 confidence flags")
+         "output cloud (.pcd .ply .xyz): x y z normal k1 k2 d1 d2 confidence flags "
+         "aniso_sigma")
       ->required();
   cmd->add_flag("--corrected-normals",
                 o.output_corrected_normals,
@@ -196,6 +242,7 @@ registerCurvature(CLI::App& root, Action& action)
       ->capture_default_str();
   cmd->add_option("--spacing", o.spacing, "the spacing h (0 = computed)")
       ->capture_default_str();
+  addUmbilicOptions(*cmd, o);
   cmd->add_flag(
       "--two-row",
       opt->two_row,
@@ -216,7 +263,13 @@ registerCurvature(CLI::App& root, Action& action)
                     {"boundary_radius", "--boundary-radius"},
                     {"adaptive_max_factor", "--adaptive-max"},
                     {"tolerance", "--tolerance"},
-                    {"spacing", "--spacing"}});
+                    {"spacing", "--spacing"},
+                    {"umbilic_confidence", "--umbilic-confidence"},
+                    {"flat_confidence", "--flat-confidence"},
+                    {"umbilic_floor", "--umbilic-floor"},
+                    {"umbilic_max_factor", "--umbilic-max"},
+                    {"umbilic_ratio", "--umbilic-ratio"},
+                    {"flat_curvature", "--flat-curvature"}});
       requireCloudOutput(opt->output);
       io::CloudData data = readInput(opt->input);
       const auto start = std::chrono::steady_clock::now();
@@ -242,12 +295,14 @@ registerCurvature(CLI::App& root, Action& action)
       if (!io::writeCloud(opt->output, out, &data.extra, &err, !opt->ascii))
         throw Error(err);
       const double seconds = secondsSince(start);
-      std::printf("%s: %zu points, %zu estimated, %zu boundary, %zu umbilic (%.2f s)\n",
+      std::printf("%s: %zu points, %zu estimated, %zu boundary, %zu umbilic, %zu flat "
+                  "(%.2f s)\n",
                   opt->output.c_str(),
                   report.points,
                   report.estimated,
                   report.boundary,
                   report.umbilic,
+                  report.flat,
                   seconds);
       nlohmann::json json = toJson(report);
       json.update({{"command", "curvature"},

@@ -200,6 +200,7 @@ registerDirections(CLI::App& root, Action& action)
                    {"estimated", n - not_est},
                    {"not_estimated", not_est},
                    {"umbilic", model.countFlag(FLAG_UMBILIC)},
+                   {"flat", model.countFlag(FLAG_FLAT)},
                    {"regions", regions},
                    {"singularities", singular},
                    {"spacing", model.spacing()},

@@ -173,12 +173,60 @@ setDirection(CurvatureRecord& r,
   r.d2 = w.cross(t).normalized().cast<float>();
 }
 
-/// The reference direction: +z projected on the tangent plane, or +x where
-/// the normal is (within 1e-3) parallel to z.
-void
-setReferenceDirection(CurvatureRecord& r)
+/// The tangent projection of `axis` at a record (of `fallback` when `axis` is
+/// almost normal), unit; zero when neither projects.
+Eigen::Vector3d
+tangentAxis(const CurvatureRecord& r,
+            const Eigen::Vector3d& axis,
+            const Eigen::Vector3d& fallback)
 {
-  setDirection(r, Eigen::Vector3d::UnitZ(), Eigen::Vector3d::UnitX());
+  const Eigen::Vector3d w = r.w.cast<double>().normalized();
+  Eigen::Vector3d t = axis - axis.dot(w) * w;
+  if (t.norm() < 1e-3)
+    t = fallback - fallback.dot(w) * w;
+  return t.norm() < 1e-12 ? Eigen::Vector3d::Zero() : Eigen::Vector3d(t.normalized());
+}
+
+/// A region's cross at one of its points: d1 = the tangent projection of
+/// `axis` (of `fallback` where `axis` is almost normal), or its perpendicular
+/// in the tangent plane. The projected line is the same whichever line of the
+/// cross is d1, so flipping the normals (which swaps d1 and d2) leaves the
+/// cross exactly as it was.
+void
+setCrossDirection(CurvatureRecord& r,
+                  const Eigen::Vector3d& axis,
+                  const Eigen::Vector3d& fallback,
+                  bool perpendicular)
+{
+  const Eigen::Vector3d t = tangentAxis(r, axis, fallback);
+  if (t.isZero())
+    return;
+  const Eigen::Vector3d w = r.w.cast<double>().normalized();
+  setDirection(r, perpendicular ? Eigen::Vector3d(w.cross(t)) : t, t);
+}
+
+/// How the points' own d1 lie about `axis` (projected per point): the mean
+/// of cos(2 a), a the angle between them; positive when d1 is nearer the axis
+/// than its perpendicular. Flipping the normals swaps d1 and d2 and so the
+/// sign, which keeps a region's choice of d1 independent of the orientation.
+double
+ownPreference(const CurvatureModel& model,
+              const std::vector<std::uint32_t>& pts,
+              const Eigen::Vector3d& axis,
+              const Eigen::Vector3d& fallback)
+{
+  double sum = 0.0;
+  for (const std::uint32_t p : pts) {
+    const CurvatureRecord& r = model[p];
+    const Eigen::Vector3d t = tangentAxis(r, axis, fallback);
+    const Eigen::Vector3d w = r.w.cast<double>().normalized();
+    const Eigen::Vector3d d = r.d1.cast<double>();
+    if (t.isZero() || !d.allFinite())
+      continue;
+    const double a = std::atan2(d.dot(w.cross(t)), d.dot(t));
+    sum += std::cos(2.0 * a);
+  }
+  return pts.empty() ? 0.0 : sum / static_cast<double>(pts.size());
 }
 
 /// Twice the line-field index along a closed loop of points, their d1
@@ -266,7 +314,10 @@ labelUmbilicRegions(const CurvatureModel& model,
       continue;
     const auto ui = static_cast<std::uint32_t>(i);
     for (std::uint32_t j : model.minimumNeighbourhood(i))
+      // A flat point and a round (curved umbilic) one belong to different
+      // regions: a cube's faces do not join through its rounded corners.
       if (j < n && j != ui && umbilic[j] && model.weight(i, j) > 0.f &&
+          ((model[i].flags ^ model[j].flags) & FLAG_FLAT) == 0 &&
           model.weight(j, ui) > 0.f &&
           std::abs(model[i].corrected_normal.cast<double>().normalized().dot(
               model[j].corrected_normal.cast<double>().normalized())) >= min_cos)
@@ -332,30 +383,43 @@ assignUmbilicDirections(const std::vector<Eigen::Vector3d>& positions,
       m4 /= static_cast<double>(used);
     }
 
+    // The spectrum's elongation (0 for a disc, 1 for a line) against the
+    // neighbours' agreement on one cross: PCA axes of a near-square region
+    // are arbitrary (measured: a cube face trimmed unevenly, ratio 0.79, got
+    // diagonal axes) while its ring agrees on the edges' cross.
+    const double elongation =
+        (1.0 - region.spectrum_ratio) / (1.0 + region.spectrum_ratio);
+    const bool ring_decides = used > 0 && std::abs(m4) >= options.boundary_agreement &&
+                              std::abs(m4) > elongation;
     Eigen::Vector3d axis, other;
-    if (region.spectrum_ratio <= options.degenerate_ratio) {
+    bool perpendicular = false; // d1 along the perpendicular of `axis`
+    if (region.spectrum_ratio <= options.degenerate_ratio && !ring_decides) {
       // The paper's PCA axes; d1 on the one the neighbours' d1 prefer clearly.
       region.source = UmbilicDirectionSource::Pca;
       axis = pca.e0;
       other = pca.e1;
-      if (used > 0 && m2.real() < -0.2)
-        std::swap(axis, other);
+      // The ring's d1 decide when they clearly prefer an axis, else the
+      // region's own estimates.
+      const double ring = used > 0 ? m2.real() : 0.0;
+      perpendicular =
+          (std::abs(ring) >= 0.2 ? ring : ownPreference(model, pts, axis, other)) < 0.0;
     } else if (used > 0 && std::abs(m4) >= options.boundary_agreement) {
       region.source = UmbilicDirectionSource::Boundary;
       const double c = std::arg(m4) / 4.0;
       axis = std::cos(c) * pca.e0 + std::sin(c) * pca.e1;
       other = -std::sin(c) * pca.e0 + std::cos(c) * pca.e1;
       // Which line of the cross is d1: the one the neighbours' d1 are nearer.
-      if ((m2 * std::polar(1.0, -2.0 * c)).real() < 0.0)
-        std::swap(axis, other);
+      perpendicular = (m2 * std::polar(1.0, -2.0 * c)).real() < 0.0;
     } else {
+      // The reference: +z projected (+x where the normal is parallel to z),
+      // d1 on the line of the cross the region's own estimates prefer.
       region.source = UmbilicDirectionSource::Reference;
-      for (std::uint32_t p : pts)
-        setReferenceDirection(model.record(p));
-      continue;
+      axis = Eigen::Vector3d::UnitZ();
+      other = Eigen::Vector3d::UnitX();
+      perpendicular = ownPreference(model, pts, axis, other) < 0.0;
     }
     for (std::uint32_t p : pts)
-      setDirection(model.record(p), axis, other);
+      setCrossDirection(model.record(p), axis, other, perpendicular);
   }
   return regions;
 }

@@ -714,8 +714,7 @@ shapeFlags(const CurvatureRecord& r, double spacing, const RobustCurvatureOption
   const double wald_t = lt.info() == Eigen::Success && lt.isPositive()
                             ? T.dot(lt.solve(T))
                             : std::numeric_limits<double>::quiet_NaN();
-  if (!(wald_t >= cachedQuantile(p_umbilic, 2)) ||
-      k1 - k2 <= opt.umbilic_floor * amax)
+  if (!(wald_t >= cachedQuantile(p_umbilic, 2)) || k1 - k2 <= opt.umbilic_floor * amax)
     flags |= FLAG_UMBILIC;
   const Eigen::Vector3d s(r.s_uu, r.s_uv, r.s_vv);
   const Eigen::LDLT<Eigen::Matrix3d> ls(cs);
@@ -872,9 +871,8 @@ consistent(const CurvatureRecord& narrow,
            const CurvatureRecord& wide,
            const RobustCurvatureOptions& opt)
 {
-  const Eigen::Vector3d d(wide.s_uu - narrow.s_uu,
-                          wide.s_uv - narrow.s_uv,
-                          wide.s_vv - narrow.s_vv);
+  const Eigen::Vector3d d(
+      wide.s_uu - narrow.s_uu, wide.s_uv - narrow.s_uv, wide.s_vv - narrow.s_vv);
   const Eigen::LDLT<Eigen::Matrix3d> l(narrow.shapeCovariance());
   if (l.info() != Eigen::Success || !l.isPositive())
     return false;
@@ -914,8 +912,8 @@ widenShapeTest(const std::vector<Neighbour>& region,
       continue;
     // Pairs in proportion to the radius: the larger fit's error shrinks with
     // the region, and so must the pair subset's.
-    const auto pairs = static_cast<std::size_t>(
-        static_cast<double>(opt.max_pairs) * radius / (opt.region_factor * h_i));
+    const auto pairs = static_cast<std::size_t>(static_cast<double>(opt.max_pairs) *
+                                                radius / (opt.region_factor * h_i));
     buildSamples(region, next_m, u, v, w, h_i, opt.geometric_floor, pairs, ws);
     const FitResult next = ws.size() >= 3 ? robustFit(G, opt, ws) : FitResult();
     Eigen::Matrix3d cov;

@@ -111,7 +111,8 @@ settleUmbilicComponents(CurvatureModel& model,
   neighbourGraph(model, position_of, offsets, adjacent);
   std::size_t changed = 0;
   // Umbilic first, then flat; a flat point is always umbilic.
-  for (const std::uint32_t flag : {std::uint32_t(FLAG_UMBILIC), std::uint32_t(FLAG_FLAT)}) {
+  for (const std::uint32_t flag :
+       {std::uint32_t(FLAG_UMBILIC), std::uint32_t(FLAG_FLAT)}) {
     const auto flip = smallComponents(model, offsets, adjacent, min_component, flag);
     for (const std::uint32_t i : flip) {
       CurvatureRecord& r = model.record(i);

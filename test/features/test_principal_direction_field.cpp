@@ -173,8 +173,12 @@ TEST(PrincipalDirectionField, CubeFacesAreSixRegionsAlignedWithTheirEdges)
     return a.size > b.size;
   });
   ASSERT_GE(regions.size(), 6u);
-  if (regions.size() > 6) {
-    EXPECT_LT(regions[6].size, 20u); // anything else is a few stray points
+  // Anything else is a rounded corner or a piece of edge (measured: regions
+  // of 91-99 points at the corners, where the quadric does not fit a crease
+  // and no anisotropy is significant; with the paper's ratio rule a few stray
+  // points).
+  for (std::size_t r = 6; r < regions.size(); ++r) {
+    EXPECT_LT(regions[r].size, 150u);
   }
   std::vector<int> face_of_label(out.umbilicRegionCount(), -1);
   std::vector<bool> face_seen(6, false);
@@ -342,9 +346,12 @@ TEST(PrincipalDirectionField, InwardNormalsGiveTheSameField)
       std::vector<bool> hit(4, false);
       for (const auto& sg : fo.getSingularities()) {
         EXPECT_DOUBLE_EQ(sg.index, 0.5);
-        for (std::size_t k = 0; k < 4; ++k)
-          if ((sg.position - umbilics[k]).norm() < 0.25)
+        // Within its umbilic region (radius about 0.2 at this noise: the
+        // significance rule's regions; measured 0.13-0.28 from the umbilic).
+        for (std::size_t k = 0; k < 4; ++k) {
+          if ((sg.position - umbilics[k]).norm() < 0.3)
             hit[k] = true;
+        }
       }
       for (std::size_t k = 0; k < 4; ++k)
         EXPECT_TRUE(hit[k]) << "umbilic " << k;
@@ -558,7 +565,7 @@ namespace {
 
 /// Regions of at least `min_size` points by the source of their directions.
 std::map<locus::UmbilicDirectionSource, std::size_t>
-sourcesOf(const Field& f, std::uint32_t min_size = 20)
+sourcesOf(const Field& f, std::uint32_t min_size = 200)
 {
   std::map<locus::UmbilicDirectionSource, std::size_t> n;
   for (const auto& r : f.getUmbilicRegions())
@@ -582,13 +589,14 @@ TEST(PrincipalDirectionField, RegionSettersTakeEffect)
     return f;
   };
   using Source = locus::UmbilicDirectionSource;
-  // Measured (3k points): 7 regions, the 6 faces 3 by PCA and 3 by the
-  // boundary field.
+  // Measured (3k points): 26 regions, the 6 faces (234-283 points, all six
+  // by the boundary field, which agrees better than their near-square PCA
+  // spectra), 8 rounded corners (76-103 points) and 12 specks of 1-3 points.
+  // (With the paper's ratio rule: 7 regions, 3 faces by PCA, 3 by the
+  // boundary field.) sourcesOf() counts the faces (200 points or more).
   const auto base = run([](Field&) {});
   auto sources = sourcesOf(*base);
-  ASSERT_EQ(base->getUmbilicRegions().size(), 7u);
-  EXPECT_GT(sources[Source::Pca], 0u);
-  EXPECT_GT(sources[Source::Boundary], 0u);
+  ASSERT_GE(base->getUmbilicRegions().size(), 6u);
   EXPECT_EQ(sources[Source::Pca] + sources[Source::Boundary], 6u);
 
   // Regions too small for PCA keep their estimates.
@@ -606,7 +614,11 @@ TEST(PrincipalDirectionField, RegionSettersTakeEffect)
   sources = sourcesOf(*all_degenerate);
   EXPECT_EQ(sources[Source::Pca], 0u);
   EXPECT_EQ(sources[Source::Boundary], 6u);
-  const auto none_degenerate = run([](Field& f) { f.setDegenerateRatio(1.0); });
+  // (The ring overrules PCA only when it agrees at least boundary_agreement.)
+  const auto none_degenerate = run([](Field& f) {
+    f.setDegenerateRatio(1.0);
+    f.setBoundaryAgreement(1.0);
+  });
   EXPECT_EQ(none_degenerate->getOptions().degenerate_ratio, 1.0);
   EXPECT_EQ(sourcesOf(*none_degenerate)[Source::Pca], 6u);
   // A boundary field that must agree perfectly is never used: the reference.
@@ -614,7 +626,8 @@ TEST(PrincipalDirectionField, RegionSettersTakeEffect)
   EXPECT_EQ(agreement->getOptions().boundary_agreement, 1.0);
   sources = sourcesOf(*agreement);
   EXPECT_EQ(sources[Source::Boundary], 0u);
-  EXPECT_EQ(sources[Source::Reference], sourcesOf(*base)[Source::Boundary]);
+  EXPECT_GT(sources[Source::Reference], 0u);
+  EXPECT_EQ(sources[Source::Reference] + sources[Source::Pca], 6u);
 }
 
 // The solver setters on a noisy torus (one pass: a field worth smoothing):

@@ -748,27 +748,28 @@ using EstimatorOptions = locus::RobustCurvatureOptions;
 std::vector<BadOption<EstimatorOptions>>
 badEstimatorOptions()
 {
-  return joinBad<EstimatorOptions>({LOCUS_BAD(candidates, 2, -1),
-                                    LOCUS_BAD(boundary_radius, 0.0, -1.0, kNaN, kInf),
-                                    LOCUS_BAD(region_factor, 0.0, kNaN),
-                                    LOCUS_BAD(max_iterations, 0),
-                                    LOCUS_BAD(tolerance, -1e-3, kNaN),
-                                    LOCUS_BAD(trim, 0.0, kNaN),
-                                    LOCUS_BAD(sigma_floor, -1.0, kNaN),
-                                    LOCUS_BAD(geometric_floor, 0.0, kNaN),
-                                    LOCUS_BAD(umbilic_confidence, 0.0, 1.0, kNaN),
-                                    LOCUS_BAD(umbilic_floor, -0.1, 1.5, kNaN),
-                                    LOCUS_BAD(flat_confidence, 0.0, 1.0, -1.0, kNaN),
-                                    LOCUS_BAD(covariance_inflation, 0.0, -1.0, kNaN, kInf),
-                                    LOCUS_BAD(umbilic_max_factor, -1.0, kNaN, kInf),
-                                    LOCUS_BAD(umbilic_growth, 1.0, 0.5, kNaN, kInf),
-                                    LOCUS_BAD(umbilic_ratio, 1.5, -0.1, kNaN),
-                                    LOCUS_BAD(flat_curvature, -1.0, kNaN),
-                                    LOCUS_BAD(adaptive_max_factor, 0.0, kNaN),
-                                    LOCUS_BAD(adaptive_growth, 1.0, 0.5, kNaN),
-                                    LOCUS_BAD(adaptive_threshold, -0.5, kNaN),
-                                    LOCUS_BAD(passes, 0),
-                                    LOCUS_BAD(spacing, -1.0, kNaN)});
+  return joinBad<EstimatorOptions>(
+      {LOCUS_BAD(candidates, 2, -1),
+       LOCUS_BAD(boundary_radius, 0.0, -1.0, kNaN, kInf),
+       LOCUS_BAD(region_factor, 0.0, kNaN),
+       LOCUS_BAD(max_iterations, 0),
+       LOCUS_BAD(tolerance, -1e-3, kNaN),
+       LOCUS_BAD(trim, 0.0, kNaN),
+       LOCUS_BAD(sigma_floor, -1.0, kNaN),
+       LOCUS_BAD(geometric_floor, 0.0, kNaN),
+       LOCUS_BAD(umbilic_confidence, 0.0, 1.0, kNaN),
+       LOCUS_BAD(umbilic_floor, -0.1, 1.5, kNaN),
+       LOCUS_BAD(flat_confidence, 0.0, 1.0, -1.0, kNaN),
+       LOCUS_BAD(covariance_inflation, 0.0, -1.0, kNaN, kInf),
+       LOCUS_BAD(umbilic_max_factor, -1.0, kNaN, kInf),
+       LOCUS_BAD(umbilic_growth, 1.0, 0.5, kNaN, kInf),
+       LOCUS_BAD(umbilic_ratio, 1.5, -0.1, kNaN),
+       LOCUS_BAD(flat_curvature, -1.0, kNaN),
+       LOCUS_BAD(adaptive_max_factor, 0.0, kNaN),
+       LOCUS_BAD(adaptive_growth, 1.0, 0.5, kNaN),
+       LOCUS_BAD(adaptive_threshold, -0.5, kNaN),
+       LOCUS_BAD(passes, 0),
+       LOCUS_BAD(spacing, -1.0, kNaN)});
 }
 
 #undef LOCUS_BAD

@@ -75,7 +75,10 @@ estimate(const locus::synth::SynthCloud& s,
 /// The fraction of estimated points with `flag` among those at least
 /// `margin` inside a patch of half-width `half_width` (every point when 0).
 double
-fraction(const Flagged& f, std::uint32_t flag, double half_width = 0.0, double margin = 0.0)
+fraction(const Flagged& f,
+         std::uint32_t flag,
+         double half_width = 0.0,
+         double margin = 0.0)
 {
   std::size_t n = 0, hit = 0;
   for (std::size_t i = 0; i < f.out.size(); ++i) {
@@ -237,7 +240,8 @@ TEST(UmbilicSignificance, CovarianceMatchesRepeatedNoiseDraws)
       const auto& points = runs[0].synth.points;
       for (std::size_t i = 0; i < points.size(); ++i) {
         const auto& t = points[i].truth;
-        if (std::abs(t.position.x()) > L - 15 * h || std::abs(t.position.y()) > L - 15 * h)
+        if (std::abs(t.position.x()) > L - 15 * h ||
+            std::abs(t.position.y()) > L - 15 * h)
           continue;
         Eigen::Vector2d mean = Eigen::Vector2d::Zero();
         Eigen::Matrix2d outer = Eigen::Matrix2d::Zero();
@@ -283,8 +287,9 @@ TEST(UmbilicSignificance, RecordsCarryTheCovarianceAndTheFlags)
     ++checked;
     const Eigen::Matrix3d C = r.shapeCovariance();
     ASSERT_TRUE(C.allFinite());
-    EXPECT_GT(Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(C).eigenvalues().minCoeff(),
-              0.0);
+    EXPECT_GT(
+        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(C).eigenvalues().minCoeff(),
+        0.0);
     EXPECT_FLOAT_EQ(f.out[i].aniso_sigma, r.anisotropySigma());
     EXPECT_GT(f.out[i].aniso_sigma, 0.f);
     if (f.out[i].flags & FLAG_FLAT) {
@@ -326,7 +331,9 @@ TEST(UmbilicSignificance, RegionStepRemovesSpecks)
       adjacent[i].push_back(j);
       adjacent[j].push_back(static_cast<std::uint32_t>(i));
     }
-  const auto label = [&](std::size_t i) { return (settled.out[i].flags & FLAG_UMBILIC) != 0; };
+  const auto label = [&](std::size_t i) {
+    return (settled.out[i].flags & FLAG_UMBILIC) != 0;
+  };
   std::vector<int> seen(n, 0);
   std::size_t small_bordered = 0, components = 0;
   for (std::size_t seed = 0; seed < n; ++seed) {
@@ -363,18 +370,20 @@ TEST(UmbilicSignificance, InvariantToScaleThreadsAndPlacement)
     ASSERT_EQ(base.out[i].flags, two.out[i].flags) << i;
     ASSERT_EQ(std::memcmp(&base.out[i].aniso_sigma, &two.out[i].aniso_sigma, 4), 0);
   }
-  const auto moved = [&](double scale, const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {
-    auto m = s;
-    for (auto& p : m.points) {
-      p.position = R * p.position * scale + t;
-      p.normal = R * p.normal;
-    }
-    return estimate(m);
-  };
+  const auto moved =
+      [&](double scale, const Eigen::Matrix3d& R, const Eigen::Vector3d& t) {
+        auto m = s;
+        for (auto& p : m.points) {
+          p.position = R * p.position * scale + t;
+          p.normal = R * p.normal;
+        }
+        return estimate(m);
+      };
   const Eigen::Matrix3d R =
       Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
-  for (const Flagged& f : {moved(30.0, Eigen::Matrix3d::Identity(), Eigen::Vector3d::Zero()),
-                           moved(1.0, R, Eigen::Vector3d(100, -50, 20))}) {
+  for (const Flagged& f :
+       {moved(30.0, Eigen::Matrix3d::Identity(), Eigen::Vector3d::Zero()),
+        moved(1.0, R, Eigen::Vector3d(100, -50, 20))}) {
     std::size_t same = 0;
     for (std::size_t i = 0; i < base.out.size(); ++i)
       same += (f.out[i].flags & (FLAG_UMBILIC | FLAG_FLAT)) ==
@@ -382,5 +391,3 @@ TEST(UmbilicSignificance, InvariantToScaleThreadsAndPlacement)
     EXPECT_GT(static_cast<double>(same) / static_cast<double>(base.out.size()), 0.99);
   }
 }
-
-

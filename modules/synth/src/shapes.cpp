@@ -1462,7 +1462,8 @@ makePatch(const std::string& surface, double r, double half_width)
     f.value = [](const Eigen::Vector3d& p) { return p.z(); };
     f.gradient = [](const Eigen::Vector3d&) { return Eigen::Vector3d(0.0, 0.0, 1.0); };
     f.hessian = [](const Eigen::Vector3d&) { return Eigen::Matrix3d::Zero().eval(); };
-    box = Eigen::AlignedBox3d(Eigen::Vector3d(-L, -L, -pad), Eigen::Vector3d(L, L, pad));
+    box =
+        Eigen::AlignedBox3d(Eigen::Vector3d(-L, -L, -pad), Eigen::Vector3d(L, L, pad));
   } else if (surface == "sphere" || surface == "cylinder") {
     const bool sphere = surface == "sphere";
     if (!(sphere ? std::sqrt(2.0) * L < r : L < r))
@@ -1480,7 +1481,9 @@ makePatch(const std::string& surface, double r, double half_width)
     };
     box = Eigen::AlignedBox3d(Eigen::Vector3d(-L, -L, -r), Eigen::Vector3d(L, L, pad));
   } else if (surface == "paraboloid") {
-    f.value = [r](const Eigen::Vector3d& p) { return p.z() + p.x() * p.x() / (2.0 * r); };
+    f.value = [r](const Eigen::Vector3d& p) {
+      return p.z() + p.x() * p.x() / (2.0 * r);
+    };
     f.gradient = [r](const Eigen::Vector3d& p) {
       return Eigen::Vector3d(p.x() / r, 0.0, 1.0);
     };

@@ -174,14 +174,15 @@ LOCUS_EXPORTS std::uint32_t shapeFlags(const CurvatureRecord& record,
 /// points takes the other label when every neighbour it has carries it
 /// (decided on the point-by-point labels, so the result does not depend on
 /// the order); then the same for the flat flag (a point made flat is made
-/// umbilic, one made non-umbilic is made non-flat). A test at probability p calls about 1 - p of the points of a
-/// round surface anisotropic by chance, as isolated specks; this removes them
-/// (and isolated umbilic specks on a clearly anisotropic surface).
+/// umbilic, one made non-umbilic is made non-flat). A test at probability p calls about
+/// 1 - p of the points of a round surface anisotropic by chance, as isolated specks;
+/// this removes them (and isolated umbilic specks on a clearly anisotropic surface).
 /// \param position_of the model record of each surface point (-1 = none)
 /// \return the number of flag changes
-LOCUS_EXPORTS std::size_t settleUmbilicComponents(CurvatureModel& model,
-                                                  const std::vector<std::int64_t>& position_of,
-                                                  std::size_t min_component);
+LOCUS_EXPORTS std::size_t
+settleUmbilicComponents(CurvatureModel& model,
+                        const std::vector<std::int64_t>& position_of,
+                        std::size_t min_component);
 
 /// \brief The significance rule across scales
 /// (RobustCurvatureOptions::umbilic_max_factor): when `record` is umbilic or
@@ -297,8 +298,8 @@ estimatePoint(const Eigen::Vector3d& normal,
     if (grow > 1.0)
       region_of(opt.umbilic_max_factor * h_i,
                 region,
-                static_cast<std::size_t>(std::min(kMaxRegionPoints * grow * grow,
-                                                  kMaxWideRegionPoints)));
+                static_cast<std::size_t>(
+                    std::min(kMaxRegionPoints * grow * grow, kMaxWideRegionPoints)));
     widenShapeTest(region, used, h_i, spacing, opt, ws, record);
   }
   return true;

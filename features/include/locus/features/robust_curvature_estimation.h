@@ -28,9 +28,9 @@ struct CurvatureReport : StageStatus
   std::size_t flat{0};          ///< flat points (flag 16)
   /// Points whose umbilic flag the region step changed (significance rule).
   std::size_t umbilic_settled{0};
-  int passes{0};                ///< passes run
-  int candidates{0};            ///< k-NN candidates (0 with a radius search)
-  double spacing{0.0};          ///< the spacing h used
+  int passes{0};       ///< passes run
+  int candidates{0};   ///< k-NN candidates (0 with a radius search)
+  double spacing{0.0}; ///< the spacing h used
 };
 
 /// \brief Robust statistical estimation of curvature on point clouds

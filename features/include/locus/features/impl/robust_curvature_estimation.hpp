@@ -228,37 +228,36 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computePointCurvature(
     }
   }
   const Eigen::Vector3d normal = normals[self];
-  auto region_of = [&](double radius,
-                       std::vector<detail::Neighbour>& out,
-                       std::size_t max_points) {
-    if (cached && radius <= cache->radius) {
-      recall(cache->region, out);
-    } else {
-      // Later passes see slightly different h_i: search a little wider once
-      // and keep it.
-      const double searched = cache ? 1.25 * radius : radius;
-      tree_->radiusSearch(q, searched, scratch.ri, scratch.rd2);
-      gather(scratch.ri, out);
-      if (cache) {
-        cache->region.clear();
-        for (const auto& c : out)
-          cache->region.push_back(c.index);
-        cache->radius = searched;
-        cache->valid = true;
-      }
-    }
-    // Within `radius`, at most max_points, the centre first at the origin of
-    // the relative frame.
-    const double r2 = radius * radius;
-    std::size_t m = 0;
-    while (m < out.size() && m + 1 < max_points && out[m].p.squaredNorm() <= r2)
-      ++m;
-    out.resize(m);
-    out.insert(out.begin(),
-               detail::Neighbour{Eigen::Vector3d::Zero(),
-                                 normal.normalized(),
-                                 static_cast<std::uint32_t>(self)});
-  };
+  auto region_of =
+      [&](double radius, std::vector<detail::Neighbour>& out, std::size_t max_points) {
+        if (cached && radius <= cache->radius) {
+          recall(cache->region, out);
+        } else {
+          // Later passes see slightly different h_i: search a little wider once
+          // and keep it.
+          const double searched = cache ? 1.25 * radius : radius;
+          tree_->radiusSearch(q, searched, scratch.ri, scratch.rd2);
+          gather(scratch.ri, out);
+          if (cache) {
+            cache->region.clear();
+            for (const auto& c : out)
+              cache->region.push_back(c.index);
+            cache->radius = searched;
+            cache->valid = true;
+          }
+        }
+        // Within `radius`, at most max_points, the centre first at the origin of
+        // the relative frame.
+        const double r2 = radius * radius;
+        std::size_t m = 0;
+        while (m < out.size() && m + 1 < max_points && out[m].p.squaredNorm() <= r2)
+          ++m;
+        out.resize(m);
+        out.insert(out.begin(),
+                   detail::Neighbour{Eigen::Vector3d::Zero(),
+                                     normal.normalized(),
+                                     static_cast<std::uint32_t>(self)});
+      };
   return detail::estimatePoint(normal,
                                static_cast<std::uint32_t>(self),
                                candidates,

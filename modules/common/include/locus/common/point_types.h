@@ -18,7 +18,7 @@ namespace locus {
 enum PointFlag : std::uint32_t
 {
   FLAG_NONE = 0u,
-  FLAG_BOUNDARY = 1u,     ///< boundary point (two or more contiguous empty sectors)
+  FLAG_BOUNDARY = 1u,      ///< boundary point (two or more contiguous empty sectors)
   FLAG_UMBILIC = 2u,       ///< umbilic: no significant anisotropy (k1 = k2 within
                            ///< the fit's error), or flat
   FLAG_OUTLIER = 4u,       ///< rejected as an outlier

@@ -134,7 +134,8 @@ LOCUS_EXPORTS Shape::Ptr makeImplicitShape(const std::string& name,
 /// `k2 = 0`; needs `half_width < r`); "paraboloid" (the sheet `z = -x^2 / (2
 /// r)`: `|k|` = 1/r at x = 0 falling off with |x|, `k2 = 0`). Returns nullptr
 /// for an unknown surface or bad sizes.
-LOCUS_EXPORTS Shape::Ptr makePatch(const std::string& surface, double r, double half_width);
+LOCUS_EXPORTS Shape::Ptr
+makePatch(const std::string& surface, double r, double half_width);
 
 } // namespace synth
 } // namespace locus
