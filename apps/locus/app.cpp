@@ -15,7 +15,7 @@ namespace locus {
 namespace app {
 
 void
-addCommonOptions(CLI::App& cmd, Common& common)
+addCommonOptions(CLI::App& cmd, Common& common, bool reads_cloud)
 {
   cmd.add_option("--threads", common.threads, "worker threads (0 = all cores)")
       ->check(CLI::NonNegativeNumber)
@@ -23,6 +23,16 @@ addCommonOptions(CLI::App& cmd, Common& common)
   cmd.add_option("--report", common.report, "write a machine-readable summary (JSON)");
   cmd.add_flag("--quiet,-q", common.quiet, "no progress on stderr");
   cmd.add_flag("--verbose", common.verbose, "also print PCL's own messages");
+  if (!reads_cloud)
+    return;
+  auto* shift = cmd.add_option("--shift",
+                               common.given_shift,
+                               "global shift X Y Z: subtracted from the input's "
+                               "coordinates, added back to .ply/.xyz outputs "
+                               "(default: a round shift when a coordinate exceeds 1e5)")
+                    ->expected(3);
+  cmd.add_flag("--no-shift", common.no_shift, "no global shift (float coordinates)")
+      ->excludes(shift);
 }
 
 void
@@ -54,6 +64,7 @@ writeReport(const Common& common, const nlohmann::json& report)
       throw Error(common.report + ": cannot write the report");
     nlohmann::json full = report;
     full["threads"] = resolveThreads(static_cast<unsigned int>(common.threads));
+    full["shift"] = {common.shift.x(), common.shift.y(), common.shift.z()};
     out << full.dump(2) << "\n";
     if (!out)
       throw Error(common.report + ": cannot write the report");
@@ -74,12 +85,32 @@ requireCloudOutput(const std::string& path)
 }
 
 io::CloudData
-readInput(const std::string& path)
+readInput(const std::string& path, Common& common)
 {
+  io::ReadOptions options;
+  if (common.no_shift)
+    options.shift_mode = io::ShiftMode::None;
+  if (common.given_shift.size() == 3) {
+    options.shift_mode = io::ShiftMode::Given;
+    options.shift = Eigen::Vector3d(
+        common.given_shift[0], common.given_shift[1], common.given_shift[2]);
+    if (!options.shift.allFinite())
+      throw UsageError("--shift: the values must be finite");
+  }
   io::CloudData data;
   std::string error;
-  if (!io::readCloud(path, data, &error))
+  if (!io::readCloud(path, data, options, &error))
     throw Error(error);
+  common.shift = data.shift;
+  if (!data.shift.isZero() && !common.quiet)
+    std::fprintf(stderr,
+                 "locus: %s: global shift %.15g %.15g %.15g (computing in local "
+                 "coordinates; .ply/.xyz outputs are in the original frame, .pcd "
+                 "outputs local with the shift in OUT.pcd.json)\n",
+                 path.c_str(),
+                 data.shift.x(),
+                 data.shift.y(),
+                 data.shift.z());
   return data;
 }
 

@@ -33,14 +33,20 @@ public:
 /// Options every subcommand has.
 struct Common
 {
-  int threads{0};      ///< 0 = all cores
-  std::string report;  ///< --report FILE.json
-  bool quiet{false};   ///< no progress
-  bool verbose{false}; ///< let PCL print its own messages
+  int threads{0};                  ///< 0 = all cores
+  std::string report;              ///< --report FILE.json
+  bool quiet{false};               ///< no progress
+  bool verbose{false};             ///< let PCL print its own messages
+  std::vector<double> given_shift; ///< --shift X Y Z
+  bool no_shift{false};            ///< --no-shift
+  /// The global shift of the input (set by readInput): outputs add it back,
+  /// every report states it.
+  Eigen::Vector3d shift{Eigen::Vector3d::Zero()};
 };
 
-/// Adds --threads, --report, --quiet, --verbose to a subcommand.
-void addCommonOptions(CLI::App& cmd, Common& common);
+/// Adds --threads, --report, --quiet, --verbose to a subcommand, and
+/// --shift X Y Z / --no-shift to one that reads a cloud.
+void addCommonOptions(CLI::App& cmd, Common& common, bool reads_cloud = true);
 
 /// Applies the common options (thread count, PCL verbosity).
 void applyCommon(const Common& common);
@@ -48,8 +54,10 @@ void applyCommon(const Common& common);
 /// Writes the JSON report when --report was given (atomically).
 void writeReport(const Common& common, const nlohmann::json& report);
 
-/// Reads a cloud or throws Error with the reader's one-line message.
-io::CloudData readInput(const std::string& path);
+/// Reads a cloud with the shift of --shift / --no-shift (else automatic), or
+/// throws Error with the reader's one-line message. Records the shift in
+/// `common` and says on stderr when the cloud was shifted.
+io::CloudData readInput(const std::string& path, Common& common);
 /// Throws Error unless `path` ends in a cloud format LOCUS writes (.pcd .ply
 /// .xyz), before any work is done.
 void requireCloudOutput(const std::string& path);

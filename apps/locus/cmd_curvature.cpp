@@ -21,7 +21,7 @@ registerNormals(CLI::App& root, Action& action)
     std::string input, output, mode{"mst"};
     int k{OrientedNormalsOptions{}.k};
     double radius{OrientedNormalsOptions{}.radius_h};
-    std::vector<float> viewpoint;
+    std::vector<double> viewpoint;
     bool ascii{false};
     Common common;
   };
@@ -53,7 +53,7 @@ registerNormals(CLI::App& root, Action& action)
       if (!(std::isfinite(opt->radius) && opt->radius >= 0.0))
         throw UsageError("--radius (radius_h) = " + std::to_string(opt->radius) +
                          ": must be finite and >= 0");
-      io::CloudData data = readInput(opt->input);
+      io::CloudData data = readInput(opt->input, opt->common);
       const auto start = std::chrono::steady_clock::now();
       Progress progress(opt->common, "normals");
       OrientedNormalsOptions o;
@@ -62,9 +62,11 @@ registerNormals(CLI::App& root, Action& action)
       o.threads = static_cast<unsigned int>(opt->common.threads);
       o.mode = opt->mode == "viewpoint" ? NormalOrientationMode::Viewpoint
                                         : NormalOrientationMode::MinimumSpanningTree;
-      if (opt->viewpoint.size() == 3)
+      if (opt->viewpoint.size() == 3) // given in the original frame
         o.viewpoint =
-            Eigen::Vector3f(opt->viewpoint[0], opt->viewpoint[1], opt->viewpoint[2]);
+            (Eigen::Vector3d(opt->viewpoint[0], opt->viewpoint[1], opt->viewpoint[2]) -
+             opt->common.shift)
+                .cast<float>();
       pcl::PointCloud<pcl::PointNormal> out;
       if (!estimateOrientedNormals(*data.cloud, out, o))
         throw Error(opt->input + ": cannot estimate normals (too few valid points?)");
@@ -76,7 +78,8 @@ registerNormals(CLI::App& root, Action& action)
       pcl::PCLPointCloud2 extra;
       io::dropFields(data.extra, {"curvature"}, extra);
       pcl::PointCloud<pcl::PointNormal> plain = out;
-      if (!io::writeCloud(opt->output, plain, &extra, &err, !opt->ascii))
+      if (!io::writeCloud(
+              opt->output, plain, &extra, &err, !opt->ascii, opt->common.shift))
         throw Error(err);
       std::printf(
           "%s: %zu points with oriented normals (%zu could not be estimated)%s\n",
@@ -218,7 +221,7 @@ registerCurvature(CLI::App& root, Action& action)
                     {"tolerance", "--tolerance"},
                     {"spacing", "--spacing"}});
       requireCloudOutput(opt->output);
-      io::CloudData data = readInput(opt->input);
+      io::CloudData data = readInput(opt->input, opt->common);
       const auto start = std::chrono::steady_clock::now();
       ensureNormals(data, opt->common, opt->input);
       Progress progress(opt->common, "curvature");
@@ -239,7 +242,8 @@ registerCurvature(CLI::App& root, Action& action)
       out.sensor_origin_ = data.cloud->sensor_origin_;
       out.sensor_orientation_ = data.cloud->sensor_orientation_;
       std::string err;
-      if (!io::writeCloud(opt->output, out, &data.extra, &err, !opt->ascii))
+      if (!io::writeCloud(
+              opt->output, out, &data.extra, &err, !opt->ascii, opt->common.shift))
         throw Error(err);
       const double seconds = secondsSince(start);
       std::printf("%s: %zu points, %zu estimated, %zu boundary, %zu umbilic (%.2f s)\n",

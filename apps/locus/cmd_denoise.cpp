@@ -138,7 +138,7 @@ registerDenoise(CLI::App& root, Action& action)
                     {"spacing", "--spacing"},
                     {"noise_scale", "--noise-scale"}});
       requireCloudOutput(opt->output);
-      io::CloudData data = readInput(opt->input);
+      io::CloudData data = readInput(opt->input, opt->common);
       const auto start = std::chrono::steady_clock::now();
       ensureNormals(data, opt->common, opt->input);
       const auto threads = static_cast<unsigned int>(opt->common.threads);
@@ -174,7 +174,8 @@ registerDenoise(CLI::App& root, Action& action)
       out.sensor_origin_ = data.cloud->sensor_origin_;
       out.sensor_orientation_ = data.cloud->sensor_orientation_;
       std::string err;
-      if (!io::writeCloud(opt->output, out, &extra, &err, !opt->ascii))
+      if (!io::writeCloud(
+              opt->output, out, &extra, &err, !opt->ascii, opt->common.shift))
         throw Error(err);
       const double seconds = secondsSince(start);
       std::printf("%s: %zu points moved, %zu held fixed; energy %.6g -> %.6g in %d "

@@ -112,7 +112,7 @@ registerDirections(CLI::App& root, Action& action)
                     {"max_iterations", "--iterations"},
                     {"region_normal_angle", "--region-normal-angle"}});
       requireCloudOutput(opt->output);
-      io::CloudData data = readInput(opt->input);
+      io::CloudData data = readInput(opt->input, opt->common);
       const auto start = std::chrono::steady_clock::now();
       ensureNormals(data, opt->common, opt->input);
       Progress progress(opt->common, "directions");
@@ -153,7 +153,8 @@ registerDirections(CLI::App& root, Action& action)
       if (!io::mergeFields(
               regionBlob(model, out.width, out.height), data.extra, extra, &err))
         throw Error(err);
-      if (!io::writeCloud(opt->output, out, &extra, &err, !opt->ascii))
+      if (!io::writeCloud(
+              opt->output, out, &extra, &err, !opt->ascii, opt->common.shift))
         throw Error(err);
       const double seconds = secondsSince(start);
       const auto& sing = field.getSingularities();

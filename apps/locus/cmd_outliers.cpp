@@ -83,14 +83,15 @@ mergeFields(const pcl::PointCloud<pcl::PointNormal>& cloud,
 }
 
 /// `extra` with a `flags` field (uint32) whose outlier bit is set exactly for the
-/// removed points; other bits of an existing `flags` field are kept.
+/// removed points; other bits of an existing LOCUS `flags` field are kept (a
+/// foreign one, of another type, is carried as `input_flags`).
 pcl::PCLPointCloud2
 withOutlierFlags(const pcl::PCLPointCloud2& extra,
                  std::size_t rows,
                  const std::vector<std::uint8_t>& removed)
 {
   std::vector<double> old;
-  const bool had = !extra.fields.empty() && io::readField(extra, "flags", old);
+  const bool had = io::hasLocusFlags(extra) && io::readField(extra, "flags", old);
   io::BlobBuilder builder(rows);
   const int field = builder.addField("flags", pcl::PCLPointField::UINT32);
   for (std::size_t i = 0; i < rows; ++i) {
@@ -103,7 +104,9 @@ withOutlierFlags(const pcl::PCLPointCloud2& extra,
   }
   const pcl::PCLPointCloud2 flags = builder.release();
   pcl::PCLPointCloud2 rest, merged;
-  io::dropFields(extra, {"flags"}, rest);
+  io::dropFields(extra,
+                 had ? std::vector<std::string>{"flags"} : std::vector<std::string>{},
+                 rest);
   std::string err;
   if (!io::mergeFields(flags, rest, merged, &err))
     throw Error(err);
@@ -172,7 +175,7 @@ registerOutliers(CLI::App& root, Action& action)
       if (!opt->removed.empty())
         checkFolder(opt->removed, "--removed-indices");
       const auto start = std::chrono::steady_clock::now();
-      io::CloudData data = readInput(opt->input);
+      io::CloudData data = readInput(opt->input, opt->common);
       const std::size_t n = data.cloud->size();
       const auto threads = static_cast<unsigned int>(opt->common.threads);
 
@@ -227,7 +230,8 @@ registerOutliers(CLI::App& root, Action& action)
                          &err,
                          !opt->ascii,
                          data.cloud->sensor_origin_,
-                         data.cloud->sensor_orientation_))
+                         data.cloud->sensor_orientation_,
+                         opt->common.shift))
         throw Error(err);
       if (!opt->removed.empty())
         writeIndexFile(opt->removed, removed);

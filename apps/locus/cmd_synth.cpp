@@ -92,7 +92,7 @@ registerSynth(CLI::App& root, Action& action)
   cmd->add_option(
       "--param", opt->params, "shape parameter KEY=VALUE (repeatable), e.g. R=1");
   cmd->add_flag("--ascii", opt->ascii, "ASCII instead of binary output");
-  addCommonOptions(*cmd, opt->common);
+  addCommonOptions(*cmd, opt->common, /*reads_cloud=*/false);
   cmd->callback([opt, &action]() {
     action = [opt]() {
       applyCommon(opt->common);
@@ -186,7 +186,7 @@ registerEval(CLI::App& root, Action& action)
       synth::GroundTruth gt;
       if (!synth::readGroundTruth(opt->truth, gt, &err))
         throw Error(err);
-      const io::CloudData est = readInput(opt->estimate);
+      const io::CloudData est = readInput(opt->estimate, opt->common);
       std::vector<std::uint32_t> removed;
       if (!opt->removed.empty() && !synth::readIndexFile(opt->removed, removed, &err))
         throw Error(err);

@@ -1,3 +1,3 @@
 locus_add_module(io
-  SOURCES src/cloud_io.cpp src/geometry_io.cpp
+  SOURCES src/cloud_io.cpp src/geometry_io.cpp src/ply_reader.cpp src/las_reader.cpp
   DEPENDS locus::common)

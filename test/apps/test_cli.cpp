@@ -216,7 +216,7 @@ TEST(Cli, BadInputsExitOneWithOneLine)
   const auto dir = scratch("bad");
   std::ofstream(dir / "nan.xyz") << "0 0 0\n1 nan 0\n";
   std::ofstream(dir / "empty.pcd");
-  std::ofstream(dir / "x.las") << "0 0 0\n";
+  std::ofstream(dir / "x.e57") << "0 0 0\n";
   std::ofstream(dir / "garbage.ply") << "hello\n";
   struct Case
   {
@@ -225,7 +225,7 @@ TEST(Cli, BadInputsExitOneWithOneLine)
   for (const auto& c :
        std::vector<Case>{{(dir / "nan.xyz").string(), "nan.xyz:2"},
                          {(dir / "empty.pcd").string(), "empty file"},
-                         {(dir / "x.las").string(), "unknown input extension"},
+                         {(dir / "x.e57").string(), "unknown input extension"},
                          {(dir / "garbage.ply").string(), "not a PLY file"},
                          {(dir / "missing.pcd").string(), "no such file"}}) {
     const auto r = runLocus("info '" + c.file + "'");

@@ -100,7 +100,7 @@ TEST_F(IoTest, FormatByExtension)
   EXPECT_EQ(locus::io::formatFromPath("x.Obj"), Format::Obj);
   EXPECT_EQ(locus::io::formatFromPath("x.off"), Format::Off);
   EXPECT_EQ(locus::io::formatFromPath("x.vtk"), Format::Vtk);
-  EXPECT_EQ(locus::io::formatFromPath("x.las"), Format::Unknown);
+  EXPECT_EQ(locus::io::formatFromPath("x.e57"), Format::Unknown);
   EXPECT_EQ(locus::io::formatFromPath("noext"), Format::Unknown);
 }
 
@@ -326,8 +326,8 @@ TEST_F(IoTest, BadFilesGiveOneLineErrorsNamingFileAndLine)
   std::string err;
   EXPECT_FALSE(locus::io::readCloud(path("missing.pcd"), d, &err));
   EXPECT_NE(err.find("no such file"), std::string::npos) << err;
-  writeText("x.las", "0 0 0\n");
-  EXPECT_FALSE(locus::io::readCloud(path("x.las"), d, &err));
+  writeText("x.e57", "0 0 0\n");
+  EXPECT_FALSE(locus::io::readCloud(path("x.e57"), d, &err));
   EXPECT_NE(err.find("unknown input extension"), std::string::npos) << err;
   EXPECT_FALSE(locus::io::readCloud(dir_.string(), d, &err));
 }

@@ -2,6 +2,7 @@
 #include <locus/io/cloud_io.h>
 
 #include "io_detail.h"
+#include "readers.h"
 
 #include <pcl/common/io.h>
 #include <pcl/console/print.h>
@@ -10,6 +11,8 @@
 #include <pcl/io/pcd_io.h>
 #include <pcl/io/ply_io.h>
 #include <pcl/io/vtk_io.h>
+
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <cctype>
@@ -45,10 +48,6 @@ lowerExtension(const std::string& path)
   });
   return ext;
 }
-
-/// A temporary sibling of `path` with the same extension.
-
-/// Renames the temporary file onto `path`, or removes it when `ok` is false.
 
 double
 readAsDouble(const std::uint8_t* ptr, std::uint8_t datatype)
@@ -112,12 +111,62 @@ datatypeSize(std::uint8_t datatype)
   return s > 0 ? static_cast<std::size_t>(s) : 0;
 }
 
-/// Splits a blob into positions/normals and extra fields.
+/// Subtracts the shift chosen for `xyz` (the original frame) and stores the
+/// positions in `data.cloud` (already sized); sets `data.shift`.
+void
+placePositions(const std::vector<Eigen::Vector3d>& xyz,
+               const ReadOptions& options,
+               const Eigen::Vector3d& file_shift,
+               CloudData& data)
+{
+  Eigen::AlignedBox3d box;
+  for (const auto& p : xyz)
+    if (p.allFinite())
+      box.extend(p);
+  data.shift = chooseShift(box, options, file_shift);
+  auto& cloud = *data.cloud;
+  bool dense = true;
+  for (std::size_t i = 0; i < xyz.size(); ++i) {
+    cloud[i].getVector3fMap() = (xyz[i] - data.shift).cast<float>();
+    dense = dense && cloud[i].getVector3fMap().allFinite();
+  }
+  cloud.is_dense = dense;
+}
+
+/// The shift stated by a LOCUS `.pcd`'s sidecar (zero without one). Fails on a
+/// sidecar whose `global_shift` is not three finite numbers.
+bool
+sidecarShift(const std::string& path, Eigen::Vector3d& shift, std::string* error)
+{
+  shift.setZero();
+  std::ifstream in(path + ".json");
+  if (!in)
+    return true;
+  const nlohmann::json side = nlohmann::json::parse(in, nullptr, false);
+  if (side.is_discarded() || !side.is_object() || !side.contains("global_shift"))
+    return true; // another tool's file, or a sidecar without a shift
+  const auto& g = side["global_shift"];
+  if (!g.is_array() || g.size() != 3)
+    return fail(error, path + ".json: global_shift is not [x, y, z]");
+  for (int k = 0; k < 3; ++k) {
+    if (!g[static_cast<std::size_t>(k)].is_number())
+      return fail(error, path + ".json: global_shift is not [x, y, z]");
+    shift[k] = g[static_cast<std::size_t>(k)].get<double>();
+  }
+  if (!shift.allFinite())
+    return fail(error, path + ".json: global_shift is not finite");
+  return true;
+}
+
+/// Splits a blob into positions/normals and extra fields; the positions are
+/// read in double, `file_shift` added and the chosen shift subtracted.
 bool
 blobToCloudData(const pcl::PCLPointCloud2& blob_in,
                 const std::string& path,
                 CloudData& data,
-                std::string* error)
+                std::string* error,
+                const ReadOptions& options = ReadOptions(),
+                const Eigen::Vector3d& file_shift = Eigen::Vector3d::Zero())
 {
   pcl::PCLPointCloud2 blob = blob_in;
   for (auto& f : blob.fields) {
@@ -152,13 +201,13 @@ blobToCloudData(const pcl::PCLPointCloud2& blob_in,
   cloud.width = blob.width;
   cloud.height = blob.height;
   const float qnan = std::numeric_limits<float>::quiet_NaN();
-  bool dense = true;
+  std::vector<Eigen::Vector3d> xyz(n);
   for (std::size_t i = 0; i < n; ++i) {
     const std::uint8_t* row = blob.data.data() + i * blob.point_step;
+    for (int k = 0; k < 3; ++k)
+      xyz[i][k] = readAsDouble(row + fp[k]->offset, fp[k]->datatype);
+    xyz[i] += file_shift;
     pcl::PointNormal& p = cloud[i];
-    p.x = static_cast<float>(readAsDouble(row + fx->offset, fx->datatype));
-    p.y = static_cast<float>(readAsDouble(row + fy->offset, fy->datatype));
-    p.z = static_cast<float>(readAsDouble(row + fz->offset, fz->datatype));
     if (data.has_normals) {
       p.normal_x =
           static_cast<float>(readAsDouble(row + fn[0]->offset, fn[0]->datatype));
@@ -170,12 +219,30 @@ blobToCloudData(const pcl::PCLPointCloud2& blob_in,
       p.normal_x = p.normal_y = p.normal_z = qnan;
     }
     p.curvature = 0.f;
-    if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
-      dense = false;
   }
-  cloud.is_dense = dense;
+  placePositions(xyz, options, file_shift, data);
   dropFields(blob, {"x", "y", "z", "normal_x", "normal_y", "normal_z"}, data.extra);
   return true;
+}
+
+/// The viewpoint of a file (in its own frame) moved into the local frame.
+void
+setViewpoint(const Eigen::Vector4f& origin,
+             const Eigen::Quaternionf& orientation,
+             const Eigen::Vector3d& file_shift,
+             CloudData& data)
+{
+  if (origin.head<3>().isZero()) { // PCL's "no viewpoint": kept as is
+    data.cloud->sensor_origin_.setZero();
+    data.cloud->sensor_orientation_ = orientation;
+    return;
+  }
+  const Eigen::Vector3d o = origin.head<3>().cast<double>() + file_shift - data.shift;
+  data.cloud->sensor_origin_ = Eigen::Vector4f(static_cast<float>(o.x()),
+                                               static_cast<float>(o.y()),
+                                               static_cast<float>(o.z()),
+                                               0.f);
+  data.cloud->sensor_orientation_ = orientation;
 }
 
 // ---------------------------------------------------------------------------
@@ -251,7 +318,10 @@ makeFloatBlob(const std::vector<std::string>& names,
 }
 
 bool
-readXyz(const std::string& path, CloudData& data, std::string* error)
+readXyz(const std::string& path,
+        CloudData& data,
+        const ReadOptions& options,
+        std::string* error)
 {
   std::ifstream in(path);
   if (!in)
@@ -264,6 +334,7 @@ readXyz(const std::string& path, CloudData& data, std::string* error)
   cloud.clear();
   std::vector<std::vector<float>> extra_cols;
   std::vector<std::string> extra_names;
+  std::vector<Eigen::Vector3d> xyz;
   const float qnan = std::numeric_limits<float>::quiet_NaN();
   while (std::getline(in, line)) {
     ++line_no;
@@ -300,9 +371,7 @@ readXyz(const std::string& path, CloudData& data, std::string* error)
                   lineRef(path, line_no) + ": expected " + std::to_string(columns) +
                       " columns, found " + std::to_string(v.size()));
     pcl::PointNormal p;
-    p.x = static_cast<float>(v[0]);
-    p.y = static_cast<float>(v[1]);
-    p.z = static_cast<float>(v[2]);
+    xyz.emplace_back(v[0], v[1], v[2]);
     if (columns == 6) {
       p.normal_x = static_cast<float>(v[3]);
       p.normal_y = static_cast<float>(v[4]);
@@ -321,7 +390,7 @@ readXyz(const std::string& path, CloudData& data, std::string* error)
     return fail(error, path + ": the file holds no points");
   cloud.width = static_cast<std::uint32_t>(cloud.size());
   cloud.height = 1;
-  cloud.is_dense = true;
+  placePositions(xyz, options, Eigen::Vector3d::Zero(), data);
   makeFloatBlob(extra_names, extra_cols, cloud.size(), data.extra);
   return true;
 }
@@ -341,14 +410,18 @@ objIndex(const std::string& token, std::size_t count, long& out)
 }
 
 bool
-readObj(const std::string& path, CloudData& data, std::string* error)
+readObj(const std::string& path,
+        CloudData& data,
+        const ReadOptions& options,
+        std::string* error)
 {
   std::ifstream in(path);
   if (!in)
     return fail(error, path + ": cannot open");
   std::string line, bad, tag;
   std::vector<double> v;
-  std::vector<Eigen::Vector3f> positions, normals_in;
+  std::vector<Eigen::Vector3d> positions;
+  std::vector<Eigen::Vector3f> normals_in;
   std::vector<long> normal_of_vertex;
   std::vector<pcl::Vertices> faces;
   bool face_normals = false;
@@ -368,9 +441,10 @@ readObj(const std::string& path, CloudData& data, std::string* error)
       if (v.size() < 3)
         return fail(error,
                     lineRef(path, line_no) + ": '" + tag + "' needs 3 coordinates");
-      const Eigen::Vector3f q(
-          static_cast<float>(v[0]), static_cast<float>(v[1]), static_cast<float>(v[2]));
-      (tag == "v" ? positions : normals_in).push_back(q);
+      if (tag == "v")
+        positions.emplace_back(v[0], v[1], v[2]);
+      else
+        normals_in.push_back(Eigen::Vector3d(v[0], v[1], v[2]).cast<float>());
     } else if (tag == "f") {
       std::istringstream fs_(rest);
       std::string corner;
@@ -415,7 +489,6 @@ readObj(const std::string& path, CloudData& data, std::string* error)
   normal_of_vertex.resize(positions.size(), -1);
   for (std::size_t i = 0; i < positions.size(); ++i) {
     auto& p = cloud[i];
-    p.getVector3fMap() = positions[i];
     Eigen::Vector3f n(qnan, qnan, qnan);
     if (face_normals && normal_of_vertex[i] >= 0)
       n = normals_in[static_cast<std::size_t>(normal_of_vertex[i])];
@@ -424,13 +497,17 @@ readObj(const std::string& path, CloudData& data, std::string* error)
     p.getNormalVector3fMap() = n;
     p.curvature = 0.f;
   }
+  placePositions(positions, options, Eigen::Vector3d::Zero(), data);
   data.faces = std::move(faces);
   data.extra = pcl::PCLPointCloud2();
   return true;
 }
 
 bool
-readOff(const std::string& path, CloudData& data, std::string* error)
+readOff(const std::string& path,
+        CloudData& data,
+        const ReadOptions& options,
+        std::string* error)
 {
   std::ifstream in(path);
   if (!in)
@@ -477,6 +554,7 @@ readOff(const std::string& path, CloudData& data, std::string* error)
   cloud.reserve(nv);
   const float qnan = std::numeric_limits<float>::quiet_NaN();
   const std::size_t need = with_normals ? 6 : 3;
+  std::vector<Eigen::Vector3d> xyz;
   while (cloud.size() < nv && std::getline(in, line)) {
     ++line_no;
     if (isBlank(line))
@@ -490,9 +568,7 @@ readOff(const std::string& path, CloudData& data, std::string* error)
                       " numbers, found " + std::to_string(v.size()));
     (void)with_colors; // colours after the coordinates are ignored
     pcl::PointNormal p;
-    p.x = static_cast<float>(v[0]);
-    p.y = static_cast<float>(v[1]);
-    p.z = static_cast<float>(v[2]);
+    xyz.emplace_back(v[0], v[1], v[2]);
     if (with_normals) {
       p.normal_x = static_cast<float>(v[3]);
       p.normal_y = static_cast<float>(v[4]);
@@ -530,175 +606,9 @@ readOff(const std::string& path, CloudData& data, std::string* error)
                     std::to_string(nf) + " faces");
   cloud.width = static_cast<std::uint32_t>(cloud.size());
   cloud.height = 1;
-  cloud.is_dense = true;
+  placePositions(xyz, options, Eigen::Vector3d::Zero(), data);
   data.has_normals = with_normals;
   data.extra = pcl::PCLPointCloud2();
-  return true;
-}
-
-// ---------------------------------------------------------------------------
-// PLY validation. PCL's PLY reader can loop forever on some malformed or
-// truncated files, so the header and the amount of data are checked first.
-
-int
-plyTypeSize(const std::string& t)
-{
-  if (t == "char" || t == "uchar" || t == "int8" || t == "uint8")
-    return 1;
-  if (t == "short" || t == "ushort" || t == "int16" || t == "uint16")
-    return 2;
-  if (t == "int" || t == "uint" || t == "int32" || t == "uint32" || t == "float" ||
-      t == "float32")
-    return 4;
-  if (t == "double" || t == "float64")
-    return 8;
-  return 0;
-}
-
-bool
-validatePly(const std::string& path, std::string* error)
-{
-  std::ifstream in(path, std::ios::binary);
-  if (!in)
-    return fail(error, path + ": cannot open");
-  const std::string bytes((std::istreambuf_iterator<char>(in)), {});
-  struct Property
-  {
-    bool list{false};
-    int size{0};       // scalar size, or list item size
-    int count_size{0}; // list count size
-    std::string count_type;
-  };
-  struct Element
-  {
-    std::string name;
-    std::size_t count{0};
-    std::vector<Property> properties;
-  };
-  std::vector<Element> elements;
-  std::string format;
-  std::size_t pos = 0, line_no = 0;
-  bool ended = false;
-  while (pos < bytes.size() && pos < (1u << 20)) {
-    const std::size_t eol = bytes.find('\n', pos);
-    if (eol == std::string::npos)
-      break;
-    std::string line = bytes.substr(pos, eol - pos);
-    pos = eol + 1;
-    ++line_no;
-    if (!line.empty() && line.back() == '\r')
-      line.pop_back();
-    std::istringstream ls(line);
-    std::string word;
-    ls >> word;
-    if (line_no == 1) {
-      if (word != "ply")
-        return fail(error, lineRef(path, 1) + ": not a PLY file (no 'ply' magic)");
-      continue;
-    }
-    if (word == "format") {
-      std::string version;
-      ls >> format >> version;
-      if (format != "ascii" && format != "binary_little_endian" &&
-          format != "binary_big_endian")
-        return fail(error,
-                    lineRef(path, line_no) + ": unknown PLY format '" + format + "'");
-    } else if (word == "element") {
-      Element e;
-      long long count = -1;
-      ls >> e.name >> count;
-      if (e.name.empty() || count < 0)
-        return fail(error, lineRef(path, line_no) + ": bad element line");
-      e.count = static_cast<std::size_t>(count);
-      elements.push_back(e);
-    } else if (word == "property") {
-      if (elements.empty())
-        return fail(error, lineRef(path, line_no) + ": property before any element");
-      Property p;
-      std::string type;
-      ls >> type;
-      if (type == "list") {
-        std::string ctype, itype;
-        ls >> ctype >> itype;
-        p.list = true;
-        p.count_type = ctype;
-        p.count_size = plyTypeSize(ctype);
-        p.size = plyTypeSize(itype);
-        if (!p.count_size || !p.size)
-          return fail(error, lineRef(path, line_no) + ": unknown list type");
-      } else {
-        p.size = plyTypeSize(type);
-        if (!p.size)
-          return fail(
-              error, lineRef(path, line_no) + ": unknown property type '" + type + "'");
-      }
-      elements.back().properties.push_back(p);
-    } else if (word == "end_header") {
-      ended = true;
-      break;
-    } else if (word != "comment" && word != "obj_info" && !word.empty()) {
-      return fail(error,
-                  lineRef(path, line_no) + ": unexpected header line '" + word + "'");
-    }
-  }
-  if (!ended)
-    return fail(error, path + ": PLY header has no end_header");
-  if (format.empty())
-    return fail(error, path + ": PLY header has no format line");
-  const Element* vertex = nullptr;
-  for (const auto& e : elements)
-    if (e.name == "vertex")
-      vertex = &e;
-  if (!vertex || vertex->count == 0)
-    return fail(error, path + ": the file holds no vertices");
-  if (format == "ascii") {
-    std::istringstream body(bytes.substr(pos));
-    std::string token;
-    for (const auto& e : elements)
-      for (std::size_t i = 0; i < e.count; ++i)
-        for (const auto& p : e.properties) {
-          if (!(body >> token))
-            return fail(error,
-                        path + ": truncated: element '" + e.name + "' ends at item " +
-                            std::to_string(i) + " of " + std::to_string(e.count));
-          if (p.list) {
-            char* end = nullptr;
-            const long n = std::strtol(token.c_str(), &end, 10);
-            if (*end != '\0' || n < 0)
-              return fail(error, path + ": bad list count '" + token + "'");
-            for (long k = 0; k < n; ++k)
-              if (!(body >> token))
-                return fail(error, path + ": truncated list in '" + e.name + "'");
-          }
-        }
-    return true;
-  }
-  const bool big = format == "binary_big_endian";
-  for (const auto& e : elements)
-    for (std::size_t i = 0; i < e.count; ++i)
-      for (const auto& p : e.properties) {
-        if (!p.list) {
-          pos += static_cast<std::size_t>(p.size);
-          if (pos > bytes.size())
-            return fail(error,
-                        path + ": truncated: element '" + e.name + "' ends at item " +
-                            std::to_string(i) + " of " + std::to_string(e.count));
-          continue;
-        }
-        if (pos + static_cast<std::size_t>(p.count_size) > bytes.size())
-          return fail(error, path + ": truncated list in '" + e.name + "'");
-        unsigned char raw[8] = {0};
-        for (int b = 0; b < p.count_size; ++b)
-          raw[b] = static_cast<unsigned char>(
-              bytes[pos + static_cast<std::size_t>(big ? p.count_size - 1 - b : b)]);
-        std::uint64_t n = 0;
-        for (int b = p.count_size - 1; b >= 0; --b)
-          n = (n << 8) | raw[b];
-        pos += static_cast<std::size_t>(p.count_size) +
-               n * static_cast<std::size_t>(p.size);
-        if (pos > bytes.size())
-          return fail(error, path + ": truncated list in '" + e.name + "'");
-      }
   return true;
 }
 
@@ -826,37 +736,122 @@ validatePcd(const std::string& path, std::string* error)
 bool
 writeXyzText(const std::string& path,
              const pcl::PCLPointCloud2& blob,
+             const Eigen::Vector3d& shift,
              std::string* error)
 {
-  CloudData tmp;
-  if (!blobToCloudData(blob, path, tmp, error))
-    return false;
+  std::vector<double> c[3], nrm[3];
+  const char* names[3] = {"x", "y", "z"};
+  const char* normal_names[3] = {"normal_x", "normal_y", "normal_z"};
+  bool has_normals = true;
+  for (int k = 0; k < 3; ++k) {
+    if (!readField(blob, names[k], c[k]))
+      return fail(error, path + ": no x, y and z fields");
+    has_normals = readField(blob, normal_names[k], nrm[k]) && has_normals;
+  }
   FILE* f = std::fopen(path.c_str(), "w");
   if (!f)
     return fail(error, path + ": cannot open for writing");
+  // Float coordinates need 9 digits; shifted ones are doubles in the original
+  // frame (15 digits: 6e6 to the nanometre).
+  const char* fmt = shift.isZero() ? "%.9g %.9g %.9g" : "%.15g %.15g %.15g";
   bool ok = true;
-  for (const auto& p : tmp.cloud->points) {
-    int r;
-    if (tmp.has_normals)
-      r = std::fprintf(f,
-                       "%.9g %.9g %.9g %.9g %.9g %.9g\n",
-                       p.x,
-                       p.y,
-                       p.z,
-                       p.normal_x,
-                       p.normal_y,
-                       p.normal_z);
-    else
-      r = std::fprintf(f, "%.9g %.9g %.9g\n", p.x, p.y, p.z);
-    if (r < 0) {
-      ok = false;
-      break;
-    }
+  for (std::size_t i = 0; i < c[0].size() && ok; ++i) {
+    int r = std::fprintf(
+        f, fmt, c[0][i] + shift.x(), c[1][i] + shift.y(), c[2][i] + shift.z());
+    if (r >= 0 && has_normals)
+      r = std::fprintf(f, " %.9g %.9g %.9g", nrm[0][i], nrm[1][i], nrm[2][i]);
+    if (r >= 0)
+      r = std::fprintf(f, "\n");
+    ok = r >= 0;
   }
   if (std::fclose(f) != 0)
     ok = false;
   if (!ok)
     return fail(error, path + ": write error");
+  return true;
+}
+
+/// `blob` with x y z replaced by double coordinates plus `shift` (first).
+bool
+shiftedCoordinates(const pcl::PCLPointCloud2& blob,
+                   const Eigen::Vector3d& shift,
+                   pcl::PCLPointCloud2& out,
+                   std::string* error)
+{
+  std::vector<double> c[3];
+  const char* names[3] = {"x", "y", "z"};
+  const std::size_t n = static_cast<std::size_t>(blob.width) * blob.height;
+  BlobBuilder b(n);
+  int f[3];
+  for (int k = 0; k < 3; ++k) {
+    if (!readField(blob, names[k], c[k]))
+      return fail(error, "no x, y and z fields to shift");
+    f[k] = b.addField(names[k], pcl::PCLPointField::FLOAT64);
+  }
+  for (std::size_t i = 0; i < n; ++i)
+    for (int k = 0; k < 3; ++k)
+      b.set(i, f[k], c[k][i] + shift[k]);
+  pcl::PCLPointCloud2 xyz = b.release(), rest;
+  xyz.width = blob.width;
+  xyz.height = blob.height;
+  xyz.row_step = xyz.point_step * xyz.width;
+  dropFields(blob, {"x", "y", "z"}, rest);
+  if (rest.fields.empty()) {
+    out = xyz;
+    return true;
+  }
+  rest.width = blob.width;
+  rest.height = blob.height;
+  rest.row_step = rest.point_step * rest.width;
+  if (!pcl::concatenateFields(xyz, rest, out))
+    return fail(error, "cannot shift the coordinates");
+  return true;
+}
+
+/// Writes (or updates) the sidecar `path.json` with the global shift of a
+/// `.pcd`; a zero shift removes the key (and a sidecar left empty).
+bool
+writeShiftSidecar(const std::string& path,
+                  const Eigen::Vector3d& shift,
+                  std::string* error)
+{
+  const std::string side_path = path + ".json";
+  nlohmann::json side = nlohmann::json::object();
+  {
+    std::ifstream in(side_path);
+    if (in) {
+      side = nlohmann::json::parse(in, nullptr, false);
+      if (side.is_discarded() || !side.is_object())
+        side = nlohmann::json::object();
+    } else if (shift.isZero()) {
+      return true;
+    }
+  }
+  std::error_code ec;
+  if (shift.isZero()) {
+    if (!side.contains("global_shift"))
+      return true;
+    side.erase("global_shift");
+    side.erase("global_shift_note");
+    if (side.empty()) {
+      fs::remove(side_path, ec);
+      return true;
+    }
+  } else {
+    side["global_shift"] = {shift.x(), shift.y(), shift.z()};
+    side["global_shift_note"] =
+        "x y z of the .pcd are local: add global_shift for the original coordinates";
+  }
+  const std::string tmp = side_path + ".locus-tmp";
+  {
+    std::ofstream out(tmp);
+    out << side.dump(2) << "\n";
+    if (!out)
+      return fail(error, side_path + ": cannot write the sidecar");
+  }
+  fs::rename(tmp, side_path, ec);
+  if (ec)
+    return fail(error, side_path + ": cannot write the sidecar (" + ec.message() + ")");
   return true;
 }
 
@@ -880,6 +875,10 @@ formatFromPath(const std::string& path)
     return Format::Off;
   if (ext == ".vtk")
     return Format::Vtk;
+  if (ext == ".las")
+    return Format::Las;
+  if (ext == ".laz")
+    return Format::Laz;
   return Format::Unknown;
 }
 
@@ -899,20 +898,110 @@ formatName(Format format)
     return "off";
   case Format::Vtk:
     return "vtk";
+  case Format::Las:
+    return "las";
+  case Format::Laz:
+    return "laz";
   default:
     return "unknown";
   }
 }
 
+Eigen::Vector3d
+chooseShift(const Eigen::AlignedBox3d& bounds,
+            const ReadOptions& options,
+            const Eigen::Vector3d& file_shift)
+{
+  switch (options.shift_mode) {
+  case ShiftMode::None:
+    return Eigen::Vector3d::Zero();
+  case ShiftMode::Given:
+    return options.shift;
+  default:
+    break;
+  }
+  if (!file_shift.isZero())
+    return file_shift; // the file is already local: keep its frame exactly
+  if (bounds.isEmpty())
+    return Eigen::Vector3d::Zero();
+  const double far =
+      std::max(bounds.min().cwiseAbs().maxCoeff(), bounds.max().cwiseAbs().maxCoeff());
+  if (!(far > options.auto_threshold))
+    return Eigen::Vector3d::Zero();
+  const double unit = options.auto_round > 0 ? options.auto_round : 1.0;
+  Eigen::Vector3d shift;
+  for (int k = 0; k < 3; ++k)
+    shift[k] = std::round(bounds.center()[k] / unit) * unit;
+  return shift;
+}
+
 bool
 readCloud(const std::string& path, CloudData& data, std::string* error)
+{
+  return readCloud(path, data, ReadOptions(), error);
+}
+
+namespace {
+
+bool
+readPcd(const std::string& path,
+        CloudData& data,
+        const ReadOptions& options,
+        std::string* error)
+{
+  pcl::PCLPointCloud2 blob;
+  Eigen::Vector4f origin;
+  Eigen::Quaternionf orientation;
+  int version = 0;
+  pcl::PCDReader reader;
+  if (!validatePcd(path, error))
+    return false;
+  Eigen::Vector3d file_shift;
+  if (!sidecarShift(path, file_shift, error))
+    return false;
+  if (reader.read(path, blob, origin, orientation, version) < 0)
+    return fail(error, path + ": cannot read PCD data (truncated or corrupt)");
+  if (!blobToCloudData(blob, path, data, error, options, file_shift))
+    return false;
+  setViewpoint(origin, orientation, file_shift, data);
+  return true;
+}
+
+bool
+readPlyCloud(const std::string& path,
+             CloudData& data,
+             const ReadOptions& options,
+             std::string* error)
+{
+  detail::PlyContent ply;
+  if (!detail::readPly(path, ply, error))
+    return false;
+  if (!blobToCloudData(ply.vertices, path, data, error, options))
+    return false;
+  data.faces = std::move(ply.faces);
+  setViewpoint(ply.origin, ply.orientation, Eigen::Vector3d::Zero(), data);
+  return true;
+}
+
+} // namespace
+
+bool
+readCloud(const std::string& path,
+          CloudData& data,
+          const ReadOptions& options,
+          std::string* error)
 {
   data = CloudData();
   const Format format = formatFromPath(path);
   if (format == Format::Unknown || format == Format::Vtk)
     return fail(error,
                 path + ": unknown input extension '" + lowerExtension(path) +
-                    "' (expected .pcd .ply .xyz .pts .txt .obj .off)");
+                    "' (expected .pcd .ply .xyz .pts .txt .las .obj .off)");
+  if (format == Format::Laz)
+    return fail(error,
+                path + ": compressed LAS is not supported; decompress with laszip");
+  if (options.shift_mode == ShiftMode::Given && !options.shift.allFinite())
+    return fail(error, path + ": the given shift is not finite");
   std::error_code ec;
   if (!fs::exists(path, ec))
     return fail(error, path + ": no such file");
@@ -928,49 +1017,21 @@ readCloud(const std::string& path, CloudData& data, std::string* error)
   }
   data.format = format;
   switch (format) {
-  case Format::Pcd: {
+  case Format::Pcd:
+    return readPcd(path, data, options, error);
+  case Format::Ply:
+    return readPlyCloud(path, data, options, error);
+  case Format::Las: {
     pcl::PCLPointCloud2 blob;
-    Eigen::Vector4f origin;
-    Eigen::Quaternionf orientation;
-    int version = 0;
-    pcl::PCDReader reader;
-    if (!validatePcd(path, error))
-      return false;
-    if (reader.read(path, blob, origin, orientation, version) < 0)
-      return fail(error, path + ": cannot read PCD data (truncated or corrupt)");
-    if (!blobToCloudData(blob, path, data, error))
-      return false;
-    data.cloud->sensor_origin_ = origin;
-    data.cloud->sensor_orientation_ = orientation;
-    return true;
-  }
-  case Format::Ply: {
-    pcl::PolygonMesh mesh;
-    Eigen::Vector4f origin = Eigen::Vector4f::Zero();
-    Eigen::Quaternionf orientation = Eigen::Quaternionf::Identity();
-    int version = 0;
-    if (!validatePly(path, error))
-      return false;
-    pcl::PLYReader reader;
-    if (reader.read(path, mesh, origin, orientation, version) < 0)
-      return fail(error, path + ": cannot read PLY (bad header, truncated or corrupt)");
-    if (!blobToCloudData(mesh.cloud, path, data, error))
-      return false;
-    for (const auto& face : mesh.polygons)
-      for (auto idx : face.vertices)
-        if (idx < 0 || static_cast<std::size_t>(idx) >= data.cloud->size())
-          return fail(error, path + ": face index out of range");
-    data.faces = mesh.polygons;
-    data.cloud->sensor_origin_ = origin;
-    data.cloud->sensor_orientation_ = orientation;
-    return true;
+    return detail::readLas(path, blob, error) &&
+           blobToCloudData(blob, path, data, error, options);
   }
   case Format::Xyz:
-    return readXyz(path, data, error);
+    return readXyz(path, data, options, error);
   case Format::Obj:
-    return readObj(path, data, error);
+    return readObj(path, data, options, error);
   case Format::Off:
-    return readOff(path, data, error);
+    return readOff(path, data, options, error);
   default:
     return fail(error, path + ": unsupported format");
   }
@@ -1065,7 +1126,8 @@ writeBlob(const std::string& path,
           std::string* error,
           bool binary,
           const Eigen::Vector4f& origin,
-          const Eigen::Quaternionf& orientation)
+          const Eigen::Quaternionf& orientation,
+          const Eigen::Vector3d& shift)
 {
   const Format format = formatFromPath(path);
   if (format != Format::Pcd && format != Format::Ply && format != Format::Xyz)
@@ -1082,6 +1144,14 @@ writeBlob(const std::string& path,
   // types (PointXYZRGBNormal) yields padding with negative counts otherwise.
   pcl::PCLPointCloud2 packed;
   dropFields(blob, {}, packed);
+  if (!shift.allFinite())
+    return fail(error, path + ": the shift is not finite");
+  if (format == Format::Ply && !shift.isZero()) {
+    pcl::PCLPointCloud2 original;
+    if (!shiftedCoordinates(packed, shift, original, error))
+      return false;
+    packed = std::move(original);
+  }
   if (format == Format::Pcd) {
     pcl::PCDWriter writer;
     ok = (binary ? writer.writeBinary(tmp, packed, origin, orientation)
@@ -1099,11 +1169,13 @@ writeBlob(const std::string& path,
     pcl::PLYWriter writer;
     ok = writer.write(tmp, renamed, origin, orientation, binary, false) == 0;
   } else {
-    ok = writeXyzText(tmp, blob, error);
+    ok = writeXyzText(tmp, blob, shift, error);
   }
   if (!ok && (!error || error->empty()))
     fail(error, path + ": write failed");
-  return commit(tmp, path, ok, error);
+  if (!commit(tmp, path, ok, error))
+    return false;
+  return format != Format::Pcd || writeShiftSidecar(path, shift, error);
 }
 
 bool
@@ -1123,8 +1195,19 @@ mergeFields(const pcl::PCLPointCloud2& base,
         "extra fields have " +
             std::to_string(static_cast<std::size_t>(extra.width) * extra.height) +
             " rows for " + std::to_string(rows) + " points");
+  // A clash of another type is a foreign field: kept as input_<name>.
+  pcl::PCLPointCloud2 renamed = extra;
+  for (auto& f : renamed.fields) {
+    const pcl::PCLPointField* own = findField(base, f.name);
+    if (own && (own->datatype != f.datatype || own->count != f.count)) {
+      std::string name = "input_" + f.name;
+      while (findField(base, name) || findField(extra, name))
+        name = "input_" + name;
+      f.name = name;
+    }
+  }
   pcl::PCLPointCloud2 extra_only;
-  dropFields(extra, fieldNames(base), extra_only);
+  dropFields(renamed, fieldNames(base), extra_only);
   if (extra_only.fields.empty()) {
     out = base;
     return true;
@@ -1164,13 +1247,19 @@ writeCloud(const std::string& path,
            const pcl::PointCloud<PointT>& cloud,
            const pcl::PCLPointCloud2* extra,
            std::string* error,
-           bool binary)
+           bool binary,
+           const Eigen::Vector3d& shift)
 {
   pcl::PCLPointCloud2 blob;
   if (!toBlob(cloud, extra, blob, error))
     return false;
-  return writeBlob(
-      path, blob, error, binary, cloud.sensor_origin_, cloud.sensor_orientation_);
+  return writeBlob(path,
+                   blob,
+                   error,
+                   binary,
+                   cloud.sensor_origin_,
+                   cloud.sensor_orientation_,
+                   shift);
 }
 
 #define LOCUS_INSTANTIATE_IO(T)                                         \
@@ -1182,7 +1271,8 @@ writeCloud(const std::string& path,
                                             const pcl::PointCloud<T>&,  \
                                             const pcl::PCLPointCloud2*, \
                                             std::string*,               \
-                                            bool);
+                                            bool,                       \
+                                            const Eigen::Vector3d&);
 
 LOCUS_INSTANTIATE_IO(pcl::PointXYZ)
 LOCUS_INSTANTIATE_IO(pcl::PointNormal)
@@ -1286,6 +1376,13 @@ BlobBuilder::release()
   rows_ = 0;
   laid_out_ = false;
   return out;
+}
+
+bool
+hasLocusFlags(const pcl::PCLPointCloud2& blob)
+{
+  const pcl::PCLPointField* f = findField(blob, "flags");
+  return f && f->datatype == pcl::PCLPointField::UINT32 && f->count == 1;
 }
 
 bool

@@ -320,9 +320,11 @@ evaluate(const GroundTruth& gt,
     r.curvature = curvatureErrors(truth, est, mask);
   }
 
-  // Outliers: removed points, or the outlier bit of flags.
+  // Outliers: removed points, or the outlier bit of LOCUS's flags (a foreign
+  // `flags`, of another type, is not LOCUS's bits).
   std::vector<double> flags;
-  const bool have_flags = io::readField(estimate.extra, "flags", flags);
+  const bool have_flags = io::hasLocusFlags(estimate.extra) &&
+                          io::readField(estimate.extra, "flags", flags);
   std::vector<bool> verdict(n, false);
   bool any_verdict = false;
   for (std::size_t i = 0; i < n; ++i)

@@ -2,13 +2,24 @@
 /// \brief Reading and writing clouds in every format LOCUS accepts.
 /// \ingroup io
 ///
-/// Inputs: `.pcd` (any PCL layout, binary_compressed included), `.ply` (points
-/// with or without normals, or mesh vertices), `.xyz` / `.pts` / `.txt`
-/// (`x y z [nx ny nz]` per line, whitespace or commas, `#` comments), and the
+/// Inputs: `.pcd` (any PCL layout, binary_compressed included), `.ply` (ASCII or
+/// binary of either byte order, any elements before and after `vertex`: points
+/// with or without normals, or mesh vertices and faces), `.xyz` / `.pts` /
+/// `.txt` (`x y z [nx ny nz]` per line, whitespace or commas, `#` comments),
+/// uncompressed `.las` (LAS 1.0 to 1.4, point formats 0 to 10), and the
 /// vertices (and vertex normals) of `.obj` and `.off`. Outputs: `.pcd` (binary
 /// by default), `.ply` (normals as `nx ny nz`) and `.xyz`. Every write goes to a
 /// temporary file in the target folder that is renamed on success, so a failed
 /// write never leaves a half-written file under the requested name.
+///
+/// Coordinates far from the origin (survey grids, LiDAR): every reader takes
+/// the coordinates in double precision and subtracts a global shift (a round
+/// local origin, as CloudCompare does) before they become the cloud's float
+/// coordinates; `CloudData::shift` says which. Writers add it back: `.ply` and
+/// `.xyz` get double coordinates in the original frame, `.pcd` keeps float local
+/// coordinates (pcl_viewer reads x y z as float) and states the shift in the
+/// sidecar `OUT.pcd.json` (`"global_shift": [x, y, z]`), which readCloud reads
+/// back.
 ///
 /// Errors are reported as PCL does (`PCL_ERROR`, return false) and, when an
 /// `error` string is given, as one line naming the file (and the line for text
@@ -40,7 +51,9 @@ enum class Format
   Xyz,
   Obj,
   Off,
-  Vtk
+  Vtk,
+  Las,
+  Laz
 };
 
 /// The format of `path` by its (case-insensitive) extension; `.pts` and `.txt`
@@ -65,7 +78,40 @@ struct CloudData
   std::vector<pcl::Vertices> faces;
   /// The format read.
   Format format{Format::Unknown};
+  /// The global shift: the file's coordinates are `cloud` + `shift` (in double
+  /// precision). Zero unless the reader shifted (see ReadOptions).
+  Eigen::Vector3d shift{Eigen::Vector3d::Zero()};
 };
+
+/// How readCloud chooses the global shift.
+enum class ShiftMode
+{
+  Auto,  ///< a round shift when a coordinate is far from the origin (default)
+  Given, ///< ReadOptions::shift
+  None   ///< no shift: the original frame, in float
+};
+
+/// \brief Options of readCloud.
+struct ReadOptions
+{
+  ShiftMode shift_mode{ShiftMode::Auto};
+  /// The shift of ShiftMode::Given (subtracted from every coordinate).
+  Eigen::Vector3d shift{Eigen::Vector3d::Zero()};
+  /// Auto: shift when any finite coordinate's magnitude exceeds this (float
+  /// steps by 1/128 at 1e5).
+  double auto_threshold{1e5};
+  /// Auto: the shift is the centre of the bounds rounded to a multiple of this.
+  double auto_round{1000.0};
+};
+
+/// \brief The shift readCloud applies to a cloud with these bounds (in the
+/// original frame) whose file states `file_shift` (a LOCUS `.pcd` sidecar, else
+/// zero). Auto keeps a stated shift (the file is already local), otherwise
+/// rounds the bounds' centre to `auto_round` when a coordinate exceeds
+/// `auto_threshold`, else zero.
+LOCUS_EXPORTS Eigen::Vector3d chooseShift(const Eigen::AlignedBox3d& bounds,
+                                          const ReadOptions& options,
+                                          const Eigen::Vector3d& file_shift);
 
 /// \brief Reads a cloud. Returns false (with a one-line `error` naming the file,
 /// and the line for text formats) for a missing, empty, truncated or malformed
@@ -75,17 +121,37 @@ struct CloudData
 LOCUS_EXPORTS bool
 readCloud(const std::string& path, CloudData& data, std::string* error = nullptr);
 
+/// \brief readCloud with the global shift chosen by `options` (the other
+/// overload uses the defaults: ShiftMode::Auto). `.laz` is refused with
+/// "compressed LAS is not supported; decompress with laszip".
+/// \code
+/// locus::io::ReadOptions ro;                  // auto shift
+/// locus::io::CloudData in;
+/// if (!locus::io::readCloud("tile.las", in, ro, &err)) return 1;
+/// // in.cloud is local; in.shift = (500000, 5000000, 0), say
+/// locus::io::writeCloud("tile.ply", *in.cloud, &in.extra, &err, true, in.shift);
+/// \endcode
+LOCUS_EXPORTS bool readCloud(const std::string& path,
+                             CloudData& data,
+                             const ReadOptions& options,
+                             std::string* error = nullptr);
+
 /// \brief Writes a blob (any fields) as `.pcd`, `.ply` or `.xyz` by extension.
 /// \details PCD: binary by default (`binary = false` gives ASCII), VIEWPOINT
 /// from `origin` and `orientation`. PLY: binary little-endian (or ASCII),
 /// `normal_x/y/z` renamed `nx ny nz`. XYZ: `x y z [nx ny nz]` as text.
+/// A non-zero `shift` (CloudData::shift) is added back: PLY and XYZ get double
+/// x y z in the original frame; PCD keeps the float local coordinates and
+/// writes the sidecar `path + ".json"` with `"global_shift"` (a zero shift
+/// removes that key from an existing sidecar, keeping the others).
 LOCUS_EXPORTS bool
 writeBlob(const std::string& path,
           const pcl::PCLPointCloud2& blob,
           std::string* error = nullptr,
           bool binary = true,
           const Eigen::Vector4f& origin = Eigen::Vector4f::Zero(),
-          const Eigen::Quaternionf& orientation = Eigen::Quaternionf::Identity());
+          const Eigen::Quaternionf& orientation = Eigen::Quaternionf::Identity(),
+          const Eigen::Vector3d& shift = Eigen::Vector3d::Zero());
 
 /// \brief Converts a typed cloud to a blob and appends the `extra` fields whose
 /// names the cloud does not already have (row counts must match; pass nullptr
@@ -97,7 +163,8 @@ LOCUS_EXPORTS bool toBlob(const pcl::PointCloud<PointT>& cloud,
                           std::string* error = nullptr);
 
 /// \brief Writes a typed cloud with optional extra fields (see toBlob and
-/// writeBlob); the VIEWPOINT is the cloud's sensor origin and orientation.
+/// writeBlob); the VIEWPOINT is the cloud's sensor origin and orientation;
+/// `shift` is the global shift of the input (CloudData::shift).
 /// \code
 /// locus::io::CloudData in;
 /// if (!locus::io::readCloud("scan.ply", in, &err)) return 1;
@@ -109,11 +176,14 @@ LOCUS_EXPORTS bool writeCloud(const std::string& path,
                               const pcl::PointCloud<PointT>& cloud,
                               const pcl::PCLPointCloud2* extra = nullptr,
                               std::string* error = nullptr,
-                              bool binary = true);
+                              bool binary = true,
+                              const Eigen::Vector3d& shift = Eigen::Vector3d::Zero());
 
 /// \brief `base` plus the fields of `extra` that `base` does not have (row by
-/// row; `base` wins on a name clash). Fails, with `error`, when the row counts
-/// differ.
+/// row). On a name clash a field of the same type and count is the stage's own
+/// (an earlier run's `k1`, `flags`, ...): `base` wins. One of another type is
+/// foreign (MeshLab's `int flags`, say): it is kept as `input_<name>`. Fails,
+/// with `error`, when the row counts differ.
 LOCUS_EXPORTS bool mergeFields(const pcl::PCLPointCloud2& base,
                                const pcl::PCLPointCloud2& extra,
                                pcl::PCLPointCloud2& out,
@@ -187,6 +257,11 @@ private:
   pcl::PCLPointCloud2 blob_;
   bool laid_out_{false};
 };
+
+/// \brief True when `blob` has a `flags` field of LOCUS's type (uint32, one
+/// value): LOCUS's flag bits. A `flags` of another type (MeshLab's is int32)
+/// is foreign and never read as LOCUS's bits.
+LOCUS_EXPORTS bool hasLocusFlags(const pcl::PCLPointCloud2& blob);
 
 /// \brief Reads one field of every row as double; false if the field is absent.
 LOCUS_EXPORTS bool readField(const pcl::PCLPointCloud2& blob,
