@@ -748,6 +748,10 @@ writeXyzText(const std::string& path,
       return fail(error, path + ": no x, y and z fields");
     has_normals = readField(blob, normal_names[k], nrm[k]) && has_normals;
   }
+  // The format has no "missing": normals only when every one is finite.
+  for (int k = 0; k < 3 && has_normals; ++k)
+    has_normals = std::all_of(
+        nrm[k].begin(), nrm[k].end(), [](double v) { return std::isfinite(v); });
   FILE* f = std::fopen(path.c_str(), "w");
   if (!f)
     return fail(error, path + ": cannot open for writing");

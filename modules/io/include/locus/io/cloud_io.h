@@ -139,7 +139,8 @@ LOCUS_EXPORTS bool readCloud(const std::string& path,
 /// \brief Writes a blob (any fields) as `.pcd`, `.ply` or `.xyz` by extension.
 /// \details PCD: binary by default (`binary = false` gives ASCII), VIEWPOINT
 /// from `origin` and `orientation`. PLY: binary little-endian (or ASCII),
-/// `normal_x/y/z` renamed `nx ny nz`. XYZ: `x y z [nx ny nz]` as text.
+/// `normal_x/y/z` renamed `nx ny nz`. XYZ: `x y z [nx ny nz]` as text (the
+/// normals when every one is finite).
 /// A non-zero `shift` (CloudData::shift) is added back: PLY and XYZ get double
 /// x y z in the original frame; PCD keeps the float local coordinates and
 /// writes the sidecar `path + ".json"` with `"global_shift"` (a zero shift
