@@ -79,12 +79,14 @@ TEST(Cli, HelpAndVersion)
 // check (add a flag to the tool: add a test of it, then list it here).
 TEST(Cli, HelpListsTheTestedFlags)
 {
-  const std::string common = " --help --threads --report --quiet --verbose";
+  const std::string common =
+      " --help --threads --report --quiet --verbose --shift --no-shift";
   const std::map<std::string, std::string> tested = {
       {"info", common},
       {"synth",
-       common + " --points --noise --outliers --blobs --blob-size --holes --hole-radius"
-                " --density-variation --seed --pca-k --exact-normals --param --ascii"},
+       " --help --threads --report --quiet --verbose" // reads no cloud: no shift
+       " --points --noise --outliers --blobs --blob-size --holes --hole-radius"
+       " --density-variation --seed --pca-k --exact-normals --param --ascii"},
       {"eval", common + " --removed-indices"},
       {"normals", common + " --k --radius --mode --viewpoint --ascii"},
       {"curvature",

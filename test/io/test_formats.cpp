@@ -146,8 +146,8 @@ TEST_F(FormatsTest, FarPlyRoundTripHoldsTheCoordinates)
   CloudData d;
   std::string err;
   ASSERT_TRUE(locus::io::readCloud(path("far.ply"), d, &err)) << err;
-  EXPECT_EQ(d.shift, Eigen::Vector3d(6e6, 4e6, 0.0));
-  EXPECT_LT(d.cloud->getMatrixXfMap(3, 8, 0).cwiseAbs().maxCoeff(), 102.f);
+  EXPECT_EQ(d.shift, Eigen::Vector3d(6e6, 4e6, 100.0));
+  EXPECT_LT(d.cloud->getMatrixXfMap(3, 8, 0).cwiseAbs().maxCoeff(), 1.1f);
   ASSERT_TRUE(
       locus::io::writeCloud(path("out.ply"), *d.cloud, &d.extra, &err, true, d.shift))
       << err;
@@ -169,7 +169,7 @@ TEST_F(FormatsTest, FarPlyRoundTripHoldsTheCoordinates)
           (*again.cloud)[i].getVector3fMap().cast<double>() + again.shift;
       worst = std::max(worst, (p - scan.xyz[i]).cwiseAbs().maxCoeff());
     }
-    EXPECT_LT(worst, 1e-5) << out; // measured 3.8e-6 (float steps at z = 100)
+    EXPECT_LT(worst, 1e-6) << out;
     std::printf("[ measured ] %s round trip: max coordinate error %.3g m\n",
                 out.c_str(),
                 worst);
@@ -187,8 +187,8 @@ TEST_F(FormatsTest, ShiftModesOnText)
   CloudData d;
   std::string err;
   ASSERT_TRUE(locus::io::readCloud(path("far.xyz"), d, &err)) << err;
-  EXPECT_EQ(d.shift, Eigen::Vector3d(6e6, 4e6, 0.0)); // centre rounded to 1000
-  EXPECT_FLOAT_EQ((*d.cloud)[0].x, 0.125f);           // exact in local float
+  EXPECT_EQ(d.shift, Eigen::Vector3d(6e6, 4e6, 100.0)); // centre rounded to 100
+  EXPECT_FLOAT_EQ((*d.cloud)[0].x, 0.125f);             // exact in local float
   EXPECT_FLOAT_EQ((*d.cloud)[1].y, 0.75f);
   ReadOptions given;
   given.shift_mode = ShiftMode::Given;
@@ -212,7 +212,7 @@ TEST_F(FormatsTest, ShiftModesOnText)
   Eigen::AlignedBox3d far(Eigen::Vector3d(512000.2, 5411000.7, 200),
                           Eigen::Vector3d(512999.8, 5411999.9, 300));
   EXPECT_EQ(locus::io::chooseShift(far, ReadOptions(), Eigen::Vector3d::Zero()),
-            Eigen::Vector3d(513000, 5412000, 0)); // centre 512500, 5411500.3, 250
+            Eigen::Vector3d(512500, 5411500, 300)); // centre 512500, 5411500.3, 250
   EXPECT_EQ(locus::io::chooseShift(far, ReadOptions(), Eigen::Vector3d(1, 2, 3)),
             Eigen::Vector3d(1, 2, 3));
 }
@@ -237,7 +237,7 @@ TEST_F(FormatsTest, PcdDoubleFieldsAndTheSidecar)
   EXPECT_FALSE(fs::exists(path("d.pcd.json")));
   CloudData d;
   ASSERT_TRUE(locus::io::readCloud(path("d.pcd"), d, &err)) << err;
-  EXPECT_EQ(d.shift, Eigen::Vector3d(6e6, 4e6, 0));
+  EXPECT_EQ(d.shift, Eigen::Vector3d(6e6, 4e6, 100));
   EXPECT_FLOAT_EQ((*d.cloud)[2].x, 0.002f); // a millimetre step survives
   ASSERT_TRUE(
       locus::io::writeCloud(path("local.pcd"), *d.cloud, &d.extra, &err, true, d.shift))
@@ -323,7 +323,7 @@ TEST_F(FormatsTest, LasFormatsReadCoordinatesAndFields)
     ASSERT_TRUE(locus::io::readCloud(file, d, &err)) << file << ": " << err;
     ASSERT_EQ(d.cloud->size(), pts.size());
     EXPECT_EQ(d.format, locus::io::Format::Las);
-    EXPECT_EQ(d.shift, Eigen::Vector3d(512000, 5412000, 0)) << file;
+    EXPECT_EQ(d.shift, Eigen::Vector3d(512300, 5412300, 200)) << file;
     const auto intensity = field(d, "intensity"), ret = field(d, "return_number"),
                nret = field(d, "number_of_returns"), cls = field(d, "classification");
     std::vector<double> gps, red, blue;

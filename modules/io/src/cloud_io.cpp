@@ -775,6 +775,83 @@ writeXyzText(const std::string& path,
   return true;
 }
 
+const char*
+plyTypeName(std::uint8_t datatype)
+{
+  switch (datatype) {
+  case pcl::PCLPointField::INT8:
+    return "char";
+  case pcl::PCLPointField::UINT8:
+    return "uchar";
+  case pcl::PCLPointField::INT16:
+    return "short";
+  case pcl::PCLPointField::UINT16:
+    return "ushort";
+  case pcl::PCLPointField::INT32:
+    return "int";
+  case pcl::PCLPointField::UINT32:
+    return "uint";
+  case pcl::PCLPointField::FLOAT32:
+    return "float";
+  case pcl::PCLPointField::FLOAT64:
+    return "double";
+  default:
+    return nullptr;
+  }
+}
+
+/// An ASCII PLY of a packed blob: one vertex property per field (fields with
+/// several values as name_0, name_1, ...), every value with its full precision.
+bool
+writePlyAscii(const std::string& path,
+              const pcl::PCLPointCloud2& blob,
+              std::string* error)
+{
+  FILE* f = std::fopen(path.c_str(), "w");
+  if (!f)
+    return fail(error, path + ": cannot open for writing");
+  const std::size_t n = static_cast<std::size_t>(blob.width) * blob.height;
+  std::fprintf(f, "ply\nformat ascii 1.0\ncomment LOCUS generated\n");
+  if (blob.height > 1)
+    std::fprintf(
+        f, "obj_info num_cols %u\nobj_info num_rows %u\n", blob.width, blob.height);
+  std::fprintf(f, "element vertex %zu\n", n);
+  for (const auto& field : blob.fields) {
+    const char* type = plyTypeName(field.datatype);
+    const std::uint32_t count = std::max<std::uint32_t>(field.count, 1);
+    for (std::uint32_t c = 0; c < count && type; ++c)
+      std::fprintf(f,
+                   count > 1 ? "property %s %s_%u\n" : "property %s %s\n",
+                   type,
+                   field.name.c_str(),
+                   c);
+  }
+  bool ok = std::fprintf(f, "end_header\n") >= 0;
+  for (std::size_t i = 0; i < n && ok; ++i) {
+    const std::uint8_t* row = blob.data.data() + i * blob.point_step;
+    bool first = true;
+    for (const auto& field : blob.fields) {
+      if (!plyTypeName(field.datatype))
+        continue;
+      const std::size_t size = datatypeSize(field.datatype);
+      for (std::uint32_t c = 0; c < std::max<std::uint32_t>(field.count, 1); ++c) {
+        const double v = readAsDouble(row + field.offset + c * size, field.datatype);
+        const char* fmt = field.datatype == pcl::PCLPointField::FLOAT64   ? "%s%.17g"
+                          : field.datatype == pcl::PCLPointField::FLOAT32 ? "%s%.9g"
+                                                                          : "%s%.0f";
+        ok = ok && std::fprintf(f, fmt, first ? "" : " ", v) >= 0;
+        first = false;
+      }
+    }
+    ok = ok && std::fprintf(f, "\n") >= 0;
+  }
+  if (std::fclose(f) != 0)
+    ok = false;
+  if (!ok)
+    return fail(error, path + ": write error");
+  return true;
+}
+
 /// `blob` with x y z replaced by double coordinates plus `shift` (first).
 bool
 shiftedCoordinates(const pcl::PCLPointCloud2& blob,
@@ -1171,7 +1248,10 @@ writeBlob(const std::string& path,
         f.name = "nz";
     }
     pcl::PLYWriter writer;
-    ok = writer.write(tmp, renamed, origin, orientation, binary, false) == 0;
+    // PCL 1.13's ASCII writer prints 6 digits whatever the precision asked:
+    // LOCUS writes ASCII PLY itself, 9 digits for floats, 17 for doubles.
+    ok = binary ? writer.writeBinary(tmp, renamed, origin, orientation, false) == 0
+                : writePlyAscii(tmp, renamed, error);
   } else {
     ok = writeXyzText(tmp, blob, shift, error);
   }

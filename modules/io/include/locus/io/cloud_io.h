@@ -101,7 +101,7 @@ struct ReadOptions
   /// steps by 1/128 at 1e5).
   double auto_threshold{1e5};
   /// Auto: the shift is the centre of the bounds rounded to a multiple of this.
-  double auto_round{1000.0};
+  double auto_round{100.0};
 };
 
 /// \brief The shift readCloud applies to a cloud with these bounds (in the
