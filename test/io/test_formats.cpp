@@ -386,3 +386,49 @@ TEST_F(FormatsTest, LasBadHeadersGetOneLine)
   locus_test::writeBytes(path("stub.las"), good.substr(0, 100));
   expectOneLineError(path("stub.las"), "not a LAS file");
 }
+
+// LAS fields through every output: ASCII PLY (LOCUS's writer), binary PLY and
+// PCD keep each field's type and value, and the coordinates their frame.
+TEST_F(FormatsTest, LasFieldsSurviveEveryOutput)
+{
+  const auto pts = locus_test::makeLasPoints(40);
+  locus_test::writeBytes(path("t.las"), locus_test::makeLas(pts, 4, 8));
+  CloudData d;
+  std::string err;
+  ASSERT_TRUE(locus::io::readCloud(path("t.las"), d, &err)) << err;
+  for (const std::string out : {"a.ply", "b.ply", "c.pcd", "d.pcd"}) {
+    const bool binary = out[0] == 'b' || out[0] == 'c';
+    ASSERT_TRUE(
+        locus::io::writeCloud(path(out), *d.cloud, &d.extra, &err, binary, d.shift))
+        << out << ": " << err;
+    CloudData back;
+    ASSERT_TRUE(locus::io::readCloud(path(out), back, &err)) << out << ": " << err;
+    EXPECT_EQ(back.shift, d.shift) << out;
+    for (const auto& f : d.extra.fields) {
+      const pcl::PCLPointField* g = fieldInfo(back.extra, f.name);
+      ASSERT_NE(g, nullptr) << out << " " << f.name;
+      EXPECT_EQ(g->datatype, f.datatype) << out << " " << f.name;
+      EXPECT_EQ(field(back, f.name), field(d, f.name)) << out << " " << f.name;
+    }
+    double worst = 0.0;
+    for (std::size_t i = 0; i < pts.size(); ++i)
+      worst = std::max(worst,
+                       ((*back.cloud)[i].getVector3fMap().cast<double>() + back.shift -
+                        Eigen::Vector3d(pts[i].x, pts[i].y, pts[i].z))
+                           .norm());
+    EXPECT_LT(worst, 1e-5) << out;
+  }
+  // The PLY outputs are in the original frame, in double.
+  CloudData raw;
+  ReadOptions none;
+  none.shift_mode = ShiftMode::None;
+  ASSERT_TRUE(locus::io::readCloud(path("a.ply"), raw, none, &err)) << err;
+  EXPECT_NEAR((*raw.cloud)[0].x, 512345.678f, 0.07f);
+  std::ifstream in(path("a.ply"));
+  const std::string text((std::istreambuf_iterator<char>(in)), {});
+  EXPECT_NE(text.find("property double x"), std::string::npos);
+  EXPECT_NE(text.find("property ushort intensity"), std::string::npos);
+  EXPECT_NE(text.find("property double gps_time"), std::string::npos);
+  // 45.678 in local float, 512345.678001 back in double: full precision.
+  EXPECT_NE(text.find(" 512345.678001"), std::string::npos) << text.substr(0, 900);
+}

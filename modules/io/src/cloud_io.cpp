@@ -852,6 +852,17 @@ writePlyAscii(const std::string& path,
   return true;
 }
 
+/// Digits of an ASCII PCD: 17 when a field is double (GPS time, far
+/// coordinates), else 9 (every float exactly).
+int
+asciiDigits(const pcl::PCLPointCloud2& blob)
+{
+  for (const auto& f : blob.fields)
+    if (f.datatype == pcl::PCLPointField::FLOAT64)
+      return 17;
+  return 9;
+}
+
 /// `blob` with x y z replaced by double coordinates plus `shift` (first).
 bool
 shiftedCoordinates(const pcl::PCLPointCloud2& blob,
@@ -1236,7 +1247,8 @@ writeBlob(const std::string& path,
   if (format == Format::Pcd) {
     pcl::PCDWriter writer;
     ok = (binary ? writer.writeBinary(tmp, packed, origin, orientation)
-                 : writer.writeASCII(tmp, packed, origin, orientation, 8)) == 0;
+                 : writer.writeASCII(
+                       tmp, packed, origin, orientation, asciiDigits(packed))) == 0;
   } else if (format == Format::Ply) {
     pcl::PCLPointCloud2& renamed = packed;
     for (auto& f : renamed.fields) {
