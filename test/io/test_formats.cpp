@@ -131,6 +131,21 @@ TEST_F(FormatsTest, PlyWhoseSizesDoNotAddUp)
   std::string ascii = locus_test::meshLabPly(scan, "ascii");
   locus_test::writeBytes(path("ascii_short.ply"), ascii.substr(0, ascii.size() - 9));
   expectOneLineError(path("ascii_short.ply"), "truncated");
+  std::string huge = ascii;
+  huge.replace(huge.find("element vertex 36"), 17, "element vertex 999999999999999");
+  locus_test::writeBytes(path("huge.ply"), huge); // refused before any allocation
+  expectOneLineError(path("huge.ply"), "need at least");
+  std::string overflow = ascii;
+  const std::size_t row = overflow.find('\n', overflow.find("end_header")) + 1;
+  const std::size_t flag =
+      overflow.find(
+          ' ',
+          overflow.find(' ', overflow.find(' ', overflow.find('\n', row) + 1) + 1) +
+              1) +
+      1;
+  overflow.replace(flag, 2, "1e30"); // the first vertex's int flags (32)
+  locus_test::writeBytes(path("overflow.ply"), overflow);
+  expectOneLineError(path("overflow.ply"), "'1e30' is not a number");
   ascii.replace(ascii.rfind("0 3 "), 4, "0 3 77 ");
   locus_test::writeBytes(path("bad_index.ply"), ascii);
   expectOneLineError(path("bad_index.ply"), "index out of range");

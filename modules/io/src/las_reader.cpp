@@ -180,8 +180,10 @@ readLas(const std::string& path, pcl::PCLPointCloud2& out, std::string* error)
   const int fnir = layout.nir >= 0 ? b.addField("nir", pcl::PCLPointField::UINT16) : -1;
   in.clear();
   in.seekg(static_cast<std::streamoff>(h.point_offset));
-  constexpr std::size_t kChunk = 65536;
-  std::vector<unsigned char> buffer(kChunk * h.record_length);
+  // About 4 MB of records at a time, whatever the record length says.
+  const std::size_t kChunk =
+      std::max<std::size_t>(1, (std::size_t{1} << 22) / h.record_length);
+  std::vector<unsigned char> buffer(std::min(kChunk, n) * h.record_length);
   for (std::size_t first = 0; first < n; first += kChunk) {
     const std::size_t count = std::min(kChunk, n - first);
     if (!in.read(reinterpret_cast<char*>(buffer.data()),

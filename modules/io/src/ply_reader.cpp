@@ -236,7 +236,8 @@ private:
                 : std::strtod(token_.c_str(), &stop);
     if (*stop != '\0' && isIntegerType(type)) // "1.0" for an int property
       value = std::strtod(token_.c_str(), &stop);
-    bad = *stop != '\0' || errno == ERANGE;
+    bad = *stop != '\0' || errno == ERANGE ||
+          (isIntegerType(type) && !(std::abs(value) < 1e15)); // an integer, stored
     return true;
   }
 
@@ -290,38 +291,51 @@ private:
   std::string token_;
 };
 
-/// Stores `value` as `type` at `dst` (host order).
+/// `value` clamped to the range of the integer type T (NaN gives 0).
+template <typename T>
+T
+clampTo(double value)
+{
+  if (!(value == value))
+    return T(0);
+  return static_cast<T>(
+      std::min<double>(std::max<double>(value, std::numeric_limits<T>::lowest()),
+                       std::numeric_limits<T>::max()));
+}
+
+/// Stores `value` as `type` at `dst` (host order); integers clamped to the
+/// type (an ASCII value out of range never overflows).
 void
 store(std::uint8_t* dst, std::uint8_t type, double value)
 {
   switch (type) {
   case pcl::PCLPointField::INT8: {
-    const auto v = static_cast<std::int8_t>(value);
+    const auto v = clampTo<std::int8_t>(value);
     std::memcpy(dst, &v, 1);
     break;
   }
   case pcl::PCLPointField::UINT8: {
-    const auto v = static_cast<std::uint8_t>(value);
+    const auto v = clampTo<std::uint8_t>(value);
     std::memcpy(dst, &v, 1);
     break;
   }
   case pcl::PCLPointField::INT16: {
-    const auto v = static_cast<std::int16_t>(value);
+    const auto v = clampTo<std::int16_t>(value);
     std::memcpy(dst, &v, 2);
     break;
   }
   case pcl::PCLPointField::UINT16: {
-    const auto v = static_cast<std::uint16_t>(value);
+    const auto v = clampTo<std::uint16_t>(value);
     std::memcpy(dst, &v, 2);
     break;
   }
   case pcl::PCLPointField::INT32: {
-    const auto v = static_cast<std::int32_t>(value);
+    const auto v = clampTo<std::int32_t>(value);
     std::memcpy(dst, &v, 4);
     break;
   }
   case pcl::PCLPointField::UINT32: {
-    const auto v = static_cast<std::uint32_t>(value);
+    const auto v = clampTo<std::uint32_t>(value);
     std::memcpy(dst, &v, 4);
     break;
   }
@@ -351,8 +365,9 @@ layoutVertices(const PlyElement& e, const PlyHeader& h, pcl::PCLPointCloud2& blo
     blob.point_step += static_cast<std::uint32_t>(pcl::getFieldSize(p.type));
     blob.fields.push_back(f);
   }
-  const bool organized = h.num_cols > 0 && h.num_rows > 1 &&
-                         static_cast<std::size_t>(h.num_cols * h.num_rows) == e.count;
+  const auto count = static_cast<long long>(e.count);
+  const bool organized = h.num_cols > 0 && h.num_rows > 1 && h.num_cols <= count &&
+                         h.num_rows <= count && h.num_cols * h.num_rows == count;
   blob.width = static_cast<std::uint32_t>(organized ? h.num_cols : e.count);
   blob.height = organized ? static_cast<std::uint32_t>(h.num_rows) : 1;
   blob.row_step = blob.point_step * blob.width;
@@ -430,7 +445,7 @@ readElement(const std::string& path,
                 path + ": '" + cursor.token() + "' is not a number (element '" +
                     e.name + "' item " + std::to_string(item) + ")");
   };
-  for (std::size_t i = 0; i < e.count; ++i) {
+  for (std::size_t i = 0; i < e.count && !e.properties.empty(); ++i) {
     std::size_t scalar = 0;
     std::uint8_t* row =
         is_vertex ? out.vertices.data.data() + i * out.vertices.point_step : nullptr;
@@ -450,7 +465,7 @@ readElement(const std::string& path,
         camera_values.push_back(std::numeric_limits<double>::quiet_NaN());
       if (!cursor.next(p.count_type, v, bad))
         return truncated(i);
-      if (bad || v < 0 || std::floor(v) != v)
+      if (bad || v < 0 || std::floor(v) != v || v > double(cursor.size()))
         return fail(error,
                     path + ": bad list length in element '" + e.name + "' item " +
                         std::to_string(i));
@@ -507,6 +522,25 @@ readPly(const std::string& path, PlyContent& out, std::string* error)
   // Faces may come before the vertices: size the index check from the header.
   out.vertices.width = static_cast<std::uint32_t>(vertex->count);
   out.vertices.height = 1;
+  // Each item needs at least its scalars and list counts (binary) or one
+  // character and a separator per property (ASCII): a header that promises
+  // more than the file holds is refused before anything is allocated.
+  const std::size_t available = bytes.size() - h.data_start;
+  double least = 0.0;
+  for (const auto& e : h.elements) {
+    std::size_t item = 0;
+    for (const auto& p : e.properties)
+      item += h.format == "ascii" ? 2
+                                  : static_cast<std::size_t>(pcl::getFieldSize(
+                                        p.count_type ? p.count_type : p.type));
+    least += double(item) * double(e.count);
+  }
+  if (least > double(available) + 1.0)
+    return fail(error,
+                path + ": truncated: the header's elements need at least " +
+                    std::to_string(static_cast<unsigned long long>(least)) +
+                    " bytes of data, the file has " + std::to_string(available) +
+                    " (element counts or sizes do not add up)");
   Cursor cursor(bytes, h.data_start, h.format);
   for (const auto& e : h.elements)
     if (!readElement(path, h, e, cursor, out, error))
