@@ -185,76 +185,92 @@ TEST(CliFormats, MeshLabPlyThroughCurvature)
 // within float noise: the shift (6e6, 4e6, 100) takes the far part away, up to
 // the double spacing of the input at 6e6 (5e-10); PLY outputs hold the input
 // coordinates.
-TEST(CliFormats, FarFromOriginEqualsOrigin)
+struct Stage
 {
-  const fs::path dir = scratch("far");
-  auto r = runLocus("synth torus " + q(dir / "noisy.pcd") +
-                    " --points 1500 --noise 0.2h --outliers 0.03 --seed 3 -q");
-  ASSERT_EQ(r.code, 0) << r.err;
-  r = runLocus("synth torus " + q(dir / "clean.pcd") +
-               " --points 1200 --noise 0.2h --seed 4 -q");
+  std::string command, input, args;
+  std::vector<std::string> fields;
+};
+
+/// Runs `s` on the cloud at the origin and at (6e6, 4e6, 100) and compares.
+void
+expectFarEqualsOrigin(const Stage& s)
+{
+  const fs::path dir = scratch("far_" + s.command);
+  const bool clean = s.input == "clean";
+  auto r =
+      runLocus("synth torus " + q(dir / "in.pcd") +
+               (clean ? " --points 1200 --noise 0.2h --seed 4 -q"
+                      : " --points 1500 --noise 0.2h --outliers 0.03 --seed 3 -q"));
   ASSERT_EQ(r.code, 0) << r.err;
   const Eigen::Vector3d far(6e6, 4e6, 100);
-  for (const std::string cloud : {"noisy", "clean"}) {
-    const CloudData d = read(dir / (cloud + ".pcd"));
-    writeXyz(d, Eigen::Vector3d::Zero(), dir / (cloud + "_origin.xyz"));
-    writeXyz(d, far, dir / (cloud + "_far.xyz"));
+  const CloudData d = read(dir / "in.pcd");
+  writeXyz(d, Eigen::Vector3d::Zero(), dir / "in_origin.xyz");
+  writeXyz(d, far, dir / "in_far.xyz");
+  std::map<std::string, CloudData> out;
+  for (const std::string where : {"origin", "far"}) {
+    const fs::path o = dir / (s.command + "_" + where + ".ply");
+    const fs::path rep = dir / (s.command + "_" + where + ".json");
+    r = runLocus(s.command + " " + q(dir / ("in_" + where + ".xyz")) + " " + q(o) +
+                 " " + s.args + " -q --report " + q(rep));
+    ASSERT_EQ(r.code, 0) << s.command << " " << where << ": " << r.err;
+    EXPECT_EQ(readJson(rep)["shift"],
+              where == "far" ? Json::array({6e6, 4e6, 100.0})
+                             : Json::array({0.0, 0.0, 0.0}))
+        << s.command;
+    out[where] = read(o);
   }
-  struct Stage
-  {
-    std::string command, input, args;
-    std::vector<std::string> fields;
-  };
-  for (const Stage& s :
-       {Stage{"curvature", "noisy", "", {"k1", "k2", "d1_x", "flags"}},
-        Stage{"outliers", "noisy", "--keep-all", {"flags"}},
-        Stage{"denoise", "clean", "--iterations 20 --outer 1", {}},
-        Stage{"directions", "noisy", "", {"k1", "d1_x", "d2_y", "umbilic_region"}}}) {
-    std::map<std::string, CloudData> out;
-    for (const std::string where : {"origin", "far"}) {
-      const fs::path o = dir / (s.command + "_" + where + ".ply");
-      const fs::path rep = dir / (s.command + "_" + where + ".json");
-      r = runLocus(s.command + " " + q(dir / (s.input + "_" + where + ".xyz")) + " " +
-                   q(o) + " " + s.args + " -q --report " + q(rep));
-      ASSERT_EQ(r.code, 0) << s.command << " " << where << ": " << r.err;
-      EXPECT_EQ(readJson(rep)["shift"],
-                where == "far" ? Json::array({6e6, 4e6, 100.0})
-                               : Json::array({0.0, 0.0, 0.0}))
-          << s.command;
-      out[where] = read(o);
-    }
-    const CloudData &a = out["origin"], &c = out["far"];
-    ASSERT_EQ(c.shift, far);
-    // Positions: the far output, in the original frame, is the origin's moved.
-    double pos = 0.0, normals = 0.0;
-    for (int k = 0; k < 3; ++k) {
-      pos = std::max(pos, maxDiff(axis(c, k, -far[k]), axis(a, k)));
-      normals = std::max(normals, maxDiff(normalAxis(c, k), normalAxis(a, k)));
-    }
-    EXPECT_LT(pos, s.command == "denoise" ? 1e-3 : 1e-8) << s.command; // denoise: 2e-4
-    EXPECT_LT(normals, s.command == "denoise" ? 1e-3 : 1e-8) << s.command;
-    std::printf("[ measured ] %s far vs origin: positions %.3g, normals %.3g\n",
+  const CloudData &a = out["origin"], &c = out["far"];
+  ASSERT_EQ(c.shift, far);
+  // Positions: the far output, in the original frame, is the origin's moved.
+  double pos = 0.0, normals = 0.0;
+  for (int k = 0; k < 3; ++k) {
+    pos = std::max(pos, maxDiff(axis(c, k, -far[k]), axis(a, k)));
+    normals = std::max(normals, maxDiff(normalAxis(c, k), normalAxis(a, k)));
+  }
+  EXPECT_LT(pos, s.command == "denoise" ? 1e-3 : 1e-8) << s.command; // denoise: 2e-4
+  EXPECT_LT(normals, s.command == "denoise" ? 1e-3 : 1e-8) << s.command;
+  std::printf("[ measured ] %s far vs origin: positions %.3g, normals %.3g\n",
+              s.command.c_str(),
+              pos,
+              normals);
+  for (const auto& name : s.fields) {
+    const auto fa = field(a, name), fc = field(c, name);
+    std::size_t differ = 0;
+    for (std::size_t i = 0; i < fa.size(); ++i)
+      differ += std::abs(fa[i] - fc[i]) > 1e-3 ? 1 : 0;
+    std::printf("[ measured ] %s %s far vs origin: median %.3g, 99%% %.3g, max %.3g, "
+                "%zu of %zu beyond 1e-3\n",
                 s.command.c_str(),
-                pos,
-                normals);
-    for (const auto& name : s.fields) {
-      const auto fa = field(a, name), fc = field(c, name);
-      std::size_t differ = 0;
-      for (std::size_t i = 0; i < fa.size(); ++i)
-        differ += std::abs(fa[i] - fc[i]) > 1e-3 ? 1 : 0;
-      std::printf("[ measured ] %s %s far vs origin: median %.3g, 99%% %.3g, max %.3g, "
-                  "%zu of %zu beyond 1e-3\n",
-                  s.command.c_str(),
-                  name.c_str(),
-                  quantileDiff(fc, fa, 0.5),
-                  quantileDiff(fc, fa, 0.99),
-                  maxDiff(fc, fa),
-                  differ,
-                  fa.size());
-      EXPECT_LT(quantileDiff(fc, fa, 0.99), 1e-5) << s.command << " " << name;
-      EXPECT_LE(differ, fa.size() / 200) << s.command << " " << name;
-    }
+                name.c_str(),
+                quantileDiff(fc, fa, 0.5),
+                quantileDiff(fc, fa, 0.99),
+                maxDiff(fc, fa),
+                differ,
+                fa.size());
+    EXPECT_LT(quantileDiff(fc, fa, 0.99), 1e-5) << s.command << " " << name;
+    EXPECT_LE(differ, fa.size() / 200) << s.command << " " << name;
   }
+}
+
+TEST(CliFormats, FarFromOriginCurvature)
+{
+  expectFarEqualsOrigin({"curvature", "noisy", "", {"k1", "k2", "d1_x", "flags"}});
+}
+
+TEST(CliFormats, FarFromOriginOutliers)
+{
+  expectFarEqualsOrigin({"outliers", "noisy", "--keep-all", {"flags"}});
+}
+
+TEST(CliFormats, FarFromOriginDenoising)
+{
+  expectFarEqualsOrigin({"denoise", "clean", "--iterations 20 --outer 1", {}});
+}
+
+TEST(CliFormats, FarFromOriginDirections)
+{
+  expectFarEqualsOrigin(
+      {"directions", "noisy", "", {"k1", "d1_x", "d2_y", "umbilic_region"}});
 }
 
 // --shift and --no-shift, the sidecar of a local .pcd and a second stage on it
