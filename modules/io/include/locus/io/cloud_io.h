@@ -19,7 +19,8 @@
 /// `.xyz` get double coordinates in the original frame, `.pcd` keeps float local
 /// coordinates (pcl_viewer reads x y z as float) and states the shift in the
 /// sidecar `OUT.pcd.json` (`"global_shift": [x, y, z]`), which readCloud reads
-/// back.
+/// back. A non-zero VIEWPOINT is moved into the local frame too (a zero one is
+/// PCL's "none" and stays zero).
 ///
 /// Errors are reported as PCL does (`PCL_ERROR`, return false) and, when an
 /// `error` string is given, as one line naming the file (and the line for text
