@@ -79,12 +79,14 @@ TEST(Cli, HelpAndVersion)
 // check (add a flag to the tool: add a test of it, then list it here).
 TEST(Cli, HelpListsTheTestedFlags)
 {
-  const std::string common = " --help --threads --report --quiet --verbose";
+  const std::string common =
+      " --help --threads --report --quiet --verbose --shift --no-shift";
   const std::map<std::string, std::string> tested = {
       {"info", common},
       {"synth",
-       common + " --points --noise --outliers --blobs --blob-size --holes --hole-radius"
-                " --density-variation --seed --pca-k --exact-normals --param --ascii"},
+       " --help --threads --report --quiet --verbose" // reads no cloud: no shift
+       " --points --noise --outliers --blobs --blob-size --holes --hole-radius"
+       " --density-variation --seed --pca-k --exact-normals --param --ascii"},
       {"eval", common + " --removed-indices"},
       {"normals", common + " --k --radius --mode --viewpoint --ascii"},
       {"curvature",
@@ -216,7 +218,7 @@ TEST(Cli, BadInputsExitOneWithOneLine)
   const auto dir = scratch("bad");
   std::ofstream(dir / "nan.xyz") << "0 0 0\n1 nan 0\n";
   std::ofstream(dir / "empty.pcd");
-  std::ofstream(dir / "x.las") << "0 0 0\n";
+  std::ofstream(dir / "x.e57") << "0 0 0\n";
   std::ofstream(dir / "garbage.ply") << "hello\n";
   struct Case
   {
@@ -225,7 +227,7 @@ TEST(Cli, BadInputsExitOneWithOneLine)
   for (const auto& c :
        std::vector<Case>{{(dir / "nan.xyz").string(), "nan.xyz:2"},
                          {(dir / "empty.pcd").string(), "empty file"},
-                         {(dir / "x.las").string(), "unknown input extension"},
+                         {(dir / "x.e57").string(), "unknown input extension"},
                          {(dir / "garbage.ply").string(), "not a PLY file"},
                          {(dir / "missing.pcd").string(), "no such file"}}) {
     const auto r = runLocus("info '" + c.file + "'");
