@@ -92,7 +92,9 @@ TEST(Cli, HelpListsTheTestedFlags)
       {"curvature",
        common + " --corrected-normals --passes --candidates --region --boundary-radius"
                 " --adaptive-region --adaptive-max --max-pairs --tolerance --spacing"
-                " --two-row --ascii"},
+                " --two-row --ascii --umbilic-rule --umbilic-confidence"
+                " --flat-confidence --umbilic-floor --umbilic-max --umbilic-ratio"
+                " --flat-curvature"},
       {"outliers",
        common + " --removed-indices --keep-all --vote-fraction --iterations --spacing"
                 " --no-components --ascii"},
@@ -534,6 +536,52 @@ TEST(Cli, CurvatureThenEval)
       << r.out;
 }
 
+// The umbilic flags: by significance a noisy sphere is umbilic nearly
+// everywhere, by the paper's ratio rule hardly anywhere; every setting reaches
+// the report; the output has aniso_sigma and the flat bit.
+TEST(Cli, CurvatureUmbilicRules)
+{
+  const auto dir = scratch("umbilic");
+  const std::string gt = (dir / "sphere.pcd").string();
+  auto r = runLocus("synth sphere '" + gt + "' --points 3000 --noise 0.5h -q");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string out = (dir / "k.pcd").string(), rep = (dir / "k.json").string();
+  const auto run = [&](const std::string& args) {
+    const auto c = runLocus("curvature '" + gt + "' '" + out + "' -q --report '" + rep +
+                            "' " + args);
+    EXPECT_EQ(c.code, 0) << args << ": " << c.err;
+    return readJson(rep);
+  };
+  const Json sig = run("");
+  EXPECT_EQ(sig["options"]["umbilic_rule"], "significance");
+  EXPECT_GT(sig["umbilic"].get<double>(), 0.95 * 3000);
+  EXPECT_GE(sig["umbilic"].get<double>(), sig["flat"].get<double>());
+  {
+    locus::io::CloudData d;
+    std::string err;
+    ASSERT_TRUE(locus::io::readCloud(out, d, &err)) << err;
+    bool has_sigma = false;
+    for (const auto& f : d.extra.fields)
+      has_sigma = has_sigma || f.name == "aniso_sigma";
+    EXPECT_TRUE(has_sigma);
+  }
+  const Json ratio =
+      run("--umbilic-rule ratio --umbilic-ratio 0.9 --flat-curvature 0.02");
+  EXPECT_EQ(ratio["options"]["umbilic_rule"], "ratio");
+  EXPECT_EQ(ratio["options"]["umbilic_ratio"], 0.9);
+  EXPECT_EQ(ratio["options"]["flat_curvature"], 0.02);
+  EXPECT_LT(ratio["umbilic"].get<double>(), 0.5 * 3000);
+  const Json set = run("--umbilic-confidence 0.9 --flat-confidence 0.999999 "
+                       "--umbilic-floor 0.5 --umbilic-max 0");
+  EXPECT_EQ(set["options"]["umbilic_confidence"], 0.9);
+  EXPECT_EQ(set["options"]["flat_confidence"], 0.999999);
+  EXPECT_EQ(set["options"]["umbilic_floor"], 0.5);
+  EXPECT_EQ(set["options"]["umbilic_max_factor"], 0.0);
+  EXPECT_GT(set["flat"].get<double>(), sig["flat"].get<double>());
+  r = runLocus("curvature '" + gt + "' '" + out + "' --umbilic-rule paper");
+  EXPECT_EQ(r.code, 2) << r.err;
+}
+
 TEST(Cli, CurvatureOptions)
 {
   const auto dir = scratch("curvature_options");
@@ -929,7 +977,10 @@ TEST(Cli, Directions)
     EXPECT_NE(pos, std::string::npos) << e.out;
     return pos == std::string::npos ? 0.0 : std::stod(e.out.substr(pos + 19));
   };
-  EXPECT_LT(d1Error(smooth), 0.8 * d1Error(raw));
+  // Measured 6.67 -> 5.53 degrees (with the paper's umbilic ratio rule, 4.57 ->
+  // 3.43: the significance rule's umbilic regions around the four umbilics are
+  // larger, and each takes one cross, docs/algorithm.md).
+  EXPECT_LT(d1Error(smooth), 0.87 * d1Error(raw));
   // The other options: in the report's options; the iteration cap stops the
   // solve (it runs 65 iterations at --smooth 0.3); ASCII output.
   const std::string capped = (dir / "capped.pcd").string();
@@ -981,6 +1032,10 @@ TEST(Cli, InvalidOptionValuesExitTwoBeforeAnyWork)
   // The message names the option of the stage that the flag sets.
   for (const auto& c : std::vector<Case>{
            {"curvature", "--region -1", "--region (region_factor) = -1"},
+           {"curvature",
+            "--umbilic-confidence 1",
+            "--umbilic-confidence (umbilic_confidence) = 1"},
+           {"curvature", "--umbilic-max -2", "--umbilic-max (umbilic_max_factor) = -2"},
            {"outliers", "--vote-fraction 1.5", "--vote-fraction (vote_fraction) = 1.5"},
            {"denoise", "--epsilon 0", "--epsilon (epsilon) = 0"},
            {"directions", "--smooth 1", "--smooth (smoothing) = 1"}}) {

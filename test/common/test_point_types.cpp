@@ -31,9 +31,11 @@ TEST(PointTypes, FieldNamesFollowTheContract)
                                              "d2_y",
                                              "d2_z",
                                              "confidence",
-                                             "flags"};
+                                             "flags",
+                                             "aniso_sigma"};
   EXPECT_EQ(names, expected);
-  EXPECT_EQ(blob.fields.back().datatype, pcl::PCLPointField::UINT32);
+  EXPECT_EQ(blob.fields[blob.fields.size() - 2].datatype, pcl::PCLPointField::UINT32);
+  EXPECT_EQ(blob.fields.back().datatype, pcl::PCLPointField::FLOAT32);
 }
 
 TEST(PointTypes, FlagBits)
@@ -42,6 +44,7 @@ TEST(PointTypes, FlagBits)
   EXPECT_EQ(locus::FLAG_UMBILIC, 2u);
   EXPECT_EQ(locus::FLAG_OUTLIER, 4u);
   EXPECT_EQ(locus::FLAG_NOT_ESTIMATED, 8u);
+  EXPECT_EQ(locus::FLAG_FLAT, 16u);
 }
 
 TEST(PointTypes, DirectionMaps)

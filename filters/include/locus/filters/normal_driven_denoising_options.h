@@ -101,11 +101,14 @@ struct NormalDenoisingOptions
   /// (docs/algorithm.md).
   RobustCurvatureOptions curvature_options{onePass()};
 
-  /// The estimator's defaults with one pass.
+  /// The estimator's defaults with one pass, and without the umbilic test
+  /// across scales (the filter uses no umbilic flag; the wider fits cost up to
+  /// 4x on flat surfaces).
   static RobustCurvatureOptions onePass()
   {
     RobustCurvatureOptions o;
     o.passes = 1;
+    o.umbilic_max_factor = 0.0;
     return o;
   }
 };

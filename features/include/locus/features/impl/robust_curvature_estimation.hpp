@@ -234,11 +234,13 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computePointCurvature(
           recall(cache->region, out);
         } else {
           // Later passes see slightly different h_i: search a little wider once
-          // and keep it.
-          const double searched = cache ? 1.25 * radius : radius;
+          // and keep it (not the umbilic test's wide regions: the last pass's,
+          // used once).
+          const bool keep = cache && max_points <= detail::kMaxRegionPoints;
+          const double searched = keep ? 1.25 * radius : radius;
           tree_->radiusSearch(q, searched, scratch.ri, scratch.rd2);
           gather(scratch.ri, out);
-          if (cache) {
+          if (keep) {
             cache->region.clear();
             for (const auto& c : out)
               cache->region.push_back(c.index);
