@@ -251,6 +251,9 @@ protected:
 private:
   /// The normal field of the search surface: unit, or NaN where unusable.
   std::vector<Eigen::Vector3d> unitNormals() const;
+  /// The significance rule's region step over the model (same surface only:
+  /// the minimum neighbourhoods are then records of this cloud).
+  void settleUmbilicFlags();
   /// Fills report_ from the model after a successful run.
   void countRecords(std::size_t n_out);
 

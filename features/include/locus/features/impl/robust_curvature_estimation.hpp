@@ -295,6 +295,20 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::unitNormals() const
 
 template <typename PointInT, typename PointNT, typename PointOutT>
 void
+RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::settleUmbilicFlags()
+{
+  if (options_.umbilic_rule != UmbilicRule::Significance)
+    return;
+  std::vector<std::int64_t> position_of(surface_->size(), -1);
+  for (std::size_t i = 0; i < indices_->size(); ++i)
+    position_of[static_cast<std::size_t>((*indices_)[i])] =
+        static_cast<std::int64_t>(i);
+  report_.umbilic_settled = detail::settleUmbilicComponents(
+      *model_, position_of, options_.umbilic_min_component);
+}
+
+template <typename PointInT, typename PointNT, typename PointOutT>
+void
 RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computeFeature(
     PointCloudOut& output)
 {
@@ -416,14 +430,8 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computeFeature(
   if (progress_)
     progress_(1.0);
   model_->setRows(minimum, region, weights);
-  if (options_.umbilic_rule == UmbilicRule::Significance && same_surface) {
-    std::vector<std::int64_t> position_of(surface_->size(), -1);
-    for (std::size_t i = 0; i < n_out; ++i)
-      position_of[static_cast<std::size_t>((*indices_)[i])] =
-          static_cast<std::int64_t>(i);
-    report_.umbilic_settled = detail::settleUmbilicComponents(
-        *model_, position_of, options_.umbilic_min_component);
-  }
+  if (same_surface)
+    settleUmbilicFlags();
   for (std::size_t i = 0; i < n_out; ++i) {
     const auto index = static_cast<std::size_t>((*indices_)[i]);
     const auto& q = (*input_)[index];
