@@ -155,24 +155,6 @@ regionMembers(const CurvatureModel& model,
   }
 }
 
-/// Sets d1 of point i to the tangent projection of `axis` (or of `fallback`
-/// when `axis` is almost normal), d2 = w x d1.
-void
-setDirection(CurvatureRecord& r,
-             const Eigen::Vector3d& axis,
-             const Eigen::Vector3d& fallback)
-{
-  const Eigen::Vector3d w = r.w.cast<double>().normalized();
-  Eigen::Vector3d t = axis - axis.dot(w) * w;
-  if (t.norm() < 1e-3)
-    t = fallback - fallback.dot(w) * w;
-  if (t.norm() < 1e-12)
-    return;
-  t.normalize();
-  r.d1 = t.cast<float>();
-  r.d2 = w.cross(t).normalized().cast<float>();
-}
-
 /// The tangent projection of `axis` at a record (of `fallback` when `axis` is
 /// almost normal), unit; zero when neither projects.
 Eigen::Vector3d
@@ -202,7 +184,10 @@ setCrossDirection(CurvatureRecord& r,
   if (t.isZero())
     return;
   const Eigen::Vector3d w = r.w.cast<double>().normalized();
-  setDirection(r, perpendicular ? Eigen::Vector3d(w.cross(t)) : t, t);
+  const Eigen::Vector3d d1 =
+      perpendicular ? Eigen::Vector3d(w.cross(t).normalized()) : t;
+  r.d1 = d1.cast<float>();
+  r.d2 = w.cross(d1).normalized().cast<float>();
 }
 
 /// How the points' own d1 lie about `axis` (projected per point): the mean

@@ -822,7 +822,8 @@ estimateFromRegion(const Eigen::Vector3d& w,
                    CurvatureWorkspace& ws,
                    CurvatureRecord& record,
                    std::size_t& used,
-                   std::vector<float>& region_weights)
+                   std::vector<float>& region_weights,
+                   bool final_pass)
 {
   used = 0;
   region_weights.clear();
@@ -844,8 +845,8 @@ estimateFromRegion(const Eigen::Vector3d& w,
       correctedNormal(region, m, w, u, v, fit.G, ws, region_weights);
   thread_local std::vector<NormalEquations> per_point;
   Eigen::Matrix3d cov;
-  const bool have_cov =
-      jackknifeShapeCovariance(ws, m, opt.sample_equation, per_point, cov);
+  const bool have_cov = final_pass && jackknifeShapeCovariance(
+                                          ws, m, opt.sample_equation, per_point, cov);
   writeRecord(fit,
               w,
               u,

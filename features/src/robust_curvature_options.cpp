@@ -33,14 +33,8 @@ checkOptions(const RobustCurvatureOptions& o, OptionCheck& check, const char* pr
                 "flat_confidence",
                 o.flat_confidence,
                 "in (0, 1)");
-  check.require(o.covariance_inflation > 0.0 && o.covariance_inflation < 1e12,
-                "covariance_inflation",
-                o.covariance_inflation,
-                "> 0");
-  check.require(o.umbilic_max_factor >= 0.0 && o.umbilic_max_factor < 1e6,
-                "umbilic_max_factor",
-                o.umbilic_max_factor,
-                ">= 0 and finite");
+  check.positive("covariance_inflation", o.covariance_inflation);
+  check.nonNegative("umbilic_max_factor", o.umbilic_max_factor);
   check.require(o.umbilic_growth > 1.0 && o.umbilic_growth < 1e6,
                 "umbilic_growth",
                 o.umbilic_growth,

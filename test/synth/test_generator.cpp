@@ -6,8 +6,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <vector>
 
 using locus::synth::generate;
 using locus::synth::GeneratorOptions;
@@ -294,4 +296,37 @@ TEST(Generator, RejectsBadOptions)
   o = GeneratorOptions{};
   o.points = 0;
   EXPECT_TRUE(generate(*sphere, o).points.empty());
+}
+
+// noise_seed: the same clean samples, in the same order, under independent
+// noise; 0 keeps the single stream of `seed`.
+TEST(Generator, NoiseSeedKeepsTheSamples)
+{
+  const auto shape = locus::synth::makeShape("sphere", {});
+  locus::synth::GeneratorOptions o;
+  o.points = 500;
+  o.noise = 0.5;
+  o.normals = locus::synth::NormalMode::Exact;
+  const auto single = locus::synth::generate(*shape, o);
+  o.noise_seed = 11;
+  const auto a = locus::synth::generate(*shape, o);
+  o.noise_seed = 12;
+  const auto b = locus::synth::generate(*shape, o);
+  ASSERT_EQ(a.points.size(), b.points.size());
+  std::size_t moved_apart = 0;
+  for (std::size_t i = 0; i < a.points.size(); ++i) {
+    EXPECT_EQ(a.points[i].truth.position, b.points[i].truth.position) << i;
+    moved_apart += (a.points[i].position - b.points[i].position).norm() > 1e-9;
+  }
+  EXPECT_GT(moved_apart, 490u);
+  // The separate noise stream changes the noise, not which samples are drawn
+  // (their order differs from the single stream's: the shuffle follows it).
+  std::vector<double> xs, ys;
+  for (std::size_t i = 0; i < a.points.size(); ++i) {
+    xs.push_back(single.points[i].truth.position.x());
+    ys.push_back(a.points[i].truth.position.x());
+  }
+  std::sort(xs.begin(), xs.end());
+  std::sort(ys.begin(), ys.end());
+  EXPECT_EQ(xs, ys);
 }

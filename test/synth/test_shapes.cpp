@@ -889,3 +889,45 @@ TEST(MakeShape, NonDefaultParametersRoundTrip)
   const SurfacePoint sp = e->closestPoint(Eigen::Vector3d(0.0, 4.0, 0.0));
   EXPECT_LT((sp.position - Eigen::Vector3d(0.0, 1.5, 0.0)).norm(), 1e-12);
 }
+
+// The patches of makePatch: exact curvature of each surface at every sample,
+// samples inside the square, and nullptr for an unknown surface or bad sizes.
+TEST(Patch, ExactCurvatureInsideTheSquare)
+{
+  struct Case
+  {
+    const char* surface;
+    double r, k1_at_origin, k2_at_origin;
+  };
+  for (const Case& c : {Case{"plane", 1.0, 0.0, 0.0},
+                        Case{"sphere", 2.0, 0.5, 0.5},
+                        Case{"cylinder", 2.0, 0.5, 0.0},
+                        Case{"paraboloid", 1.0, 1.0, 0.0}}) {
+    const double L = 0.3;
+    const auto shape = locus::synth::makePatch(c.surface, c.r, L);
+    ASSERT_TRUE(shape) << c.surface;
+    locus::synth::Random rng(3);
+    for (int s = 0; s < 200; ++s) {
+      const auto p = shape->sample(rng);
+      EXPECT_LE(std::abs(p.position.x()), L + 1e-9) << c.surface;
+      EXPECT_LE(std::abs(p.position.y()), L + 1e-9) << c.surface;
+      EXPECT_GE(p.k1, p.k2 - 1e-12);
+      if (std::string(c.surface) == "paraboloid") {
+        // z = -x^2 / 2: k = 1 / (1 + x^2)^(3/2) along x.
+        EXPECT_NEAR(
+            p.k1, 1.0 / std::pow(1.0 + p.position.x() * p.position.x(), 1.5), 1e-6);
+      } else {
+        EXPECT_NEAR(p.k1, c.k1_at_origin, 1e-6) << c.surface;
+        EXPECT_NEAR(p.k2, c.k2_at_origin, 1e-6) << c.surface;
+      }
+    }
+    const auto top = shape->closestPoint(Eigen::Vector3d(0, 0, 0.01));
+    EXPECT_NEAR(top.normal.z(), 1.0, 1e-9) << c.surface; // +z at the origin
+  }
+  EXPECT_FALSE(locus::synth::makePatch("torus", 1.0, 0.3));
+  EXPECT_FALSE(locus::synth::makePatch("sphere", 1.0, 0.8)); // past 45 degrees
+  EXPECT_FALSE(locus::synth::makePatch("cylinder", 1.0, 1.0));
+  EXPECT_FALSE(locus::synth::makePatch("plane", 1.0, 0.0));
+  EXPECT_FALSE(locus::synth::makePatch("plane", -1.0, 0.3));
+  EXPECT_FALSE(locus::synth::makePatch("paraboloid", 1.0, std::nan("")));
+}

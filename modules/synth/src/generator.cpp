@@ -148,6 +148,49 @@ meanNearestNeighbourDistance(const std::vector<Eigen::Vector3d>& positions)
   return sum / static_cast<double>(n);
 }
 
+namespace {
+
+/// Step 7 of generate(): PCA normals over every point (noisy surface points
+/// and outliers, as a real pipeline sees them), oriented to agree with the
+/// truth (the first `surface_count` points) or with the outlier's own random
+/// normal.
+void
+pcaNormals(std::vector<SynthPoint>& points,
+           std::size_t surface_count,
+           const Eigen::AlignedBox3d& box,
+           const GeneratorOptions& options)
+{
+  const Eigen::Vector3d centre = box.center();
+  pcl::PointCloud<pcl::PointXYZ>::Ptr input(new pcl::PointCloud<pcl::PointXYZ>);
+  input->reserve(points.size());
+  for (const SynthPoint& p : points) {
+    const Eigen::Vector3d q = p.position - centre;
+    input->push_back(pcl::PointXYZ(static_cast<float>(q.x()),
+                                   static_cast<float>(q.y()),
+                                   static_cast<float>(q.z())));
+  }
+  pcl::NormalEstimationOMP<pcl::PointXYZ, pcl::Normal> estimation;
+  estimation.setInputCloud(input);
+  estimation.setSearchMethod(
+      pcl::search::KdTree<pcl::PointXYZ>::Ptr(new pcl::search::KdTree<pcl::PointXYZ>));
+  estimation.setKSearch(options.pca_k);
+  pcl::PointCloud<pcl::Normal> normals;
+  estimation.compute(normals);
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    SynthPoint& p = points[i];
+    const Eigen::Vector3d reference = i < surface_count ? p.truth.normal : p.normal;
+    Eigen::Vector3d n = normals[i].getNormalVector3fMap().cast<double>();
+    if (!n.allFinite() || !(n.norm() > 0.0)) {
+      p.normal = reference;
+      continue;
+    }
+    n.normalize();
+    p.normal = n.dot(reference) < 0.0 ? Eigen::Vector3d(-n) : n;
+  }
+}
+
+} // namespace
+
 SynthCloud
 generate(const Shape& shape, const GeneratorOptions& options)
 {
@@ -286,35 +329,8 @@ generate(const Shape& shape, const GeneratorOptions& options)
   }
 
   // 7. PCA normals over everything.
-  if (options.normals == NormalMode::Pca) {
-    const Eigen::Vector3d centre = box.center();
-    pcl::PointCloud<pcl::PointXYZ>::Ptr input(new pcl::PointCloud<pcl::PointXYZ>);
-    input->reserve(points.size());
-    for (const SynthPoint& p : points) {
-      const Eigen::Vector3d q = p.position - centre;
-      input->push_back(pcl::PointXYZ(static_cast<float>(q.x()),
-                                     static_cast<float>(q.y()),
-                                     static_cast<float>(q.z())));
-    }
-    pcl::NormalEstimationOMP<pcl::PointXYZ, pcl::Normal> estimation;
-    estimation.setInputCloud(input);
-    estimation.setSearchMethod(pcl::search::KdTree<pcl::PointXYZ>::Ptr(
-        new pcl::search::KdTree<pcl::PointXYZ>));
-    estimation.setKSearch(options.pca_k);
-    pcl::PointCloud<pcl::Normal> normals;
-    estimation.compute(normals);
-    for (std::size_t i = 0; i < points.size(); ++i) {
-      SynthPoint& p = points[i];
-      const Eigen::Vector3d reference = i < surface_count ? p.truth.normal : p.normal;
-      Eigen::Vector3d n = normals[i].getNormalVector3fMap().cast<double>();
-      if (!n.allFinite() || !(n.norm() > 0.0)) {
-        p.normal = reference;
-        continue;
-      }
-      n.normalize();
-      p.normal = n.dot(reference) < 0.0 ? Eigen::Vector3d(-n) : n;
-    }
-  }
+  if (options.normals == NormalMode::Pca)
+    pcaNormals(points, surface_count, box, options);
 
   // 8. Shuffle.
   for (std::size_t i = points.size(); i > 1; --i) {

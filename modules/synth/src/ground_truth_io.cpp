@@ -228,6 +228,53 @@ readIndexFile(const std::string& path,
   return true;
 }
 
+namespace {
+
+/// The distances to the true surface of the surviving inliers, before (the
+/// ground truth's noisy positions) and after (the estimate's), overall and
+/// near sharp edges.
+void
+scorePositions(const GroundTruth& gt,
+               const io::CloudData& estimate,
+               const std::vector<std::size_t>& match,
+               Evaluation& r)
+{
+  const std::size_t m = match.size();
+  double before = 0, after = 0, eb = 0, ea = 0;
+  std::size_t count = 0, edge_count = 0;
+  for (std::size_t j = 0; j < m; ++j) {
+    const std::size_t i = match[j];
+    if (gt.outlier[i])
+      continue;
+    const auto& p = (*estimate.cloud)[j];
+    if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
+      continue;
+    const double db = gt.shape->distance(gt.positions[i]);
+    const double da = gt.shape->distance(Eigen::Vector3d(p.x, p.y, p.z));
+    before += db * db;
+    after += da * da;
+    ++count;
+    if (gt.truth[i].near_edge) {
+      eb += db * db;
+      ea += da * da;
+      ++edge_count;
+    }
+  }
+  if (count) {
+    r.has_positions = true;
+    r.rms_before = std::sqrt(before / static_cast<double>(count));
+    r.rms_after = std::sqrt(after / static_cast<double>(count));
+    r.reduction = r.rms_before > 0 ? 1.0 - r.rms_after / r.rms_before : 0.0;
+  }
+  if (edge_count) {
+    r.has_near_edge = true;
+    r.rms_near_edge_before = std::sqrt(eb / static_cast<double>(edge_count));
+    r.rms_near_edge_after = std::sqrt(ea / static_cast<double>(edge_count));
+  }
+}
+
+} // namespace
+
 bool
 evaluate(const GroundTruth& gt,
          const io::CloudData& estimate,
@@ -349,39 +396,7 @@ evaluate(const GroundTruth& gt,
   }
 
   // Positions of surviving inliers, before and after.
-  {
-    double before = 0, after = 0, eb = 0, ea = 0;
-    std::size_t count = 0, edge_count = 0;
-    for (std::size_t j = 0; j < m; ++j) {
-      const std::size_t i = match[j];
-      if (gt.outlier[i])
-        continue;
-      const auto& p = (*estimate.cloud)[j];
-      if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
-        continue;
-      const double db = gt.shape->distance(gt.positions[i]);
-      const double da = gt.shape->distance(Eigen::Vector3d(p.x, p.y, p.z));
-      before += db * db;
-      after += da * da;
-      ++count;
-      if (gt.truth[i].near_edge) {
-        eb += db * db;
-        ea += da * da;
-        ++edge_count;
-      }
-    }
-    if (count) {
-      r.has_positions = true;
-      r.rms_before = std::sqrt(before / static_cast<double>(count));
-      r.rms_after = std::sqrt(after / static_cast<double>(count));
-      r.reduction = r.rms_before > 0 ? 1.0 - r.rms_after / r.rms_before : 0.0;
-    }
-    if (edge_count) {
-      r.has_near_edge = true;
-      r.rms_near_edge_before = std::sqrt(eb / static_cast<double>(edge_count));
-      r.rms_near_edge_after = std::sqrt(ea / static_cast<double>(edge_count));
-    }
-  }
+  scorePositions(gt, estimate, match, r);
   return true;
 }
 

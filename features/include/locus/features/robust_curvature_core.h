@@ -136,7 +136,9 @@ LOCUS_EXPORTS double medianNear(const double* values,
 /// prefix of it, whose length is returned in `used` (0 on failure). `prior`
 /// (optional) is a previous estimate of the 3D normal-derivative tensor
 /// (dn = T dp) that starts the IRLS instead of the least-squares fit over the
-/// minimum neighbourhood (later passes start from the previous pass).
+/// minimum neighbourhood (later passes start from the previous pass). Only a
+/// `final_pass` computes the covariance of S (CurvatureRecord::s_cov) and so
+/// the umbilic and flat flags: an earlier pass's are never read.
 LOCUS_EXPORTS bool estimateFromRegion(const Eigen::Vector3d& w,
                                       const Eigen::Vector3d& u,
                                       const Eigen::Vector3d& v,
@@ -152,7 +154,8 @@ LOCUS_EXPORTS bool estimateFromRegion(const Eigen::Vector3d& w,
                                       CurvatureWorkspace& ws,
                                       CurvatureRecord& record,
                                       std::size_t& used,
-                                      std::vector<float>& region_weights);
+                                      std::vector<float>& region_weights,
+                                      bool final_pass = true);
 
 /// The number of scales the significance rule tests (1 + the growth steps
 /// from region_factor to umbilic_max_factor); each test runs at the
@@ -187,9 +190,9 @@ settleUmbilicComponents(CurvatureModel& model,
 /// \brief The significance rule across scales
 /// (RobustCurvatureOptions::umbilic_max_factor): when `record` is umbilic or
 /// flat over its operating region (the first `used` points of `region`),
-/// fits over regions grown by `adaptive_growth` up to `umbilic_max_factor h_i`
-/// while the quadratic model holds (the data-driven region's residual test),
-/// and clears each flag some scale contradicts. Only the flags change.
+/// fits over regions grown by `umbilic_growth` up to `umbilic_max_factor h_i`
+/// while each wider fit agrees with the narrower one within its error, and
+/// clears each flag some scale contradicts. Only the flags change.
 /// `region` holds the points within `umbilic_max_factor h_i`, sorted, the
 /// centre first.
 LOCUS_EXPORTS void widenShapeTest(const std::vector<Neighbour>& region,
@@ -287,7 +290,8 @@ estimatePoint(const Eigen::Vector3d& normal,
                           ws,
                           record,
                           used,
-                          region_weights))
+                          region_weights,
+                          final_pass))
     return false;
   for (std::size_t j = 0; j < used; ++j)
     region_indices.push_back(region[j].index);

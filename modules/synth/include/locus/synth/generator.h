@@ -52,7 +52,8 @@ struct GeneratorOptions
   double hole_radius{0.05};      ///< hole radius, fraction of the diagonal
   std::uint64_t seed{7};
   /// Seed of the position noise alone (0 = drawn from `seed`'s stream): the
-  /// same clean samples, in the same order, under independent noise draws.
+  /// same clean samples under independent noise draws (in one order for every
+  /// non-zero noise_seed; the shuffle of the single stream differs).
   std::uint64_t noise_seed{0};
 };
 
