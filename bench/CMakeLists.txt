@@ -112,6 +112,12 @@ add_executable(surface_cells surface_cells.cpp)
 target_link_libraries(surface_cells PRIVATE locus::surface locus::synth Qhull::qhull_r)
 locus_set_warnings(surface_cells)
 
+# line_tracer: CurvatureLineTracer's single lines against the exact lines of
+# curvature of the test shapes (tangent error, distance, steps).
+add_executable(line_tracer line_tracer.cpp)
+target_link_libraries(line_tracer PRIVATE locus::surface locus::filters locus::synth)
+locus_set_warnings(line_tracer)
+
 # umbilic_flags: the umbilic and flat flags under the ratio and significance
 # rules, and the calibration of the fit's covariance (docs/algorithm.md).
 add_executable(umbilic_flags umbilic_flags.cpp)

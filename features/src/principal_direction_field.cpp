@@ -277,10 +277,56 @@ orderAround(const std::vector<Eigen::Vector3d>& positions,
 
 } // namespace
 
+namespace {
+
+/// The height of `p_j` above the surface fitted at `i` (its tangent plane bent
+/// by its shape operator): `w . d + 1/2 t' S t`, `d = p_j - p_i`, `t` its
+/// tangent coordinates (`dN = S dp`: the surface falls below the tangent plane
+/// where S is positive, with outward normals).
+double
+surfaceHeight(const std::vector<Eigen::Vector3d>& positions,
+              const CurvatureModel& model,
+              std::size_t i,
+              std::size_t j)
+{
+  const CurvatureRecord& r = model[i];
+  const Eigen::Vector3d d = positions[j] - positions[i];
+  const double tu = d.dot(r.u.cast<double>()), tv = d.dot(r.v.cast<double>());
+  return d.dot(r.w.cast<double>()) +
+         0.5 * (r.s_uu * tu * tu + 2.0 * r.s_uv * tu * tv + r.s_vv * tv * tv);
+}
+
+/// The cloud's robust scale of those heights over the minimum neighbourhoods
+/// of the umbilic points (1.4826 times the median), floored at 0.01 h.
+double
+surfaceScale(const std::vector<Eigen::Vector3d>& positions,
+             const CurvatureModel& model,
+             const std::vector<std::uint8_t>& umbilic)
+{
+  std::vector<double> heights;
+  for (std::size_t i = 0; i < model.size(); ++i)
+    if (umbilic[i])
+      for (std::uint32_t j : model.minimumNeighbourhood(i))
+        if (j < model.size() && j != i && umbilic[j])
+          heights.push_back(std::abs(surfaceHeight(positions, model, i, j)));
+  double scale = 0.0;
+  if (!heights.empty()) {
+    auto mid = heights.begin() + static_cast<std::ptrdiff_t>(heights.size() / 2);
+    std::nth_element(heights.begin(), mid, heights.end());
+    scale = 1.4826 * *mid;
+  }
+  return std::max(scale, 0.01 * model.spacing());
+}
+
+} // namespace
+
 std::size_t
-labelUmbilicRegions(const CurvatureModel& model,
+labelUmbilicRegions(const std::vector<Eigen::Vector3d>& positions,
+                    const CurvatureModel& model,
                     std::vector<std::int32_t>& labels,
-                    double max_normal_angle)
+                    double max_normal_angle,
+                    double surface_tolerance,
+                    double surface_angle)
 {
   const double min_cos =
       std::cos(std::clamp(max_normal_angle, 0.0, 180.0) * kPi / 180.0);
@@ -289,9 +335,21 @@ labelUmbilicRegions(const CurvatureModel& model,
   std::vector<std::uint8_t> umbilic(n, 0);
   for (std::size_t i = 0; i < n; ++i) {
     const CurvatureRecord& r = model[i];
-    umbilic[i] =
-        usableRecord(r) && (r.flags & FLAG_UMBILIC) && !(r.flags & FLAG_OUTLIER);
+    umbilic[i] = usableRecord(r) && (r.flags & FLAG_UMBILIC) &&
+                 !(r.flags & FLAG_OUTLIER) && i < positions.size() &&
+                 finite3(positions[i]);
   }
+  const double noise = surface_tolerance > 0.0
+                           ? surface_tolerance * surfaceScale(positions, model, umbilic)
+                           : 0.0;
+  const double slope = std::sin(std::clamp(surface_angle, 0.0, 90.0) * kPi / 180.0);
+  auto onSurface = [&](std::size_t i, std::size_t j) {
+    if (surface_tolerance <= 0.0)
+      return true;
+    const double max_height = noise + slope * (positions[j] - positions[i]).norm();
+    return std::abs(surfaceHeight(positions, model, i, j)) <= max_height &&
+           std::abs(surfaceHeight(positions, model, j, i)) <= max_height;
+  };
   std::vector<std::uint32_t> parent(n);
   std::iota(parent.begin(), parent.end(), 0u);
   for (std::size_t i = 0; i < n; ++i) {
@@ -305,7 +363,8 @@ labelUmbilicRegions(const CurvatureModel& model,
           ((model[i].flags ^ model[j].flags) & FLAG_FLAT) == 0 &&
           model.weight(j, ui) > 0.f &&
           std::abs(model[i].corrected_normal.cast<double>().normalized().dot(
-              model[j].corrected_normal.cast<double>().normalized())) >= min_cos)
+              model[j].corrected_normal.cast<double>().normalized())) >= min_cos &&
+          onSurface(i, j))
         unite(parent, ui, j);
   }
   std::vector<std::int32_t> root_label(n, -1);
@@ -896,6 +955,8 @@ checkOptions(const DirectionFieldOptions& o, OptionCheck& check)
 {
   check.atLeast("min_region_size", static_cast<double>(o.min_region_size), 1);
   check.inRange("region_normal_angle", o.region_normal_angle, 0.0, 180.0);
+  check.nonNegative("region_surface_tolerance", o.region_surface_tolerance);
+  check.inRange("region_surface_angle", o.region_surface_angle, 0.0, 90.0);
   check.inRange("degenerate_ratio", o.degenerate_ratio, 0.0, 1.0);
   check.inRange("boundary_agreement", o.boundary_agreement, 0.0, 1.0);
   check.inRange("smoothing", o.smoothing, 0.0, 1.0, true);

@@ -65,24 +65,31 @@ SurfaceCells::setNumberOfThreads(unsigned int nr_threads)
   threads_ = resolveThreads(nr_threads);
 }
 
+namespace detail {
+
+void
+checkOptions(const SurfaceCellsOptions& o, OptionCheck& check)
+{
+  check.inRange("neighbours", o.neighbours, 3, 256);
+  check.require(
+      o.candidates >= o.neighbours, "candidates", o.candidates, ">= neighbours");
+  check.require(o.max_candidates >= o.candidates && o.max_candidates <= 4096,
+                "max_candidates",
+                o.max_candidates,
+                ">= candidates and <= 4096");
+  check.require(std::isfinite(o.extent) && o.extent >= 1.0,
+                "extent",
+                o.extent,
+                "finite and >= 1");
+}
+
+} // namespace detail
+
 bool
 SurfaceCells::validate(std::string* message) const
 {
   detail::OptionCheck check("SurfaceCells");
-  check.inRange("neighbours", options_.neighbours, 3, 256);
-  check.require(options_.candidates >= options_.neighbours,
-                "candidates",
-                options_.candidates,
-                ">= neighbours");
-  check.require(options_.max_candidates >= options_.candidates &&
-                    options_.max_candidates <= 4096,
-                "max_candidates",
-                options_.max_candidates,
-                ">= candidates and <= 4096");
-  check.require(std::isfinite(options_.extent) && options_.extent >= 1.0,
-                "extent",
-                options_.extent,
-                "finite and >= 1");
+  detail::checkOptions(options_, check);
   return check.result(message);
 }
 

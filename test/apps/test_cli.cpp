@@ -926,11 +926,12 @@ TEST(Cli, Directions)
   const std::string raw = (dir / "raw.pcd").string();
   const std::string smooth = (dir / "smooth.pcd").string();
   const std::string report = (dir / "d.json").string();
-  r = runLocus("directions '" + gt + "' '" + raw + "' -q --report '" + report + "'");
+  r = runLocus("directions '" + gt + "' '" + raw + "' --smooth 0 -q --report '" +
+               report + "'");
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("singularities"), std::string::npos) << r.out;
   EXPECT_EQ(r.out.find("smoothed from"), std::string::npos) << r.out;
-  // The report with no option given: the field's documented defaults
+  // The report with only --smooth 0 given: the field's documented defaults
   // (principal_direction_field.h), no smoothing.
   {
     const Json d = readJson(report);

@@ -384,6 +384,7 @@ TEST(PrincipalDirectionField, EstimatesTheModelWhenNoneIsGiven)
   Field given, own;
   const locus::CurvatureModel a = runField(cloud, modelOf(cloud), 0.0, &given);
   own.setInputCloud(cloud);
+  own.setSmoothing(0.0); // as `given` (the default is 0.5)
   locus::CurvatureModel b;
   ASSERT_TRUE(own.compute(b));
   ASSERT_EQ(a.size(), b.size());

@@ -4,3 +4,6 @@ find_package(Qhull REQUIRED)
 locus_add_test(test_surface_cells SOURCES test_surface_cells.cpp
                DEPENDS locus::surface locus::synth locus_test_support Qhull::qhull_r
                LABELS surface)
+locus_add_test(test_curvature_line_tracer SOURCES test_curvature_line_tracer.cpp
+               DEPENDS locus::surface locus::filters locus::synth locus_test_support
+               LABELS surface)

@@ -33,6 +33,15 @@ struct DirectionFieldOptions
   /// Two umbilic neighbours join one region only when their corrected normals
   /// are also within this angle (degrees; extension, see the class doc).
   double region_normal_angle{30.0};
+  /// Two umbilic neighbours join one region only when each lies on the other's
+  /// fitted surface (its tangent plane bent by its shape operator) within this
+  /// many times the cloud's robust scale of those heights (floored at 0.01 h)
+  /// plus their distance times the sine of region_surface_angle; 0 = no such
+  /// test (extension, see the class doc).
+  double region_surface_tolerance{3.0};
+  /// The tilt (degrees) of a fitted plane against its neighbour that the
+  /// surface test above forgives (normal errors grow heights with distance).
+  double region_surface_angle{10.0};
   /// The PCA spectrum of a region is degenerate when its second eigenvalue is
   /// above this fraction of the first (a square face, a disc, a sphere): the
   /// directions then come from the boundary field or the reference.
@@ -41,9 +50,11 @@ struct DirectionFieldOptions
   /// 4-theta mean resultant length (0 = no agreement, 1 = every boundary
   /// direction on one cross) is at least this.
   double boundary_agreement{0.5};
-  /// Smoothing weight `alpha` in [0, 1) of the global energy; 0 (default) =
-  /// no smoothing.
-  double smoothing{0.0};
+  /// Smoothing weight `alpha` in [0, 1) of the global energy; 0 = no
+  /// smoothing. Default 0.5: the direction-field benchmark's best over the
+  /// torus and the ellipsoid at 0.25 and 0.5 h (docs/algorithm.md), and the
+  /// field the line tracer follows.
+  double smoothing{0.5};
   /// Clamp of the data term's anisotropy `c_i = max|k| / min|k|` (default 10,
   /// ALGORITHM.md's table).
   double anisotropy_clamp{10.0};
@@ -112,10 +123,19 @@ namespace detail {
 /// only when `w_i[p_j] > 0` and `w_j[p_i] > 0`. Labels are numbered by the
 /// lowest point index of their region. Returns the region count.
 /// `max_normal_angle` (degrees): linked points' corrected normals must also be
-/// within this angle (as lines); 180 = no normal test.
-LOCUS_EXPORTS std::size_t labelUmbilicRegions(const CurvatureModel& model,
-                                              std::vector<std::int32_t>& labels,
-                                              double max_normal_angle);
+/// within this angle (as lines); 180 = no normal test. `surface_tolerance`:
+/// each must lie on the other's fitted surface within this many times the
+/// cloud's robust scale of such heights plus their distance times the sine of
+/// `surface_angle` (DirectionFieldOptions::region_surface_tolerance and
+/// region_surface_angle; tolerance 0 = no such test). `positions` one per
+/// record.
+LOCUS_EXPORTS std::size_t
+labelUmbilicRegions(const std::vector<Eigen::Vector3d>& positions,
+                    const CurvatureModel& model,
+                    std::vector<std::int32_t>& labels,
+                    double max_normal_angle,
+                    double surface_tolerance,
+                    double surface_angle);
 
 /// \brief Sets the directions of the regions in `model` (labels already set),
 /// returning one UmbilicRegion per label. `positions` one per record.
@@ -225,8 +245,19 @@ struct DirectionFieldReport : StageStatus
 ///     degrees, as lines). Measured: mutual weights alone join the faces of a
 ///     clean 6k cube with exact normals (6 of 27,511 links cross an edge, with
 ///     weights about 0.01: a flat fit accepts every coplanar pair, whichever
-///     face it lies on). Every region is labelled, in the order of its lowest
-///     point index, so that the tracer can stop at its boundary.
+///     face it lies on), **and** (extension) when each lies on the other's
+///     fitted surface: `|w_i . (p_j - p_i) + t' S_i t / 2|` at most
+///     setRegionSurfaceTolerance() (default 3) times the cloud's robust scale
+///     of these heights over the minimum neighbourhoods (floored at 0.01 h)
+///     plus `|p_j - p_i| sin(setRegionSurfaceAngle())` (default 10 degrees,
+///     for normal errors).
+///     Measured: the corrected normals blend across a cube's edges within a
+///     few spacings and the edge fits are uncertain enough to be umbilic, so
+///     links of 24-35 degrees chain the faces of a clean 12k cube with exact
+///     normals into one region through the edges; a blended normal leaves its
+///     neighbours far off its tangent plane. Every region is labelled, in the
+///     order of its lowest point index, so that the tracer can stop at its
+///     boundary.
 ///  2. **Region directions.** For a region of more than three points (paper):
 ///     PCA of the positions of the region plus its non-umbilic neighbours;
 ///     `d1` is the tangent projection of an eigenvector of the two largest
@@ -246,7 +277,7 @@ struct DirectionFieldReport : StageStatus
 ///     **reference**: the tangent projection of +z, or of +x where the normal
 ///     is (within 1e-3) parallel to z: on a sphere a field with two +1
 ///     singularities at the poles. Never from the noisy per-point estimates.
-///  3. **Smoothing (optional, setSmoothing(alpha), off by default).** Unknowns:
+///  3. **Smoothing (setSmoothing(alpha), default 0.5; 0 turns it off).** Unknowns:
 ///     the angle `theta_i` of `d1` from the record's tangent axis `u`. Energy
 ///     `E = (1 - alpha) sum_i c_i sin^2(theta_i - theta_0i) + alpha sum_i
 ///     sum_j sin^2((theta_i - phi_ij) - (theta_j - phi_ji))`, `j` over the
@@ -340,6 +371,11 @@ public:
   const DirectionFieldOptions& getOptions() const { return options_; }
   void setMinRegionSize(std::size_t n) { options_.min_region_size = n; }
   void setRegionNormalAngle(double degrees) { options_.region_normal_angle = degrees; }
+  void setRegionSurfaceTolerance(double t) { options_.region_surface_tolerance = t; }
+  void setRegionSurfaceAngle(double degrees)
+  {
+    options_.region_surface_angle = degrees;
+  }
   void setDegenerateRatio(double ratio) { options_.degenerate_ratio = ratio; }
   void setBoundaryAgreement(double a) { options_.boundary_agreement = a; }
   void setSmoothing(double alpha) { options_.smoothing = alpha; }

@@ -48,6 +48,11 @@ struct SurfaceCellsOptions
   double extent{1.5};
 };
 
+namespace detail {
+/// Checks every field of `options` (see OptionCheck).
+LOCUS_EXPORTS void checkOptions(const SurfaceCellsOptions& options, OptionCheck& check);
+} // namespace detail
+
 /// \brief What the last SurfaceCells::compute() built.
 struct SurfaceCellsReport : StageStatus
 {

@@ -131,7 +131,12 @@ PrincipalDirectionField<PointT>::compute(CurvatureModel& output)
   auto model = std::make_shared<CurvatureModel>(*given);
   std::vector<std::int32_t> labels;
   const std::size_t count =
-      detail::labelUmbilicRegions(*model, labels, options_.region_normal_angle);
+      detail::labelUmbilicRegions(positions,
+                                  *model,
+                                  labels,
+                                  options_.region_normal_angle,
+                                  options_.region_surface_tolerance,
+                                  options_.region_surface_angle);
   model->setUmbilicRegions(labels, count);
   regions_ = detail::assignUmbilicDirections(positions, *model, options_);
   singularities_before_ =
