@@ -8,7 +8,8 @@
 /// its defaults first, as the default chain will.
 ///
 /// Usage: line_tracer [--seeds K] [--points N] [--shape NAME] [--exact]
-///                    [--raw] [--threads T] [--quick]
+///                    [--raw] [--threads T] [--quick] [--verbose]
+///                    [--noise N (h; negative: percent of the diagonal)]
 #include <locus/filters/normal_driven_denoising.h>
 #include <locus/surface/curvature_line_tracer.h>
 #include <locus/synth/generator.h>
@@ -40,6 +41,9 @@ struct Settings
   bool raw{false};   ///< no denoising of noisy clouds
   unsigned threads{2};
   bool quick{false};
+  bool verbose{false}; ///< one line per traced line (stops, ends)
+  bool noise_given{false};
+  double noise{0.0}; ///< --noise: in h, or negative: percent of the diagonal
 };
 
 double
@@ -160,7 +164,27 @@ runRow(const Settings& set, const std::string& name, double noise)
     const auto seed = static_cast<std::uint32_t>((k * 7919u + 13u) % n);
     for (int family = 0; family < 2; ++family) {
       tracer.clearLines(); // independent lines: no proximity between them
-      addLine(row, tracer.traceLine(seed, family), *shape);
+      const auto line = tracer.traceLine(seed, family);
+      addLine(row, line, *shape);
+      if (set.verbose && !line.samples.empty()) {
+        const auto& model = *tracer.getModel();
+        for (const auto* end : {&line.samples.front(), &line.samples.back()})
+          std::printf(
+              "#   seed %u family %d: %s / %s, length %.3f, end (%.3f %.3f %.3f) "
+              "site %u flags %u open cell %d label %d\n",
+              seed,
+              family,
+              locus::toString(line.stop_start),
+              locus::toString(line.stop_end),
+              line.length(),
+              end->position.x(),
+              end->position.y(),
+              end->position.z(),
+              end->site,
+              model[end->site].flags,
+              static_cast<int>(tracer.getCells().boundary(end->site)),
+              model.umbilicRegion(end->site));
+      }
     }
   }
   row.seconds = since(t);
@@ -220,11 +244,16 @@ main(int argc, char** argv)
       set.threads = static_cast<unsigned>(std::atoi(next().c_str()));
     else if (a == "--quick")
       set.quick = true;
+    else if (a == "--noise") {
+      set.noise = std::atof(next().c_str());
+      set.noise_given = true;
+    } else if (a == "--verbose")
+      set.verbose = true;
     else {
       std::fprintf(
           stderr,
           "usage: line_tracer [--seeds K] [--points N] [--shape NAME] [--exact] "
-          "[--raw] [--threads T] [--quick]\n");
+          "[--raw] [--threads T] [--quick] [--verbose] [--noise N]\n");
       return 2;
     }
   }
@@ -259,6 +288,8 @@ main(int argc, char** argv)
       noises.push_back(-0.5); // 0.5% of the diagonal (QUALITY.md's target row)
     if (set.quick)
       noises = {0.0, name == "torus" ? -0.5 : 0.25};
+    if (set.noise_given)
+      noises = {set.noise};
     for (const double noise : noises)
       runRow(set, name, noise);
   }

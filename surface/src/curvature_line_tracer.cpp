@@ -300,7 +300,7 @@ LineTracerEngine::interpolate(const Support& sup,
   Eigen::Matrix3d m = Eigen::Matrix3d::Zero();
   Eigen::Matrix<double, 3, 9> rhs = Eigen::Matrix<double, 3, 9>::Zero();
   Eigen::Matrix<double, 9, 1> f;
-  double share = 0.0;
+  double share = 0.0, rim = 0.0;
   for (std::size_t a = 0; a < sup.idx.size(); ++a) {
     if (!sup.uses(*this, a))
       continue;
@@ -319,11 +319,14 @@ LineTracerEngine::interpolate(const Support& sup,
     rhs += omega * b * f.transpose();
     if (model_->umbilicRegion(j) == sup.region)
       share += omega;
+    if (r.flags & FLAG_BOUNDARY)
+      rim += omega;
   }
   const double sum = m(0, 0);
   if (!(sum > 0.0))
     return false;
   out.region_share = share / sum;
+  out.boundary_share = rim / sum;
   Eigen::Matrix<double, 1, 9> value = rhs.row(0) / sum;
   // The linear fit where the support spans the plane around x.
   const Eigen::Matrix2d cov = m.bottomRightCorner<2, 2>() / sum -
@@ -523,8 +526,7 @@ LineTracerEngine::step(Half& half,
   const double hq = std::isfinite(rq.h) && rq.h > 0.f ? double(rq.h) : 2.0 * spacing_;
   if ((accepted.position - positions_[q]).norm() > options.max_gap * hq)
     stop = LineStop::OffSurface;
-  else if (options.stop_at_boundary &&
-           ((rq.flags & FLAG_BOUNDARY) || cells_.boundary(q)))
+  else if (options.stop_at_boundary && atRim(q, accepted))
     stop = LineStop::Boundary;
   else if (accepted.region_share < 0.5)
     stop = half.region < 0 ? LineStop::Umbilic : LineStop::LeftRegion;
@@ -553,6 +555,21 @@ LineTracerEngine::step(Half& half,
   half.site = q;
   stop = stopAt(half, prev, options);
   return stop == LineStop::None;
+}
+
+bool
+LineTracerEngine::atRim(std::uint32_t q, const Projection& p) const
+{
+  // An open cell; or a support mostly flagged FLAG_BOUNDARY next to an open
+  // cell (flags alone also appear on closed surfaces, cells open only at rims).
+  if (cells_.boundary(q))
+    return true;
+  if (p.boundary_share < 0.5)
+    return false;
+  for (const auto j : cells_.neighbours(q))
+    if (cells_.boundary(j))
+      return true;
+  return false;
 }
 
 bool
@@ -608,8 +625,9 @@ LineTracerEngine::stopAt(Half& half,
       const double ahead = v.dot(half.d);
       const double lateral = (v - ahead * half.d).norm();
       const double passed = segmentDistance(half.start, prev, half.c);
-      if ((ahead > 0.0 && ahead < reach && lateral < reach) || passed < reach) {
-        half.closure_gap = ahead > 0.0 ? lateral : passed;
+      const bool before = ahead > 0.0 && ahead < reach && lateral < reach;
+      if (before || passed < reach) {
+        half.closure_gap = before ? std::min(lateral, passed) : passed;
         return LineStop::Closed;
       }
     }

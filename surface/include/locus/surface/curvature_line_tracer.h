@@ -83,7 +83,12 @@ struct CurvatureLineTracerOptions
   /// A flow point farther than this from its nearest data point, in multiples
   /// of that point's local base `h_i`, has left the data (a hole, a rim).
   double max_gap{1.5};
-  /// Stop at data points flagged FLAG_BOUNDARY and at open cells.
+  /// Stop at a rim: where the nearest data point's cell is open
+  /// (SurfaceCells::boundary), or at least half of the interpolation weight is
+  /// on points flagged FLAG_BOUNDARY and a cell adjacent to the nearest one is
+  /// open. FLAG_BOUNDARY alone does not stop a line: random sampling sets it
+  /// on closed surfaces too (measured: it stopped 2 of 24 lines on a clean 20k
+  /// torus, 2 of 24 on the ellipsoid); cells are open only at rims.
   bool stop_at_boundary{true};
   /// Bound on a line's length, in bounding-box diagonals.
   double max_length{10.0};
@@ -113,7 +118,7 @@ enum class LineStop : std::uint8_t
   Proximity,  ///< within the separation of another line of its family
   Umbilic,    ///< reached an umbilic region other than its own
   LeftRegion, ///< left the umbilic region it started in
-  Boundary,   ///< at a boundary point (FLAG_BOUNDARY or an open cell)
+  Boundary,   ///< at a rim (an open cell, or mostly FLAG_BOUNDARY support)
   Crease,     ///< the normal turned faster than the curvature explains
   OffSurface, ///< no data under the flow point (beyond `max_gap`, no support)
   Turn,       ///< the direction turned by more than `max_turn` in a step
@@ -252,6 +257,8 @@ public:
     /// Share of the interpolation weight on points of the line's umbilic
     /// region (label `region` of project(); -1: on points of no region).
     double region_share{0.0};
+    /// Share of the interpolation weight on points flagged FLAG_BOUNDARY.
+    double boundary_share{0.0};
   };
   /// \brief Projects `x` on the data under it (the corrector of one step): the
   /// points with non-zero weight in the fit of the nearest data point, LOP
@@ -295,6 +302,9 @@ private:
   LineStop stopAt(Half& half,
                   const Eigen::Vector3d& prev,
                   const CurvatureLineTracerOptions& options);
+  /// True when the flow point `p` with nearest data point `q` is at a rim
+  /// (stop_at_boundary).
+  bool atRim(std::uint32_t q, const Projection& p) const;
   /// True when the step from the half's last sample to `next` crosses a
   /// crease (crease_angle).
   bool creaseBetween(const Half& half,
@@ -355,19 +365,26 @@ private:
 ///  4. the segment `c_prev -> c'` is split at the cell crossings and
 ///     registered in SurfaceCells (a documented equivalent of the paper's step
 ///     limit at each crossing: the pieces are the same);
-///  5. the stopping rules, in this order: the bounds (`max_steps`,
-///     `max_length`); `OffSurface` (nearest data point farther than `max_gap
-///     h_i`); `Boundary` (a FLAG_BOUNDARY point or an open cell, with
-///     `stop_at_boundary`); `Umbilic` / `LeftRegion` (the nearest point's
-///     umbilic label differs from the seed's: a line seeded outside the
-///     regions stops at the first, one seeded inside stops where it leaves
-///     its region); `Closed` (forward half: within `2 s` of the first sample
-///     after having left the ball of `2 s0` around it); `Spiral` (within the
-///     separation of its own samples farther than twice the separation away
-///     along the line, the start zone of a returning loop excepted);
-///     `Proximity` (within the separation of another registered line of its
-///     family: `d(kappa_across)` clamped to `[min_separation, max_separation]
-///     h`, or `stop_fraction S`).
+///  5. the stopping rules. First those that drop the new sample: the step
+///     bound (`max_steps`); `OffSurface` (no support, or the nearest data point
+///     farther than `max_gap h_i`); `Boundary` (with `stop_at_boundary`: its
+///     cell is open, or at least half of the interpolation weight is on points
+///     flagged FLAG_BOUNDARY next to an open cell); `Umbilic` / `LeftRegion` (less than
+///     half of the interpolation weight on points of the seed's umbilic region, or, for
+///     a line seeded outside the regions, on points of no region); `Crease` (a step
+///     onto a point that neither its own fit nor the last site's kept, or a normal that
+///     turns by more than `crease_angle` beyond the estimated curvature times the
+///     step); `Turn` (more than `max_turn` within a step, after halving it);
+///     `StepLimit` (the tolerance asks for less than `min_step_fraction s0`). Then, the
+///     sample kept and registered: `MaxLength`; `Closed` (forward half: after having
+///     left the ball of two reaches, a reach being two steps, and run four, the start
+///     lies within a reach ahead or the last segment passed within a reach of it; the
+///     closing segment is registered); `Proximity` (within the separation of
+///     another registered line of its family: `d(kappa_across)` clamped to
+///     `[min_separation, max_separation] h`, or `stop_fraction S`); `Spiral`
+///     (within the separation of its own samples farther than twice the
+///     separation plus four steps along the line; the start zone excepted on
+///     the forward half, where closure decides).
 ///
 /// **Sharp features**: the projection and the interpolation use only the
 /// points the nearest point's robust fit kept, so near a crease a line stays
@@ -377,10 +394,13 @@ private:
 /// **Deviations** (each measured in docs/algorithm.md): the cells are the
 /// surface-restricted ones (SurfaceCells); a step is split at crossings
 /// rather than shortened to them; the distance kernel in the interpolation and
-/// the floor of LOP's `1 / r` at `h_i / 4`; `Delta` relative to the step, not
-/// to `|c'|` (the paper's `|c_i'|` depends on the origin); the umbilic rule by
-/// the nearest point's region label (the paper: within a step of an umbilic
-/// point); the `Turn`, `StepLimit`, `OffSurface` and bound rules.
+/// the floor of LOP's `1 / r` at `h_i / 4`; the interpolation by a weighted
+/// linear fit (the paper's weighted average is its degree-0 case); the
+/// second-order step accepted (`second_order`); `Delta` relative to the step,
+/// not to `|c'|` (the paper's `|c_i'|` depends on the origin); `s0` from the
+/// nearest neighbour floored at `0.15 h_i`; the umbilic rule by the region's
+/// share of the weight (the paper: within a step of an umbilic point); the
+/// `Crease`, `Turn`, `StepLimit`, `OffSurface` and bound rules.
 ///
 /// **Output** of reconstruct(pcl::PolygonMesh&): the seeds of setSeeds(),
 /// traced in order (each line registered before the next, so later lines stop
