@@ -51,6 +51,7 @@ main(int argc, char** argv)
   unsigned int threads = 0;
   std::string md;
   std::vector<double> alphas{0.1, 0.3, 0.5, 0.7};
+  bool clean = false;
   for (int a = 1; a < argc; ++a) {
     const std::string arg = argv[a];
     if (arg == "--points" && a + 1 < argc)
@@ -59,9 +60,14 @@ main(int argc, char** argv)
       threads = static_cast<unsigned int>(std::atoi(argv[++a]));
     else if (arg == "--md" && a + 1 < argc)
       md = argv[++a];
+    else if (arg == "--alpha" && a + 1 < argc)
+      alphas = {std::atof(argv[++a])};
+    else if (arg == "--clean")
+      clean = true;
     else {
       std::fprintf(stderr,
-                   "usage: direction_field [--points N] [--threads N] [--md FILE]\n");
+                   "usage: direction_field [--points N] [--threads N] [--md FILE] "
+                   "[--alpha A] [--clean]\n");
       return 2;
     }
   }
@@ -91,12 +97,14 @@ main(int argc, char** argv)
        "field s | s per 20k (stage 1 + field) |");
   emit("|---|---|---|---|---|---|---|---|---|---|---|---|");
   for (const std::string shape_name : {"torus", "ellipsoid"})
-    for (double noise : {0.25, 0.5, 1.0}) {
+    for (double noise : clean ? std::vector<double>{0.0, 0.25, 0.5, 1.0}
+                              : std::vector<double>{0.25, 0.5, 1.0}) {
       const auto shape = locus::synth::makeShape(shape_name, {});
       locus::synth::GeneratorOptions o;
       o.points = points;
       o.noise = noise;
-      o.normals = locus::synth::NormalMode::Pca;
+      o.normals = noise == 0.0 ? locus::synth::NormalMode::Exact
+                               : locus::synth::NormalMode::Pca;
       const locus::synth::SynthCloud s = locus::synth::generate(*shape, o);
       auto cloud = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
       for (const auto& p : s.points) {

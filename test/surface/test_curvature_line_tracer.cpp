@@ -513,6 +513,25 @@ TEST(CurvatureLineTracer, BoundedWorkOnSmallAndDegenerateInput)
     }
   }
   {
+    // NaN coordinates and zero normals on some points: they get no cell, a
+    // seed there gives an empty line, the others trace as usual.
+    auto t = tracerOf("torus", 8000);
+    auto cloud = std::make_shared<Cloud>(*t.cloud);
+    for (std::size_t i = 0; i < cloud->size(); i += 97) {
+      (*cloud)[i].x = std::numeric_limits<float>::quiet_NaN();
+      (*cloud)[i + 1].getNormalVector3fMap().setZero();
+    }
+    Tracer tracer(2);
+    tracer.setInputCloud(cloud);
+    const auto bad = tracer.traceLine(0, 0);
+    EXPECT_TRUE(bad.samples.empty());
+    EXPECT_EQ(bad.stop_start, locus::LineStop::InvalidSeed);
+    const auto line = tracer.traceLine(5, 0);
+    EXPECT_TRUE(line.closed);
+    for (const auto& s : line.samples)
+      EXPECT_TRUE(s.position.allFinite());
+  }
+  {
     auto t = tracerOf("sphere", 12); // a dozen points: bounded, no crash
     for (int family = 0; family < 2; ++family)
       EXPECT_LT(t.tracer->traceLine(0, family).samples.size(), 200u);
