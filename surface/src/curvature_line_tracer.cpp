@@ -10,6 +10,8 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <deque>
+#include <functional>
 #include <limits>
 
 namespace locus {
@@ -132,6 +134,11 @@ checkOptions(const CurvatureLineTracerOptions& o, OptionCheck& check)
   check.positive("max_gap", o.max_gap);
   check.positive("max_length", o.max_length);
   check.atLeast("max_steps", o.max_steps, 1);
+  check.require(o.seed_fraction > 0.0 && o.seed_fraction <= 1.0,
+                "seed_fraction",
+                o.seed_fraction,
+                "in (0, 1]");
+  check.atLeast("max_lines", o.max_lines, 1);
   std::string previous = check.setPrefix("direction_options.");
   checkOptions(o.direction_options, check);
   check.setPrefix("cell_options.");
@@ -680,10 +687,45 @@ LineTracerEngine::trace(std::uint32_t seed,
   const Eigen::Vector3d ref = (family == 0 ? r.d1 : r.d2).cast<double>();
   if (!ref.allFinite())
     return line;
-  const Projection p0 = project(
-      positions_[seed], ref, seed, family, model_->umbilicRegion(seed), options);
+  const std::int32_t region = model_->umbilicRegion(seed);
+  const Projection p0 = project(positions_[seed], ref, seed, family, region, options);
   if (!p0.ok)
     return line;
+  traceFrom(p0, region, options, line);
+  return line;
+}
+
+CurvatureLine
+LineTracerEngine::traceAt(const Eigen::Vector3d& x,
+                          const Eigen::Vector3d& reference,
+                          std::uint32_t hint,
+                          int family,
+                          const CurvatureLineTracerOptions& options)
+{
+  CurvatureLine line;
+  line.id = lines_++;
+  line.family = family;
+  line.stop_start = line.stop_end = LineStop::InvalidSeed;
+  const std::uint32_t site =
+      ready_ ? cells_.locate(x.cast<float>(), hint) : SurfaceCells::kNone;
+  if (site == SurfaceCells::kNone)
+    return line;
+  line.seed = site;
+  const std::int32_t region = model_->umbilicRegion(site);
+  const Projection p0 = project(x, reference, site, family, region, options);
+  if (!p0.ok)
+    return line;
+  traceFrom(p0, region, options, line);
+  return line;
+}
+
+void
+LineTracerEngine::traceFrom(const Projection& p0,
+                            std::int32_t region,
+                            const CurvatureLineTracerOptions& options,
+                            CurvatureLine& line)
+{
+  const int family = line.family;
   line.stats.lop_iterations += p0.lop_iterations;
   ++line.stats.projections;
 
@@ -691,7 +733,7 @@ LineTracerEngine::trace(std::uint32_t seed,
   Half forward;
   forward.id = line.id;
   forward.family = family;
-  forward.region = model_->umbilicRegion(seed);
+  forward.region = region;
   forward.start = p0.position;
   forward.start_step = firstStep(p0.site, options);
   forward.c = p0.position;
@@ -714,7 +756,7 @@ LineTracerEngine::trace(std::uint32_t seed,
     if (cells_.segment(family, hit.segment).line != line.id) {
       line.samples = forward.samples;
       line.stop_start = line.stop_end = LineStop::Proximity;
-      return line;
+      return;
     }
 
   line.stop_end = traceHalf(forward, options);
@@ -746,7 +788,159 @@ LineTracerEngine::trace(std::uint32_t seed,
   }
   if (line.stats.steps > 0)
     line.stats.mean_step /= static_cast<double>(line.stats.steps);
-  return line;
+}
+
+// ---- The network -----------------------------------------------------------------
+
+std::vector<std::uint32_t>
+LineTracerEngine::seedOrder() const
+{
+  const std::size_t n = positions_.size();
+  std::vector<double> confidence(n, 0.0);
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto idx = model_->regionIndices(i);
+    const auto wts = model_->regionWeights(i);
+    for (std::size_t a = 0; a < idx.size(); ++a)
+      if (idx[a] < n)
+        confidence[idx[a]] += wts[a];
+  }
+  std::vector<std::uint32_t> order;
+  for (std::size_t i = 0; i < n; ++i)
+    if (cells_.valid(i) && (*model_)[i].estimated())
+      order.push_back(static_cast<std::uint32_t>(i));
+  std::stable_sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
+    return confidence[a] > confidence[b];
+  });
+  return order;
+}
+
+double
+LineTracerEngine::seedSeparation(double k_across,
+                                 const CurvatureLineTracerOptions& options) const
+{
+  if (options.spacing > 0.0)
+    return options.seed_fraction * options.spacing * spacing_;
+  return separation(k_across, options);
+}
+
+bool
+LineTracerEngine::traceFamily(int family,
+                              const std::vector<std::uint32_t>& order,
+                              const CurvatureLineTracerOptions& options,
+                              const std::function<bool(double)>& progress,
+                              std::vector<CurvatureLine>& lines,
+                              CurvatureLineTracerReport& report)
+{
+  // A candidate seed beside a traced line (constant spacing only).
+  struct Candidate
+  {
+    Eigen::Vector3d x, reference;
+    std::uint32_t hint;
+  };
+  std::deque<Candidate> candidates;
+  const bool even = options.spacing > 0.0;
+  const double spacing = options.spacing * spacing_;
+  std::vector<SegmentHit> hits;
+  std::size_t next = 0;
+  for (std::size_t round = 0;; ++round) {
+    if (lines.size() >= static_cast<std::size_t>(options.max_lines))
+      break;
+    if (progress && round % 256 == 0 &&
+        !progress(static_cast<double>(next) / std::max<std::size_t>(1, order.size())))
+      return false;
+    Candidate c;
+    bool from_point = false;
+    if (!candidates.empty()) {
+      c = candidates.front();
+      candidates.pop_front();
+    } else if (next < order.size()) {
+      const std::uint32_t j = order[next++];
+      const CurvatureRecord& r = (*model_)[j];
+      c = {positions_[j], (family == 0 ? r.d1 : r.d2).cast<double>(), j};
+      from_point = true;
+    } else
+      break;
+    ++report.seeds_tried;
+    // A seed near a line of its family starts none (checked before the
+    // projection: most seeds end here).
+    const CurvatureRecord& rh = (*model_)[c.hint];
+    const double k_across = family == 0 ? rh.k2 : rh.k1;
+    cells_.findNear(
+        family, c.x.cast<float>(), seedSeparation(k_across, options), c.hint, hits);
+    if (!hits.empty())
+      continue;
+    CurvatureLine line = from_point
+                             ? trace(c.hint, family, options)
+                             : traceAt(c.x, c.reference, c.hint, family, options);
+    if (line.samples.size() < 2)
+      continue;
+    ++report.seeds_used;
+    if (even) {
+      double since = spacing; // a candidate pair at the first sample
+      for (std::size_t k = 0; k < line.samples.size(); ++k) {
+        const LineSample& s = line.samples[k];
+        if (k > 0)
+          since += (s.position - line.samples[k - 1].position).cast<double>().norm();
+        if (since < 0.5 * spacing)
+          continue;
+        since = 0.0;
+        const Eigen::Vector3d t = s.direction.cast<double>();
+        const Eigen::Vector3d across = s.normal.cast<double>().cross(t).normalized();
+        for (const double sign : {1.0, -1.0})
+          candidates.push_back(
+              {s.position.cast<double>() + sign * spacing * across, t, s.site});
+      }
+    }
+    lines.push_back(std::move(line));
+  }
+  return true;
+}
+
+bool
+LineTracerEngine::traceNetwork(const CurvatureLineTracerOptions& options,
+                               const ProgressCallback& progress,
+                               std::vector<CurvatureLine>& lines,
+                               CurvatureLineTracerReport& report)
+{
+  const std::vector<std::uint32_t> order = seedOrder();
+  for (int family = 0; family < 2; ++family) {
+    std::function<bool(double)> part;
+    if (progress)
+      part = [&](double f) { return progress(0.5 * (family + f)); };
+    if (!traceFamily(family, order, options, part, lines, report))
+      return false;
+  }
+  for (int family = 0; family < 2; ++family)
+    report.coverage[family] = coverage(family, options);
+  return true;
+}
+
+double
+LineTracerEngine::coverage(int family, const CurvatureLineTracerOptions& options) const
+{
+  const std::size_t n = positions_.size();
+  std::vector<std::uint8_t> covered(n, 0), counted(n, 0);
+#pragma omp parallel for schedule(dynamic, 256)
+  for (std::int64_t k = 0; k < static_cast<std::int64_t>(n); ++k) {
+    const auto i = static_cast<std::size_t>(k);
+    const CurvatureRecord& r = (*model_)[i];
+    if (!cells_.valid(i) || !r.estimated())
+      continue;
+    counted[i] = 1;
+    const double d = options.spacing > 0.0
+                         ? options.spacing * spacing_
+                         : separation(family == 0 ? r.k2 : r.k1, options);
+    std::vector<SegmentHit> hits;
+    cells_.findNear(
+        family, positions_[i].cast<float>(), d, static_cast<std::uint32_t>(i), hits);
+    covered[i] = !hits.empty();
+  }
+  std::size_t total = 0, hit = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    total += counted[i];
+    hit += covered[i];
+  }
+  return total > 0 ? static_cast<double>(hit) / static_cast<double>(total) : 0.0;
 }
 
 } // namespace detail

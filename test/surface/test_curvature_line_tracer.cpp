@@ -581,11 +581,13 @@ TEST(CurvatureLineTracer, ReconstructWritesPolylines)
     for (std::size_t i = 0; i < lines[k].samples.size(); ++i)
       EXPECT_EQ(one.getLines()[k].samples[i].position, lines[k].samples[i].position);
   }
-  // No seeds: an error, an empty output.
+  // No seeds: the network.
   one.setSeeds({});
+  one.setSpacing(12.0);
   one.reconstruct(mesh1);
-  EXPECT_FALSE(one.getReport().success);
-  EXPECT_TRUE(mesh1.polygons.empty());
+  EXPECT_TRUE(one.getReport().success);
+  EXPECT_GT(mesh1.polygons.size(), 10u);
+  EXPECT_EQ(mesh1.polygons.size(), one.getLines().size());
 }
 
 // Far from the origin, rotated, shuffled: the same line up to rounding (its
@@ -650,6 +652,8 @@ TEST(CurvatureLineTracer, RejectsBadOptionsAndInput)
                                        LOCUS_BAD(max_gap, 0.0),
                                        LOCUS_BAD(max_length, 0.0),
                                        LOCUS_BAD(max_steps, 0),
+                                       LOCUS_BAD(seed_fraction, 0.0, 1.5),
+                                       LOCUS_BAD(max_lines, 0),
                                        LOCUS_BAD(direction_options.smoothing, 1.0),
                                        LOCUS_BAD(cell_options.neighbours, 2)});
 #undef LOCUS_BAD
@@ -673,4 +677,136 @@ TEST(CurvatureLineTracer, RejectsBadOptionsAndInput)
   Tracer wrong(1);
   wrong.setInputCloud(cloud);
   EXPECT_FALSE(wrong.setCurvatureModel(modelOf(other)));
+}
+
+// ---- The network -----------------------------------------------------------------
+
+namespace {
+
+/// Per sample of a line of `family`: the distance to the nearest other line of
+/// that family (infinite when none within `cap`), from the registry.
+std::vector<double>
+neighbourGaps(const locus::CurvatureLines& net,
+              int family,
+              double cap,
+              std::size_t skip_ends)
+{
+  std::vector<double> gaps;
+  std::vector<locus::SegmentHit> hits;
+  for (const auto& line : net.lines) {
+    if (line.family != family || line.samples.size() <= 2 * skip_ends)
+      continue;
+    for (std::size_t k = skip_ends; k + skip_ends < line.samples.size(); ++k) {
+      const auto& s = line.samples[k];
+      net.cells->findNear(family, s.position, cap, s.site, hits);
+      double best = std::numeric_limits<double>::infinity();
+      for (const auto& hit : hits)
+        if (net.cells->segment(family, hit.segment).line != line.id)
+          best = std::min(best, hit.distance);
+      gaps.push_back(best);
+    }
+  }
+  return gaps;
+}
+
+double
+quantile(std::vector<double> v, double q)
+{
+  if (v.empty())
+    return std::numeric_limits<double>::quiet_NaN();
+  const auto k = static_cast<std::size_t>(q * (v.size() - 1));
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
+  return v[k];
+}
+
+/// The fraction of the cloud's points within `d` of a line of `family`.
+double
+coveredWithin(const locus::CurvatureLines& net,
+              const Cloud& cloud,
+              int family,
+              double d)
+{
+  std::size_t covered = 0, total = 0;
+  std::vector<locus::SegmentHit> hits;
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    if (!net.cells->valid(i))
+      continue;
+    ++total;
+    net.cells->findNear(
+        family, cloud[i].getVector3fMap(), d, static_cast<std::uint32_t>(i), hits);
+    covered += !hits.empty();
+  }
+  return total ? static_cast<double>(covered) / total : 0.0;
+}
+
+} // namespace
+
+// Torus at a constant spacing S = 10 h: evenly spaced meridians and parallels
+// (Jobard and Lefer), every one closed; neighbours at least 0.4 S apart;
+// every point within 1.1 S of a line of each family; the median gap between
+// neighbouring parallels within [0.8, 1.5] S.
+TEST(CurvatureLineTracer, TorusNetworkAtConstantSpacing)
+{
+  auto t = tracerOf("torus", 20000);
+  const double h = t.synth.spacing, S = 10.0 * h;
+  t.tracer->setSpacing(10.0);
+  locus::CurvatureLines net;
+  ASSERT_TRUE(t.tracer->traceNetwork(net));
+  const auto& report = t.tracer->getReport();
+  std::printf("lines %zu (%zu / %zu), closed %zu, coverage %.3f %.3f, seeds %zu of "
+              "%zu, %.2f s\n",
+              report.lines,
+              report.lines_per_family[0],
+              report.lines_per_family[1],
+              report.closed_lines,
+              report.coverage[0],
+              report.coverage[1],
+              report.seeds_used,
+              report.seeds_tried,
+              report.trace_seconds);
+  ASSERT_TRUE(net.cells);
+  std::size_t open = 0;
+  for (const auto& line : net.lines)
+    if (!line.closed) {
+      ++open;
+      std::printf("open: family %d, %zu samples, %s / %s\n",
+                  line.family,
+                  line.samples.size(),
+                  locus::toString(line.stop_start),
+                  locus::toString(line.stop_end));
+      const auto& e = line.samples.back();
+      std::printf("  end %.4f %.4f %.4f site %u site pos %.4f %.4f %.4f dist %.3f h\n",
+                  e.position.x(),
+                  e.position.y(),
+                  e.position.z(),
+                  e.site,
+                  (*t.cloud)[e.site].x,
+                  (*t.cloud)[e.site].y,
+                  (*t.cloud)[e.site].z,
+                  ((*t.cloud)[e.site].getVector3fMap() - e.position).norm() / h);
+      const auto nn = nearestPoint(*t.cloud, e.position.cast<double>());
+      std::printf("  true nearest %u at %.3f h valid %d estimated %d flags %u\n",
+                  nn,
+                  ((*t.cloud)[nn].getVector3fMap() - e.position).norm() / h,
+                  (int)net.cells->valid(nn),
+                  (int)(*net.model)[nn].estimated(),
+                  (*net.model)[nn].flags);
+    }
+  EXPECT_EQ(open, 0u);
+  for (int family = 0; family < 2; ++family) {
+    const auto gaps = neighbourGaps(net, family, 3.0 * S, 0);
+    const double q0 = quantile(gaps, 0.0), q50 = quantile(gaps, 0.5);
+    std::printf("family %d: gaps min %.2f S median %.2f S, covered at 1.1 S %.4f\n",
+                family,
+                q0 / S,
+                q50 / S,
+                coveredWithin(net, *t.cloud, family, 1.1 * S));
+    EXPECT_GE(q0, 0.4 * S - 0.5 * h);
+    EXPECT_GE(coveredWithin(net, *t.cloud, family, 1.1 * S), 0.999);
+    if (family == 1) {
+      EXPECT_GE(q50, 0.8 * S);
+      EXPECT_LE(q50, 1.5 * S);
+    }
+    EXPECT_GT(report.coverage[family], 0.95);
+  }
 }

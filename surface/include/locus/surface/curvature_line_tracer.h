@@ -20,6 +20,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -82,7 +83,9 @@ struct CurvatureLineTracerOptions
   double crease_angle{5.0};
   /// A flow point farther than this from its nearest data point, in multiples
   /// of that point's local base `h_i`, has left the data (a hole, a rim).
-  double max_gap{1.5};
+  /// Random samples leave gaps: 1.5 stopped 2 of 59 lines of a clean 20k torus
+  /// network 1.7 and 3.5 h from the nearest point.
+  double max_gap{2.5};
   /// Stop at a rim: where the nearest data point's cell is open
   /// (SurfaceCells::boundary), or at least half of the interpolation weight is
   /// on points flagged FLAG_BOUNDARY and a cell adjacent to the nearest one is
@@ -94,6 +97,13 @@ struct CurvatureLineTracerOptions
   double max_length{10.0};
   /// Bound on a line's steps (both halves together).
   int max_steps{100000};
+  /// In the constant-spacing mode a candidate seed starts a line only when no
+  /// line of its family lies within this fraction of `S` (Jobard and Lefer:
+  /// candidates are placed at `S` beside each line, so the test needs a
+  /// margin below 1). In the adaptive mode the separation `d(kappa)` itself.
+  double seed_fraction{0.9};
+  /// Bound on the lines of a network (traceNetwork).
+  int max_lines{200000};
   /// The field the lines follow, computed when the model given has no umbilic
   /// labels (it did not come from PrincipalDirectionField) or none is given
   /// (then its `curvature_options` estimate the model first). Smoothing 0.5 by
@@ -215,6 +225,25 @@ struct CurvatureLineTracerReport : StageStatus
   bool field_computed{false};     ///< the direction field was computed here
   std::size_t umbilic_regions{0}; ///< of the field followed
   std::size_t boundary_points{0}; ///< data points flagged FLAG_BOUNDARY
+  /// traceNetwork(): seeds looked at, and those that started a line.
+  std::size_t seeds_tried{0};
+  std::size_t seeds_used{0};
+  /// traceNetwork(): per family, the fraction of the estimated data points
+  /// within the local line spacing (`d(kappa_across)` or `S`) of a line of
+  /// that family.
+  double coverage[2]{0.0, 0.0};
+};
+
+/// \brief A network of lines: what the mesher takes.
+struct CurvatureLines
+{
+  std::vector<CurvatureLine> lines;
+  /// The cells with every line's segments registered (a copy owned here).
+  std::shared_ptr<const SurfaceCells> cells;
+  /// The model the lines followed.
+  CurvatureModel::ConstPtr model;
+  /// Per family, as CurvatureLineTracerReport::coverage.
+  double coverage[2]{0.0, 0.0};
 };
 
 namespace detail {
@@ -235,11 +264,28 @@ public:
                CurvatureLineTracerReport& report);
   bool ready() const { return ready_; }
   void reset();
-  /// Traces and registers one line (id = lines so far).
+  /// Traces and registers one line from data point `seed` (id = lines so
+  /// far).
   CurvatureLine
   trace(std::uint32_t seed, int family, const CurvatureLineTracerOptions& options);
+  /// Traces and registers one line from the position `x` (projected first;
+  /// `reference` orients its direction, `hint` a data point near it).
+  CurvatureLine traceAt(const Eigen::Vector3d& x,
+                        const Eigen::Vector3d& reference,
+                        std::uint32_t hint,
+                        int family,
+                        const CurvatureLineTracerOptions& options);
   /// Forgets every line (the field and the cells stay).
   void clearLines();
+  /// \brief The network (see CurvatureLineTracer::traceNetwork), appended to
+  /// `lines`; false when `progress` cancelled it.
+  bool traceNetwork(const CurvatureLineTracerOptions& options,
+                    const ProgressCallback& progress,
+                    std::vector<CurvatureLine>& lines,
+                    CurvatureLineTracerReport& report);
+  /// Per family: the fraction of estimated points with a registered piece of
+  /// that family within the local line spacing.
+  double coverage(int family, const CurvatureLineTracerOptions& options) const;
   const CurvatureModel::ConstPtr& model() const { return model_; }
   const SurfaceCells& cells() const { return cells_; }
   std::uint32_t lineCount() const { return lines_; }
@@ -279,7 +325,12 @@ public:
   double diagonal() const { return diagonal_; }
 
 private:
-  struct Half;    // one half of a line being traced (curvature_line_tracer.cpp)
+  struct Half; // one half of a line being traced (curvature_line_tracer.cpp)
+  /// Both halves from the projected seed `p0` into `line` (id, family set).
+  void traceFrom(const Projection& p0,
+                 std::int32_t region,
+                 const CurvatureLineTracerOptions& options,
+                 CurvatureLine& line);
   struct Support; // the data points under a projection
   /// Normal, curvatures, direction and confidence at `x` (into `out`).
   bool interpolate(const Support& support,
@@ -310,6 +361,19 @@ private:
   bool creaseBetween(const Half& half,
                      const Projection& next,
                      const CurvatureLineTracerOptions& options) const;
+  /// The seeds of the priority queue: estimated points with a cell, by
+  /// decreasing confidence `sum_i w_i[p_j]`, ties by index.
+  std::vector<std::uint32_t> seedOrder() const;
+  /// The network of one family.
+  bool traceFamily(int family,
+                   const std::vector<std::uint32_t>& order,
+                   const CurvatureLineTracerOptions& options,
+                   const std::function<bool(double)>& progress,
+                   std::vector<CurvatureLine>& lines,
+                   CurvatureLineTracerReport& report);
+  /// The distance a seed must keep from lines of its family.
+  double seedSeparation(double k_across,
+                        const CurvatureLineTracerOptions& options) const;
   /// Registers the segment between the half's last two samples.
   void registerSegment(Half& half);
 
@@ -402,19 +466,22 @@ private:
 /// share of the weight (the paper: within a step of an umbilic point); the
 /// `Crease`, `Turn`, `StepLimit`, `OffSurface` and bound rules.
 ///
+/// **The network** (traceNetwork(), or reconstruct() without seeds): per
+/// family, seeds by the paper's priority queue, or evenly spaced (Jobard and
+/// Lefer) with a constant spacing; see traceNetwork().
+///
 /// **Output** of reconstruct(pcl::PolygonMesh&): the seeds of setSeeds(),
 /// traced in order (each line registered before the next, so later lines stop
-/// against earlier ones); `output.cloud` holds every sample (fields x y z
-/// normal_x normal_y normal_z k_along k_across confidence arc line_id family),
-/// one `pcl::Vertices` per line in sample order (PCL's
+/// against earlier ones), or the network when no seeds are set; `output.cloud` holds
+/// every sample (fields x y z normal_x normal_y normal_z k_along k_across confidence
+/// arc line_id family), one `pcl::Vertices` per line in sample order (PCL's
 /// `addPolylineFromPolygonMesh` draws it); a closed line repeats its first
 /// index at its end. Lines of fewer than two samples are left out.
 ///
 /// **Contract.** Sequential tracing: deterministic, and the field and cells
 /// are bit-identical for any thread count. Bad input (no or empty cloud, a
-/// model of another cloud, bad options, a seed out of range, no seeds for
-/// reconstruct()): PCL_ERROR, false or an empty line whose ends say
-/// `InvalidSeed`, and getReport().message says why.
+/// model of another cloud, bad options, a seed out of range): PCL_ERROR, false or an
+/// empty line whose ends say `InvalidSeed`, and getReport().message says why.
 ///
 /// \code
 /// locus::CurvatureLineTracer<pcl::PointNormal> tracer;
@@ -478,6 +545,8 @@ public:
   void setStopAtBoundary(bool stop) { options_.stop_at_boundary = stop; }
   void setMaxLength(double diagonals) { options_.max_length = diagonals; }
   void setMaxSteps(int n) { options_.max_steps = n; }
+  void setSeedFraction(double f) { options_.seed_fraction = f; }
+  void setMaxLines(int n) { options_.max_lines = n; }
   /// The field's options (forgets the field and the cells).
   void setDirectionOptions(const DirectionFieldOptions& options);
   /// The cells' options (forgets the field and the cells).
@@ -505,6 +574,19 @@ public:
   CurvatureLine traceLine(std::uint32_t seed, int family);
   /// Forgets every traced line (their registration included).
   void clearLines();
+  /// \brief Clears the lines and traces the network over the whole cloud
+  /// (paper section 5.1): per family, seeds from the priority queue of data
+  /// points by confidence `sum_i w_i[p_j]` (highest first, ties by index);
+  /// a seed within the separation of a line of its family starts none. With a
+  /// constant spacing `S` (setSpacing) the lines are evenly spaced (Jobard and
+  /// Lefer): candidate seeds at `S` on both sides of every traced line, every
+  /// `S / 2` along it, are taken first, and a candidate starts a line when no
+  /// line of its family lies within `seed_fraction S`; the queue is used when
+  /// no candidate is left. Lines of fewer than two samples are not kept.
+  /// Sequential: the same lines for any thread count. Coverage per family in
+  /// the report and `out`. \return getReport().success (false on bad input or
+  /// cancellation).
+  bool traceNetwork(CurvatureLines& out);
   /// The lines traced since the input was set, in order.
   const std::vector<CurvatureLine>& getLines() const { return lines_; }
 
@@ -512,8 +594,9 @@ public:
   void setSeeds(std::vector<LineSeed> seeds) { seeds_ = std::move(seeds); }
   const std::vector<LineSeed>& getSeeds() const { return seeds_; }
 
-  /// \brief Clears the lines, traces the seeds and writes them as polylines
-  /// (see the class doc). On failure `output` is left empty.
+  /// \brief Clears the lines, traces the seeds of setSeeds() (or, when there
+  /// are none, the network: traceNetwork()) and writes them as polylines (see
+  /// the class doc). On failure `output` is left empty.
   void reconstruct(pcl::PolygonMesh& output) override;
 
   /// What the tracer did since the input was set.

@@ -170,6 +170,39 @@ CurvatureLineTracer<PointT>::clearLines()
   report_.steps = report_.retries = report_.lop_iterations = 0;
   report_.total_length = report_.trace_seconds = 0.0;
   report_.stops.fill(0);
+  report_.seeds_tried = report_.seeds_used = 0;
+  report_.coverage[0] = report_.coverage[1] = 0.0;
+}
+
+template <typename PointT>
+bool
+CurvatureLineTracer<PointT>::traceNetwork(CurvatureLines& out)
+{
+  out = CurvatureLines();
+  if (!prepare())
+    return false;
+  clearLines();
+  const auto start = std::chrono::steady_clock::now();
+  std::vector<CurvatureLine> lines;
+  if (!engine_.traceNetwork(options_, progress_, lines, report_)) {
+    report_.success = false;
+    report_.cancelled = true;
+    report_.message = "cancelled";
+    PCL_WARN("[locus::CurvatureLineTracer::traceNetwork] cancelled\n");
+    clearLines();
+    return false;
+  }
+  for (const CurvatureLine& line : lines)
+    count(line);
+  lines_ = std::move(lines);
+  report_.trace_seconds +=
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  out.lines = lines_;
+  out.cells = std::make_shared<const SurfaceCells>(engine_.cells());
+  out.model = engine_.model();
+  out.coverage[0] = report_.coverage[0];
+  out.coverage[1] = report_.coverage[1];
+  return true;
 }
 
 template <typename PointT>
@@ -181,10 +214,9 @@ CurvatureLineTracer<PointT>::reconstruct(pcl::PolygonMesh& output)
     return;
   clearLines();
   if (seeds_.empty()) {
-    report_.success = false;
-    report_.message = "no seeds (setSeeds)";
-    PCL_ERROR("[locus::CurvatureLineTracer::reconstruct] %s\n",
-              report_.message.c_str());
+    CurvatureLines network;
+    if (traceNetwork(network))
+      linesToPolygonMesh(lines_, output);
     return;
   }
   for (std::size_t k = 0; k < seeds_.size(); ++k) {
