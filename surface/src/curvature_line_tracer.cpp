@@ -139,6 +139,7 @@ checkOptions(const CurvatureLineTracerOptions& o, OptionCheck& check)
                 o.seed_fraction,
                 "in (0, 1]");
   check.atLeast("max_lines", o.max_lines, 1);
+  check.nonNegative("seed_region_radius", o.seed_region_radius);
   std::string previous = check.setPrefix("direction_options.");
   checkOptions(o.direction_options, check);
   check.setPrefix("cell_options.");
@@ -793,7 +794,7 @@ LineTracerEngine::traceFrom(const Projection& p0,
 // ---- The network -----------------------------------------------------------------
 
 std::vector<std::uint32_t>
-LineTracerEngine::seedOrder() const
+LineTracerEngine::seedOrder(double seed_region_radius) const
 {
   const std::size_t n = positions_.size();
   std::vector<double> confidence(n, 0.0);
@@ -804,10 +805,21 @@ LineTracerEngine::seedOrder() const
       if (idx[a] < n)
         confidence[idx[a]] += wts[a];
   }
-  std::vector<std::uint32_t> order;
+  // Umbilic regions too small to hold a line take no seed: a disc of
+  // seed_region_radius, at 4 h^2 of area per point.
+  std::vector<std::size_t> region_size(model_->umbilicRegionCount(), 0);
   for (std::size_t i = 0; i < n; ++i)
-    if (cells_.valid(i) && (*model_)[i].estimated())
+    if (model_->umbilicRegion(i) >= 0)
+      ++region_size[static_cast<std::size_t>(model_->umbilicRegion(i))];
+  const double min_points =
+      3.14159265358979323846 * std::pow(seed_region_radius, 2) / 4.0;
+  std::vector<std::uint32_t> order;
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::int32_t label = model_->umbilicRegion(i);
+    if (cells_.valid(i) && (*model_)[i].estimated() &&
+        (label < 0 || region_size[static_cast<std::size_t>(label)] >= min_points))
       order.push_back(static_cast<std::uint32_t>(i));
+  }
   std::stable_sort(order.begin(), order.end(), [&](std::uint32_t a, std::uint32_t b) {
     return confidence[a] > confidence[b];
   });
@@ -886,12 +898,46 @@ LineTracerEngine::traceFamily(int family,
         since = 0.0;
         const Eigen::Vector3d t = s.direction.cast<double>();
         const Eigen::Vector3d across = s.normal.cast<double>().cross(t).normalized();
-        for (const double sign : {1.0, -1.0})
-          candidates.push_back(
-              {s.position.cast<double>() + sign * spacing * across, t, s.site});
+        for (const double sign : {1.0, -1.0}) {
+          Eigen::Vector3d x;
+          if (candidateBeside(s, sign * across, spacing, family, options, x))
+            candidates.push_back({x, t, s.site});
+        }
       }
     }
     lines.push_back(std::move(line));
+  }
+  return true;
+}
+
+bool
+LineTracerEngine::candidateBeside(const LineSample& s,
+                                  const Eigen::Vector3d& across,
+                                  double spacing,
+                                  int family,
+                                  const CurvatureLineTracerOptions& options,
+                                  Eigen::Vector3d& x) const
+{
+  // The point of the surface at the distance `spacing` from the sample, on
+  // the side `across`: the tangent offset lands nearer once projected on a
+  // curved surface (by 27% at S = 1.1 r), so it is lengthened until the
+  // projection is at the spacing (a few projections).
+  const Eigen::Vector3d p = s.position.cast<double>();
+  double reach = spacing;
+  for (int it = 0; it < 4; ++it) {
+    const Projection q = project(p + reach * across,
+                                 s.direction.cast<double>(),
+                                 s.site,
+                                 family,
+                                 model_->umbilicRegion(s.site),
+                                 options);
+    if (!q.ok)
+      return false;
+    x = q.position;
+    const double got = (x - p).norm();
+    if (!(got > 0.0) || std::abs(got - spacing) < 0.02 * spacing)
+      return true;
+    reach = std::min(reach * spacing / got, 4.0 * spacing);
   }
   return true;
 }
@@ -902,7 +948,7 @@ LineTracerEngine::traceNetwork(const CurvatureLineTracerOptions& options,
                                std::vector<CurvatureLine>& lines,
                                CurvatureLineTracerReport& report)
 {
-  const std::vector<std::uint32_t> order = seedOrder();
+  const std::vector<std::uint32_t> order = seedOrder(options.seed_region_radius);
   for (int family = 0; family < 2; ++family) {
     std::function<bool(double)> part;
     if (progress)

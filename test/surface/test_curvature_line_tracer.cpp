@@ -654,6 +654,7 @@ TEST(CurvatureLineTracer, RejectsBadOptionsAndInput)
                                        LOCUS_BAD(max_steps, 0),
                                        LOCUS_BAD(seed_fraction, 0.0, 1.5),
                                        LOCUS_BAD(max_lines, 0),
+                                       LOCUS_BAD(seed_region_radius, -1.0),
                                        LOCUS_BAD(direction_options.smoothing, 1.0),
                                        LOCUS_BAD(cell_options.neighbours, 2)});
 #undef LOCUS_BAD
@@ -774,23 +775,6 @@ TEST(CurvatureLineTracer, TorusNetworkAtConstantSpacing)
                   line.samples.size(),
                   locus::toString(line.stop_start),
                   locus::toString(line.stop_end));
-      const auto& e = line.samples.back();
-      std::printf("  end %.4f %.4f %.4f site %u site pos %.4f %.4f %.4f dist %.3f h\n",
-                  e.position.x(),
-                  e.position.y(),
-                  e.position.z(),
-                  e.site,
-                  (*t.cloud)[e.site].x,
-                  (*t.cloud)[e.site].y,
-                  (*t.cloud)[e.site].z,
-                  ((*t.cloud)[e.site].getVector3fMap() - e.position).norm() / h);
-      const auto nn = nearestPoint(*t.cloud, e.position.cast<double>());
-      std::printf("  true nearest %u at %.3f h valid %d estimated %d flags %u\n",
-                  nn,
-                  ((*t.cloud)[nn].getVector3fMap() - e.position).norm() / h,
-                  (int)net.cells->valid(nn),
-                  (int)(*net.model)[nn].estimated(),
-                  (*net.model)[nn].flags);
     }
   EXPECT_EQ(open, 0u);
   for (int family = 0; family < 2; ++family) {
@@ -808,5 +792,119 @@ TEST(CurvatureLineTracer, TorusNetworkAtConstantSpacing)
       EXPECT_LE(q50, 1.5 * S);
     }
     EXPECT_GT(report.coverage[family], 0.95);
+  }
+}
+
+// The network is the same for 1 and 2 threads; a network at twice the
+// spacing fails the parallel-spacing criterion above (so it discriminates).
+TEST(CurvatureLineTracer, NetworkDeterministicAndSpacingDiscriminates)
+{
+  auto t = tracerOf("torus", 8000);
+  const double h = t.synth.spacing;
+  locus::CurvatureLines a, b, wide;
+  t.tracer->setSpacing(10.0);
+  ASSERT_TRUE(t.tracer->traceNetwork(a));
+  Tracer one(1);
+  one.setInputCloud(t.cloud);
+  one.setSpacing(10.0);
+  ASSERT_TRUE(one.traceNetwork(b));
+  ASSERT_EQ(a.lines.size(), b.lines.size());
+  for (std::size_t k = 0; k < a.lines.size(); ++k) {
+    ASSERT_EQ(a.lines[k].samples.size(), b.lines[k].samples.size());
+    for (std::size_t i = 0; i < a.lines[k].samples.size(); ++i)
+      ASSERT_EQ(a.lines[k].samples[i].position, b.lines[k].samples[i].position);
+  }
+  t.tracer->setSpacing(20.0);
+  ASSERT_TRUE(t.tracer->traceNetwork(wide));
+  const double median = quantile(neighbourGaps(wide, 1, 60.0 * h, 0), 0.5);
+  EXPECT_GT(median, 1.5 * 10.0 * h); // measured against S = 10 h
+}
+
+// Adaptive density (the paper's rule): the gap between neighbouring lines over
+// the local d(kappa_across) has a median within [0.7, 1.5]; a lower tolerance
+// gives more line length.
+TEST(CurvatureLineTracer, AdaptiveDensityFollowsTheTolerance)
+{
+  auto t = tracerOf("torus", 20000);
+  const double h = t.synth.spacing;
+  double previous = 0.0;
+  for (const double eps : {4e-4, 1e-4, 2.5e-5}) {
+    t.tracer->setLineTolerance(eps);
+    locus::CurvatureLines net;
+    ASSERT_TRUE(t.tracer->traceNetwork(net));
+    const auto& report = t.tracer->getReport();
+    // Per sample: its gap to the nearest other line of its family over the
+    // separation at that sample.
+    std::vector<double> ratios;
+    std::vector<locus::SegmentHit> hits;
+    const double diag = 4.04;
+    for (const auto& line : net.lines)
+      for (const auto& s : line.samples) {
+        const double k = std::abs(s.k_across), e = eps * diag;
+        double d = e >= 2.0 / k ? 2.0 * h : 2.0 * std::sqrt(e * (2.0 / k - e));
+        d = std::clamp(d, 2.0 * h, 10.0 * h);
+        net.cells->findNear(line.family, s.position, 4.0 * d, s.site, hits);
+        double best = std::numeric_limits<double>::infinity();
+        for (const auto& hit : hits)
+          if (net.cells->segment(line.family, hit.segment).line != line.id)
+            best = std::min(best, hit.distance);
+        if (std::isfinite(best))
+          ratios.push_back(best / d);
+      }
+    const double median = quantile(ratios, 0.5);
+    std::printf(
+        "eps %.1e: %zu lines, length %.1f, coverage %.3f %.3f, gap / d median %.2f\n",
+        eps,
+        report.lines,
+        report.total_length,
+        report.coverage[0],
+        report.coverage[1],
+        median);
+    EXPECT_GE(median, 0.7);
+    EXPECT_LE(median, 1.5);
+    EXPECT_GT(report.total_length, previous);
+    previous = report.total_length;
+  }
+}
+
+// Ellipsoid: no line sample within 2 h of an analytic umbilic; the dense
+// paraboloid sheet is covered by both families.
+TEST(CurvatureLineTracer, NetworkAvoidsUmbilicsAndCoversASheet)
+{
+  {
+    auto t = tracerOf("ellipsoid", 20000);
+    const double h = t.synth.spacing;
+    locus::CurvatureLines net;
+    ASSERT_TRUE(t.tracer->traceNetwork(net));
+    const double a = 1.0, b = 0.8, c = 0.6;
+    const double x0 = a * std::sqrt((a * a - b * b) / (a * a - c * c));
+    const double z0 = c * std::sqrt((b * b - c * c) / (a * a - c * c));
+    double nearest = std::numeric_limits<double>::infinity();
+    for (const auto& line : net.lines)
+      for (const auto& s : line.samples)
+        for (const double sx : {-1.0, 1.0})
+          for (const double sz : {-1.0, 1.0})
+            nearest = std::min(
+                nearest,
+                (s.position.cast<double>() - Eigen::Vector3d(sx * x0, 0.0, sz * z0))
+                    .norm());
+    std::printf("ellipsoid: %zu lines, nearest sample to an umbilic %.2f h, coverage "
+                "%.3f %.3f\n",
+                net.lines.size(),
+                nearest / h,
+                net.coverage[0],
+                net.coverage[1]);
+    EXPECT_GT(nearest, 2.0 * h);
+  }
+  {
+    auto t = patchOf("paraboloid", 1.0, 0.2, 0.0025);
+    locus::CurvatureLines net;
+    ASSERT_TRUE(t.tracer->traceNetwork(net));
+    std::printf("paraboloid: %zu lines, coverage %.3f %.3f\n",
+                net.lines.size(),
+                net.coverage[0],
+                net.coverage[1]);
+    EXPECT_GT(net.coverage[0], 0.9);
+    EXPECT_GT(net.coverage[1], 0.9);
   }
 }

@@ -104,6 +104,12 @@ struct CurvatureLineTracerOptions
   double seed_fraction{0.9};
   /// Bound on the lines of a network (traceNetwork).
   int max_lines{200000};
+  /// The network takes no seed inside an umbilic region smaller than a disc of
+  /// this radius (h; at 4 h^2 of area per point): the small regions around
+  /// isolated umbilics (the ellipsoid's, 50-62 points at 20k) have no lines
+  /// of curvature, only the cross a region is given; large ones (a cube's
+  /// face, a sphere) keep their lines. Default twice max_separation.
+  double seed_region_radius{20.0};
   /// The field the lines follow, computed when the model given has no umbilic
   /// labels (it did not come from PrincipalDirectionField) or none is given
   /// (then its `curvature_options` estimate the model first). Smoothing 0.5 by
@@ -361,9 +367,10 @@ private:
   bool creaseBetween(const Half& half,
                      const Projection& next,
                      const CurvatureLineTracerOptions& options) const;
-  /// The seeds of the priority queue: estimated points with a cell, by
+  /// The seeds of the priority queue: estimated points with a cell, outside
+  /// umbilic regions smaller than a disc of `seed_region_radius` (h), by
   /// decreasing confidence `sum_i w_i[p_j]`, ties by index.
-  std::vector<std::uint32_t> seedOrder() const;
+  std::vector<std::uint32_t> seedOrder(double seed_region_radius) const;
   /// The network of one family.
   bool traceFamily(int family,
                    const std::vector<std::uint32_t>& order,
@@ -371,6 +378,14 @@ private:
                    const std::function<bool(double)>& progress,
                    std::vector<CurvatureLine>& lines,
                    CurvatureLineTracerReport& report);
+  /// A candidate seed (constant spacing) on the surface at `spacing` from the
+  /// sample `s` on the side `across`; false when off the data.
+  bool candidateBeside(const LineSample& s,
+                       const Eigen::Vector3d& across,
+                       double spacing,
+                       int family,
+                       const CurvatureLineTracerOptions& options,
+                       Eigen::Vector3d& x) const;
   /// The distance a seed must keep from lines of its family.
   double seedSeparation(double k_across,
                         const CurvatureLineTracerOptions& options) const;
@@ -547,6 +562,7 @@ public:
   void setMaxSteps(int n) { options_.max_steps = n; }
   void setSeedFraction(double f) { options_.seed_fraction = f; }
   void setMaxLines(int n) { options_.max_lines = n; }
+  void setSeedRegionRadius(double r) { options_.seed_region_radius = r; }
   /// The field's options (forgets the field and the cells).
   void setDirectionOptions(const DirectionFieldOptions& options);
   /// The cells' options (forgets the field and the cells).
@@ -576,7 +592,8 @@ public:
   void clearLines();
   /// \brief Clears the lines and traces the network over the whole cloud
   /// (paper section 5.1): per family, seeds from the priority queue of data
-  /// points by confidence `sum_i w_i[p_j]` (highest first, ties by index);
+  /// points by confidence `sum_i w_i[p_j]` (highest first, ties by index),
+  /// none inside umbilic regions smaller than `seed_region_radius`;
   /// a seed within the separation of a line of its family starts none. With a
   /// constant spacing `S` (setSpacing) the lines are evenly spaced (Jobard and
   /// Lefer): candidate seeds at `S` on both sides of every traced line, every
