@@ -37,6 +37,8 @@ find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(PCL 1.10 REQUIRED COMPONENTS common io kdtree search features filters
              sample_consensus segmentation surface)
 find_package(Ceres REQUIRED)
+# DXF output of locus::io (cmake/Finddxflib.cmake; Debian: libdxflib-dev).
+find_package(dxflib REQUIRED)
 
 include(GNUInstallDirs)
 set(LOCUS_INSTALL_CMAKEDIR "${CMAKE_INSTALL_LIBDIR}/cmake/locus")
@@ -81,4 +83,5 @@ write_basic_package_version_file("${CMAKE_CURRENT_BINARY_DIR}/locusConfigVersion
 install(EXPORT locusTargets NAMESPACE locus:: DESTINATION "${LOCUS_INSTALL_CMAKEDIR}")
 install(FILES "${CMAKE_CURRENT_BINARY_DIR}/locusConfig.cmake"
               "${CMAKE_CURRENT_BINARY_DIR}/locusConfigVersion.cmake"
+              cmake/Finddxflib.cmake
         DESTINATION "${LOCUS_INSTALL_CMAKEDIR}")

@@ -8,6 +8,7 @@ PACKAGES=(
   libpcl-dev libceres-dev libqhull-dev libflann-dev libeigen3-dev
   libvtk9-dev libopenmpi-dev libboost-dev
   libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev nlohmann-json3-dev
+  libdxflib-dev
   clang-format
 )
 
