@@ -9,7 +9,9 @@ locus_set_warnings(locus_test_support)
 
 locus_add_test(test_point_types SOURCES common/test_point_types.cpp common/test_stage_common.cpp
                DEPENDS locus::common LABELS common)
-locus_add_test(test_io SOURCES io/test_io.cpp io/test_formats.cpp DEPENDS locus::io LABELS io)
+locus_add_test(test_io SOURCES io/test_io.cpp io/test_formats.cpp io/test_polyline_io.cpp
+               DEPENDS locus::io dxflib::dxflib VTK::IOLegacy VTK::CommonDataModel
+               LABELS io)
 locus_add_test(test_synth SOURCES synth/test_shapes.cpp synth/test_generator.cpp
                synth/test_metrics.cpp synth/test_ground_truth_io.cpp DEPENDS locus::synth LABELS synth)
 

@@ -100,6 +100,8 @@ TEST_F(IoTest, FormatByExtension)
   EXPECT_EQ(locus::io::formatFromPath("x.Obj"), Format::Obj);
   EXPECT_EQ(locus::io::formatFromPath("x.off"), Format::Off);
   EXPECT_EQ(locus::io::formatFromPath("x.vtk"), Format::Vtk);
+  EXPECT_EQ(locus::io::formatFromPath("x.DXF"), Format::Dxf);
+  EXPECT_STREQ(locus::io::formatName(Format::Dxf), "dxf");
   EXPECT_EQ(locus::io::formatFromPath("x.e57"), Format::Unknown);
   EXPECT_EQ(locus::io::formatFromPath("noext"), Format::Unknown);
 }
@@ -414,38 +416,6 @@ TEST_F(IoTest, BlobBuilderAndFieldSelection)
   locus::io::dropFields(blob, {"x"}, dropped);
   EXPECT_EQ(locus::io::fieldNames(dropped),
             (std::vector<std::string>{"index", "gt_outlier"}));
-}
-
-TEST_F(IoTest, PolylinesAreVtkLines)
-{
-  std::vector<locus::io::Polyline> lines(3);
-  lines[0].points = {{0, 0, 0}, {1, 0, 0}, {2, 0, 0}};
-  lines[0].family = 1;
-  lines[0].curvature = {0.5f, 0.5f, 0.25f};
-  lines[1].points = {{0, 1, 0}}; // too short: skipped
-  lines[2].points = {{0, 0, 1}, {0, 1, 1}};
-  lines[2].family = 2;
-  lines[2].id = 42;
-  std::string err;
-  ASSERT_TRUE(locus::io::writePolylines(path("l.vtk"), lines, &err)) << err;
-  std::ifstream in(path("l.vtk"));
-  const std::string text((std::istreambuf_iterator<char>(in)), {});
-  EXPECT_EQ(text.rfind("# vtk DataFile Version 4.2\n", 0), 0u);
-  EXPECT_NE(text.find("LINES 2 7"), std::string::npos);
-  EXPECT_EQ(text.find("POLYGONS"), std::string::npos);
-  EXPECT_NE(text.find("SCALARS family int 1"), std::string::npos);
-  EXPECT_NE(text.find("SCALARS curvature float 1"), std::string::npos);
-  EXPECT_NE(text.find("SCALARS line_id int 1"), std::string::npos);
-  std::vector<locus::io::Polyline> back;
-  ASSERT_TRUE(locus::io::readPolylines(path("l.vtk"), back, &err)) << err;
-  ASSERT_EQ(back.size(), 2u);
-  EXPECT_EQ(back[0].points.size(), 3u);
-  EXPECT_EQ(back[0].family, 1);
-  EXPECT_FLOAT_EQ(back[0].curvature[2], 0.25f);
-  EXPECT_EQ(back[1].family, 2);
-  EXPECT_EQ(back[1].id, 42);
-  EXPECT_TRUE(std::isnan(back[1].curvature[0]));
-  EXPECT_FALSE(locus::io::writePolylines(path("l.ply"), lines, &err));
 }
 
 TEST_F(IoTest, MeshesByExtension)

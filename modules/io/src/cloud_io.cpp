@@ -971,6 +971,8 @@ formatFromPath(const std::string& path)
     return Format::Las;
   if (ext == ".laz")
     return Format::Laz;
+  if (ext == ".dxf")
+    return Format::Dxf;
   return Format::Unknown;
 }
 
@@ -994,6 +996,8 @@ formatName(Format format)
     return "las";
   case Format::Laz:
     return "laz";
+  case Format::Dxf:
+    return "dxf";
   default:
     return "unknown";
   }
@@ -1085,7 +1089,7 @@ readCloud(const std::string& path,
 {
   data = CloudData();
   const Format format = formatFromPath(path);
-  if (format == Format::Unknown || format == Format::Vtk)
+  if (format == Format::Unknown || format == Format::Vtk || format == Format::Dxf)
     return fail(error,
                 path + ": unknown input extension '" + lowerExtension(path) +
                     "' (expected .pcd .ply .xyz .pts .txt .las .obj .off)");

@@ -3,7 +3,10 @@
 
 #include <pcl/console/print.h>
 
+#include <cerrno>
+#include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <string>
 #include <unistd.h>
 
@@ -64,6 +67,42 @@ commit(const std::string& tmp, const std::string& path, bool ok, std::string* er
     return fail(error, path + ": cannot write (" + ec.message() + ")");
   }
   return true;
+}
+
+/// \brief Writes `content` to `path`, whose folder checkWritableTarget() has
+/// checked. A new or regular target goes through temporaryPath() and commit();
+/// a target that exists and is not a regular file (`/dev/stdout`, `/dev/full`,
+/// a FIFO) is written in place, since a rename would replace the device. The
+/// stream is checked after flush and close: a full disk is an error, and the
+/// temporary file is removed.
+inline bool
+writeContents(const std::string& path, const std::string& content, std::string* error)
+{
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::file_status status = fs::status(path, ec);
+  const bool in_place = fs::exists(status) && !fs::is_regular_file(status);
+  const std::string target = in_place ? path : temporaryPath(path);
+  std::ofstream out(target, std::ios::binary | std::ios::trunc);
+  if (!out) {
+    const std::string reason = std::strerror(errno);
+    if (!in_place)
+      commit(target, path, false, error);
+    return fail(error, path + ": cannot open for writing (" + reason + ")");
+  }
+  out.write(content.data(), static_cast<std::streamsize>(content.size()));
+  out.flush();
+  bool ok = static_cast<bool>(out);
+  const std::string reason = ok ? std::string() : std::strerror(errno);
+  out.close();
+  ok = ok && !out.fail();
+  if (!ok) {
+    if (!in_place)
+      commit(target, path, false, error);
+    return fail(error,
+                path + ": write error" + (reason.empty() ? "" : " (" + reason + ")"));
+  }
+  return in_place || commit(target, path, true, error);
 }
 
 } // namespace detail

@@ -54,7 +54,8 @@ enum class Format
   Off,
   Vtk,
   Las,
-  Laz
+  Laz,
+  Dxf ///< polylines only (polyline_io.h)
 };
 
 /// The format of `path` by its (case-insensitive) extension; `.pts` and `.txt`
@@ -203,30 +204,6 @@ LOCUS_EXPORTS void selectFields(const pcl::PCLPointCloud2& in,
 LOCUS_EXPORTS void dropFields(const pcl::PCLPointCloud2& in,
                               const std::vector<std::string>& names,
                               pcl::PCLPointCloud2& out);
-
-/// \brief One polyline with per-sample attributes.
-struct Polyline
-{
-  std::vector<Eigen::Vector3f> points;
-  /// 1 follows d1, 2 follows d2.
-  int family{1};
-  /// Curvature along the line per sample (empty: written as NaN).
-  std::vector<float> curvature;
-  /// Identifier written as `line_id` (negative: the line's position).
-  int id{-1};
-};
-
-/// \brief Writes polylines as legacy ASCII VTK 4.2 polydata: POINTS, LINES
-/// cells (never POLYGONS), POINT_DATA arrays `family`, `curvature`, `line_id`.
-/// Lines with fewer than two points are skipped.
-LOCUS_EXPORTS bool writePolylines(const std::string& path,
-                                  const std::vector<Polyline>& lines,
-                                  std::string* error = nullptr);
-
-/// \brief Reads polylines written by writePolylines (for tests and tools).
-LOCUS_EXPORTS bool readPolylines(const std::string& path,
-                                 std::vector<Polyline>& lines,
-                                 std::string* error = nullptr);
 
 /// \brief Writes a mesh as `.ply`, `.obj` or `.vtk` by extension.
 LOCUS_EXPORTS bool writeMesh(const std::string& path,
