@@ -2,7 +2,8 @@
 # restricted Voronoi cells and segment registry; later CurvatureLineTracer and
 # CurvatureQuadMesher). Headers under include/locus/surface/, sources under
 # src/, tests under test/surface/ (docs/architecture.md, "Adding a stage").
-set(LOCUS_SURFACE_SOURCES src/surface_cells.cpp src/curvature_line_tracer.cpp)
+set(LOCUS_SURFACE_SOURCES src/surface_cells.cpp src/curvature_line_tracer.cpp
+                           src/pipeline.cpp)
 locus_add_module(surface
   SOURCES ${LOCUS_SURFACE_SOURCES}
-  DEPENDS locus::features)
+  DEPENDS locus::features locus::filters)

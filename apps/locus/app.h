@@ -96,6 +96,7 @@ void registerCurvature(CLI::App& root, Action& action);
 void registerOutliers(CLI::App& root, Action& action);
 void registerDenoise(CLI::App& root, Action& action);
 void registerDirections(CLI::App& root, Action& action);
+void registerLines(CLI::App& root, Action& action);
 
 /// Gives a cloud without normals oriented PCA normals (and says so on stderr).
 void ensureNormals(io::CloudData& data, const Common& common, const std::string& input);

@@ -26,6 +26,7 @@ main(int argc, char** argv)
   locus::app::registerOutliers(root, action);
   locus::app::registerDenoise(root, action);
   locus::app::registerDirections(root, action);
+  locus::app::registerLines(root, action);
   try {
     root.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

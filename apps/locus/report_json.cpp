@@ -92,6 +92,91 @@ toJson(const DirectionFieldReport& r)
 }
 
 nlohmann::json
+toJson(const CurvatureLineTracerReport& r)
+{
+  nlohmann::json j = toJson(static_cast<const StageStatus&>(r));
+  nlohmann::json stops = nlohmann::json::object();
+  for (std::size_t k = 0; k < r.stops.size(); ++k)
+    if (r.stops[k] > 0)
+      stops[toString(static_cast<LineStop>(k))] = r.stops[k];
+  j.update({{"points", r.points},
+            {"lines", r.lines},
+            {"lines_per_family", {r.lines_per_family[0], r.lines_per_family[1]}},
+            {"closed_lines", r.closed_lines},
+            {"samples", r.samples},
+            {"total_length", r.total_length},
+            {"steps", r.steps},
+            {"retries", r.retries},
+            {"lop_iterations", r.lop_iterations},
+            {"stops", stops},
+            {"coverage", {r.coverage[0], r.coverage[1]}},
+            {"seeds_tried", r.seeds_tried},
+            {"seeds_used", r.seeds_used},
+            {"field_computed", r.field_computed},
+            {"umbilic_regions", r.umbilic_regions},
+            {"field_seconds", r.field_seconds},
+            {"cells_seconds", r.cells_seconds},
+            {"trace_seconds", r.trace_seconds}});
+  return j;
+}
+
+nlohmann::json
+toJson(const PipelineReport& r)
+{
+  nlohmann::json j = toJson(static_cast<const StageStatus&>(r));
+  j.update({{"input_points", r.input_points},
+            {"normals_estimated", r.normals_estimated},
+            {"outliers_removed", r.outliers_removed},
+            {"output_points", r.output_points},
+            {"normals_seconds", r.normals_seconds},
+            {"outliers_seconds", r.outliers_seconds},
+            {"denoising_seconds", r.denoising_seconds},
+            {"field_seconds", r.field_seconds},
+            {"outlier_removal", toJson(r.outliers)},
+            {"denoising", toJson(r.denoising)},
+            {"direction_field", toJson(r.field)}});
+  return j;
+}
+
+nlohmann::json
+toJson(const CurvatureLineTracerOptions& o)
+{
+  return {{"step_fraction", o.step_fraction},
+          {"step_tolerance", o.step_tolerance},
+          {"second_order", o.second_order},
+          {"step_retries", o.step_retries},
+          {"min_step_fraction", o.min_step_fraction},
+          {"lop_iterations", o.lop_iterations},
+          {"kernel_width", o.kernel_width},
+          {"line_tolerance", o.line_tolerance},
+          {"min_separation", o.min_separation},
+          {"max_separation", o.max_separation},
+          {"spacing", o.spacing},
+          {"stop_fraction", o.stop_fraction},
+          {"max_turn", o.max_turn},
+          {"crease_angle", o.crease_angle},
+          {"max_gap", o.max_gap},
+          {"stop_at_boundary", o.stop_at_boundary},
+          {"max_length", o.max_length},
+          {"max_steps", o.max_steps},
+          {"seed_fraction", o.seed_fraction},
+          {"max_lines", o.max_lines},
+          {"seed_region_radius", o.seed_region_radius},
+          {"direction_options", toJson(o.direction_options)}};
+}
+
+nlohmann::json
+toJson(const PipelineOptions& o)
+{
+  return {{"remove_outliers", o.remove_outliers},
+          {"denoise", o.denoise},
+          {"normal_k", o.normal_options.k},
+          {"outlier_options", toJson(o.outlier_options)},
+          {"denoising_options", toJson(o.denoising_options)},
+          {"direction_options", toJson(o.direction_options)}};
+}
+
+nlohmann::json
 toJson(const RobustCurvatureOptions& o)
 {
   return {{"candidates", o.candidates},

@@ -6,6 +6,8 @@
 #include <locus/features/robust_curvature_estimation.h>
 #include <locus/filters/irls_outlier_removal.h>
 #include <locus/filters/normal_driven_denoising.h>
+#include <locus/surface/curvature_line_tracer.h>
+#include <locus/surface/pipeline.h>
 
 #include <nlohmann/json.hpp>
 
@@ -19,12 +21,16 @@ nlohmann::json toJson(const CurvatureReport& report);
 nlohmann::json toJson(const IRLSOutlierReport& report);
 nlohmann::json toJson(const DenoisingReport& report);
 nlohmann::json toJson(const DirectionFieldReport& report);
+nlohmann::json toJson(const CurvatureLineTracerReport& report);
+nlohmann::json toJson(const PipelineReport& report);
 
 nlohmann::json toJson(const RobustCurvatureOptions& options);
 nlohmann::json toJson(const IRLSOutlierOptions& options);
 nlohmann::json toJson(const CreaseTargetOptions& options);
 nlohmann::json toJson(const NormalDenoisingOptions& options);
 nlohmann::json toJson(const DirectionFieldOptions& options);
+nlohmann::json toJson(const CurvatureLineTracerOptions& options);
+nlohmann::json toJson(const PipelineOptions& options);
 
 /// The command-line flag of an options field, for the messages.
 struct FlagName
