@@ -124,3 +124,11 @@ add_executable(umbilic_flags umbilic_flags.cpp)
 target_link_libraries(umbilic_flags PRIVATE locus::features locus::synth
                                             OpenMP::OpenMP_CXX)
 locus_set_warnings(umbilic_flags)
+
+# line_mesh_route: the mesh route to lines of curvature as line_tracer's peer
+# (PCL Poisson depth 6/7/8 or greedy projection, libigl-style quadric
+# curvature per vertex, face-to-face streamlines), scored like line_tracer.
+add_executable(line_mesh_route line_mesh_route.cpp)
+target_link_libraries(line_mesh_route PRIVATE locus::synth ${PCL_LIBRARIES}
+                                              OpenMP::OpenMP_CXX)
+locus_set_warnings(line_mesh_route)
