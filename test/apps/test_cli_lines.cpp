@@ -4,9 +4,13 @@
 
 #include <locus/io/polyline_io.h>
 
+#include <pcl/io/pcd_io.h>
+#include <pcl/point_types.h>
+
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -152,4 +156,45 @@ TEST(CliLines, RealScans)
     EXPECT_GT(j["tracer"]["coverage"][0].get<double>(), 0.8) << name;
     EXPECT_GT(j["tracer"]["coverage"][1].get<double>(), 0.8) << name;
   }
+}
+
+// The organized stereo frame with its NaN holes (a band of 60 of its 480 rows,
+// 38,400 points: the whole frame takes minutes, a performance issue): the
+// chain and the network run without failure.
+TEST(CliLines, OrganizedStereoFrameWithHoles)
+{
+  const auto dir = scratchDir("stereo");
+  pcl::PointCloud<pcl::PointXYZRGBA> frame, band;
+  ASSERT_EQ(pcl::io::loadPCDFile(std::string(LOCUS_SOURCE_DIR) +
+                                     "/data/table_scene_mug_stereo_textured.pcd",
+                                 frame),
+            0);
+  ASSERT_EQ(frame.height, 480u);
+  band.width = frame.width;
+  band.height = 60;
+  band.is_dense = false;
+  std::size_t holes = 0;
+  for (std::uint32_t row = 240; row < 300; ++row)
+    for (std::uint32_t col = 0; col < frame.width; ++col) {
+      band.push_back(frame.at(col, row));
+      holes += !std::isfinite(frame.at(col, row).x);
+    }
+  band.width = frame.width;
+  band.height = 60;
+  EXPECT_GT(holes, 100u);
+  const std::string in = (dir / "band.pcd").string();
+  ASSERT_EQ(pcl::io::savePCDFileBinary(in, band), 0);
+  const std::string report = (dir / "r.json").string();
+  const auto r = runLocus("lines '" + in + "' '" + (dir / "l.vtk").string() +
+                          "' -q --report '" + report + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const Json j = readJsonFile(report);
+  EXPECT_TRUE(j["pipeline"]["normals_estimated"].get<bool>());
+  EXPECT_GT(j["tracer"]["lines"].get<int>(), 20);
+  std::vector<locus::io::Polyline> lines;
+  std::string err;
+  ASSERT_TRUE(locus::io::readPolylines((dir / "l.vtk").string(), lines, &err)) << err;
+  for (const auto& l : lines)
+    for (const auto& p : l.points)
+      ASSERT_TRUE(p.allFinite());
 }
