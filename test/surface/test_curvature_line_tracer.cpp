@@ -908,3 +908,33 @@ TEST(CurvatureLineTracer, NetworkAvoidsUmbilicsAndCoversASheet)
     EXPECT_GT(net.coverage[1], 0.9);
   }
 }
+
+// The network on degenerate input: a planar patch (one flat region: straight
+// lines), a tiny cloud, a sphere (every point umbilic, one region): defined
+// outcomes, bounded work, no failure.
+TEST(CurvatureLineTracer, NetworkOnDegenerateInput)
+{
+  {
+    auto t = tracerOf("plane", 3000);
+    locus::CurvatureLines net;
+    ASSERT_TRUE(t.tracer->traceNetwork(net));
+    EXPECT_GT(net.lines.size(), 5u);
+    EXPECT_GT(net.coverage[0], 0.8);
+    for (const auto& line : net.lines)
+      for (const auto& s : line.samples)
+        EXPECT_LT(std::abs(s.position.z()), 1e-4f);
+  }
+  {
+    auto t = tracerOf("sphere", 12);
+    locus::CurvatureLines net;
+    t.tracer->traceNetwork(net); // success or a clear failure, bounded
+    EXPECT_LT(net.lines.size(), 50u);
+  }
+  {
+    auto t = tracerOf("sphere", 5000);
+    locus::CurvatureLines net;
+    ASSERT_TRUE(t.tracer->traceNetwork(net));
+    EXPECT_GT(net.lines.size(), 5u);
+    EXPECT_GT(net.coverage[0], 0.8);
+  }
+}
