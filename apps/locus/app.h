@@ -13,6 +13,9 @@
 #include <string>
 
 namespace locus {
+namespace synth {
+struct GroundTruth;
+} // namespace synth
 namespace app {
 
 /// A user-facing failure: printed as one line, exit code 1.
@@ -97,6 +100,14 @@ void registerOutliers(CLI::App& root, Action& action);
 void registerDenoise(CLI::App& root, Action& action);
 void registerDirections(CLI::App& root, Action& action);
 void registerLines(CLI::App& root, Action& action);
+
+/// \brief Scores a lines file (.vtk or .obj with polylines) against `gt`:
+/// prints QUALITY.md's line metrics and adds them to `report["lines"]`.
+/// Returns false (nothing printed) when `path` holds no polylines.
+bool evaluateLinesFile(const std::string& path,
+                       const synth::GroundTruth& gt,
+                       const Eigen::Vector3d& shift,
+                       nlohmann::json& report);
 
 /// Gives a cloud without normals oriented PCA normals (and says so on stderr).
 void ensureNormals(io::CloudData& data, const Common& common, const std::string& input);

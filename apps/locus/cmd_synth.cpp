@@ -3,6 +3,8 @@
 
 #include <locus/synth/ground_truth_io.h>
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 
@@ -186,6 +188,24 @@ registerEval(CLI::App& root, Action& action)
       synth::GroundTruth gt;
       if (!synth::readGroundTruth(opt->truth, gt, &err))
         throw Error(err);
+      // A lines file (locus lines): the line metrics.
+      std::string ext = opt->estimate.substr(
+          std::min(opt->estimate.size(), opt->estimate.find_last_of('.')));
+      std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) {
+        return static_cast<char>(std::tolower(c));
+      });
+      if (ext == ".vtk" || ext == ".obj") {
+        nlohmann::json report = {{"command", "eval"},
+                                 {"estimate", opt->estimate},
+                                 {"ground_truth", opt->truth},
+                                 {"shape", gt.shape->name()}};
+        if (evaluateLinesFile(opt->estimate, gt, Eigen::Vector3d::Zero(), report)) {
+          writeReport(opt->common, report);
+          return;
+        }
+        if (ext == ".vtk")
+          throw Error(opt->estimate + ": no polylines to score");
+      }
       const io::CloudData est = readInput(opt->estimate, opt->common);
       std::vector<std::uint32_t> removed;
       if (!opt->removed.empty() && !synth::readIndexFile(opt->removed, removed, &err))

@@ -106,6 +106,21 @@ TEST(CliLines, WritesEveryFormatAfterTheChain)
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_GT(std::filesystem::file_size(dxf), 1000u);
 
+  // locus eval scores the lines file against the truth.
+  const std::string scores = (dir / "eval.json").string();
+  r = runLocus("eval '" + vtk + "' '" + in + "' --report '" + scores + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("tangent error"), std::string::npos) << r.out;
+  const Json e = readJsonFile(scores);
+  ASSERT_TRUE(e["lines"].is_object()) << e.dump();
+  for (int family = 0; family < 2; ++family) {
+    const Json& f = e["lines"]["families"][family];
+    EXPECT_LT(f["tangent_error_mean_deg"].get<double>(), 3.0) << f.dump();
+    EXPECT_GT(f["coverage"].get<double>(), 0.9) << f.dump();
+    EXPECT_GT(f["neighbour_spacing"].get<double>(), 0.0) << f.dump();
+  }
+  EXPECT_LT(e["lines"]["rms_distance_over_noise"].get<double>(), 0.5);
+
   // --raw: no chain; the tolerance mode.
   const std::string raw = (dir / "raw.vtk").string();
   r = runLocus("lines '" + in + "' '" + raw +
