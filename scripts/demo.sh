@@ -42,5 +42,10 @@ say "locus denoise: the surviving torus points moved by the normal energy"
   --report "$out/torus_denoise.json"
 "$locus" eval "$out/torus_denoised.pcd" "$out/torus.pcd"
 
+say "locus lines: lines of curvature of the kitten (the default chain first), evenly spaced"
+"$locus" lines "$root/data/kitten.xyz" "$out/kitten_lines.vtk" --spacing 6 \
+  --report "$out/kitten_lines.json"
+
 printf '\nDemo outputs are in %s\n' "$out"
 printf 'Look at them with: pcl_viewer %s/bunny_curvature.pcd (colour by k1, k2, flags)\n' "$out"
+printf 'and the lines: pcl_viewer %s/kitten_lines.vtk\n' "$out"
