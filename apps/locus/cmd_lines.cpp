@@ -7,29 +7,13 @@
 #include <locus/surface/curvature_line_tracer.h>
 #include <locus/surface/pipeline.h>
 
-#include <algorithm>
-#include <cctype>
+#include <cmath>
 #include <cstdio>
 
 namespace locus {
 namespace app {
 
 namespace {
-
-/// Lower-case extension of `path` with its dot ("" when none).
-std::string
-extensionOf(const std::string& path)
-{
-  const auto dot = path.find_last_of('.');
-  const auto slash = path.find_last_of('/');
-  if (dot == std::string::npos || (slash != std::string::npos && dot < slash))
-    return "";
-  std::string ext = path.substr(dot);
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) {
-    return static_cast<char>(std::tolower(c));
-  });
-  return ext;
-}
 
 /// The lines as polylines, in the input's coordinates (the shift added back).
 std::vector<io::Polyline>
@@ -145,8 +129,9 @@ registerLines(CLI::App& root, Action& action)
       detail::checkOptions(opt->stage, check);
       requireValid(check,
                    {{"line_tolerance", "--line-tolerance"}, {"spacing", "--spacing"}});
-      const std::string ext = extensionOf(opt->output);
-      if (ext != ".vtk" && ext != ".obj" && ext != ".dxf")
+      const io::Format format = io::formatFromPath(opt->output);
+      if (format != io::Format::Vtk && format != io::Format::Obj &&
+          format != io::Format::Dxf)
         throw UsageError(opt->output + ": the lines are written as .vtk, .obj or .dxf");
       io::CloudData data = readInput(opt->input, opt->common);
       const auto start = std::chrono::steady_clock::now();

@@ -3,8 +3,6 @@
 
 #include <locus/synth/ground_truth_io.h>
 
-#include <algorithm>
-#include <cctype>
 #include <cmath>
 #include <cstdio>
 
@@ -189,12 +187,8 @@ registerEval(CLI::App& root, Action& action)
       if (!synth::readGroundTruth(opt->truth, gt, &err))
         throw Error(err);
       // A lines file (locus lines): the line metrics.
-      std::string ext = opt->estimate.substr(
-          std::min(opt->estimate.size(), opt->estimate.find_last_of('.')));
-      std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) {
-        return static_cast<char>(std::tolower(c));
-      });
-      if (ext == ".vtk" || ext == ".obj") {
+      const io::Format format = io::formatFromPath(opt->estimate);
+      if (format == io::Format::Vtk || format == io::Format::Obj) {
         nlohmann::json report = {{"command", "eval"},
                                  {"estimate", opt->estimate},
                                  {"ground_truth", opt->truth},
@@ -203,7 +197,7 @@ registerEval(CLI::App& root, Action& action)
           writeReport(opt->common, report);
           return;
         }
-        if (ext == ".vtk")
+        if (format == io::Format::Vtk)
           throw Error(opt->estimate + ": no polylines to score");
       }
       const io::CloudData est = readInput(opt->estimate, opt->common);

@@ -4,6 +4,7 @@
 /// instantiations of PrincipalDirectionField for common point types. Users
 /// with other point types define PCL_NO_PRECOMPILE.
 #include <locus/common/lbfgs.h>
+#include <locus/common/local_frame.h>
 #include <locus/common/robust_statistics.h>
 #include <locus/features/impl/principal_direction_field.hpp>
 
@@ -290,10 +291,13 @@ surfaceHeight(const std::vector<Eigen::Vector3d>& positions,
               std::size_t j)
 {
   const CurvatureRecord& r = model[i];
-  const Eigen::Vector3d d = positions[j] - positions[i];
-  const double tu = d.dot(r.u.cast<double>()), tv = d.dot(r.v.cast<double>());
-  return d.dot(r.w.cast<double>()) +
-         0.5 * (r.s_uu * tu * tu + 2.0 * r.s_uv * tu * tv + r.s_vv * tv * tv);
+  return detail::quadricHeight<double>(positions[j] - positions[i],
+                                       r.w.cast<double>(),
+                                       r.u.cast<double>(),
+                                       r.v.cast<double>(),
+                                       r.s_uu,
+                                       r.s_uv,
+                                       r.s_vv);
 }
 
 /// The cloud's robust scale of those heights over the minimum neighbourhoods

@@ -4,6 +4,8 @@
 #include <locus/surface/curvature_line_tracer.h>
 #include <locus/surface/impl/curvature_line_tracer.hpp>
 
+#include <locus/common/local_frame.h>
+
 #include <pcl/conversions.h>
 
 #include <algorithm>
@@ -19,37 +21,6 @@ namespace locus {
 namespace {
 
 constexpr double kDegree = 3.14159265358979323846 / 180.0;
-
-double
-secondsSince(std::chrono::steady_clock::time_point start)
-{
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
-      .count();
-}
-
-/// Distance from `p` to the segment `a -> b`.
-double
-segmentDistance(const Eigen::Vector3d& p,
-                const Eigen::Vector3d& a,
-                const Eigen::Vector3d& b)
-{
-  const Eigen::Vector3d ab = b - a;
-  const double len2 = ab.squaredNorm();
-  const double t = len2 > 0.0 ? std::clamp((p - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
-  return (a + t * ab - p).norm();
-}
-
-/// The unit normal of a record: corrected, else the frame's.
-Eigen::Vector3d
-recordNormal(const CurvatureRecord& r)
-{
-  Eigen::Vector3d n = r.corrected_normal.cast<double>();
-  if (!n.allFinite() || n.squaredNorm() < 1e-12)
-    n = r.w.cast<double>();
-  if (!n.allFinite() || n.squaredNorm() < 1e-12)
-    return Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
-  return n.normalized();
-}
 
 } // namespace
 
@@ -191,7 +162,7 @@ LineTracerEngine::prepare(const pcl::PointCloud<pcl::PointNormal>::ConstPtr& clo
     model_ = field.getModel();
     report.field_computed = true;
   }
-  report.field_seconds = secondsSince(start);
+  report.field_seconds = detail::secondsSince(start);
   start = std::chrono::steady_clock::now();
   cells_.setNumberOfThreads(threads);
   cells_.setOptions(options.cell_options);
@@ -199,7 +170,7 @@ LineTracerEngine::prepare(const pcl::PointCloud<pcl::PointNormal>::ConstPtr& clo
     report.message = "the cells failed: " + cells_.getReport().message;
     return false;
   }
-  report.cells_seconds = secondsSince(start);
+  report.cells_seconds = detail::secondsSince(start);
   if (progress && !progress(0.9)) {
     report.cancelled = true;
     report.message = "cancelled";
@@ -213,7 +184,7 @@ LineTracerEngine::prepare(const pcl::PointCloud<pcl::PointNormal>::ConstPtr& clo
   for (std::size_t i = 0; i < n; ++i) {
     const auto& p = (*cloud)[i];
     positions_[i] = Eigen::Vector3d(p.x, p.y, p.z);
-    normals_[i] = recordNormal((*model_)[i]);
+    normals_[i] = cells_.normal(i).cast<double>(); // corrected, else the frame's
     if (positions_[i].allFinite())
       box.extend(positions_[i]);
   }
@@ -632,7 +603,7 @@ LineTracerEngine::stopAt(Half& half,
       const Eigen::Vector3d v = half.start - half.c;
       const double ahead = v.dot(half.d);
       const double lateral = (v - ahead * half.d).norm();
-      const double passed = segmentDistance(half.start, prev, half.c);
+      const double passed = detail::pointSegmentDistance(half.start, prev, half.c);
       const bool before = ahead > 0.0 && ahead < reach && lateral < reach;
       if (before || passed < reach) {
         half.closure_gap = before ? std::min(lateral, passed) : passed;

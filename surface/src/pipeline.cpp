@@ -13,13 +13,6 @@ namespace locus {
 
 namespace {
 
-double
-secondsSince(std::chrono::steady_clock::time_point start)
-{
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
-      .count();
-}
-
 /// True when some point has a finite, non-zero normal.
 bool
 hasNormals(const pcl::PointCloud<pcl::PointNormal>& cloud)
@@ -105,7 +98,7 @@ Pipeline::normals(pcl::PointCloud<pcl::PointNormal>::Ptr& cloud, PipelineResult&
     return fail("normals", "cannot estimate normals (too few valid points?)", out);
   cloud = oriented;
   report_.normals_estimated = true;
-  report_.normals_seconds = secondsSince(start);
+  report_.normals_seconds = detail::secondsSince(start);
   return true;
 }
 
@@ -135,7 +128,7 @@ Pipeline::outliers(pcl::PointCloud<pcl::PointNormal>::Ptr& cloud, PipelineResult
   pcl::copyPointCloud(*cloud, out.survivors, *survivors);
   report_.outliers_removed = cloud->size() - survivors->size();
   cloud = survivors;
-  report_.outliers_seconds = secondsSince(start);
+  report_.outliers_seconds = detail::secondsSince(start);
   return true;
 }
 
@@ -158,7 +151,7 @@ Pipeline::denoising(pcl::PointCloud<pcl::PointNormal>::Ptr& cloud, PipelineResul
                                                : denoiser.getReport().message,
                 out);
   cloud = moved;
-  report_.denoising_seconds = secondsSince(start);
+  report_.denoising_seconds = detail::secondsSince(start);
   return true;
 }
 
@@ -179,7 +172,7 @@ Pipeline::field(const pcl::PointCloud<pcl::PointNormal>::Ptr& cloud,
                 field.getReport().cancelled ? "cancelled" : field.getReport().message,
                 out);
   out.model = field.getModel();
-  report_.field_seconds = secondsSince(start);
+  report_.field_seconds = detail::secondsSince(start);
   return true;
 }
 
@@ -191,7 +184,7 @@ Pipeline::run(const pcl::PointCloud<pcl::PointNormal>::ConstPtr& input,
   report_ = PipelineReport();
   out = PipelineResult();
   auto finish = [&](bool ok) {
-    report_.seconds = secondsSince(start);
+    report_.seconds = detail::secondsSince(start);
     return ok;
   };
   std::string why;

@@ -41,17 +41,6 @@ namespace {
 /// chunk order, so they do not depend on the thread count.
 constexpr std::size_t kChunk = 2048;
 
-double
-pointSegmentDistance(const Eigen::Vector3d& x,
-                     const Eigen::Vector3d& a,
-                     const Eigen::Vector3d& b)
-{
-  const Eigen::Vector3d ab = b - a;
-  const double len2 = ab.squaredNorm();
-  const double t = len2 > 0.0 ? std::clamp((x - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
-  return (a + t * ab - x).norm();
-}
-
 } // namespace
 
 SurfaceCells::SurfaceCells(unsigned int nr_threads)
@@ -620,8 +609,8 @@ SurfaceCells::findNear(int family,
     for (std::size_t h = 0; h < queue.size(); ++h) {
       const std::uint32_t c = queue[h];
       for (std::uint32_t s = heads[c]; s != kNone; s = segs[s].next) {
-        const double dist =
-            pointSegmentDistance(q, segs[s].a.cast<double>(), segs[s].b.cast<double>());
+        const double dist = detail::pointSegmentDistance(
+            q, segs[s].a.cast<double>(), segs[s].b.cast<double>());
         if (dist <= distance)
           out.push_back(SegmentHit{s, dist});
       }

@@ -7,3 +7,6 @@ locus_add_test(test_surface_cells SOURCES test_surface_cells.cpp
 locus_add_test(test_curvature_line_tracer SOURCES test_curvature_line_tracer.cpp
                DEPENDS locus::surface locus::filters locus::synth locus_test_support
                LABELS surface)
+locus_add_test(test_pipeline SOURCES test_pipeline.cpp
+               DEPENDS locus::surface locus::filters locus::synth locus_test_support
+               LABELS surface)

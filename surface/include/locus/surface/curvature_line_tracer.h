@@ -627,6 +627,8 @@ protected:
   std::string getClassName() const override { return "CurvatureLineTracer"; }
 
 private:
+  /// Forgets the field, the cells and the lines (their input changed).
+  void forget();
   /// Adds a finished line to the report's counts.
   void count(const CurvatureLine& line);
 

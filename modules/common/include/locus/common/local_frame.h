@@ -1,6 +1,6 @@
 /// \file local_frame.h
-/// \brief Local frames every stage shares: the tangent basis of a normal and
-/// the height of a point over a fitted quadric.
+/// \brief Local frames every stage shares: the tangent basis of a normal, the
+/// height of a point over a fitted quadric, the distance to a segment.
 /// \ingroup common
 #pragma once
 
@@ -16,6 +16,19 @@ namespace detail {
 /// projected).
 LOCUS_EXPORTS void
 tangentBasis(const Eigen::Vector3d& w, Eigen::Vector3d& u, Eigen::Vector3d& v);
+
+/// Distance from `x` to the segment `a -> b` (to `a` when it is a point).
+inline double
+pointSegmentDistance(const Eigen::Vector3d& x,
+                     const Eigen::Vector3d& a,
+                     const Eigen::Vector3d& b)
+{
+  const Eigen::Vector3d ab = b - a;
+  const double len2 = ab.squaredNorm();
+  double t = len2 > 0.0 ? (x - a).dot(ab) / len2 : 0.0;
+  t = t < 0.0 ? 0.0 : (t > 1.0 ? 1.0 : t);
+  return (a + t * ab - x).norm();
+}
 
 /// \brief Height of the offset `d` (a point minus the fit's centre) over the
 /// quadric of a shape operator `S = [s_uu s_uv; s_uv s_vv]` in the tangent

@@ -6,6 +6,7 @@
 
 #include <locus/common/export.h>
 
+#include <chrono>
 #include <functional>
 #include <string>
 
@@ -34,6 +35,14 @@ struct StageStatus
 };
 
 namespace detail {
+
+/// Wall-clock seconds since `start` (the reports' `seconds`).
+inline double
+secondsSince(std::chrono::steady_clock::time_point start)
+{
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+      .count();
+}
 
 /// \brief The checks of a stage's `validate()`: each failed check prints one
 /// `PCL_ERROR` naming the option and its bad value, and the first failure is

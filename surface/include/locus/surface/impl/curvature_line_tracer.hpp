@@ -22,11 +22,18 @@ CurvatureLineTracer<PointT>::setNumberOfThreads(unsigned int nr_threads)
 
 template <typename PointT>
 void
+CurvatureLineTracer<PointT>::forget()
+{
+  engine_.reset();
+  lines_.clear();
+}
+
+template <typename PointT>
+void
 CurvatureLineTracer<PointT>::setInputCloud(const PointCloudConstPtr& cloud)
 {
   pcl::PCLSurfaceBase<PointT>::setInputCloud(cloud);
-  engine_.reset();
-  lines_.clear();
+  forget();
   report_ = CurvatureLineTracerReport();
 }
 
@@ -37,8 +44,7 @@ CurvatureLineTracer<PointT>::setCurvatureModel(const CurvatureModel::ConstPtr& m
   if (!modelFitsCloud(model, input_, std::string("CurvatureLineTracer")))
     return false;
   input_model_ = model;
-  engine_.reset();
-  lines_.clear();
+  forget();
   return true;
 }
 
@@ -47,8 +53,7 @@ void
 CurvatureLineTracer<PointT>::resetCurvatureModel()
 {
   input_model_.reset();
-  engine_.reset();
-  lines_.clear();
+  forget();
 }
 
 template <typename PointT>
@@ -56,8 +61,7 @@ void
 CurvatureLineTracer<PointT>::setOptions(const CurvatureLineTracerOptions& options)
 {
   options_ = options;
-  engine_.reset();
-  lines_.clear();
+  forget();
 }
 
 template <typename PointT>
@@ -65,8 +69,7 @@ void
 CurvatureLineTracer<PointT>::setDirectionOptions(const DirectionFieldOptions& options)
 {
   options_.direction_options = options;
-  engine_.reset();
-  lines_.clear();
+  forget();
 }
 
 template <typename PointT>
@@ -74,8 +77,7 @@ void
 CurvatureLineTracer<PointT>::setCellOptions(const SurfaceCellsOptions& options)
 {
   options_.cell_options = options;
-  engine_.reset();
-  lines_.clear();
+  forget();
 }
 
 template <typename PointT>
@@ -107,8 +109,7 @@ CurvatureLineTracer<PointT>::prepare()
     if (!report_.success)
       PCL_ERROR("[locus::CurvatureLineTracer::prepare] %s\n", report_.message.c_str());
   }
-  report_.seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  report_.seconds = detail::secondsSince(start);
   return report_.success;
 }
 
@@ -152,8 +153,7 @@ CurvatureLineTracer<PointT>::traceLine(std::uint32_t seed, int family)
   }
   const auto start = std::chrono::steady_clock::now();
   line = engine_.trace(seed, family, options_);
-  report_.trace_seconds +=
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  report_.trace_seconds += detail::secondsSince(start);
   count(line);
   lines_.push_back(line);
   return line;
@@ -195,8 +195,7 @@ CurvatureLineTracer<PointT>::traceNetwork(CurvatureLines& out)
   for (const CurvatureLine& line : lines)
     count(line);
   lines_ = std::move(lines);
-  report_.trace_seconds +=
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  report_.trace_seconds += detail::secondsSince(start);
   out.lines = lines_;
   out.cells = std::make_shared<const SurfaceCells>(engine_.cells());
   out.model = engine_.model();
