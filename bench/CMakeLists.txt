@@ -128,7 +128,17 @@ locus_set_warnings(umbilic_flags)
 # line_mesh_route: the mesh route to lines of curvature as line_tracer's peer
 # (PCL Poisson depth 6/7/8 or greedy projection, libigl-style quadric
 # curvature per vertex, face-to-face streamlines), scored like line_tracer.
+add_library(locus_bench_mesh_route STATIC mesh_route.cpp)
+target_link_libraries(locus_bench_mesh_route PUBLIC locus::synth ${PCL_LIBRARIES}
+                                             OpenMP::OpenMP_CXX)
+locus_set_warnings(locus_bench_mesh_route)
 add_executable(line_mesh_route line_mesh_route.cpp)
-target_link_libraries(line_mesh_route PRIVATE locus::synth ${PCL_LIBRARIES}
-                                              OpenMP::OpenMP_CXX)
+target_link_libraries(line_mesh_route PRIVATE locus_bench_mesh_route)
 locus_set_warnings(line_mesh_route)
+
+# line_network: the network of lines as `locus lines` makes it (the default
+# Pipeline + traceNetwork) beside the mesh route in the same run, one scorer.
+add_executable(line_network line_network.cpp)
+target_link_libraries(line_network PRIVATE locus::surface locus::filters
+                                           locus_bench_mesh_route)
+locus_set_warnings(line_network)

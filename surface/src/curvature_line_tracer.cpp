@@ -418,7 +418,12 @@ struct LineTracerEngine::Half
   std::vector<LineSample> samples;   ///< in tracing order, seed first
   LineStepStats* stats{nullptr};
   double closure_gap{0.0};
-  std::vector<SegmentHit> hits;     ///< scratch
+  std::vector<SegmentHit> hits; ///< scratch
+  /// The proximity cache (stopAt): the pieces found within `near_radius` of
+  /// the sample at arc `near_arc`, whose separation was `near_sep`; negative
+  /// radius: none.
+  std::vector<std::uint32_t> near;
+  double near_radius{-1.0}, near_arc{0.0}, near_sep{0.0};
   std::vector<CellPiece> pieces;    ///< scratch
   std::vector<std::uint32_t> cells; ///< crossed, in tracing order
 };
@@ -584,6 +589,32 @@ LineTracerEngine::registerSegment(Half& half)
       half.family, half.id, a.arc, b.arc, a.position, b.position, half.site);
 }
 
+void
+LineTracerEngine::nearPieces(Half& half, double sep) const
+{
+  // The pieces within `sep` of the last sample are among those within
+  // `near_radius` of the cached query point when the arc travelled since (a
+  // bound on the distance) plus `sep` stays inside it. Pieces of other lines
+  // do not change while one line is traced; this line's own new pieces are
+  // within the travelled arc, below the spiral window (2 sep), so they could
+  // not stop it: the cache changes no decision, it only saves cell walks.
+  // The query looks 1.5 sep out and is redone when `sep` halves.
+  const double travelled = half.arc - half.near_arc;
+  if (half.near_radius >= 0.0 && travelled + sep <= half.near_radius &&
+      sep >= 0.5 * half.near_sep)
+    return;
+  half.near.clear();
+  half.near_radius = -1.0;
+  if (!cells_.findNear(
+          half.family, half.samples.back().position, 1.5 * sep, half.site, half.hits))
+    return;
+  for (const SegmentHit& hit : half.hits)
+    half.near.push_back(hit.segment);
+  half.near_radius = 1.5 * sep;
+  half.near_arc = half.arc;
+  half.near_sep = sep;
+}
+
 LineStop
 LineTracerEngine::stopAt(Half& half,
                          const Eigen::Vector3d& prev,
@@ -613,11 +644,15 @@ LineTracerEngine::stopAt(Half& half,
   }
   const LineSample& last = half.samples.back();
   const double sep = separation(last.k_across, options);
-  cells_.findNear(half.family, last.position, sep, half.site, half.hits);
+  nearPieces(half, sep);
   const double window = 2.0 * sep + 4.0 * half.start_step;
   bool spiral = false;
-  for (const SegmentHit& hit : half.hits) {
-    const FlowSegment& seg = cells_.segment(half.family, hit.segment);
+  const Eigen::Vector3d x = last.position.cast<double>();
+  for (const std::uint32_t id : half.near) {
+    const FlowSegment& seg = cells_.segment(half.family, id);
+    if (detail::pointSegmentDistance(x, seg.a.cast<double>(), seg.b.cast<double>()) >
+        sep)
+      continue;
     if (seg.line != half.id)
       return LineStop::Proximity;
     const double a = last.arc;

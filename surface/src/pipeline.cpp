@@ -113,7 +113,12 @@ Pipeline::outliers(pcl::PointCloud<pcl::PointNormal>::Ptr& cloud, PipelineResult
   const auto start = std::chrono::steady_clock::now();
   IRLSOutlierRemoval<pcl::PointNormal> sor;
   sor.setNumberOfThreads(threads_);
-  sor.setOptions(options_.outlier_options);
+  // Every later step estimates its own model (the denoiser on the survivors,
+  // the field on the denoised points): the filter's survivor model would be
+  // two passes of the estimator computed and thrown away.
+  IRLSOutlierOptions o = options_.outlier_options;
+  o.compute_survivor_model = false;
+  sor.setOptions(o);
   sor.setProgressCallback(part(0.05, 0.35));
   sor.setInputCloud(cloud);
   pcl::PointCloud<pcl::PointNormal> kept;

@@ -14,7 +14,6 @@
 #include <chrono>
 #include <cmath>
 #include <memory>
-#include <unordered_set>
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -588,7 +587,7 @@ SurfaceCells::segmentsInCell(int family,
     out.push_back(s);
 }
 
-void
+bool
 SurfaceCells::findNear(int family,
                        const Eigen::Vector3f& x,
                        double distance,
@@ -598,13 +597,25 @@ SurfaceCells::findNear(int family,
   out.clear();
   const std::uint32_t first = locate(x, hint);
   if (first == kNone)
-    return;
+    return false;
   const auto& segs = segments_[family & 1];
   const auto& heads = heads_[family & 1];
   const Eigen::Vector3d q = x.cast<double>();
   double r_max = radius_[first];
-  std::unordered_set<std::uint32_t> seen{first};
-  std::vector<std::uint32_t> queue{first}, deferred;
+  // Per-thread scratch: a visit stamp per cell (a fresh generation per call,
+  // so nothing is cleared or allocated per call) and the walk's queues.
+  thread_local std::vector<std::uint32_t> stamp;
+  thread_local std::uint32_t generation = 0;
+  thread_local std::vector<std::uint32_t> queue, deferred, still;
+  if (stamp.size() < positions_.size())
+    stamp.resize(positions_.size(), 0);
+  if (++generation == 0) { // wrapped: forget every old stamp
+    std::fill(stamp.begin(), stamp.end(), 0);
+    generation = 1;
+  }
+  stamp[first] = generation;
+  queue.assign(1, first);
+  deferred.clear();
   for (;;) {
     for (std::size_t h = 0; h < queue.size(); ++h) {
       const std::uint32_t c = queue[h];
@@ -615,8 +626,9 @@ SurfaceCells::findNear(int family,
           out.push_back(SegmentHit{s, dist});
       }
       for (const auto j : neighbours(c)) {
-        if (!seen.insert(j).second)
+        if (stamp[j] == generation)
           continue;
+        stamp[j] = generation;
         if ((positions_[j].cast<double>() - q).norm() <= distance + r_max) {
           r_max = std::max(r_max, static_cast<double>(radius_[j]));
           queue.push_back(j);
@@ -626,7 +638,7 @@ SurfaceCells::findNear(int family,
     }
     // A cell passed over before r_max grew may be within reach now.
     queue.clear();
-    std::vector<std::uint32_t> still;
+    still.clear();
     for (const auto j : deferred)
       if ((positions_[j].cast<double>() - q).norm() <= distance + r_max) {
         r_max = std::max(r_max, static_cast<double>(radius_[j]));
@@ -640,6 +652,7 @@ SurfaceCells::findNear(int family,
   std::sort(out.begin(), out.end(), [](const SegmentHit& a, const SegmentHit& b) {
     return a.segment < b.segment;
   });
+  return true;
 }
 
 std::size_t

@@ -354,6 +354,9 @@ private:
   LineStop traceHalf(Half& half, const CurvatureLineTracerOptions& options);
   /// One step of a half; false with `stop` set when the line ends there.
   bool step(Half& half, const CurvatureLineTracerOptions& options, LineStop& stop);
+  /// The same-family pieces that may lie within `sep` of the half's last
+  /// sample, into `half.near` (cached across steps).
+  void nearPieces(Half& half, double sep) const;
   /// The stopping rules at a new sample (proximity, spiral, closure, regions,
   /// boundary, bounds).
   LineStop stopAt(Half& half,

@@ -34,7 +34,9 @@ struct PipelineOptions
   /// PCA normals, oriented, when the input has none (OrientedNormalsOptions;
   /// its `threads` is the pipeline's).
   OrientedNormalsOptions normal_options{};
-  /// Outlier removal (it estimates the curvature it votes with).
+  /// Outlier removal (it estimates the curvature it votes with). Its
+  /// `compute_survivor_model` is ignored: the pipeline never re-estimates the
+  /// survivors there, as the next step estimates its own model.
   IRLSOutlierOptions outlier_options{};
   /// Denoising (it estimates its own model, one pass by default).
   NormalDenoisingOptions denoising_options{};

@@ -240,8 +240,9 @@ public:
   /// The pieces of `family` in cell i (ids, most recent first).
   void segmentsInCell(int family, std::size_t i, std::vector<std::uint32_t>& out) const;
   /// \brief Every piece of `family` within `distance` of `x` (sorted by id),
-  /// walking cells from `hint` (a cell near `x`).
-  void findNear(int family,
+  /// walking cells from `hint` (a cell near `x`). False (and `out` empty)
+  /// when `x` lies in no cell.
+  bool findNear(int family,
                 const Eigen::Vector3f& x,
                 double distance,
                 std::uint32_t hint,
