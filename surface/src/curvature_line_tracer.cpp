@@ -754,17 +754,15 @@ LineTracerEngine::traceFrom(const Projection& p0,
   backward.d = -p0.direction;
 
   // A seed within the separation of a line of its family starts no line.
-  cells_.findNear(family,
-                  p0.position.cast<float>(),
-                  separation(p0.k_across, options),
-                  p0.site,
-                  forward.hits);
-  for (const SegmentHit& hit : forward.hits)
-    if (cells_.segment(family, hit.segment).line != line.id) {
-      line.samples = forward.samples;
-      line.stop_start = line.stop_end = LineStop::Proximity;
-      return;
-    }
+  if (cells_.anyNear(family,
+                     p0.position.cast<float>(),
+                     separation(p0.k_across, options),
+                     p0.site,
+                     line.id)) {
+    line.samples = forward.samples;
+    line.stop_start = line.stop_end = LineStop::Proximity;
+    return;
+  }
 
   line.stop_end = traceHalf(forward, options);
   if (line.stop_end == LineStop::Closed) {
@@ -858,7 +856,6 @@ LineTracerEngine::traceFamily(int family,
   std::deque<Candidate> candidates;
   const bool even = options.spacing > 0.0;
   const double spacing = options.spacing * spacing_;
-  std::vector<SegmentHit> hits;
   std::size_t next = 0;
   for (std::size_t round = 0;; ++round) {
     if (lines.size() >= static_cast<std::size_t>(options.max_lines))
@@ -883,9 +880,8 @@ LineTracerEngine::traceFamily(int family,
     // projection: most seeds end here).
     const CurvatureRecord& rh = (*model_)[c.hint];
     const double k_across = family == 0 ? rh.k2 : rh.k1;
-    cells_.findNear(
-        family, c.x.cast<float>(), seedSeparation(k_across, options), c.hint, hits);
-    if (!hits.empty())
+    if (cells_.anyNear(
+            family, c.x.cast<float>(), seedSeparation(k_across, options), c.hint))
       continue;
     CurvatureLine line = from_point
                              ? trace(c.hint, family, options)
@@ -982,10 +978,8 @@ LineTracerEngine::coverage(int family, const CurvatureLineTracerOptions& options
     const double d = options.spacing > 0.0
                          ? options.spacing * spacing_
                          : separation(family == 0 ? r.k2 : r.k1, options);
-    std::vector<SegmentHit> hits;
-    cells_.findNear(
-        family, positions_[i].cast<float>(), d, static_cast<std::uint32_t>(i), hits);
-    covered[i] = !hits.empty();
+    covered[i] = cells_.anyNear(
+        family, positions_[i].cast<float>(), d, static_cast<std::uint32_t>(i));
   }
   std::size_t total = 0, hit = 0;
   for (std::size_t i = 0; i < n; ++i) {

@@ -587,14 +587,14 @@ SurfaceCells::segmentsInCell(int family,
     out.push_back(s);
 }
 
+template <class Visit>
 bool
-SurfaceCells::findNear(int family,
+SurfaceCells::walkNear(int family,
                        const Eigen::Vector3f& x,
                        double distance,
                        std::uint32_t hint,
-                       std::vector<SegmentHit>& out) const
+                       Visit&& visit) const
 {
-  out.clear();
   const std::uint32_t first = locate(x, hint);
   if (first == kNone)
     return false;
@@ -622,8 +622,8 @@ SurfaceCells::findNear(int family,
       for (std::uint32_t s = heads[c]; s != kNone; s = segs[s].next) {
         const double dist = detail::pointSegmentDistance(
             q, segs[s].a.cast<double>(), segs[s].b.cast<double>());
-        if (dist <= distance)
-          out.push_back(SegmentHit{s, dist});
+        if (dist <= distance && visit(s, dist))
+          return true;
       }
       for (const auto j : neighbours(c)) {
         if (stamp[j] == generation)
@@ -647,12 +647,43 @@ SurfaceCells::findNear(int family,
         still.push_back(j);
     deferred.swap(still);
     if (queue.empty())
-      break;
+      return true;
   }
+}
+
+bool
+SurfaceCells::findNear(int family,
+                       const Eigen::Vector3f& x,
+                       double distance,
+                       std::uint32_t hint,
+                       std::vector<SegmentHit>& out) const
+{
+  out.clear();
+  const bool located =
+      walkNear(family, x, distance, hint, [&](std::uint32_t s, double d) {
+        out.push_back(SegmentHit{s, d});
+        return false; // every piece
+      });
   std::sort(out.begin(), out.end(), [](const SegmentHit& a, const SegmentHit& b) {
     return a.segment < b.segment;
   });
-  return true;
+  return located;
+}
+
+bool
+SurfaceCells::anyNear(int family,
+                      const Eigen::Vector3f& x,
+                      double distance,
+                      std::uint32_t hint,
+                      std::uint32_t exclude_line) const
+{
+  bool found = false;
+  const auto& segs = segments_[family & 1];
+  walkNear(family, x, distance, hint, [&](std::uint32_t s, double) {
+    found = segs[s].line != exclude_line;
+    return found; // stop at the first
+  });
+  return found;
 }
 
 std::size_t

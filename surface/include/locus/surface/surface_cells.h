@@ -247,10 +247,26 @@ public:
                 double distance,
                 std::uint32_t hint,
                 std::vector<SegmentHit>& out) const;
+  /// \brief True when a piece of `family` of a line other than `exclude_line`
+  /// lies within `distance` of `x` (findNear's walk, stopped at the first).
+  bool anyNear(int family,
+               const Eigen::Vector3f& x,
+               double distance,
+               std::uint32_t hint,
+               std::uint32_t exclude_line = kNone) const;
   /// Memory of the registry, in bytes.
   std::size_t registryBytes() const;
 
 private:
+  /// The walk of findNear: `visit(piece, distance)` for each piece within
+  /// `distance` until it returns true; false when `x` lies in no cell.
+  template <class Visit>
+  bool walkNear(int family,
+                const Eigen::Vector3f& x,
+                double distance,
+                std::uint32_t hint,
+                Visit&& visit) const;
+
   bool build(const std::vector<Eigen::Vector3f>& positions,
              const CurvatureModel& model,
              bool model_matches);
