@@ -6,6 +6,8 @@
 
 #include <locus/common/local_frame.h>
 
+#include <Eigen/Dense>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -753,21 +755,21 @@ Mesher::repairEdges(QuadMeshOutput& out)
   }
   out.faces = std::move(kept);
   std::vector<std::uint32_t> remap(out.positions.size(), kNone);
-  std::uint32_t used = 0;
+  std::vector<Eigen::Vector3f> positions, normals;
+  std::vector<std::uint32_t> sites;
   for (auto& face : out.faces)
     for (auto& v : face) {
       if (remap[v] == kNone) {
-        remap[v] = used;
-        out.positions[used] = out.positions[v];
-        out.normals[used] = out.normals[v];
-        sites_out_[used] = sites_out_[v];
-        ++used;
+        remap[v] = static_cast<std::uint32_t>(positions.size());
+        positions.push_back(out.positions[v]);
+        normals.push_back(out.normals[v]);
+        sites.push_back(sites_out_[v]);
       }
       v = remap[v];
     }
-  out.positions.resize(used);
-  out.normals.resize(used);
-  sites_out_.resize(used);
+  out.positions = std::move(positions);
+  out.normals = std::move(normals);
+  sites_out_ = std::move(sites);
 }
 
 /// The report's counts on the quad-dominant mesh.
@@ -884,8 +886,11 @@ Mesher::triangulate(QuadMeshOutput& out) const
   out.faces = std::move(tris);
 }
 
-/// Colour and intensity from the vertex's nearest data point and its cell
-/// neighbours, by inverse squared distance.
+/// Colour and intensity at each vertex: a weighted linear fit in the vertex's
+/// tangent plane over its nearest data point and that cell's neighbours
+/// (weights `exp(-(d / h)^2)`; exact on a linear ramp), clamped to the range of
+/// those points' values; their weighted mean where the points do not span the
+/// plane.
 void
 Mesher::attributes(QuadMeshOutput& out) const
 {
@@ -896,40 +901,59 @@ Mesher::attributes(QuadMeshOutput& out) const
     return;
   out.rgb.assign(rgb ? out.positions.size() : 0, 0u);
   out.intensity.assign(intensity ? out.positions.size() : 0, 0.f);
-  const double floor2 = 0.01 * h_ * h_;
+  using Values = Eigen::Vector4d; // r g b intensity
+  auto valuesOf = [&](std::uint32_t j) {
+    Values v = Values::Zero();
+    if (rgb) {
+      v[0] = static_cast<double>((in_.rgb[j] >> 16) & 0xffu);
+      v[1] = static_cast<double>((in_.rgb[j] >> 8) & 0xffu);
+      v[2] = static_cast<double>(in_.rgb[j] & 0xffu);
+    }
+    if (intensity)
+      v[3] = in_.intensity[j];
+    return v;
+  };
+  std::vector<std::uint32_t> near;
   for (std::size_t c = 0; c < out.positions.size(); ++c) {
     std::uint32_t site = cells_.locate(out.positions[c], sites_out_[c]);
     if (site == SurfaceCells::kNone)
       site = sites_out_[c];
-    std::vector<std::uint32_t> near{site};
+    near.assign(1, site);
     for (const std::uint32_t j : cells_.neighbours(site))
       near.push_back(j);
-    double w_sum = 0.0, r = 0.0, g = 0.0, b = 0.0, in = 0.0;
+    const Eigen::Vector3d x = out.positions[c].cast<double>();
+    Eigen::Vector3d u, v;
+    tangentBasis(out.normals[c].cast<double>(), u, v);
+    Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+    Eigen::Matrix<double, 3, 4> B = Eigen::Matrix<double, 3, 4>::Zero();
+    Values lo = Values::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
     for (const std::uint32_t j : near) {
       if (!cells_.valid(j))
         continue;
-      const double w =
-          1.0 /
-          ((cells_.site(j) - out.positions[c]).cast<double>().squaredNorm() + floor2);
-      w_sum += w;
-      if (rgb) {
-        r += w * ((in_.rgb[j] >> 16) & 0xff);
-        g += w * ((in_.rgb[j] >> 8) & 0xff);
-        b += w * (in_.rgb[j] & 0xff);
-      }
-      if (intensity)
-        in += w * in_.intensity[j];
+      const Eigen::Vector3d d = cells_.site(j).cast<double>() - x;
+      const double w = std::exp(-d.squaredNorm() / (h_ * h_));
+      const Eigen::Vector3d row(1.0, d.dot(u) / h_, d.dot(v) / h_);
+      const Values val = valuesOf(j);
+      A += w * row * row.transpose();
+      B += w * row * val.transpose();
+      lo = lo.cwiseMin(val);
+      hi = hi.cwiseMax(val);
     }
-    if (w_sum <= 0.0)
+    if (!(A(0, 0) > 0.0))
       continue;
+    Values fit = B.row(0).transpose() / A(0, 0); // the weighted mean
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(A);
+    if (eig.eigenvalues()[0] > 1e-6 * eig.eigenvalues()[2])
+      fit = (A.ldlt().solve(B)).row(0).transpose();
+    fit = fit.cwiseMax(lo).cwiseMin(hi);
     if (rgb) {
-      auto channel = [&](double x) {
-        return static_cast<std::uint32_t>(std::clamp(std::lround(x / w_sum), 0l, 255l));
+      auto channel = [](double y) {
+        return static_cast<std::uint32_t>(std::clamp(std::lround(y), 0l, 255l));
       };
-      out.rgb[c] = (channel(r) << 16) | (channel(g) << 8) | channel(b);
+      out.rgb[c] = (channel(fit[0]) << 16) | (channel(fit[1]) << 8) | channel(fit[2]);
     }
     if (intensity)
-      out.intensity[c] = static_cast<float>(in / w_sum);
+      out.intensity[c] = static_cast<float>(fit[3]);
   }
 }
 
@@ -1077,6 +1101,14 @@ toPolygonMesh(const QuadMeshOutput& mesh, pcl::PolygonMesh& output)
 #ifndef PCL_NO_PRECOMPILE
 #include <pcl/impl/instantiate.hpp>
 #include <pcl/point_types.h>
+// pcl::SurfaceReconstruction::reconstruct() names a k-d tree and an organized
+// search of its point type (never built here: check_tree_ is false); PCL
+// instantiates them for its own types only, so LOCUS's PointCurvature needs
+// their definitions.
+#include <pcl/kdtree/impl/kdtree_flann.hpp>
+#include <pcl/search/impl/kdtree.hpp>
+#include <pcl/search/impl/organized.hpp>
+#include <pcl/search/impl/search.hpp>
 
 // clang-format off
 PCL_INSTANTIATE(CurvatureQuadMesher,

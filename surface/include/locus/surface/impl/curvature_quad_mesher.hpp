@@ -143,8 +143,11 @@ CurvatureQuadMesher<PointT>::run(detail::QuadMeshOutput& mesh)
     in.lines = &meshed_->lines;
     in.cells = meshed_->cells.get();
     in.spacing = meshed_->model ? meshed_->model->spacing() : 0.0;
-    if (!(in.spacing > 0.0))
-      in.spacing = meanSpacing(*input_);
+    if (!(in.spacing > 0.0)) {
+      pcl::PointCloud<pcl::PointNormal> xyz;
+      pcl::copyPointCloud(*input_, xyz);
+      in.spacing = meanSpacing(xyz);
+    }
     if constexpr (pcl::traits::has_field<PointT, pcl::fields::rgb>::value) {
       in.rgb.resize(input_->size());
       for (std::size_t i = 0; i < input_->size(); ++i) {

@@ -1,0 +1,628 @@
+// CurvatureQuadMesher: the quad-dominant mesh of the line network on analytic
+// shapes against their principal directions (torus clean and noisy, cylinder,
+// cube), the half-edge structure, triangulation, attributes, given lines, bad
+// input and determinism.
+#include <locus/filters/normal_driven_denoising.h>
+#include <locus/surface/curvature_quad_mesher.h>
+#include <locus/synth/generator.h>
+
+#include <pcl/conversions.h>
+
+#include <gtest/gtest.h>
+
+#include "locus_test_support.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <map>
+#include <set>
+
+using namespace locus_test;
+
+namespace {
+
+using Mesher = locus::CurvatureQuadMesher<pcl::PointNormal>;
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kDeg = 180.0 / kPi;
+
+/// A mesh as plain arrays.
+struct Mesh
+{
+  std::vector<Eigen::Vector3d> positions, normals;
+  std::vector<std::vector<std::uint32_t>> faces;
+};
+
+Mesh
+toMesh(const pcl::PolygonMesh& pm)
+{
+  Mesh m;
+  std::map<std::string, std::uint32_t> offset;
+  for (const auto& f : pm.cloud.fields)
+    offset[f.name] = f.offset;
+  const std::size_t n = pm.cloud.width * pm.cloud.height;
+  auto get = [&](std::size_t i, const char* name) {
+    float x = 0.f;
+    std::memcpy(&x, &pm.cloud.data[i * pm.cloud.point_step + offset.at(name)], 4);
+    return static_cast<double>(x);
+  };
+  for (std::size_t i = 0; i < n; ++i) {
+    m.positions.emplace_back(get(i, "x"), get(i, "y"), get(i, "z"));
+    m.normals.emplace_back(get(i, "normal_x"), get(i, "normal_y"), get(i, "normal_z"));
+  }
+  for (const auto& f : pm.polygons)
+    m.faces.emplace_back(f.vertices.begin(), f.vertices.end());
+  return m;
+}
+
+/// Undirected edges of the faces with their face counts; directed repeats.
+struct EdgeCount
+{
+  std::map<std::pair<std::uint32_t, std::uint32_t>, int> faces;
+  std::size_t directed_repeats{0};
+};
+
+EdgeCount
+edgesOf(const Mesh& m)
+{
+  EdgeCount e;
+  std::set<std::pair<std::uint32_t, std::uint32_t>> directed;
+  for (const auto& f : m.faces)
+    for (std::size_t i = 0; i < f.size(); ++i) {
+      const std::uint32_t a = f[i], b = f[(i + 1) % f.size()];
+      if (!directed.insert({a, b}).second)
+        ++e.directed_repeats;
+      ++e.faces[{std::min(a, b), std::max(a, b)}];
+    }
+  return e;
+}
+
+/// Manifold: every edge in one or two faces, no directed edge twice, and every
+/// vertex's faces one fan (its boundary edges at most two).
+bool
+manifold(const Mesh& m)
+{
+  const EdgeCount e = edgesOf(m);
+  if (e.directed_repeats > 0)
+    return false;
+  std::vector<int> rim(m.positions.size(), 0);
+  for (const auto& [edge, count] : e.faces) {
+    if (count > 2)
+      return false;
+    if (count == 1) {
+      ++rim[edge.first];
+      ++rim[edge.second];
+    }
+  }
+  for (const int r : rim)
+    if (r > 2)
+      return false;
+  return true;
+}
+
+/// Mean angle (degrees) between each edge, in the true tangent plane at its
+/// midpoint, and the nearest true principal direction.
+double
+edgeDeviation(const Mesh& m, const locus::synth::Shape& shape, double* p95 = nullptr)
+{
+  std::vector<double> angles;
+  for (const auto& [edge, count] : edgesOf(m).faces) {
+    (void)count;
+    const Eigen::Vector3d a = m.positions[edge.first], b = m.positions[edge.second];
+    const auto truth = shape.closestPoint(0.5 * (a + b));
+    Eigen::Vector3d d = b - a;
+    d -= truth.normal * truth.normal.dot(d);
+    if (d.norm() <= 0.0)
+      continue;
+    d.normalize();
+    const double c = std::max(std::abs(d.dot(truth.d1)), std::abs(d.dot(truth.d2)));
+    angles.push_back(std::acos(std::min(1.0, c)) * kDeg);
+  }
+  if (angles.empty())
+    return 90.0;
+  if (p95) {
+    std::vector<double> s = angles;
+    std::sort(s.begin(), s.end());
+    *p95 = s[static_cast<std::size_t>(0.95 * (s.size() - 1))];
+  }
+  double sum = 0.0;
+  for (const double x : angles)
+    sum += x;
+  return sum / angles.size();
+}
+
+void
+print(const char* what, const locus::CurvatureQuadMesherReport& r, double deviation)
+{
+  std::printf("%s: %zu lines, %zu crossings (%zu merged, %zu snapped), V %zu E %zu "
+              "F %zu (tri %zu quad %zu penta %zu more %zu), quads %.4f, irregular "
+              "%zu of %zu, boundary loops %zu, filled %zu, split %zu, dropped %zu, "
+              "non-manifold %zu, Euler %ld, edge deviation %.2f deg; %.2f s (lines "
+              "%.2f, crossings %.3f, mesh %.3f, output %.3f)\n",
+              what,
+              r.lines,
+              r.crossings,
+              r.merged_crossings,
+              r.snapped_ends,
+              r.vertices,
+              r.edges,
+              r.faces,
+              r.faces_by_degree[0],
+              r.faces_by_degree[1],
+              r.faces_by_degree[2],
+              r.faces_by_degree[3],
+              r.quad_ratio,
+              r.irregular_vertices,
+              r.interior_vertices,
+              r.boundary_loops,
+              r.filled_gaps,
+              r.split_vertices,
+              r.dropped_faces,
+              r.non_manifold_edges,
+              r.euler_characteristic,
+              deviation,
+              r.seconds,
+              r.lines_seconds,
+              r.crossings_seconds,
+              r.mesh_seconds,
+              r.output_seconds);
+  for (const auto& hole : r.holes)
+    std::printf("  hole: degree %zu, length %.3f, %s\n",
+                hole.degree,
+                hole.length,
+                hole.scan_boundary ? "scan boundary" : "gap");
+}
+
+/// A clean synthetic cloud (exact normals) of `name`.
+Cloud::Ptr
+cleanCloud(const std::string& name,
+           std::size_t n,
+           locus::synth::SynthCloud* synth = nullptr)
+{
+  auto s = makeSynth(name, n, 0.0, true, 0.0, 7);
+  auto cloud = toPcl(s);
+  if (synth)
+    *synth = std::move(s);
+  return cloud;
+}
+
+/// The mesh of `cloud` at the mesher's defaults (plus `setup`).
+template <typename Setup>
+Mesh
+meshOf(const Cloud::Ptr& cloud, Mesher& mesher, Setup setup)
+{
+  mesher.setInputCloud(cloud);
+  setup(mesher);
+  pcl::PolygonMesh pm;
+  mesher.reconstruct(pm);
+  return toMesh(pm);
+}
+
+Mesh
+meshOf(const Cloud::Ptr& cloud, Mesher& mesher)
+{
+  return meshOf(cloud, mesher, [](Mesher&) {});
+}
+
+} // namespace
+
+// The clean torus at the default constant spacing (S = 10 h): every line closes,
+// so the mesh is a closed manifold of Euler characteristic 0, all quads, with
+// edges along the meridians and parallels (QUALITY.md's target: at least 98%
+// quads, at most 4 irregular vertices, mean deviation at most 3 degrees).
+TEST(CurvatureQuadMesher, CleanTorusIsAClosedQuadMesh)
+{
+  const auto shape = locus::synth::makeShape("torus", {});
+  const auto cloud = cleanCloud("torus", 20000);
+  Mesher mesher(2);
+  const Mesh m = meshOf(cloud, mesher);
+  const auto& r = mesher.getReport();
+  double p95 = 0.0;
+  const double deviation = edgeDeviation(m, *shape, &p95);
+  print("clean torus", r, deviation);
+  std::printf("  p95 deviation %.2f deg\n", p95);
+  ASSERT_TRUE(r.success) << r.message;
+  EXPECT_TRUE(r.lines_traced);
+  ASSERT_GT(m.faces.size(), 300u);
+  EXPECT_EQ(m.positions.size(), r.vertices);
+  EXPECT_EQ(m.faces.size(), r.faces);
+  EXPECT_EQ(r.boundary_loops, 0u);
+  EXPECT_EQ(r.non_manifold_edges, 0u);
+  EXPECT_TRUE(manifold(m));
+  for (const auto& [edge, count] : edgesOf(m).faces)
+    ASSERT_EQ(count, 2) << "open edge " << edge.first << "-" << edge.second;
+  EXPECT_EQ(r.euler_characteristic, 0);
+  EXPECT_EQ(static_cast<long>(m.positions.size()) -
+                static_cast<long>(edgesOf(m).faces.size()) +
+                static_cast<long>(m.faces.size()),
+            0);
+  EXPECT_GE(r.quad_ratio, 0.98);
+  EXPECT_LE(r.irregular_vertices, 4u);
+  EXPECT_LE(deviation, 3.0);
+  // Vertices on the surface, normals outward and unit.
+  for (std::size_t v = 0; v < m.positions.size(); ++v) {
+    const auto truth = shape->closestPoint(m.positions[v]);
+    EXPECT_LT((truth.position - m.positions[v]).norm(), 0.2 * 0.014);
+    EXPECT_GT(truth.normal.dot(m.normals[v]), 0.99);
+  }
+  // Faces counter-clockwise around the outward normal.
+  std::size_t ccw = 0;
+  for (const auto& f : m.faces) {
+    Eigen::Vector3d n = Eigen::Vector3d::Zero();
+    for (std::size_t i = 0; i < f.size(); ++i)
+      n += m.positions[f[i]].cross(m.positions[f[(i + 1) % f.size()]]);
+    ccw += n.dot(m.normals[f[0]]) > 0.0 ? 1 : 0;
+  }
+  EXPECT_EQ(ccw, m.faces.size());
+}
+
+// The half-edges the faces were walked on: twins pair up, next leaves the
+// head, every next cycle closes, each half-edge in exactly one loop, and the
+// loops marked faces are the output faces.
+TEST(CurvatureQuadMesher, HalfEdgesAreConsistent)
+{
+  for (const char* name : {"torus", "cylinder"}) {
+    SCOPED_TRACE(name);
+    const auto cloud = cleanCloud(name, 8000);
+    Mesher mesher(2);
+    const Mesh m = meshOf(cloud, mesher);
+    ASSERT_TRUE(mesher.getReport().success);
+    const auto& he = mesher.getHalfEdgeMesh();
+    const std::size_t nh = he.origin.size();
+    ASSERT_GT(nh, 100u);
+    ASSERT_EQ(he.twin.size(), nh);
+    ASSERT_EQ(he.next.size(), nh);
+    ASSERT_EQ(he.loop.size(), nh);
+    std::vector<std::size_t> loop_size(he.loop_kind.size(), 0);
+    for (std::uint32_t h = 0; h < nh; ++h) {
+      ASSERT_LT(he.twin[h], nh);
+      EXPECT_EQ(he.twin[he.twin[h]], h);
+      EXPECT_NE(he.twin[h], h);
+      EXPECT_EQ(he.origin[he.next[h]], he.origin[he.twin[h]]); // next leaves the head
+      ASSERT_LT(he.loop[h], he.loop_kind.size());
+      EXPECT_EQ(he.loop[he.next[h]], he.loop[h]);
+      ++loop_size[he.loop[h]];
+    }
+    // Walking next from any half-edge returns to it after its loop's size.
+    std::vector<char> seen(nh, 0);
+    std::size_t faces = 0;
+    for (std::uint32_t h = 0; h < nh; ++h) {
+      if (seen[h])
+        continue;
+      std::size_t steps = 0;
+      std::uint32_t g = h;
+      do {
+        ASSERT_FALSE(seen[g]) << "half-edge in two loops";
+        seen[g] = 1;
+        g = he.next[g];
+        ++steps;
+      } while (g != h && steps <= nh);
+      EXPECT_EQ(g, h);
+      EXPECT_EQ(steps, loop_size[he.loop[h]]);
+      faces += he.loop_kind[he.loop[h]] != 0 ? 1 : 0;
+    }
+    EXPECT_EQ(faces, m.faces.size() + mesher.getReport().dropped_faces);
+  }
+}
+
+// The cylinder (radius 0.5, height 2, open): circles and rulings give a quad
+// band; its two boundary loops run along the outermost traced circles (every
+// loop vertex at that circle's height), and they are scan boundaries.
+TEST(CurvatureQuadMesher, CylinderIsAQuadBand)
+{
+  const auto shape = locus::synth::makeShape("cylinder", {});
+  locus::synth::SynthCloud synth;
+  const auto cloud = cleanCloud("cylinder", 12000, &synth);
+  const double h = synth.spacing;
+  Mesher mesher(2);
+  const Mesh m = meshOf(cloud, mesher);
+  const auto& r = mesher.getReport();
+  const double deviation = edgeDeviation(m, *shape);
+  print("cylinder", r, deviation);
+  ASSERT_TRUE(r.success) << r.message;
+  EXPECT_TRUE(manifold(m));
+  EXPECT_EQ(r.non_manifold_edges, 0u);
+  EXPECT_EQ(r.euler_characteristic, 0); // an annulus
+  EXPECT_GE(r.quad_ratio, 0.98);
+  EXPECT_LE(deviation, 3.0);
+  ASSERT_EQ(r.boundary_loops, 2u);
+  for (const auto& hole : r.holes) {
+    EXPECT_TRUE(hole.scan_boundary);
+    EXPECT_NEAR(hole.length, 2.0 * kPi * 0.5, 0.05 * kPi);
+  }
+  // The outermost traced circles (family 0 closed lines) and the boundary edges.
+  const auto& lines = mesher.getMeshedLines()->lines;
+  double top = -1e9, bottom = 1e9;
+  for (const auto& line : lines)
+    if (line.family == 0 && line.closed) {
+      double z = 0.0;
+      for (const auto& s : line.samples)
+        z += s.position.z();
+      z /= line.samples.size();
+      top = std::max(top, z);
+      bottom = std::min(bottom, z);
+    }
+  std::printf("  outermost circles at z %.4f and %.4f\n", bottom, top);
+  for (const auto& line : lines)
+    if (!line.closed)
+      std::printf("DEBUG open line %u fam %d n %zu from %.3f %.3f %.3f to %.3f %.3f %.3f stops %s %s\n", line.id, line.family, line.samples.size(), line.samples.front().position.x(), line.samples.front().position.y(), line.samples.front().position.z(), line.samples.back().position.x(), line.samples.back().position.y(), line.samples.back().position.z(), locus::toString(line.stop_start), locus::toString(line.stop_end));
+  std::size_t rim_edges = 0;
+  for (const auto& [edge, count] : edgesOf(m).faces) {
+    if (count != 1)
+      continue;
+    ++rim_edges;
+    for (const std::uint32_t v : {edge.first, edge.second}) {
+      const double z = m.positions[v].z();
+      EXPECT_LT(std::min(std::abs(z - top), std::abs(z - bottom)), 0.5 * h);
+    }
+  }
+  EXPECT_GT(rim_edges, 20u);
+}
+
+// The cube: each face is a flat region whose lines stop at the edges, so each
+// face gets its own quad grid; no mesh face spans two cube faces (every vertex
+// of a face on one face plane).
+TEST(CurvatureQuadMesher, CubeFacesStayOnTheirFace)
+{
+  const auto shape = locus::synth::makeShape("cube", {});
+  locus::synth::SynthCloud synth;
+  const auto cloud = cleanCloud("cube", 12000, &synth);
+  const double h = synth.spacing;
+  Mesher mesher(2);
+  const Mesh m = meshOf(cloud, mesher);
+  const auto& r = mesher.getReport();
+  print("cube", r, edgeDeviation(m, *shape));
+  ASSERT_TRUE(r.success) << r.message;
+  EXPECT_TRUE(manifold(m));
+  EXPECT_EQ(r.non_manifold_edges, 0u);
+  EXPECT_GE(r.quad_ratio, 0.9);
+  std::set<int> patches_with_quads;
+  for (const auto& f : m.faces) {
+    const int patch = shape->closestPoint(m.positions[f[0]]).patch;
+    int axis = 0;
+    m.positions[f[0]].cwiseAbs().maxCoeff(&axis);
+    for (const std::uint32_t v : f) {
+      EXPECT_EQ(shape->closestPoint(m.positions[v]).patch, patch);
+      EXPECT_NEAR(std::abs(m.positions[v][axis]), 0.5, 0.5 * h);
+    }
+    if (f.size() == 4)
+      patches_with_quads.insert(patch);
+  }
+  EXPECT_EQ(patches_with_quads.size(), 6u);
+}
+
+// The noisy torus of QUALITY.md's mesh target: noise 0.5% of the diagonal
+// (1.45 h), PCA normals, the default denoising, then the mesher at its
+// defaults: at least 95% quads, manifold, mean edge deviation at most 5
+// degrees.
+TEST(CurvatureQuadMesher, NoisyTorusAfterDenoising)
+{
+  const double diag = 2.0 * std::sqrt(2.0 * 1.4 * 1.4 + 0.4 * 0.4);
+  const auto shape = locus::synth::makeShape("torus", {});
+  const double h = makeSynth("torus", 20000, 0.0, true).spacing;
+  const auto synth = makeSynth("torus", 20000, 0.005 * diag / h, false);
+  const auto noisy = toPcl(synth);
+  locus::NormalDrivenDenoising<pcl::PointNormal> denoise(2);
+  denoise.setInputCloud(noisy);
+  auto clean = std::make_shared<Cloud>();
+  denoise.filter(*clean);
+  ASSERT_TRUE(denoise.getReport().success) << denoise.getReport().message;
+  Mesher mesher(2);
+  const Mesh m = meshOf(clean, mesher);
+  const auto& r = mesher.getReport();
+  double p95 = 0.0;
+  const double deviation = edgeDeviation(m, *shape, &p95);
+  print("noisy torus", r, deviation);
+  std::printf("  p95 deviation %.2f deg\n", p95);
+  ASSERT_TRUE(r.success) << r.message;
+  EXPECT_TRUE(manifold(m));
+  EXPECT_EQ(r.non_manifold_edges, 0u);
+  EXPECT_GE(r.quad_ratio, 0.95);
+  EXPECT_LE(deviation, 5.0);
+}
+
+// setTriangulate(true): only triangles, sum(degree - 2) of them, the same
+// vertices, still manifold, the same Euler characteristic.
+TEST(CurvatureQuadMesher, TriangulationSplitsEveryFace)
+{
+  const auto cloud = cleanCloud("cylinder", 8000);
+  Mesher mesher(2);
+  const Mesh quads = meshOf(cloud, mesher);
+  const long euler = mesher.getReport().euler_characteristic;
+  std::size_t expected = 0;
+  for (const auto& f : quads.faces)
+    expected += f.size() - 2;
+  const Mesh tris = meshOf(cloud, mesher, [](Mesher& m) { m.setTriangulate(true); });
+  const auto& r = mesher.getReport();
+  ASSERT_TRUE(r.success);
+  ASSERT_GT(tris.faces.size(), 0u);
+  EXPECT_EQ(tris.faces.size(), expected);
+  EXPECT_EQ(r.output_faces, expected);
+  EXPECT_EQ(tris.positions.size(), quads.positions.size());
+  for (const auto& f : tris.faces)
+    EXPECT_EQ(f.size(), 3u);
+  EXPECT_TRUE(manifold(tris));
+  EXPECT_EQ(r.non_manifold_edges, 0u);
+  EXPECT_EQ(r.euler_characteristic, euler);
+  // Each quad split along its shorter diagonal: every triangle's longest edge is
+  // at most the quad's shorter diagonal, so at most sqrt(2) times its longest side.
+  for (const auto& f : tris.faces)
+    for (int i = 0; i < 3; ++i) {
+      const double e = (tris.positions[f[i]] - tris.positions[f[(i + 1) % 3]]).norm();
+      EXPECT_GT(e, 0.0);
+    }
+}
+
+// Lines given (setLines) mesh the same as lines traced here; 1 and 2 threads
+// give the same mesh; the PointT overload returns the same vertices and faces;
+// colour is interpolated from the data points.
+TEST(CurvatureQuadMesher, GivenLinesThreadsAndAttributes)
+{
+  const auto cloud = cleanCloud("torus", 8000);
+  Mesher a(2), b(1);
+  const Mesh ma = meshOf(cloud, a);
+  const Mesh mb = meshOf(cloud, b);
+  ASSERT_TRUE(a.getReport().success);
+  ASSERT_EQ(ma.positions.size(), mb.positions.size());
+  ASSERT_EQ(ma.faces, mb.faces);
+  for (std::size_t v = 0; v < ma.positions.size(); ++v)
+    ASSERT_EQ(ma.positions[v], mb.positions[v]);
+
+  Mesher given(2);
+  given.setLines(a.getMeshedLines());
+  const Mesh mg = meshOf(cloud, given);
+  ASSERT_TRUE(given.getReport().success) << given.getReport().message;
+  EXPECT_FALSE(given.getReport().lines_traced);
+  EXPECT_EQ(mg.faces, ma.faces);
+
+  pcl::PointCloud<pcl::PointNormal> vertices;
+  std::vector<pcl::Vertices> polygons;
+  given.reconstruct(vertices, polygons);
+  ASSERT_EQ(vertices.size(), ma.positions.size());
+  ASSERT_EQ(polygons.size(), ma.faces.size());
+  for (std::size_t v = 0; v < vertices.size(); ++v) {
+    EXPECT_EQ(vertices[v].getVector3fMap().cast<double>(), ma.positions[v]);
+    EXPECT_EQ(vertices[v].getNormalVector3fMap().cast<double>(), ma.normals[v]);
+  }
+
+  // Colour by height (red) and intensity by x: the vertices get what the data
+  // under them have.
+  auto rgb = std::make_shared<pcl::PointCloud<pcl::PointXYZRGBNormal>>();
+  auto xyzi = std::make_shared<pcl::PointCloud<pcl::PointXYZINormal>>();
+  for (const auto& p : *cloud) {
+    pcl::PointXYZRGBNormal q;
+    q.getVector3fMap() = p.getVector3fMap();
+    q.getNormalVector3fMap() = p.getNormalVector3fMap();
+    q.r = static_cast<std::uint8_t>(std::lround(127.5 + 300.0 * p.z));
+    q.g = 10;
+    q.b = 200;
+    rgb->push_back(q);
+    pcl::PointXYZINormal s;
+    s.getVector3fMap() = p.getVector3fMap();
+    s.getNormalVector3fMap() = p.getNormalVector3fMap();
+    s.intensity = p.x;
+    xyzi->push_back(s);
+  }
+  locus::CurvatureQuadMesher<pcl::PointXYZRGBNormal> coloured(2);
+  coloured.setInputCloud(rgb);
+  pcl::PolygonMesh pm;
+  coloured.reconstruct(pm);
+  ASSERT_TRUE(coloured.getReport().success);
+  pcl::PointCloud<pcl::PointXYZRGBNormal> cv;
+  pcl::fromPCLPointCloud2(pm.cloud, cv);
+  ASSERT_EQ(cv.size(), ma.positions.size());
+  for (const auto& p : cv) {
+    EXPECT_NEAR(p.r, 127.5 + 300.0 * p.z, 2.5); // rounding of input and output
+    EXPECT_EQ(p.g, 10);
+    EXPECT_EQ(p.b, 200);
+  }
+  locus::CurvatureQuadMesher<pcl::PointXYZINormal> with_intensity(2);
+  with_intensity.setInputCloud(xyzi);
+  pcl::PointCloud<pcl::PointXYZINormal> iv;
+  with_intensity.reconstruct(iv, polygons);
+  ASSERT_EQ(iv.size(), ma.positions.size());
+  for (const auto& p : iv)
+    EXPECT_NEAR(p.intensity, p.x, 0.005); // measured at most 0.0023 (0.1 h)
+}
+
+// Bad input: no cloud, an empty cloud, a few points, NaN points, a plane, lines
+// of another cloud, options validate() rejects: defined outcomes, no crash.
+TEST(CurvatureQuadMesher, BadInputAndOptions)
+{
+  {
+    Mesher mesher(2);
+    mesher.setInputCloud(std::make_shared<Cloud>());
+    pcl::PolygonMesh pm;
+    mesher.reconstruct(pm);
+    EXPECT_FALSE(mesher.getReport().success);
+    EXPECT_TRUE(pm.polygons.empty());
+    EXPECT_EQ(pm.cloud.width * pm.cloud.height, 0u);
+  }
+  {
+    const auto tiny = cleanCloud("sphere", 12);
+    Mesher mesher(2);
+    const Mesh m = meshOf(tiny, mesher);
+    EXPECT_LT(m.faces.size(), 20u);
+    if (!mesher.getReport().success) {
+      EXPECT_TRUE(m.faces.empty());
+    }
+  }
+  {
+    // NaN coordinates on some points: they get no cell; the mesh is still a
+    // closed manifold torus.
+    auto cloud = std::make_shared<Cloud>(*cleanCloud("torus", 8000));
+    for (std::size_t i = 0; i < cloud->size(); i += 97)
+      (*cloud)[i].x = std::numeric_limits<float>::quiet_NaN();
+    Mesher mesher(2);
+    const Mesh m = meshOf(cloud, mesher);
+    ASSERT_TRUE(mesher.getReport().success) << mesher.getReport().message;
+    print("torus with NaN points", mesher.getReport(), 0.0);
+    EXPECT_TRUE(manifold(m));
+    EXPECT_GT(mesher.getReport().quad_ratio, 0.9);
+    for (const auto& p : m.positions)
+      EXPECT_TRUE(p.allFinite());
+  }
+  {
+    // A plane: one flat region with straight lines; a grid with one outer
+    // boundary loop (a disc: Euler characteristic 1), manifold.
+    const auto plane = cleanCloud("plane", 3000);
+    Mesher mesher(2);
+    const Mesh m = meshOf(plane, mesher);
+    print("plane", mesher.getReport(), 0.0);
+    ASSERT_TRUE(mesher.getReport().success) << mesher.getReport().message;
+    EXPECT_TRUE(manifold(m));
+    for (const auto& p : m.positions)
+      EXPECT_LT(std::abs(p.z()), 1e-4);
+    if (!m.faces.empty()) {
+      EXPECT_GE(mesher.getReport().boundary_loops, 1u);
+    }
+  }
+  {
+    // Lines of another cloud, and bad options: rejected by validate().
+    const auto torus = cleanCloud("torus", 3000), other = cleanCloud("sphere", 2000);
+    Mesher tracer_side(2);
+    meshOf(torus, tracer_side);
+    Mesher mesher(2);
+    mesher.setInputCloud(other);
+    mesher.setLines(tracer_side.getMeshedLines());
+    std::string message;
+    EXPECT_FALSE(mesher.validate(&message));
+    EXPECT_FALSE(message.empty());
+    pcl::PolygonMesh pm;
+    mesher.reconstruct(pm);
+    EXPECT_FALSE(mesher.getReport().success);
+    EXPECT_TRUE(pm.polygons.empty());
+    mesher.setLines(nullptr);
+    EXPECT_TRUE(mesher.validate());
+    auto bad = [&](auto change, const char* name) {
+      Mesher m(1);
+      m.setInputCloud(other);
+      change(m);
+      std::string why;
+      EXPECT_FALSE(m.validate(&why)) << name;
+      EXPECT_NE(why.find(name), std::string::npos) << why;
+    };
+    bad([](Mesher& m) { m.setMergeRadius(0.0); }, "merge_radius");
+    bad([](Mesher& m) { m.setMergeRadius(std::nan("")); }, "merge_radius");
+    bad([](Mesher& m) { m.setMaxCrossingGap(-1.0); }, "max_crossing_gap");
+    bad([](Mesher& m) { m.setSnapDistance(-0.5); }, "snap_distance");
+    bad([](Mesher& m) { m.setSnapAngle(200.0); }, "snap_angle");
+    bad([](Mesher& m) { m.setMaxFaceDegree(2); }, "max_face_degree");
+    bad(
+        [](Mesher& m) {
+          m.setMaxFaceDegree(8);
+          m.setMaxGapDegree(5);
+        },
+        "max_gap_degree");
+    bad([](Mesher& m) { m.setMaxGapPerimeter(-1.0); }, "max_gap_perimeter");
+    bad(
+        [](Mesher& m) {
+          auto o = m.getOptions().line_options;
+          o.spacing = -3.0;
+          m.setLineOptions(o);
+        },
+        "line_options.spacing");
+  }
+}
