@@ -240,7 +240,10 @@ Mesher::testPair(std::uint32_t la,
     return; // parallel in the plane (or degenerate)
   const double t = (w.x() * e.y() - w.y() * e.x()) / den;
   const double s = (w.x() * d.y() - w.y() * d.x()) / den;
-  constexpr double tol = 1e-6;
+  // A crossing at a shared sample (a line seeded on another one) is seen by
+  // two segment pairs, each in the plane of another cell: a margin on both
+  // (the two finds are merged) so that neither misses it.
+  constexpr double tol = 0.02;
   if (t < -tol || t > 1.0 + tol || s < -tol || s > 1.0 + tol)
     return;
   const double tc = std::clamp(t, 0.0, 1.0), sc = std::clamp(s, 0.0, 1.0);
@@ -646,6 +649,7 @@ Mesher::classifyLoop(Loop& loop, std::vector<std::uint32_t>& hs)
   hole.degree = degree;
   hole.length = perimeter;
   hole.scan_boundary = rim;
+  hole.centre = centre.cast<float>();
   report_.holes.push_back(hole);
 }
 

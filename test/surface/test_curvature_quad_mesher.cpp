@@ -169,9 +169,12 @@ print(const char* what, const locus::CurvatureQuadMesherReport& r, double deviat
               r.mesh_seconds,
               r.output_seconds);
   for (const auto& hole : r.holes)
-    std::printf("  hole: degree %zu, length %.3f, %s\n",
+    std::printf("  hole: degree %zu, length %.3f, at %.3f %.3f %.3f, %s\n",
                 hole.degree,
                 hole.length,
+                hole.centre.x(),
+                hole.centre.y(),
+                hole.centre.z(),
                 hole.scan_boundary ? "scan boundary" : "gap");
 }
 
@@ -345,9 +348,6 @@ TEST(CurvatureQuadMesher, CylinderIsAQuadBand)
       bottom = std::min(bottom, z);
     }
   std::printf("  outermost circles at z %.4f and %.4f\n", bottom, top);
-  for (const auto& line : lines)
-    if (!line.closed)
-      std::printf("DEBUG open line %u fam %d n %zu from %.3f %.3f %.3f to %.3f %.3f %.3f stops %s %s\n", line.id, line.family, line.samples.size(), line.samples.front().position.x(), line.samples.front().position.y(), line.samples.front().position.z(), line.samples.back().position.x(), line.samples.back().position.y(), line.samples.back().position.z(), locus::toString(line.stop_start), locus::toString(line.stop_end));
   std::size_t rim_edges = 0;
   for (const auto& [edge, count] : edgesOf(m).faces) {
     if (count != 1)

@@ -80,6 +80,8 @@ struct QuadMeshHole
 {
   std::size_t degree{0}; ///< edges of the loop
   double length{0.0};    ///< perimeter (absolute)
+  /// Mean of the loop's vertices (where it is).
+  Eigen::Vector3f centre{Eigen::Vector3f::Zero()};
   /// True when the loop runs along the scan's rim (a data point with an open
   /// SurfaceCells cell lies within the loop's longest edge of it); false for
   /// a gap inside a closed surface (where lines stopped).
