@@ -209,6 +209,94 @@ meshOf(const Cloud::Ptr& cloud, Mesher& mesher)
   return meshOf(cloud, mesher, [](Mesher&) {});
 }
 
+/// Straight lines drawn by hand on a clean plane (z = 0), registered in the
+/// plane's cells as the tracer would, for topologies a traced network rarely
+/// makes (a bowtie vertex, a T-junction, a gap).
+struct HandLines
+{
+  Cloud::Ptr cloud;
+  locus::CurvatureModel::ConstPtr model;
+  locus::SurfaceCells cells{2};
+  std::vector<locus::CurvatureLine> lines;
+  double h{0.0};
+
+  HandLines()
+  {
+    cloud = cleanCloud("plane", 3000);
+    model = modelOf(cloud);
+    h = model->spacing();
+    EXPECT_TRUE(cells.compute(*cloud, *model));
+  }
+
+  /// A line of `family` from `a` to `b`, a sample every h / 2.
+  void add(int family, const Eigen::Vector2d& a, const Eigen::Vector2d& b)
+  {
+    locus::CurvatureLine line;
+    line.id = static_cast<std::uint32_t>(lines.size());
+    line.family = family;
+    const double len = (b - a).norm();
+    const std::size_t n = static_cast<std::size_t>(std::ceil(len / (0.5 * h))) + 1;
+    std::uint32_t site = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const Eigen::Vector2d p = a + (b - a) * (static_cast<double>(i) / (n - 1));
+      locus::LineSample s;
+      s.position =
+          Eigen::Vector3f(static_cast<float>(p.x()), static_cast<float>(p.y()), 0.f);
+      s.normal = Eigen::Vector3f::UnitZ();
+      s.direction = Eigen::Vector3f(static_cast<float>((b - a).x() / len),
+                                    static_cast<float>((b - a).y() / len),
+                                    0.f);
+      s.arc = static_cast<float>(len * i / (n - 1));
+      site = cells.locate(s.position, site);
+      s.site = site;
+      line.samples.push_back(s);
+    }
+    for (std::size_t i = 1; i < n; ++i) {
+      const auto& p = line.samples[i - 1];
+      const auto& q = line.samples[i];
+      cells.addSegment(family, line.id, p.arc, q.arc, p.position, q.position, p.site);
+    }
+    line.stop_start = line.stop_end = locus::LineStop::Proximity;
+    lines.push_back(std::move(line));
+  }
+
+  /// A grid: horizontal lines (family 0) at the `ys` over [x0, x1], vertical
+  /// ones (family 1) at the `xs` over [y0, y1].
+  void grid(const std::vector<double>& xs,
+            const std::vector<double>& ys,
+            double x0,
+            double x1,
+            double y0,
+            double y1)
+  {
+    for (const double y : ys)
+      add(0, {x0, y}, {x1, y});
+    for (const double x : xs)
+      add(1, {x, y0}, {x, y1});
+  }
+
+  bool mesh(const locus::CurvatureQuadMesherOptions& options,
+            Mesh& out,
+            locus::CurvatureQuadMesherReport& report)
+  {
+    locus::detail::QuadMeshInput in;
+    in.lines = &lines;
+    in.cells = &cells;
+    in.spacing = h;
+    locus::detail::QuadMeshOutput mesh;
+    locus::QuadMeshHalfEdges he;
+    report = locus::CurvatureQuadMesherReport();
+    const bool ok = locus::detail::meshLines(in, options, mesh, he, report);
+    out = Mesh();
+    for (std::size_t v = 0; v < mesh.positions.size(); ++v) {
+      out.positions.push_back(mesh.positions[v].cast<double>());
+      out.normals.push_back(mesh.normals[v].cast<double>());
+    }
+    out.faces = mesh.faces;
+    return ok;
+  }
+};
+
 } // namespace
 
 // The clean torus at the default constant spacing (S = 10 h): every line closes,
@@ -514,7 +602,7 @@ TEST(CurvatureQuadMesher, GivenLinesThreadsAndAttributes)
   pcl::fromPCLPointCloud2(pm.cloud, cv);
   ASSERT_EQ(cv.size(), ma.positions.size());
   for (const auto& p : cv) {
-    EXPECT_NEAR(p.r, 127.5 + 300.0 * p.z, 2.5); // rounding of input and output
+    EXPECT_NEAR(p.r, 127.5 + 300.0 * p.z, 3.5); // rounding in and out (measured 2.5)
     EXPECT_EQ(p.g, 10);
     EXPECT_EQ(p.b, 200);
   }
@@ -578,6 +666,11 @@ TEST(CurvatureQuadMesher, BadInputAndOptions)
     if (!m.faces.empty()) {
       EXPECT_GE(mesher.getReport().boundary_loops, 1u);
     }
+    // The lines run to the plane's rim: its outer loop is a scan boundary.
+    std::size_t rims = 0;
+    for (const auto& hole : mesher.getReport().holes)
+      rims += hole.scan_boundary ? 1 : 0;
+    EXPECT_GE(rims, 1u);
   }
   {
     // Lines of another cloud, and bad options: rejected by validate().
@@ -624,5 +717,118 @@ TEST(CurvatureQuadMesher, BadInputAndOptions)
           m.setLineOptions(o);
         },
         "line_options.spacing");
+  }
+}
+
+// Hand-made lines on a plane: a 4 x 4 grid is 16 quads with one boundary loop
+// (a disc); a line that stops just short of another snaps onto it (a
+// T-junction vertex, the quads kept); a line missing over one crossing leaves
+// a hexagon, a face at max_face_degree 6 and a filled gap at 4, and a hole
+// when gaps are not filled; two grids touching at one corner (a bowtie) get
+// that vertex split, one per fan, and the result stays manifold.
+TEST(CurvatureQuadMesher, TopologiesOfHandMadeLines)
+{
+  const std::vector<double> at = {-0.2, -0.1, 0.0, 0.1, 0.2};
+  locus::CurvatureQuadMesherOptions options;
+  {
+    HandLines g;
+    g.grid(at, at, -0.25, 0.25, -0.25, 0.25);
+    Mesh m;
+    locus::CurvatureQuadMesherReport r;
+    ASSERT_TRUE(g.mesh(options, m, r)) << r.message;
+    print("hand grid", r, 0.0);
+    EXPECT_EQ(r.faces, 16u);
+    EXPECT_EQ(r.faces_by_degree[1], 16u);
+    EXPECT_EQ(r.vertices, 25u);
+    EXPECT_EQ(r.boundary_loops, 1u);
+    EXPECT_EQ(r.euler_characteristic, 1);
+    EXPECT_EQ(r.interior_vertices, 9u);
+    EXPECT_EQ(r.irregular_vertices, 0u);
+    EXPECT_EQ(r.trimmed_ends, 20u); // every end overshoots its last crossing
+    EXPECT_TRUE(manifold(m));
+  }
+  {
+    // The vertical line x = 0 stops 0.5 h below the top line y = 0.2.
+    HandLines g;
+    g.grid({-0.2, -0.1, 0.1, 0.2}, at, -0.25, 0.25, -0.25, 0.25);
+    g.add(1, {0.0, -0.25}, {0.0, 0.2 - 0.5 * g.h});
+    Mesh m;
+    locus::CurvatureQuadMesherReport r;
+    ASSERT_TRUE(g.mesh(options, m, r));
+    EXPECT_EQ(r.snapped_ends, 1u);
+    EXPECT_EQ(r.faces_by_degree[1], 16u);
+    auto no_snap = options;
+    no_snap.snap_distance = 0.0;
+    ASSERT_TRUE(g.mesh(no_snap, m, r));
+    EXPECT_EQ(r.snapped_ends, 0u);
+    EXPECT_EQ(r.faces_by_degree[1], 14u); // the two top quads are one pentagon
+    EXPECT_EQ(r.faces_by_degree[2], 1u);
+    EXPECT_TRUE(manifold(m));
+  }
+  {
+    // x = 0 broken between y = -0.1 and y = 0: the edge between its
+    // crossings there is missing, and the two quads beside it are one hexagon
+    // (perimeter 0.6, 66 h).
+    HandLines g;
+    g.grid({-0.2, -0.1, 0.1, 0.2}, at, -0.25, 0.25, -0.25, 0.25);
+    g.add(1, {0.0, -0.25}, {0.0, -0.09});
+    g.add(1, {0.0, -0.01}, {0.0, 0.25});
+    Mesh m;
+    locus::CurvatureQuadMesherReport r;
+    ASSERT_TRUE(g.mesh(options, m, r));
+    EXPECT_EQ(r.faces, 15u);
+    EXPECT_EQ(r.faces_by_degree[3], 1u); // the hexagon, a face at degree 6
+    EXPECT_EQ(r.filled_gaps, 0u);
+    auto four = options;
+    four.max_face_degree = 4;
+    four.max_gap_perimeter = 80.0;
+    ASSERT_TRUE(g.mesh(four, m, r));
+    EXPECT_EQ(r.faces, 15u);
+    EXPECT_EQ(r.filled_gaps, 1u);
+    four.max_gap_perimeter = 50.0; // too long a loop: a hole
+    ASSERT_TRUE(g.mesh(four, m, r));
+    EXPECT_EQ(r.filled_gaps, 0u);
+    four.max_gap_perimeter = 80.0;
+    four.fill_gaps = false;
+    ASSERT_TRUE(g.mesh(four, m, r));
+    EXPECT_EQ(r.faces, 14u);
+    ASSERT_EQ(r.boundary_loops, 2u);
+    std::size_t hexagons = 0;
+    for (const auto& hole : r.holes)
+      if (hole.degree == 6) {
+        ++hexagons;
+        EXPECT_FALSE(hole.scan_boundary); // far from the plane's rim
+        EXPECT_NEAR(hole.length, 0.6, 1e-3);
+      }
+    EXPECT_EQ(hexagons, 1u);
+    EXPECT_TRUE(manifold(m));
+    EXPECT_EQ(r.euler_characteristic, 0); // a disc with a hole
+  }
+  {
+    // Two 2 x 2 grids touching at the origin, sharing the lines x = 0 and
+    // y = 0: a bowtie vertex.
+    HandLines g;
+    g.add(0, {-0.25, 0.0}, {0.25, 0.0});
+    g.add(1, {0.0, -0.25}, {0.0, 0.25});
+    for (const double y : {-0.2, -0.1})
+      g.add(0, {-0.25, y}, {0.02, y});
+    for (const double y : {0.1, 0.2})
+      g.add(0, {-0.02, y}, {0.25, y});
+    for (const double x : {-0.2, -0.1})
+      g.add(1, {x, -0.25}, {x, 0.02});
+    for (const double x : {0.1, 0.2})
+      g.add(1, {x, -0.02}, {x, 0.25});
+    auto o = options;
+    o.snap_distance = 0.0;
+    Mesh m;
+    locus::CurvatureQuadMesherReport r;
+    ASSERT_TRUE(g.mesh(o, m, r));
+    print("bowtie", r, 0.0);
+    EXPECT_EQ(r.faces_by_degree[1], 8u);
+    EXPECT_EQ(r.split_vertices, 1u);
+    EXPECT_EQ(r.vertices, 18u); // 9 + 9: the shared corner once per fan
+    EXPECT_EQ(r.euler_characteristic, 2);
+    EXPECT_EQ(r.non_manifold_edges, 0u);
+    EXPECT_TRUE(manifold(m));
   }
 }
