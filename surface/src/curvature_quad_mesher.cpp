@@ -34,7 +34,7 @@ checkOptions(const CurvatureQuadMesherOptions& o, OptionCheck& check)
   check.inRange("merge_radius", o.merge_radius, 1e-6, 100.0);
   check.inRange("max_crossing_gap", o.max_crossing_gap, 1e-6, 100.0);
   check.inRange("snap_distance", o.snap_distance, 0.0, 100.0);
-  check.inRange("snap_angle", o.snap_angle, 0.0, 180.0);
+  check.inRange("normal_angle", o.normal_angle, 0.0, 180.0);
   check.inRange("max_face_degree", o.max_face_degree, 3, 1000);
   check.require(o.max_gap_degree >= o.max_face_degree && o.max_gap_degree <= 100000,
                 "max_gap_degree",
@@ -250,13 +250,17 @@ Mesher::testPair(std::uint32_t la,
   const Eigen::Vector3d p = point(la, sa, tc), q = point(lb, sb, sc);
   if ((p - q).norm() > opt_.max_crossing_gap * h_)
     return;
+  const Eigen::Vector3d na = normalAt(la, sa, tc).normalized();
+  const Eigen::Vector3d nb = normalAt(lb, sb, sc).normalized();
+  if (!(na.dot(nb) >= std::cos(opt_.normal_angle * kDegree)))
+    return; // across a crease
   Crossing c;
   c.line[0] = la;
   c.line[1] = lb;
   c.param[0] = sa + tc;
   c.param[1] = sb + sc;
   c.position = 0.5 * (p + q);
-  c.normal = normalAt(la, sa, tc).normalized() + normalAt(lb, sb, sc).normalized();
+  c.normal = na + nb;
   c.normal = c.normal.norm() > 1e-6 ? c.normal.normalized() : n;
   c.site = cell;
   if (!c.position.allFinite() || !c.normal.allFinite())
@@ -334,7 +338,7 @@ Mesher::snapEnd(std::uint32_t l, bool front, Crossing& out) const
     const double dist = (q - p).norm();
     const Eigen::Vector3d nm = normalAt(m, seg, t).normalized();
     if (!(dist <= reach) || dist >= best ||
-        nm.dot(n) < std::cos(opt_.snap_angle * kDegree))
+        nm.dot(n) < std::cos(opt_.normal_angle * kDegree))
       continue;
     bool crosses = false; // already a vertex of l and m near the end
     for (const std::uint32_t c : by_line_[l]) {

@@ -479,6 +479,19 @@ TEST(CurvatureQuadMesher, CubeFacesStayOnTheirFace)
       patches_with_quads.insert(patch);
   }
   EXPECT_EQ(patches_with_quads.size(), 6u);
+  // Edges of the line graph that join two cube faces (no face uses them: the
+  // loop they are in is a boundary loop). Measured: 1 of 664, where a bottom
+  // line ran into the blended edge band and crossed a side line there.
+  const auto& he = mesher.getHalfEdgeMesh();
+  std::size_t bridges = 0;
+  for (std::size_t e = 0; 2 * e < he.origin.size(); ++e) {
+    const Eigen::Vector3d a = he.positions[he.origin[2 * e]].cast<double>();
+    const Eigen::Vector3d b = he.positions[he.origin[2 * e + 1]].cast<double>();
+    bridges += shape->closestPoint(a).patch != shape->closestPoint(b).patch ? 1 : 0;
+  }
+  std::printf(
+      "  edges joining two cube faces: %zu of %zu\n", bridges, he.origin.size() / 2);
+  EXPECT_LE(bridges, he.origin.size() / 200);
 }
 
 // The noisy torus of QUALITY.md's mesh target: noise 0.5% of the diagonal
@@ -701,7 +714,7 @@ TEST(CurvatureQuadMesher, BadInputAndOptions)
     bad([](Mesher& m) { m.setMergeRadius(std::nan("")); }, "merge_radius");
     bad([](Mesher& m) { m.setMaxCrossingGap(-1.0); }, "max_crossing_gap");
     bad([](Mesher& m) { m.setSnapDistance(-0.5); }, "snap_distance");
-    bad([](Mesher& m) { m.setSnapAngle(200.0); }, "snap_angle");
+    bad([](Mesher& m) { m.setNormalAngle(200.0); }, "normal_angle");
     bad([](Mesher& m) { m.setMaxFaceDegree(2); }, "max_face_degree");
     bad(
         [](Mesher& m) {

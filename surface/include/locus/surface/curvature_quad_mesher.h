@@ -48,9 +48,10 @@ struct CurvatureQuadMesherOptions
   /// An open line's end within this distance of a line of the other family
   /// that it does not cross snaps onto it (a T-junction vertex); 0 = never.
   double snap_distance{2.0};
-  /// A snap needs the normals of the end and of the target to agree within
-  /// this angle (degrees): no snap across a crease to the next face.
-  double snap_angle{30.0};
+  /// A crossing, and a snap, needs the normals of the two lines there to agree
+  /// within this angle (degrees): no vertex joins lines on the two sides of a
+  /// crease, and no end snaps across one onto the next face.
+  double normal_angle{30.0};
   /// A loop of half-edges oriented with the normals and of at most this
   /// degree is a face.
   int max_face_degree{6};
@@ -300,7 +301,7 @@ public:
   void setMergeRadius(double r) { options_.merge_radius = r; }
   void setMaxCrossingGap(double g) { options_.max_crossing_gap = g; }
   void setSnapDistance(double d) { options_.snap_distance = d; }
-  void setSnapAngle(double degrees) { options_.snap_angle = degrees; }
+  void setNormalAngle(double degrees) { options_.normal_angle = degrees; }
   void setMaxFaceDegree(int n) { options_.max_face_degree = n; }
   void setFillGaps(bool fill) { options_.fill_gaps = fill; }
   void setMaxGapDegree(int n) { options_.max_gap_degree = n; }
