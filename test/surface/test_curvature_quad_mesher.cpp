@@ -634,6 +634,37 @@ TEST(CurvatureQuadMesher, BadInputAndOptions)
 {
   {
     Mesher mesher(2);
+    pcl::PolygonMesh pm;
+    mesher.reconstruct(pm); // no cloud at all
+    EXPECT_FALSE(mesher.getReport().success);
+    EXPECT_FALSE(mesher.getReport().message.empty());
+    EXPECT_TRUE(pm.polygons.empty());
+    pcl::PointCloud<pcl::PointNormal> vertices;
+    std::vector<pcl::Vertices> polygons;
+    mesher.reconstruct(vertices, polygons);
+    EXPECT_TRUE(vertices.empty());
+    EXPECT_TRUE(polygons.empty());
+  }
+  {
+    // One and two points: too few for a model; a clear failure.
+    for (const std::size_t n : {1u, 2u}) {
+      auto few = std::make_shared<Cloud>();
+      for (std::size_t i = 0; i < n; ++i) {
+        pcl::PointNormal p;
+        p.getVector3fMap() = Eigen::Vector3f(0.1f * i, 0.f, 0.f);
+        p.getNormalVector3fMap() = Eigen::Vector3f::UnitZ();
+        few->push_back(p);
+      }
+      Mesher mesher(1);
+      const Mesh m = meshOf(few, mesher);
+      EXPECT_TRUE(m.faces.empty());
+      if (!mesher.getReport().success) {
+        EXPECT_FALSE(mesher.getReport().message.empty());
+      }
+    }
+  }
+  {
+    Mesher mesher(2);
     mesher.setInputCloud(std::make_shared<Cloud>());
     pcl::PolygonMesh pm;
     mesher.reconstruct(pm);

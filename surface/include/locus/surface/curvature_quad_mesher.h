@@ -321,6 +321,13 @@ public:
   /// `message` when given.
   bool validate(std::string* message = nullptr) const;
 
+  /// \brief The mesh (see the class doc); on failure `output` is empty and
+  /// getReport().message says why (no input cloud included).
+  void reconstruct(pcl::PolygonMesh& output) override;
+  /// \brief The mesh's PointT vertices and faces (see the class doc).
+  void reconstruct(pcl::PointCloud<PointT>& points,
+                   std::vector<pcl::Vertices>& polygons) override;
+
   /// What the last reconstruct() did.
   const CurvatureQuadMesherReport& getReport() const { return report_; }
   /// The half-edges of the last reconstruct() (QuadMeshHalfEdges).

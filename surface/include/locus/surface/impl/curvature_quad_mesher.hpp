@@ -173,6 +173,43 @@ CurvatureQuadMesher<PointT>::run(detail::QuadMeshOutput& mesh)
 
 template <typename PointT>
 void
+CurvatureQuadMesher<PointT>::reconstruct(pcl::PolygonMesh& output)
+{
+  // PCL's reconstruct() reads the input's header before checking that there
+  // is an input, and returns before performReconstruction() when initCompute()
+  // fails: both cases end here with an empty output and a report.
+  report_ = CurvatureQuadMesherReport();
+  report_.message = "no input cloud";
+  half_edges_ = QuadMeshHalfEdges();
+  meshed_.reset();
+  if (!input_) {
+    PCL_ERROR("[locus::CurvatureQuadMesher::reconstruct] no input cloud\n");
+    output = pcl::PolygonMesh();
+    return;
+  }
+  pcl::SurfaceReconstruction<PointT>::reconstruct(output);
+}
+
+template <typename PointT>
+void
+CurvatureQuadMesher<PointT>::reconstruct(pcl::PointCloud<PointT>& points,
+                                         std::vector<pcl::Vertices>& polygons)
+{
+  report_ = CurvatureQuadMesherReport();
+  report_.message = "no input cloud";
+  half_edges_ = QuadMeshHalfEdges();
+  meshed_.reset();
+  if (!input_) {
+    PCL_ERROR("[locus::CurvatureQuadMesher::reconstruct] no input cloud\n");
+    points.clear();
+    polygons.clear();
+    return;
+  }
+  pcl::SurfaceReconstruction<PointT>::reconstruct(points, polygons);
+}
+
+template <typename PointT>
+void
 CurvatureQuadMesher<PointT>::performReconstruction(pcl::PolygonMesh& output)
 {
   detail::QuadMeshOutput mesh;
