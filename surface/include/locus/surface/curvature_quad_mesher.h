@@ -206,13 +206,18 @@ LOCUS_EXPORTS void toPolygonMesh(const QuadMeshOutput& mesh, pcl::PolygonMesh& o
 /// documented equivalent of the paper's sweep line: cells hold a few pieces,
 /// and brute force over them is exact and simpler. The vertex is the midpoint of
 /// the two re-projected points (the points of the two segments at the crossing
-/// parameters), its normal the mean of the two segments' interpolated normals.
-/// Crossings within `merge_radius` are one vertex (mean position and normal).
+/// parameters), its normal the mean of the two segments' interpolated normals;
+/// a crossing needs those points within `max_crossing_gap` and those normals
+/// within `normal_angle`. Each segment parameter has a margin of 0.02 (a
+/// crossing at a sample shared by two segment pairs, each tested in another
+/// cell's plane, is otherwise missed by both). Crossings within `merge_radius`
+/// are one vertex (mean position and normal).
 /// An open line's end within `snap_distance` of a line of the other family
 /// it does not cross there snaps onto that line (a vertex on it): T-junctions
-/// become vertices. Colour and intensity, when the input has them, are
-/// interpolated from the vertex's nearest data point and its cell neighbours by
-/// inverse squared distance.
+/// become vertices. Colour and intensity, when the input has them, are a
+/// weighted linear fit in the vertex's tangent plane (weights `exp(-(d /
+/// h)^2)`) over its nearest data point and that cell's neighbours, clamped to
+/// their range.
 ///
 /// **Edges and faces** (section 6). Edges join consecutive vertices along each
 /// line (a closed line closes its loop); the pieces past a line's last vertex
