@@ -480,7 +480,7 @@ TEST(CurvatureQuadMesher, CubeFacesStayOnTheirFace)
   }
   EXPECT_EQ(patches_with_quads.size(), 6u);
   // Edges of the line graph that join two cube faces (no face uses them: the
-  // loop they are in is a boundary loop). Measured: 1 of 664, where a bottom
+  // loop they are in is a boundary loop). Measured: 1 of 667, where a bottom
   // line ran into the blended edge band and crossed a side line there.
   const auto& he = mesher.getHalfEdgeMesh();
   std::size_t bridges = 0;
