@@ -224,11 +224,10 @@ runLocus(const Settings& set,
          std::string& extra)
 {
   locus::Pipeline pipeline(set.threads);
-  if (set.smoothing >= 0.0) {
-    auto o = pipeline.getOptions();
-    o.direction_options.smoothing = set.smoothing;
-    pipeline.setOptions(o);
-  }
+  auto po = pipeline.getOptions();
+  if (set.smoothing >= 0.0)
+    po.direction_options.smoothing = set.smoothing;
+  pipeline.setOptions(po);
   locus::PipelineResult chain;
   if (!pipeline.run(cloud, chain)) {
     extra = "failed: " + pipeline.getReport().message;
