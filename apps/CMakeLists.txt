@@ -11,7 +11,9 @@ add_executable(locus_tool
   locus/cmd_denoise.cpp
   locus/cmd_directions.cpp
   locus/cmd_lines.cpp
+  locus/cmd_mesh.cpp
   locus/eval_lines.cpp
+  locus/eval_mesh.cpp
   locus/report_json.cpp)
 set_target_properties(locus_tool PROPERTIES OUTPUT_NAME locus
                                             RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/bin")

@@ -100,6 +100,7 @@ void registerOutliers(CLI::App& root, Action& action);
 void registerDenoise(CLI::App& root, Action& action);
 void registerDirections(CLI::App& root, Action& action);
 void registerLines(CLI::App& root, Action& action);
+void registerMesh(CLI::App& root, Action& action);
 
 /// \brief Scores a lines file (.vtk or .obj with polylines) against `gt`:
 /// prints QUALITY.md's line metrics and adds them to `report["lines"]`.
@@ -108,6 +109,14 @@ bool evaluateLinesFile(const std::string& path,
                        const synth::GroundTruth& gt,
                        const Eigen::Vector3d& shift,
                        nlohmann::json& report);
+
+/// \brief Scores a mesh file (.ply, .obj or .vtk with faces) against `gt`:
+/// prints QUALITY.md's mesh metrics and adds them to `report["mesh"]`.
+/// Returns false (nothing printed) when `path` holds no faces.
+bool evaluateMeshFile(const std::string& path,
+                      const synth::GroundTruth& gt,
+                      const Eigen::Vector3d& shift,
+                      nlohmann::json& report);
 
 /// Gives a cloud without normals oriented PCA normals (and says so on stderr).
 void ensureNormals(io::CloudData& data, const Common& common, const std::string& input);

@@ -1,6 +1,7 @@
 // locus lines IN OUT: the network of lines of curvature (Kalogerakis et al.
 // 2009, section 5.1), after the default chain on raw input (Pipeline).
 #include "app.h"
+#include "chain.h"
 #include "report_json.h"
 
 #include <locus/io/polyline_io.h>
@@ -46,48 +47,59 @@ struct LinesOptions
   Common common;
 };
 
-/// The chain (unless --raw) and the network; fills `report`.
+} // namespace
+
 CurvatureLines
-traceLines(LinesOptions& opt, io::CloudData& data, nlohmann::json& report)
+chainAndLines(const std::string& input,
+              io::CloudData& data,
+              const CurvatureLineTracerOptions& stage,
+              const PipelineOptions& chain,
+              bool raw,
+              Common& common,
+              double progress_end,
+              nlohmann::json& report,
+              pcl::PointCloud<pcl::PointNormal>::ConstPtr& cloud)
 {
-  const auto threads = static_cast<unsigned int>(opt.common.threads);
-  Progress progress(opt.common, "lines");
+  const auto threads = static_cast<unsigned int>(common.threads);
+  Progress progress(common, "lines");
+  auto cb = progress.callback();
   CurvatureLineTracer<pcl::PointNormal> tracer(threads);
-  tracer.setOptions(opt.stage);
-  if (opt.raw) {
-    ensureNormals(data, opt.common, opt.input);
+  tracer.setOptions(stage);
+  double begin = 0.0;
+  if (raw) {
+    ensureNormals(data, common, input);
+    cloud = data.cloud;
     tracer.setInputCloud(data.cloud);
   } else {
-    if (!opt.common.quiet)
+    if (!common.quiet)
       std::fprintf(stderr,
                    "locus: %s: running the default chain first (outlier removal, "
-                   "denoising, curvature, direction field); --raw traces the input as "
+                   "denoising, curvature, direction field); --raw takes the input as "
                    "given\n",
-                   opt.input.c_str());
+                   input.c_str());
     Pipeline pipeline(threads);
-    pipeline.setOptions(opt.chain);
-    auto cb = progress.callback();
-    pipeline.setProgressCallback([cb](double f) { return cb(0.7 * f); });
-    PipelineResult chain;
-    if (!pipeline.run(data.cloud, chain))
-      throw Error(opt.input + ": " + pipeline.getReport().message);
+    pipeline.setOptions(chain);
+    begin = 0.7 * progress_end;
+    pipeline.setProgressCallback([cb, begin](double f) { return cb(begin * f); });
+    PipelineResult result;
+    if (!pipeline.run(data.cloud, result))
+      throw Error(input + ": " + pipeline.getReport().message);
     report["pipeline"] = toJson(pipeline.getReport());
-    tracer.setInputCloud(chain.cloud);
-    tracer.setCurvatureModel(chain.model);
+    cloud = result.cloud;
+    tracer.setInputCloud(result.cloud);
+    tracer.setCurvatureModel(result.model);
   }
-  auto cb = progress.callback();
-  const double begin = opt.raw ? 0.0 : 0.7;
-  tracer.setProgressCallback(
-      [cb, begin](double f) { return cb(begin + (1 - begin) * f); });
+  tracer.setProgressCallback([cb, begin, progress_end](double f) {
+    return cb(begin + (progress_end - begin) * f);
+  });
   CurvatureLines lines;
   if (!tracer.traceNetwork(lines))
-    throw Error(opt.input + ": lines failed: " + tracer.getReport().message);
-  progress.done();
+    throw Error(input + ": lines failed: " + tracer.getReport().message);
+  if (progress_end >= 1.0)
+    progress.done();
   report["tracer"] = toJson(tracer.getReport());
   return lines;
 }
-
-} // namespace
 
 void
 registerLines(CLI::App& root, Action& action)
@@ -136,7 +148,16 @@ registerLines(CLI::App& root, Action& action)
       io::CloudData data = readInput(opt->input, opt->common);
       const auto start = std::chrono::steady_clock::now();
       nlohmann::json report;
-      const CurvatureLines lines = traceLines(*opt, data, report);
+      pcl::PointCloud<pcl::PointNormal>::ConstPtr cloud;
+      const CurvatureLines lines = chainAndLines(opt->input,
+                                                 data,
+                                                 opt->stage,
+                                                 opt->chain,
+                                                 opt->raw,
+                                                 opt->common,
+                                                 1.0,
+                                                 report,
+                                                 cloud);
       std::string err;
       if (!io::writePolylines(
               opt->output, polylinesOf(lines.lines, opt->common.shift), &err))

@@ -197,8 +197,20 @@ registerEval(CLI::App& root, Action& action)
           writeReport(opt->common, report);
           return;
         }
+      }
+      // A mesh file (locus mesh, or any .ply/.obj/.vtk with faces).
+      if (format == io::Format::Vtk || format == io::Format::Obj ||
+          format == io::Format::Ply) {
+        nlohmann::json report = {{"command", "eval"},
+                                 {"estimate", opt->estimate},
+                                 {"ground_truth", opt->truth},
+                                 {"shape", gt.shape->name()}};
+        if (evaluateMeshFile(opt->estimate, gt, Eigen::Vector3d::Zero(), report)) {
+          writeReport(opt->common, report);
+          return;
+        }
         if (format == io::Format::Vtk)
-          throw Error(opt->estimate + ": no polylines to score");
+          throw Error(opt->estimate + ": no polylines or faces to score");
       }
       const io::CloudData est = readInput(opt->estimate, opt->common);
       std::vector<std::uint32_t> removed;

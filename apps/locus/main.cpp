@@ -27,6 +27,7 @@ main(int argc, char** argv)
   locus::app::registerDenoise(root, action);
   locus::app::registerDirections(root, action);
   locus::app::registerLines(root, action);
+  locus::app::registerMesh(root, action);
   try {
     root.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -339,5 +339,64 @@ requireValid(const detail::OptionCheck& check, std::initializer_list<FlagName> f
   throw UsageError(message);
 }
 
+nlohmann::json
+toJson(const CurvatureQuadMesherReport& r)
+{
+  nlohmann::json j = toJson(static_cast<const StageStatus&>(r));
+  nlohmann::json holes = nlohmann::json::array();
+  for (const QuadMeshHole& h : r.holes)
+    holes.push_back({{"degree", h.degree},
+                     {"length", h.length},
+                     {"centre", {h.centre.x(), h.centre.y(), h.centre.z()}},
+                     {"scan_boundary", h.scan_boundary}});
+  j.update({{"points", r.points},
+            {"lines", r.lines},
+            {"lines_traced", r.lines_traced},
+            {"crossings", r.crossings},
+            {"snapped_ends", r.snapped_ends},
+            {"merged_crossings", r.merged_crossings},
+            {"trimmed_ends", r.trimmed_ends},
+            {"pruned_edges", r.pruned_edges},
+            {"vertices", r.vertices},
+            {"edges", r.edges},
+            {"faces", r.faces},
+            {"faces_by_degree",
+             {{"3", r.faces_by_degree[0]},
+              {"4", r.faces_by_degree[1]},
+              {"5", r.faces_by_degree[2]},
+              {"more", r.faces_by_degree[3]}}},
+            {"quad_ratio", r.quad_ratio},
+            {"interior_vertices", r.interior_vertices},
+            {"irregular_vertices", r.irregular_vertices},
+            {"boundary_loops", r.boundary_loops},
+            {"holes", holes},
+            {"filled_gaps", r.filled_gaps},
+            {"split_vertices", r.split_vertices},
+            {"dropped_faces", r.dropped_faces},
+            {"non_manifold_edges", r.non_manifold_edges},
+            {"euler_characteristic", r.euler_characteristic},
+            {"output_faces", r.output_faces},
+            {"lines_seconds", r.lines_seconds},
+            {"crossings_seconds", r.crossings_seconds},
+            {"mesh_seconds", r.mesh_seconds},
+            {"output_seconds", r.output_seconds}});
+  return j;
+}
+
+nlohmann::json
+toJson(const CurvatureQuadMesherOptions& o)
+{
+  return {{"merge_radius", o.merge_radius},
+          {"max_crossing_gap", o.max_crossing_gap},
+          {"snap_distance", o.snap_distance},
+          {"normal_angle", o.normal_angle},
+          {"max_face_degree", o.max_face_degree},
+          {"fill_gaps", o.fill_gaps},
+          {"max_gap_degree", o.max_gap_degree},
+          {"max_gap_perimeter", o.max_gap_perimeter},
+          {"triangulate", o.triangulate},
+          {"line_options", toJson(o.line_options)}};
+}
+
 } // namespace app
 } // namespace locus

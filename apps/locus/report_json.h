@@ -7,6 +7,7 @@
 #include <locus/filters/irls_outlier_removal.h>
 #include <locus/filters/normal_driven_denoising.h>
 #include <locus/surface/curvature_line_tracer.h>
+#include <locus/surface/curvature_quad_mesher.h>
 #include <locus/surface/pipeline.h>
 
 #include <nlohmann/json.hpp>
@@ -23,6 +24,7 @@ nlohmann::json toJson(const DenoisingReport& report);
 nlohmann::json toJson(const DirectionFieldReport& report);
 nlohmann::json toJson(const CurvatureLineTracerReport& report);
 nlohmann::json toJson(const PipelineReport& report);
+nlohmann::json toJson(const CurvatureQuadMesherReport& report);
 
 nlohmann::json toJson(const RobustCurvatureOptions& options);
 nlohmann::json toJson(const IRLSOutlierOptions& options);
@@ -31,6 +33,7 @@ nlohmann::json toJson(const NormalDenoisingOptions& options);
 nlohmann::json toJson(const DirectionFieldOptions& options);
 nlohmann::json toJson(const CurvatureLineTracerOptions& options);
 nlohmann::json toJson(const PipelineOptions& options);
+nlohmann::json toJson(const CurvatureQuadMesherOptions& options);
 
 /// The command-line flag of an options field, for the messages.
 struct FlagName

@@ -7,7 +7,9 @@
 #include <pcl/io/obj_io.h>
 #include <pcl/io/ply_io.h>
 #include <pcl/io/vtk_io.h>
+#include <pcl/io/vtk_lib_io.h>
 
+#include <fstream>
 #include <string>
 
 namespace locus {
@@ -43,6 +45,36 @@ writeMesh(const std::string& path, const pcl::PolygonMesh& mesh, std::string* er
     return fail(error, path + ": write failed");
   }
   return commit(tmp, path, true, error);
+}
+
+bool
+readMesh(const std::string& path, pcl::PolygonMesh& mesh, std::string* error)
+{
+  mesh = pcl::PolygonMesh();
+  const Format format = formatFromPath(path);
+  if (format != Format::Ply && format != Format::Obj && format != Format::Vtk)
+    return fail(error, path + ": meshes are read from .ply, .obj or .vtk");
+  if (!std::ifstream(path).good())
+    return fail(error, path + ": cannot open the file");
+  int r = -1;
+  if (format == Format::Ply)
+    r = pcl::io::loadPLYFile(path, mesh);
+  else if (format == Format::Obj)
+    r = pcl::io::loadOBJFile(path, mesh);
+  else
+    r = pcl::io::loadPolygonFileVTK(path, mesh) > 0 ? 0 : -1;
+  if (r < 0 || mesh.polygons.empty()) {
+    mesh = pcl::PolygonMesh();
+    return fail(error, path + ": no polygon mesh in the file");
+  }
+  const std::size_t n = std::size_t(mesh.cloud.width) * mesh.cloud.height;
+  for (const auto& poly : mesh.polygons)
+    for (const auto v : poly.vertices)
+      if (v < 0 || static_cast<std::size_t>(v) >= n) {
+        mesh = pcl::PolygonMesh();
+        return fail(error, path + ": a face refers to a vertex that does not exist");
+      }
+  return true;
 }
 
 } // namespace io

@@ -205,6 +205,12 @@ LOCUS_EXPORTS void dropFields(const pcl::PCLPointCloud2& in,
                               const std::vector<std::string>& names,
                               pcl::PCLPointCloud2& out);
 
+/// \brief Reads a polygon mesh from `.ply`, `.obj` or `.vtk` (by extension);
+/// false (with a one-line `error`) when the file has no faces or a face
+/// refers to a missing vertex.
+LOCUS_EXPORTS bool
+readMesh(const std::string& path, pcl::PolygonMesh& mesh, std::string* error = nullptr);
+
 /// \brief Writes a mesh as `.ply`, `.obj` or `.vtk` by extension.
 LOCUS_EXPORTS bool writeMesh(const std::string& path,
                              const pcl::PolygonMesh& mesh,
