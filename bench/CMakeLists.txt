@@ -142,3 +142,11 @@ add_executable(line_network line_network.cpp)
 target_link_libraries(line_network PRIVATE locus::surface locus::filters
                                            locus_bench_mesh_route)
 locus_set_warnings(line_network)
+
+# quad_mesh: CurvatureQuadMesher as `locus mesh` runs it beside PCL greedy
+# projection and Poisson on the same clouds, scored by synth::meshMetrics.
+add_executable(quad_mesh quad_mesh.cpp)
+target_link_libraries(quad_mesh PRIVATE locus::surface locus::filters locus::synth
+                                        locus::io ${PCL_LIBRARIES})
+target_compile_definitions(quad_mesh PRIVATE LOCUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+locus_set_warnings(quad_mesh)

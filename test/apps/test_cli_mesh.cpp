@@ -1,0 +1,181 @@
+// locus mesh: the chain, the lines and the quad mesh; every output format read
+// back; locus eval on the mesh; --triangulate, the density options, bad
+// arguments, far from the origin.
+#include "cli_runner.h"
+
+#include <locus/io/cloud_io.h>
+#include <locus/synth/mesh_metrics.h>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+namespace {
+
+using Json = nlohmann::json;
+
+Json
+readJsonFile(const std::string& path)
+{
+  std::ifstream in(path);
+  Json j;
+  if (in)
+    j = Json::parse(in, nullptr, false);
+  return j;
+}
+
+std::filesystem::path
+scratchDir(const std::string& name)
+{
+  const auto dir = std::filesystem::temp_directory_path() / ("locus_cli_mesh_" + name);
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  return dir;
+}
+
+locus::synth::MeshGeometry
+readBack(const std::string& path)
+{
+  pcl::PolygonMesh mesh;
+  std::string err;
+  EXPECT_TRUE(locus::io::readMesh(path, mesh, &err)) << err;
+  locus::synth::MeshGeometry g;
+  EXPECT_TRUE(locus::synth::meshGeometry(mesh, g)) << path;
+  return g;
+}
+
+} // namespace
+
+// A clean torus: a closed quad mesh in .ply, .obj and .vtk, with the report's
+// face count; locus eval scores it (quads, Euler characteristic 0, edges along
+// the principal directions).
+TEST(CliMesh, ClosedTorusInEveryFormatAndEval)
+{
+  const auto dir = scratchDir("torus");
+  const std::string in = (dir / "torus.pcd").string();
+  auto r = runLocus("synth torus '" + in + "' --points 8000 -q");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string report = (dir / "r.json").string();
+  const std::string ply = (dir / "mesh.ply").string();
+  r = runLocus("mesh '" + in + "' '" + ply + "' --report '" + report + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("default chain"), std::string::npos) << r.err;
+  EXPECT_NE(r.out.find("quads"), std::string::npos) << r.out;
+  const Json j = readJsonFile(report);
+  ASSERT_TRUE(j.is_object());
+  EXPECT_EQ(j["command"], "mesh");
+  const Json& m = j["mesher"];
+  EXPECT_TRUE(m["success"].get<bool>());
+  EXPECT_EQ(m["non_manifold_edges"], 0);
+  EXPECT_EQ(m["euler_characteristic"], 0);
+  EXPECT_GE(m["quad_ratio"].get<double>(), 0.95);
+  EXPECT_TRUE(j["pipeline"]["success"].get<bool>());
+  EXPECT_TRUE(j["tracer"]["success"].get<bool>());
+  const std::size_t faces = m["output_faces"].get<std::size_t>();
+  EXPECT_EQ(readBack(ply).faces.size(), faces);
+  for (const char* ext : {"obj", "vtk"}) {
+    const std::string out = (dir / ("mesh." + std::string(ext))).string();
+    r = runLocus("mesh '" + in + "' '" + out + "' -q");
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_EQ(readBack(out).faces.size(), faces) << ext;
+  }
+  const std::string ev = (dir / "eval.json").string();
+  r = runLocus("eval '" + ply + "' '" + in + "' --report '" + ev + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const Json e = readJsonFile(ev);
+  ASSERT_TRUE(e.contains("mesh")) << r.out;
+  EXPECT_EQ(e["mesh"]["faces"].get<std::size_t>(), faces);
+  EXPECT_EQ(e["mesh"]["euler_characteristic"], 0);
+  EXPECT_EQ(e["mesh"]["non_manifold_edges"], 0);
+  EXPECT_EQ(e["mesh"]["boundary_edges"], 0);
+  EXPECT_LT(e["mesh"]["edge_angle_mean_deg"].get<double>(), 3.0);
+  EXPECT_GT(e["mesh"]["samples_within_2h"].get<double>(), 0.95);
+  EXPECT_GT(e["mesh"]["scaled_jacobian_min"].get<double>(), 0.5);
+}
+
+// --triangulate gives triangles only; --line-tolerance and --spacing change
+// the mesh; far from the origin the mesh lands on the input's coordinates.
+TEST(CliMesh, TriangulateDensityAndShift)
+{
+  const auto dir = scratchDir("options");
+  const std::string in = (dir / "torus.pcd").string();
+  auto r = runLocus("synth torus '" + in + "' --points 6000 -q");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string quads = (dir / "q.ply").string();
+  ASSERT_EQ(runLocus("mesh '" + in + "' '" + quads + "' -q --raw").code, 0);
+  const std::string tris = (dir / "t.ply").string();
+  r = runLocus("mesh '" + in + "' '" + tris + "' -q --raw --triangulate");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto q = readBack(quads), t = readBack(tris);
+  std::size_t expected = 0;
+  for (const auto& f : q.faces)
+    expected += f.size() - 2;
+  EXPECT_EQ(t.faces.size(), expected);
+  for (const auto& f : t.faces)
+    EXPECT_EQ(f.size(), 3u);
+  const std::string dense = (dir / "d.ply").string();
+  ASSERT_EQ(runLocus("mesh '" + in + "' '" + dense + "' -q --raw --spacing 6").code, 0);
+  EXPECT_GT(readBack(dense).faces.size(), q.faces.size());
+
+  // The same torus 1e6 away: the mesh is the same mesh, moved.
+  const std::string far_in = (dir / "far.xyz").string();
+  {
+    locus::io::CloudData data;
+    std::string err;
+    ASSERT_TRUE(locus::io::readCloud(in, data, &err)) << err;
+    std::ofstream out(far_in);
+    out.precision(17);
+    for (const auto& p : *data.cloud)
+      out << p.x + 1e6 << ' ' << p.y - 2e6 << ' ' << p.z + 5e5 << ' ' << p.normal_x
+          << ' ' << p.normal_y << ' ' << p.normal_z << '\n';
+  }
+  const std::string far = (dir / "far.ply").string();
+  r = runLocus("mesh '" + far_in + "' '" + far + "' -q --raw");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto f = readBack(far);
+  ASSERT_FALSE(f.vertices.empty());
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  for (const auto& v : f.vertices)
+    centre += v;
+  centre /= static_cast<double>(f.vertices.size());
+  EXPECT_NEAR(centre.x(), 1e6, 1.0);
+  EXPECT_NEAR(centre.y(), -2e6, 1.0);
+  EXPECT_NEAR(centre.z(), 5e5, 1.0);
+  EXPECT_NEAR(static_cast<double>(f.faces.size()),
+              static_cast<double>(q.faces.size()),
+              0.05 * static_cast<double>(q.faces.size()));
+}
+
+// Bad arguments: usage errors (exit 2) before any work; unreadable input and a
+// cloud with no surface (exit 1), one line each, no output written.
+TEST(CliMesh, BadArguments)
+{
+  const auto dir = scratchDir("bad");
+  const std::string in = (dir / "torus.pcd").string();
+  ASSERT_EQ(runLocus("synth torus '" + in + "' --points 3000 -q").code, 0);
+  auto r = runLocus("mesh '" + in + "' '" + (dir / "m.txt").string() + "'");
+  EXPECT_EQ(r.code, 2) << r.err;
+  r = runLocus("mesh '" + in + "' '" + (dir / "m.ply").string() + "' --spacing -3");
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("--spacing"), std::string::npos) << r.err;
+  r = runLocus("mesh '" + in + "' '" + (dir / "m.ply").string() +
+               "' --spacing 5 --line-tolerance 1e-4");
+  EXPECT_EQ(r.code, 2) << r.err;
+  r = runLocus("mesh '" + (dir / "missing.pcd").string() + "' '" +
+               (dir / "m.ply").string() + "'");
+  EXPECT_EQ(r.code, 1) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "m.ply"));
+  // A dozen points: a clear failure, no file.
+  const std::string tiny = (dir / "tiny.xyz").string();
+  {
+    std::ofstream out(tiny);
+    for (int i = 0; i < 12; ++i)
+      out << i * 0.1 << ' ' << (i % 3) * 0.1 << " 0\n";
+  }
+  r = runLocus("mesh '" + tiny + "' '" + (dir / "tiny.ply").string() + "' -q");
+  EXPECT_EQ(r.code, 1) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "tiny.ply"));
+}
