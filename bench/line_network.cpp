@@ -10,7 +10,8 @@
 /// length; at each sample the closest point of the analytic shape gives the
 /// truth. Tangent error: the angle between the line's chord there (the
 /// segment through the sample) projected into the true tangent plane and the
-/// true direction of the family, near-umbilic truth skipped (QUALITY.md);
+/// true direction of the family, near-umbilic and flat truth skipped
+/// (QUALITY.md; `<=`, so the cube's faces are not scored);
 /// "3D" is the same angle without the projection (the chord's out-of-plane
 /// wiggle from the samples' noise included). Distance: RMS of the samples to
 /// the true surface over the noise sigma. Off data: share of samples farther
@@ -134,7 +135,7 @@ scorePolyline(Score& s,
                             static_cast<float>(p.z()));
       if (data.nearestKSearch(q, 1, idx, d2) == 1 && d2[0] > 16.0 * h * h)
         ++s.off_data;
-      if (t.k1 - t.k2 < 0.1 * std::max(std::abs(t.k1), std::abs(t.k2)))
+      if (t.k1 - t.k2 <= 0.1 * std::max(std::abs(t.k1), std::abs(t.k2)))
         continue;
       const Eigen::Vector3d d = family == 0 ? t.d1 : t.d2;
       const Eigen::Vector3d flat = chord - chord.dot(t.normal) * t.normal;
@@ -155,7 +156,7 @@ scoreOwn(Score& s, const locus::CurvatureLine& line, const locus::synth::Shape& 
 {
   for (const auto& x : line.samples) {
     const auto t = shape.closestPoint(x.position.cast<double>());
-    if (t.k1 - t.k2 < 0.1 * std::max(std::abs(t.k1), std::abs(t.k2)))
+    if (t.k1 - t.k2 <= 0.1 * std::max(std::abs(t.k1), std::abs(t.k2)))
       continue;
     const Eigen::Vector3d d = line.family == 0 ? t.d1 : t.d2;
     s.own +=

@@ -7,10 +7,12 @@
 /// Rows: the 20k torus clean and at 0.5% of the diagonal, each at the constant
 /// spacing (the mesher's default, 10 h) and in the tolerance mode (1e-4 of the
 /// diagonal); the cylinder and the ellipsoid (0.25 h); the bunny's vertices
-/// (the scan: distances to its points). PCA normals on raw input.
+/// (the scan: distances to its points; oriented PCA normals). PCA normals on
+/// raw input.
 ///
 /// Usage: quad_mesh [--quick] [--shape NAME|bunny] [--points N] [--threads T]
 ///                  [--no-peer]
+#include <locus/features/normal_orientation.h>
 #include <locus/io/cloud_io.h>
 #include <locus/surface/curvature_quad_mesher.h>
 #include <locus/surface/pipeline.h>
@@ -83,8 +85,14 @@ printRow(const Case& c,
   if (c.shape)
     std::snprintf(
         angle, sizeof angle, "%.2f / %.2f", m.edge_angle_mean, m.edge_angle_p95);
+  char jacobian[64] = "-", planarity[32] = "-";
+  if (m.quads > 0) {
+    std::snprintf(
+        jacobian, sizeof jacobian, "%.2f / %.3f", m.jacobian_min, m.jacobian_mean);
+    std::snprintf(planarity, sizeof planarity, "%.4f", m.planarity_mean);
+  }
   std::printf("| %s | %s | %s | %zu | %.1f%% | %zu | %s | %.2e / %.2e | %.3f | "
-              "%.2f / %.3f | %.4f | %zu | %ld | %.1f | %s |\n",
+              "%s | %s | %zu / %zu | %ld | %.1f | %s |\n",
               c.name.c_str(),
               c.noise.c_str(),
               method.c_str(),
@@ -95,10 +103,10 @@ printRow(const Case& c,
               m.rms_distance / c.diag,
               std::max(m.max_distance, m.points_max_distance) / c.diag,
               m.points_within,
-              m.jacobian_min,
-              m.jacobian_mean,
-              m.planarity_mean,
+              jacobian,
+              planarity,
               m.non_manifold_edges,
+              m.misoriented_edges,
               m.euler_characteristic,
               seconds,
               extra.c_str());
@@ -239,15 +247,23 @@ bunnyCase(Case& c)
   for (const auto& p : *data.cloud) {
     if (!p.getVector3fMap().allFinite())
       continue;
-    pcl::PointNormal q = p;
-    q.normal_x = q.normal_y = q.normal_z = std::numeric_limits<float>::quiet_NaN();
-    c.cloud->push_back(q);
+    c.cloud->push_back(p);
     const Eigen::Vector3d x = p.getVector3fMap().cast<double>();
     c.reference.push_back(x);
     lo = lo.cwiseMin(x);
     hi = hi.cwiseMax(x);
   }
   c.diag = (hi - lo).norm();
+  // Oriented PCA normals, as the pipeline would estimate them: every method
+  // (Poisson needs them) gets the same cloud.
+  auto oriented = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
+  locus::OrientedNormalsOptions no;
+  no.threads = 2;
+  if (!locus::estimateOrientedNormals(*c.cloud, *oriented, no)) {
+    std::fprintf(stderr, "quad_mesh: no normals for the bunny\n");
+    return false;
+  }
+  c.cloud = oriented;
   // h: the mean nearest-neighbour distance.
   pcl::search::KdTree<pcl::PointNormal> tree;
   tree.setInputCloud(c.cloud);
@@ -298,10 +314,12 @@ main(int argc, char** argv)
       "vertices to the true surface (the scan's points for the bunny) and the "
       "two-sided Hausdorff distance, over the diagonal; within 2 h: share of the "
       "clean samples within 2 h of a face; scaled Jacobian min / mean and "
-      "planarity (diagonals' gap over the mean edge) of the quads; seconds of the "
-      "whole run.\n\n");
+      "planarity (diagonals' gap over the mean edge) of the quads; edges with more "
+      "than two faces, and edges two faces use in one direction (inconsistent "
+      "orientation); seconds of the whole run.\n\n");
   std::printf("| shape | noise | method | faces | quads | irregular | edge deviation | "
-              "RMS / Hausdorff | within 2 h | Jacobian | planarity | non-manifold | "
+              "RMS / Hausdorff | within 2 h | Jacobian | planarity | non-manifold / "
+              "misoriented | "
               "Euler | s | notes |\n");
   std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   struct Job

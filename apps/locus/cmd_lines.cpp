@@ -87,7 +87,8 @@ chainAndLines(const std::string& input,
     report["pipeline"] = toJson(pipeline.getReport());
     cloud = result.cloud;
     tracer.setInputCloud(result.cloud);
-    tracer.setCurvatureModel(result.model);
+    if (!tracer.setCurvatureModel(result.model))
+      throw Error(input + ": the chain's model does not match its cloud");
   }
   tracer.setProgressCallback([cb, begin, progress_end](double f) {
     return cb(begin + (progress_end - begin) * f);

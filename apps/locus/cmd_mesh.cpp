@@ -75,6 +75,10 @@ void
 run(MeshOptions& opt)
 {
   applyCommon(opt.common);
+  if (!std::isnan(opt.spacing) && !(opt.spacing > 0.0))
+    throw UsageError(
+        "--spacing (line_options.spacing) = " + std::to_string(opt.spacing) +
+        ": must be > 0 (the tolerance mode is --line-tolerance)");
   opt.stage.line_options = lineOptions(opt);
   detail::OptionCheck check("mesh");
   detail::checkOptions(opt.stage, check);

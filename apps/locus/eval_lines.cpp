@@ -124,7 +124,7 @@ evaluateLinesFile(const std::string& path,
       if ((q - p).norm() <= 0.0)
         continue;
       const auto truth = gt.shape->closestPoint(0.5 * (p + q));
-      if (truth.k1 - truth.k2 < 0.1 * std::max(std::abs(truth.k1), std::abs(truth.k2)))
+      if (truth.k1 - truth.k2 <= 0.1 * std::max(std::abs(truth.k1), std::abs(truth.k2)))
         continue;
       // The chord's direction in the true tangent plane (its tilt out of the
       // plane is the samples' position noise, which the distance measures).

@@ -19,8 +19,14 @@ evaluateMeshFile(const std::string& path,
                  nlohmann::json& report)
 {
   pcl::PolygonMesh mesh;
-  if (!io::readMesh(path, mesh, nullptr))
+  std::string err;
+  if (!io::readMesh(path, mesh, &err)) {
+    // A file with no faces is not a mesh (a cloud or lines); any other
+    // failure is the file's.
+    if (err.find("no polygon mesh") == std::string::npos)
+      throw Error(err);
     return false;
+  }
   synth::MeshGeometry geometry;
   if (!synth::meshGeometry(mesh, geometry))
     throw Error(path + ": the mesh has non-finite coordinates or bad faces");
@@ -46,14 +52,20 @@ evaluateMeshFile(const std::string& path,
   std::printf("| irregular / interior vertices | %zu / %zu |\n",
               m.irregular_vertices,
               m.interior_vertices);
-  std::printf("| boundary edges / non-manifold edges | %zu / %zu |\n",
+  std::printf("| boundary / non-manifold / misoriented edges | %zu / %zu / %zu |\n",
               m.boundary_edges,
-              m.non_manifold_edges);
+              m.non_manifold_edges,
+              m.misoriented_edges);
   std::printf("| Euler characteristic | %ld |\n", m.euler_characteristic);
-  std::printf("| edge deviation from the principal directions, mean / p95 (deg) | "
-              "%.3f / %.3f |\n",
-              m.edge_angle_mean,
-              m.edge_angle_p95);
+  if (m.edges_scored > 0)
+    std::printf("| edge deviation from the principal directions, mean / p95 (deg; "
+                "%zu edges) | %.3f / %.3f |\n",
+                m.edges_scored,
+                m.edge_angle_mean,
+                m.edge_angle_p95);
+  else
+    std::printf("| edge deviation from the principal directions | n/a (no edge "
+                "where the truth has a principal direction) |\n");
   std::printf("| RMS / max distance to the surface (over the diagonal) | %.3g / %.3g "
               "|\n",
               m.rms_distance / diag,
@@ -82,9 +94,13 @@ evaluateMeshFile(const std::string& path,
       {"interior_vertices", m.interior_vertices},
       {"boundary_edges", m.boundary_edges},
       {"non_manifold_edges", m.non_manifold_edges},
+      {"misoriented_edges", m.misoriented_edges},
       {"euler_characteristic", m.euler_characteristic},
-      {"edge_angle_mean_deg", m.edge_angle_mean},
-      {"edge_angle_p95_deg", m.edge_angle_p95},
+      {"edges_scored", m.edges_scored},
+      {"edge_angle_mean_deg",
+       m.edges_scored ? nlohmann::json(m.edge_angle_mean) : nlohmann::json(nullptr)},
+      {"edge_angle_p95_deg",
+       m.edges_scored ? nlohmann::json(m.edge_angle_p95) : nlohmann::json(nullptr)},
       {"rms_distance_over_diagonal", m.rms_distance / diag},
       {"max_distance_over_diagonal", m.max_distance / diag},
       {"samples_max_distance_over_diagonal", m.points_max_distance / diag},

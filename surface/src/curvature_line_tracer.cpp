@@ -598,7 +598,11 @@ LineTracerEngine::nearPieces(Half& half, double sep) const
   // do not change while one line is traced; this line's own new pieces are
   // within the travelled arc, below the spiral window (2 sep), so they could
   // not stop it: the cache changes no decision, it only saves cell walks.
-  // The query looks 1.5 sep out and is redone when `sep` halves.
+  // The query looks 1.5 sep out and is redone when `sep` halves. This
+  // assumes the walk finds every piece within its radius (its bound grows
+  // with the circumradii of the cells it meets); the network tests and the
+  // benchmark rows came out bit for bit the same with and without the cache.
+  // walkNear's scratch is per thread and not reentrant: no visitor may walk.
   const double travelled = half.arc - half.near_arc;
   if (half.near_radius >= 0.0 && travelled + sep <= half.near_radius &&
       sep >= 0.5 * half.near_sep)

@@ -338,7 +338,7 @@ Mesher::snapEnd(std::uint32_t l, bool front, Crossing& out) const
     const double dist = (q - p).norm();
     const Eigen::Vector3d nm = normalAt(m, seg, t).normalized();
     if (!(dist <= reach) || dist >= best ||
-        nm.dot(n) < std::cos(opt_.normal_angle * kDegree))
+        !(nm.dot(n) >= std::cos(opt_.normal_angle * kDegree)))
       continue;
     bool crosses = false; // already a vertex of l and m near the end
     for (const std::uint32_t c : by_line_[l]) {
@@ -878,9 +878,22 @@ Mesher::triangulate(QuadMeshOutput& out) const
   for (const auto& f : out.faces) {
     if (f.size() == 3) {
       tris.push_back(f);
-    } else if (f.size() == 4) { // along the shorter diagonal
+    } else if (f.size() == 4) {
+      // Along the shorter diagonal, unless only the other one keeps both
+      // triangles turning with the vertex normals (a concave quad).
       const auto& p = out.positions;
-      if ((p[f[0]] - p[f[2]]).norm() <= (p[f[1]] - p[f[3]]).norm()) {
+      const Eigen::Vector3f n =
+          out.normals.size() == out.positions.size()
+              ? Eigen::Vector3f(out.normals[f[0]] + out.normals[f[1]] +
+                                out.normals[f[2]] + out.normals[f[3]])
+              : Eigen::Vector3f((p[f[2]] - p[f[0]]).cross(p[f[3]] - p[f[1]]));
+      auto turns = [&](std::uint32_t a, std::uint32_t b, std::uint32_t c) {
+        return (p[b] - p[a]).cross(p[c] - p[a]).dot(n) > 0.f;
+      };
+      const bool diag02 = turns(f[0], f[1], f[2]) && turns(f[0], f[2], f[3]);
+      const bool diag13 = turns(f[1], f[2], f[3]) && turns(f[1], f[3], f[0]);
+      const bool shorter02 = (p[f[0]] - p[f[2]]).norm() <= (p[f[1]] - p[f[3]]).norm();
+      if (diag02 && (shorter02 || !diag13)) {
         tris.push_back({f[0], f[1], f[2]});
         tris.push_back({f[0], f[2], f[3]});
       } else {
@@ -1018,6 +1031,27 @@ meshLines(const QuadMeshInput& input,
 {
   output = QuadMeshOutput();
   half_edges = QuadMeshHalfEdges();
+  // The mesh's part of the report starts afresh (the caller's status and
+  // line counts are kept); a direct caller's options are checked here too.
+  {
+    CurvatureQuadMesherReport fresh;
+    static_cast<StageStatus&>(fresh) = static_cast<const StageStatus&>(report);
+    fresh.points = report.points;
+    fresh.lines = report.lines;
+    fresh.lines_traced = report.lines_traced;
+    fresh.line_report = report.line_report;
+    fresh.lines_seconds = report.lines_seconds;
+    report = fresh;
+  }
+  {
+    OptionCheck check("CurvatureQuadMesher");
+    checkOptions(options, check);
+    std::string why;
+    if (!check.result(&why)) {
+      report.message = why;
+      return false;
+    }
+  }
   if (!input.lines || !input.cells) {
     report.message = "no lines or no registry to mesh";
     return false;

@@ -116,8 +116,10 @@ topology(const MeshGeometry& m, MeshMetrics& out)
       ++out.boundary_edges;
       on_boundary[key.first] = on_boundary[key.second] = 1;
     }
-    if (total > 2 || uses.first > 1 || uses.second > 1)
+    if (total > 2)
       ++out.non_manifold_edges;
+    else if (uses.first > 1 || uses.second > 1)
+      ++out.misoriented_edges;
   }
   for (std::size_t i = 0; i < m.vertices.size(); ++i) {
     if (!used[i])
@@ -144,7 +146,7 @@ edgeAngles(const MeshGeometry& m, const Shape& shape, MeshMetrics& out)
         continue;
       const Eigen::Vector3d pa = m.vertices[a], pb = m.vertices[b];
       const SurfacePoint t = shape.closestPoint(0.5 * (pa + pb));
-      if (t.k1 - t.k2 < 0.1 * std::max(std::abs(t.k1), std::abs(t.k2)))
+      if (t.k1 - t.k2 <= 0.1 * std::max(std::abs(t.k1), std::abs(t.k2)))
         continue;
       Eigen::Vector3d e = pb - pa;
       e -= t.normal.dot(e) * t.normal;
@@ -195,6 +197,7 @@ quadShape(const MeshGeometry& m, MeshMetrics& out)
     out.planarity_max = std::max(out.planarity_max, planarity);
     ++quads;
   }
+  out.quads = quads;
   out.jacobian_mean = quads ? jsum / quads : 0.0;
   out.planarity_mean = quads ? psum / quads : 0.0;
   if (quads == 0)
@@ -264,23 +267,38 @@ meshGeometry(const pcl::PolygonMesh& mesh, MeshGeometry& out)
 {
   out = MeshGeometry();
   const auto& blob = mesh.cloud;
-  int offset[3] = {-1, -1, -1};
+  const pcl::PCLPointField* field[3] = {nullptr, nullptr, nullptr};
   const char* names[3] = {"x", "y", "z"};
   for (const auto& f : blob.fields)
     for (int a = 0; a < 3; ++a)
-      if (f.name == names[a] && f.datatype == pcl::PCLPointField::FLOAT32)
-        offset[a] = static_cast<int>(f.offset);
-  if (offset[0] < 0 || offset[1] < 0 || offset[2] < 0)
-    return false;
+      if (f.name == names[a])
+        field[a] = &f;
+  for (int a = 0; a < 3; ++a) {
+    if (!field[a])
+      return false;
+    const std::uint8_t type = field[a]->datatype;
+    const std::size_t size = type == pcl::PCLPointField::FLOAT64 ? 8 : 4;
+    if ((type != pcl::PCLPointField::FLOAT32 && type != pcl::PCLPointField::FLOAT64) ||
+        field[a]->offset + size > blob.point_step)
+      return false;
+  }
   const std::size_t n = std::size_t(blob.width) * blob.height;
-  if (blob.data.size() < n * blob.point_step)
+  if (n > 0 && (blob.point_step == 0 || blob.data.size() < n * blob.point_step))
     return false;
   for (std::size_t r = 0; r < n; ++r) {
     Eigen::Vector3d p;
     for (int a = 0; a < 3; ++a) {
-      float v;
-      std::memcpy(&v, blob.data.data() + r * blob.point_step + offset[a], sizeof v);
-      p[a] = v;
+      const std::uint8_t* at =
+          blob.data.data() + r * blob.point_step + field[a]->offset;
+      if (field[a]->datatype == pcl::PCLPointField::FLOAT64) {
+        double v;
+        std::memcpy(&v, at, sizeof v);
+        p[a] = v;
+      } else {
+        float v;
+        std::memcpy(&v, at, sizeof v);
+        p[a] = v;
+      }
     }
     if (!p.allFinite())
       return false;

@@ -42,8 +42,11 @@ struct MeshMetrics
   std::size_t interior_vertices{0};  ///< on no boundary edge
   std::size_t irregular_vertices{0}; ///< interior, valence != 4
   std::size_t boundary_edges{0};     ///< used by one face
-  std::size_t non_manifold_edges{0}; ///< used by more than two faces, or twice one way
-  long euler_characteristic{0};      ///< V - E + F
+  std::size_t non_manifold_edges{0}; ///< used by more than two faces
+  /// Used by two faces in the same direction (the faces disagree in
+  /// orientation; a consistently oriented manifold mesh has none).
+  std::size_t misoriented_edges{0};
+  long euler_characteristic{0}; ///< V - E + F
   /// Angle between each edge, projected into the true tangent plane at its
   /// midpoint's closest point, and the nearer true principal direction (edges
   /// where the truth is nearly umbilic skipped); needs a shape.
@@ -54,6 +57,7 @@ struct MeshMetrics
   /// Reference points to the mesh (the nearest face among those around their
   /// nearest vertices): the largest, and the share within `near`.
   double points_max_distance{0.0}, points_within{0.0};
+  std::size_t quads{0}; ///< faces the two quad measures below are over
   /// Per quad, the smallest `sin` of its corner angles with the sign of the
   /// corner's turn against the face normal (1 for a rectangle).
   double jacobian_min{0.0}, jacobian_mean{0.0};
