@@ -62,8 +62,9 @@ struct CurvatureQuadMesherOptions
   bool fill_gaps{true};
   int max_gap_degree{16};
   double max_gap_perimeter{60.0};
-  /// Split each quad along its shorter diagonal and every larger face by ear
-  /// clipping in its mean plane.
+  /// Split each quad along its shorter diagonal (the other one when only it
+  /// keeps both triangles turning with the normals) and every larger face by
+  /// ear clipping in its mean plane.
   bool triangulate{false};
   /// The tracer's options when the mesher traces the lines itself (no
   /// setLines()): the constant-spacing mode at `S = 10 h` by default.
@@ -236,7 +237,8 @@ LOCUS_EXPORTS void toPolygonMesh(const QuadMeshOutput& mesh, pcl::PolygonMesh& o
 /// a vertex whose faces form several fans is split into one vertex per fan,
 /// and a face that would give an edge a third face (or reuse a directed edge)
 /// is dropped; the output is checked. With `triangulate`, quads are split along
-/// their shorter diagonal and larger faces by ear clipping.
+/// their shorter diagonal (or the other, in a concave quad) and larger faces by
+/// ear clipping.
 ///
 /// **Output.** reconstruct(pcl::PolygonMesh&): `output.cloud` is overwritten
 /// with the mesh's vertices (x y z normal_x normal_y normal_z, then rgb and
