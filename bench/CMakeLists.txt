@@ -115,7 +115,8 @@ locus_set_warnings(surface_cells)
 # line_tracer: CurvatureLineTracer's single lines against the exact lines of
 # curvature of the test shapes (tangent error, distance, steps).
 add_executable(line_tracer line_tracer.cpp)
-target_link_libraries(line_tracer PRIVATE locus::surface locus::filters locus::synth)
+target_link_libraries(line_tracer PRIVATE locus::surface locus::filters locus::synth
+                                          locus_bench_lines)
 locus_set_warnings(line_tracer)
 
 # umbilic_flags: the umbilic and flat flags under the ratio and significance
@@ -128,25 +129,25 @@ locus_set_warnings(umbilic_flags)
 # line_mesh_route: the mesh route to lines of curvature as line_tracer's peer
 # (PCL Poisson depth 6/7/8 or greedy projection, libigl-style quadric
 # curvature per vertex, face-to-face streamlines), scored like line_tracer.
-add_library(locus_bench_mesh_route STATIC mesh_route.cpp)
-target_link_libraries(locus_bench_mesh_route PUBLIC locus::synth ${PCL_LIBRARIES}
+add_library(locus_bench_lines STATIC mesh_route.cpp line_clouds.cpp)
+target_link_libraries(locus_bench_lines PUBLIC locus::synth ${PCL_LIBRARIES}
                                              OpenMP::OpenMP_CXX)
-locus_set_warnings(locus_bench_mesh_route)
+locus_set_warnings(locus_bench_lines)
 add_executable(line_mesh_route line_mesh_route.cpp)
-target_link_libraries(line_mesh_route PRIVATE locus_bench_mesh_route)
+target_link_libraries(line_mesh_route PRIVATE locus_bench_lines)
 locus_set_warnings(line_mesh_route)
 
 # line_network: the network of lines as `locus lines` makes it (the default
 # Pipeline + traceNetwork) beside the mesh route in the same run, one scorer.
 add_executable(line_network line_network.cpp)
 target_link_libraries(line_network PRIVATE locus::surface locus::filters
-                                           locus_bench_mesh_route)
+                                           locus_bench_lines)
 locus_set_warnings(line_network)
 
 # quad_mesh: CurvatureQuadMesher as `locus mesh` runs it beside PCL greedy
 # projection and Poisson on the same clouds, scored by synth::meshMetrics.
 add_executable(quad_mesh quad_mesh.cpp)
 target_link_libraries(quad_mesh PRIVATE locus::surface locus::filters locus::synth
-                                        locus::io ${PCL_LIBRARIES})
+                                        locus::io locus_bench_lines)
 target_compile_definitions(quad_mesh PRIVATE LOCUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 locus_set_warnings(quad_mesh)

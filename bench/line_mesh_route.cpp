@@ -13,6 +13,7 @@
 /// Usage: line_mesh_route [--quick] [--shape NAME] [--seeds K] [--points N]
 ///                        [--rings R] [--radius R (h)] [--threads T]
 ///                        [--diagnose]
+#include "line_clouds.h"
 #include "mesh_route.h"
 
 #include <locus/synth/generator.h>
@@ -109,20 +110,6 @@ addLine(Row& row,
   }
 }
 
-pcl::PointCloud<pcl::PointNormal>::Ptr
-toCloud(const locus::synth::SynthCloud& s)
-{
-  auto c = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
-  for (const auto& p : s.points) {
-    pcl::PointNormal q;
-    q.getVector3fMap() = p.position.cast<float>();
-    q.getNormalVector3fMap() = p.normal.cast<float>();
-    q.curvature = 0.f;
-    c->push_back(q);
-  }
-  return c;
-}
-
 void
 printRow(const std::string& name,
          const std::string& noise_label,
@@ -178,23 +165,13 @@ runCloud(const Settings& set,
          double noise,
          const std::vector<int>& depths)
 {
-  const auto shape = locus::synth::makeShape(name, {});
-  locus::synth::GeneratorOptions g;
-  g.points = set.points;
-  g.seed = 7;
-  g.normals = locus::synth::NormalMode::Pca;
-  locus::synth::GeneratorOptions clean = g;
-  clean.normals = locus::synth::NormalMode::Exact;
-  const double h = locus::synth::generate(*shape, clean).spacing;
-  const double diag = shape->boundingBox().diagonal().norm();
-  g.noise = noise >= 0.0 ? noise : -noise * 0.01 * diag / h;
-  const auto synth = locus::synth::generate(*shape, g);
-  const auto cloud = toCloud(synth);
-  char label[64];
-  if (noise < 0.0)
-    std::snprintf(label, sizeof label, "%.2g%% diag (%.2f h)", -noise, g.noise);
-  else
-    std::snprintf(label, sizeof label, "%.2f h", noise);
+  const auto lc = locus_bench::makeLineCloud(
+      name, set.points, noise, locus::synth::NormalMode::Pca);
+  const auto& shape = lc.shape;
+  const auto& synth = lc.synth;
+  const auto& cloud = lc.cloud;
+  const double h = lc.h, diag = lc.diag;
+  const char* label = lc.label.c_str();
   // Seed k: data point (k * 7919 + 13) % n.
   std::vector<Eigen::Vector3d> seeds;
   for (int k = 0; k < set.seeds; ++k)

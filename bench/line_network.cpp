@@ -25,6 +25,7 @@
 ///
 /// `--shape failures`: only the rows where the mesh route fails (a torus
 /// with holes, the cube).
+#include "line_clouds.h"
 #include "mesh_route.h"
 
 #include <locus/surface/curvature_line_tracer.h>
@@ -165,20 +166,6 @@ scoreOwn(Score& s, const locus::CurvatureLine& line, const locus::synth::Shape& 
   }
 }
 
-pcl::PointCloud<pcl::PointNormal>::Ptr
-toCloud(const locus::synth::SynthCloud& s)
-{
-  auto c = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
-  for (const auto& p : s.points) {
-    pcl::PointNormal q;
-    q.getVector3fMap() = p.position.cast<float>();
-    q.getNormalVector3fMap() = p.normal.cast<float>();
-    q.curvature = 0.f;
-    c->push_back(q);
-  }
-  return c;
-}
-
 /// The common columns of a row; `extra` is the method's own tail.
 void
 printScore(const std::string& name,
@@ -289,30 +276,18 @@ runLocus(const Settings& set,
 void
 runCloud(const Settings& set, const std::string& name, double noise, int holes)
 {
-  const auto shape = locus::synth::makeShape(name, {});
-  locus::synth::GeneratorOptions g;
-  g.points = set.points;
-  g.seed = 7;
-  g.normals = locus::synth::NormalMode::Pca;
-  locus::synth::GeneratorOptions clean = g;
-  clean.normals = locus::synth::NormalMode::Exact;
-  const double h = locus::synth::generate(*shape, clean).spacing;
-  const double diag = shape->boundingBox().diagonal().norm();
-  g.noise = noise >= 0.0 ? noise : -noise * 0.01 * diag / h;
-  g.holes = holes;
-  const auto synth = locus::synth::generate(*shape, g);
-  const auto cloud = toCloud(synth);
+  const auto lc = locus_bench::makeLineCloud(
+      name, set.points, noise, locus::synth::NormalMode::Pca, holes);
+  const auto& shape = lc.shape;
+  const auto& synth = lc.synth;
+  const auto& cloud = lc.cloud;
+  const double h = lc.h, diag = lc.diag;
   pcl::PointCloud<pcl::PointXYZ>::Ptr xyz(new pcl::PointCloud<pcl::PointXYZ>);
   for (const auto& p : *cloud)
     xyz->push_back(pcl::PointXYZ(p.x, p.y, p.z));
   pcl::KdTreeFLANN<pcl::PointXYZ> data;
   data.setInputCloud(xyz);
-  char label[96];
-  if (noise < 0.0)
-    std::snprintf(label, sizeof label, "%.2g%% diag (%.2f h)", -noise, g.noise);
-  else
-    std::snprintf(label, sizeof label, "%.2f h", noise);
-  std::string noise_label = label;
+  std::string noise_label = lc.label;
   if (holes > 0)
     noise_label += ", " + std::to_string(holes) + " holes";
   Score ours;

@@ -10,6 +10,8 @@
 /// Usage: line_tracer [--seeds K] [--points N] [--shape NAME] [--exact]
 ///                    [--raw] [--threads T] [--quick] [--verbose]
 ///                    [--noise N (h; negative: percent of the diagonal)]
+#include "line_clouds.h"
+
 #include <locus/filters/normal_driven_denoising.h>
 #include <locus/surface/curvature_line_tracer.h>
 #include <locus/synth/generator.h>
@@ -103,39 +105,21 @@ addLine(Row& row, const locus::CurvatureLine& line, const locus::synth::Shape& s
   }
 }
 
-pcl::PointCloud<pcl::PointNormal>::Ptr
-toCloud(const locus::synth::SynthCloud& s)
-{
-  auto c = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
-  for (const auto& p : s.points) {
-    pcl::PointNormal q;
-    q.getVector3fMap() = p.position.cast<float>();
-    q.getNormalVector3fMap() = p.normal.cast<float>();
-    q.curvature = 0.f;
-    c->push_back(q);
-  }
-  return c;
-}
-
 /// One row: `shape` at `noise` (in h; negative: -noise percent of the
 /// diagonal).
 void
 runRow(const Settings& set, const std::string& name, double noise)
 {
-  const auto shape = locus::synth::makeShape(name, {});
-  locus::synth::GeneratorOptions g;
-  g.points = set.points;
-  g.seed = 7;
-  g.normals = noise == 0.0 || set.exact ? locus::synth::NormalMode::Exact
-                                        : locus::synth::NormalMode::Pca;
-  // The spacing of the clean sample (for the noise in h).
-  locus::synth::GeneratorOptions clean = g;
-  clean.normals = locus::synth::NormalMode::Exact;
-  const double h = locus::synth::generate(*shape, clean).spacing;
-  const double diag = shape->boundingBox().diagonal().norm();
-  g.noise = noise >= 0.0 ? noise : -noise * 0.01 * diag / h;
-  const auto synth = locus::synth::generate(*shape, g);
-  auto cloud = toCloud(synth);
+  const auto lc = locus_bench::makeLineCloud(name,
+                                             set.points,
+                                             noise,
+                                             noise == 0.0 || set.exact
+                                                 ? locus::synth::NormalMode::Exact
+                                                 : locus::synth::NormalMode::Pca);
+  const auto& shape = lc.shape;
+  const auto& synth = lc.synth;
+  auto cloud = lc.cloud;
+  const double h = lc.h;
   Row row;
   if (noise != 0.0 && !set.raw) {
     const auto t = std::chrono::steady_clock::now();
@@ -193,12 +177,7 @@ runRow(const Settings& set, const std::string& name, double noise)
   std::string stops;
   for (const auto& [reason, count] : row.stops)
     stops += (stops.empty() ? "" : ", ") + reason + " " + std::to_string(count);
-  char noise_label[64];
-  if (noise < 0.0)
-    std::snprintf(
-        noise_label, sizeof noise_label, "%.2g%% diag (%.2f h)", -noise, g.noise);
-  else
-    std::snprintf(noise_label, sizeof noise_label, "%.2f h", noise);
+  const char* noise_label = lc.label.c_str();
   std::printf(
       "| %s | %s | %zu | %.2f | %.2f | %.4f h | %s | %zu / %zu | %.2f | %.1f | %.2f | "
       "%.2f | %.2f | %.2f | %s |\n",

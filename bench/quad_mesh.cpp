@@ -12,6 +12,9 @@
 ///
 /// Usage: quad_mesh [--quick] [--shape NAME|bunny] [--points N] [--threads T]
 ///                  [--no-peer]
+#include "line_clouds.h"
+
+#include <locus/common/spacing.h>
 #include <locus/features/normal_orientation.h>
 #include <locus/io/cloud_io.h>
 #include <locus/surface/curvature_quad_mesher.h>
@@ -198,35 +201,16 @@ runPeers(const Settings& set, const Case& c)
 Case
 synthCase(const Settings& set, const std::string& name, double noise)
 {
+  auto lc = locus_bench::makeLineCloud(
+      name, set.points, noise, locus::synth::NormalMode::Pca);
   Case c;
   c.name = name;
-  c.shape = locus::synth::makeShape(name, {});
-  locus::synth::GeneratorOptions g;
-  g.points = set.points;
-  g.seed = 7;
-  g.normals = locus::synth::NormalMode::Pca;
-  locus::synth::GeneratorOptions clean = g;
-  clean.normals = locus::synth::NormalMode::Exact;
-  const auto clean_cloud = locus::synth::generate(*c.shape, clean);
-  c.h = clean_cloud.spacing;
-  c.diag = c.shape->boundingBox().diagonal().norm();
-  g.noise = noise >= 0.0 ? noise : -noise * 0.01 * c.diag / c.h;
-  const auto s = locus::synth::generate(*c.shape, g);
-  c.cloud = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
-  for (const auto& p : s.points) {
-    pcl::PointNormal q;
-    q.getVector3fMap() = p.position.cast<float>();
-    q.getNormalVector3fMap() = p.normal.cast<float>();
-    c.cloud->push_back(q);
-  }
-  for (const auto& p : clean_cloud.points)
-    c.reference.push_back(p.position);
-  char label[64];
-  if (noise < 0.0)
-    std::snprintf(label, sizeof label, "%.2g%% diag", -noise);
-  else
-    std::snprintf(label, sizeof label, "%.2f h", noise);
-  c.noise = label;
+  c.noise = lc.label;
+  c.shape = lc.shape;
+  c.cloud = lc.cloud;
+  c.reference = std::move(lc.clean);
+  c.h = lc.h;
+  c.diag = lc.diag;
   return c;
 }
 
@@ -264,16 +248,7 @@ bunnyCase(Case& c)
     return false;
   }
   c.cloud = oriented;
-  // h: the mean nearest-neighbour distance.
-  pcl::search::KdTree<pcl::PointNormal> tree;
-  tree.setInputCloud(c.cloud);
-  pcl::Indices idx(2);
-  std::vector<float> d2(2);
-  double sum = 0.0;
-  for (std::size_t i = 0; i < c.cloud->size(); ++i)
-    if (tree.nearestKSearch((*c.cloud)[i], 2, idx, d2) == 2)
-      sum += std::sqrt(static_cast<double>(d2[1]));
-  c.h = sum / c.cloud->size();
+  c.h = locus::meanSpacing(*c.cloud); // the mean nearest-neighbour distance
   return true;
 }
 

@@ -25,6 +25,17 @@ slurp(const std::string& path)
   return s.str();
 }
 
+/// A fresh, empty scratch folder `locus_cli_<prefix>_<name>` under the temp dir.
+inline std::filesystem::path
+scratchDir(const std::string& prefix, const std::string& name)
+{
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("locus_cli_" + prefix + "_" + name);
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  return dir;
+}
+
 /// Runs `LOCUS_TOOL args` through the shell with stdin closed.
 inline CliResult
 runLocus(const std::string& args)

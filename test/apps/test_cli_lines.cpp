@@ -22,20 +22,13 @@ using Json = nlohmann::json;
 Json
 readJsonFile(const std::string& path)
 {
-  std::ifstream in(path);
-  Json j;
-  if (in)
-    j = Json::parse(in, nullptr, false);
-  return j;
+  return Json::parse(slurp(path), nullptr, false); // discarded (not an object) on error
 }
 
 std::filesystem::path
 scratchDir(const std::string& name)
 {
-  const auto dir = std::filesystem::temp_directory_path() / ("locus_cli_lines_" + name);
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
-  return dir;
+  return ::scratchDir("lines", name);
 }
 
 } // namespace

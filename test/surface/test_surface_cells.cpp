@@ -239,7 +239,8 @@ TEST(SurfaceCells, SplitIntoPieces)
   }
 }
 
-// Proximity by walking cells against brute force over every registered piece.
+// Proximity by walking cells against brute force over every registered piece
+// (findNear's list and anyNear's answer).
 TEST(SurfaceCells, FindNearMatchesBruteForce)
 {
   const Sample s = sampleOf("torus", 5000);
@@ -299,6 +300,16 @@ TEST(SurfaceCells, FindNearMatchesBruteForce)
           got.push_back(hit.segment);
         EXPECT_EQ(got, expect) << "d = " << d / h << " h";
         hits += got.size();
+        // anyNear: the same walk stopped at the first piece, with and without
+        // excluding the line of the first expected piece.
+        EXPECT_EQ(cells.anyNear(family, x, d, hint), !expect.empty());
+        if (!expect.empty()) {
+          const std::uint32_t own = cells.segment(family, expect.front()).line;
+          bool other = false;
+          for (const std::uint32_t id : expect)
+            other |= cells.segment(family, id).line != own;
+          EXPECT_EQ(cells.anyNear(family, x, d, hint, own), other);
+        }
       }
     }
     EXPECT_GT(hits, 0u);

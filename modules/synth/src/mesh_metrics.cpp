@@ -1,5 +1,6 @@
 // The mesh metrics of mesh_metrics.h.
 #include <locus/common/local_frame.h>
+#include <locus/common/robust_statistics.h>
 #include <locus/synth/mesh_metrics.h>
 
 #include <pcl/PCLPointField.h>
@@ -54,16 +55,6 @@ pointFaceDistance(const Eigen::Vector3d& p,
                     pointTriangleDistance(
                         p, m.vertices[f[0]], m.vertices[f[k]], m.vertices[f[k + 1]]));
   return best;
-}
-
-double
-quantile(std::vector<double> v, double q)
-{
-  if (v.empty())
-    return 0.0;
-  const auto k = static_cast<std::size_t>(q * static_cast<double>(v.size() - 1));
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
-  return v[k];
 }
 
 pcl::KdTreeFLANN<pcl::PointXYZ>
@@ -161,7 +152,7 @@ edgeAngles(const MeshGeometry& m, const Shape& shape, MeshMetrics& out)
   for (const double x : angles)
     sum += x;
   out.edge_angle_mean = angles.empty() ? 0.0 : sum / angles.size();
-  out.edge_angle_p95 = quantile(angles, 0.95);
+  out.edge_angle_p95 = locus::detail::quantile(angles, 0.95);
 }
 
 /// Scaled Jacobian and planarity of the quads.
