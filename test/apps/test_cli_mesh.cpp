@@ -171,4 +171,16 @@ TEST(CliMesh, BadArguments)
   r = runLocus("mesh '" + tiny + "' '" + (dir / "tiny.ply").string() + "' -q");
   EXPECT_EQ(r.code, 1) << r.err;
   EXPECT_FALSE(std::filesystem::exists(dir / "tiny.ply"));
+  // locus eval on truncated mesh files: one error line, exit 1.
+  {
+    std::ofstream(dir / "bad.ply") << "ply\nformat ascii 1.0\nelement vertex 5\n"
+                                      "property float x\nend_header\n1 2\n";
+    std::ofstream(dir / "bad.vtk") << "# vtk DataFile Version 4.2\nbad\nASCII\n"
+                                      "DATASET POLYDATA\nPOINTS 3 float\n0 0\n";
+  }
+  for (const char* bad : {"bad.ply", "bad.vtk"}) {
+    r = runLocus("eval '" + (dir / bad).string() + "' '" + in + "'");
+    EXPECT_EQ(r.code, 1) << bad << ": " << r.err;
+    EXPECT_NE(r.err.find("locus: error:"), std::string::npos) << r.err;
+  }
 }
