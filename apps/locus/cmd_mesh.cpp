@@ -62,9 +62,10 @@ CurvatureLineTracerOptions
 lineOptions(const MeshOptions& opt)
 {
   CurvatureLineTracerOptions o = opt.stage.line_options;
-  if (!std::isnan(opt.spacing))
+  if (!std::isnan(opt.spacing)) {
     o.spacing = opt.spacing;
-  else if (!std::isnan(opt.line_tolerance)) {
+    o.spacing_turn = 0.0; // exactly the spacing asked for
+  } else if (!std::isnan(opt.line_tolerance)) {
     o.spacing = 0.0;
     o.line_tolerance = opt.line_tolerance;
   }
@@ -162,10 +163,12 @@ registerMesh(CLI::App& root, Action& action)
                   "output mesh: .ply, .obj or .vtk (vertices with normals; "
                   "pcl_viewer opens .ply and .vtk)")
       ->required();
-  auto* spacing = cmd->add_option("--spacing",
-                                  opt->spacing,
-                                  "evenly spaced lines at this spacing S (in h); "
-                                  "default: the mesher's 10 h");
+  auto* spacing =
+      cmd->add_option("--spacing",
+                      opt->spacing,
+                      "evenly spaced lines at this spacing S (in h); "
+                      "default: chosen from the curvature, 5 to 10 h (the mesher's "
+                      "spacing_turn)");
   cmd->add_option("--line-tolerance",
                   opt->line_tolerance,
                   "the density rule's tolerance eps (a fraction of the bounding-box "

@@ -114,6 +114,10 @@ toJson(const CurvatureLineTracerReport& r)
             {"seeds_used", r.seeds_used},
             {"field_computed", r.field_computed},
             {"umbilic_regions", r.umbilic_regions},
+            {"regions_crossed", r.regions_crossed},
+            {"singularities", r.singularities},
+            {"spacing", r.spacing},
+            {"curvature_75", r.curvature_75},
             {"field_seconds", r.field_seconds},
             {"cells_seconds", r.cells_seconds},
             {"trace_seconds", r.trace_seconds}});
@@ -162,6 +166,11 @@ toJson(const CurvatureLineTracerOptions& o)
           {"seed_fraction", o.seed_fraction},
           {"max_lines", o.max_lines},
           {"seed_region_radius", o.seed_region_radius},
+          {"cross_smoothed_regions", o.cross_smoothed_regions},
+          {"singularity_radius", o.singularity_radius},
+          {"singular_region_reach", o.singular_region_reach},
+          {"spacing_turn", o.spacing_turn},
+          {"min_spacing", o.min_spacing},
           {"direction_options", toJson(o.direction_options)}};
 }
 

@@ -7,6 +7,7 @@
 #include <locus/common/local_frame.h>
 
 #include <pcl/conversions.h>
+#include <pcl/kdtree/kdtree_flann.h>
 
 #include <algorithm>
 #include <chrono>
@@ -111,6 +112,10 @@ checkOptions(const CurvatureLineTracerOptions& o, OptionCheck& check)
                 "in (0, 1]");
   check.atLeast("max_lines", o.max_lines, 1);
   check.nonNegative("seed_region_radius", o.seed_region_radius);
+  check.nonNegative("spacing_turn", o.spacing_turn);
+  check.positive("min_spacing", o.min_spacing);
+  check.nonNegative("singularity_radius", o.singularity_radius);
+  check.nonNegative("singular_region_reach", o.singular_region_reach);
   std::string previous = check.setPrefix("direction_options.");
   checkOptions(o.direction_options, check);
   check.setPrefix("cell_options.");
@@ -129,6 +134,8 @@ LineTracerEngine::reset()
   positions_.clear();
   nearest_.clear();
   normals_.clear();
+  near_singularity_.clear();
+  stop_regions_.clear();
   lines_ = 0;
 }
 
@@ -203,10 +210,102 @@ LineTracerEngine::prepare(const pcl::PointCloud<pcl::PointNormal>::ConstPtr& clo
   }
   diagonal_ = box.isEmpty() ? 0.0 : box.diagonal().norm();
   spacing_ = model_->spacing();
+  std::vector<double> kmax;
+  kmax.reserve(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const CurvatureRecord& r = (*model_)[i];
+    const double k = std::max(std::abs(double(r.k1)), std::abs(double(r.k2)));
+    if (r.estimated() && std::isfinite(k))
+      kmax.push_back(k);
+  }
+  curvature_75_ = 0.0;
+  if (!kmax.empty()) {
+    auto q = kmax.begin() + static_cast<std::ptrdiff_t>(3 * (kmax.size() - 1) / 4);
+    std::nth_element(kmax.begin(), q, kmax.end());
+    curvature_75_ = *q * spacing_;
+  }
+  report.curvature_75 = curvature_75_;
+  report.regions_crossed = crossesRegions(options);
+  report.singularities = prepareCrossing(options, threads);
   report.umbilic_regions = model_->umbilicRegionCount();
   report.boundary_points = model_->countFlag(FLAG_BOUNDARY);
   ready_ = true;
   return true;
+}
+
+std::size_t
+LineTracerEngine::prepareCrossing(const CurvatureLineTracerOptions& options,
+                                  unsigned int threads)
+{
+  const std::size_t n = positions_.size();
+  near_singularity_.assign(n, 0);
+  stop_regions_.assign(model_->umbilicRegionCount(), 0);
+  // Flat regions: most of their points FLAG_FLAT.
+  std::vector<std::size_t> flat(model_->umbilicRegionCount(), 0), all(flat.size(), 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::int32_t label = model_->umbilicRegion(i);
+    if (label < 0)
+      continue;
+    ++all[static_cast<std::size_t>(label)];
+    if ((*model_)[i].flags & FLAG_FLAT)
+      ++flat[static_cast<std::size_t>(label)];
+  }
+  flat_regions_.assign(flat.size(), 0);
+  for (std::size_t l = 0; l < flat.size(); ++l)
+    flat_regions_[l] = 2 * flat[l] > all[l];
+  if (!crossesRegions(options))
+    return 0;
+  std::vector<UmbilicRegion> none; // the field's singularities, regions as points
+  const std::vector<Singularity> found =
+      findSingularities(positions_, *model_, none, false, threads);
+  const double radius = options.singularity_radius * spacing_;
+  const double reach = options.singular_region_reach * spacing_;
+  if (found.empty())
+    return 0;
+  auto xyz = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+  std::vector<std::uint32_t> index;
+  for (std::size_t i = 0; i < n; ++i)
+    if (positions_[i].allFinite()) {
+      const Eigen::Vector3f p = positions_[i].cast<float>();
+      xyz->push_back(pcl::PointXYZ(p.x(), p.y(), p.z()));
+      index.push_back(static_cast<std::uint32_t>(i));
+    }
+  pcl::KdTreeFLANN<pcl::PointXYZ> tree(false);
+  tree.setInputCloud(xyz);
+  pcl::Indices hits;
+  std::vector<float> d2;
+  for (const Singularity& s : found) {
+    const Eigen::Vector3f c = s.position.cast<float>();
+    const pcl::PointXYZ centre(c.x(), c.y(), c.z());
+    if (radius > 0.0 && tree.radiusSearch(centre, radius, hits, d2) > 0)
+      for (const auto k : hits)
+        near_singularity_[index[static_cast<std::size_t>(k)]] = 1;
+    // The singular regions this singularity persists from.
+    if (reach > 0.0 && tree.radiusSearch(centre, reach, hits, d2) > 0)
+      for (const auto k : hits) {
+        const std::int32_t label =
+            model_->umbilicRegion(index[static_cast<std::size_t>(k)]);
+        if (model_->singularRegion(label))
+          stop_regions_[static_cast<std::size_t>(label)] = 1;
+      }
+  }
+  return found.size();
+}
+
+CurvatureLineTracerOptions
+LineTracerEngine::resolve(const CurvatureLineTracerOptions& options) const
+{
+  CurvatureLineTracerOptions o = options;
+  if (o.spacing > 0.0 && o.spacing_turn > 0.0 && curvature_75_ > 0.0)
+    o.spacing =
+        std::min(o.spacing, std::max(o.min_spacing, o.spacing_turn / curvature_75_));
+  return o;
+}
+
+bool
+LineTracerEngine::crossesRegions(const CurvatureLineTracerOptions& options) const
+{
+  return options.cross_smoothed_regions && model_ && model_->directionsSmoothed();
 }
 
 void
@@ -280,6 +379,8 @@ LineTracerEngine::interpolate(const Support& sup,
   Eigen::Matrix<double, 3, 9> rhs = Eigen::Matrix<double, 3, 9>::Zero();
   Eigen::Matrix<double, 9, 1> f;
   double share = 0.0, rim = 0.0;
+  thread_local std::vector<std::pair<std::int32_t, double>> labels;
+  labels.clear();
   for (std::size_t a = 0; a < sup.idx.size(); ++a) {
     if (!sup.uses(*this, a))
       continue;
@@ -296,8 +397,15 @@ LineTracerEngine::interpolate(const Support& sup,
     f << normals_[j], dj, r.k1, r.k2, r.confidence;
     m += omega * b * b.transpose();
     rhs += omega * b * f.transpose();
-    if (model_->umbilicRegion(j) == sup.region)
+    const std::int32_t label = model_->umbilicRegion(j);
+    if (label == sup.region)
       share += omega;
+    auto it = std::find_if(
+        labels.begin(), labels.end(), [&](const auto& e) { return e.first == label; });
+    if (it == labels.end())
+      labels.emplace_back(label, omega);
+    else
+      it->second += omega;
     if (r.flags & FLAG_BOUNDARY)
       rim += omega;
   }
@@ -305,6 +413,13 @@ LineTracerEngine::interpolate(const Support& sup,
   if (!(sum > 0.0))
     return false;
   out.region_share = share / sum;
+  out.majority_region = -1;
+  double most = -1.0;
+  for (const auto& e : labels) // first in support order on ties
+    if (e.second > most) {
+      most = e.second;
+      out.majority_region = e.first;
+    }
   out.boundary_share = rim / sum;
   Eigen::Matrix<double, 1, 9> value = rhs.row(0) / sum;
   // The linear fit where the support spans the plane around x.
@@ -405,7 +520,10 @@ struct LineTracerEngine::Half
   std::uint32_t id{0};
   int family{0};
   bool forward{true};
-  std::int32_t region{-1};                        ///< the seed's umbilic label
+  std::int32_t region{-1}; ///< the umbilic label of the territory it is in
+  /// On a smoothed field, seeded outside the flat umbilic regions: crosses
+  /// region boundaries (enterRegion).
+  bool crosses{false};
   Eigen::Vector3d start{Eigen::Vector3d::Zero()}; ///< the seed's sample
   double start_step{0.0};                         ///< s0 at the seed
   double max_distance{0.0};                       ///< farthest sample from the seed
@@ -508,14 +626,20 @@ LineTracerEngine::step(Half& half,
   const std::uint32_t q = accepted.site;
   const CurvatureRecord& rq = (*model_)[q];
   const double hq = std::isfinite(rq.h) && rq.h > 0.f ? double(rq.h) : 2.0 * spacing_;
-  if ((accepted.position - positions_[q]).norm() > options.max_gap * hq)
+  // A projection that lands where the step began stalls the line (measured: a
+  // line on the bunny took 100,000 steps of zero length at one flow point).
+  if ((accepted.position - half.c).norm() < options.min_step_fraction * s0)
+    stop = LineStop::StepLimit;
+  else if ((accepted.position - positions_[q]).norm() > options.max_gap * hq)
     stop = LineStop::OffSurface;
   else if (options.stop_at_boundary && atRim(q, accepted))
     stop = LineStop::Boundary;
-  else if (accepted.region_share < 0.5)
-    stop = half.region < 0 ? LineStop::Umbilic : LineStop::LeftRegion;
+  else if (accepted.region_share < 0.5 && !enterRegion(half, accepted))
+    stop = half.region < 0 || half.crosses ? LineStop::Umbilic : LineStop::LeftRegion;
   else if (creaseBetween(half, accepted, options))
     stop = LineStop::Crease;
+  else if (near_singularity_[q])
+    stop = LineStop::Umbilic; // a singularity of the smoothed field
   if (stop != LineStop::None)
     return false;
 
@@ -539,6 +663,29 @@ LineTracerEngine::step(Half& half,
   half.site = q;
   stop = stopAt(half, prev, options);
   return stop == LineStop::None;
+}
+
+bool
+LineTracerEngine::enterRegion(Half& half, const Projection& next) const
+{
+  // Crossing (a smoothed field; a line seeded in a flat region stops at its
+  // boundary, as on the paper's cube): the line moves into the territory
+  // holding most of the weight, except from one umbilic region straight into
+  // another, or into a region around an umbilic the smoothing kept
+  // (stop_regions_).
+  // Two regions that touch with no non-umbilic point between them were kept
+  // apart by the labelling (zero mutual weights or normals over
+  // region_normal_angle: a crease, which the smoothing does not couple either).
+  if (!half.crosses)
+    return false;
+  if (half.region >= 0 && next.majority_region >= 0 &&
+      next.majority_region != half.region)
+    return false;
+  if (next.majority_region >= 0 &&
+      stop_regions_[static_cast<std::size_t>(next.majority_region)])
+    return false; // an umbilic the smoothing could not remove
+  half.region = next.majority_region;
+  return true;
 }
 
 bool
@@ -684,8 +831,9 @@ LineTracerEngine::traceHalf(Half& half, const CurvatureLineTracerOptions& option
 CurvatureLine
 LineTracerEngine::trace(std::uint32_t seed,
                         int family,
-                        const CurvatureLineTracerOptions& options)
+                        const CurvatureLineTracerOptions& given)
 {
+  const CurvatureLineTracerOptions options = resolve(given);
   CurvatureLine line;
   line.id = lines_++;
   line.family = family;
@@ -745,6 +893,8 @@ LineTracerEngine::traceFrom(const Projection& p0,
   forward.id = line.id;
   forward.family = family;
   forward.region = region;
+  forward.crosses = crossesRegions(options) &&
+                    (region < 0 || !flat_regions_[static_cast<std::size_t>(region)]);
   forward.start = p0.position;
   forward.start_step = firstStep(p0.site, options);
   forward.c = p0.position;
@@ -824,7 +974,7 @@ LineTracerEngine::seedOrder(double seed_region_radius) const
   std::vector<std::uint32_t> order;
   for (std::size_t i = 0; i < n; ++i) {
     const std::int32_t label = model_->umbilicRegion(i);
-    if (cells_.valid(i) && (*model_)[i].estimated() &&
+    if (cells_.valid(i) && (*model_)[i].estimated() && !near_singularity_[i] &&
         (label < 0 || region_size[static_cast<std::size_t>(label)] >= min_points))
       order.push_back(static_cast<std::uint32_t>(i));
   }
@@ -949,11 +1099,13 @@ LineTracerEngine::candidateBeside(const LineSample& s,
 }
 
 bool
-LineTracerEngine::traceNetwork(const CurvatureLineTracerOptions& options,
+LineTracerEngine::traceNetwork(const CurvatureLineTracerOptions& given,
                                const ProgressCallback& progress,
                                std::vector<CurvatureLine>& lines,
                                CurvatureLineTracerReport& report)
 {
+  const CurvatureLineTracerOptions options = resolve(given);
+  report.spacing = options.spacing;
   const std::vector<std::uint32_t> order = seedOrder(options.seed_region_radius);
   for (int family = 0; family < 2; ++family) {
     std::function<bool(double)> part;

@@ -21,10 +21,11 @@ namespace locus {
 namespace detail {
 
 CurvatureLineTracerOptions
-constantSpacingLines(double spacing)
+constantSpacingLines(double spacing, double turn)
 {
   CurvatureLineTracerOptions o;
   o.spacing = spacing;
+  o.spacing_turn = turn;
   return o;
 }
 
@@ -908,7 +909,8 @@ Mesher::triangulate(QuadMeshOutput& out) const
 }
 
 /// Colour and intensity at each vertex: a weighted linear fit in the vertex's
-/// tangent plane over its nearest data point and that cell's neighbours
+/// tangent plane over its nearest data point and two rings of its cell's
+/// neighbours
 /// (weights `exp(-(d / h)^2)`; exact on a linear ramp), clamped to the range of
 /// those points' values; their weighted mean where the points do not span the
 /// plane.
@@ -935,25 +937,47 @@ Mesher::attributes(QuadMeshOutput& out) const
     return v;
   };
   std::vector<std::uint32_t> near;
+  std::vector<double> dist;
   for (std::size_t c = 0; c < out.positions.size(); ++c) {
     std::uint32_t site = cells_.locate(out.positions[c], sites_out_[c]);
     if (site == SurfaceCells::kNone)
       site = sites_out_[c];
+    // Two rings of cells: a vertex in a sampling gap (up to 2 h from the
+    // nearest point on a random 8k torus) then lies inside the points' hull,
+    // where the clamp below does not cut the ramp (one ring: 1 h off there).
     near.assign(1, site);
     for (const std::uint32_t j : cells_.neighbours(site))
       near.push_back(j);
+    const std::size_t ring = near.size();
+    for (std::size_t a = 1; a < ring; ++a)
+      for (const std::uint32_t j : cells_.neighbours(near[a]))
+        near.push_back(j);
+    std::sort(near.begin(), near.end());
+    near.erase(std::unique(near.begin(), near.end()), near.end());
     const Eigen::Vector3d x = out.positions[c].cast<double>();
     Eigen::Vector3d u, v;
     tangentBasis(out.normals[c].cast<double>(), u, v);
     Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
     Eigen::Matrix<double, 3, 4> B = Eigen::Matrix<double, 3, 4>::Zero();
     Values lo = Values::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+    // The kernel's width: h, or the distance to the sixth nearest of these
+    // points where the sampling is sparser (a vertex in a gap would otherwise
+    // get its nearest point's value).
+    dist.clear();
+    for (const std::uint32_t j : near)
+      if (cells_.valid(j))
+        dist.push_back((cells_.site(j).cast<double>() - x).norm());
+    double width = h_;
+    if (dist.size() >= 6) {
+      std::nth_element(dist.begin(), dist.begin() + 5, dist.end());
+      width = std::max(width, dist[5]);
+    }
     for (const std::uint32_t j : near) {
       if (!cells_.valid(j))
         continue;
       const Eigen::Vector3d d = cells_.site(j).cast<double>() - x;
-      const double w = std::exp(-d.squaredNorm() / (h_ * h_));
-      const Eigen::Vector3d row(1.0, d.dot(u) / h_, d.dot(v) / h_);
+      const double w = std::exp(-d.squaredNorm() / (width * width));
+      const Eigen::Vector3d row(1.0, d.dot(u) / width, d.dot(v) / width);
       const Values val = valuesOf(j);
       A += w * row * row.transpose();
       B += w * row * val.transpose();

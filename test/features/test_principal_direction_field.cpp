@@ -255,6 +255,20 @@ TEST(PrincipalDirectionField, EllipsoidHasFourUmbilicsOfIndexOneHalf)
   for (std::size_t k = 0; k < 4; ++k)
     EXPECT_TRUE(hit[k]) << "umbilic " << k;
   EXPECT_DOUBLE_EQ(f.getReport().index_sum, 2.0);
+  // The model says what CurvatureLineTracer needs to cross regions: the field
+  // was smoothed, and the regions holding an umbilic are singular ones.
+  EXPECT_FALSE(out.directionsSmoothed()); // smoothing 0 here
+  std::size_t singular = 0;
+  for (std::size_t r = 0; r < out.umbilicRegionCount(); ++r)
+    singular += out.singularRegion(static_cast<std::int32_t>(r)) ? 1 : 0;
+  std::printf(
+      "ellipsoid: %zu of %zu regions singular\n", singular, out.umbilicRegionCount());
+  EXPECT_EQ(singular, 4u); // one per analytic umbilic
+  EXPECT_FALSE(out.singularRegion(-1));
+  EXPECT_FALSE(out.singularRegion(static_cast<std::int32_t>(out.umbilicRegionCount())));
+  Field smoothed;
+  EXPECT_TRUE(runField(s, smoothed, 0.5).directionsSmoothed());
+  EXPECT_TRUE(smoothed.getReport().smoothed);
 }
 
 TEST(PrincipalDirectionField, CleanTorusHasNoUmbilicsAndSmoothingKeepsItsField)

@@ -11,5 +11,6 @@ locus_add_test(test_pipeline SOURCES test_pipeline.cpp
                DEPENDS locus::surface locus::filters locus::synth locus_test_support
                LABELS surface)
 locus_add_test(test_curvature_quad_mesher SOURCES test_curvature_quad_mesher.cpp
-               DEPENDS locus::surface locus::filters locus::synth locus_test_support
+               DEPENDS locus::surface locus::filters locus::synth locus::io
+                       locus_test_support
                LABELS surface)

@@ -336,10 +336,11 @@ TEST(CurvatureLineTracer, SphereLinesFollowTheRegionField)
       sum += std::acos(std::min(1.f, std::abs(d.dot(s.direction)))) * kDeg;
     }
     EXPECT_LT(sum / line.samples.size(), 2.5); // measured 0.3 and 1.9 (the poles)
-    for (const auto stop : {line.stop_start, line.stop_end}) {
-      EXPECT_NE(stop, locus::LineStop::Umbilic);
+    // The sphere is one curved region: its lines cross nothing; a meridian
+    // stops at the poles, the singularities of the smoothed field (Umbilic:
+    // its ends are checked below), never at the region's boundary.
+    for (const auto stop : {line.stop_start, line.stop_end})
       EXPECT_NE(stop, locus::LineStop::LeftRegion);
-    }
     EXPECT_LT(errorsOf(line, *t.shape).distance, 0.1 * h);
     if (line.closed) {
       ++closed;

@@ -67,6 +67,7 @@ CurvatureModel::setUmbilicRegions(std::vector<std::int32_t> labels, std::size_t 
                                 "mismatch");
   umbilic_regions_ = std::move(labels);
   umbilic_region_count_ = umbilic_regions_.empty() ? 0 : count;
+  singular_regions_.clear();
 }
 
 void
@@ -80,6 +81,8 @@ CurvatureModel::reset(std::size_t n, std::uint64_t fingerprint, double spacing)
   region_weights_.clear();
   umbilic_regions_.clear();
   umbilic_region_count_ = 0;
+  directions_smoothed_ = false;
+  singular_regions_.clear();
   fingerprint_ = fingerprint;
   spacing_ = spacing;
 }

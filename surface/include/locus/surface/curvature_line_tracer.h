@@ -110,6 +110,40 @@ struct CurvatureLineTracerOptions
   /// of curvature, only the cross a region is given; large ones (a cube's
   /// face, a sphere) keep their lines. Default twice max_separation.
   double seed_region_radius{20.0};
+  /// Where the field followed was smoothed globally (the model's
+  /// directionsSmoothed(): PrincipalDirectionField with smoothing > 0), lines
+  /// cross the boundaries of umbilic regions instead of stopping there: the
+  /// paper's remedy for surfaces of umbilic and non-umbilic patches (section
+  /// 5.1, "the global optimization ... can be used to globally smooth the
+  /// directions"), whose region stops exist because an unsmoothed field jumps
+  /// at those boundaries. Measured on the bunny's vertices (25% umbilic, 666
+  /// regions): without it 611 of 764 line ends stop at a region and the mesh
+  /// covers 32% of the points at 10 h; with it 97-99% at 5-6 h. False keeps
+  /// the region stops of an unsmoothed field everywhere.
+  bool cross_smoothed_regions{true};
+  /// Where lines cross regions, the umbilics they stop at are the
+  /// singularities of the smoothed field (PrincipalDirectionField's index
+  /// test): a line stops when its nearest data point lies within this radius
+  /// (h) of one, and no seed is taken there (the paper's stop 3, "the current
+  /// flow point has distance less than the step size to an umbilic").
+  double singularity_radius{2.0};
+  /// Where lines cross regions, they still stop at an umbilic region whose
+  /// unsmoothed field has a singularity (CurvatureModel::singularRegion) when a
+  /// singularity of the smoothed field lies within this distance (h) of it:
+  /// an isolated umbilic (the smoothing keeps it, if displaced: 3 to 13 h on
+  /// the ellipsoid), not a pair of noise singularities the smoothing
+  /// cancelled (the bunny: 305 singularities before smoothing, 53 after).
+  double singular_region_reach{10.0};
+  /// With a constant `spacing`, the spacing used shrinks on curved shapes when
+  /// this is > 0: `S = clamp(spacing_turn / (k75 h), min_spacing, spacing)`,
+  /// `k75` the 75th percentile of `max(|k1|, |k2|)` over the estimated points,
+  /// so that neighbouring lines of a family are at most about `spacing_turn`
+  /// radians of normal turn apart on three quarters of the surface. 0 = the
+  /// spacing as given. CurvatureQuadMesher sets 0.4 (the reference torus,
+  /// `k h = 0.035`, keeps 10 h; the bunny, `k75 h = 0.084`, gets 5 h).
+  double spacing_turn{0.0};
+  /// The smallest spacing `spacing_turn` chooses (h).
+  double min_spacing{5.0};
   /// The field the lines follow, computed when the model given has no umbilic
   /// labels (it did not come from PrincipalDirectionField) or none is given
   /// (then its `curvature_options` estimate the model first). Smoothing 0.5 by
@@ -230,6 +264,15 @@ struct CurvatureLineTracerReport : StageStatus
   double trace_seconds{0.0};      ///< tracing
   bool field_computed{false};     ///< the direction field was computed here
   std::size_t umbilic_regions{0}; ///< of the field followed
+  /// Lines crossed umbilic regions (cross_smoothed_regions on a smoothed field).
+  bool regions_crossed{false};
+  /// Singularities of the field lines stop at (when regions_crossed).
+  std::size_t singularities{0};
+  /// The constant spacing used (h; spacing_turn may shrink it), 0 in the
+  /// curvature-adaptive mode.
+  double spacing{0.0};
+  /// `k75 h`: the 75th percentile of `max(|k1|, |k2|)` times h.
+  double curvature_75{0.0};
   std::size_t boundary_points{0}; ///< data points flagged FLAG_BOUNDARY
   /// traceNetwork(): seeds looked at, and those that started a line.
   std::size_t seeds_tried{0};
@@ -293,6 +336,14 @@ public:
   /// that family within the local line spacing.
   double coverage(int family, const CurvatureLineTracerOptions& options) const;
   const CurvatureModel::ConstPtr& model() const { return model_; }
+  /// `options` as the integrator runs them on this field: the spacing chosen
+  /// by `spacing_turn` (see CurvatureLineTracerOptions).
+  CurvatureLineTracerOptions resolve(const CurvatureLineTracerOptions& options) const;
+  /// True when lines cross umbilic regions (cross_smoothed_regions on a
+  /// smoothed field).
+  bool crossesRegions(const CurvatureLineTracerOptions& options) const;
+  /// `k75 h` of the field (see spacing_turn).
+  double curvature75() const { return curvature_75_; }
   const SurfaceCells& cells() const { return cells_; }
   std::uint32_t lineCount() const { return lines_; }
 
@@ -309,6 +360,9 @@ public:
     /// Share of the interpolation weight on points of the line's umbilic
     /// region (label `region` of project(); -1: on points of no region).
     double region_share{0.0};
+    /// The umbilic label holding the most interpolation weight (-1: points of
+    /// no region).
+    std::int32_t majority_region{-1};
     /// Share of the interpolation weight on points flagged FLAG_BOUNDARY.
     double boundary_share{0.0};
   };
@@ -331,6 +385,11 @@ public:
   double diagonal() const { return diagonal_; }
 
 private:
+  /// What crossing regions needs: flat_regions_, and (when lines cross
+  /// regions) near_singularity_ and stop_regions_ from the singularities of
+  /// the field; returns their count.
+  std::size_t prepareCrossing(const CurvatureLineTracerOptions& options,
+                              unsigned int threads);
   struct Half; // one half of a line being traced (curvature_line_tracer.cpp)
   /// Both halves from the projected seed `p0` into `line` (id, family set).
   void traceFrom(const Projection& p0,
@@ -365,6 +424,11 @@ private:
   /// True when the flow point `p` with nearest data point `q` is at a rim
   /// (stop_at_boundary).
   bool atRim(std::uint32_t q, const Projection& p) const;
+  /// Where less than half of the weight at `next` is on the half's territory
+  /// (its umbilic region, or points of none): true when the line goes on into
+  /// the territory of most of the weight (crossesRegions(), and not from one
+  /// region straight into another), updating `half.region`.
+  bool enterRegion(Half& half, const Projection& next) const;
   /// True when the step from the half's last sample to `next` crosses a
   /// crease (crease_angle).
   bool creaseBetween(const Half& half,
@@ -403,6 +467,15 @@ private:
   std::vector<Eigen::Vector3d> normals_; ///< corrected (else input) normals
   double diagonal_{0.0};
   double spacing_{0.0};
+  double curvature_75_{0.0}; ///< k75 h (spacing_turn)
+  /// Per point: within singularity_radius of a singularity of the field
+  /// (computed when lines cross regions).
+  std::vector<std::uint8_t> near_singularity_;
+  /// Per umbilic region: lines crossing regions stop at it
+  /// (singular_region_reach).
+  std::vector<std::uint8_t> stop_regions_;
+  /// Per umbilic region: most of its points are FLAG_FLAT.
+  std::vector<std::uint8_t> flat_regions_;
   std::uint32_t lines_{0};
 };
 

@@ -31,8 +31,11 @@ namespace locus {
 namespace detail {
 /// The tracer's options with a constant spacing `S` (h): what a regular mesh
 /// needs (ALGORITHM.md stage 5: on a torus the adaptive rule's `d(kappa)`
-/// grows without bound on the top and bottom circles).
-LOCUS_EXPORTS CurvatureLineTracerOptions constantSpacingLines(double spacing);
+/// grows without bound on the top and bottom circles). With `turn` > 0 the
+/// spacing shrinks on curved shapes (CurvatureLineTracerOptions::spacing_turn;
+/// `S` is then its upper bound).
+LOCUS_EXPORTS CurvatureLineTracerOptions constantSpacingLines(double spacing,
+                                                              double turn = 0.0);
 } // namespace detail
 
 /// \brief Options of CurvatureQuadMesher (the class has a setter of the same
@@ -67,8 +70,11 @@ struct CurvatureQuadMesherOptions
   /// ear clipping in its mean plane.
   bool triangulate{false};
   /// The tracer's options when the mesher traces the lines itself (no
-  /// setLines()): the constant-spacing mode at `S = 10 h` by default.
-  CurvatureLineTracerOptions line_options{detail::constantSpacingLines(10.0)};
+  /// setLines()): the constant-spacing mode by default, at `S = 10 h` shrunk
+  /// to as little as 5 h on curved shapes (`spacing_turn` 0.4 radians of
+  /// normal turn between neighbouring lines: the torus keeps 10 h, the bunny
+  /// gets 5 h; docs/algorithm.md).
+  CurvatureLineTracerOptions line_options{detail::constantSpacingLines(10.0, 0.4)};
 };
 
 namespace detail {
@@ -194,10 +200,11 @@ LOCUS_EXPORTS void toPolygonMesh(const QuadMeshOutput& mesh, pcl::PolygonMesh& o
 /// \details **Input.** A cloud with normals and either the lines (setLines():
 /// a CurvatureLines result of CurvatureLineTracer::traceNetwork on this cloud,
 /// its registry included), or nothing more: the mesher then traces the network
-/// itself with `line_options` (the constant-spacing mode, `S = 10 h`, by
-/// default: regular meshes need it) and the model of setCurvatureModel() when
-/// given. The tracer it owns works on a `pcl::PointNormal` copy of the input
-/// (xyz and normals: all the tracer reads), so any PointT with normals works.
+/// itself with `line_options` (the constant-spacing mode, `S` from 5 to 10 h
+/// by the curvature, by default: regular meshes need it) and the model of
+/// setCurvatureModel() when given. The tracer it owns works on a `pcl::PointNormal`
+/// copy of the input (xyz and normals: all the tracer reads), so any PointT with
+/// normals works.
 ///
 /// **Vertices** (the paper's section 5.2). Per cell of SurfaceCells, every
 /// registered piece of family 0 is tested against the pieces of family 1 in

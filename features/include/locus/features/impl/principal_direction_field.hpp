@@ -129,6 +129,7 @@ PrincipalDirectionField<PointT>::compute(CurvatureModel& output)
     positions[i] = Eigen::Vector3d(p.x, p.y, p.z);
   }
   auto model = std::make_shared<CurvatureModel>(*given);
+  model->setDirectionsSmoothed(false);
   std::vector<std::int32_t> labels;
   const std::size_t count =
       detail::labelUmbilicRegions(positions,
@@ -141,6 +142,11 @@ PrincipalDirectionField<PointT>::compute(CurvatureModel& output)
   regions_ = detail::assignUmbilicDirections(positions, *model, options_);
   singularities_before_ =
       detail::findSingularities(positions, *model, regions_, true, threads_, nullptr);
+  std::vector<std::uint8_t> singular(count, 0);
+  for (const Singularity& s : singularities_before_)
+    if (s.umbilic_region >= 0 && static_cast<std::size_t>(s.umbilic_region) < count)
+      singular[static_cast<std::size_t>(s.umbilic_region)] = 1;
+  model->setSingularRegions(std::move(singular));
   if (progress_ && !progress_(0.3))
     return cancelled();
 
@@ -162,6 +168,7 @@ PrincipalDirectionField<PointT>::compute(CurvatureModel& output)
     else
       energy.apply(x.data(), *model);
     report_.smoothed = result.usable;
+    model->setDirectionsSmoothed(result.usable);
     report_.initial_energy = result.initial_energy;
     report_.final_energy = result.usable ? result.final_energy : result.initial_energy;
     report_.iterations = result.iterations;

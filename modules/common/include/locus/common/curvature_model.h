@@ -180,6 +180,24 @@ public:
   /// Sets the labels (one per point, -1 = none, others 0 .. count - 1); an
   /// empty vector clears them. Throws std::invalid_argument on a size mismatch.
   void setUmbilicRegions(std::vector<std::int32_t> labels, std::size_t count);
+  /// True when the directions were smoothed globally (PrincipalDirectionField
+  /// with smoothing > 0): the field is then continuous across the boundaries
+  /// of the umbilic regions, and CurvatureLineTracer lets lines cross them.
+  bool directionsSmoothed() const { return directions_smoothed_; }
+  /// True when umbilic region `label` holds a singularity of the unsmoothed
+  /// field (the index along the loop of its neighbours is not zero: an umbilic
+  /// the smoothing cannot remove). Set by PrincipalDirectionField.
+  bool singularRegion(std::int32_t label) const
+  {
+    return label >= 0 && static_cast<std::size_t>(label) < singular_regions_.size() &&
+           singular_regions_[static_cast<std::size_t>(label)] != 0;
+  }
+  /// One flag per region (see singularRegion()); an empty vector clears them.
+  void setSingularRegions(std::vector<std::uint8_t> flags)
+  {
+    singular_regions_ = std::move(flags);
+  }
+  void setDirectionsSmoothed(bool smoothed) { directions_smoothed_ = smoothed; }
 
   // ---- Building (used by the estimator) -----------------------------------
   /// Resets to `n` not-estimated records.
@@ -201,6 +219,8 @@ private:
   double spacing_{0.0};
   std::vector<std::int32_t> umbilic_regions_;
   std::size_t umbilic_region_count_{0};
+  bool directions_smoothed_{false};
+  std::vector<std::uint8_t> singular_regions_;
 };
 
 /// \brief What every stage's setCurvatureModel() checks: true when `model` is
