@@ -995,7 +995,9 @@ Mesher::attributes(QuadMeshOutput& out) const
       auto channel = [](double y) {
         return static_cast<std::uint32_t>(std::clamp(std::lround(y), 0l, 255l));
       };
-      out.rgb[c] = (channel(fit[0]) << 16) | (channel(fit[1]) << 8) | channel(fit[2]);
+      // Opaque (PCL's rgba keeps alpha in the top byte; 0 would be clear).
+      out.rgb[c] = 0xff000000u | (channel(fit[0]) << 16) | (channel(fit[1]) << 8) |
+                   channel(fit[2]);
     }
     if (intensity)
       out.intensity[c] = static_cast<float>(fit[3]);

@@ -681,6 +681,7 @@ TEST(CurvatureQuadMesher, GivenLinesThreadsAndAttributes)
     EXPECT_NEAR(p.r, 127.5 + 300.0 * p.z, 3.5); // rounding in and out (measured 2.5)
     EXPECT_EQ(p.g, 10);
     EXPECT_EQ(p.b, 200);
+    EXPECT_EQ(p.a, 255); // opaque
   }
   locus::CurvatureQuadMesher<pcl::PointXYZINormal> with_intensity(2);
   with_intensity.setInputCloud(xyzi);

@@ -264,6 +264,9 @@ LOCUS_EXPORTS void toPolygonMesh(const QuadMeshOutput& mesh, pcl::PolygonMesh& o
 /// up its field and cells). Bad input (no or empty cloud, lines of another
 /// cloud, bad options): PCL_ERROR, empty output, getReport().message says why.
 /// Degenerate lines (no crossing at all) give an empty mesh and success.
+/// setIndices() is not used (PCL_WARN): the whole cloud is meshed, since the
+/// lines' registry holds one cell per input point. Vertex colours are opaque
+/// (alpha 255); the input's alpha is not read.
 ///
 /// \code
 /// locus::CurvatureQuadMesher<pcl::PointNormal> mesher;

@@ -87,6 +87,10 @@ CurvatureQuadMesher<PointT>::validate(std::string* message) const
     else if (lines_->model && !lines_->model->matches(*input_))
       check.fail("the lines given were not traced on the input cloud");
   }
+  if (this->use_indices_)
+    PCL_WARN("[locus::%s::validate] setIndices() is not used: the whole input "
+             "cloud is meshed\n",
+             getClassName().c_str());
   return check.result(message);
 }
 
