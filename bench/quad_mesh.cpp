@@ -5,7 +5,7 @@
 /// scored by synth::meshMetrics (QUALITY.md's mesh metrics).
 ///
 /// Rows: the 20k torus clean and at 0.5% of the diagonal, each at the constant
-/// spacing (the mesher's default, 10 h) and in the tolerance mode (1e-4 of the
+/// spacing (the mesher's default: 5 to 10 h by the curvature) and in the tolerance mode (1e-4 of the
 /// diagonal); the cylinder and the ellipsoid (0.25 h); the bunny's vertices
 /// (the scan: distances to its points; oriented PCA normals). PCA normals on
 /// raw input.
@@ -122,8 +122,7 @@ runLocus(const Settings& set, const Case& c, double tolerance)
   const auto start = std::chrono::steady_clock::now();
   locus::Pipeline pipeline(set.threads);
   locus::PipelineResult chain;
-  const std::string method =
-      tolerance > 0.0 ? "LOCUS, tolerance 1e-4" : "LOCUS, spacing 10 h";
+  std::string method = tolerance > 0.0 ? "LOCUS, tolerance 1e-4" : "LOCUS, default spacing";
   if (!pipeline.run(c.cloud, chain)) {
     std::printf("| %s | %s | %s | failed: %s |\n",
                 c.name.c_str(),
@@ -144,6 +143,11 @@ runLocus(const Settings& set, const Case& c, double tolerance)
   pcl::PolygonMesh mesh;
   mesher.reconstruct(mesh);
   const auto& r = mesher.getReport();
+  if (tolerance <= 0.0) {
+    char spacing[64];
+    std::snprintf(spacing, sizeof spacing, " (%.1f h)", r.line_report.spacing);
+    method += spacing;
+  }
   std::size_t gaps = 0, rims = 0;
   for (const auto& hole : r.holes)
     (hole.scan_boundary ? rims : gaps) += 1;
