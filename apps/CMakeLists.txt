@@ -12,6 +12,7 @@ add_executable(locus_tool
   locus/cmd_directions.cpp
   locus/cmd_lines.cpp
   locus/cmd_mesh.cpp
+  locus/cmd_run.cpp
   locus/eval_lines.cpp
   locus/eval_mesh.cpp
   locus/report_json.cpp)

@@ -2,6 +2,7 @@
 // principal directions and the singularity count (Kalogerakis et al. 2009,
 // sections 4.3 and 5.1).
 #include "app.h"
+#include "chain.h"
 #include "report_json.h"
 
 #include <locus/common/point_types.h>
@@ -16,8 +17,6 @@
 
 namespace locus {
 namespace app {
-
-namespace {
 
 /// One INT32 field `umbilic_region` per point (-1 = none).
 pcl::PCLPointCloud2
@@ -42,6 +41,36 @@ regionBlob(const CurvatureModel& model, std::uint32_t width, std::uint32_t heigh
   }
   return blob;
 }
+
+pcl::PointCloud<PointCurvature>
+curvatureCloudOf(const pcl::PointCloud<pcl::PointNormal>& cloud,
+                 const CurvatureModel& model)
+{
+  pcl::PointCloud<PointCurvature> out;
+  out.resize(model.size());
+  out.width = cloud.width;
+  out.height = cloud.height;
+  out.is_dense = cloud.is_dense;
+  out.sensor_origin_ = cloud.sensor_origin_;
+  out.sensor_orientation_ = cloud.sensor_orientation_;
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  for (std::size_t i = 0; i < model.size() && i < cloud.size(); ++i) {
+    const auto& p = cloud[i];
+    const CurvatureRecord& r = model[i];
+    PointCurvature& q = out[i];
+    q.getVector3fMap() = p.getVector3fMap();
+    q.getNormalVector3fMap() = p.getNormalVector3fMap();
+    q.k1 = r.k1;
+    q.k2 = r.k2;
+    q.getD1Vector3fMap() = r.d1;
+    q.getD2Vector3fMap() = r.d2;
+    q.confidence = r.estimated() ? r.confidence : nan;
+    q.flags = r.flags;
+  }
+  return out;
+}
+
+namespace {
 
 const char*
 sourceName(UmbilicDirectionSource s)
@@ -127,27 +156,7 @@ registerDirections(CLI::App& root, Action& action)
         throw Error(opt->input + ": direction field failed: " + report.message);
       progress.done();
 
-      pcl::PointCloud<PointCurvature> out;
-      out.resize(model.size());
-      out.width = data.cloud->width;
-      out.height = data.cloud->height;
-      out.is_dense = data.cloud->is_dense;
-      out.sensor_origin_ = data.cloud->sensor_origin_;
-      out.sensor_orientation_ = data.cloud->sensor_orientation_;
-      const float nan = std::numeric_limits<float>::quiet_NaN();
-      for (std::size_t i = 0; i < model.size(); ++i) {
-        const auto& p = (*data.cloud)[i];
-        const CurvatureRecord& r = model[i];
-        PointCurvature& q = out[i];
-        q.getVector3fMap() = p.getVector3fMap();
-        q.getNormalVector3fMap() = p.getNormalVector3fMap();
-        q.k1 = r.k1;
-        q.k2 = r.k2;
-        q.getD1Vector3fMap() = r.d1;
-        q.getD2Vector3fMap() = r.d2;
-        q.confidence = r.estimated() ? r.confidence : nan;
-        q.flags = r.flags;
-      }
+      const pcl::PointCloud<PointCurvature> out = curvatureCloudOf(*data.cloud, model);
       pcl::PCLPointCloud2 extra;
       std::string err;
       if (!io::mergeFields(

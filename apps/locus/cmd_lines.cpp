@@ -14,9 +14,6 @@
 namespace locus {
 namespace app {
 
-namespace {
-
-/// The lines as polylines, in the input's coordinates (the shift added back).
 std::vector<io::Polyline>
 polylinesOf(const std::vector<CurvatureLine>& lines, const Eigen::Vector3d& shift)
 {
@@ -38,6 +35,8 @@ polylinesOf(const std::vector<CurvatureLine>& lines, const Eigen::Vector3d& shif
   return out;
 }
 
+namespace {
+
 struct LinesOptions
 {
   std::string input, output;
@@ -58,7 +57,8 @@ chainAndLines(const std::string& input,
               Common& common,
               double progress_end,
               nlohmann::json& report,
-              pcl::PointCloud<pcl::PointNormal>::ConstPtr& cloud)
+              pcl::PointCloud<pcl::PointNormal>::ConstPtr& cloud,
+              PipelineResult* chain_result)
 {
   const auto threads = static_cast<unsigned int>(common.threads);
   Progress progress(common, "lines");
@@ -89,6 +89,8 @@ chainAndLines(const std::string& input,
     tracer.setInputCloud(result.cloud);
     if (!tracer.setCurvatureModel(result.model))
       throw Error(input + ": the chain's model does not match its cloud");
+    if (chain_result)
+      *chain_result = result;
   }
   tracer.setProgressCallback([cb, begin, progress_end](double f) {
     return cb(begin + (progress_end - begin) * f);

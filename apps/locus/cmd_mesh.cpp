@@ -19,22 +19,6 @@
 namespace locus {
 namespace app {
 
-namespace {
-
-struct MeshOptions
-{
-  std::string input, output;
-  CurvatureQuadMesherOptions stage; ///< the defaults are the mesher's
-  PipelineOptions chain;            ///< the defaults are the pipeline's
-  /// Given (not NaN): the tolerance mode with this tolerance instead.
-  double line_tolerance{std::numeric_limits<double>::quiet_NaN()};
-  /// Given (not NaN): this constant spacing instead.
-  double spacing{std::numeric_limits<double>::quiet_NaN()};
-  bool raw{false};
-  Common common;
-};
-
-/// Adds `shift` back to the float x, y, z fields of the mesh's vertices.
 void
 unshift(pcl::PolygonMesh& mesh, const Eigen::Vector3d& shift)
 {
@@ -55,6 +39,21 @@ unshift(pcl::PolygonMesh& mesh, const Eigen::Vector3d& shift)
       }
     }
 }
+
+namespace {
+
+struct MeshOptions
+{
+  std::string input, output;
+  CurvatureQuadMesherOptions stage; ///< the defaults are the mesher's
+  PipelineOptions chain;            ///< the defaults are the pipeline's
+  /// Given (not NaN): the tolerance mode with this tolerance instead.
+  double line_tolerance{std::numeric_limits<double>::quiet_NaN()};
+  /// Given (not NaN): this constant spacing instead.
+  double spacing{std::numeric_limits<double>::quiet_NaN()};
+  bool raw{false};
+  Common common;
+};
 
 /// The tracer's options for the mesh: the mesher's constant spacing, or the
 /// spacing or tolerance given.

@@ -28,6 +28,7 @@ main(int argc, char** argv)
   locus::app::registerDirections(root, action);
   locus::app::registerLines(root, action);
   locus::app::registerMesh(root, action);
+  locus::app::registerRun(root, action);
   try {
     root.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -1,9 +1,10 @@
-// locus mesh: the chain, the lines and the quad mesh; every output format read
-// back; locus eval on the mesh; --triangulate, the density options, bad
-// arguments, far from the origin.
+// locus mesh and locus run: the chain, the lines and the quad mesh; every output format
+// read back; locus eval on the mesh; --triangulate, the density options, bad arguments,
+// far from the origin.
 #include "cli_runner.h"
 
 #include <locus/io/cloud_io.h>
+#include <locus/io/polyline_io.h>
 #include <locus/synth/mesh_metrics.h>
 
 #include <gtest/gtest.h>
@@ -183,4 +184,78 @@ TEST(CliMesh, BadArguments)
     EXPECT_EQ(r.code, 1) << bad << ": " << r.err;
     EXPECT_NE(r.err.find("locus: error:"), std::string::npos) << r.err;
   }
+}
+
+// locus run: every file of the run folder, readable; an existing folder is
+// kept unless --force; a run that fails leaves neither OUTDIR nor its
+// OUTDIR.partial.
+TEST(CliRun, WritesTheWholeRunFolderOrNothing)
+{
+  const auto dir = scratchDir("run");
+  const std::string in = (dir / "torus.pcd").string();
+  auto r = runLocus("synth torus '" + in + "' --points 6000 --noise 0.25h -q");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto out = dir / "out";
+  r = runLocus("run '" + in + "' '" + out.string() + "' -q");
+  ASSERT_EQ(r.code, 0) << r.err;
+  for (const char* name : {"cleaned.pcd",
+                           "curvature.pcd",
+                           "removed_indices.txt",
+                           "lines.vtk",
+                           "mesh.ply",
+                           "mesh.vtk",
+                           "report.json"})
+    EXPECT_TRUE(std::filesystem::exists(out / name)) << name;
+  EXPECT_FALSE(std::filesystem::exists(dir / "out.partial"));
+  const Json j = readJsonFile((out / "report.json").string());
+  ASSERT_TRUE(j.is_object());
+  EXPECT_EQ(j["command"], "run");
+  EXPECT_TRUE(j["success"].get<bool>());
+  EXPECT_TRUE(j["pipeline"]["success"].get<bool>());
+  // The cleaned cloud and the removed indices partition the input.
+  locus::io::CloudData cleaned, curvature;
+  std::string err;
+  ASSERT_TRUE(locus::io::readCloud((out / "cleaned.pcd").string(), cleaned, &err))
+      << err;
+  ASSERT_TRUE(locus::io::readCloud((out / "curvature.pcd").string(), curvature, &err))
+      << err;
+  EXPECT_EQ(curvature.cloud->size(), cleaned.cloud->size());
+  std::ifstream removed(out / "removed_indices.txt");
+  std::size_t count = 0, index = 0, previous = 0;
+  while (removed >> index) {
+    EXPECT_LT(index, 6000u);
+    if (count > 0) {
+      EXPECT_GT(index, previous);
+    }
+    previous = index;
+    ++count;
+  }
+  EXPECT_EQ(count + cleaned.cloud->size(), 6000u);
+  EXPECT_EQ(j["pipeline"]["outliers_removed"].get<std::size_t>(), count);
+  const auto ply = readBack((out / "mesh.ply").string());
+  EXPECT_EQ(ply.faces.size(), j["mesher"]["output_faces"].get<std::size_t>());
+  EXPECT_EQ(readBack((out / "mesh.vtk").string()).faces.size(), ply.faces.size());
+  std::vector<locus::io::Polyline> lines;
+  ASSERT_TRUE(locus::io::readPolylines((out / "lines.vtk").string(), lines, &err))
+      << err;
+  EXPECT_EQ(lines.size(), j["tracer"]["lines"].get<std::size_t>());
+
+  // An existing folder: usage error, kept; --force replaces it.
+  r = runLocus("run '" + in + "' '" + out.string() + "' -q");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--force"), std::string::npos) << r.err;
+  EXPECT_TRUE(std::filesystem::exists(out / "mesh.ply"));
+  r = runLocus("run '" + in + "' '" + out.string() + "' --force -q");
+  EXPECT_EQ(r.code, 0) << r.err;
+
+  // A run that fails (too few points): one line, exit 1, no output at all.
+  const std::string tiny = (dir / "tiny.xyz").string();
+  std::ofstream(tiny) << "0 0 0\n1 0 0\n0 1 0\n";
+  const auto bad = dir / "bad";
+  r = runLocus("run '" + tiny + "' '" + bad.string() + "' -q");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_FALSE(std::filesystem::exists(bad));
+  EXPECT_FALSE(std::filesystem::exists(dir / "bad.partial"));
+  r = runLocus("run '" + in + "' '" + (dir / "s").string() + "' --spacing 0 -q");
+  EXPECT_EQ(r.code, 2);
 }
