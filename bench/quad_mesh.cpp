@@ -5,9 +5,9 @@
 /// scored by synth::meshMetrics (QUALITY.md's mesh metrics).
 ///
 /// Rows: the 20k torus clean and at 0.5% of the diagonal, each at the constant
-/// spacing (the mesher's default: 5 to 10 h by the curvature) and in the tolerance mode (1e-4 of the
-/// diagonal); the cylinder and the ellipsoid (0.25 h); the bunny's vertices
-/// (the scan: distances to its points; oriented PCA normals). PCA normals on
+/// spacing (the mesher's default: 5 to 10 h by the curvature) and in the tolerance mode
+/// (1e-4 of the diagonal); the cylinder and the ellipsoid (0.25 h); the bunny's
+/// vertices (the scan: distances to its points; oriented PCA normals). PCA normals on
 /// raw input.
 ///
 /// Usage: quad_mesh [--quick] [--shape NAME|bunny] [--points N] [--threads T]
@@ -122,7 +122,8 @@ runLocus(const Settings& set, const Case& c, double tolerance)
   const auto start = std::chrono::steady_clock::now();
   locus::Pipeline pipeline(set.threads);
   locus::PipelineResult chain;
-  std::string method = tolerance > 0.0 ? "LOCUS, tolerance 1e-4" : "LOCUS, default spacing";
+  std::string method =
+      tolerance > 0.0 ? "LOCUS, tolerance 1e-4" : "LOCUS, default spacing";
   if (!pipeline.run(c.cloud, chain)) {
     std::printf("| %s | %s | %s | failed: %s |\n",
                 c.name.c_str(),
