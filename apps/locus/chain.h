@@ -7,6 +7,7 @@
 #include <locus/common/point_types.h>
 #include <locus/io/polyline_io.h>
 #include <locus/surface/curvature_line_tracer.h>
+#include <locus/surface/curvature_quad_mesher.h>
 #include <locus/surface/pipeline.h>
 
 #include <pcl/PCLPointCloud2.h>
@@ -17,6 +18,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <memory>
 #include <string>
 
 namespace locus {
@@ -46,6 +48,17 @@ std::vector<io::Polyline> polylinesOf(const std::vector<CurvatureLine>& lines,
 
 /// Adds `shift` back to the float x, y, z fields of the mesh's vertices.
 void unshift(pcl::PolygonMesh& mesh, const Eigen::Vector3d& shift);
+
+/// The quad mesh of `lines` on `cloud` (CurvatureQuadMesher with `options`),
+/// in the input's coordinates (the shift added back). Throws Error when the
+/// mesher fails or the lines make no face.
+CurvatureQuadMesherReport
+meshLines(const std::string& input,
+          const CurvatureQuadMesherOptions& options,
+          const pcl::PointCloud<pcl::PointNormal>::ConstPtr& cloud,
+          const std::shared_ptr<const CurvatureLines>& lines,
+          const Common& common,
+          pcl::PolygonMesh& mesh);
 
 /// The model's values on `cloud` as PointCurvature (the file contract).
 pcl::PointCloud<PointCurvature>

@@ -40,6 +40,30 @@ unshift(pcl::PolygonMesh& mesh, const Eigen::Vector3d& shift)
     }
 }
 
+CurvatureQuadMesherReport
+meshLines(const std::string& input,
+          const CurvatureQuadMesherOptions& options,
+          const pcl::PointCloud<pcl::PointNormal>::ConstPtr& cloud,
+          const std::shared_ptr<const CurvatureLines>& lines,
+          const Common& common,
+          pcl::PolygonMesh& mesh)
+{
+  CurvatureQuadMesher<pcl::PointNormal> mesher(
+      static_cast<unsigned int>(common.threads));
+  mesher.setOptions(options);
+  mesher.setInputCloud(cloud);
+  mesher.setLines(lines);
+  mesher.reconstruct(mesh);
+  const CurvatureQuadMesherReport& r = mesher.getReport();
+  if (!r.success)
+    throw Error(input + ": mesh failed: " + r.message);
+  if (mesh.polygons.empty())
+    throw Error(input + ": no mesh: the lines do not cross (" +
+                std::to_string(r.lines) + " lines)");
+  unshift(mesh, common.shift);
+  return r;
+}
+
 namespace {
 
 struct MeshOptions
@@ -102,20 +126,9 @@ run(MeshOptions& opt)
                                                               1.0,
                                                               report,
                                                               cloud));
-  CurvatureQuadMesher<pcl::PointNormal> mesher(
-      static_cast<unsigned int>(opt.common.threads));
-  mesher.setOptions(opt.stage);
-  mesher.setInputCloud(cloud);
-  mesher.setLines(lines);
   pcl::PolygonMesh mesh;
-  mesher.reconstruct(mesh);
-  const CurvatureQuadMesherReport& r = mesher.getReport();
-  if (!r.success)
-    throw Error(opt.input + ": mesh failed: " + r.message);
-  if (mesh.polygons.empty())
-    throw Error(opt.input + ": no mesh: the lines do not cross (" +
-                std::to_string(r.lines) + " lines)");
-  unshift(mesh, opt.common.shift);
+  const CurvatureQuadMesherReport r =
+      meshLines(opt.input, opt.stage, cloud, lines, opt.common, mesh);
   std::string err;
   if (!io::writeMesh(opt.output, mesh, &err))
     throw Error(err);

@@ -91,31 +91,6 @@ writeRemoved(const fs::path& path,
     throw Error(path.string() + ": cannot write");
 }
 
-/// The mesh of the lines on the chain's cloud, in the input's coordinates.
-pcl::PolygonMesh
-meshOf(const RunOptions& opt,
-       const pcl::PointCloud<pcl::PointNormal>::ConstPtr& cloud,
-       const std::shared_ptr<const CurvatureLines>& lines,
-       nlohmann::json& report)
-{
-  CurvatureQuadMesher<pcl::PointNormal> mesher(
-      static_cast<unsigned int>(opt.common.threads));
-  mesher.setOptions(opt.stage);
-  mesher.setInputCloud(cloud);
-  mesher.setLines(lines);
-  pcl::PolygonMesh mesh;
-  mesher.reconstruct(mesh);
-  const CurvatureQuadMesherReport& r = mesher.getReport();
-  report["mesher"] = toJson(r);
-  if (!r.success)
-    throw Error(opt.input + ": mesh failed: " + r.message);
-  if (mesh.polygons.empty())
-    throw Error(opt.input + ": no mesh: the lines do not cross (" +
-                std::to_string(r.lines) + " lines)");
-  unshift(mesh, opt.common.shift);
-  return mesh;
-}
-
 /// Every file of the run into `dir`.
 void
 writeRun(const RunOptions& opt,
@@ -181,24 +156,20 @@ run(RunOptions& opt)
                                                               report,
                                                               cloud,
                                                               &chain));
-  const pcl::PolygonMesh mesh = meshOf(opt, cloud, lines, report);
+  pcl::PolygonMesh mesh;
+  report["mesher"] =
+      toJson(meshLines(opt.input, opt.stage, cloud, lines, opt.common, mesh));
   writeRun(opt, work.path(), data, chain, *lines, mesh);
-  report.update(
-      {{"command", "run"},
-       {"input", opt.input},
-       {"output", opt.outdir},
-       {"success", true},
-       {"seconds", secondsSince(start)},
-       {"shift", {opt.common.shift.x(), opt.common.shift.y(), opt.common.shift.z()}},
-       {"options", toJson(opt.stage)},
-       {"chain_options", toJson(opt.chain)}});
-  {
-    std::ofstream f(work.path() / "report.json");
-    f << report.dump(1) << '\n';
-    f.flush();
-    if (!f)
-      throw Error((work.path() / "report.json").string() + ": cannot write");
-  }
+  report.update({{"command", "run"},
+                 {"input", opt.input},
+                 {"output", opt.outdir},
+                 {"success", true},
+                 {"seconds", secondsSince(start)},
+                 {"options", toJson(opt.stage)},
+                 {"chain_options", toJson(opt.chain)}});
+  Common in_folder = opt.common; // threads and shift stated as in --report
+  in_folder.report = (work.path() / "report.json").string();
+  writeReport(in_folder, report);
   if (fs::exists(out, ec))
     fs::remove_all(out, ec); // empty, or --force
   fs::rename(work.path(), out, ec);

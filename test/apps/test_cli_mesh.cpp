@@ -111,8 +111,22 @@ TEST(CliMesh, TriangulateDensityAndShift)
   for (const auto& f : t.faces)
     EXPECT_EQ(f.size(), 3u);
   const std::string dense = (dir / "d.ply").string();
-  ASSERT_EQ(runLocus("mesh '" + in + "' '" + dense + "' -q --raw --spacing 6").code, 0);
+  const std::string dense_report = (dir / "d.json").string();
+  ASSERT_EQ(runLocus("mesh '" + in + "' '" + dense +
+                     "' -q --raw --spacing 6 --report '" + dense_report + "'")
+                .code,
+            0);
   EXPECT_GT(readBack(dense).faces.size(), q.faces.size());
+  // --spacing is exactly the spacing used; the default is chosen in [5, 10] h.
+  EXPECT_DOUBLE_EQ(readJsonFile(dense_report)["tracer"]["spacing"].get<double>(), 6.0);
+  const std::string default_report = (dir / "q.json").string();
+  ASSERT_EQ(runLocus("mesh '" + in + "' '" + quads + "' -q --raw --report '" +
+                     default_report + "'")
+                .code,
+            0);
+  const double chosen = readJsonFile(default_report)["tracer"]["spacing"].get<double>();
+  EXPECT_GE(chosen, 5.0);
+  EXPECT_LE(chosen, 10.0);
 
   // The same torus 1e6 away: the mesh is the same mesh, moved.
   const std::string far_in = (dir / "far.xyz").string();
@@ -210,6 +224,7 @@ TEST(CliRun, WritesTheWholeRunFolderOrNothing)
   const Json j = readJsonFile((out / "report.json").string());
   ASSERT_TRUE(j.is_object());
   EXPECT_EQ(j["command"], "run");
+  EXPECT_TRUE(j.contains("threads") && j.contains("shift")); // as --report states them
   EXPECT_TRUE(j["success"].get<bool>());
   EXPECT_TRUE(j["pipeline"]["success"].get<bool>());
   // The cleaned cloud and the removed indices partition the input.

@@ -656,6 +656,10 @@ TEST(CurvatureLineTracer, RejectsBadOptionsAndInput)
                                        LOCUS_BAD(seed_fraction, 0.0, 1.5),
                                        LOCUS_BAD(max_lines, 0),
                                        LOCUS_BAD(seed_region_radius, -1.0),
+                                       LOCUS_BAD(singularity_radius, -1.0, kNaN),
+                                       LOCUS_BAD(singular_region_reach, -1.0),
+                                       LOCUS_BAD(spacing_turn, -0.1),
+                                       LOCUS_BAD(min_spacing, 0.0),
                                        LOCUS_BAD(direction_options.smoothing, 1.0),
                                        LOCUS_BAD(cell_options.neighbours, 2)});
 #undef LOCUS_BAD
@@ -896,6 +900,17 @@ TEST(CurvatureLineTracer, NetworkAvoidsUmbilicsAndCoversASheet)
                 net.coverage[0],
                 net.coverage[1]);
     EXPECT_GT(nearest, 2.0 * h);
+    // The field was smoothed (the tracer's default): lines crossed regions,
+    // stopping at the smoothed field's four +1/2 singularities.
+    EXPECT_TRUE(t.tracer->getReport().regions_crossed);
+    EXPECT_EQ(t.tracer->getReport().singularities, 4u);
+    auto o = t.tracer->getOptions();
+    o.cross_smoothed_regions = false;
+    t.tracer->setOptions(o);
+    locus::CurvatureLines plain;
+    ASSERT_TRUE(t.tracer->traceNetwork(plain));
+    EXPECT_FALSE(t.tracer->getReport().regions_crossed);
+    EXPECT_EQ(t.tracer->getReport().singularities, 0u);
   }
   {
     auto t = patchOf("paraboloid", 1.0, 0.2, 0.0025);

@@ -56,7 +56,8 @@ CurvatureModel::memoryBytes() const
          (min_indices_.capacity() + region_indices_.capacity()) *
              sizeof(std::uint32_t) +
          region_weights_.capacity() * sizeof(float) +
-         umbilic_regions_.capacity() * sizeof(std::int32_t);
+         umbilic_regions_.capacity() * sizeof(std::int32_t) +
+         singular_regions_.capacity() * sizeof(std::uint8_t);
 }
 
 void

@@ -526,7 +526,12 @@ private:
 ///     cell is open, or at least half of the interpolation weight is on points
 ///     flagged FLAG_BOUNDARY next to an open cell); `Umbilic` / `LeftRegion` (less than
 ///     half of the interpolation weight on points of the seed's umbilic region, or, for
-///     a line seeded outside the regions, on points of no region); `Crease` (a step
+///     a line seeded outside the regions, on points of no region; on a smoothed field,
+///     with `cross_smoothed_regions`, a line seeded outside the flat regions crosses
+///     instead, and stops (`Umbilic`) only from one region straight into another, at
+///     a region around an umbilic the smoothing kept, or within
+///     `singularity_radius` of a singularity of the field); `StepLimit` also when a
+///     step lands where it began (a stalled line); `Crease` (a step
 ///     onto a point that neither its own fit nor the last site's kept, or a normal that
 ///     turns by more than `crease_angle` beyond the estimated curvature times the
 ///     step); `Turn` (more than `max_turn` within a step, after halving it);
