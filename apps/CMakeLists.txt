@@ -13,11 +13,13 @@ add_executable(locus_tool
   locus/cmd_lines.cpp
   locus/cmd_mesh.cpp
   locus/cmd_run.cpp
+  locus/cmd_render.cpp
+  locus/render_pictures.cpp
   locus/eval_lines.cpp
   locus/eval_mesh.cpp
   locus/report_json.cpp)
 set_target_properties(locus_tool PROPERTIES OUTPUT_NAME locus
                                             RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/bin")
-target_link_libraries(locus_tool PRIVATE locus::locus CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(locus_tool PRIVATE locus::locus locus::render CLI11::CLI11 nlohmann_json::nlohmann_json)
 locus_set_warnings(locus_tool)
 install(TARGETS locus_tool RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -30,6 +30,7 @@ locus_add_test(test_principal_direction_field
 
 add_subdirectory(filters)
 add_subdirectory(surface)
+add_subdirectory(render)
 
 if(LOCUS_BUILD_APPS)
   add_subdirectory(apps)

@@ -102,6 +102,7 @@ void registerDirections(CLI::App& root, Action& action);
 void registerLines(CLI::App& root, Action& action);
 void registerMesh(CLI::App& root, Action& action);
 void registerRun(CLI::App& root, Action& action);
+void registerRender(CLI::App& root, Action& action);
 
 /// \brief Scores a lines file (.vtk or .obj with polylines) against `gt`:
 /// prints QUALITY.md's line metrics and adds them to `report["lines"]`.

@@ -3,6 +3,7 @@
 // OUTDIR.partial and renamed to OUTDIR only when every file is written.
 #include "app.h"
 #include "chain.h"
+#include "render_pictures.h"
 #include "report_json.h"
 
 #include <locus/io/cloud_io.h>
@@ -33,6 +34,7 @@ struct RunOptions
   /// mesher's curvature-chosen one.
   double spacing{std::numeric_limits<double>::quiet_NaN()};
   bool force{false};
+  bool pictures{true}; ///< curvature.png, lines.png, mesh.png
   Common common;
 };
 
@@ -160,6 +162,9 @@ run(RunOptions& opt)
   report["mesher"] =
       toJson(meshLines(opt.input, opt.stage, cloud, lines, opt.common, mesh));
   writeRun(opt, work.path(), data, chain, *lines, mesh);
+  if (opt.pictures)
+    writeRunPictures(
+        work.path(), *chain.cloud, *chain.model, *lines, mesh, opt.common, report);
   report.update({{"command", "run"},
                  {"input", opt.input},
                  {"output", opt.outdir},
@@ -206,7 +211,8 @@ registerRun(CLI::App& root, Action& action)
   cmd->add_option("OUTDIR",
                   opt->outdir,
                   "output folder: cleaned.pcd, curvature.pcd, removed_indices.txt, "
-                  "lines.vtk, mesh.ply, mesh.vtk, report.json (written to "
+                  "lines.vtk, mesh.ply, mesh.vtk, report.json, curvature.png, "
+                  "lines.png, mesh.png (written to "
                   "OUTDIR.partial, renamed when complete)")
       ->required();
   cmd->add_option("--spacing",
@@ -214,6 +220,10 @@ registerRun(CLI::App& root, Action& action)
                   "evenly spaced lines at this spacing S (in h); default: chosen "
                   "from the curvature, 5 to 10 h");
   cmd->add_flag("--force", opt->force, "replace OUTDIR when it exists");
+  cmd->add_flag(
+      "--no-pictures",
+      [opt](std::int64_t) { opt->pictures = false; },
+      "no curvature.png, lines.png, mesh.png");
   addCommonOptions(*cmd, opt->common);
   cmd->callback([opt, &action]() { action = [opt]() { run(*opt); }; });
 }

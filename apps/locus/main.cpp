@@ -29,6 +29,7 @@ main(int argc, char** argv)
   locus::app::registerLines(root, action);
   locus::app::registerMesh(root, action);
   locus::app::registerRun(root, action);
+  locus::app::registerRender(root, action);
   try {
     root.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

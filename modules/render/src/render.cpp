@@ -1,0 +1,437 @@
+// VTK off-screen rendering of a cloud, its lines and its mesh to PNG
+// (render.h).
+#include <locus/common/spacing.h>
+#include <locus/render/render.h>
+
+#include <pcl/common/io.h>
+#include <pcl/common/point_tests.h>
+#include <pcl/console/print.h>
+#include <pcl/conversions.h>
+#include <pcl/kdtree/kdtree_flann.h>
+
+#include <vtkActor.h>
+#include <vtkCamera.h>
+#include <vtkCellArray.h>
+#include <vtkCellData.h>
+#include <vtkLookupTable.h>
+#include <vtkNew.h>
+#include <vtkOutputWindow.h>
+#include <vtkPNGWriter.h>
+#include <vtkPointData.h>
+#include <vtkPoints.h>
+#include <vtkPolyData.h>
+#include <vtkPolyDataMapper.h>
+#include <vtkProperty.h>
+#include <vtkRenderWindow.h>
+#include <vtkRenderer.h>
+#include <vtkScalarBarActor.h>
+#include <vtkSmartPointer.h>
+#include <vtkTextProperty.h>
+#include <vtkUnsignedCharArray.h>
+#include <vtkWindowToImageFilter.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <mutex>
+
+namespace locus {
+namespace render {
+
+namespace {
+
+using Rgb = std::array<std::uint8_t, 3>;
+
+vtkSmartPointer<vtkUnsignedCharArray>
+colourArray(std::size_t n)
+{
+  auto colours = vtkSmartPointer<vtkUnsignedCharArray>::New();
+  colours->SetNumberOfComponents(3);
+  colours->SetName("colours");
+  colours->SetNumberOfTuples(static_cast<vtkIdType>(n));
+  return colours;
+}
+
+void
+setColour(vtkUnsignedCharArray& colours, vtkIdType i, const Rgb& c)
+{
+  colours.SetTypedTuple(i, c.data());
+}
+
+/// The finite points of the scene's cloud, coloured by the field.
+vtkSmartPointer<vtkActor>
+cloudActor(const Scene& scene,
+           const RenderOptions& options,
+           double low,
+           double high,
+           RenderReport& report)
+{
+  vtkNew<vtkPoints> points;
+  vtkNew<vtkCellArray> vertices;
+  auto colours = colourArray(0);
+  const bool coloured = options.color != ColorField::None;
+  for (std::size_t i = 0; i < scene.cloud->size(); ++i) {
+    const auto& p = (*scene.cloud)[i];
+    if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
+      continue;
+    const vtkIdType id = points->InsertNextPoint(p.x, p.y, p.z);
+    vertices->InsertNextCell(1, &id);
+    const double v = coloured ? scene.values[i] : 0.0;
+    const Rgb c = fieldColour(options.color, v, low, high);
+    colours->InsertNextTypedTuple(c.data());
+  }
+  report.points = static_cast<std::size_t>(points->GetNumberOfPoints());
+  vtkNew<vtkPolyData> data;
+  data->SetPoints(points);
+  data->SetVerts(vertices);
+  data->GetPointData()->SetScalars(colours);
+  vtkNew<vtkPolyDataMapper> mapper;
+  mapper->SetInputData(data);
+  mapper->SetColorModeToDirectScalars();
+  auto actor = vtkSmartPointer<vtkActor>::New();
+  actor->SetMapper(mapper);
+  return actor;
+}
+
+/// The mesh's faces, grey or coloured by the nearest cloud point's value,
+/// with its edges.
+vtkSmartPointer<vtkActor>
+meshActor(const Scene& scene,
+          const RenderOptions& options,
+          double low,
+          double high,
+          RenderReport& report)
+{
+  pcl::PointCloud<pcl::PointXYZ> vertices;
+  pcl::fromPCLPointCloud2(scene.mesh->cloud, vertices);
+  vtkNew<vtkPoints> points;
+  for (const auto& p : vertices)
+    points->InsertNextPoint(p.x, p.y, p.z);
+  vtkNew<vtkCellArray> polys;
+  for (const auto& f : scene.mesh->polygons) {
+    std::vector<vtkIdType> ids;
+    for (const auto v : f.vertices)
+      if (static_cast<std::size_t>(v) < vertices.size())
+        ids.push_back(static_cast<vtkIdType>(v));
+    if (ids.size() >= 3 && ids.size() == f.vertices.size())
+      polys->InsertNextCell(static_cast<vtkIdType>(ids.size()), ids.data());
+  }
+  report.faces = static_cast<std::size_t>(polys->GetNumberOfCells());
+  vtkNew<vtkPolyData> data;
+  data->SetPoints(points);
+  data->SetPolys(polys);
+  const bool coloured =
+      options.color != ColorField::None && scene.cloud && !scene.values.empty();
+  if (coloured) {
+    pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+    tree.setInputCloud(scene.cloud);
+    auto colours = colourArray(vertices.size());
+    pcl::Indices k(1);
+    std::vector<float> d(1);
+    for (std::size_t i = 0; i < vertices.size(); ++i) {
+      double v = std::numeric_limits<double>::quiet_NaN();
+      if (pcl::isFinite(vertices[i]) && tree.nearestKSearch(vertices[i], 1, k, d) == 1)
+        v = scene.values[static_cast<std::size_t>(k[0])];
+      setColour(*colours,
+                static_cast<vtkIdType>(i),
+                fieldColour(options.color, v, low, high));
+    }
+    data->GetPointData()->SetScalars(colours);
+  }
+  vtkNew<vtkPolyDataMapper> mapper;
+  mapper->SetInputData(data);
+  mapper->SetColorModeToDirectScalars();
+  mapper->SetScalarVisibility(coloured);
+  auto actor = vtkSmartPointer<vtkActor>::New();
+  actor->SetMapper(mapper);
+  actor->GetProperty()->SetColor(0.82, 0.82, 0.82);
+  actor->GetProperty()->SetAmbient(0.25);
+  actor->GetProperty()->SetDiffuse(0.8);
+  actor->GetProperty()->SetEdgeVisibility(options.mesh_edges);
+  actor->GetProperty()->SetEdgeColor(0.15, 0.15, 0.15);
+  actor->GetProperty()->SetLineWidth(1.0f);
+  return actor;
+}
+
+/// The lines, each family in its colour, moved `lift` towards the camera so
+/// the points they lie on do not hide them.
+vtkSmartPointer<vtkActor>
+linesActor(const Scene& scene,
+           const RenderOptions& options,
+           const Eigen::Vector3d& lift,
+           RenderReport& report)
+{
+  vtkNew<vtkPoints> points;
+  vtkNew<vtkCellArray> cells;
+  auto colours = colourArray(0);
+  for (const auto& line : scene.lines) {
+    std::vector<vtkIdType> ids;
+    for (const auto& p : line.points)
+      if (p.allFinite()) {
+        const Eigen::Vector3d q = p.cast<double>() + lift;
+        ids.push_back(points->InsertNextPoint(q.data()));
+      }
+    if (ids.size() < 2)
+      continue;
+    cells->InsertNextCell(static_cast<vtkIdType>(ids.size()), ids.data());
+    const Rgb c = lineColour(line.family);
+    colours->InsertNextTypedTuple(c.data());
+    ++report.lines;
+  }
+  vtkNew<vtkPolyData> data;
+  data->SetPoints(points);
+  data->SetLines(cells);
+  data->GetCellData()->SetScalars(colours);
+  vtkNew<vtkPolyDataMapper> mapper;
+  mapper->SetInputData(data);
+  mapper->SetColorModeToDirectScalars();
+  mapper->SetScalarModeToUseCellData();
+  auto actor = vtkSmartPointer<vtkActor>::New();
+  actor->SetMapper(mapper);
+  actor->GetProperty()->SetLineWidth(static_cast<float>(options.line_width));
+  actor->GetProperty()->SetLighting(false);
+  return actor;
+}
+
+const char*
+barTitle(ColorField field)
+{
+  switch (field) {
+  case ColorField::K1:
+    return "k1";
+  case ColorField::K2:
+    return "k2";
+  case ColorField::Mean:
+    return "mean curvature";
+  case ColorField::Gauss:
+    return "Gaussian curvature";
+  case ColorField::Confidence:
+    return "confidence";
+  case ColorField::Flags:
+    return "flags";
+  default:
+    return "";
+  }
+}
+
+/// The colour bar of the field (the flags' classes as a legend).
+vtkSmartPointer<vtkScalarBarActor>
+colourBar(ColorField field, double low, double high)
+{
+  vtkNew<vtkLookupTable> table;
+  if (field == ColorField::Flags) {
+    const std::pair<std::uint32_t, const char*> classes[] = {{0u, "regular"},
+                                                             {2u, "umbilic"},
+                                                             {18u, "flat"},
+                                                             {1u, "boundary"},
+                                                             {8u, "not estimated"}};
+    table->SetNumberOfTableValues(5);
+    table->IndexedLookupOn();
+    for (int i = 0; i < 5; ++i) {
+      const Rgb c = fieldColour(field, classes[i].first, 0.0, 1.0);
+      table->SetTableValue(i, c[0] / 255.0, c[1] / 255.0, c[2] / 255.0, 1.0);
+      table->SetAnnotation(vtkVariant(i), classes[i].second);
+    }
+  } else {
+    table->SetNumberOfTableValues(256);
+    table->SetRange(low, high);
+    for (int i = 0; i < 256; ++i) {
+      const Rgb c = fieldColour(field, low + (high - low) * i / 255.0, low, high);
+      table->SetTableValue(i, c[0] / 255.0, c[1] / 255.0, c[2] / 255.0, 1.0);
+    }
+  }
+  auto bar = vtkSmartPointer<vtkScalarBarActor>::New();
+  bar->SetLookupTable(table);
+  bar->SetTitle(barTitle(field));
+  bar->UnconstrainedFontSizeOn();
+  bar->SetNumberOfLabels(5);
+  bar->SetOrientationToHorizontal();
+  bar->SetPosition(0.2, 0.02);
+  bar->SetWidth(0.6);
+  bar->SetHeight(0.12);
+  for (vtkTextProperty* t : {bar->GetTitleTextProperty(),
+                             bar->GetLabelTextProperty(),
+                             bar->GetAnnotationTextProperty()}) {
+    t->SetColor(0.1, 0.1, 0.1);
+    t->SetFontSize(t == bar->GetTitleTextProperty() ? 22 : 18);
+    t->BoldOff();
+    t->ShadowOff();
+    t->ItalicOff();
+  }
+  return bar;
+}
+
+/// Places the camera for `view` around everything in `renderer`; returns the
+/// world size of one pixel at the focal point.
+double
+placeCamera(vtkRenderer& renderer, View view, int height)
+{
+  vtkCamera* camera = renderer.GetActiveCamera();
+  camera->SetFocalPoint(0, 0, 0);
+  if (view == View::Top) {
+    camera->SetPosition(0, 0, 1);
+    camera->SetViewUp(0, 1, 0);
+  } else if (view == View::Front) {
+    camera->SetPosition(0, -1, 0);
+    camera->SetViewUp(0, 0, 1);
+  } else {
+    camera->SetPosition(1, -1, 0.8);
+    camera->SetViewUp(0, 0, 1);
+  }
+  camera->SetParallelProjection(view != View::Iso);
+  renderer.ResetCamera();
+  camera->Zoom(view == View::Iso ? 1.25 : 1.15);
+  if (view != View::Iso)
+    return 2.0 * camera->GetParallelScale() / height;
+  const double angle = camera->GetViewAngle() * M_PI / 180.0;
+  return 2.0 * camera->GetDistance() * std::tan(0.5 * angle) / height;
+}
+
+/// Splats about 3 spacings wide (the surface reads closed), 1 to 12 pixels,
+/// unless the options give the size.
+void
+sizePoints(vtkActor& actor,
+           const Scene& scene,
+           const RenderOptions& options,
+           double pixel,
+           RenderReport& report)
+{
+  double size = options.point_size;
+  if (!(size > 0.0)) {
+    const double h = meanSpacing(*scene.cloud, 4000);
+    size =
+        std::isfinite(h) && pixel > 0.0 ? std::clamp(3.0 * h / pixel, 1.0, 12.0) : 2.0;
+  }
+  report.point_size = size;
+  actor.GetProperty()->SetPointSize(static_cast<float>(size));
+  actor.GetProperty()->SetRenderPointsAsSpheres(size >= 3.0);
+}
+
+bool
+fail(RenderReport& report, const std::string& why)
+{
+  report.message = why;
+  PCL_ERROR("[locus::render::renderPng] %s\n", why.c_str());
+  return false;
+}
+
+/// Renders the window into the PNG `path` through a temporary file.
+bool
+writePng(vtkRenderWindow& window, const std::string& path, RenderReport& report)
+{
+  namespace fs = std::filesystem;
+  window.Render();
+  vtkNew<vtkWindowToImageFilter> grab;
+  grab->SetInput(&window);
+  grab->SetInputBufferTypeToRGB();
+  grab->ReadFrontBufferOff();
+  grab->Update();
+  const fs::path target(path);
+  fs::path temp = target;
+  temp += ".partial.png";
+  vtkNew<vtkPNGWriter> writer;
+  writer->SetFileName(temp.string().c_str());
+  writer->SetInputConnection(grab->GetOutputPort());
+  writer->Write();
+  std::error_code ec;
+  if (writer->GetErrorCode() != 0 || !fs::exists(temp, ec) ||
+      fs::file_size(temp, ec) == 0) {
+    fs::remove(temp, ec);
+    return fail(report, path + ": cannot write the picture");
+  }
+  fs::rename(temp, target, ec);
+  if (ec) {
+    fs::remove(temp, ec);
+    return fail(report, path + ": cannot write the picture (" + ec.message() + ")");
+  }
+  return true;
+}
+
+/// Checks the scene and finds the colour range; false with the reason.
+bool
+prepare(const Scene& scene,
+        const RenderOptions& options,
+        double& low,
+        double& high,
+        RenderReport& report)
+{
+  std::string why;
+  if (!validate(options, &why))
+    return fail(report, why);
+  const bool has_cloud = scene.cloud && !scene.cloud->empty();
+  if (!has_cloud && scene.lines.empty() &&
+      !(scene.mesh && !scene.mesh->polygons.empty()))
+    return fail(report, "nothing to draw (no points, lines or faces)");
+  low = 0.0;
+  high = 1.0;
+  if (options.color == ColorField::None)
+    return true;
+  if (!has_cloud || scene.values.size() != scene.cloud->size())
+    return fail(report,
+                std::string("colouring by ") + colorFieldName(options.color) +
+                    " needs one value per point");
+  if (options.color != ColorField::Flags &&
+      !robustRange(scene.values, options, low, high))
+    return fail(report,
+                std::string("no finite ") + colorFieldName(options.color) +
+                    " value to colour by");
+  report.range_low = low;
+  report.range_high = high;
+  return true;
+}
+
+} // namespace
+
+bool
+renderPng(const Scene& scene,
+          const RenderOptions& options,
+          const std::string& path,
+          RenderReport& report)
+{
+  report = RenderReport();
+  double low = 0.0, high = 1.0;
+  if (!prepare(scene, options, low, high, report))
+    return false;
+  std::string why;
+  if (!ensureDisplay(&why, &report.started_xvfb))
+    return fail(report, why);
+  static std::mutex vtk_mutex; // one render at a time: VTK's X state is global
+  const std::lock_guard<std::mutex> lock(vtk_mutex);
+  vtkObject::GlobalWarningDisplayOff();
+  vtkNew<vtkRenderer> renderer;
+  renderer->SetBackground(1.0, 1.0, 1.0);
+  vtkSmartPointer<vtkActor> points;
+  if (scene.cloud && !scene.cloud->empty() && scene.draw_points) {
+    points = cloudActor(scene, options, low, high, report);
+    renderer->AddActor(points);
+  }
+  if (scene.mesh && !scene.mesh->polygons.empty())
+    renderer->AddActor(meshActor(scene, options, low, high, report));
+  if (renderer->GetActors()->GetNumberOfItems() == 0) // lines alone
+    renderer->AddActor(linesActor(scene, options, Eigen::Vector3d::Zero(), report));
+  const double pixel = placeCamera(*renderer, options.view, options.height);
+  if (points)
+    sizePoints(*points, scene, options, pixel, report);
+  if (!scene.lines.empty() && report.lines == 0) {
+    double eye[3], focus[3];
+    renderer->GetActiveCamera()->GetPosition(eye);
+    renderer->GetActiveCamera()->GetFocalPoint(focus);
+    const Eigen::Vector3d towards = (Eigen::Vector3d(eye[0], eye[1], eye[2]) -
+                                     Eigen::Vector3d(focus[0], focus[1], focus[2]))
+                                        .normalized();
+    const double lift = (0.5 * report.point_size + options.line_width) * pixel;
+    renderer->AddActor(linesActor(scene, options, lift * towards, report));
+  }
+  if (options.colour_bar && options.color != ColorField::None)
+    renderer->AddActor2D(colourBar(options.color, low, high));
+  vtkNew<vtkRenderWindow> window;
+  window->SetOffScreenRendering(1);
+  window->SetMultiSamples(0);
+  window->SetSize(options.width, options.height);
+  window->AddRenderer(renderer);
+  return writePng(*window, path, report);
+}
+
+} // namespace render
+} // namespace locus
