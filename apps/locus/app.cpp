@@ -7,6 +7,7 @@
 #include <omp.h>
 
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <unistd.h>
@@ -114,6 +115,27 @@ readInput(const std::string& path, Common& common)
   return data;
 }
 
+std::size_t
+peakMemoryBytes()
+{
+  std::ifstream status("/proc/self/status");
+  std::string line;
+  while (std::getline(status, line))
+    if (line.rfind("VmHWM:", 0) == 0)
+      return static_cast<std::size_t>(std::strtoull(line.c_str() + 6, nullptr, 10)) *
+             1024;
+  return 0;
+}
+
+bool
+resetPeakMemory()
+{
+  std::ofstream clear("/proc/self/clear_refs");
+  clear << "5";
+  clear.flush();
+  return static_cast<bool>(clear);
+}
+
 double
 secondsSince(std::chrono::steady_clock::time_point start)
 {
@@ -145,16 +167,32 @@ Progress::operator()(double fraction)
   last_percent_ = percent;
   constexpr int width = 30;
   const int fill = percent * width / 100;
+  const double elapsed = secondsSince(start_);
+  char left[32] = "";
+  if (elapsed > 1.0 && fraction > 0.02 && fraction < 1.0)
+    std::snprintf(
+        left, sizeof left, "  %.0f s left", elapsed * (1.0 - fraction) / fraction);
   std::fprintf(stderr,
-               "\r%-12s [%.*s%*s] %3d%%",
+               "\r%-18s [%.*s%*s] %3d%%%-14s",
                label_.c_str(),
                fill,
                "##############################",
                width - fill,
                "",
-               percent);
+               percent,
+               left);
   std::fflush(stderr);
   return true;
+}
+
+void
+Progress::next(std::string label)
+{
+  done();
+  label_ = std::move(label);
+  finished_ = false;
+  last_percent_ = -1;
+  start_ = std::chrono::steady_clock::now();
 }
 
 void

@@ -65,8 +65,9 @@ io::CloudData readInput(const std::string& path, Common& common);
 /// .xyz), before any work is done.
 void requireCloudOutput(const std::string& path);
 
-/// A progress bar on stderr when it is a terminal; otherwise one line at the
-/// end of each stage. Silent with --quiet. Usable as a library callback
+/// A progress bar on stderr when it is a terminal (the label, the percentage
+/// and, after a second, an estimate of the time left); otherwise one line at
+/// the end of each stage. Silent with --quiet. Usable as a library callback
 /// (`std::function<bool(double)>`, true = go on).
 class Progress
 {
@@ -74,7 +75,10 @@ public:
   Progress(const Common& common, std::string label);
   ~Progress();
   bool operator()(double fraction);
+  /// Ends the stage: its "LABEL: done in S s" line.
   void done();
+  /// Ends this stage (done()) and starts the next one under `label`.
+  void next(std::string label);
   std::function<bool(double)> callback();
 
 private:
@@ -85,6 +89,13 @@ private:
   int last_percent_{-1};
   std::chrono::steady_clock::time_point start_;
 };
+
+/// The peak resident memory (bytes) of the process since the last
+/// resetPeakMemory() (Linux: VmHWM); 0 when unknown.
+std::size_t peakMemoryBytes();
+/// Restarts the peak of peakMemoryBytes() at the current resident size (Linux:
+/// /proc/self/clear_refs); false when the system cannot.
+bool resetPeakMemory();
 
 /// Seconds since `start`.
 double secondsSince(std::chrono::steady_clock::time_point start);

@@ -123,8 +123,8 @@ void
 writeRunPictures(const std::filesystem::path& dir,
                  const pcl::PointCloud<pcl::PointNormal>& cloud,
                  const CurvatureModel& model,
-                 const CurvatureLines& lines,
-                 const pcl::PolygonMesh& mesh,
+                 const CurvatureLines* lines,
+                 const pcl::PolygonMesh* mesh,
                  const Common& common,
                  nlohmann::json& report)
 {
@@ -139,17 +139,24 @@ writeRunPictures(const std::filesystem::path& dir,
   curvature.setCloud(cloud, meanCurvature(model));
   options.color = render::ColorField::Mean;
   const auto range = curvature.write((dir / "curvature.png").string(), options);
-  Picture with_lines;
-  with_lines.setCloud(cloud, {});
-  with_lines.setLines(polylinesOf(lines.lines, Eigen::Vector3d::Zero()));
+  nlohmann::json written = {"curvature.png"};
   options.color = render::ColorField::None;
-  with_lines.write((dir / "lines.png").string(), options);
-  Picture faces;
-  pcl::PolygonMesh local = mesh;
-  unshift(local, -common.shift); // the mesh is in the input's frame
-  faces.setMesh(std::move(local));
-  faces.write((dir / "mesh.png").string(), options);
-  report["pictures"] = {{"written", {"curvature.png", "lines.png", "mesh.png"}},
+  if (lines) {
+    Picture with_lines;
+    with_lines.setCloud(cloud, {});
+    with_lines.setLines(polylinesOf(lines->lines, Eigen::Vector3d::Zero()));
+    with_lines.write((dir / "lines.png").string(), options);
+    written.push_back("lines.png");
+  }
+  if (mesh) {
+    Picture faces;
+    pcl::PolygonMesh local = *mesh;
+    unshift(local, -common.shift); // the mesh is in the input's frame
+    faces.setMesh(std::move(local));
+    faces.write((dir / "mesh.png").string(), options);
+    written.push_back("mesh.png");
+  }
+  report["pictures"] = {{"written", written},
                         {"mean_curvature_range", {range.range_low, range.range_high}},
                         {"size", {options.width, options.height}}};
 }

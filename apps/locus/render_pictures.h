@@ -60,14 +60,15 @@ private:
 };
 
 /// \brief `locus run`'s pictures in `dir`: curvature.png (the cleaned cloud by
-/// mean curvature), lines.png (the lines over the grey cloud), mesh.png (the
-/// mesh with its edges). Without a display (and no Xvfb) they are skipped with
-/// a warning; report["pictures"] says which were written and why not.
+/// mean curvature), lines.png (the lines over the grey cloud; when `lines` is
+/// given), mesh.png (the mesh with its edges; when `mesh` is given). Without a display
+/// (and no Xvfb) they are skipped with a warning; report["pictures"] says which were
+/// written and why not.
 void writeRunPictures(const std::filesystem::path& dir,
                       const pcl::PointCloud<pcl::PointNormal>& cloud,
                       const CurvatureModel& model,
-                      const CurvatureLines& lines,
-                      const pcl::PolygonMesh& mesh,
+                      const CurvatureLines* lines,
+                      const pcl::PolygonMesh* mesh,
                       const Common& common,
                       nlohmann::json& report);
 

@@ -73,6 +73,13 @@ Pipeline::part(double begin, double end) const
   return [outer, begin, end](double f) { return outer(begin + (end - begin) * f); };
 }
 
+void
+Pipeline::begin(const char* step, double from, double to) const
+{
+  if (step_)
+    step_(step, from, to);
+}
+
 bool
 Pipeline::fail(const std::string& step, const std::string& why, PipelineResult& out)
 {
@@ -90,6 +97,7 @@ Pipeline::normals(pcl::PointCloud<pcl::PointNormal>::Ptr& cloud, PipelineResult&
 {
   if (hasNormals(*cloud))
     return true;
+  begin("normals", 0.0, 0.05);
   const auto start = std::chrono::steady_clock::now();
   OrientedNormalsOptions o = options_.normal_options;
   o.threads = threads_;
@@ -110,6 +118,7 @@ Pipeline::outliers(pcl::PointCloud<pcl::PointNormal>::Ptr& cloud, PipelineResult
     out.survivors[i] = static_cast<pcl::index_t>(i);
   if (!options_.remove_outliers)
     return true;
+  begin("outliers", 0.05, 0.35);
   const auto start = std::chrono::steady_clock::now();
   IRLSOutlierRemoval<pcl::PointNormal> sor;
   sor.setNumberOfThreads(threads_);
@@ -142,6 +151,7 @@ Pipeline::denoising(pcl::PointCloud<pcl::PointNormal>::Ptr& cloud, PipelineResul
 {
   if (!options_.denoise)
     return true;
+  begin("denoising", 0.35, 0.8);
   const auto start = std::chrono::steady_clock::now();
   NormalDrivenDenoising<pcl::PointNormal> denoiser(threads_);
   denoiser.setOptions(options_.denoising_options);
@@ -164,6 +174,7 @@ bool
 Pipeline::field(const pcl::PointCloud<pcl::PointNormal>::Ptr& cloud,
                 PipelineResult& out)
 {
+  begin("field", 0.8, 1.0);
   const auto start = std::chrono::steady_clock::now();
   PrincipalDirectionField<pcl::PointNormal> field(threads_);
   field.setOptions(options_.direction_options);

@@ -19,6 +19,7 @@
 #include <pcl/types.h>
 
 #include <cstddef>
+#include <functional>
 #include <string>
 
 namespace locus {
@@ -121,6 +122,12 @@ public:
   {
     progress_ = std::move(callback);
   }
+  /// \brief Called as each step that runs begins: its name ("normals",
+  /// "outliers", "denoising", "field") and its span [begin, end] of the
+  /// chain's progress (a tool shows "step 2/4" and the step's own percentage).
+  using StepCallback =
+      std::function<void(const std::string& step, double begin, double end)>;
+  void setStepCallback(StepCallback callback) { step_ = std::move(callback); }
 
   /// Checks every option; PCL_ERROR names the bad one.
   bool validate(std::string* message = nullptr) const;
@@ -144,7 +151,11 @@ private:
 
   PipelineOptions options_;
   unsigned int threads_{1};
+  /// Says that `step` begins (the step callback).
+  void begin(const char* step, double from, double to) const;
+
   ProgressCallback progress_;
+  StepCallback step_;
   PipelineReport report_;
 };
 
