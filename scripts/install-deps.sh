@@ -1,5 +1,7 @@
 #!/usr/bin/env bash
-# Installs every Debian package LOCUS needs to build, test and benchmark.
+# Installs every Debian package LOCUS needs to build, test and benchmark
+# (xvfb: off-screen pictures without a display; pcl-tools: pcl_viewer, which
+# a test opens every output of `locus run` in).
 # Idempotent and quiet unless something fails. Run as root (or with sudo).
 set -euo pipefail
 
@@ -8,7 +10,8 @@ PACKAGES=(
   libpcl-dev libceres-dev libqhull-dev libflann-dev libeigen3-dev
   libvtk9-dev libopenmpi-dev libboost-dev
   libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev nlohmann-json3-dev
-  libdxflib-dev
+  libdxflib-dev libx11-dev
+  xvfb xauth pcl-tools
   clang-format
 )
 

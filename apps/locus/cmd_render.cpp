@@ -20,7 +20,7 @@ namespace {
 struct RenderCommand
 {
   std::string input, output, lines, mesh;
-  std::string color, view{"iso"}, size;
+  std::string color, view{"iso"}, size, up{"z"};
   render::RenderOptions options;
   Common common;
 };
@@ -42,6 +42,9 @@ resolveOptions(RenderCommand& cmd, const io::CloudData& data)
 {
   if (!cmd.size.empty())
     parseSize(cmd.size, cmd.options);
+  if (cmd.up != "x" && cmd.up != "y" && cmd.up != "z")
+    throw UsageError("--up " + cmd.up + ": expected x, y or z");
+  cmd.options.up_axis = cmd.up[0] - 'x';
   if (!render::parseView(cmd.view, cmd.options.view))
     throw UsageError("--view " + cmd.view + ": expected iso, top or front");
   if (cmd.color.empty()) { // mean curvature when the cloud has it
@@ -125,6 +128,7 @@ registerRender(CLI::App& root, Action& action)
   sub->add_option(
       "--mesh", cmd->mesh, "a mesh (.ply, .obj or .vtk), drawn with its edges");
   sub->add_option("--view", cmd->view, "iso, top or front")->default_val("iso");
+  sub->add_option("--up", cmd->up, "the axis pointing up: x, y or z")->default_val("z");
   sub->add_option("--size", cmd->size, "WxH in pixels (default 1200x900)");
   sub->add_option("--point-size",
                   cmd->options.point_size,

@@ -41,6 +41,7 @@ struct RunOptions
   std::string until{"mesh"};
   /// Stages not run: "outliers", "denoising", "pictures".
   std::vector<std::string> skip;
+  std::string up{"z"}; ///< the axis up in the pictures
   Common common;
   bool skips(const std::string& stage) const
   {
@@ -275,6 +276,8 @@ checkRun(RunOptions& opt)
   for (const auto& s : opt.skip)
     if (s != "outliers" && s != "denoising" && s != "pictures")
       throw UsageError("--skip " + s + ": expected outliers, denoising or pictures");
+  if (opt.up != "x" && opt.up != "y" && opt.up != "z")
+    throw UsageError("--up " + opt.up + ": expected x, y or z");
   checkOutdir(opt);
 }
 
@@ -362,6 +365,7 @@ run(RunOptions& opt)
                        result.lines.get(),
                        result.has_mesh ? &result.mesh : nullptr,
                        opt.common,
+                       opt.up[0] - 'x',
                        report);
     }
     stages.done();
@@ -412,6 +416,8 @@ registerRun(CLI::App& root, Action& action)
                   opt->until,
                   "the last stage: field (cleaned.pcd, curvature.pcd), lines (and "
                   "lines.vtk) or mesh (everything)")
+      ->capture_default_str();
+  cmd->add_option("--up", opt->up, "the axis pointing up in the pictures: x, y or z")
       ->capture_default_str();
   cmd->add_option("--skip",
                   opt->skip,

@@ -126,6 +126,7 @@ writeRunPictures(const std::filesystem::path& dir,
                  const CurvatureLines* lines,
                  const pcl::PolygonMesh* mesh,
                  const Common& common,
+                 int up_axis,
                  nlohmann::json& report)
 {
   std::string why;
@@ -135,6 +136,7 @@ writeRunPictures(const std::filesystem::path& dir,
     return;
   }
   render::RenderOptions options;
+  options.up_axis = up_axis;
   Picture curvature;
   curvature.setCloud(cloud, meanCurvature(model));
   options.color = render::ColorField::Mean;

@@ -70,6 +70,7 @@ void writeRunPictures(const std::filesystem::path& dir,
                       const CurvatureLines* lines,
                       const pcl::PolygonMesh* mesh,
                       const Common& common,
+                      int up_axis,
                       nlohmann::json& report);
 
 } // namespace app

@@ -118,6 +118,7 @@ validate(const RenderOptions& o, std::string* message)
                 o.high_percentile,
                 "greater than low_percentile");
   check.nonNegative("point_size", o.point_size);
+  check.inRange("up_axis", o.up_axis, 0, 2);
   check.positive("line_width", o.line_width);
   return check.result(message);
 }

@@ -262,23 +262,28 @@ colourBar(ColorField field, double low, double high)
   return bar;
 }
 
-/// Places the camera for `view` around everything in `renderer`; returns the
+/// Places the camera for `view` (with `up_axis` up) around everything in
+/// `renderer`; returns the
 /// world size of one pixel at the focal point.
 double
-placeCamera(vtkRenderer& renderer, View view, int height)
+placeCamera(vtkRenderer& renderer, View view, int up_axis, int height)
 {
+  // The axes a, b, u: (x, y, z) with z up, turned cyclically for another up.
+  Eigen::Vector3d axis[3];
+  for (int k = 0; k < 3; ++k)
+    axis[k] = Eigen::Vector3d::Unit((up_axis + 1 + k) % 3);
+  const Eigen::Vector3d &a = axis[0], &b = axis[1], &u = axis[2];
+  Eigen::Vector3d position = a - b + 0.8 * u, view_up = u;
+  if (view == View::Top) {
+    position = u;
+    view_up = b;
+  } else if (view == View::Front) {
+    position = -b;
+  }
   vtkCamera* camera = renderer.GetActiveCamera();
   camera->SetFocalPoint(0, 0, 0);
-  if (view == View::Top) {
-    camera->SetPosition(0, 0, 1);
-    camera->SetViewUp(0, 1, 0);
-  } else if (view == View::Front) {
-    camera->SetPosition(0, -1, 0);
-    camera->SetViewUp(0, 0, 1);
-  } else {
-    camera->SetPosition(1, -1, 0.8);
-    camera->SetViewUp(0, 0, 1);
-  }
+  camera->SetPosition(position.data());
+  camera->SetViewUp(view_up.data());
   camera->SetParallelProjection(view != View::Iso);
   renderer.ResetCamera();
   camera->Zoom(view == View::Iso ? 1.25 : 1.15);
@@ -410,7 +415,8 @@ renderPng(const Scene& scene,
     renderer->AddActor(meshActor(scene, options, low, high, report));
   if (renderer->GetActors()->GetNumberOfItems() == 0) // lines alone
     renderer->AddActor(linesActor(scene, options, Eigen::Vector3d::Zero(), report));
-  const double pixel = placeCamera(*renderer, options.view, options.height);
+  const double pixel =
+      placeCamera(*renderer, options.view, options.up_axis, options.height);
   if (points)
     sizePoints(*points, scene, options, pixel, report);
   if (!scene.lines.empty() && report.lines == 0) {

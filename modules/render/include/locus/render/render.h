@@ -44,7 +44,8 @@ LOCUS_EXPORTS const char* colorFieldName(ColorField field);
 /// The field named `name`; false when there is none.
 LOCUS_EXPORTS bool parseColorField(const std::string& name, ColorField& field);
 
-/// \brief Where the camera looks from.
+/// \brief Where the camera looks from (with z up; RenderOptions::up_axis
+/// turns the axes).
 enum class View
 {
   Iso,  ///< from (+x, -y, +z), perspective
@@ -60,6 +61,10 @@ struct RenderOptions
 {
   ColorField color{ColorField::None};
   View view{View::Iso};
+  /// The axis that points up in the picture (0 = x, 1 = y, 2 = z): scans
+  /// are often z-up, meshes of the graphics world (the Stanford bunny) y-up.
+  /// The views' axes turn with it (top looks down this axis).
+  int up_axis{2};
   int width{1200}; ///< pixels
   int height{900}; ///< pixels
   /// The colour range is [p_low, p_high] of the values (percentiles, so a few
