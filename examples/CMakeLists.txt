@@ -10,7 +10,8 @@ set(LOCUS_EXAMPLES
     surface_cells
     curvature_line_tracer
     curvature_quad_mesher
-    pipeline)
+    pipeline
+    render)
 # What each example writes in the tests (none: it only prints).
 set(LOCUS_EXAMPLE_OUTPUT_normal_orientation oriented.pcd)
 set(LOCUS_EXAMPLE_OUTPUT_robust_curvature_estimation curvature.pcd)
@@ -21,6 +22,7 @@ set(LOCUS_EXAMPLE_OUTPUT_surface_cells "")
 set(LOCUS_EXAMPLE_OUTPUT_curvature_line_tracer lines.vtk)
 set(LOCUS_EXAMPLE_OUTPUT_curvature_quad_mesher mesh.ply)
 set(LOCUS_EXAMPLE_OUTPUT_pipeline cleaned.pcd)
+set(LOCUS_EXAMPLE_OUTPUT_render mean_curvature.png)
 
 foreach(name IN LISTS LOCUS_EXAMPLES)
   add_executable(example_${name} ${name}.cpp)

@@ -31,6 +31,11 @@ Picture::setCloud(const io::CloudData& data,
 {
   cloud_.reset(new pcl::PointCloud<pcl::PointXYZ>);
   pcl::copyPointCloud(*data.cloud, *cloud_);
+  normals_.reset();
+  if (data.has_normals) {
+    normals_.reset(new pcl::PointCloud<pcl::Normal>);
+    pcl::copyPointCloud(*data.cloud, *normals_);
+  }
   std::string why;
   if (!render::fieldValues(data.extra, field, values_, &why))
     throw UsageError(input + ": " + why +
@@ -44,6 +49,8 @@ Picture::setCloud(const pcl::PointCloud<pcl::PointNormal>& cloud,
 {
   cloud_.reset(new pcl::PointCloud<pcl::PointXYZ>);
   pcl::copyPointCloud(cloud, *cloud_);
+  normals_.reset(new pcl::PointCloud<pcl::Normal>);
+  pcl::copyPointCloud(cloud, *normals_);
   values_ = std::move(values);
 }
 
@@ -94,6 +101,7 @@ Picture::write(const std::string& path, const render::RenderOptions& options)
 {
   render::Scene scene;
   scene.cloud = cloud_;
+  scene.normals = normals_;
   scene.values = values_;
   scene.draw_points = draw_points_;
   scene.lines = scene_lines_;
@@ -151,10 +159,13 @@ writeRunPictures(const std::filesystem::path& dir,
     written.push_back("lines.png");
   }
   if (mesh) {
-    Picture faces;
+    Picture faces; // coloured by the mean curvature of the nearest point
+    faces.setCloud(cloud, meanCurvature(model));
+    faces.drawPoints(false);
     pcl::PolygonMesh local = *mesh;
     unshift(local, -common.shift); // the mesh is in the input's frame
     faces.setMesh(std::move(local));
+    options.color = render::ColorField::Mean;
     faces.write((dir / "mesh.png").string(), options);
     written.push_back("mesh.png");
   }

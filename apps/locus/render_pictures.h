@@ -52,6 +52,7 @@ public:
 
 private:
   pcl::PointCloud<pcl::PointXYZ>::Ptr cloud_;
+  pcl::PointCloud<pcl::Normal>::Ptr normals_; ///< null when the input has none
   std::vector<double> values_;
   std::vector<io::Polyline> scene_lines_;
   pcl::PolygonMesh mesh_;
@@ -61,9 +62,9 @@ private:
 
 /// \brief `locus run`'s pictures in `dir`: curvature.png (the cleaned cloud by
 /// mean curvature), lines.png (the lines over the grey cloud; when `lines` is
-/// given), mesh.png (the mesh with its edges; when `mesh` is given). Without a display
-/// (and no Xvfb) they are skipped with a warning; report["pictures"] says which were
-/// written and why not.
+/// given), mesh.png (the mesh by mean curvature, with its edges; when `mesh` is given).
+/// Without a display (and no Xvfb) they are skipped with a warning; report["pictures"]
+/// says which were written and why not.
 void writeRunPictures(const std::filesystem::path& dir,
                       const pcl::PointCloud<pcl::PointNormal>& cloud,
                       const CurvatureModel& model,

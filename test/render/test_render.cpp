@@ -140,6 +140,38 @@ TEST(Render, ConstantK1IsOneColour)
     EXPECT_NEAR(inner[c], outer[c], 40) << "k1 = 1/r on both equators";
 }
 
+TEST(Render, PointsWithNormalsAreLitLikeASurface)
+{
+  const Torus torus; // exact normals: makeSynth(..., true)
+  pcl::PointCloud<pcl::Normal>::Ptr normals(new pcl::PointCloud<pcl::Normal>);
+  for (const auto& p : torus.synth.points)
+    normals->push_back(pcl::Normal(static_cast<float>(p.normal.x()),
+                                   static_cast<float>(p.normal.y()),
+                                   static_cast<float>(p.normal.z())));
+  locus::render::Scene scene;
+  scene.cloud = torus.cloud;
+  scene.normals = normals;
+  locus::render::RenderOptions options;
+  options.view = locus::render::View::Top;
+  options.width = options.height = 400;
+  const std::string path = scratch("torus_lit.png");
+  locus::render::RenderReport report;
+  ASSERT_TRUE(locus::render::renderPng(scene, options, path, report)) << report.message;
+  const Image image = readPng(path);
+  const int y = image.height / 2;
+  int inner = image.width / 2, outer = 0;
+  while (inner > 0 && white(image.at(inner, y)))
+    --inner;
+  while (outer < image.width && white(image.at(outer, y)))
+    ++outer;
+  ASSERT_GT(inner - outer, 40);
+  // The tube's crest faces the camera (bright); at the outer equator the
+  // surface is seen edge-on (dark). Unlit points would be one grey.
+  const Rgb crest = image.at((inner + outer) / 2, y);
+  const Rgb rim = image.at(outer + 2, y);
+  EXPECT_GT(crest[0], rim[0] + 30) << "crest " << crest[0] << ", rim " << rim[0];
+}
+
 /// Counts the pixels within `tolerance` of `colour`.
 std::size_t
 count(const Image& image, const std::array<std::uint8_t, 3>& colour, int tolerance = 30)

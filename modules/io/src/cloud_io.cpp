@@ -1315,8 +1315,13 @@ mergeFields(const pcl::PCLPointCloud2& base,
   extra_only.width = base.width;
   extra_only.height = base.height;
   extra_only.row_step = extra_only.point_step * extra_only.width;
-  if (!pcl::concatenateFields(base, extra_only, out))
+  // PCL's concatenateFields lays out its second argument's fields first: with
+  // base second, LOCUS's own fields (x y z first) lead and the carried ones
+  // follow, the order pcl_viewer numbers its colour handlers in.
+  if (!pcl::concatenateFields(extra_only, base, out))
     return fail(error, "cannot merge extra fields");
+  out.header = base.header;
+  out.is_dense = base.is_dense;
   return true;
 }
 

@@ -13,6 +13,7 @@
 #include <vtkCamera.h>
 #include <vtkCellArray.h>
 #include <vtkCellData.h>
+#include <vtkFloatArray.h>
 #include <vtkLookupTable.h>
 #include <vtkNew.h>
 #include <vtkOutputWindow.h>
@@ -59,7 +60,35 @@ setColour(vtkUnsignedCharArray& colours, vtkIdType i, const Rgb& c)
   colours.SetTypedTuple(i, c.data());
 }
 
-/// The finite points of the scene's cloud, coloured by the field.
+/// The direction from the scene towards the camera for `view` with
+/// `up_axis` up (not normalised), and the camera's up vector.
+Eigen::Vector3d
+eyeDirection(View view, int up_axis, Eigen::Vector3d* view_up)
+{
+  // The axes a, b, u: (x, y, z) with z up, turned cyclically for another up.
+  Eigen::Vector3d axis[3];
+  for (int k = 0; k < 3; ++k)
+    axis[k] = Eigen::Vector3d::Unit((up_axis + 1 + k) % 3);
+  const Eigen::Vector3d &a = axis[0], &b = axis[1], &u = axis[2];
+  *view_up = u;
+  if (view == View::Top) {
+    *view_up = b;
+    return u;
+  }
+  if (view == View::Front)
+    return -b;
+  return a - b + 0.8 * u;
+}
+
+/// True when the scene's points carry normals to be lit by.
+bool
+litPoints(const Scene& scene)
+{
+  return scene.normals && scene.cloud && scene.normals->size() == scene.cloud->size();
+}
+
+/// The finite points of the scene's cloud, coloured by the field (lit by
+/// their normals when the scene has them).
 vtkSmartPointer<vtkActor>
 cloudActor(const Scene& scene,
            const RenderOptions& options,
@@ -70,6 +99,14 @@ cloudActor(const Scene& scene,
   vtkNew<vtkPoints> points;
   vtkNew<vtkCellArray> vertices;
   auto colours = colourArray(0);
+  vtkNew<vtkFloatArray> normals;
+  normals->SetNumberOfComponents(3);
+  const bool lit = litPoints(scene);
+  // Points have no back face: each normal is turned towards the camera, so an
+  // unoriented or inward normal is lit like an outward one.
+  Eigen::Vector3d up;
+  const Eigen::Vector3f eye =
+      eyeDirection(options.view, options.up_axis, &up).cast<float>();
   const bool coloured = options.color != ColorField::None;
   for (std::size_t i = 0; i < scene.cloud->size(); ++i) {
     const auto& p = (*scene.cloud)[i];
@@ -80,17 +117,33 @@ cloudActor(const Scene& scene,
     const double v = coloured ? scene.values[i] : 0.0;
     const Rgb c = fieldColour(options.color, v, low, high);
     colours->InsertNextTypedTuple(c.data());
+    if (lit) {
+      Eigen::Vector3f n = (*scene.normals)[i].getNormalVector3fMap();
+      if (!n.allFinite() || !(n.norm() > 0.0f))
+        n = eye; // no normal: lit as if facing the camera
+      n.normalize();
+      if (n.dot(eye) < 0.0f)
+        n = -n;
+      normals->InsertNextTypedTuple(n.data());
+    }
   }
   report.points = static_cast<std::size_t>(points->GetNumberOfPoints());
   vtkNew<vtkPolyData> data;
   data->SetPoints(points);
   data->SetVerts(vertices);
   data->GetPointData()->SetScalars(colours);
+  if (lit)
+    data->GetPointData()->SetNormals(normals);
   vtkNew<vtkPolyDataMapper> mapper;
   mapper->SetInputData(data);
   mapper->SetColorModeToDirectScalars();
   auto actor = vtkSmartPointer<vtkActor>::New();
   actor->SetMapper(mapper);
+  if (lit) {
+    actor->GetProperty()->SetAmbient(0.35);
+    actor->GetProperty()->SetDiffuse(0.65);
+    actor->GetProperty()->SetSpecular(0.0);
+  }
   return actor;
 }
 
@@ -215,6 +268,9 @@ barTitle(ColorField field)
   }
 }
 
+/// The share of the picture's height under the shape that holds the colour bar.
+constexpr double kBarStrip = 0.16;
+
 /// The colour bar of the field (the flags' classes as a legend).
 vtkSmartPointer<vtkScalarBarActor>
 colourBar(ColorField field, double low, double high)
@@ -246,10 +302,12 @@ colourBar(ColorField field, double low, double high)
   bar->SetTitle(barTitle(field));
   bar->UnconstrainedFontSizeOn();
   bar->SetNumberOfLabels(5);
+  bar->SetLabelFormat("%.3g");
   bar->SetOrientationToHorizontal();
-  bar->SetPosition(0.2, 0.02);
+  // In its own strip under the picture (kBarStrip): nothing covers the shape.
+  bar->SetPosition(0.2, 0.04);
   bar->SetWidth(0.6);
-  bar->SetHeight(0.12);
+  bar->SetHeight(0.92);
   for (vtkTextProperty* t : {bar->GetTitleTextProperty(),
                              bar->GetLabelTextProperty(),
                              bar->GetAnnotationTextProperty()}) {
@@ -268,18 +326,8 @@ colourBar(ColorField field, double low, double high)
 double
 placeCamera(vtkRenderer& renderer, View view, int up_axis, int height)
 {
-  // The axes a, b, u: (x, y, z) with z up, turned cyclically for another up.
-  Eigen::Vector3d axis[3];
-  for (int k = 0; k < 3; ++k)
-    axis[k] = Eigen::Vector3d::Unit((up_axis + 1 + k) % 3);
-  const Eigen::Vector3d &a = axis[0], &b = axis[1], &u = axis[2];
-  Eigen::Vector3d position = a - b + 0.8 * u, view_up = u;
-  if (view == View::Top) {
-    position = u;
-    view_up = b;
-  } else if (view == View::Front) {
-    position = -b;
-  }
+  Eigen::Vector3d view_up;
+  const Eigen::Vector3d position = eyeDirection(view, up_axis, &view_up);
   vtkCamera* camera = renderer.GetActiveCamera();
   camera->SetFocalPoint(0, 0, 0);
   camera->SetPosition(position.data());
@@ -310,7 +358,8 @@ sizePoints(vtkActor& actor,
   }
   report.point_size = size;
   actor.GetProperty()->SetPointSize(static_cast<float>(size));
-  actor.GetProperty()->SetRenderPointsAsSpheres(size >= 3.0);
+  // Spheres give unlit points their depth; lit points are flat splats.
+  actor.GetProperty()->SetRenderPointsAsSpheres(size >= 3.0 && !litPoints(scene));
 }
 
 bool
@@ -406,6 +455,9 @@ renderPng(const Scene& scene,
   vtkObject::GlobalWarningDisplayOff();
   vtkNew<vtkRenderer> renderer;
   renderer->SetBackground(1.0, 1.0, 1.0);
+  const bool bar = options.colour_bar && options.color != ColorField::None;
+  const double strip = bar ? kBarStrip : 0.0;
+  renderer->SetViewport(0.0, strip, 1.0, 1.0);
   vtkSmartPointer<vtkActor> points;
   if (scene.cloud && !scene.cloud->empty() && scene.draw_points) {
     points = cloudActor(scene, options, low, high, report);
@@ -415,8 +467,10 @@ renderPng(const Scene& scene,
     renderer->AddActor(meshActor(scene, options, low, high, report));
   if (renderer->GetActors()->GetNumberOfItems() == 0) // lines alone
     renderer->AddActor(linesActor(scene, options, Eigen::Vector3d::Zero(), report));
+  const int shape_height =
+      static_cast<int>(std::lround(options.height * (1.0 - strip)));
   const double pixel =
-      placeCamera(*renderer, options.view, options.up_axis, options.height);
+      placeCamera(*renderer, options.view, options.up_axis, shape_height);
   if (points)
     sizePoints(*points, scene, options, pixel, report);
   if (!scene.lines.empty() && report.lines == 0) {
@@ -429,13 +483,18 @@ renderPng(const Scene& scene,
     const double lift = (0.5 * report.point_size + options.line_width) * pixel;
     renderer->AddActor(linesActor(scene, options, lift * towards, report));
   }
-  if (options.colour_bar && options.color != ColorField::None)
-    renderer->AddActor2D(colourBar(options.color, low, high));
   vtkNew<vtkRenderWindow> window;
   window->SetOffScreenRendering(1);
   window->SetMultiSamples(0);
   window->SetSize(options.width, options.height);
   window->AddRenderer(renderer);
+  vtkNew<vtkRenderer> legend;
+  if (bar) {
+    legend->SetBackground(1.0, 1.0, 1.0);
+    legend->SetViewport(0.0, 0.0, 1.0, strip);
+    legend->AddActor2D(colourBar(options.color, low, high));
+    window->AddRenderer(legend);
+  }
   return writePng(*window, path, report);
 }
 

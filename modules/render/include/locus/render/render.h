@@ -89,6 +89,10 @@ struct Scene
 {
   /// Points (non-finite ones are skipped).
   pcl::PointCloud<pcl::PointXYZ>::ConstPtr cloud;
+  /// Optional normals, one per point of `cloud`: the points are then lit
+  /// like a surface (flat splats, two-sided light); without them they are
+  /// drawn as shaded spheres.
+  pcl::PointCloud<pcl::Normal>::ConstPtr normals;
   /// Draw the points (false: the cloud only colours the mesh).
   bool draw_points{true};
   /// One value per point of `cloud` for the colour field (flags: the flag
