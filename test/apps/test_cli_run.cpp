@@ -6,10 +6,13 @@
 #include <locus/io/cloud_io.h>
 #include <locus/io/polyline_io.h>
 
+#include <pcl/io/ply_io.h>
+
 #include <nlohmann/json.hpp>
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -18,6 +21,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using Json = nlohmann::json;
+namespace io = locus::io;
 
 Json
 jsonOf(const fs::path& path)
@@ -173,6 +177,68 @@ TEST(CliRun, UntilAndSkip)
                "' --no-pictures --until field -q");
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_FALSE(fs::exists(dir / "np" / "curvature.png"));
+}
+
+/// Every output of a run on `scan` exists and parses; the removed indices and
+/// the cleaned cloud partition the input; returns the report.
+Json
+checkRunOf(const std::string& scan, const fs::path& out, const std::string& flags)
+{
+  const auto r = runLocus("run '" + scan + "' '" + out.string() + "' -q " + flags);
+  EXPECT_EQ(r.code, 0) << scan << ": " << r.err;
+  io::CloudData input, cleaned, curvature;
+  std::string err;
+  EXPECT_TRUE(io::readCloud(scan, input, io::ReadOptions(), &err)) << err;
+  EXPECT_TRUE(
+      io::readCloud((out / "cleaned.pcd").string(), cleaned, io::ReadOptions(), &err))
+      << err;
+  EXPECT_TRUE(io::readCloud(
+      (out / "curvature.pcd").string(), curvature, io::ReadOptions(), &err))
+      << err;
+  EXPECT_EQ(curvature.cloud->size(), cleaned.cloud->size());
+  EXPECT_TRUE(cleaned.cloud->is_dense) << "no NaN point survives";
+  std::size_t removed = 0;
+  {
+    std::ifstream in(out / "removed_indices.txt");
+    for (std::size_t i; in >> i; ++removed)
+      EXPECT_LT(i, input.cloud->size());
+  }
+  EXPECT_EQ(removed + cleaned.cloud->size(), input.cloud->size());
+  std::size_t non_finite = 0;
+  for (const auto& p : *input.cloud)
+    non_finite += !std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z);
+  EXPECT_GE(removed, non_finite) << "every NaN point is listed as removed";
+  std::vector<io::Polyline> lines;
+  EXPECT_TRUE(io::readPolylines((out / "lines.vtk").string(), lines, &err)) << err;
+  EXPECT_GT(lines.size(), 10u);
+  pcl::PolygonMesh mesh;
+  EXPECT_EQ(pcl::io::loadPLYFile((out / "mesh.ply").string(), mesh), 0);
+  EXPECT_FALSE(mesh.polygons.empty());
+  for (const char* png : {"curvature.png", "lines.png", "mesh.png"})
+    EXPECT_EQ(pngSize(out / png), std::make_pair(1200u, 900u)) << png;
+  const Json j = jsonOf(out / "report.json");
+  EXPECT_TRUE(j.is_object() && j["success"].get<bool>());
+  return j;
+}
+
+// The bundled scans with no flags but the pictures' up axis: the bunny's mesh
+// vertices (no normals; measured 605 lines, 87.2% quads) and the organized
+// stereo frame with its NaN holes (97,920 of 307,200 points; about 2 minutes
+// on 2 threads). Lines of curvature on its flat table are not defined, so its
+// mesh is only checked to exist (docs/algorithm.md).
+TEST(CliRun, BundledScans)
+{
+  const auto dir = scratchDir("run", "scans");
+  const std::string data = std::string(LOCUS_SOURCE_DIR) + "/data/";
+  const Json bunny = checkRunOf(data + "stanford-bunny.obj", dir / "bunny", "--up y");
+  EXPECT_TRUE(bunny["pipeline"]["normals_estimated"].get<bool>());
+  EXPECT_GT(bunny["tracer"]["lines"].get<int>(), 300);
+  EXPECT_GT(bunny["mesher"]["quad_ratio"].get<double>(), 0.8);
+  EXPECT_EQ(bunny["mesher"]["non_manifold_edges"].get<int>(), 0);
+  const Json stereo =
+      checkRunOf(data + "table_scene_mug_stereo_textured.pcd", dir / "stereo", "");
+  EXPECT_GT(stereo["tracer"]["lines"].get<int>(), 300);
+  EXPECT_EQ(stereo["mesher"]["non_manifold_edges"].get<int>(), 0);
 }
 
 TEST(CliRun, BadInputThroughTheWholePipeline)
