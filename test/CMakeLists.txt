@@ -13,7 +13,8 @@ locus_add_test(test_io SOURCES io/test_io.cpp io/test_formats.cpp io/test_polyli
                DEPENDS locus::io dxflib::dxflib VTK::IOLegacy VTK::CommonDataModel
                LABELS io)
 locus_add_test(test_synth SOURCES synth/test_shapes.cpp synth/test_generator.cpp
-               synth/test_metrics.cpp synth/test_ground_truth_io.cpp DEPENDS locus::synth LABELS synth)
+               synth/test_metrics.cpp synth/test_ground_truth_io.cpp synth/test_mesh_shape.cpp
+               DEPENDS locus::synth LABELS synth)
 
 locus_add_test(test_normal_orientation SOURCES features/test_normal_orientation.cpp
                DEPENDS locus::features locus::synth locus::io locus_test_support

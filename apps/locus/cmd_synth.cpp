@@ -2,6 +2,7 @@
 #include "app.h"
 
 #include <locus/synth/ground_truth_io.h>
+#include <locus/synth/mesh_shape.h>
 
 #include <cmath>
 #include <cstdio>
@@ -36,6 +37,29 @@ parseLength(const std::string& text, double& value, synth::LengthUnit& unit)
     throw UsageError("--noise '" + text + "': must be finite and >= 0");
 }
 
+/// The mesh shape of `path`; `params` may set crease_angle (degrees) and band
+/// (absolute); any other key is a usage error.
+synth::Shape::Ptr
+meshShape(const std::string& path, const std::map<std::string, double>& params)
+{
+  synth::MeshShapeOptions o;
+  for (const auto& [key, value] : params) {
+    if (key == "crease_angle")
+      o.crease_angle = value;
+    else if (key == "band")
+      o.band = value;
+    else
+      throw UsageError("--param " + key + ": a mesh has crease_angle and band");
+  }
+  std::string err;
+  if (!synth::validate(o, &err))
+    throw UsageError("--param: " + err);
+  auto shape = synth::readMeshShape(path, o, &err);
+  if (!shape)
+    throw Error(err);
+  return shape;
+}
+
 } // namespace
 
 void
@@ -53,9 +77,15 @@ registerSynth(CLI::App& root, Action& action)
   std::string names;
   for (const auto& n : synth::shapeNames())
     names += (names.empty() ? "" : ", ") + n;
-  CLI::App* cmd = root.add_subcommand(
-      "synth", "sample an analytic test shape with exact ground-truth fields");
-  cmd->add_option("SHAPE", opt->shape, "one of: " + names)->required();
+  CLI::App* cmd = root.add_subcommand("synth",
+                                      "sample an analytic test shape or a triangle "
+                                      "mesh with exact ground-truth fields");
+  cmd->add_option(
+         "SHAPE",
+         opt->shape,
+         "one of: " + names +
+             "; or mesh:FILE (a triangle mesh .off/.obj/.ply, sampled by area)")
+      ->required();
   cmd->add_option("OUT", opt->output, "output cloud (.pcd .ply); sidecar OUT.json")
       ->required();
   cmd->add_option("--points,-n", opt->gen.points, "surface points")->default_val(20000);
@@ -110,7 +140,12 @@ registerSynth(CLI::App& root, Action& action)
         params[kv.substr(0, eq)] = v;
       }
       std::string err;
-      const auto shape = synth::makeShape(opt->shape, params, &err);
+      const bool from_mesh = opt->shape.rfind("mesh:", 0) == 0;
+      synth::Shape::Ptr shape;
+      if (from_mesh)
+        shape = meshShape(opt->shape.substr(5), params);
+      else
+        shape = synth::makeShape(opt->shape, params, &err);
       if (!shape)
         throw Error(err);
       parseLength(opt->noise, opt->gen.noise, opt->gen.noise_unit);
@@ -121,7 +156,11 @@ registerSynth(CLI::App& root, Action& action)
       Progress progress(opt->common, "synth");
       synth::SynthCloud cloud;
       try {
-        cloud = synth::generate(*shape, opt->gen);
+        // A mesh's near-edge band is 2 h of its sampling unless given.
+        const auto* mesh = dynamic_cast<const synth::MeshShape*>(shape.get());
+        cloud = mesh && !params.count("band")
+                    ? synth::generateMeshCloud(*mesh, opt->gen)
+                    : synth::generate(*shape, opt->gen);
       } catch (const std::exception& e) {
         throw Error(e.what());
       }
@@ -144,7 +183,7 @@ registerSynth(CLI::App& root, Action& action)
                                {"output", opt->output},
                                {"sidecar", opt->output + ".json"},
                                {"shape", shape->name()},
-                               {"parameters", shape->parameters()},
+                               {"parameters", cloud.parameters},
                                {"points", cloud.points.size()},
                                {"outliers", outliers},
                                {"spacing", cloud.spacing},

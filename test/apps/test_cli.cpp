@@ -291,6 +291,47 @@ TEST(Cli, SynthThenEval)
   EXPECT_NE(r.err.find("sidecar"), std::string::npos) << r.err;
 }
 
+// A triangle mesh as a test shape: `synth mesh:FILE` samples it by area with
+// its faces' normals and a near-edge band of 2 h; `eval` scores a denoised
+// copy against the exact distance to the triangles.
+TEST(Cli, SynthFromAMeshThenEval)
+{
+  const auto dir = scratch("synth_mesh");
+  const std::string gt = (dir / "fandisk.pcd").string();
+  const std::string fandisk = std::string(LOCUS_SOURCE_DIR) + "/data/fandisk.off";
+  auto r = runLocus("synth 'mesh:" + fandisk + "' '" + gt +
+                    "' --points 4000 --noise 0.5h --density-variation 3 -q --report '" +
+                    (dir / "s.json").string() + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const Json s = readJson((dir / "s.json").string());
+  EXPECT_EQ(s["shape"], "mesh");
+  EXPECT_NEAR(
+      s["parameters"]["band"].get<double>(), 2.0 * s["spacing"].get<double>(), 1e-12);
+  EXPECT_EQ(readJson(gt + ".json")["source"], fs::absolute(fandisk).string());
+  const std::string smooth = (dir / "smooth.pcd").string();
+  r = runLocus("denoise '" + gt + "' '" + smooth + "' -q");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string report = (dir / "e.json").string();
+  r = runLocus("eval '" + smooth + "' '" + gt + "' -q --report '" + report + "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const Json e = readJson(report);
+  EXPECT_EQ(e["shape"], "mesh");
+  EXPECT_LT(e["positions"]["rms_after"].get<double>(),
+            0.7 * e["positions"]["rms_before"].get<double>());
+  ASSERT_TRUE(e.contains("near_edge")) << e.dump();
+  EXPECT_LT(e["near_edge"]["rms_after"].get<double>(),
+            e["near_edge"]["rms_before"].get<double>());
+  for (const std::string& args : std::vector<std::string>{
+           "synth mesh:/nonexistent.off x.pcd",
+           "synth 'mesh:" + std::string(LOCUS_SOURCE_DIR) + "/data/kitten.xyz' x.pcd",
+           "synth 'mesh:" + fandisk + "' x.pcd --param R=1",
+           "synth 'mesh:" + fandisk + "' x.pcd --param crease_angle=0"}) {
+    r = runLocus(args + " -q");
+    EXPECT_EQ(r.code, args.find("--param") != std::string::npos ? 2 : 1) << args;
+    EXPECT_EQ(lineCount(r.err), 1) << args << r.err;
+  }
+}
+
 TEST(Cli, SynthOptions)
 {
   const auto dir = scratch("synth_options");

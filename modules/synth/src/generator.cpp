@@ -197,6 +197,7 @@ generate(const Shape& shape, const GeneratorOptions& options)
   checkOptions(options);
   SynthCloud cloud;
   cloud.shape = shape.name();
+  cloud.source = shape.source();
   cloud.parameters = shape.parameters();
   cloud.options = options;
   const Eigen::AlignedBox3d box = shape.boundingBox();

@@ -2,6 +2,7 @@
 /// \brief Ground-truth files, their sidecar, and evaluation of estimates.
 #include <locus/common/point_types.h>
 #include <locus/synth/ground_truth_io.h>
+#include <locus/synth/mesh_shape.h>
 
 #include <pcl/console/print.h>
 
@@ -97,6 +98,8 @@ writeGroundTruth(const std::string& path,
   side["generator"] = "locus synth";
   side["shape"] = cloud.shape;
   side["parameters"] = cloud.parameters;
+  if (!cloud.source.empty()) // a mesh shape: the file rebuilds it
+    side["source"] = std::filesystem::absolute(cloud.source).string();
   side["spacing"] = cloud.spacing;
   side["diagonal"] = cloud.diagonal;
   side["noise_sigma"] = cloud.noise_sigma;
@@ -148,7 +151,15 @@ readGroundTruth(const std::string& path, GroundTruth& gt, std::string* error)
     std::map<std::string, double> params =
         side.at("parameters").get<std::map<std::string, double>>();
     std::string shape_error;
-    gt.shape = makeShape(side.at("shape").get<std::string>(), params, &shape_error);
+    const std::string name = side.at("shape").get<std::string>();
+    if (name == "mesh") {
+      MeshShapeOptions mo;
+      mo.crease_angle = params.at("crease_angle");
+      mo.band = params.at("band");
+      gt.shape = readMeshShape(side.at("source").get<std::string>(), mo, &shape_error);
+    } else {
+      gt.shape = makeShape(name, params, &shape_error);
+    }
     if (!gt.shape)
       return fail(error, side_path + ": " + shape_error);
     gt.spacing = side.at("spacing").get<double>();

@@ -72,6 +72,7 @@ struct SynthCloud
 {
   std::string shape;                        ///< shape name
   std::map<std::string, double> parameters; ///< shape parameters
+  std::string source; ///< the mesh file of a mesh shape (Shape::source), else empty
   GeneratorOptions options;
   double spacing{0.0};            ///< h: mean NN distance of the clean surface samples
   double diagonal{0.0};           ///< bounding-box diagonal of the shape

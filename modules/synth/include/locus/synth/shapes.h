@@ -78,6 +78,8 @@ public:
   virtual std::string name() const = 0;
   /// The parameters that rebuild this shape through makeShape.
   virtual std::map<std::string, double> parameters() const = 0;
+  /// The file the shape was read from (mesh shapes), else empty.
+  virtual std::string source() const { return {}; }
   /// Surface area (for open or unbounded shapes, of the sampled domain).
   virtual double area() const = 0;
   /// One area-uniform sample with its exact geometry.
