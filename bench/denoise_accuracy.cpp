@@ -9,6 +9,7 @@
 #include <locus/filters/normal_driven_denoising.h>
 #include <locus/io/cloud_io.h>
 #include <locus/synth/generator.h>
+#include <locus/synth/mesh_shape.h>
 #include <locus/synth/metrics.h>
 
 #include <pcl/features/normal_3d_omp.h>
@@ -40,92 +41,7 @@ std::uint64_t g_seed = 7;
 
 constexpr double kPi = 3.14159265358979323846;
 
-// ---- Truth of a triangle mesh: exact distance to its triangles -------------
-
-Eigen::Vector3d
-closestOnTriangle(const Eigen::Vector3d& p,
-                  const Eigen::Vector3d& a,
-                  const Eigen::Vector3d& b,
-                  const Eigen::Vector3d& c)
-{
-  // Ericson, Real-Time Collision Detection, 5.1.5.
-  const Eigen::Vector3d ab = b - a, ac = c - a, ap = p - a;
-  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
-  if (d1 <= 0 && d2 <= 0)
-    return a;
-  const Eigen::Vector3d bp = p - b;
-  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
-  if (d3 >= 0 && d4 <= d3)
-    return b;
-  const double vc = d1 * d4 - d3 * d2;
-  if (vc <= 0 && d1 >= 0 && d3 <= 0)
-    return a + (d1 / (d1 - d3)) * ab;
-  const Eigen::Vector3d cp = p - c;
-  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
-  if (d6 >= 0 && d5 <= d6)
-    return c;
-  const double vb = d5 * d2 - d1 * d6;
-  if (vb <= 0 && d2 >= 0 && d6 <= 0)
-    return a + (d2 / (d2 - d6)) * ac;
-  const double va = d3 * d6 - d5 * d4;
-  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0)
-    return b + ((d4 - d3) / ((d4 - d3) + (d5 - d6))) * (c - b);
-  const double denom = va + vb + vc;
-  if (!(std::abs(denom) > 0))
-    return a; // degenerate triangle: its vertices are tested by neighbours
-  return a + ab * (vb / denom) + ac * (vc / denom);
-}
-
-/// Exact unsigned distance to a triangle mesh: a k-d tree on the triangle
-/// centroids; every triangle whose centroid is within (distance to the nearest
-/// centroid's triangle) + (largest centroid-to-vertex radius) is tested.
-class MeshDistance
-{
-public:
-  MeshDistance(std::vector<Eigen::Vector3d> vertices,
-               std::vector<std::array<std::uint32_t, 3>> faces) :
-      v_(std::move(vertices)), f_(std::move(faces))
-  {
-    auto centroids = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
-    for (const auto& t : f_) {
-      const Eigen::Vector3d c = (v_[t[0]] + v_[t[1]] + v_[t[2]]) / 3.0;
-      for (int k = 0; k < 3; ++k)
-        radius_ = std::max(radius_, (v_[t[static_cast<std::size_t>(k)]] - c).norm());
-      pcl::PointXYZ q;
-      q.getVector3fMap() = c.cast<float>();
-      centroids->push_back(q);
-    }
-    tree_.setInputCloud(centroids);
-  }
-
-  double operator()(const Eigen::Vector3d& p) const
-  {
-    pcl::PointXYZ q;
-    q.getVector3fMap() = p.cast<float>();
-    pcl::Indices idx;
-    std::vector<float> d2;
-    tree_.nearestKSearch(q, 1, idx, d2);
-    double best = triangleDistance(p, static_cast<std::size_t>(idx[0]));
-    // float centroids: a small margin keeps the search exact.
-    const double r = best + radius_ + 1e-6 * (1.0 + p.norm());
-    tree_.radiusSearch(q, r, idx, d2);
-    for (auto i : idx)
-      best = std::min(best, triangleDistance(p, static_cast<std::size_t>(i)));
-    return best;
-  }
-
-private:
-  double triangleDistance(const Eigen::Vector3d& p, std::size_t t) const
-  {
-    const auto& f = f_[t];
-    return (closestOnTriangle(p, v_[f[0]], v_[f[1]], v_[f[2]]) - p).norm();
-  }
-
-  std::vector<Eigen::Vector3d> v_;
-  std::vector<std::array<std::uint32_t, 3>> f_;
-  pcl::KdTreeFLANN<pcl::PointXYZ> tree_;
-  double radius_{0.0};
-};
+// ---- Truth of a triangle mesh: locus::synth::MeshShape ------------------------
 
 double
 segmentDistance(const Eigen::Vector3d& p,
@@ -283,13 +199,14 @@ errorsOf(const Dataset& d,
   return r;
 }
 
-Dataset
-synthetic(const std::string& shape_name,
-          std::size_t points,
-          double noise,
-          locus::synth::LengthUnit unit)
+/// The generator's options of every sampled dataset: PCA normals (k = 16)
+/// oriented by the truth, seed --seed.
+locus::synth::GeneratorOptions
+samplingOptions(std::size_t points,
+                double noise,
+                locus::synth::LengthUnit unit,
+                double density_variation)
 {
-  auto shape = locus::synth::makeShape(shape_name, {});
   locus::synth::GeneratorOptions o;
   o.points = points;
   o.noise = noise;
@@ -297,24 +214,16 @@ synthetic(const std::string& shape_name,
   o.normals = locus::synth::NormalMode::Pca;
   o.pca_k = 16;
   o.seed = g_seed;
-  const locus::synth::SynthCloud s = locus::synth::generate(*shape, o);
+  o.density_variation = density_variation;
+  return o;
+}
+
+/// The dataset of a sampled cloud: positions and normals, the truth's
+/// near-edge flags and normals, the distance to `shape`.
+Dataset
+datasetOf(const locus::synth::SynthCloud& s, locus::synth::Shape::ConstPtr shape)
+{
   Dataset d;
-  char buf[128];
-  if (unit == locus::synth::LengthUnit::Diagonal)
-    std::snprintf(buf,
-                  sizeof buf,
-                  "%s %zuk, noise %.1f%% diag",
-                  shape_name.c_str(),
-                  points / 1000,
-                  100 * noise);
-  else
-    std::snprintf(buf,
-                  sizeof buf,
-                  "%s %zuk, noise %.2f h",
-                  shape_name.c_str(),
-                  points / 1000,
-                  noise);
-  d.label = buf;
   d.h = s.spacing;
   d.cloud = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
   bool edges = false;
@@ -331,6 +240,87 @@ synthetic(const std::string& shape_name,
   if (!edges)
     d.near_edge.clear();
   d.distance = [shape](const Eigen::Vector3d& p) { return shape->distance(p); };
+  return d;
+}
+
+/// "uniform" or "density 4x" (density_variation 3: growing along x).
+std::string
+samplingName(double density_variation)
+{
+  if (density_variation <= 0.0)
+    return "uniform";
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "density %.0fx", 1.0 + density_variation);
+  return buf;
+}
+
+/// The mesh `path` sampled by area (`points`, noise `noise_h` h, PCA
+/// normals), near edges within 2 h of a sharp edge (dihedral angle above 30
+/// degrees), the truth the distance to its triangles.
+Dataset
+meshSampling(const std::string& path,
+             const std::string& name,
+             std::size_t points,
+             double noise_h,
+             double density_variation)
+{
+  std::string error;
+  const auto shape =
+      locus::synth::readMeshShape(path, locus::synth::MeshShapeOptions(), &error);
+  if (!shape) {
+    std::fprintf(stderr, "%s\n", error.c_str());
+    std::exit(1);
+  }
+  const auto o = samplingOptions(
+      points, noise_h, locus::synth::LengthUnit::Spacing, density_variation);
+  Dataset d = datasetOf(locus::synth::generateMeshCloud(*shape, o), shape);
+  std::size_t near = 0;
+  for (bool b : d.near_edge)
+    near += b;
+  char buf[160];
+  std::snprintf(buf,
+                sizeof buf,
+                "%s %s %zuk, noise %.2f h (%zu near-edge points)",
+                name.c_str(),
+                samplingName(density_variation).c_str(),
+                points / 1000,
+                noise_h,
+                near);
+  d.label = buf;
+  return d;
+}
+
+Dataset
+synthetic(const std::string& shape_name,
+          std::size_t points,
+          double noise,
+          locus::synth::LengthUnit unit,
+          double density_variation = 0.0)
+{
+  locus::synth::Shape::ConstPtr shape = locus::synth::makeShape(shape_name, {});
+  const locus::synth::SynthCloud s = locus::synth::generate(
+      *shape, samplingOptions(points, noise, unit, density_variation));
+  Dataset d = datasetOf(s, shape);
+  const std::string sampling =
+      density_variation > 0.0 ? " " + samplingName(density_variation) : "";
+  char buf[128];
+  if (unit == locus::synth::LengthUnit::Diagonal)
+    std::snprintf(buf,
+                  sizeof buf,
+                  "%s%s %zuk, noise %.1f%% diag",
+                  shape_name.c_str(),
+                  sampling.c_str(),
+                  points / 1000,
+                  100 * noise);
+  else
+    std::snprintf(buf,
+                  sizeof buf,
+                  "%s%s %zuk, noise %.2f h",
+                  shape_name.c_str(),
+                  sampling.c_str(),
+                  points / 1000,
+                  noise);
+  d.label = buf;
   return d;
 }
 
@@ -428,8 +418,12 @@ fandisk(const std::string& path, double noise_h)
       nrm = -nrm;
     (*d.cloud)[i].getNormalVector3fMap() = nrm;
   }
-  auto mesh = std::make_shared<MeshDistance>(v, f);
-  d.distance = [mesh](const Eigen::Vector3d& p) { return (*mesh)(p); };
+  locus::synth::TriangleMesh tm;
+  tm.vertices = v;
+  tm.faces = f;
+  std::shared_ptr<const locus::synth::MeshShape> mesh =
+      locus::synth::makeMeshShape(tm, locus::synth::MeshShapeOptions());
+  d.distance = [mesh](const Eigen::Vector3d& p) { return mesh->distance(p); };
   std::size_t near = 0;
   for (bool b : d.near_edge)
     near += b;
@@ -917,6 +911,7 @@ main(int argc, char** argv)
   bool quick = false, peers = true, diagnose = false;
   [[maybe_unused]] bool cgal = true; // read in the _cgal build only
   std::string only, fandisk_path = defaultFandisk();
+  std::size_t points = 0;
   std::vector<std::string> settings;
   std::vector<std::vector<std::string>> variants;
   for (int a = 1; a < argc; ++a) {
@@ -932,6 +927,8 @@ main(int argc, char** argv)
       cgal = false; // no CGAL rows (denoise_accuracy_cgal); ignored otherwise
     else if (!std::strcmp(argv[a], "--only") && a + 1 < argc)
       only = argv[++a];
+    else if (!std::strcmp(argv[a], "--points") && a + 1 < argc)
+      points = std::strtoull(argv[++a], nullptr, 10); // the sampled clouds' size
     else if (!std::strcmp(argv[a], "--fandisk") && a + 1 < argc)
       fandisk_path = argv[++a];
     else if (!std::strcmp(argv[a], "--set") && a + 1 < argc)
@@ -945,24 +942,39 @@ main(int argc, char** argv)
           stderr,
           "usage: denoise_accuracy [--quick] [--no-peers] [--no-cgal] [--diagnose] "
           "[--seed N] "
-          "[--only TEXT] "
+          "[--only NAME,...] [--points N] "
           "[--fandisk FILE.off] [--set key=value ...] [--variant --set ...]\n");
       return 2;
     }
   }
   variants.push_back(settings);
 
-  const std::size_t n = quick ? 5000 : 20000;
+  const std::size_t n = points > 0 ? points : quick ? 5000 : 20000;
   using locus::synth::LengthUnit;
-  std::vector<std::function<Dataset()>> datasets = {
-      [&] { return synthetic("torus", n, 0.005, LengthUnit::Diagonal); },
-      [&] { return synthetic("torus", n, 0.01, LengthUnit::Diagonal); },
-      [&] { return synthetic("sphere", n, 0.005, LengthUnit::Diagonal); },
-      [&] { return synthetic("sphere", n, 0.01, LengthUnit::Diagonal); },
-      [&] { return synthetic("cube", n, 0.25, LengthUnit::Spacing); },
-      [&] { return synthetic("cube", n, 0.5, LengthUnit::Spacing); },
-      [&] { return fandisk(fandisk_path, 0.25); },
-      [&] { return fandisk(fandisk_path, 0.5); }};
+  // (name for --only, dataset): the analytic shapes, the fandisk's mesh
+  // vertices (an uneven sampling), and the fandisk and the cube sampled
+  // uniformly by area and with a density growing 4x along x.
+  std::vector<std::pair<std::string, std::function<Dataset()>>> datasets = {
+      {"torus", [&] { return synthetic("torus", n, 0.005, LengthUnit::Diagonal); }},
+      {"torus", [&] { return synthetic("torus", n, 0.01, LengthUnit::Diagonal); }},
+      {"sphere", [&] { return synthetic("sphere", n, 0.005, LengthUnit::Diagonal); }},
+      {"sphere", [&] { return synthetic("sphere", n, 0.01, LengthUnit::Diagonal); }}};
+  for (double noise : {0.25, 0.5, 1.0}) {
+    datasets.push_back({"cube", [&, noise] {
+                          return synthetic("cube", n, noise, LengthUnit::Spacing);
+                        }});
+    datasets.push_back({"cube-4x", [&, noise] {
+                          return synthetic("cube", n, noise, LengthUnit::Spacing, 3.0);
+                        }});
+    datasets.push_back(
+        {"fandisk", [&, noise] { return fandisk(fandisk_path, noise); }});
+    datasets.push_back({"fandisk-uniform", [&, noise] {
+                          return meshSampling(fandisk_path, "fandisk", n, noise, 0.0);
+                        }});
+    datasets.push_back({"fandisk-4x", [&, noise] {
+                          return meshSampling(fandisk_path, "fandisk", n, noise, 3.0);
+                        }});
+  }
   const std::vector<double> radii =
       quick ? std::vector<double>{3, 6} : std::vector<double>{2, 3, 4, 6, 8, 12, 16};
   std::printf("PCA normals (k = 16) as the input normals; seed %llu; MLS order 2 with "
@@ -994,14 +1006,22 @@ main(int argc, char** argv)
   std::printf("| cloud | method | parameters | RMS all | RMS near edges | RMS away "
               "from edges | seconds |\n");
   std::printf("|---|---|---|---|---|---|---|\n");
-  const std::vector<std::string> names = {
-      "torus", "torus", "sphere", "sphere", "cube", "cube", "fandisk", "fandisk"};
   for (std::size_t k = 0; k < datasets.size(); ++k) {
-    // --only NAME (torus, sphere, cube, fandisk) or a list of row numbers 0-7.
-    if (!only.empty() && names[k].find(only) == std::string::npos &&
-        only.find(std::to_string(k)) == std::string::npos)
-      continue;
-    const Dataset d = datasets[k]();
+    // --only NAME[,NAME...]: torus, sphere, cube, cube-4x, fandisk (the mesh's
+    // vertices), fandisk-uniform, fandisk-4x, or row numbers.
+    if (!only.empty()) {
+      bool match = false;
+      std::size_t from = 0;
+      while (from <= only.size()) {
+        const std::size_t comma = std::min(only.find(',', from), only.size());
+        const std::string token = only.substr(from, comma - from);
+        match = match || token == datasets[k].first || token == std::to_string(k);
+        from = comma + 1;
+      }
+      if (!match)
+        continue;
+    }
+    const Dataset d = datasets[k].second();
     const Errors in = errorsOf(d, *d.cloud);
     std::vector<Row> rows;
     rows.push_back({"input", "", in, 0.0});
