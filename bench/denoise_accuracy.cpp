@@ -520,6 +520,10 @@ applySetting(locus::NormalDrivenDenoising<pcl::PointNormal>& d,
     o.crease_options.wedge_share = x;
   else if (k == "fan_points")
     o.crease_options.fan_points = static_cast<int>(x);
+  else if (k == "fan_grows")
+    o.crease_options.fan_grows = x != 0;
+  else if (k == "fan_max")
+    o.crease_options.fan_points_max = static_cast<int>(x);
   else if (k == "qgate")
     o.crease_options.quadric_gate = x;
   else if (k == "zones")

@@ -276,6 +276,8 @@ toJson(const CreaseTargetOptions& o)
           {"wedge_share", o.wedge_share},
           {"two_face", o.two_face},
           {"fan_points", o.fan_points},
+          {"fan_grows", o.fan_grows},
+          {"fan_points_max", o.fan_points_max},
           {"snap", o.snap},
           {"snap_reach", o.snap_reach},
           {"snap_limit", o.snap_limit},

@@ -218,6 +218,20 @@ NormalDenoisingEnergy::buildFans(const std::vector<Eigen::Vector3d>& positions,
   }
 }
 
+std::size_t
+NormalDenoisingEnergy::creaseFanSize(const NormalDenoisingOptions& options) const
+{
+  const CreaseTargetOptions& c = options.crease_options;
+  double ratio = 1.0;
+  if (c.fan_grows && c.points_noise > 0 && noise_scale_ > 0)
+    ratio = std::max(1.0, noise_scale_ / (c.points_noise * spacing_));
+  double grown = std::round(c.fan_points * ratio * ratio);
+  if (c.fan_points_max > 0)
+    grown =
+        std::min(grown, static_cast<double>(std::max(c.fan_points_max, c.fan_points)));
+  return static_cast<std::size_t>(grown);
+}
+
 void
 NormalDenoisingEnergy::collectFan(std::size_t i,
                                   const std::vector<Eigen::Vector3d>& positions,
@@ -243,16 +257,16 @@ NormalDenoisingEnergy::collectFan(std::size_t i,
   const bool edge = twoFace(i);
   const Eigen::Vector3d nb = edge ? second_[i] : ni;
   fan.faces.assign(1, 3);
-  // Crease-aware centres: the `crease_fan_points` nearest region points
-  // (ties by index), others the minimum neighbourhood.
+  // Crease-aware centres: the `fan_points (s / (points_noise h))^2` nearest
+  // region points (at least fan_points; ties by index), others the minimum
+  // neighbourhood.
   fan.fan.clear();
   if (crease_centre[i] && options.crease_options.fan_points > 0) {
     fan.near.clear();
     for (std::uint32_t j : model.regionIndices(i))
       if (j != i && j < n && finite(positions[j]))
         fan.near.emplace_back((positions[j] - positions[i]).squaredNorm(), j);
-    const std::size_t keep = std::min(
-        fan.near.size(), static_cast<std::size_t>(options.crease_options.fan_points));
+    const std::size_t keep = std::min(fan.near.size(), creaseFanSize(options));
     std::partial_sort(fan.near.begin(),
                       fan.near.begin() + static_cast<std::ptrdiff_t>(keep),
                       fan.near.end());

@@ -28,6 +28,7 @@ checkOptions(const CreaseTargetOptions& o, OptionCheck& check, const char* prefi
   check.positive("wedge_band", o.wedge_band);
   check.inRange("wedge_share", o.wedge_share, 0.0, 1.0);
   check.atLeast("fan_points", o.fan_points, 0);
+  check.atLeast("fan_points_max", o.fan_points_max, 0);
   check.nonNegative("snap_reach", o.snap_reach);
   check.nonNegative("snap_limit", o.snap_limit);
   check.inRange("min_turn", o.min_turn, 0.0, 180.0);

@@ -184,6 +184,32 @@ TEST(NormalDrivenDenoising, CubeEdgesEndCloser)
   EXPECT_GT(d.getReport().retargeted, 0u);
 }
 
+// At 1 h of noise an edge point's planes need more neighbours: the crease
+// fans grow as (s / 0.6 h)^2 (fan_grows). Measured on this 6k cube: near-edge
+// RMS 0.428 of the input with it, 0.467 without.
+TEST(NormalDrivenDenoising, CreaseFansGrowWithTheNoise)
+{
+  const auto s = makeSynth("cube", 6000, 1.0, false);
+  const auto cloud = toPcl(s);
+  const double before = rmsToSurface(s, positionsOf(*cloud), 1);
+  Denoiser grows(2);
+  const double with = rmsToSurface(s, positionsOf(denoise(cloud, 2, &grows)), 1);
+  Denoiser fixed(2);
+  locus::NormalDenoisingOptions o = fixed.getOptions();
+  o.crease_options.fan_grows = false;
+  fixed.setOptions(o);
+  const double without = rmsToSurface(s, positionsOf(denoise(cloud, 2, &fixed)), 1);
+  std::printf("[ measured ] cube 6k at 1 h, near edges: RMS %.5f -> %.5f growing fans "
+              "(%.3f), %.5f fixed (%.3f)\n",
+              before,
+              with,
+              with / before,
+              without,
+              without / before);
+  EXPECT_LT(with, without);
+  EXPECT_LT(with, 0.6 * before);
+}
+
 TEST(NormalDrivenDenoising, CreaseTargetsPickAFace)
 {
   // Near the cube's edges the corrected normals bisect the two faces (the
@@ -964,6 +990,7 @@ badDenoiserOptions()
                                    LOCUS_BAD(crease_options.wedge_band, 0.0),
                                    LOCUS_BAD(crease_options.wedge_share, 1.5),
                                    LOCUS_BAD(crease_options.fan_points, -1),
+                                   LOCUS_BAD(crease_options.fan_points_max, -1),
                                    LOCUS_BAD(crease_options.snap_reach, -1.0),
                                    LOCUS_BAD(crease_options.snap_limit, -1.0, kNaN),
                                    LOCUS_BAD(crease_options.min_turn, 181.0),

@@ -111,6 +111,15 @@ struct CreaseTargetOptions
   /// many nearest region points (0: the minimum neighbourhood, as other
   /// centres): more neighbours per face average an edge point's two planes.
   int fan_points{10};
+  /// The crease fans grow with the noise as the local set does (points):
+  /// `fan_points max(1, (s / (points_noise h))^2)` points, so that each
+  /// face's plane in the fan stays as precise as at `s = points_noise h`
+  /// (false: fan_points at every noise).
+  bool fan_grows{true};
+  /// The grown fan's largest size (0: no limit; never below fan_points):
+  /// bounded work per point on very noisy clouds (a torus at 1% of its
+  /// diagonal, `s` about 2 h, would otherwise take 110 points).
+  int fan_points_max{40};
   /// After the last outer iteration each edge point is placed on the line of
   /// its two faces, both refitted to its region of the moved cloud
   /// (two_face; default on).

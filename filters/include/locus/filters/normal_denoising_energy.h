@@ -148,6 +148,9 @@ private:
                  const std::vector<std::uint8_t>& crease_centre,
                  double support,
                  const NormalDenoisingOptions& options);
+  /// How many nearest region points a crease-aware centre's fan takes
+  /// (CreaseTargetOptions::fan_points, grown with the noise scale).
+  std::size_t creaseFanSize(const NormalDenoisingOptions& options) const;
   /// The slots of centre `i`'s fan (crease-aware centres: only the neighbours
   /// within `support` of a face's plane) with their fixed weights.
   void collectFan(std::size_t i,
