@@ -183,10 +183,10 @@ LOCUS_EXPORTS bool writeCloud(const std::string& path,
                               const Eigen::Vector3d& shift = Eigen::Vector3d::Zero());
 
 /// \brief `base` plus the fields of `extra` that `base` does not have (row by
-/// row; `base`'s fields first, in their order, then `extra`'s). On a name clash a field of the same type and count is the stage's own
-/// (an earlier run's `k1`, `flags`, ...): `base` wins. One of another type is
-/// foreign (MeshLab's `int flags`, say): it is kept as `input_<name>`. Fails,
-/// with `error`, when the row counts differ.
+/// row; `base`'s fields first, in their order, then `extra`'s). On a name clash a field
+/// of the same type and count is the stage's own (an earlier run's `k1`, `flags`, ...):
+/// `base` wins. One of another type is foreign (MeshLab's `int flags`, say): it is kept
+/// as `input_<name>`. Fails, with `error`, when the row counts differ.
 LOCUS_EXPORTS bool mergeFields(const pcl::PCLPointCloud2& base,
                                const pcl::PCLPointCloud2& extra,
                                pcl::PCLPointCloud2& out,
