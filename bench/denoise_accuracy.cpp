@@ -29,7 +29,6 @@
 #include <cstdlib>
 #include <cstring>
 #include <functional>
-#include <map>
 #include <random>
 #include <string>
 #include <vector>
@@ -40,19 +39,6 @@ namespace {
 std::uint64_t g_seed = 7;
 
 constexpr double kPi = 3.14159265358979323846;
-
-// ---- Truth of a triangle mesh: locus::synth::MeshShape ------------------------
-
-double
-segmentDistance(const Eigen::Vector3d& p,
-                const Eigen::Vector3d& a,
-                const Eigen::Vector3d& b)
-{
-  const Eigen::Vector3d ab = b - a;
-  const double l2 = ab.squaredNorm();
-  const double t = l2 > 0 ? std::clamp((p - a).dot(ab) / l2, 0.0, 1.0) : 0.0;
-  return (a + t * ab - p).norm();
-}
 
 // ---- Datasets ----------------------------------------------------------------
 
@@ -332,70 +318,41 @@ synthetic(const std::string& shape_name,
 Dataset
 fandisk(const std::string& path, double noise_h)
 {
-  locus::io::CloudData data;
   std::string error;
-  if (!locus::io::readCloud(path, data, &error)) {
+  const std::shared_ptr<const locus::synth::MeshShape> mesh =
+      locus::synth::readMeshShape(path, locus::synth::MeshShapeOptions(), &error);
+  if (!mesh) {
     std::fprintf(stderr, "%s\n", error.c_str());
     std::exit(1);
   }
-  std::vector<Eigen::Vector3d> v;
-  for (const auto& p : data.cloud->points)
-    v.push_back(p.getVector3fMap().cast<double>());
-  std::vector<std::array<std::uint32_t, 3>> f;
-  for (const auto& poly : data.faces)
-    for (std::size_t k = 2; k < poly.vertices.size(); ++k) // fan-triangulate
-      f.push_back({static_cast<std::uint32_t>(poly.vertices[0]),
-                   static_cast<std::uint32_t>(poly.vertices[k - 1]),
-                   static_cast<std::uint32_t>(poly.vertices[k])});
+  const std::vector<Eigen::Vector3d>& v = mesh->mesh().vertices;
+  const auto& f = mesh->mesh().faces;
+  const std::vector<Eigen::Vector3d>& fn = mesh->faceNormals();
   const double h = locus::synth::meanNearestNeighbourDistance(v);
 
-  // Face normals, vertex normals (area weighted), sharp edges.
-  std::vector<Eigen::Vector3d> fn(f.size());
-  std::vector<Eigen::Vector3d> vn(v.size(), Eigen::Vector3d::Zero());
-  for (std::size_t t = 0; t < f.size(); ++t) {
-    const Eigen::Vector3d c = (v[f[t][1]] - v[f[t][0]]).cross(v[f[t][2]] - v[f[t][0]]);
-    for (int k = 0; k < 3; ++k)
-      vn[f[t][static_cast<std::size_t>(k)]] += c;
-    fn[t] = c.normalized();
-  }
-  std::map<std::pair<std::uint32_t, std::uint32_t>, std::vector<std::size_t>> edges;
-  for (std::size_t t = 0; t < f.size(); ++t)
-    for (int k = 0; k < 3; ++k) {
-      std::uint32_t a = f[t][static_cast<std::size_t>(k)];
-      std::uint32_t b = f[t][static_cast<std::size_t>((k + 1) % 3)];
-      edges[{std::min(a, b), std::max(a, b)}].push_back(t);
-    }
-  std::vector<std::pair<std::uint32_t, std::uint32_t>> sharp;
-  std::vector<double> sharp_angle;
-  const double cos_limit = std::cos(30.0 * kPi / 180.0);
-  for (const auto& e : edges)
-    if (e.second.size() == 2 && fn[e.second[0]].dot(fn[e.second[1]]) < cos_limit) {
-      sharp.push_back(e.first);
-      sharp_angle.push_back(
-          std::acos(std::clamp(fn[e.second[0]].dot(fn[e.second[1]]), -1.0, 1.0)) *
-          180.0 / kPi);
-    }
+  // Vertex normals (area weighted) orient the PCA normals; a vertex's true
+  // normals are those of its faces.
   Dataset d;
   d.h = h;
+  std::vector<Eigen::Vector3d> vn(v.size(), Eigen::Vector3d::Zero());
   d.truth_normals.resize(v.size());
-  for (std::size_t t = 0; t < f.size(); ++t)
-    for (std::uint32_t k : f[t])
+  for (std::size_t t = 0; t < f.size(); ++t) {
+    const Eigen::Vector3d c = (v[f[t][1]] - v[f[t][0]]).cross(v[f[t][2]] - v[f[t][0]]);
+    for (std::uint32_t k : f[t]) {
+      vn[k] += c;
       d.truth_normals[k].push_back(fn[t]);
+    }
+  }
   d.near_edge.assign(v.size(), false);
   d.on_edge.assign(v.size(), false);
   d.edge_angle.assign(v.size(), 0.0);
-  for (std::size_t i = 0; i < v.size(); ++i)
-    for (std::size_t si = 0; si < sharp.size(); ++si) {
-      const auto& e = sharp[si];
-      const double dist = segmentDistance(v[i], v[e.first], v[e.second]);
-      if (dist < 2.0 * h)
-        d.near_edge[i] = true;
-      if (dist < 0.05 * h) {
-        d.on_edge[i] = true;
-        d.edge_angle[i] = sharp_angle[si];
-        break;
-      }
-    }
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    const double dist = mesh->sharpEdgeDistance(v[i]);
+    d.near_edge[i] = dist < 2.0 * h;
+    d.on_edge[i] = dist < 0.05 * h;
+    if (d.on_edge[i])
+      d.edge_angle[i] = mesh->sharpEdgeAngle(v[i]);
+  }
 
   std::mt19937_64 rng(g_seed);
   std::normal_distribution<double> g(0.0, noise_h * h);
@@ -418,11 +375,6 @@ fandisk(const std::string& path, double noise_h)
       nrm = -nrm;
     (*d.cloud)[i].getNormalVector3fMap() = nrm;
   }
-  locus::synth::TriangleMesh tm;
-  tm.vertices = v;
-  tm.faces = f;
-  std::shared_ptr<const locus::synth::MeshShape> mesh =
-      locus::synth::makeMeshShape(tm, locus::synth::MeshShapeOptions());
   d.distance = [mesh](const Eigen::Vector3d& p) { return mesh->distance(p); };
   std::size_t near = 0;
   for (bool b : d.near_edge)
@@ -433,7 +385,7 @@ fandisk(const std::string& path, double noise_h)
                 "fandisk %zu, noise %.2f h (%zu sharp edges, %zu near-edge points)",
                 v.size(),
                 noise_h,
-                sharp.size(),
+                mesh->sharpEdges(),
                 near);
   d.label = buf;
   return d;

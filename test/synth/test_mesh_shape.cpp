@@ -79,6 +79,9 @@ TEST(MeshShape, CubeHasItsFacesEdgesAndPatches)
   EXPECT_NEAR(c.normal.z(), -1.0, 1e-12);
   EXPECT_NEAR(cube->sharpEdgeDistance(Eigen::Vector3d(0.5, 0.5, 0.0)), 0.0, 1e-12);
   EXPECT_NEAR(cube->sharpEdgeDistance(Eigen::Vector3d(0.0, 0.0, 0.5)), 0.5, 1e-12);
+  EXPECT_NEAR(cube->sharpEdgeAngle(Eigen::Vector3d(0.5, 0.4, 0.0)), 90.0, 1e-9);
+  ASSERT_EQ(cube->faceNormals().size(), 12u);
+  EXPECT_NEAR(cube->faceNormals()[0].z(), -1.0, 1e-12); // the face z = -0.5
 }
 
 TEST(MeshShape, SamplingIsAreaUniformAndSeeded)

@@ -169,15 +169,15 @@ public:
     index_.build(mid, radius);
   }
 
-  double distance(const Eigen::Vector3d& p) const
+  double distance(const Eigen::Vector3d& p) const { return nearest(p).second; }
+
+  /// The nearest edge's index (the set's size when it is empty) and distance.
+  std::pair<std::size_t, double> nearest(const Eigen::Vector3d& p) const
   {
-    return index_
-        .nearest(p,
-                 [&](std::size_t k) {
-                   return segmentDistance(
-                       p, mesh_.vertices[edges_[k][0]], mesh_.vertices[edges_[k][1]]);
-                 })
-        .second;
+    return index_.nearest(p, [&](std::size_t k) {
+      return segmentDistance(
+          p, mesh_.vertices[edges_[k][0]], mesh_.vertices[edges_[k][1]]);
+    });
   }
 
 private:
@@ -273,6 +273,9 @@ MeshShape::findEdges(double crease_angle)
         faces.size() == 2 && normals_[faces[0]].dot(normals_[faces[1]]) >= cos_limit;
     if (!smooth) {
       sharp_.push_back(e);
+      const double c =
+          faces.size() == 2 ? normals_[faces[0]].dot(normals_[faces[1]]) : -1.0;
+      sharp_angle_.push_back(std::acos(std::clamp(c, -1.0, 1.0)) * 180.0 / kPi);
       continue;
     }
     parent[root(parent, faces[0])] = root(parent, faces[1]);
@@ -345,6 +348,13 @@ double
 MeshShape::sharpEdgeDistance(const Eigen::Vector3d& p) const
 {
   return sharp_index_->distance(p);
+}
+
+double
+MeshShape::sharpEdgeAngle(const Eigen::Vector3d& p) const
+{
+  const std::size_t edge = sharp_index_->nearest(p).first;
+  return edge < sharp_angle_.size() ? sharp_angle_[edge] : kNaN;
 }
 
 double

@@ -77,6 +77,11 @@ public:
 
   /// Distance from `p` to the nearest sharp edge (infinity when there is none).
   double sharpEdgeDistance(const Eigen::Vector3d& p) const;
+  /// The dihedral angle (degrees between the two faces' normals; 180 for a
+  /// non-manifold edge) of the sharp edge nearest `p` (NaN when there is none).
+  double sharpEdgeAngle(const Eigen::Vector3d& p) const;
+  /// Unit normal of each face (the file's orientation).
+  const std::vector<Eigen::Vector3d>& faceNormals() const { return normals_; }
   /// Distance from `p` to the nearest boundary edge (infinity when none).
   double boundaryDistance(const Eigen::Vector3d& p) const;
   const MeshShapeOptions& options() const { return options_; }
@@ -101,6 +106,7 @@ private:
   double total_area_{0.0};
   Eigen::AlignedBox3d box_;
   std::vector<std::array<std::uint32_t, 2>> sharp_, boundary_;
+  std::vector<double> sharp_angle_; ///< per sharp edge, degrees
   std::unique_ptr<Segments> sharp_index_, boundary_index_;
   struct Faces;
   std::unique_ptr<Faces> faces_index_;
