@@ -482,9 +482,8 @@ TEST_F(IoTest, MergeFieldsKeepsBaseOnClashesAndChecksRows)
   pcl::PCLPointCloud2 out;
   std::string err;
   ASSERT_TRUE(locus::io::mergeFields(base, extra, out, &err)) << err;
-  auto names = locus::io::fieldNames(out); // PCL decides the order
-  std::sort(names.begin(), names.end());
-  EXPECT_EQ(names, (std::vector<std::string>{"intensity", "x"}));
+  // base's fields first, then the carried ones (pcl_viewer numbers them so).
+  EXPECT_EQ(locus::io::fieldNames(out), (std::vector<std::string>{"x", "intensity"}));
   std::vector<double> v;
   ASSERT_TRUE(locus::io::readField(out, "x", v));
   EXPECT_EQ(v, (std::vector<double>{1.0, 2.0}));

@@ -172,6 +172,49 @@ TEST(Render, PointsWithNormalsAreLitLikeASurface)
   EXPECT_GT(crest[0], rim[0] + 30) << "crest " << crest[0] << ", rim " << rim[0];
 }
 
+/// The bounding box (width, height) in pixels of the picture's non-white
+/// pixels.
+std::pair<int, int>
+drawnExtent(const Image& image)
+{
+  int x0 = image.width, x1 = -1, y0 = image.height, y1 = -1;
+  for (int y = 0; y < image.height; ++y)
+    for (int x = 0; x < image.width; ++x)
+      if (!white(image.at(x, y))) {
+        x0 = std::min(x0, x), x1 = std::max(x1, x);
+        y0 = std::min(y0, y), y1 = std::max(y1, y);
+      }
+  return {x1 - x0 + 1, y1 - y0 + 1};
+}
+
+TEST(Render, UpAxisTurnsTheView)
+{
+  // A thin rod along y: with y up the front view shows it standing; with z
+  // up the front view looks along y, down the rod.
+  locus::render::Scene scene;
+  pcl::PointCloud<pcl::PointXYZ>::Ptr rod(new pcl::PointCloud<pcl::PointXYZ>);
+  for (int i = 0; i < 400; ++i)
+    rod->push_back(pcl::PointXYZ(0.01f * (i % 3), 0.0025f * i, 0.01f * (i % 5)));
+  scene.cloud = rod;
+  locus::render::RenderOptions options;
+  options.view = locus::render::View::Front;
+  options.width = options.height = 300;
+  options.point_size = 3.0;
+  locus::render::RenderReport report;
+  options.up_axis = 1;
+  const std::string y_up = scratch("rod_y_up.png");
+  ASSERT_TRUE(locus::render::renderPng(scene, options, y_up, report)) << report.message;
+  const auto [w1, h1] = drawnExtent(readPng(y_up));
+  EXPECT_GT(h1, 4 * w1) << w1 << " x " << h1;
+  options.up_axis = 2;
+  const std::string z_up = scratch("rod_z_up.png");
+  ASSERT_TRUE(locus::render::renderPng(scene, options, z_up, report)) << report.message;
+  const auto [w2, h2] = drawnExtent(readPng(z_up));
+  EXPECT_LT(h2, 2 * w2) << w2 << " x " << h2;
+  options.up_axis = 3;
+  EXPECT_FALSE(locus::render::renderPng(scene, options, z_up, report));
+}
+
 /// Counts the pixels within `tolerance` of `colour`.
 std::size_t
 count(const Image& image, const std::array<std::uint8_t, 3>& colour, int tolerance = 30)
