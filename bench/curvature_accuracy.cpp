@@ -47,16 +47,19 @@ usage()
          "                          [--threads N] [--points N] [--seed S]\n"
          "                          [--shapes a,b,...] [--no-locus-options]\n"
          "                          [--all-rows]\n"
-         "  (default)   full run: torus, sphere, saddle, cylinder; noise 0, 0.1,\n"
-         "              0.25, 0.5, 1.0 h with PCA normals (k = 16), clean with\n"
-         "              exact normals; each without and with 5% uniform outliers\n"
+         "  (default)   full run: torus, sphere, saddle, cylinder, helicoid,\n"
+         "              bumpy_sphere; noise 0, 0.1, 0.25, 0.5, 1.0 h with PCA\n"
+         "              normals (k = 16) and with exact normals; PCA rows and the\n"
+         "              clean exact row again with 5% uniform outliers; a summary\n"
+         "              against CGAL tuned per cell\n"
          "  --quick     torus only, noise 0, 0.25h, 0.5h, PCA normals, no outliers\n"
          "  --selftest  every adapter on clean clouds with exact normals; exits 1\n"
          "              when a peer's sign, order or direction is wrong\n"
          "  --csv FILE  also write the rows as CSV\n"
          "  --md FILE   also write the markdown output to FILE\n"
          "  --threads N threads for LOCUS, MLS and CGAL (default: all cores)\n"
-         "  --no-locus-options  LOCUS at its defaults only\n"
+         "  --no-locus-options  LOCUS at its defaults and with the other region\n"
+         "              rule (fixed / per-point scale) only\n"
          "  --all-rows  every LOCUS option row on every shape (default: the\n"
          "              two-row, region=5 and max_pairs rows on the torus only)\n";
 }
@@ -139,15 +142,18 @@ makeMethods(const Args& a)
                  torus_only});
   };
   locus("LOCUS defaults", LocusConfig(), false);
+  LocusConfig other;
+  other.options.select_scale = !other.options.select_scale;
+  locus(other.options.select_scale ? "LOCUS per-point scale"
+                                   : "LOCUS fixed region (3 h_i)",
+        other,
+        false);
   if (a.locus_options) {
     LocusConfig paper;
     paper.passes = 1;
     paper.options.max_pairs = 1500;
     paper.options.tolerance = 1e-6;
     locus("LOCUS paper (1 pass, 1500 pairs, tol 1e-6)", paper, false);
-    LocusConfig adaptive;
-    adaptive.options.adaptive_region = true;
-    locus("LOCUS adaptive region", adaptive, false);
     LocusConfig two_row;
     two_row.options.sample_equation = locus::SampleEquation::TwoRowSymmetric;
     locus("LOCUS two-row", two_row, true);
@@ -404,9 +410,11 @@ cloudSpecs(const Args& a)
 {
   std::vector<std::string> shapes = a.shapes;
   if (shapes.empty())
-    shapes = a.quick
-                 ? std::vector<std::string>{"torus"}
-                 : std::vector<std::string>{"torus", "sphere", "saddle", "cylinder"};
+    shapes =
+        a.quick
+            ? std::vector<std::string>{"torus"}
+            : std::vector<std::string>{
+                  "torus", "sphere", "saddle", "cylinder", "helicoid", "bumpy_sphere"};
   std::vector<CloudSpec> specs;
   for (const auto& shape : shapes) {
     if (a.quick) {
@@ -414,13 +422,66 @@ cloudSpecs(const Args& a)
         specs.push_back({shape, noise, false, 0.0});
       continue;
     }
+    // Exact normals at every noise level without outliers (the error the
+    // input normals bring does not shrink with the region), clean with them.
     for (double outliers : {0.0, 0.05}) {
-      specs.push_back({shape, 0.0, true, outliers});
-      for (double noise : {0.0, 0.1, 0.25, 0.5, 1.0})
+      for (double noise : {0.0, 0.1, 0.25, 0.5, 1.0}) {
+        if (outliers == 0.0 || noise == 0.0)
+          specs.push_back({shape, noise, true, outliers});
         specs.push_back({shape, noise, false, outliers});
+      }
     }
   }
   return specs;
+}
+
+/// \brief Per cell without outliers (shape, noise, normals): LOCUS at its
+/// defaults and with the other region rule, CGAL d2 k64 and CGAL tuned (the
+/// best relRMS of its rows for that shape and noise: CGAL reads positions
+/// only, so exact-normal cells compare with the same CGAL rows), and the
+/// ratios to the tuned figure. Empty without CGAL rows.
+std::string
+summaryTable(const std::vector<Row>& rows)
+{
+  std::ostringstream out;
+  bool any = false;
+  out << "## Summary: relRMS / d1 error per cell, against CGAL tuned per cell\n\n"
+         "| shape | noise | normals | LOCUS defaults | LOCUS other region rule | CGAL "
+         "d2 k64 | CGAL tuned (row) | defaults / tuned | other / tuned |\n"
+         "|---|---|---|---|---|---|---|---|---|\n";
+  for (const Row& cell : rows) {
+    if (cell.method != "LOCUS defaults" || cell.outliers != 0.0)
+      continue;
+    const Row* other = nullptr;
+    for (const Row& r : rows)
+      if (r.method.rfind("LOCUS per-point", 0) == 0 ||
+          r.method.rfind("LOCUS fixed", 0) == 0)
+        if (r.shape == cell.shape && r.noise == cell.noise &&
+            r.normals == cell.normals && r.outliers == 0.0)
+          other = &r;
+    const Row* best = nullptr;
+    const Row* k64 = nullptr;
+    for (const Row& r : rows)
+      if (r.method.rfind("CGAL", 0) == 0 && r.shape == cell.shape &&
+          r.noise == cell.noise && r.outliers == 0.0 && std::isfinite(r.rel_rms)) {
+        if (!best || r.rel_rms < best->rel_rms)
+          best = &r;
+        if (r.method == "CGAL jet d2 k64")
+          k64 = &r;
+      }
+    if (!best)
+      continue;
+    any = true;
+    const auto pair = [](const Row* r) {
+      return r ? fmt(r->rel_rms, 4) + " / " + fmt(r->d1, 2) : std::string("-");
+    };
+    out << "| " << cell.shape << " | " << cell.noise << " | " << cell.normals << " | "
+        << pair(&cell) << " | " << pair(other) << " | " << pair(k64) << " | "
+        << pair(best) << " (" << best->method.substr(9) << ") | "
+        << fmt(cell.rel_rms / best->rel_rms, 2) << " | "
+        << (other ? fmt(other->rel_rms / best->rel_rms, 2) : "-") << " |\n";
+  }
+  return any ? out.str() + "\n" : std::string();
 }
 
 int
@@ -472,7 +533,9 @@ run(const Args& a)
   }
 
   std::ostringstream shapes_md;
-  shapes_md << "| shape | parameters | h | diagonal |\n|---|---|---|---|\n";
+  shapes_md << "| shape | parameters | h | diagonal | max abs(k) h "
+               "|\n|---|---|---|---|---|\n";
+  std::vector<Row> rows;
   std::ostringstream table;
   std::string current_shape;
   for (const CloudSpec& spec : specs) {
@@ -480,9 +543,13 @@ run(const Args& a)
         spec.shape, a.points, spec.noise_h, spec.exact, spec.outliers, a.seed);
     if (spec.shape != current_shape) {
       current_shape = spec.shape;
+      double kmax = 0.0;
+      for (const auto& p : c.synth.points)
+        if (!p.outlier)
+          kmax = std::max({kmax, std::abs(p.truth.k1), std::abs(p.truth.k2)});
       shapes_md << "| " << spec.shape << " | " << shapeParameters(c) << " | "
-                << fmt(c.synth.spacing, 5) << " | " << fmt(c.synth.diagonal, 3)
-                << " |\n";
+                << fmt(c.synth.spacing, 5) << " | " << fmt(c.synth.diagonal, 3) << " | "
+                << fmt(kmax * c.synth.spacing, 3) << " |\n";
       table << "\n## " << spec.shape << "\n\n" << kTableHead << "\n";
     }
     std::cerr << "[" << spec.shape << " noise " << noiseLabel(spec.noise_h) << ", "
@@ -496,6 +563,7 @@ run(const Args& a)
       if (bm.torus_only && spec.shape != "torus" && !a.all_rows)
         continue;
       const Row r = evaluate(bm, c);
+      rows.push_back(r);
       const std::string line =
           markdownRow(r, bm.method.reports_values, bm.method.reports_direction);
       table << line << "\n";
@@ -508,8 +576,8 @@ run(const Args& a)
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start)
           .count() /
       60.0;
-  md << shapes_md.str() << table.str() << "\nTotal run time " << fmt(minutes, 1)
-     << " min.\n";
+  md << shapes_md.str() << summaryTable(rows) << table.str() << "\nTotal run time "
+     << fmt(minutes, 1) << " min.\n";
   std::cout << md.str();
   if (!a.md.empty()) {
     std::ofstream out(a.md);

@@ -97,9 +97,10 @@ registerAll()
   paper.options.max_pairs = 1500;
   paper.options.tolerance = 1e-6;
   configs.emplace_back("paper(1pass,1500pairs,tol1e-6)", paper);
-  LocusConfig adaptive;
-  adaptive.options.adaptive_region = true;
-  configs.emplace_back("adaptive", adaptive);
+  LocusConfig fixed;
+  fixed.options.select_scale = !fixed.options.select_scale;
+  configs.emplace_back(fixed.options.select_scale ? "select_scale" : "fixed_region",
+                       fixed);
   LocusConfig one_pass;
   one_pass.passes = 1;
   configs.emplace_back("passes=1", one_pass);

@@ -8,8 +8,9 @@
 ///                   [--threads N] [--exact] [--outliers F] [--seed S]
 ///                   [--config "name:key=value,key=value"]...
 /// Keys: passes, region, pairs, tolerance, iterations, equation (three|two),
-/// trim, candidates, floor (geometric_floor), adaptive (0|1), adaptive_max,
-/// adaptive_growth, adaptive_threshold. See bench/README.md.
+/// trim, candidates, floor (geometric_floor), select (0|1), scale_min,
+/// scale_max, scale_count, scale_threshold, scale_floor, scale_pairs,
+/// inflation. See bench/README.md.
 #include "bench_common.h"
 #ifdef LOCUS_BENCH_HAVE_CGAL
 #include "cgal_jet_fitting.h"
@@ -66,14 +67,24 @@ applyKey(LocusConfig& c, const std::string& key, const std::string& value)
     o.geometric_floor = v;
   else if (key == "warm")
     o.warm_start = v != 0.0;
-  else if (key == "adaptive")
-    o.adaptive_region = v != 0.0;
-  else if (key == "adaptive_max")
-    o.adaptive_max_factor = v;
-  else if (key == "adaptive_growth")
-    o.adaptive_growth = v;
-  else if (key == "adaptive_threshold")
-    o.adaptive_threshold = v;
+  else if (key == "select")
+    o.select_scale = v != 0.0;
+  else if (key == "scale_min")
+    o.scale_min_factor = v;
+  else if (key == "scale_max")
+    o.scale_max_factor = v;
+  else if (key == "scale_count")
+    o.scale_count = static_cast<int>(v);
+  else if (key == "scale_threshold")
+    o.scale_threshold = v;
+  else if (key == "scale_floor")
+    o.scale_difference_floor = v;
+  else if (key == "scale_pairs")
+    o.scale_pairs_per_point = static_cast<std::size_t>(v);
+  else if (key == "scale_passes")
+    o.scale_select_passes = static_cast<int>(v);
+  else if (key == "inflation")
+    o.covariance_inflation = v;
   else
     return false;
   return true;

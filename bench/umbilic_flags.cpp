@@ -65,7 +65,7 @@ optionsOf(const Settings& s)
     o.umbilic_confidence = s.confidence;
   if (s.passes > 0)
     o.passes = s.passes;
-  o.adaptive_region = o.adaptive_region || s.adaptive;
+  o.select_scale = o.select_scale || s.adaptive;
   if (s.region > 0.0)
     o.region_factor = s.region;
   if (s.max_factor >= 0.0)

@@ -22,6 +22,9 @@ locus_add_test(test_normal_orientation SOURCES features/test_normal_orientation.
 locus_add_test(test_robust_curvature_estimation
                SOURCES features/test_robust_curvature_estimation.cpp
                DEPENDS locus::features locus::synth locus_test_support LABELS features)
+locus_add_test(test_scale_selection
+               SOURCES features/test_scale_selection.cpp
+               DEPENDS locus::features locus::synth locus_test_support LABELS features)
 locus_add_test(test_umbilic_significance
                SOURCES features/test_umbilic_significance.cpp
                DEPENDS locus::features locus::synth locus_test_support LABELS features)

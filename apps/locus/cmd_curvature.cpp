@@ -198,6 +198,7 @@ registerCurvature(CLI::App& root, Action& action)
     std::string input, output;
     bool two_row{false}, ascii{false};
     RobustCurvatureOptions stage; ///< the defaults are the estimator's
+    std::string scale{RobustCurvatureOptions().select_scale ? "select" : "fixed"};
     Common common;
   };
   auto opt = std::make_shared<Options>();
@@ -211,7 +212,7 @@ registerCurvature(CLI::App& root, Action& action)
          "OUT",
          opt->output,
          "output cloud (.pcd .ply .xyz): x y z normal k1 k2 d1 d2 confidence flags "
-         "aniso_sigma")
+         "aniso_sigma scale")
       ->required();
   cmd->add_flag("--corrected-normals",
                 o.output_corrected_normals,
@@ -228,12 +229,19 @@ registerCurvature(CLI::App& root, Action& action)
                   o.boundary_radius,
                   "sector-emptiness radius of the boundary test, in h")
       ->capture_default_str();
-  cmd->add_flag("--adaptive-region",
-                o.adaptive_region,
-                "grow the operating region while noise dominates the residuals");
-  cmd->add_option("--adaptive-max",
-                  o.adaptive_max_factor,
-                  "largest adaptive operating region, in h_i")
+  cmd->add_option("--scale",
+                  opt->scale,
+                  "operating region: 'select' (per point, from --scale-min to "
+                  "--scale-max h_i) or 'fixed' (the paper's --region h_i)")
+      ->check(CLI::IsMember({"select", "fixed"}))
+      ->capture_default_str();
+  cmd->add_option("--scale-min",
+                  o.scale_min_factor,
+                  "smallest region of the per-point scale, in h_i")
+      ->capture_default_str();
+  cmd->add_option("--scale-max",
+                  o.scale_max_factor,
+                  "largest region of the per-point scale, in h_i")
       ->capture_default_str();
   cmd->add_option("--max-pairs",
                   o.max_pairs,
@@ -257,6 +265,7 @@ registerCurvature(CLI::App& root, Action& action)
       applyCommon(opt->common);
       if (opt->two_row)
         opt->stage.sample_equation = SampleEquation::TwoRowSymmetric;
+      opt->stage.select_scale = opt->scale == "select";
       detail::OptionCheck check("curvature");
       detail::checkOptions(opt->stage, check);
       requireValid(check,
@@ -264,7 +273,8 @@ registerCurvature(CLI::App& root, Action& action)
                     {"candidates", "--candidates"},
                     {"region_factor", "--region"},
                     {"boundary_radius", "--boundary-radius"},
-                    {"adaptive_max_factor", "--adaptive-max"},
+                    {"scale_min_factor", "--scale-min"},
+                    {"scale_max_factor", "--scale-max"},
                     {"tolerance", "--tolerance"},
                     {"spacing", "--spacing"},
                     {"umbilic_confidence", "--umbilic-confidence"},

@@ -118,6 +118,7 @@ medianNear(const double* values,
 void
 CurvatureWorkspace::clearSamples()
 {
+  limit = static_cast<std::size_t>(-1);
   ax.clear();
   ay.clear();
   bx.clear();
@@ -140,6 +141,8 @@ buildSamples(const std::vector<Neighbour>& points,
              CurvatureWorkspace& ws)
 {
   const std::size_t m = std::min(count, points.size());
+  ws.limit = static_cast<std::size_t>(-1);
+  ws.nested = false;
   // Every point once in the frame: the pair loop is then differences only.
   ws.qx.resize(m);
   ws.qy.resize(m);
@@ -196,6 +199,111 @@ buildSamples(const std::vector<Neighbour>& points,
     a->resize(n);
   ws.pj.resize(n);
   ws.pk.resize(n);
+}
+
+namespace {
+
+/// A 64-bit mix (splitmix64's finaliser): the partner choice of the nested
+/// samples.
+inline std::uint64_t
+mix64(std::uint64_t x)
+{
+  x += 0x9e3779b97f4a7c15ull;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ull;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
+  return x ^ (x >> 31);
+}
+
+} // namespace
+
+void
+buildNestedSamples(const std::vector<Neighbour>& points,
+                   std::size_t count,
+                   std::size_t core,
+                   std::size_t partners,
+                   const Eigen::Vector3d& u,
+                   const Eigen::Vector3d& v,
+                   const Eigen::Vector3d& w,
+                   double h_i,
+                   double geometric_floor,
+                   CurvatureWorkspace& ws)
+{
+  const std::size_t m = std::min(count, points.size());
+  ws.clearSamples();
+  ws.nested = true;
+  ws.qx.resize(m);
+  ws.qy.resize(m);
+  ws.qd2.resize(m);
+  ws.mx.resize(m);
+  ws.my.resize(m);
+  ws.mz.resize(m);
+  for (std::size_t j = 0; j < m; ++j) {
+    const auto& q = points[j];
+    ws.qx[j] = q.p.dot(u);
+    ws.qy[j] = q.p.dot(v);
+    ws.qd2[j] = q.p.squaredNorm();
+    ws.mx[j] = q.n.dot(u);
+    ws.my[j] = q.n.dot(v);
+    ws.mz[j] = q.n.dot(w);
+  }
+  const double floor2 = (geometric_floor * h_i) * (geometric_floor * h_i);
+  const double tiny2 = 1e-24 * h_i * h_i;
+  const std::size_t c = std::min<std::size_t>(std::max<std::size_t>(partners, 1), 64);
+  const std::size_t full = std::max(std::min(core, m), std::min(c + 1, m));
+  const std::size_t capacity = full * (full - (full > 0 ? 1 : 0)) / 2 + (m - full) * c;
+  for (auto* a : {&ws.ax, &ws.ay, &ws.bx, &ws.by, &ws.bz, &ws.geo})
+    a->resize(capacity);
+  ws.pj.resize(capacity);
+  ws.pk.resize(capacity);
+  std::size_t n = 0;
+  const auto add = [&](std::size_t j, std::size_t k) {
+    const double x = ws.qx[k] - ws.qx[j], y = ws.qy[k] - ws.qy[j];
+    if (!(x * x + y * y > tiny2))
+      return;
+    ws.ax[n] = x;
+    ws.ay[n] = y;
+    ws.bx[n] = ws.mx[k] - ws.mx[j];
+    ws.by[n] = ws.my[k] - ws.my[j];
+    ws.bz[n] = ws.mz[k] - ws.mz[j];
+    ws.geo[n] = 1.0 / (0.5 * (ws.qd2[j] + ws.qd2[k]) + floor2);
+    ws.pj[n] = static_cast<std::uint16_t>(j);
+    ws.pk[n] = static_cast<std::uint16_t>(k);
+    ++n;
+  };
+  std::array<std::size_t, 64> picked;
+  for (std::size_t k = 1; k < m; ++k) {
+    if (k < full) {
+      for (std::size_t j = 0; j < k; ++j)
+        add(j, k);
+      continue;
+    }
+    // `c` distinct partners below k, by a hash of (k, t): at most 4c draws.
+    std::size_t found = 0;
+    for (std::uint64_t t = 0; found < c && t < 4 * c; ++t) {
+      const auto j = static_cast<std::size_t>(mix64((std::uint64_t(k) << 8) | t) % k);
+      if (std::find(picked.begin(), picked.begin() + found, j) ==
+          picked.begin() + found)
+        picked[found++] = j;
+    }
+    std::sort(picked.begin(), picked.begin() + found);
+    for (std::size_t f = 0; f < found; ++f)
+      add(picked[f], k);
+  }
+  for (auto* a : {&ws.ax, &ws.ay, &ws.bx, &ws.by, &ws.bz, &ws.geo})
+    a->resize(n);
+  ws.pj.resize(n);
+  ws.pk.resize(n);
+}
+
+std::vector<double>
+scaleFactors(const RobustCurvatureOptions& opt)
+{
+  std::vector<double> f;
+  const int n = std::max(opt.scale_count, 1);
+  const double lo = opt.scale_min_factor, hi = std::max(opt.scale_max_factor, lo);
+  for (int s = 0; s < n; ++s)
+    f.push_back(n == 1 ? hi : lo * std::pow(hi / lo, double(s) / double(n - 1)));
+  return f;
 }
 
 namespace {
@@ -326,7 +434,7 @@ jackknifeShapeCovariance(const CurvatureWorkspace& ws,
   per_point.assign(m, NormalEquations());
   // The samples from the per-point frame coordinates (ws.ax... may hold a
   // larger region's samples when the data-driven region rejected a growth).
-  for (std::size_t s = 0; s < ws.pj.size(); ++s) {
+  for (std::size_t s = 0; s < ws.size(); ++s) {
     const double w = ws.w[s];
     if (!(w > 0.0))
       continue;
@@ -384,10 +492,17 @@ solveSampleEquation(const CurvatureWorkspace& ws,
   return ne.solve(equation, G);
 }
 
+namespace {
+/// Residuals the IRLS scale is the median of, at most (see robustFit).
+constexpr std::size_t kMedianSubset = 255;
+} // namespace
+
 FitResult
 robustFit(const Eigen::Matrix<double, 3, 2>& initial,
           const RobustCurvatureOptions& opt,
-          CurvatureWorkspace& ws)
+          CurvatureWorkspace& ws,
+          double fixed_sigma,
+          double median_hint)
 {
   FitResult fit;
   const std::size_t n = ws.size();
@@ -408,7 +523,7 @@ robustFit(const Eigen::Matrix<double, 3, 2>& initial,
       std::max(opt.sigma_floor * mean_dn, std::numeric_limits<double>::min());
   Eigen::Matrix2d S_old = shapeOperator(fit.G);
   bool have_weights = false;
-  double previous_median = 0.0;
+  double previous_median = median_hint;
   const double* ax = ws.ax.data();
   const double* ay = ws.ay.data();
   const double* bx = ws.bx.data();
@@ -420,8 +535,26 @@ robustFit(const Eigen::Matrix<double, 3, 2>& initial,
     // The median by selection; from the second iteration on, within a band
     // around the previous one (exact either way, just fewer values to select
     // from).
-    previous_median = medianNear(r, n, previous_median, 0.2, ws.scratch);
-    const double sigma = std::max(1.4826 * previous_median, sigma_floor);
+    // Over the scale ladder's many samples the median of an evenly strided
+    // subset of kMedianSubset residuals: the same robust scale to within its
+    // own sampling error, at a fraction of the selection cost. (The paper's
+    // fixed region and the umbilic test take the median of all.)
+    if (!(fixed_sigma > 0.0)) {
+      const double* values = r;
+      std::size_t count = n;
+      if (ws.nested && n > 2 * kMedianSubset) {
+        const std::size_t stride = n / kMedianSubset;
+        ws.subset.resize(kMedianSubset);
+        for (std::size_t i = 0; i < kMedianSubset; ++i)
+          ws.subset[i] = r[i * stride];
+        values = ws.subset.data();
+        count = kMedianSubset;
+      }
+      previous_median = medianNear(values, count, previous_median, 0.2, ws.scratch);
+    }
+    const double sigma = fixed_sigma > 0.0
+                             ? std::max(fixed_sigma, sigma_floor)
+                             : std::max(1.4826 * previous_median, sigma_floor);
     // Weights and the normal equations in one sweep.
     const double inv = 1.0 / sigma, cut = opt.trim * sigma;
     NormalEquations ne;
@@ -543,76 +676,6 @@ regionPrefix(const std::vector<Neighbour>& region, double radius)
   return m;
 }
 
-/// \brief The data-driven region's test of a fit `next` over a region grown
-/// from its first `m` points (samples in `ws`): the median residual of the
-/// samples reaching beyond the first `m` points (region positions are sorted
-/// by distance, so "beyond" is pk >= m) stays within (1 + adaptive_threshold)
-/// of the median residual of the samples inside.
-bool
-modelHolds(const FitResult& next,
-           std::size_t m,
-           const RobustCurvatureOptions& opt,
-           CurvatureWorkspace& ws)
-{
-  residuals(next.G, opt.sample_equation, ws, ws.r.data());
-  ws.scratch.clear();
-  ws.acc.clear();
-  for (std::size_t s = 0; s < ws.size(); ++s)
-    (ws.pk[s] >= m ? ws.acc : ws.scratch).push_back(ws.r[s]);
-  if (ws.scratch.size() < 3 || ws.acc.size() < 3)
-    return false;
-  const double inner = median(ws.scratch), outer = median(ws.acc);
-  return outer <= (1.0 + opt.adaptive_threshold) * inner;
-}
-
-/// \brief Data-driven operating region (an extension; docs/algorithm.md):
-/// grows the ball (`radius`, its prefix `m` of `region`, its `fit`, the
-/// samples in `ws`) while the residuals say noise dominates. Noise in the
-/// normals gives residuals of the same scale at any distance; the model's bias
-/// (the curvature varying over the region) grows with the distance from p_i.
-/// So the larger fit is accepted while the median residual of its new samples
-/// (those reaching a point beyond the accepted radius) stays within
-/// (1 + adaptive_threshold) of the median residual of the samples inside.
-void
-growRegion(const std::vector<Neighbour>& region,
-           const Eigen::Vector3d& w,
-           const Eigen::Vector3d& u,
-           const Eigen::Vector3d& v,
-           double h_i,
-           const RobustCurvatureOptions& opt,
-           CurvatureWorkspace& ws,
-           FitResult& fit,
-           std::size_t& m,
-           double& radius)
-{
-  const double max_radius = maxRegionFactor(opt) * h_i;
-  while (radius < max_radius * (1.0 - 1e-12)) {
-    const double next_radius = std::min(radius * opt.adaptive_growth, max_radius);
-    const std::size_t next_m = regionPrefix(region, next_radius);
-    if (next_m == m) {
-      radius = next_radius;
-      continue;
-    }
-    std::swap(ws.w, ws.keep_w);
-    std::swap(ws.gm, ws.keep_gm);
-    std::swap(ws.pj, ws.keep_pj);
-    std::swap(ws.pk, ws.keep_pk);
-    buildSamples(region, next_m, u, v, w, h_i, opt.geometric_floor, opt.max_pairs, ws);
-    const FitResult next = ws.size() >= 3 ? robustFit(fit.G, opt, ws) : FitResult();
-    if (!next.ok || !modelHolds(next, m, opt, ws)) {
-      // Back to the accepted fit's weights and pairs.
-      std::swap(ws.w, ws.keep_w);
-      std::swap(ws.gm, ws.keep_gm);
-      std::swap(ws.pj, ws.keep_pj);
-      std::swap(ws.pk, ws.keep_pk);
-      break;
-    }
-    fit = next;
-    m = next_m;
-    radius = next_radius;
-  }
-}
-
 /// \brief The final weights w_i[p_j] of the region's first `m` points
 /// (`region_weights`, normalised to sum 1) and the corrected normal n_i' =
 /// unit(sum_j W_j (n_j + G (p_i - p_j))), never flipped against `w`.
@@ -626,7 +689,7 @@ correctedNormal(const std::vector<Neighbour>& region,
                 CurvatureWorkspace& ws,
                 std::vector<float>& region_weights)
 {
-  const std::size_t samples = ws.pj.size();
+  const std::size_t samples = ws.size();
   // Final weights w_i[p_j] = sum_k w^i_jk, normalised to sum 1.
   double total = 0.0;
   ws.acc.assign(m, 0.0);
@@ -806,6 +869,223 @@ writeRecord(const FitResult& fit,
 
 } // namespace
 
+namespace {
+
+/// At most this many rungs on the scale ladder (RobustCurvatureOptions::
+/// scale_count is validated against it).
+constexpr std::size_t kMaxScales = 16;
+
+/// One rung of the scale ladder: the fit over the first `m` region points
+/// (its first `n` nested samples), its shape operator `s`, the inverse of its
+/// weighted normal matrix `Minv` (2x2, final weights), the weighted residual
+/// variance per component at unit weight `unit_var`, and where its final
+/// weights are kept.
+struct Rung
+{
+  FitResult fit;
+  Eigen::Vector3d s{Eigen::Vector3d::Zero()};
+  Eigen::Matrix2d Minv{Eigen::Matrix2d::Zero()};
+  double unit_var{0.0};
+  std::size_t m{0}, n{0}, offset{0};
+  double radius{0.0};
+  bool tried{false};
+  bool ok{false};
+};
+
+/// \brief The covariance of s of a rung under pure noise of variance `var`
+/// per component at unit weight: the weighted least-squares covariance
+/// `var Minv` of each row of G mapped onto s = (G00, (G01 + G10) / 2, G11),
+/// times the samples per point (each normal enters about n / m samples, so
+/// the samples are that much less independent than they look).
+Eigen::Matrix3d
+noiseCovariance(const Rung& r, double var)
+{
+  const double a = r.Minv(0, 0), b = r.Minv(0, 1), c = r.Minv(1, 1);
+  Eigen::Matrix3d V;
+  V << a, 0.5 * b, 0.0, 0.5 * b, 0.25 * (a + c), 0.5 * b, 0.0, 0.5 * b, c;
+  const double per_point = double(r.n) / double(std::max<std::size_t>(r.m, 1));
+  return var * per_point * V;
+}
+
+/// \brief Lepski's test of a larger rung against a smaller one: the change
+/// of s is within the confidence set of the difference of the two nested
+/// estimates under noise alone. The larger one reuses the smaller one's
+/// samples, so the variance of the difference is about `V_small - V_large`
+/// (not their sum); a share `scale_difference_floor` of `V_small` keeps it
+/// positive when the two are nearly the same fit. The noise variance `var`
+/// is pooled from the smallest rung, whose residuals hold the least bias: a
+/// within-rung variance (the jackknife, or each rung's own residuals) grows
+/// with the rung's own misfit and would hide the very bias the test is for.
+bool
+withinConfidence(const Rung& small,
+                 const Rung& large,
+                 double var,
+                 double h_i,
+                 const RobustCurvatureOptions& opt)
+{
+  const Eigen::Vector3d d = large.s - small.s;
+  const double floor = 1e-6 / h_i;
+  const Eigen::Matrix3d eps = floor * floor * Eigen::Matrix3d::Identity();
+  const Eigen::Matrix3d Vs = noiseCovariance(small, var);
+  Eigen::Matrix3d D =
+      (1.0 + opt.scale_difference_floor) * Vs - noiseCovariance(large, var) + eps;
+  Eigen::LDLT<Eigen::Matrix3d> l(D);
+  if (l.info() != Eigen::Success || !l.isPositive()) {
+    D = opt.scale_difference_floor * Vs + eps;
+    l.compute(D);
+    if (l.info() != Eigen::Success || !l.isPositive())
+      return false;
+  }
+  return d.dot(l.solve(d)) <= opt.scale_threshold;
+}
+
+/// \brief Fits one rung from `start` (with the pooled residual scale `sigma`
+/// when positive), its `Minv` and `unit_var`, and keeps its final weights in
+/// `ws.keep_w`, `ws.keep_gm`.
+void
+fitRung(Rung& r,
+        const Eigen::Matrix<double, 3, 2>& start,
+        double sigma,
+        double hint,
+        const RobustCurvatureOptions& opt,
+        CurvatureWorkspace& ws)
+{
+  r.tried = true;
+  if (r.n < 3)
+    return;
+  ws.limit = r.n;
+  r.fit = robustFit(start, opt, ws, sigma, hint);
+  if (!r.fit.ok)
+    return;
+  const Eigen::Matrix<double, 3, 2>& G = r.fit.G;
+  r.s = Eigen::Vector3d(G(0, 0), 0.5 * (G(0, 1) + G(1, 0)), G(1, 1));
+  double m00 = 0.0, m01 = 0.0, m11 = 0.0, e2 = 0.0;
+  std::size_t used = 0;
+  for (std::size_t k = 0; k < r.n; ++k) {
+    const double w = ws.w[k];
+    if (!(w > 0.0))
+      continue;
+    const double x = ws.ax[k], y = ws.ay[k];
+    const double ex = ws.bx[k] - (G(0, 0) * x + G(0, 1) * y);
+    const double ey = ws.by[k] - (G(1, 0) * x + G(1, 1) * y);
+    m00 += w * x * x;
+    m01 += w * x * y;
+    m11 += w * y * y;
+    e2 += w * (ex * ex + ey * ey);
+    ++used;
+  }
+  const double det = m00 * m11 - m01 * m01;
+  if (used < 4 || !(det > 1e-12 * (m00 + m11) * (m00 + m11)))
+    return;
+  r.Minv << m11 / det, -m01 / det, -m01 / det, m00 / det;
+  r.unit_var = e2 / (2.0 * double(used) - 4.0);
+  r.ok = std::isfinite(r.unit_var);
+  r.offset = ws.keep_w.size();
+  ws.keep_w.insert(ws.keep_w.end(), ws.w.begin(), ws.w.begin() + r.n);
+  ws.keep_gm.insert(ws.keep_gm.end(), ws.gm.begin(), ws.gm.begin() + r.n);
+}
+
+/// \brief Per-point scale selection (RobustCurvatureOptions::select_scale;
+/// docs/algorithm.md, "Per-point scale"): fits over nested regions from
+/// `scale_min_factor` to `scale_max_factor` h_i (one neighbourhood, one set
+/// of nested samples, each fit warm-started from the previous one) and keeps
+/// the largest whose estimate stays within the confidence sets of all the
+/// smaller ones (Lepski's rule; the movement between nested estimates is the
+/// bias signal). The rungs below the reference radius (the one nearest
+/// `region_factor`) use the reference fit's residual scale: with about ten
+/// points their own median residual is too noisy. Larger rungs are fitted
+/// only while they are accepted. On success `ws` holds the chosen rung's
+/// samples and final weights.
+bool
+selectScale(const std::vector<Neighbour>& region,
+            const Eigen::Vector3d& w,
+            const Eigen::Vector3d& u,
+            const Eigen::Vector3d& v,
+            double h_i,
+            const Eigen::Matrix<double, 3, 2>& G0,
+            const RobustCurvatureOptions& opt,
+            CurvatureWorkspace& ws,
+            Rung& chosen)
+{
+  std::array<double, kMaxScales> factors;
+  const std::size_t S = std::min<std::size_t>(std::max(opt.scale_count, 1), kMaxScales);
+  {
+    const double lo = opt.scale_min_factor, hi = std::max(opt.scale_max_factor, lo);
+    for (std::size_t s = 0; s < S; ++s)
+      factors[s] = S == 1 ? hi : lo * std::pow(hi / lo, double(s) / double(S - 1));
+  }
+  std::array<Rung, kMaxScales> rungs;
+  const std::size_t m_all = regionPrefix(region, factors[S - 1] * h_i);
+  const std::size_t core = regionPrefix(region, factors[0] * h_i);
+  buildNestedSamples(region,
+                     m_all,
+                     core,
+                     opt.scale_pairs_per_point,
+                     u,
+                     v,
+                     w,
+                     h_i,
+                     opt.geometric_floor,
+                     ws);
+  ws.keep_w.clear();
+  ws.keep_gm.clear();
+  std::size_t ref = 0;
+  for (std::size_t s = 0; s < S; ++s) {
+    Rung& r = rungs[s];
+    r.radius = factors[s] * h_i;
+    r.m = regionPrefix(region, r.radius);
+    r.n = static_cast<std::size_t>(
+        std::lower_bound(
+            ws.pk.begin(),
+            ws.pk.end(),
+            static_cast<std::uint16_t>(std::min<std::size_t>(r.m, 65535))) -
+        ws.pk.begin());
+    if (std::abs(std::log(factors[s] / opt.region_factor)) <
+        std::abs(std::log(factors[ref] / opt.region_factor)))
+      ref = s;
+  }
+  fitRung(rungs[ref], G0, 0.0, 0.0, opt, ws);
+  if (!rungs[ref].fit.ok)
+    return false;
+  const double pooled = rungs[ref].fit.sigma;
+  std::array<std::size_t, kMaxScales> accepted;
+  std::size_t n_accepted = 0;
+  double var = 0.0; // the noise variance, from the smallest accepted rung
+  for (std::size_t s = 0; s < S; ++s) {
+    Rung& r = rungs[s];
+    if (!r.tried) {
+      const Eigen::Matrix<double, 3, 2>& start =
+          n_accepted ? rungs[accepted[n_accepted - 1]].fit.G : rungs[ref].fit.G;
+      fitRung(r, start, s < ref ? pooled : 0.0, pooled / 1.4826, opt, ws);
+    }
+    if (!r.ok) {
+      if (n_accepted == 0)
+        continue; // too small a region to fit: start from the next
+      break;
+    }
+    if (n_accepted == 0)
+      var = r.unit_var;
+    bool ok = true;
+    for (std::size_t a = 0; a < n_accepted && ok; ++a)
+      ok = rungs[accepted[a]].m == r.m ||
+           withinConfidence(rungs[accepted[a]], r, var, h_i, opt);
+    if (!ok)
+      break;
+    accepted[n_accepted++] = s;
+  }
+  if (n_accepted == 0)
+    return false;
+  chosen = rungs[accepted[n_accepted - 1]];
+  ws.limit = chosen.n;
+  ws.w.assign(ws.keep_w.begin() + chosen.offset,
+              ws.keep_w.begin() + chosen.offset + chosen.n);
+  ws.gm.assign(ws.keep_gm.begin() + chosen.offset,
+               ws.keep_gm.begin() + chosen.offset + chosen.n);
+  return true;
+}
+
+} // namespace
+
 bool
 estimateFromRegion(const Eigen::Vector3d& w,
                    const Eigen::Vector3d& u,
@@ -829,24 +1109,58 @@ estimateFromRegion(const Eigen::Vector3d& w,
   region_weights.clear();
   const Eigen::Matrix<double, 3, 2> G0 =
       initialTensor(w, u, v, centre_index, candidates, chosen, prior, h_i, opt, ws);
-
+  const double hint = ws.sigma_hint / 1.4826;
+  FitResult fit;
+  std::size_t m = 0;
   double radius = opt.region_factor * h_i;
-  std::size_t m = regionPrefix(region, radius);
-  buildSamples(region, m, u, v, w, h_i, opt.geometric_floor, opt.max_pairs, ws);
-  if (ws.size() < 3)
-    return false;
-  FitResult fit = robustFit(G0, opt, ws);
-  if (!fit.ok)
-    return false;
-  if (opt.adaptive_region && opt.adaptive_growth > 1.0)
-    growRegion(region, w, u, v, h_i, opt, ws, fit, m, radius);
+  Eigen::Matrix3d cov;
+  bool have_cov = false;
+  Rung rung;
+  if (opt.select_scale && ws.fixed_factor > 0.0) {
+    // An earlier pass chose this point's scale: the same nested samples.
+    radius = ws.fixed_factor * h_i;
+    m = regionPrefix(region, radius);
+    buildNestedSamples(region,
+                       m,
+                       regionPrefix(region, opt.scale_min_factor * h_i),
+                       opt.scale_pairs_per_point,
+                       u,
+                       v,
+                       w,
+                       h_i,
+                       opt.geometric_floor,
+                       ws);
+    if (ws.size() < 3)
+      return false;
+    fit = robustFit(G0, opt, ws, 0.0, hint);
+    if (!fit.ok)
+      return false;
+    thread_local std::vector<NormalEquations> per_point;
+    have_cov = final_pass &&
+               jackknifeShapeCovariance(ws, m, opt.sample_equation, per_point, cov);
+  } else if (opt.select_scale && selectScale(region, w, u, v, h_i, G0, opt, ws, rung)) {
+    fit = rung.fit;
+    m = rung.m;
+    radius = rung.radius;
+    thread_local std::vector<NormalEquations> per_point;
+    have_cov = final_pass &&
+               jackknifeShapeCovariance(ws, m, opt.sample_equation, per_point, cov);
+  } else {
+    // The paper's operating region: region_factor h_i.
+    m = regionPrefix(region, radius);
+    buildSamples(region, m, u, v, w, h_i, opt.geometric_floor, opt.max_pairs, ws);
+    if (ws.size() < 3)
+      return false;
+    fit = robustFit(G0, opt, ws);
+    if (!fit.ok)
+      return false;
+    thread_local std::vector<NormalEquations> per_point;
+    have_cov = final_pass &&
+               jackknifeShapeCovariance(ws, m, opt.sample_equation, per_point, cov);
+  }
   used = m;
   const Eigen::Vector3d corrected =
       correctedNormal(region, m, w, u, v, fit.G, ws, region_weights);
-  thread_local std::vector<NormalEquations> per_point;
-  Eigen::Matrix3d cov;
-  const bool have_cov = final_pass && jackknifeShapeCovariance(
-                                          ws, m, opt.sample_equation, per_point, cov);
   writeRecord(fit,
               w,
               u,
@@ -858,6 +1172,7 @@ estimateFromRegion(const Eigen::Vector3d& w,
               spacing,
               opt,
               record);
+  record.scale = static_cast<float>(radius);
   return true;
 }
 

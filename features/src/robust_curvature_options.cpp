@@ -41,12 +41,25 @@ checkOptions(const RobustCurvatureOptions& o, OptionCheck& check, const char* pr
                 "> 1");
   check.inRange("umbilic_ratio", o.umbilic_ratio, 0.0, 1.0);
   check.nonNegative("flat_curvature", o.flat_curvature);
-  check.positive("adaptive_max_factor", o.adaptive_max_factor);
-  check.require(o.adaptive_growth > 1.0 && o.adaptive_growth < 1e6,
-                "adaptive_growth",
-                o.adaptive_growth,
-                "> 1");
-  check.nonNegative("adaptive_threshold", o.adaptive_threshold);
+  check.require(o.scale_min_factor > 0.0 && o.scale_min_factor < 1e3,
+                "scale_min_factor",
+                o.scale_min_factor,
+                "in (0, 1000)");
+  check.require(o.scale_max_factor >= o.scale_min_factor && o.scale_max_factor < 1e3,
+                "scale_max_factor",
+                o.scale_max_factor,
+                "at least scale_min_factor and below 1000");
+  check.require(o.scale_count >= 1 && o.scale_count <= 16,
+                "scale_count",
+                o.scale_count,
+                "in [1, 16]");
+  check.positive("scale_threshold", o.scale_threshold);
+  check.atLeast("scale_select_passes", o.scale_select_passes, 1);
+  check.nonNegative("scale_difference_floor", o.scale_difference_floor);
+  check.require(o.scale_pairs_per_point >= 1 && o.scale_pairs_per_point <= 64,
+                "scale_pairs_per_point",
+                static_cast<double>(o.scale_pairs_per_point),
+                "in [1, 64]");
   check.atLeast("passes", o.passes, 1);
   check.nonNegative("spacing", o.spacing);
   check.setPrefix(outer);

@@ -91,7 +91,7 @@ TEST(Cli, HelpListsTheTestedFlags)
       {"normals", common + " --k --radius --mode --viewpoint --ascii"},
       {"curvature",
        common + " --corrected-normals --passes --candidates --region --boundary-radius"
-                " --adaptive-region --adaptive-max --max-pairs --tolerance --spacing"
+                " --scale --scale-min --scale-max --max-pairs --tolerance --spacing"
                 " --two-row --ascii --umbilic-rule --umbilic-confidence"
                 " --flat-confidence --umbilic-floor --umbilic-max --umbilic-ratio"
                 " --flat-curvature"},
@@ -518,8 +518,9 @@ TEST(Cli, CurvatureThenEval)
   EXPECT_EQ(o["max_pairs"], 300);
   EXPECT_EQ(o["tolerance"], 0.01);
   EXPECT_EQ(o["sample_equation"], "three-row");
-  EXPECT_EQ(o["adaptive_region"], false);
-  EXPECT_EQ(o["adaptive_max_factor"], 6.0);
+  EXPECT_EQ(o["select_scale"], false);
+  EXPECT_EQ(o["scale_max_factor"], 6.0);
+  EXPECT_EQ(o["scale_threshold"], 100.0);
   EXPECT_EQ(o["spacing"], 0.0);
   EXPECT_EQ(o["output_corrected_normals"], false);
   // Every contract field is there, and the ground-truth fields came along;
@@ -556,17 +557,17 @@ TEST(Cli, CurvatureThenEval)
   EXPECT_EQ(r.code, 2);
   r = runLocus("curvature '" + gt + "' '" + est + "' --tolerance -1");
   EXPECT_EQ(r.code, 2);
-  // The levers: the paper's literal settings and the adaptive region, in the
+  // The levers: the paper's literal settings and the per-point scale, in the
   // report and as accurate on this clean sphere.
   r = runLocus("curvature '" + gt + "' '" + est +
-               "' --passes 1 --max-pairs 0 --tolerance 1e-6 --adaptive-region "
-               "--adaptive-max 5 -q --report '" +
+               "' --passes 1 --max-pairs 0 --tolerance 1e-6 --scale select "
+               "--scale-max 5 -q --report '" +
                report + "'");
   ASSERT_EQ(r.code, 0) << r.err;
   const Json levers = readJson(report);
   ASSERT_TRUE(levers.is_object()) << slurp(report);
-  EXPECT_EQ(levers["options"]["adaptive_region"], true);
-  EXPECT_EQ(levers["options"]["adaptive_max_factor"], 5.0);
+  EXPECT_EQ(levers["options"]["select_scale"], true);
+  EXPECT_EQ(levers["options"]["scale_max_factor"], 5.0);
   EXPECT_EQ(levers["options"]["max_pairs"], 0);
   EXPECT_EQ(levers["options"]["tolerance"], 1e-6);
   EXPECT_EQ(levers["options"]["passes"], 1);
@@ -575,6 +576,9 @@ TEST(Cli, CurvatureThenEval)
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_LT(std::stod(r.out.substr(r.out.find("curvature relRMS | ") + 19)), 0.01)
       << r.out;
+  // An unknown scale rule or an inverted range is a usage error.
+  EXPECT_EQ(runLocus("curvature '" + gt + "' '" + est + "' --scale bogus").code, 2);
+  EXPECT_EQ(runLocus("curvature '" + gt + "' '" + est + "' --scale-max 1").code, 2);
 }
 
 // The umbilic flags: by significance a noisy sphere is umbilic nearly

@@ -32,9 +32,10 @@ TEST(PointTypes, FieldNamesFollowTheContract)
                                              "d2_z",
                                              "confidence",
                                              "flags",
-                                             "aniso_sigma"};
+                                             "aniso_sigma",
+                                             "scale"};
   EXPECT_EQ(names, expected);
-  EXPECT_EQ(blob.fields[blob.fields.size() - 2].datatype, pcl::PCLPointField::UINT32);
+  EXPECT_EQ(blob.fields[blob.fields.size() - 3].datatype, pcl::PCLPointField::UINT32);
   EXPECT_EQ(blob.fields.back().datatype, pcl::PCLPointField::FLOAT32);
 }
 

@@ -527,12 +527,12 @@ TEST(RobustCurvatureEstimation, BadInput)
   CurvatureEstimator negative_tolerance;
   negative_tolerance.setTolerance(-1.0);
   EXPECT_TRUE(estimate(cloud, negative_tolerance).empty());
-  locus::RobustCurvatureOptions no_growth;
-  no_growth.adaptive_region = true;
-  no_growth.adaptive_growth = 1.0;
-  CurvatureEstimator bad_adaptive;
-  bad_adaptive.setOptions(no_growth);
-  EXPECT_TRUE(estimate(cloud, bad_adaptive).empty());
+  locus::RobustCurvatureOptions inverted;
+  inverted.select_scale = true;
+  inverted.scale_max_factor = 1.0; // below scale_min_factor
+  CurvatureEstimator bad_scale;
+  bad_scale.setOptions(inverted);
+  EXPECT_TRUE(estimate(cloud, bad_scale).empty());
 }
 
 TEST(RobustCurvatureEstimation, TwoRowSampleEquation)
@@ -664,37 +664,6 @@ TEST(RobustCurvatureEstimation, WarmStartMatchesColdStart)
 // The data-driven region keeps the 3 h_i ball where the model's bias
 // dominates (clean data, exact normals) and grows it where noise dominates,
 // where it then lowers the error.
-TEST(RobustCurvatureEstimation, AdaptiveRegionGrowsOnlyUnderNoise)
-{
-  locus::RobustCurvatureOptions adaptive;
-  adaptive.adaptive_region = true;
-  adaptive.passes = 1; // setOptions replaces every field, passes included
-  {
-    const auto s = makeSynth("torus", 4000, 0.0, true);
-    const auto cloud = toPcl(s);
-    CurvatureEstimator fixed, grown;
-    fixed.setPasses(1);
-    grown.setOptions(adaptive);
-    const double e_fixed = score(s, estimate(cloud, fixed)).rel_rms;
-    const double e_grown = score(s, estimate(cloud, grown)).rel_rms;
-    EXPECT_LT(meanRegionSize(*grown.getModel()),
-              1.1 * meanRegionSize(*fixed.getModel()));
-    EXPECT_LT(e_grown, 1.2 * e_fixed);
-  }
-  {
-    const auto s = makeSynth("sphere", 4000, 0.5, false);
-    const auto cloud = toPcl(s);
-    CurvatureEstimator fixed, grown;
-    fixed.setPasses(1);
-    grown.setOptions(adaptive);
-    const double e_fixed = score(s, estimate(cloud, fixed)).rel_rms;
-    const double e_grown = score(s, estimate(cloud, grown)).rel_rms;
-    EXPECT_GT(meanRegionSize(*grown.getModel()),
-              1.5 * meanRegionSize(*fixed.getModel()));
-    EXPECT_LT(e_grown, 0.7 * e_fixed);
-  }
-}
-
 // The defaults against the paper's literal settings: two passes on the
 // corrected normals at least halve the error under noise.
 TEST(RobustCurvatureEstimation, DefaultsBeatThePaperSettingsUnderNoise)
@@ -765,9 +734,13 @@ badEstimatorOptions()
        LOCUS_BAD(umbilic_growth, 1.0, 0.5, kNaN, kInf),
        LOCUS_BAD(umbilic_ratio, 1.5, -0.1, kNaN),
        LOCUS_BAD(flat_curvature, -1.0, kNaN),
-       LOCUS_BAD(adaptive_max_factor, 0.0, kNaN),
-       LOCUS_BAD(adaptive_growth, 1.0, 0.5, kNaN),
-       LOCUS_BAD(adaptive_threshold, -0.5, kNaN),
+       LOCUS_BAD(scale_min_factor, 0.0, -1.0, kNaN, kInf),
+       LOCUS_BAD(scale_max_factor, 1.0, kNaN, kInf),
+       LOCUS_BAD(scale_count, 0, 17),
+       LOCUS_BAD(scale_threshold, 0.0, -1.0, kNaN),
+       LOCUS_BAD(scale_difference_floor, -0.1, kNaN),
+       LOCUS_BAD(scale_pairs_per_point, 0, 65),
+       LOCUS_BAD(scale_select_passes, 0),
        LOCUS_BAD(passes, 0),
        LOCUS_BAD(spacing, -1.0, kNaN)});
 }
@@ -1094,30 +1067,26 @@ TEST(RobustCurvatureEstimation, EverySetterTakesEffect)
   EXPECT_EQ(spacing.report.spacing, 0.1 * h);
   EXPECT_GT(spacing.report.boundary, base.report.boundary + n / 10);
 
-  // The data-driven region grows under noise (one pass: a second pass on the
-  // corrected normals sees little noise; measured mean region 49 fixed, 142
-  // adaptive with one pass, 54 with two); not beyond a max factor equal to the
-  // region factor; less with a zero threshold; differently with another
-  // growth.
+  // The per-point scale: chosen regions larger than the fixed one on this
+  // noisy cloud; capped by the range; another threshold changes the choice.
   const auto fixed = runWith(cloud, [](auto& e) { e.setPasses(1); });
-  // One pass with the adaptive region, then `edit`.
-  const auto adaptiveWith = [&](auto edit) {
+  const auto selectWith = [&](auto edit) {
     return runWith(cloud, [&](auto& e) {
       e.setPasses(1);
-      e.setAdaptiveRegion(true);
+      e.setSelectScale(true);
       edit(e);
     });
   };
-  const auto adaptive = adaptiveWith([](auto&) {});
-  EXPECT_TRUE(adaptive.options.adaptive_region);
-  EXPECT_GT(adaptive.region, 2.0 * fixed.region);
-  const auto capped = adaptiveWith([](auto& e) { e.setAdaptiveMaxFactor(3.0); });
-  EXPECT_EQ(capped.options.adaptive_max_factor, 3.0);
+  const auto selected = selectWith([](auto&) {});
+  EXPECT_TRUE(selected.options.select_scale);
+  EXPECT_GT(selected.region, 2.0 * fixed.region);
+  const auto capped = selectWith([](auto& e) { e.setScaleRange(1.5, 3.0); });
+  EXPECT_EQ(capped.options.scale_max_factor, 3.0);
   EXPECT_LT(capped.region, 1.02 * fixed.region);
-  const auto strict = adaptiveWith([](auto& e) { e.setAdaptiveThreshold(0.0); });
-  EXPECT_EQ(strict.options.adaptive_threshold, 0.0);
-  EXPECT_LT(strict.region, adaptive.region);
-  const auto growth = adaptiveWith([](auto& e) { e.setAdaptiveGrowth(1.1); });
-  EXPECT_EQ(growth.options.adaptive_growth, 1.1);
-  EXPECT_GT(changed(growth.out, adaptive.out), n / 10);
+  const auto strict = selectWith([](auto& e) { e.setScaleThreshold(1.0); });
+  EXPECT_EQ(strict.options.scale_threshold, 1.0);
+  EXPECT_LT(strict.region, selected.region);
+  const auto three = selectWith([](auto& e) { e.setScaleCount(3); });
+  EXPECT_EQ(three.options.scale_count, 3);
+  EXPECT_GT(changed(three.out, selected.out), n / 10);
 }

@@ -105,6 +105,15 @@ orientationReference(const std::string& name, const Eigen::Vector3d& p)
   return p; // sphere, ellipsoid, cube: star-shaped about the origin
 }
 
+/// The length over which the shape's curvature changes (finite-difference
+/// steps scale with it): the bumps' width on the bumpy sphere, else the
+/// shape's own scale (infinite here: the diagonal then decides).
+double
+featureSize(const std::string& name)
+{
+  return name == "bumpy_sphere" ? 0.1 : std::numeric_limits<double>::infinity();
+}
+
 double
 diagonalOf(const Shape& shape)
 {
@@ -285,7 +294,7 @@ TEST_P(ShapeTest, SamplesLieOnTheSurface)
 
 TEST_P(ShapeTest, NormalMatchesFiniteDifferences)
 {
-  const double e = 1e-4 * diag_;
+  const double e = 1e-4 * std::min(diag_, featureSize(GetParam()));
   for (const SurfacePoint& sp : interiorSamples(200, 13)) {
     const Eigen::Vector3d a = shape_->closestPoint(sp.position + e * sp.d1).position -
                               shape_->closestPoint(sp.position - e * sp.d1).position;
@@ -310,7 +319,7 @@ TEST_P(ShapeTest, ShapeOperatorMatchesFiniteDifferences)
 {
   // dN = S dp with S = k1 d1 d1^T + k2 d2 d2^T, by central differences of the
   // normal field along d1 and d2 (points moved onto the surface).
-  const double e = 1e-4 * diag_;
+  const double e = 1e-4 * std::min(diag_, featureSize(GetParam()));
   for (const SurfacePoint& sp : interiorSamples(200, 14)) {
     const Eigen::Matrix3d s =
         sp.k1 * sp.d1 * sp.d1.transpose() + sp.k2 * sp.d2 * sp.d2.transpose();
@@ -674,6 +683,50 @@ uniformityModel(const std::string& name)
           return Eigen::Vector2d(std::atan2(p.y(), p.x()), p.z());
         },
         one);
+  if (name == "bumpy_sphere") {
+    // Star-shaped: cells in (longitude, z) of the direction d = p / |p|, area
+    // density rho^2 / (n . d) per solid angle, rho solving F(rho d) = 0
+    // (an independent implementation of the documented F).
+    const double A = 0.03, w = 25.0;
+    const auto F = [=](const Eigen::Vector3d& p) {
+      const double e = 0.25 * (1.0 + p.z()) * (1.0 + p.z());
+      return p.norm() - 1.0 -
+             A * e * std::sin(w * p.x()) * std::sin(w * p.y()) * std::sin(w * p.z());
+    };
+    const auto direction = [](double u, double z) {
+      const double c = std::sqrt(std::max(0.0, 1.0 - z * z));
+      return Eigen::Vector3d(c * std::cos(u), c * std::sin(u), z);
+    };
+    return gridModel(
+        8,
+        8,
+        -kPi,
+        kPi,
+        -1.0,
+        1.0,
+        [](const Eigen::Vector3d& p) {
+          const Eigen::Vector3d d = p.normalized();
+          return Eigen::Vector2d(std::atan2(d.y(), d.x()), d.z());
+        },
+        [=](double u, double z) {
+          const Eigen::Vector3d d = direction(u, z);
+          double lo = 0.9, hi = 1.1; // F < 0 inside, > 0 outside, monotone
+          for (int it = 0; it < 60; ++it) {
+            const double mid = 0.5 * (lo + hi);
+            (F(mid * d) < 0.0 ? lo : hi) = mid;
+          }
+          const double rho = 0.5 * (lo + hi);
+          const Eigen::Vector3d p = rho * d;
+          const double h = 1e-6;
+          Eigen::Vector3d g;
+          for (int k = 0; k < 3; ++k) {
+            Eigen::Vector3d dk = Eigen::Vector3d::Zero();
+            dk[k] = h;
+            g[k] = (F(p + dk) - F(p - dk)) / (2.0 * h);
+          }
+          return rho * rho / g.normalized().dot(d);
+        });
+  }
   if (name == "cylinder")
     return gridModel(
         8,

@@ -1313,6 +1313,93 @@ private:
   pcl::KdTreeFLANN<pcl::PointXYZ> tree_;
 };
 
+/// \brief A sphere with bumps that grow from the south pole to the north:
+/// `|p| = r + A e(z) sin(w x) sin(w y) sin(w z)`, `e(z) = ((1 + z / r) / 2)^2`
+/// (F = |p| - r - A e S, an implicit shape with exact curvature). Bumps half
+/// a wavelength (`pi / w`) wide whose curvature swings through about
+/// `+-A w^2` near the north pole, a plain sphere near the south: a
+/// fine-detail test where a fixed operating region is biased on the bumps
+/// and too small between them (defaults A = 0.03, w = 25: bumps 0.126 wide,
+/// |k| up to about 19, `max|k| h` about 0.25 at 20k points). Named and
+/// parametrised as makeShape builds it.
+class BumpySphereShape final : public Shape
+{
+public:
+  BumpySphereShape(double r, double amplitude, double frequency) :
+      r_(r), a_(amplitude), w_(frequency)
+  {
+    // g = e(z) S(p): F = |p| - r - A g.
+    struct Bumps
+    {
+      double r, a, w;
+      double e(double z) const { return 0.25 * (1.0 + z / r) * (1.0 + z / r); }
+      double de(double z) const { return 0.5 * (1.0 + z / r) / r; }
+      double dde() const { return 0.5 / (r * r); }
+    };
+    const Bumps b{r, amplitude, frequency};
+    ImplicitFunctions f;
+    f.value = [b](const Eigen::Vector3d& p) {
+      const Eigen::Vector3d q = b.w * p;
+      return p.norm() - b.r -
+             b.a * b.e(p.z()) * std::sin(q.x()) * std::sin(q.y()) * std::sin(q.z());
+    };
+    f.gradient = [b](const Eigen::Vector3d& p) {
+      const Eigen::Vector3d q = b.w * p;
+      const double sx = std::sin(q.x()), sy = std::sin(q.y()), sz = std::sin(q.z());
+      const double cx = std::cos(q.x()), cy = std::cos(q.y()), cz = std::cos(q.z());
+      const double len = p.norm();
+      const Eigen::Vector3d radial =
+          len > 0.0 ? Eigen::Vector3d(p / len) : Eigen::Vector3d::UnitZ();
+      const Eigen::Vector3d dS =
+          b.w * Eigen::Vector3d(cx * sy * sz, sx * cy * sz, sx * sy * cz);
+      Eigen::Vector3d dg = b.e(p.z()) * dS;
+      dg.z() += b.de(p.z()) * sx * sy * sz;
+      return Eigen::Vector3d(radial - b.a * dg);
+    };
+    f.hessian = [b](const Eigen::Vector3d& p) {
+      const Eigen::Vector3d q = b.w * p;
+      const double sx = std::sin(q.x()), sy = std::sin(q.y()), sz = std::sin(q.z());
+      const double cx = std::cos(q.x()), cy = std::cos(q.y()), cz = std::cos(q.z());
+      const double len = std::max(p.norm(), 1e-300);
+      const Eigen::Vector3d n = p / len;
+      const double S = sx * sy * sz;
+      const Eigen::Vector3d dS =
+          b.w * Eigen::Vector3d(cx * sy * sz, sx * cy * sz, sx * sy * cz);
+      Eigen::Matrix3d HS;
+      HS << -S, cx * cy * sz, cx * sy * cz, cx * cy * sz, -S, sx * cy * cz,
+          cx * sy * cz, sx * cy * cz, -S;
+      HS *= b.w * b.w;
+      const Eigen::Vector3d de(0.0, 0.0, b.de(p.z()));
+      Eigen::Matrix3d Hg = b.e(p.z()) * HS + de * dS.transpose() + dS * de.transpose();
+      Hg(2, 2) += b.dde() * S;
+      return Eigen::Matrix3d((Eigen::Matrix3d::Identity() - n * n.transpose()) / len -
+                             b.a * Hg);
+    };
+    const double e = r + std::abs(amplitude) + 0.05 * r;
+    inner_ = makeImplicitShape("bumpy_sphere",
+                               f,
+                               Eigen::AlignedBox3d(Eigen::Vector3d::Constant(-e),
+                                                   Eigen::Vector3d::Constant(e)));
+  }
+  bool valid() const { return inner_ != nullptr; }
+  std::string name() const override { return "bumpy_sphere"; }
+  std::map<std::string, double> parameters() const override
+  {
+    return {{"r", r_}, {"amplitude", a_}, {"frequency", w_}};
+  }
+  double area() const override { return inner_->area(); }
+  SurfacePoint sample(Random& rng) const override { return inner_->sample(rng); }
+  SurfacePoint closestPoint(const Eigen::Vector3d& p) const override
+  {
+    return inner_->closestPoint(p);
+  }
+  Eigen::AlignedBox3d boundingBox() const override { return inner_->boundingBox(); }
+
+private:
+  double r_, a_, w_;
+  Shape::Ptr inner_;
+};
+
 // ---------------------------------------------------------------------------
 // Factory
 // ---------------------------------------------------------------------------
@@ -1329,7 +1416,8 @@ shapeDefaults()
       {"monkey_saddle", {{"a", 1.0}, {"size", 1.0}, {"band", 0.02}}},
       {"ellipsoid", {{"a", 1.0}, {"b", 0.8}, {"c", 0.6}}},
       {"helicoid", {{"c", 0.2}, {"umax", 1.0}, {"vmax", kTwoPi}, {"band", 0.02}}},
-      {"cube", {{"side", 1.0}, {"band", 0.02}}}};
+      {"cube", {{"side", 1.0}, {"band", 0.02}}},
+      {"bumpy_sphere", {{"r", 1.0}, {"amplitude", 0.03}, {"frequency", 25.0}}}};
   return defaults;
 }
 
@@ -1366,7 +1454,8 @@ shapeNames()
           "monkey_saddle",
           "ellipsoid",
           "helicoid",
-          "cube"};
+          "cube",
+          "bumpy_sphere"};
 }
 
 Shape::Ptr
@@ -1446,6 +1535,20 @@ makeShape(const std::string& name,
   }
   if (name == "cube")
     return std::make_shared<CubeShape>(v["side"], v["band"]);
+  if (name == "bumpy_sphere") {
+    // |A| (w + 1 / r) < 1 keeps F monotone along every ray from the centre:
+    // one star-shaped surface, no folds or bubbles.
+    if (!(v["frequency"] > 0.0) ||
+        !(std::abs(v["amplitude"]) * (v["frequency"] + 1.0 / v["r"]) < 1.0))
+      return fail(
+          "bumpy_sphere needs frequency > 0 and |amplitude| (frequency + 1 / r) "
+          "< 1 (one star-shaped surface)");
+    auto shape =
+        std::make_shared<BumpySphereShape>(v["r"], v["amplitude"], v["frequency"]);
+    if (!shape->valid())
+      return fail("bumpy_sphere: no surface found");
+    return shape;
+  }
   return fail("unhandled shape '" + name + "'");
 }
 

@@ -58,10 +58,24 @@ struct CurvatureWorkspace
   std::vector<int> chosen;           ///< minimum-neighbourhood positions
   /// Per-point coordinates in the frame (position, normal, squared distance).
   std::vector<double> qx, qy, qd2, mx, my, mz;
-  /// The last accepted fit's weights and pairs (adaptive region).
+  /// Per-scale final weights of the scale ladder (selectScale), scale after
+  /// scale in one array.
   std::vector<double> keep_w, keep_gm;
-  std::vector<std::uint16_t> keep_pj, keep_pk;
-  std::size_t size() const { return ax.size(); }
+  /// The fits see the first `limit` samples only (the scale ladder's nested
+  /// sample sets are prefixes of one array); buildSamples resets it.
+  std::size_t limit{static_cast<std::size_t>(-1)};
+  std::size_t size() const { return std::min(ax.size(), limit); }
+  /// Set by the caller before a point's estimate: with select_scale, the
+  /// operating region this point must use, in h_i (an earlier pass's choice,
+  /// smoothed); 0 = choose it.
+  double fixed_factor{0.0};
+  /// Set by the caller: an earlier pass's residual scale of this point (a
+  /// hint that speeds the first median up; 0 = none).
+  double sigma_hint{0.0};
+  std::vector<double> subset; ///< strided residuals (robustFit's scale)
+  /// The samples are the scale ladder's (buildNestedSamples): robustFit
+  /// takes its residual scale from a strided subset when they are many.
+  bool nested{false};
   void clearSamples();
 };
 
@@ -115,10 +129,16 @@ LOCUS_EXPORTS void buildSamples(const std::vector<Neighbour>& points,
                                 std::size_t max_pairs,
                                 CurvatureWorkspace& ws);
 
-/// \brief IRLS with Geman-McClure weights from the initial guess `G`.
+/// \brief IRLS with Geman-McClure weights from the initial guess `G` over
+/// the first `ws.size()` samples. With `fixed_sigma > 0` the residual scale
+/// is that value (pooled from a larger fit) instead of each iteration's
+/// 1.4826 median residual. `median_hint` (> 0), a close guess of the first
+/// median residual, speeds its selection up (the result is the same).
 LOCUS_EXPORTS FitResult robustFit(const Eigen::Matrix<double, 3, 2>& initial,
                                   const RobustCurvatureOptions& opt,
-                                  CurvatureWorkspace& ws);
+                                  CurvatureWorkspace& ws,
+                                  double fixed_sigma = 0.0,
+                                  double median_hint = 0.0);
 
 /// \brief The same median of `values` (not reordered; `buffer` is scratch),
 /// found faster when `hint` (> 0) is close to it: one branch-free sweep keeps
@@ -207,10 +227,32 @@ LOCUS_EXPORTS void widenShapeTest(const std::vector<Neighbour>& region,
 inline double
 maxRegionFactor(const RobustCurvatureOptions& opt)
 {
-  return opt.adaptive_region && opt.adaptive_max_factor > opt.region_factor
-             ? opt.adaptive_max_factor
-             : opt.region_factor;
+  return opt.select_scale ? std::max(opt.scale_max_factor, opt.region_factor)
+                          : opt.region_factor;
 }
+
+/// \brief The samples of the scale ladder (selectScale), nested: every pair
+/// of the first `core` points, then for each further point `k` (in region
+/// order) `partners` distinct partners `j < k` chosen by a hash of `(k, t)`
+/// (every pair when `k <= partners`). The samples come ordered by their outer
+/// point, so the samples of the first `m` points are a prefix of the array
+/// whatever `m`: one build serves every scale, and a larger scale's samples
+/// contain the smaller one's. The choice depends on the region positions only
+/// (not on indices or coordinates): deterministic and shuffle-invariant.
+LOCUS_EXPORTS void buildNestedSamples(const std::vector<Neighbour>& points,
+                                      std::size_t count,
+                                      std::size_t core,
+                                      std::size_t partners,
+                                      const Eigen::Vector3d& u,
+                                      const Eigen::Vector3d& v,
+                                      const Eigen::Vector3d& w,
+                                      double h_i,
+                                      double geometric_floor,
+                                      CurvatureWorkspace& ws);
+
+/// The radii of the scale ladder, in h_i: `scale_count` radii spaced
+/// geometrically from `scale_min_factor` to `scale_max_factor`.
+LOCUS_EXPORTS std::vector<double> scaleFactors(const RobustCurvatureOptions& opt);
 
 /// \brief The frame, minimum neighbourhood and local base of one point.
 /// \return false when the normal is unusable or fewer than two candidates

@@ -79,12 +79,15 @@ struct CurvatureReport : StageStatus
 /// the IRLS from the first pass's tensor (`warm_start`). `setPasses(1)` is the
 /// paper's single estimate. With a separate search surface one pass runs.
 ///
-/// **Data-driven region (option `adaptive_region`, off by default).** The ball
-/// grows from `region_factor h_i` by `adaptive_growth` (1.5) up to
-/// `adaptive_max_factor h_i` (6) while noise dominates the residuals: the
-/// median residual of the samples the growth adds stays within `1 +
-/// adaptive_threshold` (0.5) of the median residual inside. It roughly halves
-/// the error again at high noise, at about twice the cost (bench/README.md).
+/// **Per-point scale (option `select_scale`).** Each point fits over nested
+/// regions from `scale_min_factor` (1.5) to `scale_max_factor` (6) h_i,
+/// `scale_count` (5) radii sharing one neighbourhood and one set of nested
+/// samples, and keeps the largest whose shape operator stays within the
+/// confidence sets of every smaller one (Lepski's rule): small regions where
+/// the curvature changes within a few spacings, large ones where noise
+/// dominates. The chosen radius is CurvatureRecord::scale (the `scale` field
+/// of locus::PointCurvature). Off, the paper's fixed `region_factor h_i`
+/// region runs. The measurements are in docs/algorithm.md.
 ///
 /// **Speed.** Neighbourhood searches once per point (kept across passes),
 /// per-thread buffers (no allocation per point after the first few),
@@ -183,14 +186,15 @@ public:
   void setUmbilicRatio(double ratio) { options_.umbilic_ratio = ratio; }
   void setFlatCurvature(double c) { options_.flat_curvature = c; }
   void setMaxPairs(std::size_t pairs) { options_.max_pairs = pairs; }
-  void setAdaptiveRegion(bool on) { options_.adaptive_region = on; }
+  void setSelectScale(bool on) { options_.select_scale = on; }
   void setWarmStart(bool on) { options_.warm_start = on; }
-  void setAdaptiveMaxFactor(double factor) { options_.adaptive_max_factor = factor; }
-  void setAdaptiveGrowth(double growth) { options_.adaptive_growth = growth; }
-  void setAdaptiveThreshold(double threshold)
+  void setScaleRange(double min_factor, double max_factor)
   {
-    options_.adaptive_threshold = threshold;
+    options_.scale_min_factor = min_factor;
+    options_.scale_max_factor = max_factor;
   }
+  void setScaleCount(int count) { options_.scale_count = count; }
+  void setScaleThreshold(double threshold) { options_.scale_threshold = threshold; }
   void setPasses(int passes) { options_.passes = passes; }
   void setSpacing(double h) { options_.spacing = h; }
   void setOutputCorrectedNormals(bool on) { options_.output_corrected_normals = on; }
@@ -212,10 +216,17 @@ public:
   CurvatureModel::ConstPtr getModel() const { return model_; }
 
   /// Per-thread buffers of the per-point kernel (no allocation per point).
+  /// A neighbour's sort key: squared distance, cloud index (ties), position.
+  struct SortKey
+  {
+    double d2;
+    std::uint32_t index, position;
+  };
   struct Scratch
   {
     detail::CurvatureWorkspace ws;
-    std::vector<detail::Neighbour> candidates, region;
+    std::vector<detail::Neighbour> candidates, region, sorted;
+    std::vector<SortKey> keys;
     pcl::Indices nn, ri;
     std::vector<float> d2, rd2;
   };
@@ -249,6 +260,10 @@ protected:
                              bool final_pass = true) const;
 
 private:
+  /// Each point's chosen scale (CurvatureRecord::scale / h) after a pass, as
+  /// the median over the point and its minimum neighbourhood (0 where none).
+  std::vector<double>
+  smoothedScaleFactors(const std::vector<std::vector<std::uint32_t>>& minimum) const;
   /// The normal field of the search surface: unit, or NaN where unusable.
   std::vector<Eigen::Vector3d> unitNormals() const;
   /// The significance rule's region step over the model (same surface only:

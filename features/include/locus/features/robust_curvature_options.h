@@ -106,18 +106,37 @@ struct RobustCurvatureOptions
   /// the noisy torus at a third of the cost, and bound the O(m^2) cost where
   /// noise or density inflates the region.
   std::size_t max_pairs{300};
-  /// Data-driven operating region (see docs/algorithm.md): starting at
-  /// region_factor h_i, the region grows by adaptive_growth, up to
-  /// adaptive_max_factor h_i, while noise dominates the residuals: the robust
-  /// residual scale of the samples the growth adds stays within
-  /// (1 + adaptive_threshold) of the scale of the samples inside.
-  bool adaptive_region{false};
+  /// Per-point scale selection (docs/algorithm.md, "Per-point scale"): each
+  /// point fits over `scale_count` nested regions, geometrically spaced from
+  /// `scale_min_factor` to `scale_max_factor` h_i, and keeps the largest whose
+  /// shape operator stays within the confidence sets of all the smaller ones
+  /// (Lepski's rule, the intersection of confidence intervals). false = the
+  /// paper's fixed operating region of `region_factor` h_i (with `max_pairs`).
+  bool select_scale{false};
+  double scale_min_factor{1.5};
+  double scale_max_factor{6.0};
+  int scale_count{5};
+  /// The Wald statistic of the change between two nested estimates (against
+  /// the calibrated variance of their difference) above which the larger
+  /// region is biased. Tuned by simulation on the test shapes
+  /// (bench/curvature_sweep), not a textbook quantile.
+  double scale_threshold{100.0};
+  /// The variance of the difference of nested estimates is taken as
+  /// `(1 + floor) cov_small - cov_large`.
+  double scale_difference_floor{0.1};
+  /// Scale ladder samples: every pair of the points within the smallest
+  /// radius, then this many hashed partners per further point (a uniform
+  /// 3 h_i region then has about as many samples as `max_pairs`).
+  std::size_t scale_pairs_per_point{7};
+  /// The first this many passes choose each point's scale; later passes fit
+  /// at the last choice, smoothed (the median of the point's and its minimum
+  /// neighbourhood's choices, in h_i). Later passes differentiate the
+  /// corrected normals, whose errors are shared over whole regions: the
+  /// within-region variance no longer sees them.
+  int scale_select_passes{1};
   /// Later passes start the IRLS from the previous pass's tensor (in the new
   /// frame) instead of the least-squares fit over the minimum neighbourhood.
   bool warm_start{true};
-  double adaptive_max_factor{6.0};
-  double adaptive_growth{1.5};
-  double adaptive_threshold{0.5};
   /// Passes: 1 is the paper's single estimate; each further pass re-runs the
   /// estimate on the corrected normals of the previous one (ALGORITHM.md's
   /// measured table: the second halves the error under noise). A stage that

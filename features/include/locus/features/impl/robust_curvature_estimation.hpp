@@ -66,6 +66,7 @@ writeCurvatureOutput(const CurvatureRecord& r,
   out.flags = r.flags;
   out.aniso_sigma =
       r.estimated() ? r.anisotropySigma() : std::numeric_limits<float>::quiet_NaN();
+  out.scale = r.estimated() ? r.scale : std::numeric_limits<float>::quiet_NaN();
 }
 
 } // namespace detail
@@ -174,12 +175,20 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computePointCurvature(
                                       normals[j],
                                       static_cast<std::uint32_t>(j)});
     }
-    std::sort(out.begin(),
-              out.end(),
-              [](const detail::Neighbour& a, const detail::Neighbour& b) {
-                const double da = a.p.squaredNorm(), db = b.p.squaredNorm();
-                return da < db || (da == db && a.index < b.index);
-              });
+    // Sorted through (distance, index) keys: cheaper to move than neighbours.
+    auto& keys = scratch.keys;
+    keys.clear();
+    for (std::size_t t = 0; t < out.size(); ++t)
+      keys.push_back(
+          {out[t].p.squaredNorm(), out[t].index, static_cast<std::uint32_t>(t)});
+    std::sort(keys.begin(), keys.end(), [](const SortKey& a, const SortKey& b) {
+      return a.d2 < b.d2 || (a.d2 == b.d2 && a.index < b.index);
+    });
+    auto& sorted = scratch.sorted;
+    sorted.clear();
+    for (const SortKey& k : keys)
+      sorted.push_back(out[k.position]);
+    out.swap(sorted);
   };
   // Neighbours from cached (already validated and sorted) indices.
   const auto recall = [&](const std::vector<std::uint32_t>& ids,
@@ -294,6 +303,33 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::unitNormals() const
 }
 
 template <typename PointInT, typename PointNT, typename PointOutT>
+std::vector<double>
+RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::smoothedScaleFactors(
+    const std::vector<std::vector<std::uint32_t>>& minimum) const
+{
+  std::vector<std::int64_t> position_of(surface_->size(), -1);
+  for (std::size_t i = 0; i < indices_->size(); ++i)
+    position_of[static_cast<std::size_t>((*indices_)[i])] =
+        static_cast<std::int64_t>(i);
+  const auto factor = [&](std::size_t i) {
+    const CurvatureRecord& r = (*model_)[i];
+    return r.estimated() && r.h > 0.f ? double(r.scale) / double(r.h) : 0.0;
+  };
+  std::vector<double> smoothed(model_->size(), 0.0);
+  std::vector<double> values;
+  for (std::size_t i = 0; i < model_->size(); ++i) {
+    values.clear();
+    if (factor(i) > 0.0)
+      values.push_back(factor(i));
+    for (const std::uint32_t j : minimum[i])
+      if (position_of[j] >= 0 && factor(static_cast<std::size_t>(position_of[j])) > 0.0)
+        values.push_back(factor(static_cast<std::size_t>(position_of[j])));
+    smoothed[i] = values.empty() ? 0.0 : detail::median(values);
+  }
+  return smoothed;
+}
+
+template <typename PointInT, typename PointNT, typename PointOutT>
 void
 RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::settleUmbilicFlags()
 {
@@ -360,7 +396,12 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computeFeature(
   // the same tree nodes and neighbours (each result depends on its point
   // alone, so the order changes nothing but speed).
   const std::vector<std::size_t> order = detail::mortonOrder(*input_, *indices_);
+  // Per-point scale chosen by an earlier pass and smoothed (in h_i; 0 = choose).
+  std::vector<double> fixed_factor;
   for (int pass = 0; pass < passes && !cancel.load(); ++pass) {
+    if (options_.select_scale && pass >= options_.scale_select_passes &&
+        fixed_factor.empty())
+      fixed_factor = smoothedScaleFactors(minimum);
 #pragma omp parallel num_threads(threads_)
     {
       Scratch scratch;
@@ -381,6 +422,8 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computeFeature(
           S << rec.s_uu, rec.s_uv, rec.s_uv, rec.s_vv;
           prior = F * S * F.transpose();
         }
+        scratch.ws.fixed_factor = fixed_factor.empty() ? 0.0 : fixed_factor[idx];
+        scratch.ws.sigma_hint = has_prior && std::isfinite(rec.sigma) ? rec.sigma : 0.0;
         if (!computePointCurvature(static_cast<std::size_t>((*indices_)[idx]),
                                    normals,
                                    rec,

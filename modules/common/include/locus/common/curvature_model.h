@@ -53,6 +53,10 @@ struct CurvatureRecord
   float sigma{NAN};
   /// IRLS iterations run.
   std::uint16_t iterations{0};
+  /// Radius of the operating region the estimate used (length units): the
+  /// per-point scale when RobustCurvatureOptions::select_scale is on,
+  /// `region_factor h_i` otherwise. NaN when not estimated.
+  float scale{NAN};
   /// Covariance of the shape operator's entries `s = (s_uu, s_uv, s_vv)`,
   /// upper triangle row by row (uu.uu, uu.uv, uu.vv, uv.uv, uv.vv, vv.vv): the
   /// delete-one-point jackknife of the final fit, calibrated

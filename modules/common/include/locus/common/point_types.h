@@ -29,13 +29,16 @@ enum PointFlag : std::uint32_t
 
 /// \brief A point with its normal and its principal curvatures.
 /// \details Fields: `x y z normal_x normal_y normal_z k1 k2 d1_x d1_y d1_z
-/// d2_x d2_y d2_z confidence flags aniso_sigma`. `k1 >= k2` are signed curvatures in
-/// 1/length with the convention dN = S dp (a sphere with outward normals has
-/// `k1 = k2 = +1/r`); `d1` is the direction of `k1`, `d2 = n x d1`. A point
-/// that could not be estimated has NaN curvature fields and `FLAG_NOT_ESTIMATED`.
-/// `aniso_sigma` is the standard error of `k1 - k2` (1/length, NaN when not
-/// known): `(k1 - k2) / aniso_sigma` says how many standard errors the
-/// anisotropy, and so the principal directions, stand from noise.
+/// d2_x d2_y d2_z confidence flags aniso_sigma scale`. `k1 >= k2` are signed curvatures
+/// in 1/length with the convention dN = S dp (a sphere with outward normals has `k1 =
+/// k2 = +1/r`); `d1` is the direction of `k1`, `d2 = n x d1`. A point that could not be
+/// estimated has NaN curvature fields and `FLAG_NOT_ESTIMATED`. `aniso_sigma` is the
+/// standard error of `k1 - k2` (1/length, NaN when not known): `(k1 - k2) /
+/// aniso_sigma` says how many standard errors the anisotropy, and so the principal
+/// directions, stand from noise. `scale` is the radius (length units) of the operating
+/// region the estimate used: chosen per point with
+/// RobustCurvatureOptions::select_scale, else `region_factor h_i` (NaN when not
+/// estimated).
 ///
 /// \code
 /// pcl::PointCloud<locus::PointCurvature> cloud;
@@ -57,6 +60,7 @@ struct EIGEN_ALIGN16 PointCurvature
   float confidence;
   std::uint32_t flags;
   float aniso_sigma;
+  float scale;
 
   PointCurvature() : x(0.f), y(0.f), z(0.f), normal_x(0.f), normal_y(0.f), normal_z(0.f)
   {
@@ -68,6 +72,7 @@ struct EIGEN_ALIGN16 PointCurvature
     confidence = 0.f;
     flags = FLAG_NONE;
     aniso_sigma = 0.f;
+    scale = 0.f;
   }
 
   /// Principal direction d1 as an Eigen map.
@@ -112,6 +117,7 @@ POINT_CLOUD_REGISTER_POINT_STRUCT(locus::PointCurvature,
     (float, d2_z, d2_z)
     (float, confidence, confidence)
     (std::uint32_t, flags, flags)
-    (float, aniso_sigma, aniso_sigma))
+    (float, aniso_sigma, aniso_sigma)
+    (float, scale, scale))
 
 // clang-format on

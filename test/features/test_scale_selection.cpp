@@ -1,0 +1,227 @@
+// Per-point scale selection of RobustCurvatureEstimation (select_scale):
+// small regions on fine detail, large ones under noise, the nested samples,
+// the `scale` field, determinism and bad options.
+#include "locus_test_support.h"
+
+#include <locus/features/robust_curvature_core.h>
+
+#include <pcl/io/pcd_io.h>
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <numeric>
+#include <random>
+#include <string>
+#include <vector>
+
+using namespace locus_test;
+using PointCloudOut = pcl::PointCloud<locus::PointCurvature>;
+
+namespace {
+
+locus::RobustCurvatureOptions
+selecting()
+{
+  locus::RobustCurvatureOptions o;
+  o.select_scale = true;
+  return o;
+}
+
+/// Mean chosen radius in h_i over the estimated points that `keep` accepts.
+template <typename Keep>
+double
+meanFactor(const locus::CurvatureModel& model, Keep keep)
+{
+  double sum = 0.0;
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < model.size(); ++i)
+    if (model[i].estimated() && keep(i)) {
+      sum += double(model[i].scale) / double(model[i].h);
+      ++n;
+    }
+  return n ? sum / double(n) : 0.0;
+}
+
+} // namespace
+
+// The bumps of the bumpy sphere grow from the south pole to the north: the
+// chosen regions shrink where they are large. Exact normals and 0.25 h of
+// noise in the positions; at the default threshold (tuned on PCA normals)
+// the regions shrink a little, at a stricter one (30) enough to cut the
+// error. (Without any noise every region shrinks: a first-order fit is exact
+// on the sphere, so the slightest bump is a significant change.)
+TEST(ScaleSelection, SmallRegionsOnTheBumpsLargerBetween)
+{
+  const auto s = makeSynth("bumpy_sphere", 20000, 0.25, true);
+  const auto cloud = toPcl(s);
+  const auto z = [&](std::size_t i) { return s.points[i].truth.position.z(); };
+  CurvatureEstimator fixed;
+  const double e_fixed = score(s, estimate(cloud, fixed)).rel_rms;
+  for (const double threshold : {100.0, 30.0}) {
+    CurvatureEstimator chosen;
+    locus::RobustCurvatureOptions o = selecting();
+    o.scale_threshold = threshold;
+    chosen.setOptions(o);
+    const PointCloudOut a = estimate(cloud, chosen);
+    const locus::CurvatureModel& model = *chosen.getModel();
+    const double north = meanFactor(model, [&](std::size_t i) { return z(i) > 0.7; });
+    const double south = meanFactor(model, [&](std::size_t i) { return z(i) < -0.9; });
+    EXPECT_LT(north, (threshold < 50.0 ? 0.75 : 0.95) * south) << threshold;
+    EXPECT_GT(south, 4.0) << threshold << " north " << north;
+    const double e = score(s, a).rel_rms;
+    EXPECT_LT(e, (threshold < 50.0 ? 0.85 : 1.0) * e_fixed) << threshold;
+    for (std::size_t i = 0; i < a.size(); ++i)
+      if (model[i].estimated()) {
+        ASSERT_GE(a[i].scale, 0.99f * 1.5f * model[i].h) << i;
+        ASSERT_LE(a[i].scale, 1.01f * 6.0f * model[i].h) << i;
+      }
+  }
+}
+
+// Under noise on a round surface (no bias to speak of) the largest regions
+// win, and the error drops well below the fixed region's.
+TEST(ScaleSelection, NoisySphereChoosesLargeRegions)
+{
+  const auto s = makeSynth("sphere", 6000, 0.5, false);
+  const auto cloud = toPcl(s);
+  CurvatureEstimator chosen, fixed;
+  chosen.setOptions(selecting());
+  const double e_chosen = score(s, estimate(cloud, chosen)).rel_rms;
+  const double e_fixed = score(s, estimate(cloud, fixed)).rel_rms;
+  EXPECT_GT(meanFactor(*chosen.getModel(), [](std::size_t) { return true; }), 4.5);
+  EXPECT_LT(e_chosen, 0.75 * e_fixed) << e_chosen << " vs " << e_fixed;
+}
+
+// Clean shapes with exact normals keep their accuracy.
+TEST(ScaleSelection, CleanExactNormalsKeepTheirAccuracy)
+{
+  for (const char* shape : {"torus", "helicoid"}) {
+    const auto s = makeSynth(shape, 20000, 0.0, true);
+    const auto cloud = toPcl(s);
+    CurvatureEstimator chosen, fixed;
+    chosen.setOptions(selecting());
+    const double e_chosen = score(s, estimate(cloud, chosen)).rel_rms;
+    const double e_fixed = score(s, estimate(cloud, fixed)).rel_rms;
+    EXPECT_LT(e_chosen, 1.1 * e_fixed) << shape;
+  }
+}
+
+// The ladder's samples: every sample of the first m points comes before any
+// other, and is the sample the ladder built over m points alone; the choice
+// depends on region positions only.
+TEST(ScaleSelection, NestedSamplesArePrefixes)
+{
+  std::mt19937 rng(3);
+  std::normal_distribution<double> g(0.0, 1.0);
+  std::vector<locus::detail::Neighbour> region;
+  for (std::uint32_t j = 0; j < 120; ++j) {
+    const double r = 0.05 * j;
+    const double a = 2.399963 * j;
+    region.push_back({Eigen::Vector3d(r * std::cos(a), r * std::sin(a), 0.01 * g(rng)),
+                      Eigen::Vector3d(0.01 * g(rng), 0.01 * g(rng), 1.0).normalized(),
+                      1000 - j});
+  }
+  const Eigen::Vector3d u = Eigen::Vector3d::UnitX(), v = Eigen::Vector3d::UnitY(),
+                        w = Eigen::Vector3d::UnitZ();
+  locus::detail::CurvatureWorkspace all, part;
+  locus::detail::buildNestedSamples(region, 120, 10, 7, u, v, w, 0.05, 1.0, all);
+  ASSERT_TRUE(std::is_sorted(all.pk.begin(), all.pk.end()));
+  EXPECT_EQ(all.size(), 45u + 110u * 7u); // every pair of 10, then 7 partners each
+  for (const std::size_t m : {10u, 33u, 80u}) {
+    locus::detail::buildNestedSamples(region, m, 10, 7, u, v, w, 0.05, 1.0, part);
+    const auto n = static_cast<std::size_t>(
+        std::lower_bound(all.pk.begin(), all.pk.end(), static_cast<std::uint16_t>(m)) -
+        all.pk.begin());
+    ASSERT_EQ(part.size(), n) << m;
+    for (std::size_t s = 0; s < n; ++s) {
+      ASSERT_EQ(part.pj[s], all.pj[s]);
+      ASSERT_EQ(part.pk[s], all.pk[s]);
+      ASSERT_EQ(part.bx[s], all.bx[s]);
+      ASSERT_LT(part.pj[s], part.pk[s]);
+    }
+  }
+  // Partners are distinct per outer point.
+  for (std::size_t s = 1; s < all.size(); ++s) {
+    if (all.pk[s] == all.pk[s - 1]) {
+      ASSERT_LT(all.pj[s - 1], all.pj[s]);
+    }
+  }
+}
+
+// Bit-identical for any thread count; a shuffled cloud gives the same
+// estimates point by point (ties aside).
+TEST(ScaleSelection, ThreadsAndShuffle)
+{
+  const auto cloud = toPcl(makeSynth("torus", 5000, 0.5, false));
+  CurvatureEstimator one(1), two(2);
+  one.setOptions(selecting());
+  two.setOptions(selecting());
+  const auto a = estimate(cloud, one);
+  const auto b = estimate(cloud, two);
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i)
+    ASSERT_TRUE(samePoint(a[i], b[i]) && a[i].scale == b[i].scale) << i;
+
+  std::vector<std::size_t> perm(cloud->size());
+  std::iota(perm.begin(), perm.end(), 0);
+  std::shuffle(perm.begin(), perm.end(), std::mt19937(5));
+  auto shuffled = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
+  for (const std::size_t p : perm)
+    shuffled->push_back((*cloud)[p]);
+  CurvatureEstimator three(2);
+  three.setOptions(selecting());
+  const auto c = estimate(shuffled, three);
+  std::size_t same = 0;
+  for (std::size_t i = 0; i < perm.size(); ++i)
+    same += std::abs(c[i].k1 - a[perm[i]].k1) <= 1e-4f * std::abs(a[perm[i]].k1) &&
+            c[i].scale == a[perm[i]].scale;
+  EXPECT_GT(same, perm.size() * 99 / 100);
+}
+
+// The scale field: the fixed region writes region_factor h_i; the chosen one
+// its radius; both survive a PCD round trip.
+TEST(ScaleSelection, ScaleFieldWrittenAndReadBack)
+{
+  const auto cloud = toPcl(makeSynth("sphere", 3000, 0.25, false));
+  CurvatureEstimator fixed, chosen;
+  chosen.setOptions(selecting());
+  const PointCloudOut a = estimate(cloud, fixed);
+  const PointCloudOut b = estimate(cloud, chosen);
+  for (std::size_t i = 0; i < a.size(); i += 7) {
+    ASSERT_NEAR(a[i].scale, 3.0f * (*fixed.getModel())[i].h, 1e-6f * a[i].scale);
+    ASSERT_FLOAT_EQ(b[i].scale, (*chosen.getModel())[i].scale);
+  }
+  const std::string path = ::testing::TempDir() + "locus_scale_field.pcd";
+  ASSERT_EQ(pcl::io::savePCDFileBinary(path, b), 0);
+  PointCloudOut back;
+  ASSERT_EQ(pcl::io::loadPCDFile(path, back), 0);
+  ASSERT_EQ(back.size(), b.size());
+  for (std::size_t i = 0; i < b.size(); ++i)
+    ASSERT_EQ(back[i].scale, b[i].scale);
+  std::remove(path.c_str());
+}
+
+TEST(ScaleSelection, BadOptionsAreRefused)
+{
+  const auto cloud = toPcl(makeSynth("sphere", 500, 0.0, true));
+  const auto refused = [&](auto edit) {
+    locus::RobustCurvatureOptions o = selecting();
+    edit(o);
+    CurvatureEstimator est;
+    est.setOptions(o);
+    std::string message;
+    return !est.validate(&message) && estimate(cloud, est).empty();
+  };
+  EXPECT_TRUE(refused([](auto& o) { o.scale_count = 0; }));
+  EXPECT_TRUE(refused([](auto& o) { o.scale_count = 17; }));
+  EXPECT_TRUE(refused([](auto& o) { o.scale_min_factor = 0.0; }));
+  EXPECT_TRUE(refused([](auto& o) { o.scale_max_factor = 1.0; })); // below min
+  EXPECT_TRUE(refused([](auto& o) { o.scale_threshold = 0.0; }));
+  EXPECT_TRUE(refused([](auto& o) { o.scale_threshold = std::nan(""); }));
+  EXPECT_TRUE(refused([](auto& o) { o.scale_pairs_per_point = 0; }));
+  EXPECT_TRUE(refused([](auto& o) { o.scale_select_passes = 0; }));
+  EXPECT_FALSE(refused([](auto&) {}));
+}
