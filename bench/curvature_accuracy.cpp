@@ -37,6 +37,7 @@ struct Args
   std::vector<std::string> shapes;
   bool locus_options{true};
   bool all_rows{false};
+  bool outliers{true};
 };
 
 void
@@ -46,7 +47,7 @@ usage()
       << "usage: curvature_accuracy [--quick | --selftest] [--csv FILE] [--md FILE]\n"
          "                          [--threads N] [--points N] [--seed S]\n"
          "                          [--shapes a,b,...] [--no-locus-options]\n"
-         "                          [--all-rows]\n"
+         "                          [--all-rows] [--no-outliers]\n"
          "  (default)   full run: torus, sphere, saddle, cylinder, helicoid,\n"
          "              bumpy_sphere; noise 0, 0.1, 0.25, 0.5, 1.0 h with PCA\n"
          "              normals (k = 16) and with exact normals; PCA rows and the\n"
@@ -61,7 +62,8 @@ usage()
          "  --no-locus-options  LOCUS at its defaults and with the other region\n"
          "              rule (fixed / per-point scale) only\n"
          "  --all-rows  every LOCUS option row on every shape (default: the\n"
-         "              two-row, region=5 and max_pairs rows on the torus only)\n";
+         "              two-row, region=5 and max_pairs rows on the torus only)\n"
+         "  --no-outliers  without the 5% outlier clouds\n";
 }
 
 bool
@@ -98,6 +100,8 @@ parseArgs(int argc, char** argv, Args& a)
           a.shapes.push_back(item);
     } else if (s == "--no-locus-options")
       a.locus_options = false;
+    else if (s == "--no-outliers")
+      a.outliers = false;
     else if (s == "--all-rows")
       a.all_rows = true;
     else if (s == "--help" || s == "-h") {
@@ -425,6 +429,8 @@ cloudSpecs(const Args& a)
     // Exact normals at every noise level without outliers (the error the
     // input normals bring does not shrink with the region), clean with them.
     for (double outliers : {0.0, 0.05}) {
+      if (outliers > 0.0 && !a.outliers)
+        continue;
       for (double noise : {0.0, 0.1, 0.25, 0.5, 1.0}) {
         if (outliers == 0.0 || noise == 0.0)
           specs.push_back({shape, noise, true, outliers});

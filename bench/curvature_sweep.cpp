@@ -9,7 +9,7 @@
 ///                   [--config "name:key=value,key=value"]...
 /// Keys: passes, region, pairs, tolerance, iterations, equation (three|two),
 /// trim, candidates, floor (geometric_floor), select (0|1), scale_min,
-/// scale_max, scale_count, scale_threshold, scale_floor, scale_pairs,
+/// scale_max, scale_count, scale_threshold, scale_floor, scale_passes,
 /// inflation. See bench/README.md.
 #include "bench_common.h"
 #ifdef LOCUS_BENCH_HAVE_CGAL
@@ -79,8 +79,6 @@ applyKey(LocusConfig& c, const std::string& key, const std::string& value)
     o.scale_threshold = v;
   else if (key == "scale_floor")
     o.scale_difference_floor = v;
-  else if (key == "scale_pairs")
-    o.scale_pairs_per_point = static_cast<std::size_t>(v);
   else if (key == "scale_passes")
     o.scale_select_passes = static_cast<int>(v);
   else if (key == "inflation")

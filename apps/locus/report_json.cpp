@@ -216,7 +216,6 @@ toJson(const RobustCurvatureOptions& o)
           {"scale_count", o.scale_count},
           {"scale_threshold", o.scale_threshold},
           {"scale_difference_floor", o.scale_difference_floor},
-          {"scale_pairs_per_point", o.scale_pairs_per_point},
           {"warm_start", o.warm_start},
           {"passes", o.passes},
           {"spacing", o.spacing},

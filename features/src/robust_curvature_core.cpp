@@ -203,24 +203,39 @@ buildSamples(const std::vector<Neighbour>& points,
 
 namespace {
 
-/// A 64-bit mix (splitmix64's finaliser): the partner choice of the nested
-/// samples.
-inline std::uint64_t
-mix64(std::uint64_t x)
+/// Fixed uniform 32-bit keys A, B of the region ranks 0..8191 (splitmix64
+/// of the rank, two streams): the pair subsets of buildHashedSamples.
+struct RankKeys
 {
-  x += 0x9e3779b97f4a7c15ull;
-  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ull;
-  x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
-  return x ^ (x >> 31);
+  std::vector<std::uint32_t> a, b;
+};
+
+const RankKeys&
+rankKeys()
+{
+  static const RankKeys keys = [] {
+    RankKeys k;
+    const auto mix = [](std::uint64_t x) {
+      x += 0x9e3779b97f4a7c15ull;
+      x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ull;
+      x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
+      return x ^ (x >> 31);
+    };
+    for (std::uint64_t r = 0; r < 8192; ++r) {
+      k.a.push_back(static_cast<std::uint32_t>(mix(2 * r) >> 32));
+      k.b.push_back(static_cast<std::uint32_t>(mix(2 * r + 1) >> 32));
+    }
+    return k;
+  }();
+  return keys;
 }
 
 } // namespace
 
 void
-buildNestedSamples(const std::vector<Neighbour>& points,
+buildHashedSamples(const std::vector<Neighbour>& points,
                    std::size_t count,
-                   std::size_t core,
-                   std::size_t partners,
+                   std::size_t max_pairs,
                    const Eigen::Vector3d& u,
                    const Eigen::Vector3d& v,
                    const Eigen::Vector3d& w,
@@ -246,48 +261,57 @@ buildNestedSamples(const std::vector<Neighbour>& points,
     ws.my[j] = q.n.dot(v);
     ws.mz[j] = q.n.dot(w);
   }
+  const std::size_t total = m * (m - (m > 0 ? 1 : 0)) / 2;
+  // A pair (j, k) is kept when its key (A_j + B_k) mod 2^32, A and B fixed
+  // uniform keys of the ranks, as a fraction of 2^32, is below `rate`: a
+  // uniform subset, nested across rates, at one addition per pair.
+  const double rate = (max_pairs == 0 || total <= max_pairs)
+                          ? 1.0
+                          : static_cast<double>(max_pairs) / static_cast<double>(total);
+  const auto& keys = rankKeys();
+  const bool all = rate >= 1.0 || m > keys.a.size();
+  const auto cut = static_cast<std::uint32_t>(std::min(rate, 1.0) * 4294967295.0);
+  ws.pj.clear();
+  ws.pk.clear();
+  ws.pj.reserve(
+      std::min(total, static_cast<std::size_t>(1.5 * rate * double(total)) + 64));
+  ws.pk.reserve(ws.pj.capacity());
+  for (std::size_t k = 1; k < m; ++k) {
+    if (all) {
+      for (std::size_t j = 0; j < k; ++j) {
+        ws.pj.push_back(static_cast<std::uint16_t>(j));
+        ws.pk.push_back(static_cast<std::uint16_t>(k));
+      }
+      continue;
+    }
+    const std::uint32_t bk = keys.b[k];
+    for (std::size_t j = 0; j < k; ++j)
+      if (static_cast<std::uint32_t>(keys.a[j] + bk) <= cut) {
+        ws.pj.push_back(static_cast<std::uint16_t>(j));
+        ws.pk.push_back(static_cast<std::uint16_t>(k));
+      }
+  }
+  // The samples of the kept pairs (coincident projections dropped).
   const double floor2 = (geometric_floor * h_i) * (geometric_floor * h_i);
   const double tiny2 = 1e-24 * h_i * h_i;
-  const std::size_t c = std::min<std::size_t>(std::max<std::size_t>(partners, 1), 64);
-  const std::size_t full = std::max(std::min(core, m), std::min(c + 1, m));
-  const std::size_t capacity = full * (full - (full > 0 ? 1 : 0)) / 2 + (m - full) * c;
+  const std::size_t kept = ws.pj.size();
   for (auto* a : {&ws.ax, &ws.ay, &ws.bx, &ws.by, &ws.bz, &ws.geo})
-    a->resize(capacity);
-  ws.pj.resize(capacity);
-  ws.pk.resize(capacity);
+    a->resize(kept);
   std::size_t n = 0;
-  const auto add = [&](std::size_t j, std::size_t k) {
+  for (std::size_t t = 0; t < kept; ++t) {
+    const std::size_t j = ws.pj[t], k = ws.pk[t];
     const double x = ws.qx[k] - ws.qx[j], y = ws.qy[k] - ws.qy[j];
     if (!(x * x + y * y > tiny2))
-      return;
+      continue;
     ws.ax[n] = x;
     ws.ay[n] = y;
     ws.bx[n] = ws.mx[k] - ws.mx[j];
     ws.by[n] = ws.my[k] - ws.my[j];
     ws.bz[n] = ws.mz[k] - ws.mz[j];
     ws.geo[n] = 1.0 / (0.5 * (ws.qd2[j] + ws.qd2[k]) + floor2);
-    ws.pj[n] = static_cast<std::uint16_t>(j);
-    ws.pk[n] = static_cast<std::uint16_t>(k);
+    ws.pj[n] = ws.pj[t];
+    ws.pk[n] = ws.pk[t];
     ++n;
-  };
-  std::array<std::size_t, 64> picked;
-  for (std::size_t k = 1; k < m; ++k) {
-    if (k < full) {
-      for (std::size_t j = 0; j < k; ++j)
-        add(j, k);
-      continue;
-    }
-    // `c` distinct partners below k, by a hash of (k, t): at most 4c draws.
-    std::size_t found = 0;
-    for (std::uint64_t t = 0; found < c && t < 4 * c; ++t) {
-      const auto j = static_cast<std::size_t>(mix64((std::uint64_t(k) << 8) | t) % k);
-      if (std::find(picked.begin(), picked.begin() + found, j) ==
-          picked.begin() + found)
-        picked[found++] = j;
-    }
-    std::sort(picked.begin(), picked.begin() + found);
-    for (std::size_t f = 0; f < found; ++f)
-      add(picked[f], k);
   }
   for (auto* a : {&ws.ax, &ws.ay, &ws.bx, &ws.by, &ws.bz, &ws.geo})
     a->resize(n);
@@ -939,11 +963,16 @@ withinConfidence(const Rung& small,
   return d.dot(l.solve(d)) <= opt.scale_threshold;
 }
 
-/// \brief Fits one rung from `start` (with the pooled residual scale `sigma`
-/// when positive), its `Minv` and `unit_var`, and keeps its final weights in
-/// `ws.keep_w`, `ws.keep_gm`.
+/// \brief Builds one rung's samples and fits it from `start` (with the
+/// pooled residual scale `sigma` when positive): its `Minv` and `unit_var`;
+/// keeps its final weights in `ws.keep_w`, `ws.keep_gm`.
 void
 fitRung(Rung& r,
+        const std::vector<Neighbour>& region,
+        const Eigen::Vector3d& w,
+        const Eigen::Vector3d& u,
+        const Eigen::Vector3d& v,
+        double h_i,
         const Eigen::Matrix<double, 3, 2>& start,
         double sigma,
         double hint,
@@ -951,9 +980,10 @@ fitRung(Rung& r,
         CurvatureWorkspace& ws)
 {
   r.tried = true;
+  buildHashedSamples(region, r.m, opt.max_pairs, u, v, w, h_i, opt.geometric_floor, ws);
+  r.n = ws.size();
   if (r.n < 3)
     return;
-  ws.limit = r.n;
   r.fit = robustFit(start, opt, ws, sigma, hint);
   if (!r.fit.ok)
     return;
@@ -1015,36 +1045,34 @@ selectScale(const std::vector<Neighbour>& region,
       factors[s] = S == 1 ? hi : lo * std::pow(hi / lo, double(s) / double(S - 1));
   }
   std::array<Rung, kMaxScales> rungs;
-  const std::size_t m_all = regionPrefix(region, factors[S - 1] * h_i);
-  const std::size_t core = regionPrefix(region, factors[0] * h_i);
-  buildNestedSamples(region,
-                     m_all,
-                     core,
-                     opt.scale_pairs_per_point,
-                     u,
-                     v,
-                     w,
-                     h_i,
-                     opt.geometric_floor,
-                     ws);
   ws.keep_w.clear();
   ws.keep_gm.clear();
+  // The samples of the last accepted rung, swapped out of `ws` while larger
+  // rungs are tried (no rebuild at the end).
+  thread_local std::vector<double> kax, kay, kbx, kby, kbz, kgeo;
+  thread_local std::vector<std::uint16_t> kpj, kpk;
+  std::size_t kept_rung = kMaxScales;
+  const auto swapSamples = [&]() {
+    ws.ax.swap(kax);
+    ws.ay.swap(kay);
+    ws.bx.swap(kbx);
+    ws.by.swap(kby);
+    ws.bz.swap(kbz);
+    ws.geo.swap(kgeo);
+    ws.pj.swap(kpj);
+    ws.pk.swap(kpk);
+  };
   std::size_t ref = 0;
   for (std::size_t s = 0; s < S; ++s) {
     Rung& r = rungs[s];
     r.radius = factors[s] * h_i;
     r.m = regionPrefix(region, r.radius);
-    r.n = static_cast<std::size_t>(
-        std::lower_bound(
-            ws.pk.begin(),
-            ws.pk.end(),
-            static_cast<std::uint16_t>(std::min<std::size_t>(r.m, 65535))) -
-        ws.pk.begin());
     if (std::abs(std::log(factors[s] / opt.region_factor)) <
         std::abs(std::log(factors[ref] / opt.region_factor)))
       ref = s;
   }
-  fitRung(rungs[ref], G0, 0.0, 0.0, opt, ws);
+  fitRung(rungs[ref], region, w, u, v, h_i, G0, 0.0, 0.0, opt, ws);
+  std::size_t built = ref; // the rung whose samples ws holds
   if (!rungs[ref].fit.ok)
     return false;
   const double pooled = rungs[ref].fit.sigma;
@@ -1056,7 +1084,18 @@ selectScale(const std::vector<Neighbour>& region,
     if (!r.tried) {
       const Eigen::Matrix<double, 3, 2>& start =
           n_accepted ? rungs[accepted[n_accepted - 1]].fit.G : rungs[ref].fit.G;
-      fitRung(r, start, s < ref ? pooled : 0.0, pooled / 1.4826, opt, ws);
+      fitRung(r,
+              region,
+              w,
+              u,
+              v,
+              h_i,
+              start,
+              s < ref ? pooled : 0.0,
+              pooled / 1.4826,
+              opt,
+              ws);
+      built = s;
     }
     if (!r.ok) {
       if (n_accepted == 0)
@@ -1072,11 +1111,20 @@ selectScale(const std::vector<Neighbour>& region,
     if (!ok)
       break;
     accepted[n_accepted++] = s;
+    if (built != s) // the reference rung, fitted first: its samples again
+      buildHashedSamples(
+          region, r.m, opt.max_pairs, u, v, w, h_i, opt.geometric_floor, ws);
+    swapSamples(); // keep this rung's samples; the next build refills ws
+    kept_rung = s;
   }
   if (n_accepted == 0)
     return false;
   chosen = rungs[accepted[n_accepted - 1]];
-  ws.limit = chosen.n;
+  // The chosen rung's samples back into ws (the last accepted is the one
+  // kept); the frame coordinates of the last build cover its points.
+  if (kept_rung == accepted[n_accepted - 1])
+    swapSamples();
+  ws.limit = static_cast<std::size_t>(-1);
   ws.w.assign(ws.keep_w.begin() + chosen.offset,
               ws.keep_w.begin() + chosen.offset + chosen.n);
   ws.gm.assign(ws.keep_gm.begin() + chosen.offset,
@@ -1120,16 +1168,7 @@ estimateFromRegion(const Eigen::Vector3d& w,
     // An earlier pass chose this point's scale: the same nested samples.
     radius = ws.fixed_factor * h_i;
     m = regionPrefix(region, radius);
-    buildNestedSamples(region,
-                       m,
-                       regionPrefix(region, opt.scale_min_factor * h_i),
-                       opt.scale_pairs_per_point,
-                       u,
-                       v,
-                       w,
-                       h_i,
-                       opt.geometric_floor,
-                       ws);
+    buildHashedSamples(region, m, opt.max_pairs, u, v, w, h_i, opt.geometric_floor, ws);
     if (ws.size() < 3)
       return false;
     fit = robustFit(G0, opt, ws, 0.0, hint);

@@ -56,10 +56,6 @@ checkOptions(const RobustCurvatureOptions& o, OptionCheck& check, const char* pr
   check.positive("scale_threshold", o.scale_threshold);
   check.atLeast("scale_select_passes", o.scale_select_passes, 1);
   check.nonNegative("scale_difference_floor", o.scale_difference_floor);
-  check.require(o.scale_pairs_per_point >= 1 && o.scale_pairs_per_point <= 64,
-                "scale_pairs_per_point",
-                static_cast<double>(o.scale_pairs_per_point),
-                "in [1, 64]");
   check.atLeast("passes", o.passes, 1);
   check.nonNegative("spacing", o.spacing);
   check.setPrefix(outer);

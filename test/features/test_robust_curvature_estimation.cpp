@@ -739,7 +739,6 @@ badEstimatorOptions()
        LOCUS_BAD(scale_count, 0, 17),
        LOCUS_BAD(scale_threshold, 0.0, -1.0, kNaN),
        LOCUS_BAD(scale_difference_floor, -0.1, kNaN),
-       LOCUS_BAD(scale_pairs_per_point, 0, 65),
        LOCUS_BAD(scale_select_passes, 0),
        LOCUS_BAD(passes, 0),
        LOCUS_BAD(spacing, -1.0, kNaN)});

@@ -58,11 +58,10 @@ struct CurvatureWorkspace
   std::vector<int> chosen;           ///< minimum-neighbourhood positions
   /// Per-point coordinates in the frame (position, normal, squared distance).
   std::vector<double> qx, qy, qd2, mx, my, mz;
-  /// Per-scale final weights of the scale ladder (selectScale), scale after
-  /// scale in one array.
+  /// Per-rung final weights of the scale ladder (selectScale), rung after
+  /// rung in one array.
   std::vector<double> keep_w, keep_gm;
-  /// The fits see the first `limit` samples only (the scale ladder's nested
-  /// sample sets are prefixes of one array); buildSamples resets it.
+  /// The fits see the first `limit` samples only; every build resets it.
   std::size_t limit{static_cast<std::size_t>(-1)};
   std::size_t size() const { return std::min(ax.size(), limit); }
   /// Set by the caller before a point's estimate: with select_scale, the
@@ -73,7 +72,7 @@ struct CurvatureWorkspace
   /// hint that speeds the first median up; 0 = none).
   double sigma_hint{0.0};
   std::vector<double> subset; ///< strided residuals (robustFit's scale)
-  /// The samples are the scale ladder's (buildNestedSamples): robustFit
+  /// The samples are the scale ladder's (buildHashedSamples): robustFit
   /// takes its residual scale from a strided subset when they are many.
   bool nested{false};
   void clearSamples();
@@ -231,18 +230,17 @@ maxRegionFactor(const RobustCurvatureOptions& opt)
                           : opt.region_factor;
 }
 
-/// \brief The samples of the scale ladder (selectScale), nested: every pair
-/// of the first `core` points, then for each further point `k` (in region
-/// order) `partners` distinct partners `j < k` chosen by a hash of `(k, t)`
-/// (every pair when `k <= partners`). The samples come ordered by their outer
-/// point, so the samples of the first `m` points are a prefix of the array
-/// whatever `m`: one build serves every scale, and a larger scale's samples
-/// contain the smaller one's. The choice depends on the region positions only
-/// (not on indices or coordinates): deterministic and shuffle-invariant.
-LOCUS_EXPORTS void buildNestedSamples(const std::vector<Neighbour>& points,
+/// \brief The samples of the scale ladder (selectScale): the pairs among the
+/// first `count` of `points` whose hash of their region positions `(j, k)`
+/// falls below `max_pairs / (all pairs)` (every pair when there are fewer).
+/// A uniform random subset, like buildSamples's stride, but nested across
+/// radii: a pair kept in a larger region (a lower rate) is kept in every
+/// smaller one that holds both points, so nested estimates share their
+/// samples. It depends on the region positions only (not on indices or
+/// coordinates): deterministic and shuffle-invariant.
+LOCUS_EXPORTS void buildHashedSamples(const std::vector<Neighbour>& points,
                                       std::size_t count,
-                                      std::size_t core,
-                                      std::size_t partners,
+                                      std::size_t max_pairs,
                                       const Eigen::Vector3d& u,
                                       const Eigen::Vector3d& v,
                                       const Eigen::Vector3d& w,

@@ -117,17 +117,15 @@ struct RobustCurvatureOptions
   double scale_max_factor{6.0};
   int scale_count{5};
   /// The Wald statistic of the change between two nested estimates (against
-  /// the calibrated variance of their difference) above which the larger
-  /// region is biased. Tuned by simulation on the test shapes
-  /// (bench/curvature_sweep), not a textbook quantile.
+  /// the variance of their difference under the noise pooled from the
+  /// smallest region) above which the larger region is biased. Tuned by
+  /// simulation on the test shapes (bench/curvature_sweep), not a textbook
+  /// quantile. Each region fits at most `max_pairs` pairs (a hashed subset,
+  /// nested across radii).
   double scale_threshold{100.0};
   /// The variance of the difference of nested estimates is taken as
-  /// `(1 + floor) cov_small - cov_large`.
+  /// `(1 + floor) V_small - V_large`.
   double scale_difference_floor{0.1};
-  /// Scale ladder samples: every pair of the points within the smallest
-  /// radius, then this many hashed partners per further point (a uniform
-  /// 3 h_i region then has about as many samples as `max_pairs`).
-  std::size_t scale_pairs_per_point{7};
   /// The first this many passes choose each point's scale; later passes fit
   /// at the last choice, smoothed (the median of the point's and its minimum
   /// neighbourhood's choices, in h_i). Later passes differentiate the
