@@ -44,7 +44,7 @@ struct Settings
   double spacing{0.0};     ///< > 0: patches at this spacing only
   double max_factor{-1.0}; ///< umbilic_max_factor (< 0: the default)
   std::string shape;       ///< non-empty: patch surfaces containing this only
-  bool adaptive{false};
+  bool select_scale{false};
 };
 
 /// One estimate: the model and the flags under both rules.
@@ -65,7 +65,7 @@ optionsOf(const Settings& s)
     o.umbilic_confidence = s.confidence;
   if (s.passes > 0)
     o.passes = s.passes;
-  o.select_scale = o.select_scale || s.adaptive;
+  o.select_scale = o.select_scale || s.select_scale;
   if (s.region > 0.0)
     o.region_factor = s.region;
   if (s.max_factor >= 0.0)
@@ -434,8 +434,8 @@ main(int argc, char** argv)
       s.spacing = std::atof(argv[++a]);
     else if (arg == "--shape" && a + 1 < argc)
       s.shape = argv[++a];
-    else if (arg == "--adaptive")
-      s.adaptive = true;
+    else if (arg == "--select-scale")
+      s.select_scale = true;
     else if (arg == "--draws" && a + 1 < argc)
       s.draws = std::max(3, std::atoi(argv[++a]));
     else {
