@@ -118,7 +118,6 @@ medianNear(const double* values,
 void
 CurvatureWorkspace::clearSamples()
 {
-  limit = static_cast<std::size_t>(-1);
   ax.clear();
   ay.clear();
   bx.clear();
@@ -129,82 +128,10 @@ CurvatureWorkspace::clearSamples()
   pk.clear();
 }
 
-void
-buildSamples(const std::vector<Neighbour>& points,
-             std::size_t count,
-             const Eigen::Vector3d& u,
-             const Eigen::Vector3d& v,
-             const Eigen::Vector3d& w,
-             double h_i,
-             double geometric_floor,
-             std::size_t max_pairs,
-             CurvatureWorkspace& ws)
-{
-  const std::size_t m = std::min(count, points.size());
-  ws.limit = static_cast<std::size_t>(-1);
-  ws.nested = false;
-  // Every point once in the frame: the pair loop is then differences only.
-  ws.qx.resize(m);
-  ws.qy.resize(m);
-  ws.qd2.resize(m);
-  ws.mx.resize(m);
-  ws.my.resize(m);
-  ws.mz.resize(m);
-  for (std::size_t j = 0; j < m; ++j) {
-    const auto& q = points[j];
-    ws.qx[j] = q.p.dot(u);
-    ws.qy[j] = q.p.dot(v);
-    ws.qd2[j] = q.p.squaredNorm();
-    ws.mx[j] = q.n.dot(u);
-    ws.my[j] = q.n.dot(v);
-    ws.mz[j] = q.n.dot(w);
-  }
-  const std::size_t total = m * (m - (m > 0 ? 1 : 0)) / 2;
-  const std::size_t stride =
-      (max_pairs > 0 && total > max_pairs) ? (total + max_pairs - 1) / max_pairs : 1;
-  const std::size_t capacity = (total + stride - 1) / stride;
-  for (auto* a : {&ws.ax, &ws.ay, &ws.bx, &ws.by, &ws.bz, &ws.geo})
-    a->resize(capacity);
-  ws.pj.resize(capacity);
-  ws.pk.resize(capacity);
-  const double floor2 = (geometric_floor * h_i) * (geometric_floor * h_i);
-  const double tiny2 = 1e-24 * h_i * h_i;
-  // Evenly strided over the pair list (j-major): a deterministic subset.
-  std::size_t skip = 0, n = 0;
-  for (std::size_t j = 0; j < m; ++j) {
-    for (std::size_t k = j + 1; k < m; ++k) {
-      if (skip) {
-        // Jump over the skipped pairs of this row at once.
-        const std::size_t jump = std::min(skip, m - k);
-        skip -= jump;
-        k += jump - 1;
-        continue;
-      }
-      skip = stride - 1;
-      const double x = ws.qx[k] - ws.qx[j], y = ws.qy[k] - ws.qy[j];
-      if (!(x * x + y * y > tiny2) || n == capacity)
-        continue;
-      ws.ax[n] = x;
-      ws.ay[n] = y;
-      ws.bx[n] = ws.mx[k] - ws.mx[j];
-      ws.by[n] = ws.my[k] - ws.my[j];
-      ws.bz[n] = ws.mz[k] - ws.mz[j];
-      ws.geo[n] = 1.0 / (0.5 * (ws.qd2[j] + ws.qd2[k]) + floor2);
-      ws.pj[n] = static_cast<std::uint16_t>(j);
-      ws.pk[n] = static_cast<std::uint16_t>(k);
-      ++n;
-    }
-  }
-  for (auto* a : {&ws.ax, &ws.ay, &ws.bx, &ws.by, &ws.bz, &ws.geo})
-    a->resize(n);
-  ws.pj.resize(n);
-  ws.pk.resize(n);
-}
-
 namespace {
 
 /// Fixed uniform 32-bit keys A, B of the region ranks 0..8191 (splitmix64
-/// of the rank, two streams): the pair subsets of buildHashedSamples.
+/// of the rank, two streams): the hashed pair subsets of buildSamples.
 struct RankKeys
 {
   std::vector<std::uint32_t> a, b;
@@ -230,22 +157,75 @@ rankKeys()
   return keys;
 }
 
+/// The pairs (j < k) of the first `m` points into `ws.pj`, `ws.pk`: every
+/// `stride`-th of the j-major pair list.
+void
+stridedPairs(std::size_t m, std::size_t max_pairs, CurvatureWorkspace& ws)
+{
+  const std::size_t total = m * (m - (m > 0 ? 1 : 0)) / 2;
+  const std::size_t stride =
+      (max_pairs > 0 && total > max_pairs) ? (total + max_pairs - 1) / max_pairs : 1;
+  ws.pj.reserve((total + stride - 1) / stride);
+  ws.pk.reserve(ws.pj.capacity());
+  std::size_t skip = 0;
+  for (std::size_t j = 0; j < m; ++j) {
+    for (std::size_t k = j + 1; k < m; ++k) {
+      if (skip) {
+        // Jump over the skipped pairs of this row at once.
+        const std::size_t jump = std::min(skip, m - k);
+        skip -= jump;
+        k += jump - 1;
+        continue;
+      }
+      skip = stride - 1;
+      ws.pj.push_back(static_cast<std::uint16_t>(j));
+      ws.pk.push_back(static_cast<std::uint16_t>(k));
+    }
+  }
+}
+
+/// The pairs (j < k) of the first `m` points into `ws.pj`, `ws.pk` whose key
+/// `(A_j + B_k) mod 2^32`, as a fraction of 2^32, is below `max_pairs / all
+/// pairs`: a uniform subset, nested across rates, at one addition per pair.
+void
+hashedPairs(std::size_t m, std::size_t max_pairs, CurvatureWorkspace& ws)
+{
+  const std::size_t total = m * (m - (m > 0 ? 1 : 0)) / 2;
+  const double rate = (max_pairs == 0 || total <= max_pairs)
+                          ? 1.0
+                          : static_cast<double>(max_pairs) / static_cast<double>(total);
+  const auto& keys = rankKeys();
+  const bool all = rate >= 1.0 || m > keys.a.size();
+  const auto cut = static_cast<std::uint32_t>(std::min(rate, 1.0) * 4294967295.0);
+  ws.pj.reserve(
+      std::min(total, static_cast<std::size_t>(1.5 * rate * double(total)) + 64));
+  ws.pk.reserve(ws.pj.capacity());
+  for (std::size_t k = 1; k < m; ++k) {
+    const std::uint32_t bk = keys.b[all ? 0 : k];
+    for (std::size_t j = 0; j < k; ++j)
+      if (all || static_cast<std::uint32_t>(keys.a[j] + bk) <= cut) {
+        ws.pj.push_back(static_cast<std::uint16_t>(j));
+        ws.pk.push_back(static_cast<std::uint16_t>(k));
+      }
+  }
+}
+
 } // namespace
 
 void
-buildHashedSamples(const std::vector<Neighbour>& points,
-                   std::size_t count,
-                   std::size_t max_pairs,
-                   const Eigen::Vector3d& u,
-                   const Eigen::Vector3d& v,
-                   const Eigen::Vector3d& w,
-                   double h_i,
-                   double geometric_floor,
-                   CurvatureWorkspace& ws)
+buildSamples(const std::vector<Neighbour>& points,
+             std::size_t count,
+             const Eigen::Vector3d& u,
+             const Eigen::Vector3d& v,
+             const Eigen::Vector3d& w,
+             double h_i,
+             double geometric_floor,
+             std::size_t max_pairs,
+             CurvatureWorkspace& ws,
+             PairSubset subset)
 {
   const std::size_t m = std::min(count, points.size());
-  ws.clearSamples();
-  ws.nested = true;
+  // Every point once in the frame: the pair loop is then differences only.
   ws.qx.resize(m);
   ws.qy.resize(m);
   ws.qd2.resize(m);
@@ -261,37 +241,13 @@ buildHashedSamples(const std::vector<Neighbour>& points,
     ws.my[j] = q.n.dot(v);
     ws.mz[j] = q.n.dot(w);
   }
-  const std::size_t total = m * (m - (m > 0 ? 1 : 0)) / 2;
-  // A pair (j, k) is kept when its key (A_j + B_k) mod 2^32, A and B fixed
-  // uniform keys of the ranks, as a fraction of 2^32, is below `rate`: a
-  // uniform subset, nested across rates, at one addition per pair.
-  const double rate = (max_pairs == 0 || total <= max_pairs)
-                          ? 1.0
-                          : static_cast<double>(max_pairs) / static_cast<double>(total);
-  const auto& keys = rankKeys();
-  const bool all = rate >= 1.0 || m > keys.a.size();
-  const auto cut = static_cast<std::uint32_t>(std::min(rate, 1.0) * 4294967295.0);
   ws.pj.clear();
   ws.pk.clear();
-  ws.pj.reserve(
-      std::min(total, static_cast<std::size_t>(1.5 * rate * double(total)) + 64));
-  ws.pk.reserve(ws.pj.capacity());
-  for (std::size_t k = 1; k < m; ++k) {
-    if (all) {
-      for (std::size_t j = 0; j < k; ++j) {
-        ws.pj.push_back(static_cast<std::uint16_t>(j));
-        ws.pk.push_back(static_cast<std::uint16_t>(k));
-      }
-      continue;
-    }
-    const std::uint32_t bk = keys.b[k];
-    for (std::size_t j = 0; j < k; ++j)
-      if (static_cast<std::uint32_t>(keys.a[j] + bk) <= cut) {
-        ws.pj.push_back(static_cast<std::uint16_t>(j));
-        ws.pk.push_back(static_cast<std::uint16_t>(k));
-      }
-  }
-  // The samples of the kept pairs (coincident projections dropped).
+  if (subset == PairSubset::Hashed)
+    hashedPairs(m, max_pairs, ws);
+  else
+    stridedPairs(m, max_pairs, ws);
+  // The samples of the chosen pairs (coincident projections dropped).
   const double floor2 = (geometric_floor * h_i) * (geometric_floor * h_i);
   const double tiny2 = 1e-24 * h_i * h_i;
   const std::size_t kept = ws.pj.size();
@@ -317,17 +273,6 @@ buildHashedSamples(const std::vector<Neighbour>& points,
     a->resize(n);
   ws.pj.resize(n);
   ws.pk.resize(n);
-}
-
-std::vector<double>
-scaleFactors(const RobustCurvatureOptions& opt)
-{
-  std::vector<double> f;
-  const int n = std::max(opt.scale_count, 1);
-  const double lo = opt.scale_min_factor, hi = std::max(opt.scale_max_factor, lo);
-  for (int s = 0; s < n; ++s)
-    f.push_back(n == 1 ? hi : lo * std::pow(hi / lo, double(s) / double(n - 1)));
-  return f;
 }
 
 namespace {
@@ -456,8 +401,7 @@ jackknifeShapeCovariance(const CurvatureWorkspace& ws,
 {
   NormalEquations total;
   per_point.assign(m, NormalEquations());
-  // The samples from the per-point frame coordinates (ws.ax... may hold a
-  // larger region's samples when the data-driven region rejected a growth).
+  // The samples from the per-point frame coordinates and the pairs.
   for (std::size_t s = 0; s < ws.size(); ++s) {
     const double w = ws.w[s];
     if (!(w > 0.0))
@@ -516,11 +460,6 @@ solveSampleEquation(const CurvatureWorkspace& ws,
   return ne.solve(equation, G);
 }
 
-namespace {
-/// Residuals the IRLS scale is the median of, at most (see robustFit).
-constexpr std::size_t kMedianSubset = 255;
-} // namespace
-
 FitResult
 robustFit(const Eigen::Matrix<double, 3, 2>& initial,
           const RobustCurvatureOptions& opt,
@@ -559,23 +498,8 @@ robustFit(const Eigen::Matrix<double, 3, 2>& initial,
     // The median by selection; from the second iteration on, within a band
     // around the previous one (exact either way, just fewer values to select
     // from).
-    // Over the scale ladder's many samples the median of an evenly strided
-    // subset of kMedianSubset residuals: the same robust scale to within its
-    // own sampling error, at a fraction of the selection cost. (The paper's
-    // fixed region and the umbilic test take the median of all.)
-    if (!(fixed_sigma > 0.0)) {
-      const double* values = r;
-      std::size_t count = n;
-      if (ws.nested && n > 2 * kMedianSubset) {
-        const std::size_t stride = n / kMedianSubset;
-        ws.subset.resize(kMedianSubset);
-        for (std::size_t i = 0; i < kMedianSubset; ++i)
-          ws.subset[i] = r[i * stride];
-        values = ws.subset.data();
-        count = kMedianSubset;
-      }
-      previous_median = medianNear(values, count, previous_median, 0.2, ws.scratch);
-    }
+    if (!(fixed_sigma > 0.0))
+      previous_median = medianNear(r, n, previous_median, 0.2, ws.scratch);
     const double sigma = fixed_sigma > 0.0
                              ? std::max(fixed_sigma, sigma_floor)
                              : std::max(1.4826 * previous_median, sigma_floor);
@@ -900,7 +824,7 @@ namespace {
 constexpr std::size_t kMaxScales = 16;
 
 /// One rung of the scale ladder: the fit over the first `m` region points
-/// (its first `n` nested samples), its shape operator `s`, the inverse of its
+/// (its `n` hashed samples), its shape operator `s`, the inverse of its
 /// weighted normal matrix `Minv` (2x2, final weights), the weighted residual
 /// variance per component at unit weight `unit_var`, and where its final
 /// weights are kept.
@@ -963,6 +887,30 @@ withinConfidence(const Rung& small,
   return d.dot(l.solve(d)) <= opt.scale_threshold;
 }
 
+/// The samples of the scale ladder over the first `m` region points: the
+/// hashed subset of at most `max_pairs` pairs (nested across radii).
+void
+rungSamples(const std::vector<Neighbour>& region,
+            std::size_t m,
+            const Eigen::Vector3d& w,
+            const Eigen::Vector3d& u,
+            const Eigen::Vector3d& v,
+            double h_i,
+            const RobustCurvatureOptions& opt,
+            CurvatureWorkspace& ws)
+{
+  buildSamples(region,
+               m,
+               u,
+               v,
+               w,
+               h_i,
+               opt.geometric_floor,
+               opt.max_pairs,
+               ws,
+               PairSubset::Hashed);
+}
+
 /// \brief Builds one rung's samples and fits it from `start` (with the
 /// pooled residual scale `sigma` when positive): its `Minv` and `unit_var`;
 /// keeps its final weights in `ws.keep_w`, `ws.keep_gm`.
@@ -980,7 +928,7 @@ fitRung(Rung& r,
         CurvatureWorkspace& ws)
 {
   r.tried = true;
-  buildHashedSamples(region, r.m, opt.max_pairs, u, v, w, h_i, opt.geometric_floor, ws);
+  rungSamples(region, r.m, w, u, v, h_i, opt, ws);
   r.n = ws.size();
   if (r.n < 3)
     return;
@@ -1017,8 +965,9 @@ fitRung(Rung& r,
 
 /// \brief Per-point scale selection (RobustCurvatureOptions::select_scale;
 /// docs/algorithm.md, "Per-point scale"): fits over nested regions from
-/// `scale_min_factor` to `scale_max_factor` h_i (one neighbourhood, one set
-/// of nested samples, each fit warm-started from the previous one) and keeps
+/// `scale_min_factor` to `scale_max_factor` h_i (one neighbourhood, hashed
+/// pair subsets nested across radii, each fit warm-started from the previous
+/// one) and keeps
 /// the largest whose estimate stays within the confidence sets of all the
 /// smaller ones (Lepski's rule; the movement between nested estimates is the
 /// bias signal). The rungs below the reference radius (the one nearest
@@ -1112,8 +1061,7 @@ selectScale(const std::vector<Neighbour>& region,
       break;
     accepted[n_accepted++] = s;
     if (built != s) // the reference rung, fitted first: its samples again
-      buildHashedSamples(
-          region, r.m, opt.max_pairs, u, v, w, h_i, opt.geometric_floor, ws);
+      rungSamples(region, r.m, w, u, v, h_i, opt, ws);
     swapSamples(); // keep this rung's samples; the next build refills ws
     kept_rung = s;
   }
@@ -1124,7 +1072,6 @@ selectScale(const std::vector<Neighbour>& region,
   // kept); the frame coordinates of the last build cover its points.
   if (kept_rung == accepted[n_accepted - 1])
     swapSamples();
-  ws.limit = static_cast<std::size_t>(-1);
   ws.w.assign(ws.keep_w.begin() + chosen.offset,
               ws.keep_w.begin() + chosen.offset + chosen.n);
   ws.gm.assign(ws.keep_gm.begin() + chosen.offset,
@@ -1165,10 +1112,10 @@ estimateFromRegion(const Eigen::Vector3d& w,
   bool have_cov = false;
   Rung rung;
   if (opt.select_scale && ws.fixed_factor > 0.0) {
-    // An earlier pass chose this point's scale: the same nested samples.
+    // An earlier pass chose this point's scale: the same hashed pairs.
     radius = ws.fixed_factor * h_i;
     m = regionPrefix(region, radius);
-    buildHashedSamples(region, m, opt.max_pairs, u, v, w, h_i, opt.geometric_floor, ws);
+    rungSamples(region, m, w, u, v, h_i, opt, ws);
     if (ws.size() < 3)
       return false;
     fit = robustFit(G0, opt, ws, 0.0, hint);

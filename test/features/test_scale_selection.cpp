@@ -136,7 +136,8 @@ TEST(ScaleSelection, HashedSamplesAreNested)
   using Pair = std::pair<std::uint16_t, std::uint16_t>;
   const auto pairs = [&](std::size_t m) {
     locus::detail::CurvatureWorkspace ws;
-    locus::detail::buildHashedSamples(region, m, 300, u, v, w, 0.05, 1.0, ws);
+    locus::detail::buildSamples(
+        region, m, u, v, w, 0.05, 1.0, 300, ws, locus::detail::PairSubset::Hashed);
     std::vector<Pair> out;
     for (std::size_t s = 0; s < ws.size(); ++s) {
       EXPECT_LT(ws.pj[s], ws.pk[s]);
@@ -161,6 +162,48 @@ TEST(ScaleSelection, HashedSamplesAreNested)
   EXPECT_GT(inner, 0u);
   // Deterministic: the same call, the same pairs.
   EXPECT_EQ(pairs(160), large);
+}
+
+// The second pass fits at the first pass's choice smoothed: the median of
+// the point's and its minimum neighbourhood's factors (scale / h_i), exactly.
+// One pass writes the ladder's radii only.
+TEST(ScaleSelection, SecondPassFitsTheSmoothedFirstChoice)
+{
+  const auto cloud = toPcl(makeSynth("torus", 4000, 0.5, false));
+  CurvatureEstimator one, two;
+  locus::RobustCurvatureOptions o = selecting();
+  o.passes = 1;
+  one.setOptions(o);
+  two.setOptions(selecting());
+  estimate(cloud, one);
+  estimate(cloud, two);
+  const locus::CurvatureModel& first = *one.getModel();
+  const locus::CurvatureModel& second = *two.getModel();
+  std::vector<double> ladder;
+  for (int s = 0; s < o.scale_count; ++s)
+    ladder.push_back(1.5 * std::pow(4.0, s / 4.0));
+  const auto factor = [](const locus::CurvatureRecord& r) {
+    return double(r.scale) / double(r.h);
+  };
+  std::size_t smoothed_away = 0;
+  for (std::size_t i = 0; i < first.size(); ++i) {
+    ASSERT_TRUE(first[i].estimated() && second[i].estimated()) << i;
+    const double f = factor(first[i]);
+    ASSERT_TRUE(std::any_of(ladder.begin(),
+                            ladder.end(),
+                            [&](double l) { return std::abs(f - l) < 1e-5 * l; }))
+        << i << " " << f;
+    std::vector<double> values{f};
+    for (const std::uint32_t j : first.minimumNeighbourhood(i))
+      values.push_back(factor(first[j]));
+    std::sort(values.begin(), values.end());
+    const std::size_t n = values.size();
+    const double median =
+        n % 2 ? values[n / 2] : 0.5 * (values[n / 2 - 1] + values[n / 2]);
+    ASSERT_NEAR(factor(second[i]), median, 1e-5 * median) << i;
+    smoothed_away += std::abs(median - f) > 1e-5 * f;
+  }
+  EXPECT_GT(smoothed_away, 0u); // the smoothing does something
 }
 
 // Bit-identical for any thread count; a shuffled cloud gives the same

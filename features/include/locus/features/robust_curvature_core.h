@@ -61,9 +61,7 @@ struct CurvatureWorkspace
   /// Per-rung final weights of the scale ladder (selectScale), rung after
   /// rung in one array.
   std::vector<double> keep_w, keep_gm;
-  /// The fits see the first `limit` samples only; every build resets it.
-  std::size_t limit{static_cast<std::size_t>(-1)};
-  std::size_t size() const { return std::min(ax.size(), limit); }
+  std::size_t size() const { return ax.size(); }
   /// Set by the caller before a point's estimate: with select_scale, the
   /// operating region this point must use, in h_i (an earlier pass's choice,
   /// smoothed); 0 = choose it.
@@ -71,10 +69,6 @@ struct CurvatureWorkspace
   /// Set by the caller: an earlier pass's residual scale of this point (a
   /// hint that speeds the first median up; 0 = none).
   double sigma_hint{0.0};
-  std::vector<double> subset; ///< strided residuals (robustFit's scale)
-  /// The samples are the scale ladder's (buildHashedSamples): robustFit
-  /// takes its residual scale from a strided subset when they are many.
-  bool nested{false};
   void clearSamples();
 };
 
@@ -114,10 +108,24 @@ LOCUS_EXPORTS bool solveSampleEquation(const CurvatureWorkspace& ws,
                                        SampleEquation equation,
                                        Eigen::Matrix<double, 3, 2>& G);
 
-/// \brief Fills the samples of every pair among the first `count` of `points`
-/// (positions relative to the centre), in the frame (u, v, w), at most
-/// `max_pairs` of them (0 = all), evenly strided. Pairs with coincident points
-/// are skipped. `h_i` sets the geometric-weight floor.
+/// Which pairs buildSamples keeps when there are more than `max_pairs`.
+enum class PairSubset
+{
+  /// Every stride-th pair of the j-major pair list (the fixed region's).
+  Strided,
+  /// The pairs whose hash of their region positions `(j, k)` falls below
+  /// `max_pairs / (all pairs)`: a uniform subset like the stride, but nested
+  /// across radii (a pair kept in a larger region, at a lower rate, is kept
+  /// in every smaller one that holds both points), so the scale ladder's
+  /// nested estimates share their samples. Depends on the distance ranks
+  /// only: deterministic and shuffle-invariant.
+  Hashed
+};
+
+/// \brief Fills the samples of the pairs among the first `count` of `points`
+/// (positions relative to the centre), in the frame (u, v, w), at most about
+/// `max_pairs` of them (0 = all) chosen by `subset`. Pairs with coincident
+/// points are skipped. `h_i` sets the geometric-weight floor.
 LOCUS_EXPORTS void buildSamples(const std::vector<Neighbour>& points,
                                 std::size_t count,
                                 const Eigen::Vector3d& u,
@@ -126,7 +134,8 @@ LOCUS_EXPORTS void buildSamples(const std::vector<Neighbour>& points,
                                 double h_i,
                                 double geometric_floor,
                                 std::size_t max_pairs,
-                                CurvatureWorkspace& ws);
+                                CurvatureWorkspace& ws,
+                                PairSubset subset = PairSubset::Strided);
 
 /// \brief IRLS with Geman-McClure weights from the initial guess `G` over
 /// the first `ws.size()` samples. With `fixed_sigma > 0` the residual scale
@@ -229,28 +238,6 @@ maxRegionFactor(const RobustCurvatureOptions& opt)
   return opt.select_scale ? std::max(opt.scale_max_factor, opt.region_factor)
                           : opt.region_factor;
 }
-
-/// \brief The samples of the scale ladder (selectScale): the pairs among the
-/// first `count` of `points` whose hash of their region positions `(j, k)`
-/// falls below `max_pairs / (all pairs)` (every pair when there are fewer).
-/// A uniform random subset, like buildSamples's stride, but nested across
-/// radii: a pair kept in a larger region (a lower rate) is kept in every
-/// smaller one that holds both points, so nested estimates share their
-/// samples. It depends on the region positions only (not on indices or
-/// coordinates): deterministic and shuffle-invariant.
-LOCUS_EXPORTS void buildHashedSamples(const std::vector<Neighbour>& points,
-                                      std::size_t count,
-                                      std::size_t max_pairs,
-                                      const Eigen::Vector3d& u,
-                                      const Eigen::Vector3d& v,
-                                      const Eigen::Vector3d& w,
-                                      double h_i,
-                                      double geometric_floor,
-                                      CurvatureWorkspace& ws);
-
-/// The radii of the scale ladder, in h_i: `scale_count` radii spaced
-/// geometrically from `scale_min_factor` to `scale_max_factor`.
-LOCUS_EXPORTS std::vector<double> scaleFactors(const RobustCurvatureOptions& opt);
 
 /// \brief The frame, minimum neighbourhood and local base of one point.
 /// \return false when the normal is unusable or fewer than two candidates

@@ -79,10 +79,12 @@ struct CurvatureReport : StageStatus
 /// the IRLS from the first pass's tensor (`warm_start`). `setPasses(1)` is the
 /// paper's single estimate. With a separate search surface one pass runs.
 ///
-/// **Per-point scale (option `select_scale`).** Each point fits over nested
-/// regions from `scale_min_factor` (1.5) to `scale_max_factor` (6) h_i,
-/// `scale_count` (5) radii sharing one neighbourhood and one set of nested
-/// samples, and keeps the largest whose shape operator stays within the
+/// **Per-point scale (option `select_scale`, off by default; an extension
+/// beyond the paper, whose operating region is the fixed `3 h_i` ball).**
+/// Each point fits over nested regions from `scale_min_factor` (1.5) to
+/// `scale_max_factor` (6) h_i, `scale_count` (5) radii sharing one
+/// neighbourhood, each with a hashed subset of at most `max_pairs` pairs
+/// nested across radii, and keeps the largest whose shape operator stays within the
 /// confidence sets of every smaller one (Lepski's rule): small regions where
 /// the curvature changes within a few spacings, large ones where noise
 /// dominates. The chosen radius is CurvatureRecord::scale (the `scale` field

@@ -106,7 +106,8 @@ struct RobustCurvatureOptions
   /// the noisy torus at a third of the cost, and bound the O(m^2) cost where
   /// noise or density inflates the region.
   std::size_t max_pairs{300};
-  /// Per-point scale selection (docs/algorithm.md, "Per-point scale"): each
+  /// Per-point scale selection, an extension beyond the paper (whose region
+  /// is fixed; docs/algorithm.md, "Per-point scale"): each
   /// point fits over `scale_count` nested regions, geometrically spaced from
   /// `scale_min_factor` to `scale_max_factor` h_i, and keeps the largest whose
   /// shape operator stays within the confidence sets of all the smaller ones
