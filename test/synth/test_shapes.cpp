@@ -915,6 +915,14 @@ TEST(MakeShape, RejectsBadInput)
   EXPECT_EQ(makeShape("cylinder", {{"height", -2.0}}, &error), nullptr);
   EXPECT_EQ(makeShape("ellipsoid", {{"b", 0.0}}, &error), nullptr);
   EXPECT_EQ(makeShape("helicoid", {{"c", 0.0}}, &error), nullptr);
+  // Bumps so steep the surface would fold (not star-shaped), or no bumps'
+  // frequency: refused with the rule.
+  EXPECT_EQ(makeShape("bumpy_sphere", {{"amplitude", 0.05}}, &error), nullptr);
+  EXPECT_NE(error.find("star-shaped"), std::string::npos) << error;
+  EXPECT_EQ(makeShape("bumpy_sphere", {{"frequency", 0.0}}, &error), nullptr);
+  EXPECT_EQ(makeShape("bumpy_sphere", {{"r", -1.0}}, &error), nullptr);
+  EXPECT_NE(makeShape("bumpy_sphere", {{"amplitude", 0.0}}, &error),
+            nullptr);                                       // a sphere
   EXPECT_EQ(makeShape("plane", {{"size", -1.0}}), nullptr); // no error string
 }
 
