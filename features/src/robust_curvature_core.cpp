@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstring>
 #include <limits>
 
 namespace locus {
@@ -77,6 +78,117 @@ minimumNeighbourhood(const std::vector<Neighbour>& candidates,
   return false;
 }
 
+namespace {
+
+/// Places the value of rank `k` of `a[0, n)` at `a[k]`, the smaller ones
+/// before it (as std::nth_element): quickselect with a median-of-three pivot
+/// and a branch-free partition (a residual vector of a few hundred values is
+/// selected several times per fit); std::nth_element takes over a range that
+/// does not shrink fast enough (many equal values), so it stays O(n log n).
+void
+selectRank(double* a, std::size_t n, std::size_t k)
+{
+  std::size_t lo = 0, hi = n;
+  int rounds = 0;
+  while (hi - lo > 16) {
+    if (++rounds > 64) {
+      std::nth_element(a + lo, a + k, a + hi);
+      return;
+    }
+    const std::size_t mid = lo + (hi - lo) / 2, last = hi - 1;
+    // Median of three to the end.
+    if (a[mid] < a[lo])
+      std::swap(a[mid], a[lo]);
+    if (a[last] < a[lo])
+      std::swap(a[last], a[lo]);
+    if (a[mid] < a[last])
+      std::swap(a[mid], a[last]);
+    const double pivot = a[last];
+    std::size_t i = lo;
+    for (std::size_t j = lo; j < last; ++j) {
+      const double x = a[j];
+      a[j] = a[i];
+      a[i] = x;
+      i += static_cast<std::size_t>(x < pivot);
+    }
+    std::swap(a[i], a[last]);
+    if (k == i)
+      return;
+    if (k < i)
+      hi = i;
+    else
+      lo = i + 1;
+  }
+  // Insertion sort of the last few.
+  for (std::size_t j = lo + 1; j < hi; ++j) {
+    const double x = a[j];
+    std::size_t t = j;
+    for (; t > lo && x < a[t - 1]; --t)
+      a[t] = a[t - 1];
+    a[t] = x;
+  }
+}
+
+/// The middle order statistics of `values` (ranks (n - 1) / 2 and n / 2; the
+/// same value when n is odd), n > 0. With a band `lo < hi` one branch-free
+/// sweep splits the values into those below, inside and above it, and the
+/// selection runs on the part that holds each rank; without, on all of them.
+void
+middleValues(const double* values,
+             std::size_t n,
+             double lo,
+             double hi,
+             std::vector<double>& buffer,
+             double& lower,
+             double& upper)
+{
+  const std::size_t hi_rank = n / 2, lo_rank = (n - 1) / 2;
+  if (!(lo > 0.0 && hi > lo)) {
+    buffer.assign(values, values + n);
+    double* b = buffer.data();
+    selectRank(b, n, hi_rank);
+    upper = b[hi_rank];
+    lower = lo_rank == hi_rank ? upper : *std::max_element(b, b + hi_rank);
+    return;
+  }
+  buffer.resize(3 * n);
+  double* part[3] = {buffer.data(), buffer.data() + n, buffer.data() + 2 * n};
+  std::size_t count[3] = {0, 0, 0};
+  for (std::size_t i = 0; i < n; ++i) {
+    const double x = values[i];
+    part[0][count[0]] = x;
+    part[1][count[1]] = x;
+    part[2][count[2]] = x;
+    const std::size_t below = x<lo, above = x> hi;
+    count[0] += below;
+    count[2] += above;
+    count[1] += 1 - below - above;
+  }
+  // Rank r of the whole: the part that holds it and the rank within it.
+  const auto locate = [&](std::size_t r, std::size_t& g) {
+    g = 0;
+    while (r >= count[g]) // the ranks are < n, so a part holds each
+      r -= count[g++];
+    return r;
+  };
+  std::size_t g_hi = 0, g_lo = 0;
+  const std::size_t k = locate(hi_rank, g_hi);
+  double* b = part[g_hi];
+  selectRank(b, count[g_hi], k);
+  upper = b[k];
+  if (lo_rank == hi_rank) {
+    lower = upper;
+    return;
+  }
+  locate(lo_rank, g_lo);
+  // The rank just below: in the same part before `k`, or the largest of the
+  // nearest non-empty part below.
+  lower = g_lo == g_hi ? *std::max_element(b, b + k)
+                       : *std::max_element(part[g_lo], part[g_lo] + count[g_lo]);
+}
+
+} // namespace
+
 double
 medianNear(const double* values,
            std::size_t n,
@@ -86,33 +198,25 @@ medianNear(const double* values,
 {
   if (n == 0)
     return 0.0;
-  const std::size_t hi_rank = n / 2, lo_rank = n % 2 ? n / 2 : n / 2 - 1;
-  buffer.resize(n);
-  if (hint > 0.0 && band > 0.0) {
-    // One branch-free sweep: count the values below the band and keep those
-    // inside it; when the middle ranks fall in the band, select there only.
-    const double lo = hint * (1.0 - band), hi = hint * (1.0 + band);
-    std::size_t below = 0, kept = 0;
-    double* b = buffer.data();
-    for (std::size_t i = 0; i < n; ++i) {
-      const double x = values[i];
-      b[kept] = x;
-      kept += static_cast<std::size_t>((x >= lo) & (x <= hi));
-      below += static_cast<std::size_t>(x < lo);
-    }
-    if (below <= lo_rank && hi_rank < below + kept) {
-      const std::size_t k = hi_rank - below;
-      std::nth_element(b, b + k, b + kept);
-      const double upper = b[k];
-      if (lo_rank == hi_rank)
-        return upper;
-      // Both middle ranks are in the band (below <= lo_rank), so k >= 1.
-      const double lower = *std::max_element(b, b + k);
-      return 0.5 * (lower + upper);
-    }
-  }
-  std::copy(values, values + n, buffer.begin());
-  return median(buffer);
+  double lower = 0.0, upper = 0.0;
+  middleValues(
+      values, n, hint * (1.0 - band), hint * (1.0 + band), buffer, lower, upper);
+  return 0.5 * (lower + upper);
+}
+
+double
+medianRootNear(const double* squares,
+               std::size_t n,
+               double hint,
+               double band,
+               std::vector<double>& buffer)
+{
+  if (n == 0)
+    return 0.0;
+  const double lo = hint * (1.0 - band), hi = hint * (1.0 + band);
+  double lower = 0.0, upper = 0.0;
+  middleValues(squares, n, lo * std::abs(lo), hi * hi, buffer, lower, upper);
+  return 0.5 * (std::sqrt(lower) + std::sqrt(upper));
 }
 
 void
@@ -184,6 +288,35 @@ stridedPairs(std::size_t m, std::size_t max_pairs, CurvatureWorkspace& ws)
   }
 }
 
+/// The pairs (j < k < m) whose key `(A_j + B_k) mod 2^32` is at most `cut`,
+/// row by row: the keep mask of a row in one vectorisable sweep, then the kept
+/// pairs from the mask eight at a time (k-major, j ascending).
+void
+maskedPairs(std::size_t m, std::uint32_t cut, CurvatureWorkspace& ws)
+{
+  const auto& keys = rankKeys();
+  thread_local std::vector<std::uint8_t> mask;
+  mask.assign(m + 8, 0);
+  const std::uint32_t* a = keys.a.data();
+  std::uint8_t* keep = mask.data();
+  for (std::size_t k = 1; k < m; ++k) {
+    const std::uint32_t bk = keys.b[k];
+    for (std::size_t j = 0; j < k; ++j)
+      keep[j] = static_cast<std::uint32_t>(a[j] + bk) <= cut;
+    for (std::size_t j0 = 0; j0 < k; j0 += 8) {
+      std::uint64_t word;
+      std::memcpy(&word, keep + j0, sizeof(word));
+      if (!word)
+        continue;
+      for (std::size_t j = j0; j < std::min(j0 + 8, k); ++j)
+        if (keep[j]) {
+          ws.pj.push_back(static_cast<std::uint16_t>(j));
+          ws.pk.push_back(static_cast<std::uint16_t>(k));
+        }
+    }
+  }
+}
+
 /// The pairs (j < k) of the first `m` points into `ws.pj`, `ws.pk` whose key
 /// `(A_j + B_k) mod 2^32`, as a fraction of 2^32, is below `max_pairs / all
 /// pairs`: a uniform subset, nested across rates, at one addition per pair.
@@ -195,18 +328,45 @@ hashedPairs(std::size_t m, std::size_t max_pairs, CurvatureWorkspace& ws)
                           ? 1.0
                           : static_cast<double>(max_pairs) / static_cast<double>(total);
   const auto& keys = rankKeys();
-  const bool all = rate >= 1.0 || m > keys.a.size();
-  const auto cut = static_cast<std::uint32_t>(std::min(rate, 1.0) * 4294967295.0);
-  ws.pj.reserve(
-      std::min(total, static_cast<std::size_t>(1.5 * rate * double(total)) + 64));
-  ws.pk.reserve(ws.pj.capacity());
-  for (std::size_t k = 1; k < m; ++k) {
-    const std::uint32_t bk = keys.b[all ? 0 : k];
-    for (std::size_t j = 0; j < k; ++j)
-      if (all || static_cast<std::uint32_t>(keys.a[j] + bk) <= cut) {
+  if (rate >= 1.0 || m > keys.a.size()) {
+    ws.pj.reserve(total);
+    ws.pk.reserve(total);
+    for (std::size_t k = 1; k < m; ++k)
+      for (std::size_t j = 0; j < k; ++j) {
         ws.pj.push_back(static_cast<std::uint16_t>(j));
         ws.pk.push_back(static_cast<std::uint16_t>(k));
       }
+    return;
+  }
+  // The subset depends on (m, max_pairs) alone and recurs for every point:
+  // kept per thread for regions up to kMemoPoints points (a few hundred pairs
+  // each).
+  constexpr std::size_t kMemoPoints = 2048;
+  struct Memo
+  {
+    std::size_t max_pairs{0};
+    std::vector<std::vector<std::uint16_t>> pj, pk;
+  };
+  thread_local Memo memo_tls;
+  Memo& memo = memo_tls;
+  if (memo.max_pairs != max_pairs) {
+    memo.max_pairs = max_pairs;
+    memo.pj.assign(kMemoPoints + 1, {});
+    memo.pk.assign(kMemoPoints + 1, {});
+  }
+  if (m <= kMemoPoints && !memo.pj[m].empty()) {
+    ws.pj = memo.pj[m];
+    ws.pk = memo.pk[m];
+    return;
+  }
+  const auto cut = static_cast<std::uint32_t>(rate * 4294967295.0);
+  ws.pj.reserve(
+      std::min(total, static_cast<std::size_t>(1.5 * rate * double(total)) + 64));
+  ws.pk.reserve(ws.pj.capacity());
+  maskedPairs(m, cut, ws);
+  if (m <= kMemoPoints) {
+    memo.pj[m] = ws.pj;
+    memo.pk[m] = ws.pk;
   }
 }
 
@@ -361,13 +521,13 @@ shapeOperator(const Eigen::Matrix<double, 3, 2>& G)
   return 0.5 * (S + S.transpose());
 }
 
-/// Residual norms |b - G a| of every sample into `r` (the normal component
-/// only in the three-row form).
+/// Squared residual norms |b - G a|^2 of every sample into `r2` (the normal
+/// component only in the three-row form).
 void
-residuals(const Eigen::Matrix<double, 3, 2>& G,
-          SampleEquation equation,
-          const CurvatureWorkspace& ws,
-          double* r)
+squaredResiduals(const Eigen::Matrix<double, 3, 2>& G,
+                 SampleEquation equation,
+                 const CurvatureWorkspace& ws,
+                 double* r2)
 {
   const double g00 = G(0, 0), g01 = G(0, 1), g10 = G(1, 0), g11 = G(1, 1),
                g20 = G(2, 0), g21 = G(2, 1);
@@ -382,7 +542,7 @@ residuals(const Eigen::Matrix<double, 3, 2>& G,
     const double ex = bx[s] - (g00 * ax[s] + g01 * ay[s]);
     const double ey = by[s] - (g10 * ax[s] + g11 * ay[s]);
     const double ez = zc * (bz[s] - (g20 * ax[s] + g21 * ay[s]));
-    r[s] = std::sqrt(ex * ex + ey * ey + ez * ez);
+    r2[s] = ex * ex + ey * ey + ez * ez;
   }
 }
 
@@ -460,6 +620,79 @@ solveSampleEquation(const CurvatureWorkspace& ws,
   return ne.solve(equation, G);
 }
 
+namespace {
+
+/// One IRLS sweep: the Geman-McClure weights of the squared residuals `r2`
+/// at scale `sigma` (0 beyond `trim` sigma), times the geometric weights,
+/// into `ws.gm`, `ws.w`, and the weighted normal equations. `(r2 / sigma) /
+/// sigma` rather than `r2 / sigma^2`: sigma may be as small as the smallest
+/// normal double (a plane), whose square is 0.
+void
+weighNormalEquations(const double* r2,
+                     std::size_t n,
+                     double sigma,
+                     double trim,
+                     CurvatureWorkspace& ws,
+                     NormalEquations& ne)
+{
+  const double inv = 1.0 / sigma, trim2 = trim * trim;
+  const double* ax = ws.ax.data();
+  const double* ay = ws.ay.data();
+  const double* bx = ws.bx.data();
+  const double* by = ws.by.data();
+  const double* bz = ws.bz.data();
+  const double* geo = ws.geo.data();
+  double* gms = ws.gm.data();
+  double* wts = ws.w.data();
+  // The weights first, in a loop without branches or sums (vectorised).
+  for (std::size_t s = 0; s < n; ++s) {
+    const double x2 = r2[s] * inv * inv;
+    const double d = 1.0 + x2;
+    const double q = 2.0 / (d * d);
+    const double gm = x2 > trim2 ? 0.0 : q;
+    gms[s] = gm;
+    wts[s] = geo[s] * gm;
+  }
+  // Then the sums, two samples at a time in two fixed lanes (so the same for
+  // any thread count), the odd last one after.
+  using A2 = Eigen::Array2d;
+  using M2 = Eigen::Map<const A2>;
+  A2 m00 = A2::Zero(), m01 = m00, m11 = m00, r0x = m00, r0y = m00, r0z = m00, r1x = m00,
+     r1y = m00, r1z = m00;
+  std::size_t count = 0, s = 0;
+  for (; s + 1 < n; s += 2) {
+    const A2 wt = M2(wts + s), x = M2(ax + s), y = M2(ay + s);
+    const A2 wx = wt * x, wy = wt * y;
+    m00 += wx * x;
+    m01 += wx * y;
+    m11 += wy * y;
+    r0x += wx * M2(bx + s);
+    r0y += wx * M2(by + s);
+    r0z += wx * M2(bz + s);
+    r1x += wy * M2(bx + s);
+    r1y += wy * M2(by + s);
+    r1z += wy * M2(bz + s);
+    count += static_cast<std::size_t>((wt > 0.0).count());
+  }
+  ne = NormalEquations();
+  ne.m00 = m00.sum();
+  ne.m01 = m01.sum();
+  ne.m11 = m11.sum();
+  ne.r0x = r0x.sum();
+  ne.r0y = r0y.sum();
+  ne.r0z = r0z.sum();
+  ne.r1x = r1x.sum();
+  ne.r1y = r1y.sum();
+  ne.r1z = r1z.sum();
+  if (s < n) {
+    ne.add(wts[s], ax[s], ay[s], bx[s], by[s], bz[s]);
+    count += wts[s] > 0.0;
+  }
+  ne.count = count;
+}
+
+} // namespace
+
 FitResult
 robustFit(const Eigen::Matrix<double, 3, 2>& initial,
           const RobustCurvatureOptions& opt,
@@ -487,38 +720,19 @@ robustFit(const Eigen::Matrix<double, 3, 2>& initial,
   Eigen::Matrix2d S_old = shapeOperator(fit.G);
   bool have_weights = false;
   double previous_median = median_hint;
-  const double* ax = ws.ax.data();
-  const double* ay = ws.ay.data();
-  const double* bx = ws.bx.data();
-  const double* by = ws.by.data();
-  const double* bz = ws.bz.data();
-  const double* r = ws.r.data();
+  const double* r2 = ws.r.data(); // squared residual norms
   for (int it = 0; it < std::max(opt.max_iterations, 1); ++it) {
-    residuals(fit.G, opt.sample_equation, ws, ws.r.data());
+    squaredResiduals(fit.G, opt.sample_equation, ws, ws.r.data());
     // The median by selection; from the second iteration on, within a band
     // around the previous one (exact either way, just fewer values to select
     // from).
     if (!(fixed_sigma > 0.0))
-      previous_median = medianNear(r, n, previous_median, 0.2, ws.scratch);
+      previous_median = medianRootNear(r2, n, previous_median, 0.2, ws.scratch);
     const double sigma = fixed_sigma > 0.0
                              ? std::max(fixed_sigma, sigma_floor)
                              : std::max(1.4826 * previous_median, sigma_floor);
-    // Weights and the normal equations in one sweep.
-    const double inv = 1.0 / sigma, cut = opt.trim * sigma;
     NormalEquations ne;
-    for (std::size_t s = 0; s < n; ++s) {
-      double gm = 0.0;
-      if (!(r[s] > cut)) {
-        const double x = r[s] * inv;
-        const double d = 1.0 + x * x;
-        gm = 2.0 / (d * d);
-      }
-      ws.gm[s] = gm;
-      const double wt = ws.geo[s] * gm;
-      ws.w[s] = wt;
-      ne.add(wt, ax[s], ay[s], bx[s], by[s], bz[s]); // w = 0 adds nothing
-      ne.count += wt > 0.0;
-    }
+    weighNormalEquations(r2, n, sigma, opt.trim, ws, ne);
     Eigen::Matrix<double, 3, 2> G_new;
     if (ne.count < 2 || !ne.solve(opt.sample_equation, G_new)) {
       if (!have_weights)

@@ -699,9 +699,38 @@ TEST(RobustCurvatureEstimation, MedianBySelection)
       x = dist(rng);
     std::vector<double> copy = v;
     const double exact = locus::detail::median(copy);
-    for (double hint : {0.0, exact, 0.9 * exact, 1.3 * exact, 10.0 * exact})
+    for (double hint :
+         {0.0, exact, 0.9 * exact, 1.3 * exact, 10.0 * exact, 0.01 * exact})
       EXPECT_DOUBLE_EQ(locus::detail::medianNear(v.data(), n, hint, 0.2, buffer), exact)
           << n << " " << hint;
+    // From the squares: the median of their roots, to the last bit.
+    std::vector<double> squares(n);
+    for (std::size_t i = 0; i < n; ++i)
+      squares[i] = v[i] * v[i];
+    for (double hint : {0.0, exact, 0.9 * exact, 1.3 * exact, 10.0 * exact})
+      EXPECT_EQ(locus::detail::medianRootNear(squares.data(), n, hint, 0.2, buffer),
+                exact)
+          << n << " " << hint;
+  }
+  // Ties and runs of equal values (the selection must not degrade or hang):
+  // all equal, two values, many zeros, sorted and reversed input.
+  for (std::size_t n : {2u, 17u, 300u, 5000u}) {
+    std::vector<std::vector<double>> cases(5, std::vector<double>(n));
+    for (std::size_t i = 0; i < n; ++i) {
+      cases[0][i] = 0.25;
+      cases[1][i] = i % 2 ? 1.0 : 2.0;
+      cases[2][i] = i < 2 * n / 3 ? 0.0 : double(i);
+      cases[3][i] = double(i);
+      cases[4][i] = double(n - i);
+    }
+    for (auto& v : cases) {
+      std::vector<double> copy = v;
+      const double exact = locus::detail::median(copy);
+      for (double hint : {0.0, exact + 0.5, 1.0})
+        EXPECT_DOUBLE_EQ(locus::detail::medianNear(v.data(), n, hint, 0.2, buffer),
+                         exact)
+            << n << " " << hint;
+    }
   }
 }
 

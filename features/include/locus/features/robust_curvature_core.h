@@ -149,14 +149,24 @@ LOCUS_EXPORTS FitResult robustFit(const Eigen::Matrix<double, 3, 2>& initial,
                                   double median_hint = 0.0);
 
 /// \brief The same median of `values` (not reordered; `buffer` is scratch),
-/// found faster when `hint` (> 0) is close to it: one branch-free sweep keeps
-/// the values within `hint (1 +- band)`, and when the middle ranks fall among
-/// them the selection runs on those alone; otherwise on all.
+/// found faster when `hint` (> 0) is close to it: one branch-free sweep splits
+/// the values into those below, within and above `hint (1 +- band)`, and the
+/// selection runs on the part that holds each middle rank (the band alone
+/// when the hint is good).
 LOCUS_EXPORTS double medianNear(const double* values,
                                 std::size_t n,
                                 double hint,
                                 double band,
                                 std::vector<double>& buffer);
+
+/// \brief The median of the square roots of `squares` (>= 0; not reordered),
+/// as medianNear with `hint` and `band` on the roots: the residual norms' median
+/// from their squares, one square root per middle value.
+LOCUS_EXPORTS double medianRootNear(const double* squares,
+                                    std::size_t n,
+                                    double hint,
+                                    double band,
+                                    std::vector<double>& buffer);
 
 /// \brief Second half of estimatePoint once the candidates are known
 /// (non-template). `region` holds the points within the largest radius the
@@ -298,6 +308,7 @@ estimatePoint(const Eigen::Vector3d& normal,
                   boundary,
                   h_i))
     return false;
+  minimum.reserve(ws.chosen.size()); // exact sizes: these rows are kept
   for (int c : ws.chosen)
     minimum.push_back(candidates[static_cast<std::size_t>(c)].index);
   region_of(maxRegionFactor(opt) * h_i, region, kMaxRegionPoints);
@@ -320,6 +331,7 @@ estimatePoint(const Eigen::Vector3d& normal,
                           region_weights,
                           final_pass))
     return false;
+  region_indices.reserve(used);
   for (std::size_t j = 0; j < used; ++j)
     region_indices.push_back(region[j].index);
   if (final_pass && opt.umbilic_rule == UmbilicRule::Significance &&

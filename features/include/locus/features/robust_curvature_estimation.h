@@ -222,12 +222,12 @@ public:
   struct SortKey
   {
     double d2;
-    std::uint32_t index, position;
+    std::uint32_t index;
   };
   struct Scratch
   {
     detail::CurvatureWorkspace ws;
-    std::vector<detail::Neighbour> candidates, region, sorted;
+    std::vector<detail::Neighbour> candidates, region;
     std::vector<SortKey> keys;
     pcl::Indices nn, ri;
     std::vector<float> d2, rd2;

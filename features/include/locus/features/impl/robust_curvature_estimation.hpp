@@ -160,10 +160,12 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computePointCurvature(
   auto& candidates = scratch.candidates;
   std::size_t self = index;
   // Valid neighbours (finite position and normal, not the centre), sorted by
-  // distance with ties broken by index, whatever order the search returns.
+  // distance with ties broken by index, whatever order the search returns:
+  // the (distance, index) keys are sorted, then the neighbours made in order.
   const auto gather = [&](const pcl::Indices& ids,
                           std::vector<detail::Neighbour>& out) {
-    out.clear();
+    auto& keys = scratch.keys;
+    keys.clear();
     for (const auto id : ids) {
       const auto j = static_cast<std::size_t>(id);
       if (j == self)
@@ -171,24 +173,19 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computePointCurvature(
       const auto& s = (*surface_)[j];
       if (!pcl::isXYZFinite(s) || !normals[j].allFinite())
         continue;
-      out.push_back(detail::Neighbour{Eigen::Vector3d(s.x, s.y, s.z) - centre,
-                                      normals[j],
-                                      static_cast<std::uint32_t>(j)});
+      const Eigen::Vector3d p = Eigen::Vector3d(s.x, s.y, s.z) - centre;
+      keys.push_back({p.squaredNorm(), static_cast<std::uint32_t>(j)});
     }
-    // Sorted through (distance, index) keys: cheaper to move than neighbours.
-    auto& keys = scratch.keys;
-    keys.clear();
-    for (std::size_t t = 0; t < out.size(); ++t)
-      keys.push_back(
-          {out[t].p.squaredNorm(), out[t].index, static_cast<std::uint32_t>(t)});
     std::sort(keys.begin(), keys.end(), [](const SortKey& a, const SortKey& b) {
       return a.d2 < b.d2 || (a.d2 == b.d2 && a.index < b.index);
     });
-    auto& sorted = scratch.sorted;
-    sorted.clear();
-    for (const SortKey& k : keys)
-      sorted.push_back(out[k.position]);
-    out.swap(sorted);
+    out.clear();
+    out.reserve(keys.size());
+    for (const SortKey& k : keys) {
+      const auto& s = (*surface_)[k.index];
+      out.push_back(detail::Neighbour{
+          Eigen::Vector3d(s.x, s.y, s.z) - centre, normals[k.index], k.index});
+    }
   };
   // Neighbours from cached (already validated and sorted) indices.
   const auto recall = [&](const std::vector<std::uint32_t>& ids,
@@ -232,6 +229,7 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computePointCurvature(
     }
     if (cache) {
       cache->candidates.clear();
+      cache->candidates.reserve(candidates.size());
       for (const auto& c : candidates)
         cache->candidates.push_back(c.index);
     }
@@ -246,11 +244,12 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computePointCurvature(
           // and keep it (not the umbilic test's wide regions: the last pass's,
           // used once).
           const bool keep = cache && max_points <= detail::kMaxRegionPoints;
-          const double searched = keep ? 1.25 * radius : radius;
+          const double searched = keep ? 1.1 * radius : radius;
           tree_->radiusSearch(q, searched, scratch.ri, scratch.rd2);
           gather(scratch.ri, out);
           if (keep) {
             cache->region.clear();
+            cache->region.reserve(out.size());
             for (const auto& c : out)
               cache->region.push_back(c.index);
             cache->radius = searched;
