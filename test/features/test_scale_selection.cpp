@@ -15,6 +15,7 @@
 #include <numeric>
 #include <random>
 #include <string>
+#include <thread>
 #include <vector>
 
 using namespace locus_test;
@@ -162,6 +163,64 @@ TEST(ScaleSelection, HashedSamplesAreNested)
   EXPECT_GT(inner, 0u);
   // Deterministic: the same call, the same pairs.
   EXPECT_EQ(pairs(160), large);
+}
+
+// Each thread keeps the hashed subsets by region size (they depend on the
+// size and max_pairs alone): whatever this thread computed before, with other
+// max_pairs, its pairs are those of a fresh thread; regions beyond the kept
+// sizes (2048 points) too.
+TEST(ScaleSelection, KeptPairSubsetsAreThoseOfAFreshThread)
+{
+  std::vector<locus::detail::Neighbour> region;
+  for (std::uint32_t j = 0; j < 2100; ++j) {
+    const double r = 0.05 * std::sqrt(double(j));
+    const double a = 2.399963 * j;
+    region.push_back({Eigen::Vector3d(r * std::cos(a), r * std::sin(a), 0.0),
+                      Eigen::Vector3d::UnitZ(),
+                      j});
+  }
+  const Eigen::Vector3d u = Eigen::Vector3d::UnitX(), v = Eigen::Vector3d::UnitY(),
+                        w = Eigen::Vector3d::UnitZ();
+  using Pairs = std::vector<std::pair<std::uint16_t, std::uint16_t>>;
+  const auto pairs = [&](std::size_t m, std::size_t max_pairs) {
+    locus::detail::CurvatureWorkspace ws;
+    locus::detail::buildSamples(region,
+                                m,
+                                u,
+                                v,
+                                w,
+                                0.05,
+                                1.0,
+                                max_pairs,
+                                ws,
+                                locus::detail::PairSubset::Hashed);
+    Pairs out;
+    for (std::size_t s = 0; s < ws.size(); ++s)
+      out.emplace_back(ws.pj[s], ws.pk[s]);
+    return out;
+  };
+  const std::vector<std::size_t> sizes{45, 160, 2100};
+  const std::vector<std::size_t> budgets{300, 100, 300, 0};
+  std::vector<Pairs> here;
+  for (std::size_t b : budgets)
+    for (std::size_t m : sizes)
+      if (b > 0 || m < 200) // all pairs of 2100 points: too many for a uint16 row
+        here.push_back(pairs(m, b));
+  for (std::size_t t = 0; t < 2; ++t) { // twice: the second time from memory
+    std::size_t c = 0;
+    for (std::size_t b : budgets)
+      for (std::size_t m : sizes) {
+        if (!(b > 0 || m < 200))
+          continue;
+        Pairs fresh;
+        std::thread([&] { fresh = pairs(m, b); }).join();
+        EXPECT_EQ(pairs(m, b), fresh) << m << " " << b;
+        EXPECT_EQ(here[c++], fresh) << m << " " << b;
+        if (b > 0 && m > 20) {
+          EXPECT_NEAR(double(fresh.size()), double(b), 0.25 * double(b) + 10.0);
+        }
+      }
+  }
 }
 
 // The second pass fits at the first pass's choice smoothed: the median of
