@@ -1420,6 +1420,7 @@ widenShapeTest(const std::vector<Neighbour>& region,
   std::size_t m = used;
   thread_local std::vector<NormalEquations> per_point;
   CurvatureRecord previous = record;
+  double last_sigma = std::isfinite(record.sigma) ? double(record.sigma) : 0.0;
   while (keep && radius < max_radius * (1.0 - 1e-12)) {
     const double next_radius = std::min(radius * opt.umbilic_growth, max_radius);
     const std::size_t next_m = regionPrefix(region, next_radius);
@@ -1431,7 +1432,10 @@ widenShapeTest(const std::vector<Neighbour>& region,
     const auto pairs = static_cast<std::size_t>(static_cast<double>(opt.max_pairs) *
                                                 radius / (opt.region_factor * h_i));
     buildSamples(region, next_m, u, v, w, h_i, opt.geometric_floor, pairs, ws);
-    const FitResult next = ws.size() >= 3 ? robustFit(G, opt, ws) : FitResult();
+    // The narrower fit's residual scale speeds the first median (the same
+    // median either way).
+    const FitResult next =
+        ws.size() >= 3 ? robustFit(G, opt, ws, 0.0, last_sigma / 1.4826) : FitResult();
     Eigen::Matrix3d cov;
     if (!next.ok ||
         !jackknifeShapeCovariance(ws, next_m, opt.sample_equation, per_point, cov))
@@ -1444,6 +1448,7 @@ widenShapeTest(const std::vector<Neighbour>& region,
     previous = wider;
     keep &= shapeFlags(wider, spacing, opt);
     G = next.G;
+    last_sigma = next.sigma;
     m = next_m;
   }
   record.flags = (record.flags & ~kShape) | keep;
