@@ -159,7 +159,8 @@ middleValues(const double* values,
     part[0][count[0]] = x;
     part[1][count[1]] = x;
     part[2][count[2]] = x;
-    const std::size_t below = x<lo, above = x> hi;
+    const auto below = static_cast<std::size_t>(x < lo);
+    const auto above = static_cast<std::size_t>(x > hi);
     count[0] += below;
     count[2] += above;
     count[1] += 1 - below - above;
@@ -319,7 +320,8 @@ maskedPairs(std::size_t m, std::uint32_t cut, CurvatureWorkspace& ws)
 
 /// The pairs (j < k) of the first `m` points into `ws.pj`, `ws.pk` whose key
 /// `(A_j + B_k) mod 2^32`, as a fraction of 2^32, is below `max_pairs / all
-/// pairs`: a uniform subset, nested across rates, at one addition per pair.
+/// pairs`: a uniform subset, nested across rates, at one addition per pair
+/// (maskedPairs), and once per thread for each region size.
 void
 hashedPairs(std::size_t m, std::size_t max_pairs, CurvatureWorkspace& ws)
 {
@@ -644,7 +646,7 @@ weighNormalEquations(const double* r2,
   const double* geo = ws.geo.data();
   double* gms = ws.gm.data();
   double* wts = ws.w.data();
-  // The weights first, in a loop without branches or sums (vectorised).
+  // The weights first, in a loop of their own (no sums to carry).
   for (std::size_t s = 0; s < n; ++s) {
     const double x2 = r2[s] * inv * inv;
     const double d = 1.0 + x2;
