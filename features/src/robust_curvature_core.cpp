@@ -330,6 +330,8 @@ hashedPairs(std::size_t m, std::size_t max_pairs, CurvatureWorkspace& ws)
                           ? 1.0
                           : static_cast<double>(max_pairs) / static_cast<double>(total);
   const auto& keys = rankKeys();
+  // Every pair when there are few; also past the key table (8192 points),
+  // which the ladder's regions (at most kMaxRegionPoints) never reach.
   if (rate >= 1.0 || m > keys.a.size()) {
     ws.pj.reserve(total);
     ws.pk.reserve(total);
@@ -563,15 +565,14 @@ jackknifeShapeCovariance(const CurvatureWorkspace& ws,
 {
   NormalEquations total;
   per_point.assign(m, NormalEquations());
-  // The samples from the per-point frame coordinates and the pairs.
+  // Each sample into the sums of both its points (ws.pj, ws.pk).
   for (std::size_t s = 0; s < ws.size(); ++s) {
     const double w = ws.w[s];
     if (!(w > 0.0))
       continue;
     const std::size_t j = ws.pj[s], k = ws.pk[s];
-    const double x = ws.qx[k] - ws.qx[j], y = ws.qy[k] - ws.qy[j];
-    const double bx = ws.mx[k] - ws.mx[j], by = ws.my[k] - ws.my[j],
-                 bz = ws.mz[k] - ws.mz[j];
+    const double x = ws.ax[s], y = ws.ay[s], bx = ws.bx[s], by = ws.by[s],
+                 bz = ws.bz[s];
     total.add(w, x, y, bx, by, bz);
     for (const std::size_t p : {j, k}) {
       per_point[p].add(w, x, y, bx, by, bz);
@@ -1039,6 +1040,25 @@ namespace {
 /// scale_count is validated against it).
 constexpr std::size_t kMaxScales = 16;
 
+/// A rung's samples (and their pairs) held outside the workspace.
+struct SampleSet
+{
+  std::vector<double> ax, ay, bx, by, bz, geo;
+  std::vector<std::uint16_t> pj, pk;
+  /// Exchanges these with the workspace's samples.
+  void swap(CurvatureWorkspace& ws)
+  {
+    ws.ax.swap(ax);
+    ws.ay.swap(ay);
+    ws.bx.swap(bx);
+    ws.by.swap(by);
+    ws.bz.swap(bz);
+    ws.geo.swap(geo);
+    ws.pj.swap(pj);
+    ws.pk.swap(pk);
+  }
+};
+
 /// One rung of the scale ladder: the fit over the first `m` region points
 /// (its `n` hashed samples), its shape operator `s`, the inverse of its
 /// weighted normal matrix `Minv` (2x2, final weights), the weighted residual
@@ -1212,21 +1232,12 @@ selectScale(const std::vector<Neighbour>& region,
   std::array<Rung, kMaxScales> rungs;
   ws.keep_w.clear();
   ws.keep_gm.clear();
-  // The samples of the last accepted rung, swapped out of `ws` while larger
-  // rungs are tried (no rebuild at the end).
-  thread_local std::vector<double> kax, kay, kbx, kby, kbz, kgeo;
-  thread_local std::vector<std::uint16_t> kpj, kpk;
-  std::size_t kept_rung = kMaxScales;
-  const auto swapSamples = [&]() {
-    ws.ax.swap(kax);
-    ws.ay.swap(kay);
-    ws.bx.swap(kbx);
-    ws.by.swap(kby);
-    ws.bz.swap(kbz);
-    ws.geo.swap(kgeo);
-    ws.pj.swap(kpj);
-    ws.pk.swap(kpk);
-  };
+  // Samples swapped out of `ws` while other rungs are built: the reference
+  // rung's (fitted first, tested in its turn) and the last accepted rung's
+  // (the chosen one at the end). No rung is built twice.
+  thread_local SampleSet kept_tls, reference_tls;
+  SampleSet& kept = kept_tls;
+  SampleSet& reference = reference_tls;
   std::size_t ref = 0;
   for (std::size_t s = 0; s < S; ++s) {
     Rung& r = rungs[s];
@@ -1237,9 +1248,9 @@ selectScale(const std::vector<Neighbour>& region,
       ref = s;
   }
   fitRung(rungs[ref], region, w, u, v, h_i, G0, 0.0, 0.0, opt, ws);
-  std::size_t built = ref; // the rung whose samples ws holds
   if (!rungs[ref].fit.ok)
     return false;
+  reference.swap(ws);
   const double pooled = rungs[ref].fit.sigma;
   std::array<std::size_t, kMaxScales> accepted;
   std::size_t n_accepted = 0;
@@ -1260,7 +1271,6 @@ selectScale(const std::vector<Neighbour>& region,
               pooled / 1.4826,
               opt,
               ws);
-      built = s;
     }
     if (!r.ok) {
       if (n_accepted == 0)
@@ -1276,18 +1286,14 @@ selectScale(const std::vector<Neighbour>& region,
     if (!ok)
       break;
     accepted[n_accepted++] = s;
-    if (built != s) // the reference rung, fitted first: its samples again
-      rungSamples(region, r.m, w, u, v, h_i, opt, ws);
-    swapSamples(); // keep this rung's samples; the next build refills ws
-    kept_rung = s;
+    if (s == ref)
+      reference.swap(ws); // its samples back, from where they waited
+    kept.swap(ws);        // keep this rung's samples; the next build refills ws
   }
   if (n_accepted == 0)
     return false;
   chosen = rungs[accepted[n_accepted - 1]];
-  // The chosen rung's samples back into ws (the last accepted is the one
-  // kept); the frame coordinates of the last build cover its points.
-  if (kept_rung == accepted[n_accepted - 1])
-    swapSamples();
+  kept.swap(ws); // the chosen (last accepted) rung's samples back into ws
   ws.w.assign(ws.keep_w.begin() + chosen.offset,
               ws.keep_w.begin() + chosen.offset + chosen.n);
   ws.gm.assign(ws.keep_gm.begin() + chosen.offset,
