@@ -734,6 +734,59 @@ TEST(RobustCurvatureEstimation, MedianBySelection)
   }
 }
 
+// The IRLS sweep: the final tensor solves the normal equations of the final
+// weights (summed in two lanes plus an odd last sample: odd and even sample
+// counts), each weight is the geometric weight times a Geman-McClure factor
+// in [0, 2], and a plane's zero residuals (residual scale at its floor, the
+// smallest normal double) give full, finite weights.
+TEST(RobustCurvatureEstimation, IrlsWeightsAndTensorAgree)
+{
+  std::mt19937 rng(5);
+  std::normal_distribution<double> g(0.0, 1.0);
+  const Eigen::Vector3d u = Eigen::Vector3d::UnitX(), v = Eigen::Vector3d::UnitY(),
+                        w = Eigen::Vector3d::UnitZ();
+  for (const double noise : {0.0, 0.02})
+    for (const std::size_t m : {25u, 26u, 60u}) {
+      std::vector<locus::detail::Neighbour> region;
+      for (std::uint32_t j = 0; j < m; ++j) {
+        const double r = 0.05 * std::sqrt(double(j)), a = 2.399963 * j;
+        const double x = r * std::cos(a), y = r * std::sin(a);
+        // A paraboloid z = (x^2 + 2 y^2) / 2 (its normal -(x, 2y, -1)), or a
+        // plane without noise.
+        const double c = noise > 0.0 ? 1.0 : 0.0;
+        const Eigen::Vector3d n =
+            Eigen::Vector3d(-c * x + noise * g(rng), -2 * c * y + noise * g(rng), 1.0)
+                .normalized();
+        region.push_back({Eigen::Vector3d(x, y, 0.5 * c * (x * x + 2 * y * y)), n, j});
+      }
+      locus::detail::CurvatureWorkspace ws;
+      locus::detail::buildSamples(region, m, u, v, w, 0.05, 1.0, 0, ws);
+      locus::RobustCurvatureOptions opt;
+      const auto fit =
+          locus::detail::robustFit(Eigen::Matrix<double, 3, 2>::Zero(), opt, ws);
+      ASSERT_TRUE(fit.ok) << m;
+      ASSERT_TRUE(fit.G.allFinite()) << m;
+      for (std::size_t s = 0; s < ws.size(); ++s) {
+        ASSERT_TRUE(std::isfinite(ws.w[s]));
+        EXPECT_GE(ws.gm[s], 0.0);
+        EXPECT_LE(ws.gm[s], 2.0);
+        EXPECT_DOUBLE_EQ(ws.w[s], ws.geo[s] * ws.gm[s]);
+        if (noise == 0.0) { // a plane: no residual, full weight
+          EXPECT_DOUBLE_EQ(ws.gm[s], 2.0);
+        }
+      }
+      Eigen::Matrix<double, 3, 2> G;
+      ASSERT_TRUE(
+          locus::detail::solveSampleEquation(ws, ws.w.data(), opt.sample_equation, G));
+      EXPECT_LT((G - fit.G).norm(), 1e-9 * std::max(1.0, fit.G.norm())) << m;
+      if (noise == 0.0) {
+        EXPECT_LT(fit.G.norm(), 1e-12);
+      } else { // the paraboloid's shape operator diag(1, 2), roughly
+        EXPECT_NEAR(fit.G(1, 1) / fit.G(0, 0), 2.0, 0.5) << m;
+      }
+    }
+}
+
 // ---- Options -----------------------------------------------------------------
 
 namespace {
