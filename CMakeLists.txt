@@ -20,6 +20,10 @@ option(LOCUS_BUILD_EXAMPLES "Build the example programs (examples/)" ON)
 option(LOCUS_BUILD_BENCHMARKS "Build the benchmarks" OFF)
 option(LOCUS_WARNINGS_AS_ERRORS "Treat compiler warnings as errors" OFF)
 option(LOCUS_USE_CCACHE "Use ccache when it is installed" ON)
+# Reliability builds (docs/reliability.md): sanitizers on LOCUS's own code
+# (e.g. "address,undefined" or "thread"), and the libFuzzer targets (clang).
+set(LOCUS_SANITIZE "" CACHE STRING "Sanitizers for LOCUS's targets (-fsanitize=...)")
+option(LOCUS_BUILD_FUZZERS "Build the libFuzzer targets of test/fuzz (clang only)" OFF)
 
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(LocusHelpers)
@@ -31,6 +35,8 @@ if(LOCUS_USE_CCACHE)
     set(CMAKE_C_COMPILER_LAUNCHER "${LOCUS_CCACHE}")
   endif()
 endif()
+
+include(LocusSanitizers)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
@@ -76,6 +82,9 @@ if(LOCUS_BUILD_TESTS)
 endif()
 if(LOCUS_BUILD_BENCHMARKS)
   add_subdirectory(bench)
+endif()
+if(LOCUS_BUILD_FUZZERS)
+  add_subdirectory(test/fuzz)
 endif()
 
 # Package config for find_package(locus).

@@ -29,6 +29,11 @@ function(locus_add_module name)
   target_link_libraries(${target} PUBLIC ${ARG_DEPENDS})
   target_compile_definitions(${target} PRIVATE LOCUS_BUILDING_LIBRARY)
   locus_set_warnings(${target})
+  if(LOCUS_BUILD_FUZZERS AND NOT name MATCHES "^(common|io)$")
+    # The numeric stages keep edge coverage but not comparison tracing, which
+    # costs 3x in their loops and guides only the parsers' fuzzing.
+    target_compile_options(${target} PRIVATE -fno-sanitize-coverage=trace-cmp)
+  endif()
   install(TARGETS ${target} EXPORT locusTargets
           ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
           LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}

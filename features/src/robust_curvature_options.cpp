@@ -14,6 +14,7 @@ checkOptions(const RobustCurvatureOptions& o, OptionCheck& check, const char* pr
   check.atLeast("candidates", o.candidates, 3);
   check.positive("boundary_radius", o.boundary_radius);
   check.positive("region_factor", o.region_factor);
+  check.inRange("max_opposed_normals", o.max_opposed_normals, 0.0, 1.0);
   check.atLeast("max_iterations", o.max_iterations, 1);
   check.nonNegative("tolerance", o.tolerance);
   check.positive("trim", o.trim);

@@ -36,17 +36,17 @@ scratchDir(const std::string& prefix, const std::string& name)
   return dir;
 }
 
-/// Runs `LOCUS_TOOL args` through the shell with stdin closed.
+/// Runs a shell command line with stdin closed and captures its output.
 inline CliResult
-runLocus(const std::string& args)
+runCommand(const std::string& command_line)
 {
   static int counter = 0;
   const auto dir = std::filesystem::temp_directory_path();
   const std::string tag = std::to_string(::getpid()) + "_" + std::to_string(counter++);
   const std::string out = (dir / ("locus_cli_out_" + tag)).string();
   const std::string err = (dir / ("locus_cli_err_" + tag)).string();
-  const std::string cmd = std::string("'") + LOCUS_TOOL + "' " + args +
-                          " </dev/null >'" + out + "' 2>'" + err + "'";
+  const std::string cmd =
+      "{ " + command_line + "; } </dev/null >'" + out + "' 2>'" + err + "'";
   const int status = std::system(cmd.c_str());
   CliResult r;
   r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
@@ -55,6 +55,13 @@ runLocus(const std::string& args)
   std::filesystem::remove(out);
   std::filesystem::remove(err);
   return r;
+}
+
+/// Runs `LOCUS_TOOL args` through the shell with stdin closed.
+inline CliResult
+runLocus(const std::string& args)
+{
+  return runCommand(std::string("'") + LOCUS_TOOL + "' " + args);
 }
 
 /// Number of lines of a text.

@@ -44,6 +44,28 @@ OptionCheck::fail(const std::string& what)
 }
 
 OptionCheck&
+OptionCheck::indices(const std::vector<int>* indices,
+                     std::size_t n,
+                     bool allow_duplicates)
+{
+  if (!indices)
+    return *this;
+  std::vector<bool> seen(allow_duplicates ? 0 : n, false);
+  for (const int i : *indices) {
+    if (i < 0 || static_cast<std::size_t>(i) >= n)
+      return fail("setIndices(): index " + std::to_string(i) +
+                  " is outside the cloud (" + std::to_string(n) + " points)");
+    if (!allow_duplicates) {
+      if (seen[static_cast<std::size_t>(i)])
+        return fail("setIndices(): index " + std::to_string(i) +
+                    " is given twice (each point at most once)");
+      seen[static_cast<std::size_t>(i)] = true;
+    }
+  }
+  return *this;
+}
+
+OptionCheck&
 OptionCheck::positive(const char* name, double value)
 {
   return require(std::isfinite(value) && value > 0.0, name, value, "finite and > 0");

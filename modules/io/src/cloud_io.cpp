@@ -545,6 +545,17 @@ readOff(const std::string& path,
   }
   if (counts.size() < 2 || counts[0] < 0 || counts[1] < 0)
     return fail(error, lineRef(path, line_no) + ": expected vertex and face counts");
+  // Each vertex and face takes at least two bytes of the file: a count beyond
+  // that is a lie, refused before anything is allocated (or a double too
+  // large for an integer is converted).
+  std::error_code size_error;
+  const double bytes = double(fs::file_size(path, size_error));
+  for (int k = 0; k < 2; ++k)
+    if (counts[std::size_t(k)] != std::floor(counts[std::size_t(k)]) ||
+        counts[std::size_t(k)] > bytes / 2)
+      return fail(error,
+                  lineRef(path, line_no) + ": the " + (k == 0 ? "vertex" : "face") +
+                      " count is not a whole number the file can hold");
   const auto nv = static_cast<std::size_t>(counts[0]);
   const auto nf = static_cast<std::size_t>(counts[1]);
   if (nv == 0)
@@ -590,7 +601,8 @@ readOff(const std::string& path,
       continue;
     if (!parseNumbers(line, v, bad))
       return fail(error, lineRef(path, line_no) + ": bad face '" + bad + "'");
-    if (v.empty() || v[0] < 3 || v.size() < 1 + static_cast<std::size_t>(v[0]))
+    if (v.empty() || v[0] < 3 || v[0] != std::floor(v[0]) ||
+        double(v.size()) < 1.0 + v[0])
       return fail(error, lineRef(path, line_no) + ": bad face");
     pcl::Vertices face;
     for (std::size_t k = 1; k <= static_cast<std::size_t>(v[0]); ++k) {
@@ -691,11 +703,21 @@ validatePcd(const std::string& path, std::string* error)
     return fail(error, path + ": not a valid PCD header (field counts disagree)");
   for (std::size_t i = 0; i < n_fields; ++i) {
     const long long c = counts.empty() ? 1 : counts[i];
-    if (sizes[i] <= 0 || c <= 0)
+    // SIZE is 1, 2, 4 or 8 bytes; a COUNT beyond 2^24 is no real field (and
+    // the products below must not overflow).
+    if (sizes[i] <= 0 || sizes[i] > 8 || c <= 0 || c > (1ll << 24))
       return fail(error, path + ": not a valid PCD header (bad SIZE or COUNT)");
     point_step += static_cast<std::size_t>(sizes[i] * c);
   }
-  if (width >= 0 && width * height != points)
+  // PCL keeps WIDTH and HEIGHT in 32 bits: larger is a lie (and the product of
+  // two such values cannot overflow).
+  const long long k32 = 1ll << 32;
+  if (width >= k32 || height < 0 || height >= k32)
+    return fail(error,
+                path + ": not a valid PCD header (WIDTH or HEIGHT out of range)");
+  if (width >= 0 && static_cast<unsigned long long>(width) *
+                            static_cast<unsigned long long>(height) !=
+                        static_cast<unsigned long long>(points))
     return fail(error, path + ": not a valid PCD header (WIDTH x HEIGHT != POINTS)");
   if (points == 0)
     return fail(error, path + ": the file holds no points");
@@ -1026,9 +1048,12 @@ chooseShift(const Eigen::AlignedBox3d& bounds,
     return Eigen::Vector3d::Zero();
   const double unit = options.auto_round > 0 ? options.auto_round : 1.0;
   Eigen::Vector3d shift;
-  for (int k = 0; k < 3; ++k)
-    shift[k] = std::round(bounds.center()[k] / unit) * unit;
-  return shift;
+  for (int k = 0; k < 3; ++k) // halves first: the sum may overflow
+    shift[k] =
+        std::round((0.5 * bounds.min()[k] + 0.5 * bounds.max()[k]) / unit) * unit;
+  // Coordinates near the double range's end give no usable shift: none (the
+  // points beyond float's range become non-finite points).
+  return shift.allFinite() ? shift : Eigen::Vector3d::Zero();
 }
 
 bool

@@ -2,12 +2,14 @@
 #include <locus/io/cloud_io.h>
 
 #include "io_detail.h"
+#include "readers.h"
 
+#include <pcl/common/io.h>
 #include <pcl/console/print.h>
+#include <pcl/conversions.h>
 #include <pcl/io/obj_io.h>
 #include <pcl/io/ply_io.h>
 #include <pcl/io/vtk_io.h>
-#include <pcl/io/vtk_lib_io.h>
 
 #include <fstream>
 #include <string>
@@ -50,30 +52,38 @@ writeMesh(const std::string& path, const pcl::PolygonMesh& mesh, std::string* er
 bool
 readMesh(const std::string& path, pcl::PolygonMesh& mesh, std::string* error)
 {
+  // LOCUS's own readers (PCL's OBJ loader and VTK's legacy reader crash on
+  // some malformed files): the positions as stored (no shift), the faces.
   mesh = pcl::PolygonMesh();
   const Format format = formatFromPath(path);
-  if (format != Format::Ply && format != Format::Obj && format != Format::Vtk)
-    return fail(error, path + ": meshes are read from .ply, .obj or .vtk");
-  if (!std::ifstream(path).good())
-    return fail(error, path + ": cannot open the file");
-  int r = -1;
-  if (format == Format::Ply)
-    r = pcl::io::loadPLYFile(path, mesh);
-  else if (format == Format::Obj)
-    r = pcl::io::loadOBJFile(path, mesh);
-  else
-    r = pcl::io::loadPolygonFileVTK(path, mesh) > 0 ? 0 : -1;
-  if (r < 0 || mesh.polygons.empty()) {
-    mesh = pcl::PolygonMesh();
-    return fail(error, path + ": no polygon mesh in the file");
+  if (format != Format::Ply && format != Format::Obj && format != Format::Off &&
+      format != Format::Vtk)
+    return fail(error, path + ": meshes are read from .ply, .obj, .off or .vtk");
+  pcl::PointCloud<pcl::PointXYZ> xyz;
+  std::vector<pcl::Vertices> faces;
+  if (format == Format::Vtk) {
+    std::vector<Eigen::Vector3f> points;
+    if (!detail::readVtkMesh(path, points, faces, error))
+      return false;
+    for (const auto& p : points)
+      xyz.push_back(pcl::PointXYZ(p.x(), p.y(), p.z()));
+  } else {
+    CloudData data;
+    ReadOptions options;
+    options.shift_mode = ShiftMode::None;
+    if (!readCloud(path, data, options, error))
+      return false;
+    pcl::copyPointCloud(*data.cloud, xyz);
+    faces = std::move(data.faces);
   }
-  const std::size_t n = std::size_t(mesh.cloud.width) * mesh.cloud.height;
-  for (const auto& poly : mesh.polygons)
+  if (faces.empty())
+    return fail(error, path + ": no polygon mesh in the file (no faces)");
+  for (const auto& poly : faces)
     for (const auto v : poly.vertices)
-      if (v < 0 || static_cast<std::size_t>(v) >= n) {
-        mesh = pcl::PolygonMesh();
+      if (v < 0 || static_cast<std::size_t>(v) >= xyz.size())
         return fail(error, path + ": a face refers to a vertex that does not exist");
-      }
+  pcl::toPCLPointCloud2(xyz, mesh.cloud);
+  mesh.polygons = std::move(faces);
   return true;
 }
 

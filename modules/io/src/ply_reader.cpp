@@ -11,6 +11,7 @@
 #include <cerrno>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
@@ -535,12 +536,14 @@ readPly(const std::string& path, PlyContent& out, std::string* error)
                                         p.count_type ? p.count_type : p.type));
     least += double(item) * double(e.count);
   }
-  if (least > double(available) + 1.0)
+  if (least > double(available) + 1.0) {
+    char need[32]; // may exceed every integer type: printed as a double
+    std::snprintf(need, sizeof(need), "%.0f", least);
     return fail(error,
-                path + ": truncated: the header's elements need at least " +
-                    std::to_string(static_cast<unsigned long long>(least)) +
+                path + ": truncated: the header's elements need at least " + need +
                     " bytes of data, the file has " + std::to_string(available) +
                     " (element counts or sizes do not add up)");
+  }
   Cursor cursor(bytes, h.data_start, h.format);
   for (const auto& e : h.elements)
     if (!readElement(path, h, e, cursor, out, error))

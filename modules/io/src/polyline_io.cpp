@@ -3,6 +3,7 @@
 #include <locus/io/polyline_io.h>
 
 #include "io_detail.h"
+#include "readers.h"
 
 #include <Eigen/Geometry>
 
@@ -535,19 +536,23 @@ readIndices(const std::string& path,
   return true;
 }
 
-/// `LINES n size` and its cells, in the legacy (4.2) or the 5.1 layout
-/// (OFFSETS and CONNECTIVITY).
+/// `LINES n size` (or `POLYGONS`: `kw`) and its cells, in the legacy (4.2) or
+/// the 5.1 layout (OFFSETS and CONNECTIVITY).
 bool
-readVtkLines(const std::string& path, Tokens& t, RawPolylines& raw, std::string* error)
+readVtkCells(const std::string& path,
+             Tokens& t,
+             const std::string& kw,
+             RawPolylines& raw,
+             std::string* error)
 {
   std::size_t n = 0, size = 0;
-  if (!readCount(path, t, "LINES count", n, error) ||
-      !readCount(path, t, "LINES size", size, error))
+  if (!readCount(path, t, kw + " count", n, error) ||
+      !readCount(path, t, kw + " size", size, error))
     return false;
   std::vector<std::size_t> v;
   std::string token;
   const std::string mismatch =
-      "LINES size " + std::to_string(size) + " does not match its cells";
+      kw + " size " + std::to_string(size) + " does not match its cells";
   if (t.peek() == "OFFSETS") {
     std::vector<std::size_t> offsets;
     t.next(token);
@@ -564,7 +569,7 @@ readVtkLines(const std::string& path, Tokens& t, RawPolylines& raw, std::string*
                              v.begin() + static_cast<std::ptrdiff_t>(offsets[c + 1]));
     }
   } else {
-    if (!readIndices(path, t, size, "LINES", v, error))
+    if (!readIndices(path, t, size, kw, v, error))
       return false;
     std::size_t at = 0;
     for (std::size_t c = 0; c < n; ++c) {
@@ -582,7 +587,7 @@ readVtkLines(const std::string& path, Tokens& t, RawPolylines& raw, std::string*
       if (i >= raw.points.size())
         return vtkFail(path,
                        t,
-                       "LINES index " + std::to_string(i) + " out of range (" +
+                       kw + " index " + std::to_string(i) + " out of range (" +
                            std::to_string(raw.points.size()) + " points)",
                        error);
   return true;
@@ -615,6 +620,12 @@ readVtkAttribute(const std::string& path,
     if (arrays && comps == 1)
       (*arrays)[name] = std::move(values);
     return true;
+  }
+  if (keyword == "COLOR_SCALARS") { // name, components, then values in [0, 1]
+    std::size_t comps = 0;
+    if (!t.next(name) || !readCount(path, t, "COLOR_SCALARS components", comps, error))
+      return false;
+    return readNumbers(path, t, comps * n, keyword + " " + name, values, error);
   }
   if (keyword == "VECTORS" || keyword == "NORMALS") {
     if (!t.next(name) || !t.next(type))
@@ -657,6 +668,7 @@ readVtkAttribute(const std::string& path,
 bool
 parseVtk(const std::string& path,
          const std::string& text,
+         const std::string& cells,
          RawPolylines& raw,
          bool& locus_file,
          std::string* error)
@@ -694,19 +706,24 @@ parseVtk(const std::string& path,
         raw.points[i] =
             Eigen::Vector3d(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]).cast<float>();
       have_points = true;
-    } else if (token == "LINES") {
+    } else if (token == cells) {
       if (!have_points)
-        return vtkFail(path, t, "LINES before POINTS", error);
-      if (!readVtkLines(path, t, raw, error))
+        return vtkFail(path, t, token + " before POINTS", error);
+      if (!readVtkCells(path, t, token, raw, error))
         return false;
-    } else if (token == "VERTICES" || token == "POLYGONS" ||
+    } else if (token == "VERTICES" && cells == "POLYGONS") {
+      RawPolylines vertices; // a mesh's vertex cells (PCL writes them): skipped
+      vertices.points = raw.points;
+      if (!readVtkCells(path, t, token, vertices, error))
+        return false;
+    } else if (token == "VERTICES" || token == "POLYGONS" || token == "LINES" ||
                token == "TRIANGLE_STRIPS") {
       std::size_t n = 0, size = 0;
       if (!readCount(path, t, token + " count", n, error) ||
           !readCount(path, t, token + " size", size, error))
         return false;
       if (n != 0)
-        return vtkFail(path, t, "holds " + token + ", not only LINES", error);
+        return vtkFail(path, t, "holds " + token + ", not only " + cells, error);
     } else if (token == "POINT_DATA" || token == "CELL_DATA") {
       if (!readCount(path, t, token + " count", n_attr, error))
         return false;
@@ -721,7 +738,7 @@ parseVtk(const std::string& path,
                        error);
       arrays = token == "POINT_DATA" ? &raw.arrays : nullptr;
     } else if (token == "SCALARS" || token == "FIELD" || token == "VECTORS" ||
-               token == "NORMALS") {
+               token == "NORMALS" || token == "COLOR_SCALARS") {
       if (token != "FIELD" && n_attr == std::string::npos)
         return vtkFail(path, t, token + " before POINT_DATA", error);
       if (!readVtkAttribute(path, t, token, n_attr, arrays, error))
@@ -814,7 +831,7 @@ readVtkPolylines(const std::string& path,
 {
   RawPolylines raw;
   bool locus_file = false;
-  if (!parseVtk(path, text, raw, locus_file, error))
+  if (!parseVtk(path, text, "LINES", raw, locus_file, error))
     return false;
   if (locus_file) {
     for (const char* name : {"family", "curvature", "confidence", "line_id"})
@@ -987,6 +1004,47 @@ readPolylines(const std::string& path, std::vector<Polyline>& lines, std::string
     return fail(error, path + ": " + e.what());
   }
 }
+
+namespace detail {
+
+bool
+readVtkMesh(const std::string& path,
+            std::vector<Eigen::Vector3f>& points,
+            std::vector<pcl::Vertices>& faces,
+            std::string* error)
+{
+  points.clear();
+  faces.clear();
+  try {
+    std::ifstream in(path, std::ios::binary);
+    if (!in)
+      return fail(error, path + ": cannot open");
+    const std::string text((std::istreambuf_iterator<char>(in)),
+                           std::istreambuf_iterator<char>());
+    if (in.bad() || text.empty())
+      return fail(error, path + (text.empty() ? ": empty file" : ": read error"));
+    RawPolylines raw;
+    bool locus_file = false;
+    if (!parseVtk(path, text, "POLYGONS", raw, locus_file, error))
+      return false;
+    for (const auto& cell : raw.cells) {
+      if (cell.size() < 3)
+        return fail(error, path + ": a polygon has fewer than three vertices");
+      pcl::Vertices f;
+      for (const std::size_t v : cell)
+        f.vertices.push_back(static_cast<pcl::index_t>(v));
+      faces.push_back(std::move(f));
+    }
+    points = std::move(raw.points);
+    return true;
+  } catch (const std::exception& e) {
+    points.clear();
+    faces.clear();
+    return fail(error, path + ": " + e.what());
+  }
+}
+
+} // namespace detail
 
 } // namespace io
 } // namespace locus

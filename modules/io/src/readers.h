@@ -41,6 +41,15 @@ bool readPly(const std::string& path, PlyContent& out, std::string* error);
 /// a compressed file, or a point count the file does not hold.
 bool readLas(const std::string& path, pcl::PCLPointCloud2& out, std::string* error);
 
+/// \brief Reads the POINTS and POLYGONS of an ASCII legacy VTK POLYDATA file
+/// (4.2 or 5.1 cell layout; VERTICES, POINT_DATA and CELL_DATA arrays are
+/// read and dropped; LINES or strips refused). Fails with one line on any
+/// malformed, truncated or lying content (LOCUS's parser: VTK's own reader
+/// crashes on some).
+bool readVtkMesh(const std::string& path,
+                 std::vector<Eigen::Vector3f>& points,
+                 std::vector<pcl::Vertices>& faces,
+                 std::string* error);
 } // namespace detail
 } // namespace io
 } // namespace locus

@@ -414,9 +414,16 @@ prepare(const Scene& scene,
   if (!validate(options, &why))
     return fail(report, why);
   const bool has_cloud = scene.cloud && !scene.cloud->empty();
-  if (!has_cloud && scene.lines.empty() &&
+  const bool finite_point =
+      has_cloud &&
+      std::any_of(scene.cloud->begin(), scene.cloud->end(), [](const auto& p) {
+        return std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z);
+      });
+  if (!(finite_point && scene.draw_points) && scene.lines.empty() &&
       !(scene.mesh && !scene.mesh->polygons.empty()))
-    return fail(report, "nothing to draw (no points, lines or faces)");
+    return fail(report,
+                has_cloud ? "nothing to draw (no finite point, no lines or faces)"
+                          : "nothing to draw (no points, lines or faces)");
   low = 0.0;
   high = 1.0;
   if (options.color == ColorField::None)

@@ -31,6 +31,9 @@ struct CurvatureReport : StageStatus
   int passes{0};       ///< passes run
   int candidates{0};   ///< k-NN candidates (0 with a radius search)
   double spacing{0.0}; ///< the spacing h used
+  /// Fraction of the sampled neighbour pairs whose input normals are opposed
+  /// (see RobustCurvatureOptions::max_opposed_normals).
+  double opposed_normals{0.0};
 };
 
 /// \brief Robust statistical estimation of curvature on point clouds
@@ -268,6 +271,8 @@ private:
   smoothedScaleFactors(const std::vector<std::vector<std::uint32_t>>& minimum) const;
   /// The normal field of the search surface: unit, or NaN where unusable.
   std::vector<Eigen::Vector3d> unitNormals() const;
+  /// The fraction of opposed normals among sampled neighbour pairs.
+  double opposedNormalFraction(const std::vector<Eigen::Vector3d>& normals) const;
   /// The significance rule's region step over the model (same surface only:
   /// the minimum neighbourhoods are then records of this cloud).
   void settleUmbilicFlags();

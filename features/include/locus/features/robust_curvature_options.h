@@ -144,6 +144,13 @@ struct RobustCurvatureOptions
   /// The cloud spacing h (absolute); 0 = the mean nearest-neighbour distance
   /// of the search surface.
   double spacing{0.0};
+  /// The sample equation differentiates the input normals, so they must be
+  /// consistently oriented: when more than this fraction of neighbouring
+  /// pairs (each of up to 4096 evenly spread points with its 8 nearest
+  /// neighbours) have opposed normals (more than 120 degrees apart), the
+  /// estimate is refused and the message says to orient them first
+  /// (locus::NormalOrientation, `locus normals`). 1 turns the check off.
+  double max_opposed_normals{0.1};
   /// With locus::PointCurvature outputs, write the corrected normals (true)
   /// or keep the input normals (false).
   bool output_corrected_normals{false};

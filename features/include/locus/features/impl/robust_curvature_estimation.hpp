@@ -9,6 +9,7 @@
 #include <locus/features/robust_curvature_estimation.h>
 
 #include <pcl/common/point_tests.h>
+#include <pcl/search/kdtree.h>
 
 #include <algorithm>
 #include <atomic>
@@ -92,6 +93,12 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::initCompute()
   const int user_k = k_;
   if (k_ == 0 && search_radius_ == 0.0)
     k_ = options_.candidates;
+  // A k-d tree unless the user gave a search method: PCL's default for an
+  // organized cloud (pcl::search::OrganizedNeighbor) needs a projective
+  // camera and finds nothing on any other grid; the k-d tree gives the same
+  // neighbours for any layout of the same points.
+  if (!tree_)
+    tree_.reset(new pcl::search::KdTree<PointInT>(false));
   const bool ok = pcl::FeatureFromNormals<PointInT, PointNT, PointOutT>::initCompute();
   used_k_ = search_radius_ > 0.0 ? 0 : k_;
   k_ = user_k;
@@ -114,6 +121,8 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::validate(
   else if ((surface_ ? surface_ : input_)->size() >
            std::numeric_limits<std::uint32_t>::max())
     check.fail("more than 2^32 points");
+  else if (this->use_indices_ && !this->fake_indices_) // one record per index
+    check.indices(indices_.get(), input_->size(), true);
   return check.result(message);
 }
 
@@ -302,6 +311,34 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::unitNormals() const
 }
 
 template <typename PointInT, typename PointNT, typename PointOutT>
+double
+RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::opposedNormalFraction(
+    const std::vector<Eigen::Vector3d>& normals) const
+{
+  // Up to 4096 evenly spread surface points, each with its 8 nearest
+  // neighbours: deterministic, a few milliseconds on any cloud.
+  const std::size_t n = surface_->size();
+  const std::size_t stride = std::max<std::size_t>(1, n / 4096);
+  std::size_t pairs = 0, opposed = 0;
+  pcl::Indices nn;
+  std::vector<float> d2;
+  for (std::size_t j = 0; j < n; j += stride) {
+    if (!normals[j].allFinite() || !pcl::isXYZFinite((*surface_)[j]))
+      continue;
+    if (tree_->nearestKSearch((*surface_)[j], 9, nn, d2) <= 0)
+      continue;
+    for (const auto k : nn) {
+      const auto q = static_cast<std::size_t>(k);
+      if (q == j || !normals[q].allFinite())
+        continue;
+      ++pairs;
+      opposed += normals[j].dot(normals[q]) < -0.5 ? 1 : 0;
+    }
+  }
+  return pairs ? double(opposed) / double(pairs) : 0.0;
+}
+
+template <typename PointInT, typename PointNT, typename PointOutT>
 std::vector<double>
 RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::smoothedScaleFactors(
     const std::vector<std::vector<std::uint32_t>>& minimum) const
@@ -373,6 +410,20 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computeFeature(
   std::vector<Eigen::Vector3d> normals = unitNormals();
   if (!std::isfinite(used_spacing_) || used_spacing_ <= 0) {
     report_.message = "the search surface has fewer than two distinct finite points";
+    PCL_ERROR("[locus::%s::compute] %s\n",
+              this->getClassName().c_str(),
+              report_.message.c_str());
+    fail_all();
+    countRecords(n_out);
+    finish(false);
+    return;
+  }
+  report_.opposed_normals = opposedNormalFraction(normals);
+  if (report_.opposed_normals > options_.max_opposed_normals) {
+    report_.message = "the input normals are not consistently oriented (" +
+                      std::to_string(int(std::lround(100 * report_.opposed_normals))) +
+                      "% of neighbouring pairs opposed): orient them first "
+                      "(locus::NormalOrientation, `locus normals`)";
     PCL_ERROR("[locus::%s::compute] %s\n",
               this->getClassName().c_str(),
               report_.message.c_str());

@@ -45,6 +45,8 @@ IRLSOutlierRemoval<PointT>::validate(std::string* message) const
   detail::OptionCheck check(getClassName());
   detail::checkOptions(options_, check);
   detail::checkCloudAndModel(check, input_, input_model_, false);
+  if (input_ && this->use_indices_ && !this->fake_indices_)
+    check.indices(indices_.get(), input_->size(), false);
   return check.result(message);
 }
 

@@ -64,6 +64,9 @@ NormalDrivenDenoising<PointT>::validate(std::string* message) const
   detail::OptionCheck check(this->getClassName());
   detail::checkOptions(options_, check);
   detail::checkCloudAndModel(check, input_, input_model_, false);
+  if (input_ && this->use_indices_ &&
+      !this->fake_indices_) // a set: repeats are harmless
+    check.indices(indices_.get(), input_->size(), true);
   return check.result(message);
 }
 

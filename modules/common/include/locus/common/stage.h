@@ -9,6 +9,7 @@
 #include <chrono>
 #include <functional>
 #include <string>
+#include <vector>
 
 namespace locus {
 
@@ -72,6 +73,12 @@ public:
   OptionCheck& require(bool ok, const char* name, double value, const char* rule);
   /// A failure that is not one option's (the input, the model): `what` as it is.
   OptionCheck& fail(const std::string& what);
+  /// \brief The indices given with setIndices() address a cloud of `n` points:
+  /// each in [0, n) and, unless `allow_duplicates`, each at most once. The
+  /// first bad one is named ("setIndices(): index 12 is outside the cloud (10
+  /// points)"). A null `indices` passes.
+  OptionCheck&
+  indices(const std::vector<int>* indices, std::size_t n, bool allow_duplicates);
   /// \brief Names the options checked from now on `prefix` + name (a nested
   /// struct: "curvature_options."); returns the previous prefix, which
   /// setPrefix(previous) restores.

@@ -205,9 +205,12 @@ LOCUS_EXPORTS void dropFields(const pcl::PCLPointCloud2& in,
                               const std::vector<std::string>& names,
                               pcl::PCLPointCloud2& out);
 
-/// \brief Reads a polygon mesh from `.ply`, `.obj` or `.vtk` (by extension);
-/// false (with a one-line `error`) when the file has no faces or a face
-/// refers to a missing vertex.
+/// \brief Reads a polygon mesh from `.ply`, `.obj`, `.off` or `.vtk` (ASCII
+/// legacy POLYDATA) by extension, with LOCUS's own readers: `mesh.cloud` holds
+/// the positions as stored (`x y z`, no shift; other vertex attributes are
+/// not read), `mesh.polygons` the faces. False (with a one-line `error`) for
+/// a malformed, truncated or lying file, a file without faces, or a face
+/// that refers to a missing vertex.
 LOCUS_EXPORTS bool
 readMesh(const std::string& path, pcl::PolygonMesh& mesh, std::string* error = nullptr);
 
