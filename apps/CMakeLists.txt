@@ -4,6 +4,7 @@ find_package(nlohmann_json 3 REQUIRED)
 add_executable(locus_tool
   locus/main.cpp
   locus/app.cpp
+  locus/signals.cpp
   locus/cmd_info.cpp
   locus/cmd_synth.cpp
   locus/cmd_curvature.cpp

@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Installs every Debian package LOCUS needs to build, test and benchmark
 # (xvfb: off-screen pictures without a display; pcl-tools: pcl_viewer, which
-# a test opens every output of `locus run` in).
+# a test opens every output of `locus run` in; clang, its sanitizer and
+# fuzzer runtimes and libomp: the fuzz targets and ThreadSanitizer builds of
+# docs/reliability.md).
 # Idempotent and quiet unless something fails. Run as root (or with sudo).
 set -euo pipefail
 
@@ -13,6 +15,7 @@ PACKAGES=(
   libdxflib-dev libx11-dev
   xvfb xauth pcl-tools
   clang-format
+  clang libclang-rt-14-dev libomp-14-dev
 )
 
 missing=()

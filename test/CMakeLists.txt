@@ -44,7 +44,8 @@ add_subdirectory(consumer)
 
 # Reliability (issue 27): the bad-input matrix over every class, determinism.
 locus_add_test(test_reliability SOURCES reliability/test_bad_input_matrix.cpp
-               reliability/test_fuzz_corpus.cpp fuzz/fuzz_read.cpp fuzz/fuzz_stage_chain.cpp
+               reliability/test_fuzz_corpus.cpp reliability/test_determinism.cpp
+               fuzz/fuzz_read.cpp fuzz/fuzz_stage_chain.cpp
                DEPENDS locus::surface locus::features locus::filters locus::synth
                        locus::io locus_test_support
                LABELS reliability)

@@ -159,6 +159,8 @@ Progress::~Progress()
 bool
 Progress::operator()(double fraction)
 {
+  if (cancelRequested())
+    return false; // the stage stops and reports it
   if (!enabled_ || !tty_)
     return true;
   const int percent = static_cast<int>(100.0 * std::min(std::max(fraction, 0.0), 1.0));

@@ -11,6 +11,7 @@
 #include <functional>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 namespace locus {
 namespace synth {
@@ -31,6 +32,44 @@ class UsageError : public Error
 {
 public:
   using Error::Error;
+};
+
+/// \brief Ctrl-C, SIGTERM and SIGHUP cancel a run cleanly: call first in
+/// main(), before any thread starts. The signals are blocked in every thread
+/// and taken by a watcher thread: the first one asks the running stage to stop
+/// (Progress returns false, cancelRequested() is true), its error unwinds and
+/// removes what the run had started (registerCleanup()); the tool exits 128 +
+/// the signal number. If the run has not stopped 10 s later, or on a second
+/// signal, the watcher removes the registered paths itself and exits at once.
+void installSignalHandling();
+/// True once a cancelling signal has arrived.
+bool cancelRequested();
+/// The signal that cancelled the run (0: none).
+int cancelSignal();
+/// Throws Error("cancelled") when a signal has asked to stop (between steps
+/// that take no progress callback).
+void throwIfCancelled();
+/// \brief Paths (files or folders) the watcher removes when it has to stop the
+/// run itself: the run folder while it is being written. The owner removes
+/// its own on the normal error path and unregisters it when done.
+void registerCleanup(const std::string& path);
+void unregisterCleanup(const std::string& path);
+
+/// \brief While alive, the temporary sibling that the writers write `output`
+/// through (locus::io's `.NAME.locus-tmp-PID.EXT`, the renderer's
+/// `OUTPUT.partial.png`) is removed if the watcher has to stop the run
+/// mid-write; `output` itself is never removed (it may be an older complete
+/// file).
+class OutputGuard
+{
+public:
+  explicit OutputGuard(const std::string& output);
+  ~OutputGuard();
+  OutputGuard(const OutputGuard&) = delete;
+  OutputGuard& operator=(const OutputGuard&) = delete;
+
+private:
+  std::vector<std::string> temporaries_;
 };
 
 /// Options every subcommand has.

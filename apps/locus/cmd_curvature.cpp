@@ -80,6 +80,7 @@ registerNormals(CLI::App& root, Action& action)
       pcl::PCLPointCloud2 extra;
       io::dropFields(data.extra, {"curvature"}, extra);
       pcl::PointCloud<pcl::PointNormal> plain = out;
+      const OutputGuard output_guard(opt->output); // its temporary file, if stopped
       if (!io::writeCloud(
               opt->output, plain, &extra, &err, !opt->ascii, opt->common.shift))
         throw Error(err);
@@ -305,6 +306,7 @@ registerCurvature(CLI::App& root, Action& action)
       out.sensor_origin_ = data.cloud->sensor_origin_;
       out.sensor_orientation_ = data.cloud->sensor_orientation_;
       std::string err;
+      const OutputGuard output_guard(opt->output); // its temporary file, if stopped
       if (!io::writeCloud(
               opt->output, out, &data.extra, &err, !opt->ascii, opt->common.shift))
         throw Error(err);

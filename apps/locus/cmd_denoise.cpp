@@ -174,6 +174,7 @@ registerDenoise(CLI::App& root, Action& action)
       out.sensor_origin_ = data.cloud->sensor_origin_;
       out.sensor_orientation_ = data.cloud->sensor_orientation_;
       std::string err;
+      const OutputGuard output_guard(opt->output); // its temporary file, if stopped
       if (!io::writeCloud(
               opt->output, out, &extra, &err, !opt->ascii, opt->common.shift))
         throw Error(err);

@@ -162,6 +162,7 @@ registerDirections(CLI::App& root, Action& action)
       if (!io::mergeFields(
               regionBlob(model, out.width, out.height), data.extra, extra, &err))
         throw Error(err);
+      const OutputGuard output_guard(opt->output); // its temporary file, if stopped
       if (!io::writeCloud(
               opt->output, out, &extra, &err, !opt->ascii, opt->common.shift))
         throw Error(err);

@@ -162,6 +162,7 @@ registerLines(CLI::App& root, Action& action)
                                                  report,
                                                  cloud);
       std::string err;
+      const OutputGuard output_guard(opt->output); // its temporary file, if stopped
       if (!io::writePolylines(
               opt->output, polylinesOf(lines.lines, opt->common.shift), &err))
         throw Error(err);

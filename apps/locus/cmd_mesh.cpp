@@ -130,6 +130,7 @@ run(MeshOptions& opt)
   const CurvatureQuadMesherReport r =
       meshLines(opt.input, opt.stage, cloud, lines, opt.common, mesh);
   std::string err;
+  const OutputGuard output_guard(opt.output); // its temporary file, if stopped
   if (!io::writeMesh(opt.output, mesh, &err))
     throw Error(err);
   std::size_t gaps = 0;

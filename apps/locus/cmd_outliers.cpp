@@ -225,6 +225,7 @@ registerOutliers(CLI::App& root, Action& action)
           pcl::copyPointCloud(data.extra, kept, extra);
         blob = mergeFields(survivors, extra);
       }
+      const OutputGuard output_guard(opt->output); // its temporary file, if stopped
       if (!io::writeBlob(opt->output,
                          blob,
                          &err,

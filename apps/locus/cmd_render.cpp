@@ -78,6 +78,7 @@ run(RenderCommand& cmd)
     picture.drawPoints(false);
   } else if (!data.faces.empty())
     picture.meshOfInput(data);
+  const OutputGuard output_guard(cmd.output); // its temporary file, if stopped
   const render::RenderReport r = picture.write(cmd.output, cmd.options);
   if (!cmd.common.quiet)
     std::printf("%s: %zu points, %zu lines, %zu faces; %s in [%.6g, %.6g]\n",

@@ -54,12 +54,16 @@ struct RunOptions
 class WorkFolder
 {
 public:
-  explicit WorkFolder(fs::path path) : path_(std::move(path)) {}
+  explicit WorkFolder(fs::path path) : path_(std::move(path))
+  {
+    registerCleanup(path_.string()); // a run stopped by the signal watcher
+  }
   ~WorkFolder()
   {
     std::error_code ec;
     if (!released_)
       fs::remove_all(path_, ec);
+    unregisterCleanup(path_.string());
   }
   WorkFolder(const WorkFolder&) = delete;
   WorkFolder& operator=(const WorkFolder&) = delete;
@@ -116,6 +120,7 @@ public:
   /// Ends the stage that runs and starts `name`.
   void begin(const std::string& name)
   {
+    throwIfCancelled(); // between steps, whether or not the step polls
     end();
     ++index_;
     count_ = std::max(count_, index_);
@@ -130,7 +135,10 @@ public:
       progress_.emplace(common_, label);
   }
   /// Progress within the stage.
-  bool operator()(double fraction) { return !progress_ || (*progress_)(fraction); }
+  bool operator()(double fraction)
+  {
+    return !cancelRequested() && (!progress_ || (*progress_)(fraction));
+  }
   void end()
   {
     if (name_.empty())

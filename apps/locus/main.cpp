@@ -10,6 +10,7 @@
 int
 main(int argc, char** argv)
 {
+  locus::app::installSignalHandling(); // before any thread starts
   CLI::App root{
       "locus: robust curvature, outlier removal, denoising, lines of "
       "curvature and quad-dominant meshes on point clouds (LOCUS " LOCUS_VERSION_STRING
@@ -45,15 +46,16 @@ main(int argc, char** argv)
   try {
     if (action)
       action();
-  } catch (const locus::app::UsageError& e) {
-    std::fprintf(stderr, "locus: error: %s (see --help)\n", e.what());
-    return 2;
-  } catch (const locus::app::Error& e) {
-    std::fprintf(stderr, "locus: error: %s\n", e.what());
-    return 1;
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "locus: error: %s\n", e.what());
-    return 1;
+    if (locus::app::cancelRequested()) { // whatever the stopped stage reported
+      std::fprintf(
+          stderr, "locus: error: cancelled (signal %d)\n", locus::app::cancelSignal());
+      return 128 + locus::app::cancelSignal();
+    }
+    const bool usage = dynamic_cast<const locus::app::UsageError*>(&e) != nullptr;
+    std::fprintf(
+        stderr, "locus: error: %s%s\n", e.what(), usage ? " (see --help)" : "");
+    return usage ? 2 : 1;
   }
   return 0;
 }

@@ -17,6 +17,8 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <regex>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -248,3 +250,78 @@ INSTANTIATE_TEST_SUITE_P(Subcommands,
                          CliBadInput,
                          ::testing::ValuesIn(commands()),
                          [](const auto& info) { return info.param.name; });
+
+// ---- Cancellation ------------------------------------------------------------
+
+namespace {
+
+/// Starts `locus ARGS` in the background, waits until `ready` exists (or 1 s
+/// when empty) plus `delay` seconds, sends `signal`, and returns the tool's
+/// exit code and stderr, with the seconds it took to stop.
+struct Stopped
+{
+  CliResult result;
+  int code{-1};
+  double seconds{0.0};
+};
+
+Stopped
+stopWith(const std::string& args,
+         const std::string& ready,
+         double delay,
+         const char* signal)
+{
+  const fs::path status = fs::temp_directory_path() / "locus_cli_cancel_status";
+  const fs::path err = fs::temp_directory_path() / "locus_cli_cancel_stderr";
+  // Job control on: a background job keeps SIGINT (else the shell ignores it).
+  const std::string script =
+      "set -m; '" + std::string(LOCUS_TOOL) + "' " + args + " 2>'" + err.string() +
+      "' & pid=$!; " +
+      (ready.empty() ? std::string("sleep 1; ")
+                     : "for i in $(seq 1 300); do [ -e '" + ready +
+                           "' ] && break; sleep 0.1; done; ") +
+      "sleep " + std::to_string(delay) + "; t0=$(date +%s.%N); kill -" + signal +
+      " $pid; wait $pid; rc=$?; t1=$(date +%s.%N); echo \"$rc $t0 $t1\" >&3";
+  Stopped s;
+  s.result =
+      runCommand("bash -c '" + std::regex_replace(script, std::regex("'"), "'\\''") +
+                 "' 3>'" + status.string() + "'");
+  double t0 = 0, t1 = 0;
+  std::istringstream(slurp(status.string())) >> s.code >> t0 >> t1;
+  s.seconds = t1 - t0;
+  s.result.err = slurp(err.string()); // the tool's own stderr, not the shell's
+  return s;
+}
+
+} // namespace
+
+TEST(CliCancel, ASignalStopsTheRunAndLeavesNoPartialOutput)
+{
+  const fs::path dir = scratch("cancel");
+  const std::string in = (dir / "in.pcd").string();
+  ASSERT_EQ(
+      runLocus("synth torus '" + in + "' --points 60000 --noise 0.5 --quiet").code, 0);
+  // locus run: SIGINT while the run folder is being written.
+  const std::string outdir = (dir / "run").string();
+  const Stopped run =
+      stopWith("run '" + in + "' '" + outdir + "' --no-pictures --quiet",
+               outdir + ".partial",
+               0.5,
+               "INT");
+  EXPECT_EQ(run.code, 128 + 2) << run.result.err;
+  EXPECT_EQ(run.result.err, "locus: error: cancelled (signal 2)\n");
+  EXPECT_LT(run.seconds, 10.0);
+  EXPECT_FALSE(fs::exists(outdir));
+  EXPECT_FALSE(fs::exists(outdir + ".partial"));
+  // A single-output stage: SIGTERM mid-stage, no output, no temporary file.
+  const std::string out = (dir / "denoised.pcd").string();
+  const Stopped denoise =
+      stopWith("denoise '" + in + "' '" + out + "' --quiet", "", 0.5, "TERM");
+  EXPECT_EQ(denoise.code, 128 + 15) << denoise.result.err;
+  EXPECT_EQ(lineCount(denoise.result.err), 1) << denoise.result.err;
+  EXPECT_LT(denoise.seconds, 10.0);
+  std::size_t left = 0;
+  for (const auto& e : fs::directory_iterator(dir))
+    left += e.path().filename().string().rfind("in.pcd", 0) != 0; // in.pcd, in.pcd.json
+  EXPECT_EQ(left, 0u) << "files left in " << dir;
+}

@@ -71,6 +71,11 @@ private:
   [[noreturn]] static void child(const int fds[2])
   {
     ::close(fds[0]);
+    // The locus tool blocks SIGINT and SIGTERM in its threads (a watcher
+    // thread takes them): Xvfb gets the default mask back.
+    sigset_t none;
+    sigemptyset(&none);
+    ::sigprocmask(SIG_SETMASK, &none, nullptr);
     ::prctl(PR_SET_PDEATHSIG, SIGTERM); // never outlive the renderer
     const int null = ::open("/dev/null", O_RDWR);
     if (null >= 0) {
