@@ -18,6 +18,13 @@ if(LOCUS_SANITIZE)
   # Every finding fails: UBSan does not recover, ASan aborts on the first.
   add_compile_options(-fsanitize=${LOCUS_SANITIZE} -fno-omit-frame-pointer -g)
   add_link_options(-fsanitize=${LOCUS_SANITIZE})
+  if(LOCUS_SANITIZE MATCHES "address")
+    # Under ASan Eigen stops trusting malloc's 16-byte alignment and offsets
+    # its aligned blocks by hand; the uninstrumented PCL frees with plain
+    # free(): a point cloud allocated on one side and freed on the other
+    # would be a bad free. Keep the uninstrumented libraries' scheme.
+    add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
+  endif()
   if(LOCUS_SANITIZE MATCHES "undefined")
     add_compile_options(-fno-sanitize-recover=all)
   endif()

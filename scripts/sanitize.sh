@@ -4,7 +4,7 @@
 # fails (UBSan does not recover, ASan aborts). See docs/reliability.md.
 # Usage: scripts/sanitize.sh [--fast]
 #   --fast   the CI tier: the I/O, common and reliability tests only (the
-#            bad-input matrix and the fuzz corpus replay), not every test
+#            bad-input matrix and the fuzz corpus replay; not determinism)
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="${LOCUS_ASAN_BUILD_DIR:-$root/build-asan}"
@@ -24,7 +24,10 @@ export UBSAN_OPTIONS="${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}"
 cd "$build"
 if [ "$fast" -eq 1 ]; then
   cmake --build . -j "$jobs" --target test_io test_point_types test_reliability
-  ctest --output-on-failure -j "$jobs" --timeout 1800 -L "io|common|reliability"
+  # The determinism tests run every stage six times: slow under ASan, left
+  # to the full run.
+  ctest --output-on-failure -j "$jobs" --timeout 1800 -L "io|common|reliability" \
+    -E "Determinism"
 else
   cmake --build . -j "$jobs"
   ctest --output-on-failure -j "$jobs" --timeout 3600

@@ -254,6 +254,11 @@ registerCurvature(CLI::App& root, Action& action)
       ->capture_default_str();
   cmd->add_option("--spacing", o.spacing, "the spacing h (0 = computed)")
       ->capture_default_str();
+  cmd->add_option("--max-opposed-normals",
+                  o.max_opposed_normals,
+                  "refuse input normals with more than this fraction of neighbour "
+                  "pairs opposed (not consistently oriented; 1 = no check)")
+      ->capture_default_str();
   addUmbilicOptions(*cmd, o);
   cmd->add_flag(
       "--two-row",
@@ -278,6 +283,7 @@ registerCurvature(CLI::App& root, Action& action)
                     {"scale_max_factor", "--scale-max"},
                     {"tolerance", "--tolerance"},
                     {"spacing", "--spacing"},
+                    {"max_opposed_normals", "--max-opposed-normals"},
                     {"umbilic_confidence", "--umbilic-confidence"},
                     {"flat_confidence", "--flat-confidence"},
                     {"umbilic_floor", "--umbilic-floor"},

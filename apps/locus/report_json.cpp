@@ -29,6 +29,7 @@ toJson(const CurvatureReport& r)
             {"passes", r.passes},
             {"candidates", r.candidates},
             {"spacing", r.spacing},
+            {"opposed_normals", r.opposed_normals},
             {"points_per_second",
              r.seconds > 0 ? static_cast<double>(r.points) / r.seconds : 0.0}});
   return j;
@@ -219,6 +220,7 @@ toJson(const RobustCurvatureOptions& o)
           {"warm_start", o.warm_start},
           {"passes", o.passes},
           {"spacing", o.spacing},
+          {"max_opposed_normals", o.max_opposed_normals},
           {"output_corrected_normals", o.output_corrected_normals}};
 }
 

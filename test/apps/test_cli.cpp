@@ -92,6 +92,7 @@ TEST(Cli, HelpListsTheTestedFlags)
       {"curvature",
        common + " --corrected-normals --passes --candidates --region --boundary-radius"
                 " --scale --scale-min --scale-max --max-pairs --tolerance --spacing"
+                " --max-opposed-normals"
                 " --two-row --ascii --umbilic-rule --umbilic-confidence"
                 " --flat-confidence --umbilic-floor --umbilic-max --umbilic-ratio"
                 " --flat-curvature"},

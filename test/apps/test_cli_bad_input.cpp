@@ -325,3 +325,38 @@ TEST(CliCancel, ASignalStopsTheRunAndLeavesNoPartialOutput)
     left += e.path().filename().string().rfind("in.pcd", 0) != 0; // in.pcd, in.pcd.json
   EXPECT_EQ(left, 0u) << "files left in " << dir;
 }
+
+TEST(CliBadNormals, InconsistentNormalsAreRefusedUnlessTheCheckIsOff)
+{
+  const fs::path dir = scratch("normals");
+  std::ofstream out(dir / "flipped.xyz");
+  for (int i = 0; i < 3000; ++i) { // a unit sphere, every third normal flipped
+    const double z = 1 - 2 * (i + 0.5) / 3000, r = std::sqrt(1 - z * z),
+                 a = 2.399963 * i;
+    const double s = i % 3 == 0 ? -1.0 : 1.0;
+    out << r * std::cos(a) << ' ' << r * std::sin(a) << ' ' << z << ' '
+        << s * r * std::cos(a) << ' ' << s * r * std::sin(a) << ' ' << s * z << '\n';
+  }
+  out.close();
+  const std::string in = (dir / "flipped.xyz").string();
+  const std::string res = (dir / "k.pcd").string();
+  const auto refused = runLocus("curvature '" + in + "' '" + res + "' --quiet");
+  EXPECT_EQ(refused.code, 1);
+  EXPECT_EQ(lineCount(refused.err), 1) << refused.err;
+  EXPECT_NE(refused.err.find("not consistently oriented"), std::string::npos)
+      << refused.err;
+  EXPECT_FALSE(fs::exists(res));
+  // `locus normals` orients them, after which the estimate is accepted; the
+  // check can also be turned off (the result is then the user's to judge).
+  const std::string oriented = (dir / "oriented.pcd").string();
+  ASSERT_EQ(runLocus("normals '" + in + "' '" + oriented + "' --quiet").code, 0);
+  EXPECT_EQ(runLocus("curvature '" + oriented + "' '" + res + "' --quiet").code, 0);
+  EXPECT_EQ(
+      runLocus("curvature '" + in + "' '" + res + "' --quiet --max-opposed-normals 1")
+          .code,
+      0);
+  EXPECT_EQ(
+      runLocus("curvature '" + in + "' '" + res + "' --quiet --max-opposed-normals 2")
+          .code,
+      2);
+}

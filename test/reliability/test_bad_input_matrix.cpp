@@ -24,6 +24,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <functional>
 #include <limits>
@@ -563,6 +565,11 @@ TEST_P(BadInputMatrix, EveryStageHasADefinedOutcome)
   for (const auto& stage : stages()) {
     SCOPED_TRACE(c.name + " x " + stage.name);
     const Outcome o = stage.run(cloud);
+    if (std::getenv("LOCUS_MATRIX_TABLE")) // the table of docs/reliability.md
+      std::printf("| %s | %s | %s |\n",
+                  c.name.c_str(),
+                  stage.name.c_str(),
+                  o.ok ? "result" : ("refused: " + o.message).c_str());
     EXPECT_TRUE(o.violation.empty()) << o.violation;
     if (c.expect == Expect::Refused && !stage.empty_ok) {
       EXPECT_FALSE(o.ok);
@@ -579,10 +586,12 @@ TEST_P(BadInputMatrix, EveryStageHasADefinedOutcome)
     }
     // The input is never touched.
     ASSERT_EQ(cloud->size(), before.size());
-    EXPECT_EQ(0,
-              std::memcmp(cloud->points.data(),
-                          before.points.data(),
-                          before.size() * sizeof(pcl::PointNormal)));
+    if (!before.empty()) { // memcmp takes no null pointer, even for 0 bytes
+      EXPECT_EQ(0,
+                std::memcmp(cloud->points.data(),
+                            before.points.data(),
+                            before.size() * sizeof(pcl::PointNormal)));
+    }
   }
   if (c.expect == Expect::Succeeds) {
     pcl::PointCloud<locus::PointCurvature> out;

@@ -119,6 +119,16 @@ struct CurvatureReport : StageStatus
 /// normals are those of the search surface, as in PCL; with a separate
 /// search surface the centre takes the normal of its nearest surface point).
 ///
+/// **Refusals** (`getReport().success` false, a one-line message, PCL_ERROR;
+/// every record NaN with flag 8): bad options (validate()), no or an empty
+/// input, normals not one per search-surface point, an index of setIndices()
+/// outside the input (repeated indices give one record each), fewer than two
+/// distinct finite points, inconsistently oriented normals (more than
+/// `max_opposed_normals` of sampled neighbour pairs opposed), cancellation.
+/// The search is a k-d tree unless setSearchMethod() gave one, whatever the
+/// cloud's layout (PCL's default for organized clouds needs a projective
+/// camera).
+///
 /// **Threads.** OpenMP over points; results are bit-identical for any count.
 ///
 /// \code

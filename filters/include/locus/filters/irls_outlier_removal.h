@@ -266,7 +266,9 @@ classifyOutliers(const CurvatureModel& model,
 /// `setNegative(true)` the removed points instead; `getRemovedIndices()` (with
 /// `extract_removed_indices`) lists the points of the indices not returned;
 /// `setKeepOrganized(true)` keeps the cloud's size and sets the xyz of the points
-/// not returned to `setUserFilterValue` (NaN by default).
+/// not returned to `setUserFilterValue` (NaN by default). An empty input gives
+/// an empty result. Indices outside the input, or given twice, are refused
+/// (PCL_ERROR, `getReport().success` false, nothing returned).
 ///
 /// **Threads.** `setNumberOfThreads` (0 = all cores) reaches the estimator and
 /// the votes; the result is identical for any thread count.

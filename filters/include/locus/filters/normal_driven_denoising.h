@@ -77,8 +77,10 @@ struct DenoisingReport : StageStatus
 ///    iteration. Points outside the indices, with non-finite coordinates, a
 ///    zero or non-finite normal, no estimate, or exact duplicates (all copies
 ///    but the first) are held fixed and keep their fields.
-///  - Failure (bad options, fewer than 7 distinct valid points, a model of
-///    another cloud, a failed estimate, cancellation): PCL_ERROR / PCL_WARN,
+///  - Failure (bad options, an index of setIndices() outside the input (the
+///    indices are a set: repeats are harmless), fewer than 7 distinct valid
+///    points, a model of another cloud, a failed estimate, cancellation):
+///    PCL_ERROR / PCL_WARN,
 ///    the output is the input, getReport().success is false and its message
 ///    says why.
 ///  - Threads: OpenMP for the energy and the estimator; the result is
