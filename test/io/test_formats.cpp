@@ -6,6 +6,9 @@
 #include <locus/io/cloud_io.h>
 
 #include <pcl/PCLPointField.h>
+#include <pcl/PolygonMesh.h>
+#include <pcl/conversions.h>
+#include <pcl/point_types.h>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -446,4 +449,82 @@ TEST_F(FormatsTest, LasFieldsSurviveEveryOutput)
   EXPECT_NE(text.find("property double gps_time"), std::string::npos);
   // 45.678 in local float, 512345.678001 back in double: full precision.
   EXPECT_NE(text.find(" 512345.678001"), std::string::npos) << text.substr(0, 900);
+}
+
+// Counts that lie beyond what the file can hold or an integer can carry
+// (fuzz findings of issue 27): refused with one line, before any allocation.
+TEST_F(FormatsTest, HeaderCountsThatOverflowAreRefused)
+{
+  std::ofstream(path("huge.off")) << "OFF\n40000000000000 1 0\n0 0 0\n";
+  expectOneLineError(path("huge.off"), "vertex count is not a whole number");
+  std::ofstream(path("half.off")) << "OFF\n3.5 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+  expectOneLineError(path("half.off"), "vertex count is not a whole number");
+  std::ofstream(path("face.off")) << "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n1e30 0 1 2\n";
+  expectOneLineError(path("face.off"), "bad face");
+  const std::string head = "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\n";
+  std::ofstream(path("count.pcd")) << head << "COUNT 1 1 9223372036854775807\nWIDTH 1\n"
+                                   << "HEIGHT 1\nPOINTS 1\nDATA ascii\n0 0 0\n";
+  expectOneLineError(path("count.pcd"), "bad SIZE or COUNT");
+  std::ofstream(path("wide.pcd")) << head << "COUNT 1 1 1\nWIDTH 4294967296\nHEIGHT "
+                                  << "4294967296\nPOINTS 0\nDATA ascii\n";
+  expectOneLineError(path("wide.pcd"), "WIDTH or HEIGHT out of range");
+}
+
+// readMesh uses LOCUS's own readers: a round trip through every mesh format,
+// and malformed files (which crashed PCL's OBJ and VTK's legacy readers) get
+// one line.
+TEST_F(FormatsTest, MeshesRoundTripAndMalformedMeshesGetOneLine)
+{
+  pcl::PolygonMesh mesh;
+  pcl::PointCloud<pcl::PointXYZ> xyz;
+  for (int i = 0; i < 4; ++i)
+    xyz.push_back(pcl::PointXYZ(float(i % 2), float(i / 2), 0.25f * float(i)));
+  pcl::toPCLPointCloud2(xyz, mesh.cloud);
+  mesh.polygons.resize(2);
+  mesh.polygons[0].vertices = {0, 1, 3};
+  mesh.polygons[1].vertices = {0, 3, 2};
+  std::string err;
+  for (const char* ext : {".ply", ".obj", ".vtk"}) {
+    const std::string p = path(std::string("m") + ext);
+    ASSERT_TRUE(locus::io::writeMesh(p, mesh, &err)) << err;
+    pcl::PolygonMesh back;
+    ASSERT_TRUE(locus::io::readMesh(p, back, &err)) << p << ": " << err;
+    ASSERT_EQ(back.polygons.size(), 2u) << p;
+    EXPECT_EQ(back.polygons[1].vertices, mesh.polygons[1].vertices) << p;
+    pcl::PointCloud<pcl::PointXYZ> v;
+    pcl::fromPCLPointCloud2(back.cloud, v);
+    ASSERT_EQ(v.size(), 4u) << p;
+    EXPECT_FLOAT_EQ(v[3].z, 0.75f) << p;
+  }
+  std::ofstream(path("m.off")) << "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+  pcl::PolygonMesh off;
+  ASSERT_TRUE(locus::io::readMesh(path("m.off"), off, &err)) << err;
+  EXPECT_EQ(off.polygons.size(), 1u);
+  const auto refused =
+      [&](const std::string& name, const std::string& text, const std::string& what) {
+        std::ofstream(path(name)) << text;
+        pcl::PolygonMesh m;
+        std::string e;
+        EXPECT_FALSE(locus::io::readMesh(path(name), m, &e)) << name;
+        EXPECT_NE(e.find(what), std::string::npos) << name << ": " << e;
+        EXPECT_EQ(e.find('\n'), std::string::npos) << e;
+        EXPECT_TRUE(m.polygons.empty());
+      };
+  refused("bad.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 nan(\n", "bad.obj");
+  refused("cut.vtk",
+          "# vtk DataFile Version 3.0\nx\nASCII\nDATASET POLYDATA\nPOINTS 3 float\n"
+          "0 0 0 1 0 0\n",
+          "cut.vtk");
+  refused("range.vtk",
+          "# vtk DataFile Version 3.0\nx\nASCII\nDATASET POLYDATA\nPOINTS 3 "
+          "float\n0 0 0 1 0 0 0 1 0\nPOLYGONS 1 4\n3 0 1 7\n",
+          "out of range");
+  refused("lines.vtk",
+          "# vtk DataFile Version 3.0\nx\nASCII\nDATASET POLYDATA\nPOINTS 2 "
+          "float\n0 0 0 1 0 0\nLINES 1 3\n2 0 1\n",
+          "not only POLYGONS");
+  refused("nofaces.ply",
+          "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n"
+          "property float y\nproperty float z\nend_header\n0 0 0\n",
+          "no faces");
 }
