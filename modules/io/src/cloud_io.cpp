@@ -624,137 +624,6 @@ readOff(const std::string& path,
   return true;
 }
 
-// ---------------------------------------------------------------------------
-// PCD validation. PCL's reader accepts some garbage headers and then crashes
-// in read(), so the header keywords and the data size are checked first.
-
-bool
-validatePcd(const std::string& path, std::string* error)
-{
-  std::ifstream in(path, std::ios::binary);
-  if (!in)
-    return fail(error, path + ": cannot open");
-  std::string line, data_kind;
-  std::size_t line_no = 0, n_fields = 0, point_step = 0;
-  long long points = -1, width = -1, height = 1;
-  std::vector<long long> sizes, counts;
-  bool have_fields = false, have_size = false, have_type = false;
-  std::streamoff data_offset = 0;
-  while (std::getline(in, line)) {
-    ++line_no;
-    if (line_no > 100)
-      break;
-    if (!line.empty() && line.back() == '\r')
-      line.pop_back();
-    if (line.empty() || line[0] == '#')
-      continue;
-    std::istringstream ls(line);
-    std::string key;
-    ls >> key;
-    std::vector<std::string> values;
-    for (std::string v; ls >> v;)
-      values.push_back(v);
-    auto numbers = [&](std::vector<long long>& out) {
-      out.clear();
-      for (const auto& v : values) {
-        char* end = nullptr;
-        const long long x = std::strtoll(v.c_str(), &end, 10);
-        if (*end != '\0')
-          return false;
-        out.push_back(x);
-      }
-      return true;
-    };
-    if (key == "VERSION")
-      continue;
-    if (key == "FIELDS" || key == "COLUMNS") {
-      have_fields = true;
-      n_fields = values.size();
-    } else if (key == "SIZE") {
-      have_size = numbers(sizes);
-      if (!have_size)
-        return fail(error, lineRef(path, line_no) + ": bad SIZE line");
-    } else if (key == "TYPE")
-      have_type = true;
-    else if (key == "COUNT") {
-      if (!numbers(counts))
-        return fail(error, lineRef(path, line_no) + ": bad COUNT line");
-    } else if (key == "WIDTH" && values.size() == 1)
-      width = std::atoll(values[0].c_str());
-    else if (key == "HEIGHT" && values.size() == 1)
-      height = std::atoll(values[0].c_str());
-    else if (key == "VIEWPOINT")
-      continue;
-    else if (key == "POINTS" && values.size() == 1)
-      points = std::atoll(values[0].c_str());
-    else if (key == "DATA" && values.size() == 1) {
-      data_kind = values[0];
-      data_offset = in.tellg();
-      break;
-    } else
-      return fail(error,
-                  lineRef(path, line_no) + ": not a valid PCD header ('" + key + "')");
-  }
-  if (!have_fields || !have_size || !have_type || data_kind.empty() || points < 0)
-    return fail(error,
-                path + ": not a valid PCD header (FIELDS, SIZE, TYPE, POINTS "
-                       "and DATA are required)");
-  if (sizes.size() != n_fields || (!counts.empty() && counts.size() != n_fields))
-    return fail(error, path + ": not a valid PCD header (field counts disagree)");
-  for (std::size_t i = 0; i < n_fields; ++i) {
-    const long long c = counts.empty() ? 1 : counts[i];
-    // SIZE is 1, 2, 4 or 8 bytes; a COUNT beyond 2^24 is no real field (and
-    // the products below must not overflow).
-    if (sizes[i] <= 0 || sizes[i] > 8 || c <= 0 || c > (1ll << 24))
-      return fail(error, path + ": not a valid PCD header (bad SIZE or COUNT)");
-    point_step += static_cast<std::size_t>(sizes[i] * c);
-  }
-  // PCL keeps WIDTH and HEIGHT in 32 bits: larger is a lie (and the product of
-  // two such values cannot overflow).
-  const long long k32 = 1ll << 32;
-  if (width >= k32 || height < 0 || height >= k32)
-    return fail(error,
-                path + ": not a valid PCD header (WIDTH or HEIGHT out of range)");
-  if (width >= 0 && static_cast<unsigned long long>(width) *
-                            static_cast<unsigned long long>(height) !=
-                        static_cast<unsigned long long>(points))
-    return fail(error, path + ": not a valid PCD header (WIDTH x HEIGHT != POINTS)");
-  if (points == 0)
-    return fail(error, path + ": the file holds no points");
-  if (data_kind != "ascii" && data_kind != "binary" && data_kind != "binary_compressed")
-    return fail(error, path + ": unknown PCD DATA kind '" + data_kind + "'");
-  std::error_code ec;
-  const auto file_size = static_cast<std::streamoff>(fs::file_size(path, ec));
-  if (data_kind == "binary") {
-    const auto need = static_cast<std::streamoff>(point_step) * points;
-    if (file_size - data_offset < need)
-      return fail(error,
-                  path + ": truncated: binary data needs " + std::to_string(need) +
-                      " bytes, the file has " +
-                      std::to_string(file_size - data_offset));
-  } else if (data_kind == "binary_compressed") {
-    std::uint32_t sizes2[2] = {0, 0};
-    in.clear();
-    in.seekg(data_offset);
-    if (!in.read(reinterpret_cast<char*>(sizes2), 8))
-      return fail(error, path + ": truncated: no compressed data");
-    if (file_size - data_offset - 8 < static_cast<std::streamoff>(sizes2[0]))
-      return fail(error, path + ": truncated compressed data");
-    if (sizes2[1] != point_step * static_cast<std::size_t>(points))
-      return fail(error, path + ": corrupt compressed data (size mismatch)");
-  } else {
-    long long rows = 0;
-    while (std::getline(in, line))
-      if (line.find_first_not_of(" \t\r") != std::string::npos)
-        ++rows;
-    if (rows < points)
-      return fail(error,
-                  path + ": truncated: " + std::to_string(rows) + " of " +
-                      std::to_string(points) + " ASCII rows");
-  }
-  return true;
-}
-
 bool
 writeXyzText(const std::string& path,
              const pcl::PCLPointCloud2& blob,
@@ -1073,15 +942,11 @@ readPcd(const std::string& path,
   pcl::PCLPointCloud2 blob;
   Eigen::Vector4f origin;
   Eigen::Quaternionf orientation;
-  int version = 0;
-  pcl::PCDReader reader;
-  if (!validatePcd(path, error))
-    return false;
   Eigen::Vector3d file_shift;
   if (!sidecarShift(path, file_shift, error))
     return false;
-  if (reader.read(path, blob, origin, orientation, version) < 0)
-    return fail(error, path + ": cannot read PCD data (truncated or corrupt)");
+  if (!detail::readPcd(path, blob, origin, orientation, error))
+    return false;
   if (!blobToCloudData(blob, path, data, error, options, file_shift))
     return false;
   setViewpoint(origin, orientation, file_shift, data);

@@ -431,6 +431,8 @@ public:
   }
   /// Line number (1-based) of the last token.
   std::size_t lineNumber() const { return line_; }
+  /// Characters not read yet.
+  std::size_t remaining() const { return text_.size() - pos_; }
 
 private:
   const std::string& text_;
@@ -473,6 +475,31 @@ vtkFail(const std::string& path, Tokens& t, const std::string& what, std::string
 }
 
 /// Reads `count` numbers into `values`; `what` names them in errors.
+/// a * b, or the largest size when it overflows (no file holds that many).
+std::size_t
+product(std::size_t a, std::size_t b)
+{
+  return b != 0 && a > std::numeric_limits<std::size_t>::max() / b
+             ? std::numeric_limits<std::size_t>::max()
+             : a * b;
+}
+
+/// `count` values cannot fit in what is left of the text (each takes a
+/// character and a separator): refused before anything is allocated.
+bool
+fits(const std::string& path,
+     const Tokens& t,
+     std::size_t count,
+     const std::string& what,
+     std::string* error)
+{
+  if (count <= t.remaining() / 2 + 1)
+    return true;
+  return fail(error,
+              path + ": truncated: " + what + " states " + std::to_string(count) +
+                  " values, more than the rest of the file can hold");
+}
+
 bool
 readNumbers(const std::string& path,
             Tokens& t,
@@ -481,6 +508,8 @@ readNumbers(const std::string& path,
             std::vector<double>& values,
             std::string* error)
 {
+  if (!fits(path, t, count, what, error))
+    return false;
   values.resize(count);
   std::string token;
   for (std::size_t i = 0; i < count; ++i) {
@@ -521,6 +550,8 @@ readIndices(const std::string& path,
             std::vector<std::size_t>& values,
             std::string* error)
 {
+  if (!fits(path, t, count, what, error))
+    return false;
   values.resize(count);
   std::string token;
   for (std::size_t i = 0; i < count; ++i) {
@@ -556,7 +587,9 @@ readVtkCells(const std::string& path,
   if (t.peek() == "OFFSETS") {
     std::vector<std::size_t> offsets;
     t.next(token);
-    if (!t.next(token) || !readIndices(path, t, n, "OFFSETS", offsets, error))
+    if (!t.next(token))
+      return fail(error, path + ": truncated: no type after OFFSETS");
+    if (!readIndices(path, t, n, "OFFSETS", offsets, error))
       return false;
     if (!t.next(token) || token != "CONNECTIVITY" || !t.next(token))
       return vtkFail(path, t, "CONNECTIVITY expected", error);
@@ -615,7 +648,7 @@ readVtkAttribute(const std::string& path,
       return false;
     if (!t.next(token) || token != "LOOKUP_TABLE" || !t.next(token))
       return vtkFail(path, t, "LOOKUP_TABLE expected after SCALARS " + name, error);
-    if (!readNumbers(path, t, n * comps, "SCALARS " + name, values, error))
+    if (!readNumbers(path, t, product(n, comps), "SCALARS " + name, values, error))
       return false;
     if (arrays && comps == 1)
       (*arrays)[name] = std::move(values);
@@ -623,14 +656,16 @@ readVtkAttribute(const std::string& path,
   }
   if (keyword == "COLOR_SCALARS") { // name, components, then values in [0, 1]
     std::size_t comps = 0;
-    if (!t.next(name) || !readCount(path, t, "COLOR_SCALARS components", comps, error))
+    if (!t.next(name))
+      return fail(error, path + ": truncated COLOR_SCALARS");
+    if (!readCount(path, t, "COLOR_SCALARS components", comps, error))
       return false;
-    return readNumbers(path, t, comps * n, keyword + " " + name, values, error);
+    return readNumbers(path, t, product(comps, n), keyword + " " + name, values, error);
   }
   if (keyword == "VECTORS" || keyword == "NORMALS") {
     if (!t.next(name) || !t.next(type))
       return fail(error, path + ": truncated " + keyword);
-    return readNumbers(path, t, 3 * n, keyword + " " + name, values, error);
+    return readNumbers(path, t, product(3, n), keyword + " " + name, values, error);
   }
   // FIELD name k, then k arrays: name components tuples type values.
   std::size_t k = 0;
@@ -656,7 +691,7 @@ readVtkAttribute(const std::string& path,
                      "FIELD array " + name + " has " + std::to_string(tuples) +
                          " tuples for " + std::to_string(n),
                      error);
-    if (!readNumbers(path, t, comps * tuples, "FIELD " + name, values, error))
+    if (!readNumbers(path, t, product(comps, tuples), "FIELD " + name, values, error))
       return false;
     if (arrays && comps == 1)
       (*arrays)[name] = std::move(values);
@@ -699,8 +734,11 @@ parseVtk(const std::string& path,
         return false;
       if (!t.next(type))
         return fail(error, path + ": truncated POINTS");
-      if (!readNumbers(path, t, 3 * n, "POINTS", xyz, error))
+      if (!readNumbers(path, t, product(3, n), "POINTS", xyz, error))
         return false;
+      for (const double v : xyz) // stored as float: within its range
+        if (!(std::abs(v) <= std::numeric_limits<float>::max()))
+          return vtkFail(path, t, "a POINTS coordinate is not a finite float", error);
       raw.points.resize(n);
       for (std::size_t i = 0; i < n; ++i)
         raw.points[i] =
@@ -900,7 +938,8 @@ readObjPolylines(const std::string& path,
       std::string x[3];
       double c[3];
       for (int k = 0; k < 3; ++k)
-        if (!(in >> x[k]) || !parseDouble(x[k], c[k]) || !std::isfinite(c[k]))
+        if (!(in >> x[k]) || !parseDouble(x[k], c[k]) ||
+            !(std::abs(c[k]) <= std::numeric_limits<float>::max())) // finite as float
           return fail(error, where + "a vertex needs three finite coordinates");
       raw.points.emplace_back(Eigen::Vector3d(c[0], c[1], c[2]).cast<float>());
     } else if (keyword == "l") {

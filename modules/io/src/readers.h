@@ -41,6 +41,15 @@ bool readPly(const std::string& path, PlyContent& out, std::string* error);
 /// a compressed file, or a point count the file does not hold.
 bool readLas(const std::string& path, pcl::PCLPointCloud2& out, std::string* error);
 
+/// \brief Reads a PCD file: the header parsed and checked against itself and
+/// the file's size (before anything is allocated), ASCII and binary bodies
+/// read here, binary_compressed decompressed by PCL once its sizes are
+/// checked. `origin` and `orientation` from VIEWPOINT. Fails with one line.
+bool readPcd(const std::string& path,
+             pcl::PCLPointCloud2& blob,
+             Eigen::Vector4f& origin,
+             Eigen::Quaternionf& orientation,
+             std::string* error);
 /// \brief Reads the POINTS and POLYGONS of an ASCII legacy VTK POLYDATA file
 /// (4.2 or 5.1 cell layout; VERTICES, POINT_DATA and CELL_DATA arrays are
 /// read and dropped; LINES or strips refused). Fails with one line on any
