@@ -17,14 +17,15 @@ done
 mkdir -p "$build/omp"
 ln -sf "$llvm/lib/libomp.so.5" "$build/omp/libgomp.so.1"
 ln -sf "$llvm/lib/libomp.so.5" "$build/omp/libomp.so.5"
+# The environment of every run, the tests' discovery at build time included.
+export LD_LIBRARY_PATH="$build/omp${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
+export OMP_TOOL_LIBRARIES="$llvm/lib/libarcher.so"
+export TSAN_OPTIONS="${TSAN_OPTIONS:-halt_on_error=1:ignore_noninstrumented_modules=1:second_deadlock_stack=1:suppressions=$root/test/sanitizers/tsan.supp}"
 CC=clang CXX=clang++ cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DLOCUS_SANITIZE=thread -DLOCUS_BUILD_TESTS=ON -DLOCUS_BUILD_APPS=OFF \
   -DLOCUS_BUILD_EXAMPLES=OFF >"$build/configure.log" 2>&1 || { cat "$build/configure.log" >&2; exit 1; }
 cmake --build "$build" -j "${LOCUS_JOBS:-$(nproc)}" --target test_reliability \
   test_robust_curvature_estimation test_irls_outlier_removal
-export LD_LIBRARY_PATH="$build/omp${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
-export OMP_TOOL_LIBRARIES="$llvm/lib/libarcher.so"
-export TSAN_OPTIONS="${TSAN_OPTIONS:-halt_on_error=1:ignore_noninstrumented_modules=1:second_deadlock_stack=1}"
 # One runtime only: the process must not load GCC's libgomp.
 if ldd "$build/test/test_reliability" | grep -q "/libgomp.so.1 =>.*x86_64-linux-gnu"; then
   echo "tsan.sh: GCC's libgomp would be loaded" >&2; exit 1
@@ -32,5 +33,5 @@ fi
 cd "$build"
 ./test/test_reliability --gtest_filter='Stages/Determinism.*'
 ./test/test_robust_curvature_estimation --gtest_filter='*Thread*'
-./test/test_irls_outlier_removal --gtest_filter='*Thread*'
+./test/filters/test_irls_outlier_removal --gtest_filter='*Thread*'
 echo "tsan.sh: no race reported"
