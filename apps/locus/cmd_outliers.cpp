@@ -21,6 +21,27 @@ void registerOutliers(CLI::App& root, Action& action);
 
 namespace {
 
+/// The kept points' blob, written through a temporary sibling (removed if a
+/// signal stops the run mid-write), with the input's sensor pose.
+void
+writeKept(const std::string& path,
+          const pcl::PCLPointCloud2& blob,
+          const pcl::PointCloud<pcl::PointNormal>& input,
+          bool binary,
+          const Eigen::Vector3d& shift)
+{
+  const OutputGuard guard(path);
+  std::string err;
+  if (!io::writeBlob(path,
+                     blob,
+                     &err,
+                     binary,
+                     input.sensor_origin_,
+                     input.sensor_orientation_,
+                     shift))
+    throw Error(err);
+}
+
 /// The removed input indices (0-based), one per line, written atomically.
 void
 writeIndexFile(const std::string& path, const pcl::Indices& indices)
@@ -210,7 +231,6 @@ registerOutliers(CLI::App& root, Action& action)
       progress.done();
       const pcl::Indices& removed = *filter.getRemovedIndices();
 
-      std::string err;
       pcl::PCLPointCloud2 blob;
       if (opt->keep_all) {
         std::vector<std::uint8_t> is_removed(n, 0);
@@ -225,15 +245,7 @@ registerOutliers(CLI::App& root, Action& action)
           pcl::copyPointCloud(data.extra, kept, extra);
         blob = mergeFields(survivors, extra);
       }
-      const OutputGuard output_guard(opt->output); // its temporary file, if stopped
-      if (!io::writeBlob(opt->output,
-                         blob,
-                         &err,
-                         !opt->ascii,
-                         data.cloud->sensor_origin_,
-                         data.cloud->sensor_orientation_,
-                         opt->common.shift))
-        throw Error(err);
+      writeKept(opt->output, blob, *data.cloud, !opt->ascii, opt->common.shift);
       if (!opt->removed.empty())
         writeIndexFile(opt->removed, removed);
 

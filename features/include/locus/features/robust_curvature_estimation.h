@@ -281,6 +281,10 @@ private:
   smoothedScaleFactors(const std::vector<std::vector<std::uint32_t>>& minimum) const;
   /// The normal field of the search surface: unit, or NaN where unusable.
   std::vector<Eigen::Vector3d> unitNormals() const;
+  /// Why the input cannot be estimated at all (empty when it can): fewer than
+  /// two distinct points, or inconsistently oriented normals (sets
+  /// report_.opposed_normals).
+  std::string inputRefusal(const std::vector<Eigen::Vector3d>& normals);
   /// The fraction of opposed normals among sampled neighbour pairs.
   double opposedNormalFraction(const std::vector<Eigen::Vector3d>& normals) const;
   /// The significance rule's region step over the model (same surface only:

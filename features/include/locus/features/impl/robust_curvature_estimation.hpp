@@ -311,6 +311,22 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::unitNormals() const
 }
 
 template <typename PointInT, typename PointNT, typename PointOutT>
+std::string
+RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::inputRefusal(
+    const std::vector<Eigen::Vector3d>& normals)
+{
+  if (!std::isfinite(used_spacing_) || used_spacing_ <= 0)
+    return "the search surface has fewer than two distinct finite points";
+  report_.opposed_normals = opposedNormalFraction(normals);
+  if (report_.opposed_normals > options_.max_opposed_normals)
+    return "the input normals are not consistently oriented (" +
+           std::to_string(int(std::lround(100 * report_.opposed_normals))) +
+           "% of neighbouring pairs opposed): orient them first "
+           "(locus::NormalOrientation, `locus normals`)";
+  return "";
+}
+
+template <typename PointInT, typename PointNT, typename PointOutT>
 double
 RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::opposedNormalFraction(
     const std::vector<Eigen::Vector3d>& normals) const
@@ -408,22 +424,9 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computeFeature(
   };
 
   std::vector<Eigen::Vector3d> normals = unitNormals();
-  if (!std::isfinite(used_spacing_) || used_spacing_ <= 0) {
-    report_.message = "the search surface has fewer than two distinct finite points";
-    PCL_ERROR("[locus::%s::compute] %s\n",
-              this->getClassName().c_str(),
-              report_.message.c_str());
-    fail_all();
-    countRecords(n_out);
-    finish(false);
-    return;
-  }
-  report_.opposed_normals = opposedNormalFraction(normals);
-  if (report_.opposed_normals > options_.max_opposed_normals) {
-    report_.message = "the input normals are not consistently oriented (" +
-                      std::to_string(int(std::lround(100 * report_.opposed_normals))) +
-                      "% of neighbouring pairs opposed): orient them first "
-                      "(locus::NormalOrientation, `locus normals`)";
+  const std::string refusal = inputRefusal(normals);
+  if (!refusal.empty()) {
+    report_.message = refusal;
     PCL_ERROR("[locus::%s::compute] %s\n",
               this->getClassName().c_str(),
               report_.message.c_str());
