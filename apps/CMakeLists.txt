@@ -15,6 +15,9 @@ add_executable(locus_tool
   locus/cmd_mesh.cpp
   locus/cmd_run.cpp
   locus/cmd_render.cpp
+  locus/cmd_tile.cpp
+  locus/cmd_merge.cpp
+  locus/tiles.cpp
   locus/render_pictures.cpp
   locus/eval_lines.cpp
   locus/eval_mesh.cpp

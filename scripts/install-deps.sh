@@ -3,7 +3,8 @@
 # (xvfb: off-screen pictures without a display; pcl-tools: pcl_viewer, which
 # a test opens every output of `locus run` in; clang, its sanitizer and
 # fuzzer runtimes and libomp: the fuzz targets and ThreadSanitizer builds of
-# docs/reliability.md).
+# docs/reliability.md; parallel: GNU parallel, which fans out the jobs of
+# `locus tile` in docs/tiles.md and its test).
 # Idempotent and quiet unless something fails. Run as root (or with sudo).
 set -euo pipefail
 
@@ -16,6 +17,7 @@ PACKAGES=(
   xvfb xauth pcl-tools
   clang-format
   clang libclang-rt-14-dev libomp-14-dev
+  parallel
 )
 
 missing=()

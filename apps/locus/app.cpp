@@ -34,6 +34,11 @@ addCommonOptions(CLI::App& cmd, Common& common, bool reads_cloud)
                     ->expected(3);
   cmd.add_flag("--no-shift", common.no_shift, "no global shift (float coordinates)")
       ->excludes(shift);
+  cmd.add_option("--memory-limit",
+                 common.memory_limit_gb,
+                 "refuse a cloud that would need more memory than this, in GB, "
+                 "before working (default: the memory available)")
+      ->check(CLI::NonNegativeNumber);
 }
 
 void

@@ -81,6 +81,11 @@ struct Common
   bool verbose{false};             ///< let PCL print its own messages
   std::vector<double> given_shift; ///< --shift X Y Z
   bool no_shift{false};            ///< --no-shift
+  /// --memory-limit GB: a stage refuses a cloud it would need more for (0:
+  /// the memory the system has available; requireMemory in tiles.h).
+  double memory_limit_gb{0.0};
+  /// --manifest FILE (the stages that take a tiled scan's values; tiles.h).
+  std::string manifest;
   /// The global shift of the input (set by readInput): outputs add it back,
   /// every report states it.
   Eigen::Vector3d shift{Eigen::Vector3d::Zero()};
@@ -153,6 +158,8 @@ void registerLines(CLI::App& root, Action& action);
 void registerMesh(CLI::App& root, Action& action);
 void registerRun(CLI::App& root, Action& action);
 void registerRender(CLI::App& root, Action& action);
+void registerTile(CLI::App& root, Action& action);
+void registerMerge(CLI::App& root, Action& action);
 
 /// \brief Scores a lines file (.vtk or .obj with polylines) against `gt`:
 /// prints QUALITY.md's line metrics and adds them to `report["lines"]`.

@@ -1,6 +1,7 @@
 // locus normals IN OUT and locus curvature IN OUT.
 #include "app.h"
 #include "report_json.h"
+#include "tiles.h"
 
 #include <locus/common/point_types.h>
 #include <locus/common/spacing.h>
@@ -56,6 +57,8 @@ registerNormals(CLI::App& root, Action& action)
         throw UsageError("--radius (radius_h) = " + std::to_string(opt->radius) +
                          ": must be finite and >= 0");
       io::CloudData data = readInput(opt->input, opt->common);
+      requireMemory(
+          opt->input, data.cloud->size(), "normals", opt->common.memory_limit_gb);
       const auto start = std::chrono::steady_clock::now();
       Progress progress(opt->common, "normals");
       OrientedNormalsOptions o;
@@ -266,6 +269,7 @@ registerCurvature(CLI::App& root, Action& action)
       "the symmetric two-row sample equation instead of the paper's three rows");
   cmd->add_flag("--ascii", opt->ascii, "ASCII instead of binary output");
   addCommonOptions(*cmd, opt->common);
+  addManifestOption(*cmd, opt->common.manifest);
   cmd->callback([opt, &action]() {
     action = [opt]() {
       applyCommon(opt->common);
@@ -292,6 +296,11 @@ registerCurvature(CLI::App& root, Action& action)
                     {"flat_curvature", "--flat-curvature"}});
       requireCloudOutput(opt->output);
       io::CloudData data = readInput(opt->input, opt->common);
+      requireMemory(
+          opt->input, data.cloud->size(), "curvature", opt->common.memory_limit_gb);
+      const TileContext tile =
+          loadTileContext(opt->common.manifest, opt->input, data.shift);
+      applyTile(tile, opt->stage);
       const auto start = std::chrono::steady_clock::now();
       ensureNormals(data, opt->common, opt->input);
       Progress progress(opt->common, "curvature");
@@ -331,6 +340,7 @@ registerCurvature(CLI::App& root, Action& action)
                    {"input", opt->input},
                    {"output", opt->output},
                    {"options", toJson(opt->stage)},
+                   {"tile", toJson(tile)},
                    {"seconds", seconds}});
       writeReport(opt->common, json);
     };

@@ -1,6 +1,7 @@
 // locus denoise IN OUT: the global normal energy of Kalogerakis et al. 2009.
 #include "app.h"
 #include "report_json.h"
+#include "tiles.h"
 
 #include <locus/filters/irls_outlier_removal.h>
 #include <locus/filters/normal_driven_denoising.h>
@@ -19,6 +20,7 @@ namespace {
 CurvatureModel::ConstPtr
 removeOutliers(const io::CloudData& data,
                const Common& common,
+               const TileContext& tile,
                const std::string& input,
                pcl::PointCloud<pcl::PointNormal>::Ptr& cloud,
                pcl::PCLPointCloud2& extra,
@@ -26,6 +28,9 @@ removeOutliers(const io::CloudData& data,
 {
   Progress progress(common, "outliers");
   IRLSOutlierRemoval<pcl::PointNormal> sor;
+  IRLSOutlierOptions options;
+  applyTile(tile, options);
+  sor.setOptions(options);
   sor.setNumberOfThreads(static_cast<unsigned int>(common.threads));
   sor.setInputCloud(data.cloud);
   pcl::PointCloud<pcl::PointNormal> kept;
@@ -117,6 +122,7 @@ registerDenoise(CLI::App& root, Action& action)
                 "paper's; rounds sharp edges)");
   cmd->add_flag("--ascii", opt->ascii, "ASCII instead of binary output");
   addCommonOptions(*cmd, opt->common);
+  addManifestOption(*cmd, opt->common.manifest);
   cmd->callback([opt, &action]() {
     action = [opt]() {
       applyCommon(opt->common);
@@ -139,6 +145,11 @@ registerDenoise(CLI::App& root, Action& action)
                     {"noise_scale", "--noise-scale"}});
       requireCloudOutput(opt->output);
       io::CloudData data = readInput(opt->input, opt->common);
+      requireMemory(
+          opt->input, data.cloud->size(), "denoise", opt->common.memory_limit_gb);
+      const TileContext tile =
+          loadTileContext(opt->common.manifest, opt->input, data.shift);
+      applyTile(tile, stage, opt->remove_outliers);
       const auto start = std::chrono::steady_clock::now();
       ensureNormals(data, opt->common, opt->input);
       const auto threads = static_cast<unsigned int>(opt->common.threads);
@@ -152,7 +163,8 @@ registerDenoise(CLI::App& root, Action& action)
       pcl::PCLPointCloud2 extra = data.extra;
       CurvatureModel::ConstPtr model;
       if (opt->remove_outliers)
-        model = removeOutliers(data, opt->common, opt->input, cloud, extra, report);
+        model =
+            removeOutliers(data, opt->common, tile, opt->input, cloud, extra, report);
 
       Progress progress(opt->common, "denoise");
       NormalDrivenDenoising<pcl::PointNormal> denoiser(threads);
@@ -190,6 +202,7 @@ registerDenoise(CLI::App& root, Action& action)
                   seconds);
       report.update(toJson(result));
       report["options"] = toJson(stage);
+      report["tile"] = toJson(tile);
       report["denoise_seconds"] = result.seconds;
       report["seconds"] = seconds;
       writeReport(opt->common, report);

@@ -4,6 +4,7 @@
 #include "app.h"
 #include "chain.h"
 #include "report_json.h"
+#include "tiles.h"
 
 #include <locus/common/point_types.h>
 #include <locus/features/principal_direction_field.h>
@@ -130,6 +131,7 @@ registerDirections(CLI::App& root, Action& action)
       ->capture_default_str();
   cmd->add_flag("--ascii", opt->ascii, "ASCII instead of binary output");
   addCommonOptions(*cmd, opt->common);
+  addManifestOption(*cmd, opt->common.manifest);
   cmd->callback([opt, &action]() {
     action = [opt]() {
       applyCommon(opt->common);
@@ -142,6 +144,10 @@ registerDirections(CLI::App& root, Action& action)
                     {"region_normal_angle", "--region-normal-angle"}});
       requireCloudOutput(opt->output);
       io::CloudData data = readInput(opt->input, opt->common);
+      requireMemory(
+          opt->input, data.cloud->size(), "directions", opt->common.memory_limit_gb);
+      applyTile(loadTileContext(opt->common.manifest, opt->input, data.shift),
+                opt->stage);
       const auto start = std::chrono::steady_clock::now();
       ensureNormals(data, opt->common, opt->input);
       Progress progress(opt->common, "directions");

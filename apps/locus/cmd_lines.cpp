@@ -3,6 +3,7 @@
 #include "app.h"
 #include "chain.h"
 #include "report_json.h"
+#include "tiles.h"
 
 #include <locus/io/polyline_io.h>
 #include <locus/surface/curvature_line_tracer.h>
@@ -149,6 +150,8 @@ registerLines(CLI::App& root, Action& action)
           format != io::Format::Dxf)
         throw UsageError(opt->output + ": the lines are written as .vtk, .obj or .dxf");
       io::CloudData data = readInput(opt->input, opt->common);
+      requireMemory(
+          opt->input, data.cloud->size(), "lines", opt->common.memory_limit_gb);
       const auto start = std::chrono::steady_clock::now();
       nlohmann::json report;
       pcl::PointCloud<pcl::PointNormal>::ConstPtr cloud;

@@ -4,6 +4,7 @@
 #include "app.h"
 #include "chain.h"
 #include "report_json.h"
+#include "tiles.h"
 
 #include <locus/io/cloud_io.h>
 #include <locus/surface/curvature_quad_mesher.h>
@@ -114,6 +115,7 @@ run(MeshOptions& opt)
       format != io::Format::Vtk)
     throw UsageError(opt.output + ": the mesh is written as .ply, .obj or .vtk");
   io::CloudData data = readInput(opt.input, opt.common);
+  requireMemory(opt.input, data.cloud->size(), "mesh", opt.common.memory_limit_gb);
   const auto start = std::chrono::steady_clock::now();
   nlohmann::json report;
   pcl::PointCloud<pcl::PointNormal>::ConstPtr cloud;

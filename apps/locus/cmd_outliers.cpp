@@ -1,6 +1,7 @@
 // locus outliers IN OUT: IRLSOutlierRemoval on a file (paper section 4.1).
 #include "app.h"
 #include "report_json.h"
+#include "tiles.h"
 
 #include <locus/common/point_types.h>
 #include <locus/features/normal_orientation.h>
@@ -181,6 +182,7 @@ registerOutliers(CLI::App& root, Action& action)
                 "keep small clusters far from the surface (no component rule)");
   cmd->add_flag("--ascii", opt->ascii, "ASCII instead of binary output");
   addCommonOptions(*cmd, opt->common);
+  addManifestOption(*cmd, opt->common.manifest);
   cmd->callback([opt, &action]() {
     action = [opt]() {
       applyCommon(opt->common);
@@ -198,6 +200,10 @@ registerOutliers(CLI::App& root, Action& action)
       const auto start = std::chrono::steady_clock::now();
       io::CloudData data = readInput(opt->input, opt->common);
       const std::size_t n = data.cloud->size();
+      requireMemory(opt->input, n, "outliers", opt->common.memory_limit_gb);
+      const TileContext tile =
+          loadTileContext(opt->common.manifest, opt->input, data.shift);
+      applyTile(tile, opt->stage);
       const auto threads = static_cast<unsigned int>(opt->common.threads);
 
       auto cloud = data.cloud;

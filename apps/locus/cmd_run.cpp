@@ -5,6 +5,7 @@
 #include "chain.h"
 #include "render_pictures.h"
 #include "report_json.h"
+#include "tiles.h"
 
 #include <locus/io/cloud_io.h>
 #include <locus/io/polyline_io.h>
@@ -42,6 +43,9 @@ struct RunOptions
   /// Stages not run: "outliers", "denoising", "pictures".
   std::vector<std::string> skip;
   std::string up{"z"}; ///< the axis up in the pictures
+  /// The input is a tile of a larger scan (--manifest): a tile of outliers
+  /// only is a result (empty products), not an error.
+  bool tile{false};
   Common common;
   bool skips(const std::string& stage) const
   {
@@ -171,6 +175,7 @@ struct RunResult
   std::shared_ptr<CurvatureLines> lines;
   pcl::PolygonMesh mesh;
   bool has_mesh{false};
+  bool empty{false}; ///< a tile whose every point is an outlier
 };
 
 /// Every file of the run into `dir`.
@@ -183,6 +188,10 @@ writeRun(const RunOptions& opt,
   std::string err;
   const Eigen::Vector3d& shift = opt.common.shift;
   const PipelineResult& chain = result.chain;
+  if (result.empty) { // no point left: the removed points only (report: empty_tile)
+    writeRemoved(dir / "removed_indices.txt", data.cloud->size(), chain.survivors);
+    return;
+  }
   if (!io::writeCloud(
           (dir / "cleaned.pcd").string(), *chain.cloud, nullptr, &err, true, shift))
     throw Error(err);
@@ -239,8 +248,21 @@ compute(RunOptions& opt,
   });
   pipeline.setProgressCallback(
       [&](double f) { return stages((f - span[0]) / (span[1] - span[0])); });
-  if (!pipeline.run(data.cloud, result.chain))
-    throw Error(opt.input + ": " + pipeline.getReport().message);
+  if (!pipeline.run(data.cloud, result.chain)) {
+    const PipelineReport& failed = pipeline.getReport();
+    if (!opt.tile || failed.input_points == 0 ||
+        failed.outliers_removed != failed.input_points)
+      throw Error(opt.input + ": " + failed.message);
+    // A tile of outliers only (a cell off the surface): every point removed,
+    // nothing to denoise; the products are empty.
+    result.chain.cloud = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
+    result.chain.survivors.clear();
+    result.chain.model = std::make_shared<CurvatureModel>();
+    result.empty = true;
+    report["pipeline"] = toJson(failed);
+    report["pipeline"]["note"] = "every point of the tile is an outlier";
+    return;
+  }
   report["pipeline"] = toJson(pipeline.getReport());
   if (opt.until == "field")
     return;
@@ -322,6 +344,13 @@ summarize(const RunOptions& opt,
           const nlohmann::json& report,
           double seconds)
 {
+  if (result.empty) {
+    std::printf("%s: every point of the tile is an outlier: removed_indices.txt, "
+                "report.json (%.2f s)\n",
+                opt.outdir.c_str(),
+                seconds);
+    return;
+  }
   std::string made = "cleaned.pcd (" + std::to_string(result.chain.cloud->size()) +
                      " points, " +
                      std::to_string(data.cloud->size() - result.chain.cloud->size()) +
@@ -350,6 +379,12 @@ run(RunOptions& opt)
 {
   checkRun(opt);
   io::CloudData data = readInput(opt.input, opt.common);
+  requireMemory(opt.input, data.cloud->size(), "run", opt.common.memory_limit_gb);
+  const TileContext tile = loadTileContext(opt.common.manifest, opt.input, data.shift);
+  opt.chain.remove_outliers = !opt.skips("outliers");
+  opt.chain.denoise = !opt.skips("denoising");
+  applyTile(tile, opt.chain);
+  opt.tile = tile.tile >= 0;
   const auto start = std::chrono::steady_clock::now();
   WorkFolder work(opt.outdir + ".partial");
   std::error_code ec;
@@ -357,6 +392,7 @@ run(RunOptions& opt)
   if (!fs::create_directories(work.path(), ec))
     throw Error(work.path().string() + ": cannot create (" + ec.message() + ")");
   nlohmann::json report;
+  report["tile"] = toJson(tile);
   report["stages"] = nlohmann::json::array();
   report["pictures"] = {{"written", nlohmann::json::array()}};
   RunResult result;
@@ -365,7 +401,7 @@ run(RunOptions& opt)
     compute(opt, data, stages, report, result);
     stages.begin("write");
     writeRun(opt, work.path(), data, result);
-    if (opt.pictures && !opt.skips("pictures")) {
+    if (opt.pictures && !opt.skips("pictures") && !result.empty) {
       stages.begin("pictures");
       writeRunPictures(work.path(),
                        *result.chain.cloud,
@@ -384,6 +420,7 @@ run(RunOptions& opt)
                  {"success", true},
                  {"seconds", secondsSince(start)},
                  {"until", opt.until},
+                 {"empty_tile", result.empty},
                  {"skip", opt.skip},
                  {"peak_memory_mb", peakOf(report["stages"])},
                  {"options", toJson(opt.stage)},
@@ -435,6 +472,7 @@ registerRun(CLI::App& root, Action& action)
       [opt](std::int64_t) { opt->pictures = false; },
       "no curvature.png, lines.png, mesh.png");
   addCommonOptions(*cmd, opt->common);
+  addManifestOption(*cmd, opt->common.manifest);
   cmd->callback([opt, &action]() { action = [opt]() { run(*opt); }; });
 }
 

@@ -31,6 +31,8 @@ main(int argc, char** argv)
   locus::app::registerMesh(root, action);
   locus::app::registerRun(root, action);
   locus::app::registerRender(root, action);
+  locus::app::registerTile(root, action);
+  locus::app::registerMerge(root, action);
   try {
     root.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -490,6 +490,36 @@ localSet(std::size_t i,
 
 } // namespace
 
+double
+regionHeightMad(const std::vector<Eigen::Vector3d>& positions,
+                const Eigen::Vector3d& centre,
+                const Eigen::Vector3d& normal,
+                CurvatureModel::Span<std::uint32_t> region,
+                std::size_t keep,
+                std::vector<std::pair<double, double>>& near,
+                std::vector<double>& r)
+{
+  const std::size_t n = positions.size();
+  near.clear();
+  r.clear();
+  for (std::uint32_t j : region)
+    if (j < n && finite(positions[j]))
+      near.emplace_back((positions[j] - centre).squaredNorm(),
+                        (positions[j] - centre).dot(normal));
+  if (keep > 0 && near.size() > keep) {
+    std::nth_element(near.begin(), near.begin() + keep, near.end());
+    near.resize(keep);
+  }
+  for (const auto& q : near)
+    r.push_back(q.second);
+  if (r.size() < 3)
+    return std::numeric_limits<double>::quiet_NaN();
+  const double c = median(r);
+  for (double& x : r)
+    x = std::abs(x - c);
+  return median(r);
+}
+
 void
 NormalDenoisingEnergy::estimateNoiseScale(const std::vector<Eigen::Vector3d>& positions,
                                           const CurvatureModel& model,
@@ -511,27 +541,14 @@ NormalDenoisingEnergy::estimateNoiseScale(const std::vector<Eigen::Vector3d>& po
 #pragma omp for schedule(dynamic, 256)
     for (std::ptrdiff_t ii = 0; ii < nn; ++ii) {
       const auto i = static_cast<std::size_t>(ii);
-      if (!centre[i])
-        continue;
-      r.clear();
-      near.clear();
-      for (std::uint32_t j : model.regionIndices(i))
-        if (j < n && finite(positions[j]))
-          near.emplace_back((positions[j] - positions[i]).squaredNorm(),
-                            (positions[j] - positions[i]).dot(targets_[i]));
-      const std::size_t keep = noise_neighbours_;
-      if (keep > 0 && near.size() > keep) {
-        std::nth_element(near.begin(), near.begin() + keep, near.end());
-        near.resize(keep);
-      }
-      for (const auto& q : near)
-        r.push_back(q.second);
-      if (r.size() < 3)
-        continue;
-      const double c = median(r);
-      for (double& x : r)
-        x = std::abs(x - c);
-      mad[i] = median(r);
+      if (centre[i])
+        mad[i] = regionHeightMad(positions,
+                                 positions[i],
+                                 targets_[i],
+                                 model.regionIndices(i),
+                                 noise_neighbours_,
+                                 near,
+                                 r);
     }
   }
   std::vector<double> all;

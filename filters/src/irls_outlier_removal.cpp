@@ -552,6 +552,16 @@ removeSmallComponents(const CurvatureModel& model,
     comp_dist[root] = std::min(comp_dist[root], point_dist[s]);
   }
   const double far = rules.component_distance * h;
+  // Components that reach the faces of the complete region go on beyond it:
+  // kept (comp_dist 0).
+  if (!rules.complete_region.isEmpty()) {
+    Eigen::AlignedBox3d inner = rules.complete_region;
+    inner.min().array() += far;
+    inner.max().array() -= far;
+    for (const auto i : small_points)
+      if (inner.isEmpty() || !inner.contains(positions[i].cast<double>()))
+        comp_dist[sets.find(i)] = 0.0;
+  }
   std::size_t removed = 0;
   for (const auto i : small_points) {
     const std::uint32_t root = sets.find(i);
@@ -653,6 +663,12 @@ checkOptions(const IRLSOutlierOptions& o, OptionCheck& check)
   check.nonNegative("isolation_radius", o.isolation_radius);
   check.inRange("min_component_fraction", o.min_component_fraction, 0.0, 1.0);
   check.nonNegative("component_distance", o.component_distance);
+  const Eigen::AlignedBox3d& box = o.complete_region;
+  check.require(box.isEmpty() || (!box.min().array().isNaN().any() &&
+                                  !box.max().array().isNaN().any()),
+                "complete_region",
+                box.isEmpty() ? 0.0 : box.volume(),
+                "empty, or a box without NaN bounds");
   check.nonNegative("spacing", o.spacing);
   check.atLeast("max_iterations", o.max_iterations, 1);
   checkOptions(o.curvature_options, check, "curvature_options.");

@@ -80,7 +80,7 @@ TEST(Cli, HelpAndVersion)
 TEST(Cli, HelpListsTheTestedFlags)
 {
   const std::string common =
-      " --help --threads --report --quiet --verbose --shift --no-shift";
+      " --help --threads --report --quiet --verbose --shift --no-shift --memory-limit";
   const std::map<std::string, std::string> tested = {
       {"info", common},
       {"synth",
@@ -95,17 +95,19 @@ TEST(Cli, HelpListsTheTestedFlags)
                 " --max-opposed-normals"
                 " --two-row --ascii --umbilic-rule --umbilic-confidence"
                 " --flat-confidence --umbilic-floor --umbilic-max --umbilic-ratio"
-                " --flat-curvature"},
+                " --flat-curvature --manifest"},
       {"outliers",
        common + " --removed-indices --keep-all --vote-fraction --iterations --spacing"
-                " --no-components --ascii"},
+                " --no-components --ascii --manifest"},
       {"denoise",
        common + " --remove-outliers --iterations --outer --epsilon --tangent-bound"
                 " --spacing --noise-scale --motion --along-normal --no-transport"
-                " --no-crease --ascii"},
+                " --no-crease --ascii --manifest"},
       {"directions",
        common + " --smooth --anisotropy-clamp --iterations --region-normal-angle"
-                " --ascii"}};
+                " --ascii --manifest"},
+      {"tile", common + " --size --halo --chain --force"},
+      {"merge", " --help --threads --report --quiet --verbose --product --ascii"}};
   const std::regex flag("^  (?:-[A-Za-z],)?(--[A-Za-z0-9-]+)");
   for (const auto& [command, flags] : tested) {
     const auto r = runLocus(command + " --help");

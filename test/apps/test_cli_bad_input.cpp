@@ -102,7 +102,7 @@ writeInputs(const fs::path& dir)
 struct Command
 {
   std::string name;
-  std::string out; ///< output file name (a folder for run; empty: none)
+  std::string out; ///< output file name (a folder for run and tile; empty: none)
   std::string extra;
 };
 
@@ -120,6 +120,7 @@ commands()
       {"mesh", "out.ply", ""},
       {"run", "outdir", "--no-pictures"},
       {"render", "out.png", ""},
+      {"tile", "tiles", "--size 0.5 --chain curvature"},
   };
   return c;
 }
@@ -144,6 +145,8 @@ readsBack(const fs::path& path)
   }
   if (ext == ".png")
     return slurp(path.string()).rfind("\x89PNG", 0) == 0;
+  if (fs::exists(path / "manifest.json")) // tile
+    return fs::exists(path / "tiles.txt") && fs::exists(path / "tile_0001.pcd");
   return fs::exists(path / "report.json") && fs::exists(path / "curvature.pcd");
 }
 
@@ -223,7 +226,7 @@ TEST_P(CliBadInput, BadOutputsFailWithOneLineAndKeepWhatWasThere)
   // OUTDIR of run is any folder name, its parents made as needed: its bad
   // target is one that cannot be made.
   std::vector<Target> targets{{"/proc/locus_outdir/" + c.out, false}};
-  if (c.name != "run") {
+  if (c.name != "run" && c.name != "tile") {
     targets = {{(dir / "no_such_folder" / c.out).string(), false},
                {(dir / "out.e57").string(), false},
                {"/dev/full", true}};

@@ -77,6 +77,25 @@ TEST(Spacing, RegularGrid)
   EXPECT_NEAR(locus::meanSpacing(grid, 100), 0.1, 1e-5);
 }
 
+// Isolated outliers inflate the mean spacing, not the robust one: a 30 x 30
+// grid of step 0.1 with 45 points on a lattice of step 1 above it.
+TEST(Spacing, RobustSpacingIgnoresIsolatedPoints)
+{
+  pcl::PointCloud<pcl::PointXYZ> cloud;
+  for (int i = 0; i < 30; ++i)
+    for (int j = 0; j < 30; ++j)
+      cloud.push_back(pcl::PointXYZ(0.1f * i, 0.1f * j, 0.f));
+  EXPECT_NEAR(locus::robustSpacing(cloud), 0.1, 1e-5);
+  for (int k = 0; k < 45; ++k)
+    cloud.push_back(
+        pcl::PointXYZ(1.f * (k % 3), 1.f * (k / 3 % 3), 1.f + 1.f * (k / 9)));
+  EXPECT_GT(locus::meanSpacing(cloud), 0.11);
+  EXPECT_NEAR(locus::robustSpacing(cloud), 0.1, 1e-5);
+  // A tight cut keeps only the grid as well; every point when cut is huge.
+  EXPECT_NEAR(locus::robustSpacing(cloud, 1.5), 0.1, 1e-5);
+  EXPECT_DOUBLE_EQ(locus::robustSpacing(cloud, 1e9), locus::meanSpacing(cloud));
+}
+
 TEST(Spacing, TooFewPoints)
 {
   pcl::PointCloud<pcl::PointXYZ> one;
@@ -84,5 +103,7 @@ TEST(Spacing, TooFewPoints)
   EXPECT_TRUE(std::isnan(locus::meanSpacing(one)));
   pcl::PointCloud<pcl::PointXYZ> empty;
   EXPECT_TRUE(std::isnan(locus::meanSpacing(empty)));
+  EXPECT_TRUE(std::isnan(locus::robustSpacing(one)));
+  EXPECT_TRUE(std::isnan(locus::robustSpacing(empty)));
   EXPECT_TRUE(locus::finiteBounds(empty).isEmpty());
 }

@@ -1000,3 +1000,78 @@ TEST(IRLSOutlierRemoval, EstimateSettersTakeEffect)
   EXPECT_DOUBLE_EQ(spacing->getInputModel()->spacing(), 1.5 * h);
   EXPECT_DOUBLE_EQ(spacing->getReport().spacing, 1.5 * h);
 }
+
+// The complete region (a tile of a larger scan): a small far component with a
+// point within component_distance h of the region's faces may go on beyond
+// them, so it stays; one wholly inside still goes. Here the region ends at
+// the plane x = 0 (infinite elsewhere).
+TEST(IRLSOutlierRemoval, CompleteRegionKeepsComponentsAtItsFaces)
+{
+  const FilterRun base = filterWith([](Filter&) {});
+  const double inf = std::numeric_limits<double>::infinity();
+  const Eigen::AlignedBox3d region(Eigen::Vector3d::Constant(-inf),
+                                   Eigen::Vector3d(0.0, inf, inf));
+  const FilterRun cut = filterWith([&](Filter& f) {
+    locus::IRLSOutlierOptions o = f.getOptions();
+    o.complete_region = region;
+    f.setOptions(o);
+  });
+  const Cloud& cloud = *setterCase().s.cloud;
+  const double far = base.options.component_distance * base.report.spacing;
+  std::size_t inside = 0, near_face = 0;
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    if (base.reasons[i] != OutlierReason::SmallComponent)
+      continue;
+    if (cloud[i].x < -far - 0.2) // wholly inside: the same verdict
+      inside += cut.reasons[i] == OutlierReason::SmallComponent;
+    if (cloud[i].x >= -far)
+      ++near_face;
+  }
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    if (cloud[i].x >= -far) {
+      EXPECT_NE(cut.reasons[i], OutlierReason::SmallComponent) << i;
+    }
+  }
+  EXPECT_GT(near_face, 0u);
+  EXPECT_GT(inside, 0u);
+  EXPECT_LT(cut.report.small_components, base.report.small_components);
+  // The whole space as the region changes nothing.
+  const FilterRun whole = filterWith([&](Filter& f) {
+    locus::IRLSOutlierOptions o = f.getOptions();
+    o.complete_region = Eigen::AlignedBox3d(Eigen::Vector3d::Constant(-inf),
+                                            Eigen::Vector3d::Constant(inf));
+    f.setOptions(o);
+  });
+  EXPECT_EQ(whole.reasons, base.reasons);
+  // A NaN bound is refused.
+  locus::IRLSOutlierOptions bad;
+  bad.complete_region =
+      Eigen::AlignedBox3d(Eigen::Vector3d(std::nan(""), 0, 0), Eigen::Vector3d::Ones());
+  Filter f(true);
+  f.setOptions(bad);
+  std::string message;
+  EXPECT_FALSE(f.validate(&message));
+  EXPECT_NE(message.find("complete_region"), std::string::npos) << message;
+}
+
+// A spacing given to the filter's estimates wins over the rules' spacing.
+TEST(IRLSOutlierRemoval, EstimateSpacingWinsOverTheRulesSpacing)
+{
+  const Synthetic s = makeCloud("torus", 3000, 0.05);
+  const double h = locus::meanSpacing(*s.cloud);
+  IRLSOutlierRemoval<pcl::PointNormal> a(true), b(true);
+  locus::IRLSOutlierOptions oa;
+  oa.spacing = 2.0 * h;
+  locus::IRLSOutlierOptions ob = oa;
+  ob.curvature_options.spacing = h;
+  a.setOptions(oa);
+  b.setOptions(ob);
+  runFilter(s.cloud, &a);
+  runFilter(s.cloud, &b);
+  ASSERT_TRUE(a.getReport().success && b.getReport().success);
+  EXPECT_EQ(a.getReport().spacing, 2.0 * h);
+  EXPECT_EQ(b.getReport().spacing, 2.0 * h);
+  ASSERT_TRUE(a.getInputModel() && b.getInputModel());
+  EXPECT_DOUBLE_EQ(a.getInputModel()->spacing(), 2.0 * h);
+  EXPECT_DOUBLE_EQ(b.getInputModel()->spacing(), h);
+}

@@ -396,6 +396,38 @@ TEST(NormalDrivenDenoising, NoiseScaleEstimatedOrGiven)
   EXPECT_DOUBLE_EQ(given.getReport().noise_scale, 0.5 * s.noise_sigma);
 }
 
+// The noise scale of a cloud computed apart from the filter (locus tile's
+// cloud-wide value): with every point as a centre it is the filter's own;
+// over a strided sample of a fifth of them it is within 3%; a cloud without a
+// usable point gives NaN and a message.
+TEST(NormalDrivenDenoising, NoiseScaleEstimatedApartFromTheFilter)
+{
+  const auto s = makeSynth("cube", 6000, 0.5, false);
+  const auto cloud = toPcl(s);
+  Denoiser d(2);
+  d.setOuterIterations(1);
+  denoise(cloud, 2, &d);
+  const double own = d.getReport().noise_scale;
+  const locus::NormalDenoisingOptions options;
+  EXPECT_DOUBLE_EQ(locus::estimateDenoisingNoiseScale(cloud, options, 0, 2), own);
+  EXPECT_DOUBLE_EQ(locus::estimateDenoisingNoiseScale(cloud, options, 0, 1), own);
+  const double sampled = locus::estimateDenoisingNoiseScale(cloud, options, 1200, 2);
+  EXPECT_NEAR(sampled, own, 0.03 * own);
+  EXPECT_NE(sampled, own); // it is a sample
+  auto empty = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
+  std::string why;
+  EXPECT_TRUE(
+      std::isnan(locus::estimateDenoisingNoiseScale(empty, options, 0, 2, &why)));
+  EXPECT_FALSE(why.empty());
+  auto no_normals = std::make_shared<pcl::PointCloud<pcl::PointNormal>>(*cloud);
+  for (auto& p : *no_normals)
+    p.normal_x = p.normal_y = p.normal_z = 0.f;
+  why.clear();
+  EXPECT_TRUE(
+      std::isnan(locus::estimateDenoisingNoiseScale(no_normals, options, 0, 2, &why)));
+  EXPECT_NE(why.find("normal"), std::string::npos) << why;
+}
+
 TEST(NormalDrivenDenoising, DriftIsBounded)
 {
   const auto s = makeSynth("torus", 5000, 0.5, false);

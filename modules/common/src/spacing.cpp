@@ -1,4 +1,5 @@
 #include <locus/common/point_types.h>
+#include <locus/common/robust_statistics.h>
 #include <locus/common/spacing.h>
 
 #include <pcl/kdtree/kdtree_flann.h>
@@ -39,17 +40,22 @@ finiteBounds(const pcl::PointCloud<PointT>& cloud)
   return box;
 }
 
+namespace {
+
+/// The distance from every `stride`-th finite point to its nearest distinct
+/// neighbour, in order (points with only duplicates near are skipped).
 template <typename PointT>
-double
-meanSpacing(const pcl::PointCloud<PointT>& cloud, std::size_t max_samples)
+std::vector<double>
+nearestDistinctDistances(const pcl::PointCloud<PointT>& cloud, std::size_t max_samples)
 {
+  std::vector<double> out;
   auto xyz = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
   xyz->reserve(cloud.size());
   for (const auto& p : cloud.points)
     if (isFinitePoint(p))
       xyz->push_back(pcl::PointXYZ(p.x, p.y, p.z));
   if (xyz->size() < 2)
-    return std::numeric_limits<double>::quiet_NaN();
+    return out;
   pcl::KdTreeFLANN<pcl::PointXYZ> tree(false);
   tree.setInputCloud(xyz);
   const std::size_t n = xyz->size();
@@ -58,27 +64,59 @@ meanSpacing(const pcl::PointCloud<PointT>& cloud, std::size_t max_samples)
   constexpr int k = 8;
   pcl::Indices idx(k);
   std::vector<float> d2(k);
-  double sum = 0.0;
-  std::size_t count = 0;
+  out.reserve(n / stride + 1);
   for (std::size_t i = 0; i < n; i += stride) {
     const int found = tree.nearestKSearch((*xyz)[i], k, idx, d2);
     for (int j = 0; j < found; ++j) {
       if (d2[j] > 0.f) {
-        sum += std::sqrt(static_cast<double>(d2[j]));
-        ++count;
+        out.push_back(std::sqrt(static_cast<double>(d2[j])));
         break;
       }
     }
   }
+  return out;
+}
+
+} // namespace
+
+template <typename PointT>
+double
+meanSpacing(const pcl::PointCloud<PointT>& cloud, std::size_t max_samples)
+{
+  const std::vector<double> d = nearestDistinctDistances(cloud, max_samples);
+  double sum = 0.0;
+  for (double v : d)
+    sum += v;
+  return d.empty() ? std::numeric_limits<double>::quiet_NaN()
+                   : sum / static_cast<double>(d.size());
+}
+
+template <typename PointT>
+double
+robustSpacing(const pcl::PointCloud<PointT>& cloud, double cut)
+{
+  const std::vector<double> d = nearestDistinctDistances(cloud, 0);
+  if (d.empty())
+    return std::numeric_limits<double>::quiet_NaN();
+  std::vector<double> sorted(d);
+  const double limit = cut * detail::median(sorted);
+  double sum = 0.0;
+  std::size_t count = 0;
+  for (double v : d)
+    if (v <= limit) {
+      sum += v;
+      ++count;
+    }
   return count ? sum / static_cast<double>(count)
                : std::numeric_limits<double>::quiet_NaN();
 }
 
-#define LOCUS_INSTANTIATE_SPACING(T)                                      \
-  template LOCUS_EXPORTS double meanSpacing<T>(const pcl::PointCloud<T>&, \
-                                               std::size_t);              \
-  template LOCUS_EXPORTS Eigen::AlignedBox3f finiteBounds<T>(             \
-      const pcl::PointCloud<T>&);                                         \
+#define LOCUS_INSTANTIATE_SPACING(T)                                                 \
+  template LOCUS_EXPORTS double meanSpacing<T>(const pcl::PointCloud<T>&,            \
+                                               std::size_t);                         \
+  template LOCUS_EXPORTS double robustSpacing<T>(const pcl::PointCloud<T>&, double); \
+  template LOCUS_EXPORTS Eigen::AlignedBox3f finiteBounds<T>(                        \
+      const pcl::PointCloud<T>&);                                                    \
   template LOCUS_EXPORTS std::size_t countFinite<T>(const pcl::PointCloud<T>&);
 
 LOCUS_INSTANTIATE_SPACING(pcl::PointXYZ)

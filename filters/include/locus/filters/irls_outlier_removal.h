@@ -11,6 +11,8 @@
 
 #include <pcl/filters/filter_indices.h>
 
+#include <Eigen/Geometry>
+
 #include <Eigen/Core>
 
 #include <cstddef>
@@ -135,9 +137,16 @@ struct IRLSOutlierOptions
   double component_distance{3.0};
   /// Edges of the component graph.
   OutlierComponentEdges component_edges{OutlierComponentEdges::Accepted};
+  /// Where the cloud is complete, when it is a part of a larger scan (a tile
+  /// with its halo, `locus tile`): a small component with a point within
+  /// `component_distance` h of this box's faces may go on beyond it, so the
+  /// component rule keeps it (the tile that owns its points sees it whole).
+  /// Faces may be infinite (the scan's own ends). Empty (the default): the
+  /// cloud is the whole scan.
+  Eigen::AlignedBox3d complete_region{};
   /// The spacing h of the length rules, absolute (also given to the
-  /// estimator); 0: the mean nearest-neighbour distance of the points that
-  /// survive the votes.
+  /// estimator, unless `curvature_options.spacing` is set); 0: the mean
+  /// nearest-neighbour distance of the points that survive the votes.
   double spacing{0.0};
   /// Vote rounds (>= 1): with more, the survivors are re-estimated and vote
   /// again until a round removes nothing or the cap is reached.

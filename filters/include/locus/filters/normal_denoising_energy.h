@@ -15,6 +15,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <functional>
+#include <utility>
 #include <vector>
 
 namespace locus {
@@ -253,6 +254,19 @@ private:
   double sqrt_epsilon_{0.0};
   unsigned int threads_{1};
 };
+
+/// \brief The noise-scale rule's term at one centre: the median absolute
+/// deviation of the heights, over the plane through `centre` with unit
+/// `normal`, of the nearest `keep` (0 = all) finite points of `region`
+/// (indices into `positions`); NaN with fewer than 3. `near` and `r` are
+/// scratch.
+LOCUS_EXPORTS double regionHeightMad(const std::vector<Eigen::Vector3d>& positions,
+                                     const Eigen::Vector3d& centre,
+                                     const Eigen::Vector3d& normal,
+                                     CurvatureModel::Span<std::uint32_t> region,
+                                     std::size_t keep,
+                                     std::vector<std::pair<double, double>>& near,
+                                     std::vector<double>& r);
 
 /// What one solve did.
 using NormalDenoisingSolveResult = LbfgsResult;

@@ -208,6 +208,31 @@ private:
   DenoisingReport report_;
 };
 
+/// \brief The noise scale `s` that NormalDrivenDenoising estimates on its
+/// input (DenoisingReport::noise_scale: 1.4826 times the median over centres
+/// of the median absolute deviation of the heights of each centre's nearest
+/// `noise_neighbours` region points over its corrected normal's plane, at
+/// least 0.05 h), taken over at most `max_centres` evenly strided finite
+/// points (0 = every one).
+/// \details The estimator (`options.curvature_options`, with
+/// `options.spacing` when set) runs on the centres only, its search over the
+/// whole cloud; with every point as a centre the value is the filter's own
+/// (duplicates aside, which the filter skips). This is how a cloud-wide value
+/// is computed once for many parts of a cloud (`locus tile`), so that each part
+/// does not re-derive it from its own points. Returns NaN (and `message`) when
+/// the estimate fails or no centre has one.
+/// \code
+/// double s = locus::estimateDenoisingNoiseScale(cloud, {}, 20000, 0);
+/// locus::NormalDrivenDenoising<pcl::PointNormal> denoiser;
+/// denoiser.setNoiseScale(s);   // the same s for every tile
+/// \endcode
+LOCUS_EXPORTS double
+estimateDenoisingNoiseScale(const pcl::PointCloud<pcl::PointNormal>::ConstPtr& cloud,
+                            const NormalDenoisingOptions& options,
+                            std::size_t max_centres,
+                            unsigned int threads,
+                            std::string* message = nullptr);
+
 } // namespace locus
 
 #ifdef PCL_NO_PRECOMPILE

@@ -68,7 +68,7 @@ IRLSOutlierRemoval<PointT>::estimate(const pcl::Indices& points, int stage, int 
     q.curvature = 0.f;
   }
   RobustCurvatureOptions curvature = options_.curvature_options;
-  if (options_.spacing > 0)
+  if (options_.spacing > 0 && !(curvature.spacing > 0))
     curvature.spacing = options_.spacing;
   const CurvatureModelResult result = estimateCurvatureModel(
       cloud,

@@ -28,6 +28,17 @@ template <typename PointT>
 LOCUS_EXPORTS double meanSpacing(const pcl::PointCloud<PointT>& cloud,
                                  std::size_t max_samples = 0);
 
+/// \brief The spacing of a raw scan's surface: the mean distance to the
+/// nearest distinct neighbour over the points whose distance is at most `cut`
+/// times the median one. Isolated outliers, far from everything, inflate
+/// meanSpacing (5% of uniform outliers in the bounding box of the reference
+/// torus: by 45%); this is about the spacing of the points an outlier filter
+/// keeps (IRLSOutlierRemoval's `spacing` rule: within 3% there). NaN when
+/// fewer than two finite distinct points exist.
+template <typename PointT>
+LOCUS_EXPORTS double robustSpacing(const pcl::PointCloud<PointT>& cloud,
+                                   double cut = 6.0);
+
 /// Bounds of the finite points (an empty box when there are none).
 template <typename PointT>
 LOCUS_EXPORTS Eigen::AlignedBox3f finiteBounds(const pcl::PointCloud<PointT>& cloud);
