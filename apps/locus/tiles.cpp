@@ -282,17 +282,18 @@ requireMemory(const std::string& input,
               const std::string& stage,
               double limit_gb)
 {
-  // Peak resident bytes per point at the defaults, measured on 200k-point
-  // clouds (docs/performance.md), with a margin of a quarter.
-  static const std::map<std::string, double> per_point = {{"normals", 1100.0},
-                                                          {"curvature", 3600.0},
-                                                          {"outliers", 4400.0},
-                                                          {"denoise", 5200.0},
-                                                          {"directions", 4000.0},
-                                                          {"lines", 6500.0},
-                                                          {"mesh", 6500.0},
-                                                          {"run", 6500.0},
-                                                          {"tile", 1200.0}};
+  // Peak resident bytes per point at the defaults, measured with one thread
+  // on the reference torus with 5% outliers (docs/tiles.md, "Memory"): 210k
+  // points, and 52.5k for lines and mesh. A margin of a quarter is added below.
+  static const std::map<std::string, double> per_point = {{"normals", 1190.0},
+                                                          {"curvature", 3240.0},
+                                                          {"outliers", 3130.0},
+                                                          {"denoise", 5250.0},
+                                                          {"directions", 5610.0},
+                                                          {"run", 4510.0},
+                                                          {"lines", 6700.0},
+                                                          {"mesh", 6700.0},
+                                                          {"tile", 920.0}};
   const auto it = per_point.find(stage);
   if (it == per_point.end())
     return;
