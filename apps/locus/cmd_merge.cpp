@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <fstream>
 #include <numeric>
+#include <stdexcept>
 
 namespace locus {
 namespace app {
@@ -145,7 +146,18 @@ tileRows(const pcl::PCLPointCloud2& result,
   while (std::getline(in, line)) {
     if (line.empty() || line[0] == '#')
       continue;
-    const unsigned long long i = std::stoull(line);
+    const auto first = line.find_first_not_of(" \t");
+    if (first == std::string::npos)
+      continue;
+    unsigned long long i = 0;
+    try {
+      if (line.find_first_not_of("0123456789 \t\r", first) != std::string::npos)
+        throw std::invalid_argument(line);
+      i = std::stoull(line.substr(first));
+    } catch (const std::exception&) {
+      throw Error(removed.string() + ": not a list of point indices (\"" + line +
+                  "\")");
+    }
     if (i < gone.size())
       gone[i] = 1;
   }

@@ -222,6 +222,14 @@ TEST(CliTiles, TheChainOnTilesMatchesTheWholeRun)
     ASSERT_LT(index[i - 1], index[i]);
   const Read curvature = readOf(dir / "merged_curvature.pcd");
   EXPECT_EQ(curvature.field("index"), index);
+  // A damaged removed_indices.txt is named, and nothing is written.
+  std::ofstream(dir / "t" / "tile_0001.out" / "removed_indices.txt", std::ios::app)
+      << "12abc\n";
+  r = runLocus("merge " + q(dir / "t" / "manifest.json") + " " + q(dir / "bad.pcd") +
+               " --product cleaned.pcd -q");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("not a list of point indices"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir / "bad.pcd"));
 }
 
 // The manifest's contract and bad input: one line and a non-zero code.
