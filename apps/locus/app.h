@@ -46,6 +46,10 @@ void installSignalHandling();
 bool cancelRequested();
 /// The signal that cancelled the run (0: none).
 int cancelSignal();
+/// True for the first caller only: who prints the one "cancelled" line (main's
+/// error path, or the watcher when it stops the run itself; under a slow exit,
+/// as with sanitizers, both can get there).
+bool claimCancelMessage();
 /// Throws Error("cancelled") when a signal has asked to stop (between steps
 /// that take no progress callback).
 void throwIfCancelled();

@@ -50,8 +50,10 @@ main(int argc, char** argv)
       action();
   } catch (const std::exception& e) {
     if (locus::app::cancelRequested()) { // whatever the stopped stage reported
-      std::fprintf(
-          stderr, "locus: error: cancelled (signal %d)\n", locus::app::cancelSignal());
+      if (locus::app::claimCancelMessage())
+        std::fprintf(stderr,
+                     "locus: error: cancelled (signal %d)\n",
+                     locus::app::cancelSignal());
       return 128 + locus::app::cancelSignal();
     }
     const bool usage = dynamic_cast<const locus::app::UsageError*>(&e) != nullptr;

@@ -24,6 +24,9 @@ namespace app {
 namespace {
 
 std::atomic<int> g_signal{0};
+/// The one "cancelled" line has been claimed (by main's error path or by the
+/// watcher's forced stop, whichever comes first).
+std::atomic<bool> g_cancel_reported{false};
 std::mutex g_mutex;
 std::vector<std::string> g_cleanup; // guarded by g_mutex
 
@@ -54,8 +57,10 @@ stopNow(int sig)
       std::filesystem::remove_all(path, ec);
     }
   }
-  std::fprintf(stderr, "locus: error: cancelled (signal %d)\n", sig);
-  std::fflush(stderr);
+  if (claimCancelMessage()) {
+    std::fprintf(stderr, "locus: error: cancelled (signal %d)\n", sig);
+    std::fflush(stderr);
+  }
   ::_exit(128 + sig);
 }
 
@@ -134,6 +139,12 @@ OutputGuard::~OutputGuard()
 {
   for (const auto& t : temporaries_)
     unregisterCleanup(t);
+}
+
+bool
+claimCancelMessage()
+{
+  return !g_cancel_reported.exchange(true);
 }
 
 } // namespace app
