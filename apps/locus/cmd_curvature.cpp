@@ -194,18 +194,100 @@ addUmbilicOptions(CLI::App& cmd, RobustCurvatureOptions& o)
 
 } // namespace
 
+namespace {
+
+struct CurvatureCommandOptions
+{
+  std::string input, output;
+  bool two_row{false}, ascii{false};
+  RobustCurvatureOptions stage; ///< the defaults are the estimator's
+  std::string scale{RobustCurvatureOptions().select_scale ? "select" : "fixed"};
+  Common common;
+};
+
+/// The action of `locus curvature` (registered below).
+void
+runCurvature(const std::shared_ptr<CurvatureCommandOptions>& opt)
+{
+  applyCommon(opt->common);
+  if (opt->two_row)
+    opt->stage.sample_equation = SampleEquation::TwoRowSymmetric;
+  opt->stage.select_scale = opt->scale == "select";
+  detail::OptionCheck check("curvature");
+  detail::checkOptions(opt->stage, check);
+  requireValid(check,
+               {{"passes", "--passes"},
+                {"candidates", "--candidates"},
+                {"region_factor", "--region"},
+                {"boundary_radius", "--boundary-radius"},
+                {"scale_min_factor", "--scale-min"},
+                {"scale_max_factor", "--scale-max"},
+                {"tolerance", "--tolerance"},
+                {"spacing", "--spacing"},
+                {"max_opposed_normals", "--max-opposed-normals"},
+                {"umbilic_confidence", "--umbilic-confidence"},
+                {"flat_confidence", "--flat-confidence"},
+                {"umbilic_floor", "--umbilic-floor"},
+                {"umbilic_max_factor", "--umbilic-max"},
+                {"umbilic_ratio", "--umbilic-ratio"},
+                {"flat_curvature", "--flat-curvature"}});
+  requireCloudOutput(opt->output);
+  io::CloudData data = readInput(opt->input, opt->common);
+  requireMemory(
+      opt->input, data.cloud->size(), "curvature", opt->common.memory_limit_gb);
+  const TileContext tile =
+      loadTileContext(opt->common.manifest, opt->input, data.shift);
+  applyTile(tile, opt->stage);
+  const auto start = std::chrono::steady_clock::now();
+  ensureNormals(data, opt->common, opt->input);
+  Progress progress(opt->common, "curvature");
+  RobustCurvatureEstimation<pcl::PointNormal, pcl::PointNormal, PointCurvature> est(
+      static_cast<unsigned int>(opt->common.threads));
+  est.setInputCloud(data.cloud);
+  est.setInputNormals(data.cloud);
+  est.setOptions(opt->stage);
+  est.setProgressCallback(progress.callback());
+  pcl::PointCloud<PointCurvature> out;
+  est.compute(out);
+  const CurvatureReport& report = est.getReport();
+  if (!report.success || out.size() != data.cloud->size())
+    throw Error(opt->input + ": curvature estimation failed: " + report.message);
+  progress.done();
+  out.width = data.cloud->width;
+  out.height = data.cloud->height;
+  out.sensor_origin_ = data.cloud->sensor_origin_;
+  out.sensor_orientation_ = data.cloud->sensor_orientation_;
+  std::string err;
+  const OutputGuard output_guard(opt->output); // its temporary file, if stopped
+  if (!io::writeCloud(
+          opt->output, out, &data.extra, &err, !opt->ascii, opt->common.shift))
+    throw Error(err);
+  const double seconds = secondsSince(start);
+  std::printf("%s: %zu points, %zu estimated, %zu boundary, %zu umbilic, %zu flat "
+              "(%.2f s)\n",
+              opt->output.c_str(),
+              report.points,
+              report.estimated,
+              report.boundary,
+              report.umbilic,
+              report.flat,
+              seconds);
+  nlohmann::json json = toJson(report);
+  json.update({{"command", "curvature"},
+               {"input", opt->input},
+               {"output", opt->output},
+               {"options", toJson(opt->stage)},
+               {"tile", toJson(tile)},
+               {"seconds", seconds}});
+  writeReport(opt->common, json);
+}
+
+} // namespace
+
 void
 registerCurvature(CLI::App& root, Action& action)
 {
-  struct Options
-  {
-    std::string input, output;
-    bool two_row{false}, ascii{false};
-    RobustCurvatureOptions stage; ///< the defaults are the estimator's
-    std::string scale{RobustCurvatureOptions().select_scale ? "select" : "fixed"};
-    Common common;
-  };
-  auto opt = std::make_shared<Options>();
+  auto opt = std::make_shared<CurvatureCommandOptions>();
   RobustCurvatureOptions& o = opt->stage;
   CLI::App* cmd = root.add_subcommand(
       "curvature",
@@ -270,81 +352,7 @@ registerCurvature(CLI::App& root, Action& action)
   cmd->add_flag("--ascii", opt->ascii, "ASCII instead of binary output");
   addCommonOptions(*cmd, opt->common);
   addManifestOption(*cmd, opt->common.manifest);
-  cmd->callback([opt, &action]() {
-    action = [opt]() {
-      applyCommon(opt->common);
-      if (opt->two_row)
-        opt->stage.sample_equation = SampleEquation::TwoRowSymmetric;
-      opt->stage.select_scale = opt->scale == "select";
-      detail::OptionCheck check("curvature");
-      detail::checkOptions(opt->stage, check);
-      requireValid(check,
-                   {{"passes", "--passes"},
-                    {"candidates", "--candidates"},
-                    {"region_factor", "--region"},
-                    {"boundary_radius", "--boundary-radius"},
-                    {"scale_min_factor", "--scale-min"},
-                    {"scale_max_factor", "--scale-max"},
-                    {"tolerance", "--tolerance"},
-                    {"spacing", "--spacing"},
-                    {"max_opposed_normals", "--max-opposed-normals"},
-                    {"umbilic_confidence", "--umbilic-confidence"},
-                    {"flat_confidence", "--flat-confidence"},
-                    {"umbilic_floor", "--umbilic-floor"},
-                    {"umbilic_max_factor", "--umbilic-max"},
-                    {"umbilic_ratio", "--umbilic-ratio"},
-                    {"flat_curvature", "--flat-curvature"}});
-      requireCloudOutput(opt->output);
-      io::CloudData data = readInput(opt->input, opt->common);
-      requireMemory(
-          opt->input, data.cloud->size(), "curvature", opt->common.memory_limit_gb);
-      const TileContext tile =
-          loadTileContext(opt->common.manifest, opt->input, data.shift);
-      applyTile(tile, opt->stage);
-      const auto start = std::chrono::steady_clock::now();
-      ensureNormals(data, opt->common, opt->input);
-      Progress progress(opt->common, "curvature");
-      RobustCurvatureEstimation<pcl::PointNormal, pcl::PointNormal, PointCurvature> est(
-          static_cast<unsigned int>(opt->common.threads));
-      est.setInputCloud(data.cloud);
-      est.setInputNormals(data.cloud);
-      est.setOptions(opt->stage);
-      est.setProgressCallback(progress.callback());
-      pcl::PointCloud<PointCurvature> out;
-      est.compute(out);
-      const CurvatureReport& report = est.getReport();
-      if (!report.success || out.size() != data.cloud->size())
-        throw Error(opt->input + ": curvature estimation failed: " + report.message);
-      progress.done();
-      out.width = data.cloud->width;
-      out.height = data.cloud->height;
-      out.sensor_origin_ = data.cloud->sensor_origin_;
-      out.sensor_orientation_ = data.cloud->sensor_orientation_;
-      std::string err;
-      const OutputGuard output_guard(opt->output); // its temporary file, if stopped
-      if (!io::writeCloud(
-              opt->output, out, &data.extra, &err, !opt->ascii, opt->common.shift))
-        throw Error(err);
-      const double seconds = secondsSince(start);
-      std::printf("%s: %zu points, %zu estimated, %zu boundary, %zu umbilic, %zu flat "
-                  "(%.2f s)\n",
-                  opt->output.c_str(),
-                  report.points,
-                  report.estimated,
-                  report.boundary,
-                  report.umbilic,
-                  report.flat,
-                  seconds);
-      nlohmann::json json = toJson(report);
-      json.update({{"command", "curvature"},
-                   {"input", opt->input},
-                   {"output", opt->output},
-                   {"options", toJson(opt->stage)},
-                   {"tile", toJson(tile)},
-                   {"seconds", seconds}});
-      writeReport(opt->common, json);
-    };
-  });
+  cmd->callback([opt, &action]() { action = [opt]() { runCurvature(opt); }; });
 }
 
 } // namespace app

@@ -50,19 +50,108 @@ removeOutliers(const io::CloudData& data,
 
 } // namespace
 
+namespace {
+
+struct DenoiseOptions
+{
+  std::string input, output;
+  bool remove_outliers{false}, ascii{false}, along_normal{false}, no_crease{false},
+      no_transport{false};
+  std::string motion{"bounded"};
+  NormalDenoisingOptions stage; ///< the defaults are the filter's
+  Common common;
+};
+
+/// The action of `locus denoise` (registered below).
+void
+runDenoise(const std::shared_ptr<DenoiseOptions>& opt)
+{
+  applyCommon(opt->common);
+  NormalDenoisingOptions& stage = opt->stage;
+  if (opt->along_normal)
+    opt->motion = "along-normal";
+  stage.motion = opt->motion == "free"           ? DenoisingMotion::Free
+                 : opt->motion == "along-normal" ? DenoisingMotion::AlongNormal
+                                                 : DenoisingMotion::Bounded;
+  stage.crease_targets = !opt->no_crease;
+  stage.transport_targets = !opt->no_transport;
+  detail::OptionCheck check("denoise");
+  detail::checkOptions(stage, check);
+  requireValid(check,
+               {{"max_iterations", "--iterations"},
+                {"outer_iterations", "--outer"},
+                {"epsilon", "--epsilon"},
+                {"tangent_bound", "--tangent-bound"},
+                {"spacing", "--spacing"},
+                {"noise_scale", "--noise-scale"}});
+  requireCloudOutput(opt->output);
+  io::CloudData data = readInput(opt->input, opt->common);
+  requireMemory(opt->input, data.cloud->size(), "denoise", opt->common.memory_limit_gb);
+  const TileContext tile =
+      loadTileContext(opt->common.manifest, opt->input, data.shift);
+  applyTile(tile, stage, opt->remove_outliers);
+  const auto start = std::chrono::steady_clock::now();
+  ensureNormals(data, opt->common, opt->input);
+  const auto threads = static_cast<unsigned int>(opt->common.threads);
+  nlohmann::json report{{"command", "denoise"},
+                        {"input", opt->input},
+                        {"output", opt->output},
+                        {"input_points", data.cloud->size()}};
+
+  // Optional outlier removal: the survivors and their curvature model.
+  pcl::PointCloud<pcl::PointNormal>::Ptr cloud = data.cloud;
+  pcl::PCLPointCloud2 extra = data.extra;
+  CurvatureModel::ConstPtr model;
+  if (opt->remove_outliers)
+    model = removeOutliers(data, opt->common, tile, opt->input, cloud, extra, report);
+
+  Progress progress(opt->common, "denoise");
+  NormalDrivenDenoising<pcl::PointNormal> denoiser(threads);
+  denoiser.setInputCloud(cloud);
+  if (model && model->matches(*cloud))
+    denoiser.setCurvatureModel(model);
+  denoiser.setOptions(stage);
+  denoiser.setProgressCallback(progress.callback());
+  pcl::PointCloud<pcl::PointNormal> out;
+  denoiser.filter(out);
+  const DenoisingReport& result = denoiser.getReport();
+  if (!result.success || out.size() != cloud->size())
+    throw Error(opt->input + ": denoising failed: " + result.message);
+  progress.done();
+  if (!opt->remove_outliers) {
+    out.width = data.cloud->width;
+    out.height = data.cloud->height;
+  }
+  out.sensor_origin_ = data.cloud->sensor_origin_;
+  out.sensor_orientation_ = data.cloud->sensor_orientation_;
+  std::string err;
+  const OutputGuard output_guard(opt->output); // its temporary file, if stopped
+  if (!io::writeCloud(opt->output, out, &extra, &err, !opt->ascii, opt->common.shift))
+    throw Error(err);
+  const double seconds = secondsSince(start);
+  std::printf("%s: %zu points moved, %zu held fixed; energy %.6g -> %.6g in %d "
+              "iterations (%.2f s)\n",
+              opt->output.c_str(),
+              out.size() - result.fixed_points,
+              result.fixed_points,
+              result.initial_energy,
+              result.final_energy,
+              result.iterations,
+              seconds);
+  report.update(toJson(result));
+  report["options"] = toJson(stage);
+  report["tile"] = toJson(tile);
+  report["denoise_seconds"] = result.seconds;
+  report["seconds"] = seconds;
+  writeReport(opt->common, report);
+}
+
+} // namespace
+
 void
 registerDenoise(CLI::App& root, Action& action)
 {
-  struct Options
-  {
-    std::string input, output;
-    bool remove_outliers{false}, ascii{false}, along_normal{false}, no_crease{false},
-        no_transport{false};
-    std::string motion{"bounded"};
-    NormalDenoisingOptions stage; ///< the defaults are the filter's
-    Common common;
-  };
-  auto opt = std::make_shared<Options>();
+  auto opt = std::make_shared<DenoiseOptions>();
   CLI::App* cmd = root.add_subcommand(
       "denoise",
       "move points so that their neighbourhood triangles agree with the robustly "
@@ -123,91 +212,7 @@ registerDenoise(CLI::App& root, Action& action)
   cmd->add_flag("--ascii", opt->ascii, "ASCII instead of binary output");
   addCommonOptions(*cmd, opt->common);
   addManifestOption(*cmd, opt->common.manifest);
-  cmd->callback([opt, &action]() {
-    action = [opt]() {
-      applyCommon(opt->common);
-      NormalDenoisingOptions& stage = opt->stage;
-      if (opt->along_normal)
-        opt->motion = "along-normal";
-      stage.motion = opt->motion == "free"           ? DenoisingMotion::Free
-                     : opt->motion == "along-normal" ? DenoisingMotion::AlongNormal
-                                                     : DenoisingMotion::Bounded;
-      stage.crease_targets = !opt->no_crease;
-      stage.transport_targets = !opt->no_transport;
-      detail::OptionCheck check("denoise");
-      detail::checkOptions(stage, check);
-      requireValid(check,
-                   {{"max_iterations", "--iterations"},
-                    {"outer_iterations", "--outer"},
-                    {"epsilon", "--epsilon"},
-                    {"tangent_bound", "--tangent-bound"},
-                    {"spacing", "--spacing"},
-                    {"noise_scale", "--noise-scale"}});
-      requireCloudOutput(opt->output);
-      io::CloudData data = readInput(opt->input, opt->common);
-      requireMemory(
-          opt->input, data.cloud->size(), "denoise", opt->common.memory_limit_gb);
-      const TileContext tile =
-          loadTileContext(opt->common.manifest, opt->input, data.shift);
-      applyTile(tile, stage, opt->remove_outliers);
-      const auto start = std::chrono::steady_clock::now();
-      ensureNormals(data, opt->common, opt->input);
-      const auto threads = static_cast<unsigned int>(opt->common.threads);
-      nlohmann::json report{{"command", "denoise"},
-                            {"input", opt->input},
-                            {"output", opt->output},
-                            {"input_points", data.cloud->size()}};
-
-      // Optional outlier removal: the survivors and their curvature model.
-      pcl::PointCloud<pcl::PointNormal>::Ptr cloud = data.cloud;
-      pcl::PCLPointCloud2 extra = data.extra;
-      CurvatureModel::ConstPtr model;
-      if (opt->remove_outliers)
-        model =
-            removeOutliers(data, opt->common, tile, opt->input, cloud, extra, report);
-
-      Progress progress(opt->common, "denoise");
-      NormalDrivenDenoising<pcl::PointNormal> denoiser(threads);
-      denoiser.setInputCloud(cloud);
-      if (model && model->matches(*cloud))
-        denoiser.setCurvatureModel(model);
-      denoiser.setOptions(stage);
-      denoiser.setProgressCallback(progress.callback());
-      pcl::PointCloud<pcl::PointNormal> out;
-      denoiser.filter(out);
-      const DenoisingReport& result = denoiser.getReport();
-      if (!result.success || out.size() != cloud->size())
-        throw Error(opt->input + ": denoising failed: " + result.message);
-      progress.done();
-      if (!opt->remove_outliers) {
-        out.width = data.cloud->width;
-        out.height = data.cloud->height;
-      }
-      out.sensor_origin_ = data.cloud->sensor_origin_;
-      out.sensor_orientation_ = data.cloud->sensor_orientation_;
-      std::string err;
-      const OutputGuard output_guard(opt->output); // its temporary file, if stopped
-      if (!io::writeCloud(
-              opt->output, out, &extra, &err, !opt->ascii, opt->common.shift))
-        throw Error(err);
-      const double seconds = secondsSince(start);
-      std::printf("%s: %zu points moved, %zu held fixed; energy %.6g -> %.6g in %d "
-                  "iterations (%.2f s)\n",
-                  opt->output.c_str(),
-                  out.size() - result.fixed_points,
-                  result.fixed_points,
-                  result.initial_energy,
-                  result.final_energy,
-                  result.iterations,
-                  seconds);
-      report.update(toJson(result));
-      report["options"] = toJson(stage);
-      report["tile"] = toJson(tile);
-      report["denoise_seconds"] = result.seconds;
-      report["seconds"] = seconds;
-      writeReport(opt->common, report);
-    };
-  });
+  cmd->callback([opt, &action]() { action = [opt]() { runDenoise(opt); }; });
 }
 
 } // namespace app
