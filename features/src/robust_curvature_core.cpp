@@ -78,6 +78,68 @@ minimumNeighbourhood(const std::vector<Neighbour>& candidates,
   return false;
 }
 
+void
+sortByDistance(std::vector<DistanceKey>& keys,
+               std::vector<DistanceKey>& spare,
+               std::vector<std::uint32_t>& counts)
+{
+  const auto before = [](const DistanceKey& a, const DistanceKey& b) {
+    return a.d2 < b.d2 || (a.d2 == b.d2 && a.index < b.index);
+  };
+  const std::size_t n = keys.size();
+  double top = 0.0;
+  for (const DistanceKey& k : keys)
+    top = std::max(top, k.d2);
+  // Small sets, and distances that are not all finite and positive, take the
+  // plain sort.
+  constexpr std::size_t kPerBucket = 4;
+  if (n < 64 || !(top > 0.0) || !std::isfinite(top)) {
+    std::sort(keys.begin(), keys.end(), before);
+    return;
+  }
+  const std::size_t buckets = n / kPerBucket;
+  // Monotone in d2 (a rounded product and a truncation), so a bucket never
+  // holds a key that sorts after one of the next bucket's.
+  const double scale = static_cast<double>(buckets) / top;
+  const auto bucket = [&](double d2) {
+    return std::min(static_cast<std::size_t>(d2 * scale), buckets - 1);
+  };
+  counts.assign(buckets + 1, 0);
+  for (const DistanceKey& k : keys) {
+    if (!(k.d2 >= 0.0)) { // NaN or negative: not a distance
+      std::sort(keys.begin(), keys.end(), before);
+      return;
+    }
+    ++counts[bucket(k.d2) + 1];
+  }
+  for (std::size_t b = 1; b <= buckets; ++b)
+    counts[b] += counts[b - 1];
+  spare.resize(n);
+  for (const DistanceKey& k : keys)
+    spare[counts[bucket(k.d2)]++] = k;
+  // counts[b] is now the end of bucket b.
+  std::size_t start = 0;
+  for (std::size_t b = 0; b < buckets; ++b) {
+    const std::size_t end = counts[b];
+    if (end - start > 32) { // clustered distances: no quadratic insertion
+      std::sort(spare.begin() + static_cast<std::ptrdiff_t>(start),
+                spare.begin() + static_cast<std::ptrdiff_t>(end),
+                before);
+      start = end;
+      continue;
+    }
+    for (std::size_t i = start + 1; i < end; ++i) { // insertion sort
+      const DistanceKey k = spare[i];
+      std::size_t j = i;
+      for (; j > start && before(k, spare[j - 1]); --j)
+        spare[j] = spare[j - 1];
+      spare[j] = k;
+    }
+    start = end;
+  }
+  keys.swap(spare);
+}
+
 namespace {
 
 /// Places the value of rank `k` of `a[0, n)` at `a[k]`, the smaller ones

@@ -338,3 +338,43 @@ TEST(ScaleSelection, BadOptionsAreRefused)
   EXPECT_TRUE(refused([](auto& o) { o.scale_select_passes = 0; }));
   EXPECT_FALSE(refused([](auto&) {}));
 }
+
+// The neighbour sort (buckets of squared distance, then each bucket) gives
+// exactly std::sort's order by (distance, index): on uniform, clustered, tied,
+// zero and tiny sets.
+TEST(NeighbourSort, IsTheFullSortByDistanceThenIndex)
+{
+  using Key = locus::detail::DistanceKey;
+  const auto before = [](const Key& a, const Key& b) {
+    return a.d2 < b.d2 || (a.d2 == b.d2 && a.index < b.index);
+  };
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::vector<Key> spare;
+  std::vector<std::uint32_t> counts;
+  auto check = [&](std::vector<Key> keys, const char* what) {
+    std::vector<Key> expected = keys;
+    std::sort(expected.begin(), expected.end(), before);
+    locus::detail::sortByDistance(keys, spare, counts);
+    ASSERT_EQ(keys.size(), expected.size()) << what;
+    for (std::size_t i = 0; i < keys.size(); ++i) {
+      ASSERT_EQ(keys[i].index, expected[i].index) << what << " at " << i;
+      ASSERT_EQ(keys[i].d2, expected[i].d2) << what << " at " << i;
+    }
+  };
+  for (std::size_t n : {0u, 1u, 5u, 63u, 64u, 65u, 1000u, 3072u}) {
+    std::vector<Key> uniform(n), clustered(n), tied(n), zeros(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      const auto id = static_cast<std::uint32_t>((i * 7919u) % 10007u);
+      uniform[i] = {unit(rng), id};
+      // Most keys in one tiny shell, a few far: one bucket holds nearly all.
+      clustered[i] = {i % 50 == 0 ? 100.0 * unit(rng) : 1e-9 * unit(rng), id};
+      tied[i] = {static_cast<double>(i % 3), id}; // equal distances: by index
+      zeros[i] = {0.0, id};
+    }
+    check(uniform, "uniform");
+    check(clustered, "clustered");
+    check(tied, "tied");
+    check(zeros, "zeros");
+  }
+}

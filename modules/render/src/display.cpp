@@ -3,13 +3,17 @@
 // else a private Xvfb for the life of the process (render.h).
 #include <locus/render/render.h>
 
+#include "display.h"
+
 #include <X11/Xlib.h>
 
 #include <cerrno>
 #include <csignal>
 #include <cstdlib>
 #include <cstring>
+#include <dlfcn.h>
 #include <fcntl.h>
+#include <link.h>
 #include <mutex>
 #include <poll.h>
 #include <sys/prctl.h>
@@ -155,6 +159,22 @@ ensureDisplay(std::string* error, bool* started)
     *error = failure;
   return ready;
 }
+
+namespace detail {
+
+void
+keepDriverMapped()
+{
+  auto visit = [](dl_phdr_info* info, size_t, void*) -> int {
+    const char* name = info->dlpi_name;
+    if (name && (std::strstr(name, "_dri.so") || std::strstr(name, "libgallium")))
+      ::dlopen(name, RTLD_NOW | RTLD_NOLOAD | RTLD_NODELETE); // no new reference
+    return 0;
+  };
+  ::dl_iterate_phdr(visit, nullptr);
+}
+
+} // namespace detail
 
 } // namespace render
 } // namespace locus

@@ -3,6 +3,8 @@
 #include <locus/common/spacing.h>
 #include <locus/render/render.h>
 
+#include "display.h"
+
 #include <pcl/common/io.h>
 #include <pcl/common/point_tests.h>
 #include <pcl/console/print.h>
@@ -35,12 +37,25 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <mutex>
 
 namespace locus {
 namespace render {
 
 namespace {
+
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kAddressSanitizer = true;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+constexpr bool kAddressSanitizer = true;
+#else
+constexpr bool kAddressSanitizer = false;
+#endif
+#else
+constexpr bool kAddressSanitizer = false;
+#endif
 
 using Rgb = std::array<std::uint8_t, 3>;
 
@@ -376,23 +391,35 @@ writePng(vtkRenderWindow& window, const std::string& path, RenderReport& report)
 {
   namespace fs = std::filesystem;
   window.Render();
+  if (kAddressSanitizer)
+    detail::keepDriverMapped(); // the driver's globals stay visible to LSan
   vtkNew<vtkWindowToImageFilter> grab;
   grab->SetInput(&window);
   grab->SetInputBufferTypeToRGB();
   grab->ReadFrontBufferOff();
   grab->Update();
+  // Encoded in memory and written here: VTK's writer leaks libpng's structs
+  // when it cannot open the file, and this way a full disk is caught too.
+  vtkNew<vtkPNGWriter> writer;
+  writer->WriteToMemoryOn();
+  writer->SetInputConnection(grab->GetOutputPort());
+  writer->Write();
+  vtkUnsignedCharArray* png = writer->GetResult();
+  if (writer->GetErrorCode() != 0 || !png || png->GetNumberOfValues() == 0)
+    return fail(report, path + ": cannot encode the picture");
   const fs::path target(path);
   fs::path temp = target;
   temp += ".partial.png";
-  vtkNew<vtkPNGWriter> writer;
-  writer->SetFileName(temp.string().c_str());
-  writer->SetInputConnection(grab->GetOutputPort());
-  writer->Write();
   std::error_code ec;
-  if (writer->GetErrorCode() != 0 || !fs::exists(temp, ec) ||
-      fs::file_size(temp, ec) == 0) {
-    fs::remove(temp, ec);
-    return fail(report, path + ": cannot write the picture");
+  {
+    std::ofstream out(temp, std::ios::binary | std::ios::trunc);
+    out.write(reinterpret_cast<const char*>(png->GetPointer(0)),
+              static_cast<std::streamsize>(png->GetNumberOfValues()));
+    out.close();
+    if (!out) {
+      fs::remove(temp, ec);
+      return fail(report, path + ": cannot write the picture");
+    }
   }
   fs::rename(temp, target, ec);
   if (ec) {

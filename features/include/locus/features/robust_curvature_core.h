@@ -39,6 +39,23 @@ struct Neighbour
   std::uint32_t index;
 };
 
+/// A neighbour's sort key: squared distance to the centre, cloud index (ties).
+struct DistanceKey
+{
+  double d2;
+  std::uint32_t index;
+};
+
+/// \brief Sorts `keys` by (d2, index), exactly as std::sort with that order
+/// would (the order is total, so the result is the same), in expected linear
+/// time for a neighbourhood: keys are first spread over buckets of equal
+/// squared-distance width (equal counts on a uniformly sampled surface, whose
+/// area grows with the squared radius), then each bucket is sorted. `spare`
+/// and `counts` are scratch buffers.
+LOCUS_EXPORTS void sortByDistance(std::vector<DistanceKey>& keys,
+                                  std::vector<DistanceKey>& spare,
+                                  std::vector<std::uint32_t>& counts);
+
 /// \brief Scratch buffers reused across points (one per thread): after the
 /// first few points the per-point work allocates nothing.
 /// \details Samples are stored as structure of arrays (one contiguous array

@@ -231,17 +231,13 @@ public:
   CurvatureModel::ConstPtr getModel() const { return model_; }
 
   /// Per-thread buffers of the per-point kernel (no allocation per point).
-  /// A neighbour's sort key: squared distance, cloud index (ties), position.
-  struct SortKey
-  {
-    double d2;
-    std::uint32_t index;
-  };
+  using SortKey = detail::DistanceKey;
   struct Scratch
   {
     detail::CurvatureWorkspace ws;
     std::vector<detail::Neighbour> candidates, region;
-    std::vector<SortKey> keys;
+    std::vector<SortKey> keys, spare_keys;
+    std::vector<std::uint32_t> key_counts;
     pcl::Indices nn, ri;
     std::vector<float> d2, rd2;
   };

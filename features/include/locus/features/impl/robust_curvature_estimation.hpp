@@ -185,9 +185,7 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computePointCurvature(
       const Eigen::Vector3d p = Eigen::Vector3d(s.x, s.y, s.z) - centre;
       keys.push_back({p.squaredNorm(), static_cast<std::uint32_t>(j)});
     }
-    std::sort(keys.begin(), keys.end(), [](const SortKey& a, const SortKey& b) {
-      return a.d2 < b.d2 || (a.d2 == b.d2 && a.index < b.index);
-    });
+    detail::sortByDistance(keys, scratch.spare_keys, scratch.key_counts);
     out.clear();
     out.reserve(keys.size());
     for (const SortKey& k : keys) {
