@@ -29,6 +29,11 @@ function(locus_add_module name)
   target_link_libraries(${target} PUBLIC ${ARG_DEPENDS})
   target_compile_definitions(${target} PRIVATE LOCUS_BUILDING_LIBRARY)
   locus_set_warnings(${target})
+  if(LOCUS_SANITIZE)
+    # Instrumented objects need the sanitizer runtime wherever they are
+    # linked, an installed consumer's executable included.
+    target_link_options(${target} INTERFACE -fsanitize=${LOCUS_SANITIZE})
+  endif()
   if(LOCUS_BUILD_FUZZERS AND NOT name MATCHES "^(common|io)$")
     # The numeric stages keep edge coverage but not comparison tracing, which
     # costs 3x in their loops and guides only the parsers' fuzzing.

@@ -298,6 +298,16 @@ stopWith(const std::string& args,
 
 } // namespace
 
+// A cancelled command ends within this many seconds: the watcher's forced
+// stop is at 10 s. Under AddressSanitizer a stage polls for cancellation
+// several times less often and the exit runs the leak check, so the forced stop
+// may be what ends it: the bound then only says it does not hang.
+#if defined(__SANITIZE_ADDRESS__)
+constexpr double kPromptStop = 30.0;
+#else
+constexpr double kPromptStop = 10.0;
+#endif
+
 TEST(CliCancel, ASignalStopsTheRunAndLeavesNoPartialOutput)
 {
   const fs::path dir = scratch("cancel");
@@ -313,7 +323,7 @@ TEST(CliCancel, ASignalStopsTheRunAndLeavesNoPartialOutput)
                "INT");
   EXPECT_EQ(run.code, 128 + 2) << run.result.err;
   EXPECT_EQ(run.result.err, "locus: error: cancelled (signal 2)\n");
-  EXPECT_LT(run.seconds, 10.0);
+  EXPECT_LT(run.seconds, kPromptStop);
   EXPECT_FALSE(fs::exists(outdir));
   EXPECT_FALSE(fs::exists(outdir + ".partial"));
   // A single-output stage: SIGTERM mid-stage, no output, no temporary file.
@@ -322,7 +332,7 @@ TEST(CliCancel, ASignalStopsTheRunAndLeavesNoPartialOutput)
       stopWith("denoise '" + in + "' '" + out + "' --quiet", "", 0.5, "TERM");
   EXPECT_EQ(denoise.code, 128 + 15) << denoise.result.err;
   EXPECT_EQ(lineCount(denoise.result.err), 1) << denoise.result.err;
-  EXPECT_LT(denoise.seconds, 10.0);
+  EXPECT_LT(denoise.seconds, kPromptStop);
   std::size_t left = 0;
   for (const auto& e : fs::directory_iterator(dir))
     left += e.path().filename().string().rfind("in.pcd", 0) != 0; // in.pcd, in.pcd.json

@@ -31,6 +31,26 @@ constexpr std::size_t kMaxRegionPoints = 192;
 /// The cap of the widest region (pair endpoints are 16-bit).
 constexpr double kMaxWideRegionPoints = 8192.0;
 
+/// The neighbours a region search keeps for a region of at most
+/// `max_points` (the centre included): the nearest max_points plus a margin
+/// (see regionSearchIsExact).
+inline std::size_t
+regionSearchLimit(std::size_t max_points)
+{
+  return max_points + max_points / 8 + 16;
+}
+
+/// True when a search that kept only the nearest points (ranked by its float
+/// squared distances, the largest kept being `float_cutoff`) holds the
+/// region's neighbours up to the one at the exact (double) squared distance
+/// `last_d2` in their exact order: that one is nearer than any point the
+/// search left out could be, with room for float rounding.
+inline bool
+regionSearchIsExact(double last_d2, double float_cutoff)
+{
+  return last_d2 < float_cutoff * (1.0 - 1e-5);
+}
+
 /// Neighbour data of one point, relative to the centre (double precision).
 struct Neighbour
 {

@@ -248,6 +248,9 @@ public:
   {
     std::vector<std::uint32_t> candidates, region;
     double radius{0.0};
+    /// How many leading `region` entries are exactly the nearest (all of
+    /// them when the search returned every point within `radius`).
+    std::size_t exact{0};
     bool valid{false};
   };
 

@@ -244,7 +244,7 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computePointCurvature(
   const Eigen::Vector3d normal = normals[self];
   auto region_of =
       [&](double radius, std::vector<detail::Neighbour>& out, std::size_t max_points) {
-        if (cached && radius <= cache->radius) {
+        if (cached && radius <= cache->radius && max_points <= cache->exact + 1) {
           recall(cache->region, out);
         } else {
           // Later passes see slightly different h_i: search a little wider once
@@ -252,13 +252,34 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computePointCurvature(
           // used once).
           const bool keep = cache && max_points <= detail::kMaxRegionPoints;
           const double searched = keep ? 1.1 * radius : radius;
-          tree_->radiusSearch(q, searched, scratch.ri, scratch.rd2);
+          // Only the nearest max_points are used: the search keeps a few
+          // more (ranked in float), and when the exact (double) order of those
+          // is certain to pick the same ones as from every point within the
+          // radius, they are the region. A wide region around a point off the
+          // surface no longer gathers and sorts thousands. Otherwise (invalid
+          // neighbours, ties at the search's cut) every point is searched.
+          const std::size_t limit = detail::regionSearchLimit(max_points);
+          tree_->radiusSearch(
+              q, searched, scratch.ri, scratch.rd2, static_cast<unsigned int>(limit));
           gather(scratch.ri, out);
+          std::size_t exact = std::numeric_limits<std::size_t>::max(); // all
+          if (scratch.ri.size() >= limit) {
+            if (out.size() + 1 >= max_points &&
+                detail::regionSearchIsExact(
+                    out[max_points - 2].p.squaredNorm(),
+                    *std::max_element(scratch.rd2.begin(), scratch.rd2.end()))) {
+              exact = max_points - 1;
+            } else {
+              tree_->radiusSearch(q, searched, scratch.ri, scratch.rd2);
+              gather(scratch.ri, out);
+            }
+          }
           if (keep) {
             cache->region.clear();
             cache->region.reserve(out.size());
             for (const auto& c : out)
               cache->region.push_back(c.index);
+            cache->exact = exact;
             cache->radius = searched;
             cache->valid = true;
           }
