@@ -262,6 +262,26 @@ protected:
   /// given normal field (one normal per surface point); `cache` (optional)
   /// is read when valid and filled otherwise; `prior` (optional) starts the
   /// IRLS from a previous pass's tensor.
+  /// \brief The valid neighbours among `ids` (finite position and normal,
+  /// not `self`), relative to `centre`, sorted by distance with ties broken
+  /// by index, whatever order the search returned them in.
+  void gatherNeighbours(const pcl::Indices& ids,
+                        std::size_t self,
+                        const Eigen::Vector3d& centre,
+                        const std::vector<Eigen::Vector3d>& normals,
+                        Scratch& scratch,
+                        std::vector<detail::Neighbour>& out) const;
+  /// \brief The neighbours of `q` within `radius` into `out` (gathered), of
+  /// which a region of at most `max_points` reads the leading ones; returns
+  /// how many leading entries are exactly the nearest (SIZE_MAX: all).
+  std::size_t searchRegion(const PointInT& q,
+                           double radius,
+                           std::size_t max_points,
+                           std::size_t self,
+                           const Eigen::Vector3d& centre,
+                           const std::vector<Eigen::Vector3d>& normals,
+                           Scratch& scratch,
+                           std::vector<detail::Neighbour>& out) const;
   bool computePointCurvature(std::size_t index,
                              const std::vector<Eigen::Vector3d>& normals,
                              CurvatureRecord& record,

@@ -144,6 +144,73 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::countRecords(std::size_
 }
 
 template <typename PointInT, typename PointNT, typename PointOutT>
+void
+RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::gatherNeighbours(
+    const pcl::Indices& ids,
+    std::size_t self,
+    const Eigen::Vector3d& centre,
+    const std::vector<Eigen::Vector3d>& normals,
+    Scratch& scratch,
+    std::vector<detail::Neighbour>& out) const
+{
+  // The (distance, index) keys are sorted, then the neighbours made in order.
+  auto& keys = scratch.keys;
+  keys.clear();
+  for (const auto id : ids) {
+    const auto j = static_cast<std::size_t>(id);
+    if (j == self)
+      continue;
+    const auto& s = (*surface_)[j];
+    if (!pcl::isXYZFinite(s) || !normals[j].allFinite())
+      continue;
+    const Eigen::Vector3d p = Eigen::Vector3d(s.x, s.y, s.z) - centre;
+    keys.push_back({p.squaredNorm(), static_cast<std::uint32_t>(j)});
+  }
+  detail::sortByDistance(keys, scratch.spare_keys, scratch.key_counts);
+  out.clear();
+  out.reserve(keys.size());
+  for (const SortKey& k : keys) {
+    const auto& s = (*surface_)[k.index];
+    out.push_back(detail::Neighbour{
+        Eigen::Vector3d(s.x, s.y, s.z) - centre, normals[k.index], k.index});
+  }
+}
+
+template <typename PointInT, typename PointNT, typename PointOutT>
+std::size_t
+RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::searchRegion(
+    const PointInT& q,
+    double radius,
+    std::size_t max_points,
+    std::size_t self,
+    const Eigen::Vector3d& centre,
+    const std::vector<Eigen::Vector3d>& normals,
+    Scratch& scratch,
+    std::vector<detail::Neighbour>& out) const
+{
+  // Only the nearest max_points are used: the search keeps a few more
+  // (ranked in float), and when the exact (double) order of those is certain
+  // to pick the same ones as from every point within the radius, they are
+  // the region. A wide region around a point off the surface no longer
+  // gathers and sorts thousands. Otherwise (invalid neighbours, ties at the
+  // search's cut) every point within the radius is searched.
+  const std::size_t limit = detail::regionSearchLimit(max_points);
+  tree_->radiusSearch(
+      q, radius, scratch.ri, scratch.rd2, static_cast<unsigned int>(limit));
+  gatherNeighbours(scratch.ri, self, centre, normals, scratch, out);
+  if (scratch.ri.size() < limit)
+    return std::numeric_limits<std::size_t>::max(); // every point within
+  if (max_points >= 2 && out.size() + 1 >= max_points &&
+      detail::regionSearchIsExact(
+          out[max_points - 2].p.squaredNorm(),
+          *std::max_element(scratch.rd2.begin(), scratch.rd2.end())))
+    return max_points - 1;
+  tree_->radiusSearch(q, radius, scratch.ri, scratch.rd2);
+  gatherNeighbours(scratch.ri, self, centre, normals, scratch, out);
+  return std::numeric_limits<std::size_t>::max();
+}
+
+template <typename PointInT, typename PointNT, typename PointOutT>
 bool
 RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computePointCurvature(
     std::size_t index,
@@ -168,31 +235,9 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computePointCurvature(
   const Eigen::Vector3d centre(q.x, q.y, q.z);
   auto& candidates = scratch.candidates;
   std::size_t self = index;
-  // Valid neighbours (finite position and normal, not the centre), sorted by
-  // distance with ties broken by index, whatever order the search returns:
-  // the (distance, index) keys are sorted, then the neighbours made in order.
   const auto gather = [&](const pcl::Indices& ids,
                           std::vector<detail::Neighbour>& out) {
-    auto& keys = scratch.keys;
-    keys.clear();
-    for (const auto id : ids) {
-      const auto j = static_cast<std::size_t>(id);
-      if (j == self)
-        continue;
-      const auto& s = (*surface_)[j];
-      if (!pcl::isXYZFinite(s) || !normals[j].allFinite())
-        continue;
-      const Eigen::Vector3d p = Eigen::Vector3d(s.x, s.y, s.z) - centre;
-      keys.push_back({p.squaredNorm(), static_cast<std::uint32_t>(j)});
-    }
-    detail::sortByDistance(keys, scratch.spare_keys, scratch.key_counts);
-    out.clear();
-    out.reserve(keys.size());
-    for (const SortKey& k : keys) {
-      const auto& s = (*surface_)[k.index];
-      out.push_back(detail::Neighbour{
-          Eigen::Vector3d(s.x, s.y, s.z) - centre, normals[k.index], k.index});
-    }
+    gatherNeighbours(ids, self, centre, normals, scratch, out);
   };
   // Neighbours from cached (already validated and sorted) indices.
   const auto recall = [&](const std::vector<std::uint32_t>& ids,
@@ -242,60 +287,41 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computePointCurvature(
     }
   }
   const Eigen::Vector3d normal = normals[self];
-  auto region_of =
-      [&](double radius, std::vector<detail::Neighbour>& out, std::size_t max_points) {
-        if (cached && radius <= cache->radius && max_points <= cache->exact + 1) {
-          recall(cache->region, out);
-        } else {
-          // Later passes see slightly different h_i: search a little wider once
-          // and keep it (not the umbilic test's wide regions: the last pass's,
-          // used once).
-          const bool keep = cache && max_points <= detail::kMaxRegionPoints;
-          const double searched = keep ? 1.1 * radius : radius;
-          // Only the nearest max_points are used: the search keeps a few
-          // more (ranked in float), and when the exact (double) order of those
-          // is certain to pick the same ones as from every point within the
-          // radius, they are the region. A wide region around a point off the
-          // surface no longer gathers and sorts thousands. Otherwise (invalid
-          // neighbours, ties at the search's cut) every point is searched.
-          const std::size_t limit = detail::regionSearchLimit(max_points);
-          tree_->radiusSearch(
-              q, searched, scratch.ri, scratch.rd2, static_cast<unsigned int>(limit));
-          gather(scratch.ri, out);
-          std::size_t exact = std::numeric_limits<std::size_t>::max(); // all
-          if (scratch.ri.size() >= limit) {
-            if (out.size() + 1 >= max_points &&
-                detail::regionSearchIsExact(
-                    out[max_points - 2].p.squaredNorm(),
-                    *std::max_element(scratch.rd2.begin(), scratch.rd2.end()))) {
-              exact = max_points - 1;
-            } else {
-              tree_->radiusSearch(q, searched, scratch.ri, scratch.rd2);
-              gather(scratch.ri, out);
-            }
-          }
-          if (keep) {
-            cache->region.clear();
-            cache->region.reserve(out.size());
-            for (const auto& c : out)
-              cache->region.push_back(c.index);
-            cache->exact = exact;
-            cache->radius = searched;
-            cache->valid = true;
-          }
-        }
-        // Within `radius`, at most max_points, the centre first at the origin of
-        // the relative frame.
-        const double r2 = radius * radius;
-        std::size_t m = 0;
-        while (m < out.size() && m + 1 < max_points && out[m].p.squaredNorm() <= r2)
-          ++m;
-        out.resize(m);
-        out.insert(out.begin(),
-                   detail::Neighbour{Eigen::Vector3d::Zero(),
-                                     normal.normalized(),
-                                     static_cast<std::uint32_t>(self)});
-      };
+  auto region_of = [&](double radius,
+                       std::vector<detail::Neighbour>& out,
+                       std::size_t max_points) {
+    if (cached && radius <= cache->radius && cache->exact >= max_points - 1) {
+      recall(cache->region, out);
+    } else {
+      // Later passes see slightly different h_i: search a little wider once
+      // and keep it (not the umbilic test's wide regions: the last pass's,
+      // used once).
+      const bool keep = cache && max_points <= detail::kMaxRegionPoints;
+      const double searched = keep ? 1.1 * radius : radius;
+      const std::size_t exact =
+          searchRegion(q, searched, max_points, self, centre, normals, scratch, out);
+      if (keep) {
+        cache->region.clear();
+        cache->region.reserve(out.size());
+        for (const auto& c : out)
+          cache->region.push_back(c.index);
+        cache->exact = exact;
+        cache->radius = searched;
+        cache->valid = true;
+      }
+    }
+    // Within `radius`, at most max_points, the centre first at the origin of
+    // the relative frame.
+    const double r2 = radius * radius;
+    std::size_t m = 0;
+    while (m < out.size() && m + 1 < max_points && out[m].p.squaredNorm() <= r2)
+      ++m;
+    out.resize(m);
+    out.insert(out.begin(),
+               detail::Neighbour{Eigen::Vector3d::Zero(),
+                                 normal.normalized(),
+                                 static_cast<std::uint32_t>(self)});
+  };
   return detail::estimatePoint(normal,
                                static_cast<std::uint32_t>(self),
                                candidates,
