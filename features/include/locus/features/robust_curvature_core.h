@@ -51,6 +51,19 @@ regionSearchIsExact(double last_d2, double float_cutoff)
   return last_d2 < float_cutoff * (1.0 - 1e-5);
 }
 
+/// The curvature tensor T = F S F^T of an estimated record (F = [u v], S its
+/// shape operator): a later pass's starting point.
+inline Eigen::Matrix3d
+recordTensor(const CurvatureRecord& rec)
+{
+  Eigen::Matrix<double, 3, 2> F;
+  F.col(0) = rec.u.cast<double>();
+  F.col(1) = rec.v.cast<double>();
+  Eigen::Matrix2d S;
+  S << rec.s_uu, rec.s_uv, rec.s_uv, rec.s_vv;
+  return F * S * F.transpose();
+}
+
 /// Neighbour data of one point, relative to the centre (double precision).
 struct Neighbour
 {

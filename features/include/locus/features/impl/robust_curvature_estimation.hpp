@@ -510,16 +510,9 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computeFeature(
         const std::size_t idx = order[static_cast<std::size_t>(o)];
         CurvatureRecord& rec = model_->record(idx);
         // A later pass starts from this point's previous tensor T = F S F^T.
-        Eigen::Matrix3d prior;
         const bool has_prior = pass > 0 && options_.warm_start && rec.estimated();
-        if (has_prior) {
-          Eigen::Matrix<double, 3, 2> F;
-          F.col(0) = rec.u.template cast<double>();
-          F.col(1) = rec.v.template cast<double>();
-          Eigen::Matrix2d S;
-          S << rec.s_uu, rec.s_uv, rec.s_uv, rec.s_vv;
-          prior = F * S * F.transpose();
-        }
+        const Eigen::Matrix3d prior =
+            has_prior ? detail::recordTensor(rec) : Eigen::Matrix3d::Zero();
         scratch.ws.fixed_factor = fixed_factor.empty() ? 0.0 : fixed_factor[idx];
         scratch.ws.sigma_hint = has_prior && std::isfinite(rec.sigma) ? rec.sigma : 0.0;
         if (!computePointCurvature(static_cast<std::size_t>((*indices_)[idx]),
