@@ -4,7 +4,7 @@
 #include <locus/common/point_types.h>
 #include <locus/features/normal_orientation.h>
 
-#include <pcl/search/kdtree.h>
+#include <locus/common/fast_kd_tree.h>
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -64,7 +64,7 @@ buildSymmetricKnnGraph(const std::vector<Eigen::Vector3f>& positions,
   cloud->resize(n);
   for (std::size_t i = 0; i < n; ++i)
     (*cloud)[i] = pcl::PointXYZ(positions[i].x(), positions[i].y(), positions[i].z());
-  pcl::search::KdTree<pcl::PointXYZ> tree(true);
+  FastKdTree<pcl::PointXYZ> tree(true);
   tree.setInputCloud(cloud);
 
   // Directed k nearest neighbours of every point (-1: fewer found).

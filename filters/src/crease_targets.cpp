@@ -181,7 +181,8 @@ struct CreaseChoice
                    Eigen::Vector3d& normal,
                    double& c) const
   {
-    std::vector<double> w(rel.size());
+    thread_local std::vector<double> w; // no allocation per centre
+    w.resize(rel.size());
     for (int step = 0; step < 3; ++step) {
       for (std::size_t k = 0; k < rel.size(); ++k) {
         const double e = rel[k].dot(normal) - c;
@@ -269,6 +270,7 @@ struct CreaseChoice
                  double& ca,
                  std::vector<Eigen::Vector3d>& outl,
                  std::vector<double>& hs,
+                 std::vector<double>& sorted,
                  EdgeLine& edge) const
   {
     const std::size_t n = targets.size();
@@ -294,9 +296,9 @@ struct CreaseChoice
       hs.resize(outl.size());
       for (std::size_t k = 0; k < outl.size(); ++k)
         hs[k] = outl[k].dot(t);
-      std::vector<double> tmp(hs);
+      sorted.assign(hs.begin(), hs.end());
       const double inf = std::numeric_limits<double>::infinity();
-      const double c = robustOffset(hs, median(tmp), -inf, inf);
+      const double c = robustOffset(hs, median(sorted), -inf, inf);
       const double score = misfit(hs, c);
       if (score < best_b) {
         best_b = score;
@@ -651,8 +653,9 @@ NormalDenoisingEnergy::chooseCreaseTargets(
           line_point_[i] = Eigen::Vector3d::Constant(nan);
         }
         EdgeLine edge;
-        if (wedge && choice.wedgeSide(
-                         rel, model, targets_, i, best, best_offset, outl, hs, edge)) {
+        if (wedge &&
+            choice.wedgeSide(
+                rel, model, targets_, i, best, best_offset, outl, hs, sorted, edge)) {
           line_point_[i] = edge.point;
           second_[i] = edge.normal;
           second_offset_[i] = edge.offset;

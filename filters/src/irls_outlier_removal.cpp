@@ -6,8 +6,8 @@
 #include <locus/common/threads.h>
 #include <locus/filters/impl/irls_outlier_removal.hpp>
 
+#include <locus/common/fast_kd_tree.h>
 #include <pcl/impl/instantiate.hpp>
-#include <pcl/kdtree/kdtree_flann.h>
 #include <pcl/point_types.h>
 
 #include <Eigen/Dense>
@@ -407,7 +407,7 @@ nearestDistances(const std::vector<Eigen::Vector3f>& positions,
   cloud->resize(act.size());
   for (std::size_t a = 0; a < act.size(); ++a)
     (*cloud)[a].getVector3fMap() = positions[act[a]];
-  pcl::KdTreeFLANN<pcl::PointXYZ> tree(false);
+  FastKdTree<pcl::PointXYZ> tree(false);
   tree.setInputCloud(cloud);
   const std::ptrdiff_t m = static_cast<std::ptrdiff_t>(act.size());
 #pragma omp parallel num_threads(nthreads)
@@ -527,7 +527,7 @@ removeSmallComponents(const CurvatureModel& model,
   }
   if (small_points.empty() || surface->empty())
     return 0;
-  pcl::KdTreeFLANN<pcl::PointXYZ> surface_tree(false);
+  FastKdTree<pcl::PointXYZ> surface_tree(false);
   surface_tree.setInputCloud(surface);
   // Distance of each small component to the surface: the minimum over its points.
   std::vector<double> comp_dist(n, std::numeric_limits<double>::infinity());

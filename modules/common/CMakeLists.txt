@@ -1,5 +1,6 @@
 locus_add_module(common
   SOURCES src/spacing.cpp src/curvature_model.cpp src/threads.cpp src/stage.cpp
+          src/fast_kd_tree.cpp
           src/local_frame.cpp src/lbfgs.cpp src/pcl_base.cpp
           src/robust_statistics.cpp
   DEPENDS Eigen3::Eigen ${PCL_LIBRARIES} OpenMP::OpenMP_CXX Ceres::ceres)

@@ -6,8 +6,8 @@
 
 #include <locus/common/local_frame.h>
 
+#include <locus/common/fast_kd_tree.h>
 #include <pcl/conversions.h>
-#include <pcl/kdtree/kdtree_flann.h>
 
 #include <algorithm>
 #include <chrono>
@@ -270,7 +270,7 @@ LineTracerEngine::prepareCrossing(const CurvatureLineTracerOptions& options,
       xyz->push_back(pcl::PointXYZ(p.x(), p.y(), p.z()));
       index.push_back(static_cast<std::uint32_t>(i));
     }
-  pcl::KdTreeFLANN<pcl::PointXYZ> tree(false);
+  FastKdTree<pcl::PointXYZ> tree(false);
   tree.setInputCloud(xyz);
   pcl::Indices hits;
   std::vector<float> d2;

@@ -7,7 +7,7 @@
 #include <locus/common/morton_order.h>
 #include <locus/common/threads.h>
 
-#include <pcl/kdtree/kdtree_flann.h>
+#include <locus/common/fast_kd_tree.h>
 #include <pcl/point_types.h>
 
 #include <algorithm>
@@ -301,8 +301,7 @@ SurfaceCells::build(const std::vector<Eigen::Vector3f>& positions,
   }
   if (tree_cloud->size() < 2)
     return fail("fewer than two sites with a finite position and a normal");
-  auto tree = std::make_unique<pcl::KdTreeFLANN<pcl::PointXYZ>>();
-  tree->setSortedResults(true);
+  auto tree = std::make_unique<FastKdTree<pcl::PointXYZ>>(true);
   tree->setInputCloud(tree_cloud);
 
   // Sites in Morton order (cache-friendly searches); each site's result

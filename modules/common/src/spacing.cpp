@@ -2,7 +2,7 @@
 #include <locus/common/robust_statistics.h>
 #include <locus/common/spacing.h>
 
-#include <pcl/kdtree/kdtree_flann.h>
+#include <locus/common/fast_kd_tree.h>
 
 #include <cmath>
 #include <limits>
@@ -56,7 +56,7 @@ nearestDistinctDistances(const pcl::PointCloud<PointT>& cloud, std::size_t max_s
       xyz->push_back(pcl::PointXYZ(p.x, p.y, p.z));
   if (xyz->size() < 2)
     return out;
-  pcl::KdTreeFLANN<pcl::PointXYZ> tree(false);
+  FastKdTree<pcl::PointXYZ> tree(false);
   tree.setInputCloud(xyz);
   const std::size_t n = xyz->size();
   const std::size_t stride =

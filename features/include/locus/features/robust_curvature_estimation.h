@@ -125,9 +125,10 @@ struct CurvatureReport : StageStatus
 /// outside the input (repeated indices give one record each), fewer than two
 /// distinct finite points, inconsistently oriented normals (more than
 /// `max_opposed_normals` of sampled neighbour pairs opposed), cancellation.
-/// The search is a k-d tree unless setSearchMethod() gave one, whatever the
-/// cloud's layout (PCL's default for organized clouds needs a projective
-/// camera).
+/// The search is a k-d tree (locus::FastKdTree: pcl::search::KdTree's
+/// neighbours, queried without PCL's per-query overhead) unless
+/// setSearchMethod() gave one, whatever the cloud's layout (PCL's default for
+/// organized clouds needs a projective camera).
 ///
 /// **Threads.** OpenMP over points; results are bit-identical for any count.
 ///

@@ -6,6 +6,7 @@
 #include <locus/common/spacing.h>
 #include <locus/features/normal_orientation.h>
 
+#include <locus/common/fast_kd_tree.h>
 #include <pcl/console/print.h>
 #include <pcl/features/normal_3d_omp.h>
 #include <pcl/search/kdtree.h>
@@ -166,7 +167,7 @@ estimateOrientedNormals(const pcl::PointCloud<PointInT>& in,
 #endif
   pcl::NormalEstimationOMP<pcl::PointXYZ, pcl::Normal> ne(threads);
   ne.setInputCloud(xyz);
-  ne.setSearchMethod(std::make_shared<pcl::search::KdTree<pcl::PointXYZ>>());
+  ne.setSearchMethod(std::make_shared<FastKdTree<pcl::PointXYZ>>(true));
   if (opt.radius_h > 0.0) {
     const double h = meanSpacing(*xyz);
     if (!std::isfinite(h) || !(h > 0.0)) {

@@ -8,6 +8,7 @@
 #include <locus/common/spacing.h>
 #include <locus/features/robust_curvature_estimation.h>
 
+#include <locus/common/fast_kd_tree.h>
 #include <pcl/common/point_tests.h>
 #include <pcl/search/kdtree.h>
 
@@ -98,7 +99,7 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::initCompute()
   // camera and finds nothing on any other grid; the k-d tree gives the same
   // neighbours for any layout of the same points.
   if (!tree_)
-    tree_.reset(new pcl::search::KdTree<PointInT>(false));
+    tree_.reset(new FastKdTree<PointInT>(false));
   const bool ok = pcl::FeatureFromNormals<PointInT, PointNT, PointOutT>::initCompute();
   used_k_ = search_radius_ > 0.0 ? 0 : k_;
   k_ = user_k;

@@ -1,0 +1,122 @@
+/// \file fast_kd_tree.cpp
+/// \brief detail::FlannPointIndex: FLANN's k-d tree queried the way
+/// pcl::KdTreeFLANN queries it, one point at a time (see fast_kd_tree.h).
+#include <locus/common/fast_kd_tree.h>
+
+#include <flann/algorithms/dist.h>
+#include <flann/algorithms/kdtree_single_index.h>
+#include <flann/util/result_set.h>
+
+#include <algorithm>
+
+namespace locus {
+namespace detail {
+
+using FlannTree = flann::KDTreeSingleIndex<flann::L2_Simple<float>>;
+
+struct FlannPointIndex::Impl
+{
+  std::vector<float> xyz;
+  std::vector<pcl::index_t> ids; ///< empty: the identity
+  std::unique_ptr<FlannTree> tree;
+
+  /// Rows [0, n) of the result set into cloud indices and distances, by the
+  /// set's own copy (each class sorts or selects as FLANN does).
+  template <typename Set>
+  void copyOut(Set& set,
+               std::size_t n,
+               bool sorted,
+               pcl::Indices& indices,
+               std::vector<float>& sqr_distances) const
+  {
+    thread_local std::vector<std::size_t> rows;
+    rows.resize(n);
+    sqr_distances.resize(n);
+    indices.resize(n);
+    if (n == 0)
+      return;
+    set.copy(rows.data(), sqr_distances.data(), n, sorted);
+    for (std::size_t r = 0; r < n; ++r)
+      indices[r] = ids.empty() ? static_cast<pcl::index_t>(rows[r]) : ids[rows[r]];
+  }
+};
+
+FlannPointIndex::FlannPointIndex() : impl_(std::make_unique<Impl>()) {}
+
+FlannPointIndex::~FlannPointIndex() = default;
+
+void
+FlannPointIndex::build(std::vector<float> xyz, std::vector<pcl::index_t> ids)
+{
+  impl_ = std::make_unique<Impl>();
+  impl_->xyz = std::move(xyz);
+  impl_->ids = std::move(ids);
+  rows_ = impl_->xyz.size() / 3;
+  if (rows_ == 0)
+    return;
+  // pcl::KdTreeFLANN's index: a single k-d tree, at most 15 points per leaf.
+  impl_->tree =
+      std::make_unique<FlannTree>(flann::Matrix<float>(impl_->xyz.data(), rows_, 3),
+                                  flann::KDTreeSingleIndexParams(15));
+  impl_->tree->buildIndex();
+}
+
+int
+FlannPointIndex::nearestK(const float* q,
+                          unsigned int k,
+                          pcl::Indices& indices,
+                          std::vector<float>& sqr_distances) const
+{
+  k = static_cast<unsigned int>(std::min<std::size_t>(k, rows_));
+  if (k == 0 || !impl_->tree) {
+    indices.clear();
+    sqr_distances.clear();
+    return 0;
+  }
+  // pcl::KdTreeFLANN's k-NN parameters: exact, sorted, FLANN's choice of the
+  // simple result set up to 250 neighbours and the heap beyond.
+  const flann::SearchParams params(-1, 0.0f, true);
+  if (k > 250) {
+    flann::KNNResultSet2<float> set(k);
+    impl_->tree->findNeighbors(set, q, params);
+    impl_->copyOut(
+        set, std::min<std::size_t>(set.size(), k), true, indices, sqr_distances);
+  } else {
+    flann::KNNSimpleResultSet<float> set(k);
+    impl_->tree->findNeighbors(set, q, params);
+    impl_->copyOut(
+        set, std::min<std::size_t>(set.size(), k), true, indices, sqr_distances);
+  }
+  return static_cast<int>(indices.size());
+}
+
+int
+FlannPointIndex::radius(const float* q,
+                        double radius,
+                        unsigned int max_nn,
+                        bool sorted,
+                        pcl::Indices& indices,
+                        std::vector<float>& sqr_distances) const
+{
+  if (!impl_->tree) {
+    indices.clear();
+    sqr_distances.clear();
+    return 0;
+  }
+  const auto r2 = static_cast<float>(radius * radius);
+  const flann::SearchParams params(-1, 0.0f, sorted);
+  if (max_nn == 0 || max_nn >= rows_) {
+    flann::RadiusResultSet<float> set(r2);
+    impl_->tree->findNeighbors(set, q, params);
+    impl_->copyOut(set, set.size(), sorted, indices, sqr_distances);
+  } else {
+    flann::KNNRadiusResultSet<float> set(r2, max_nn);
+    impl_->tree->findNeighbors(set, q, params);
+    impl_->copyOut(
+        set, std::min<std::size_t>(set.size(), max_nn), sorted, indices, sqr_distances);
+  }
+  return static_cast<int>(indices.size());
+}
+
+} // namespace detail
+} // namespace locus
