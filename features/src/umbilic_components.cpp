@@ -21,33 +21,51 @@ neighbourGraph(const CurvatureModel& model,
                std::vector<std::uint32_t>& adjacent)
 {
   const std::size_t n = model.size();
-  std::vector<std::pair<std::uint32_t, std::uint32_t>> edges;
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!model[i].estimated())
-      continue;
-    for (const std::uint32_t s : model.minimumNeighbourhood(i)) {
-      const std::int64_t j = s < position_of.size() ? position_of[s] : -1;
-      if (j < 0 || static_cast<std::size_t>(j) == i ||
-          !model[static_cast<std::size_t>(j)].estimated())
-        continue;
-      edges.emplace_back(static_cast<std::uint32_t>(i), static_cast<std::uint32_t>(j));
-      edges.emplace_back(static_cast<std::uint32_t>(j), static_cast<std::uint32_t>(i));
-    }
-  }
-  std::sort(edges.begin(), edges.end());
-  edges.erase(std::unique(edges.begin(), edges.end()), edges.end());
+  // The symmetric minimum-neighbourhood graph as sorted, duplicate-free rows
+  // (4 bytes per directed edge: counted, filled, then each row sorted).
+  const auto neighbour = [&](std::size_t i, std::uint32_t s) -> std::int64_t {
+    const std::int64_t j = s < position_of.size() ? position_of[s] : -1;
+    if (j < 0 || static_cast<std::size_t>(j) == i ||
+        !model[static_cast<std::size_t>(j)].estimated())
+      return -1;
+    return j;
+  };
   offsets.assign(n + 1, 0);
-  for (const auto& e : edges)
-    ++offsets[e.first + 1];
+  for (std::size_t i = 0; i < n; ++i)
+    if (model[i].estimated())
+      for (const std::uint32_t s : model.minimumNeighbourhood(i))
+        if (const std::int64_t j = neighbour(i, s); j >= 0) {
+          ++offsets[i + 1];
+          ++offsets[static_cast<std::size_t>(j) + 1];
+        }
   for (std::size_t i = 0; i < n; ++i)
     offsets[i + 1] += offsets[i];
-  adjacent.resize(edges.size());
-  for (std::size_t e = 0; e < edges.size(); ++e)
-    adjacent[e] = edges[e].second;
+  adjacent.assign(offsets[n], 0);
+  std::vector<std::size_t> fill(offsets.begin(), offsets.end() - 1);
+  for (std::size_t i = 0; i < n; ++i)
+    if (model[i].estimated())
+      for (const std::uint32_t s : model.minimumNeighbourhood(i))
+        if (const std::int64_t j = neighbour(i, s); j >= 0) {
+          adjacent[fill[i]++] = static_cast<std::uint32_t>(j);
+          adjacent[fill[static_cast<std::size_t>(j)]++] = static_cast<std::uint32_t>(i);
+        }
+  // Sort and deduplicate each row, compacting in place.
+  std::size_t out = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto first = adjacent.begin() + static_cast<std::ptrdiff_t>(offsets[i]);
+    const auto last = adjacent.begin() + static_cast<std::ptrdiff_t>(offsets[i + 1]);
+    std::sort(first, last);
+    const auto end = std::unique(first, last);
+    offsets[i] = out;
+    out = static_cast<std::size_t>(
+        std::copy(first, end, adjacent.begin() + static_cast<std::ptrdiff_t>(out)) -
+        adjacent.begin());
+  }
+  offsets[n] = out;
+  adjacent.resize(out);
+  adjacent.shrink_to_fit();
 }
 
-/// The points of the components of `flag` (set, or clear) smaller than
-/// `min_component` that have a neighbour (see settleUmbilicComponents).
 std::vector<std::uint32_t>
 smallComponents(const CurvatureModel& model,
                 const std::vector<std::size_t>& offsets,

@@ -81,6 +81,16 @@ NormalDenoisingEnergy::NormalDenoisingEnergy(
   transport_ = options.transport_targets;
   buildFans(positions, model, centre, offset, crease_centre, support, options);
   buildGatherLists();
+  // The fans' arrays grew by doubling: the solve holds them at their size.
+  centres_.shrink_to_fit();
+  normals_.shrink_to_fit();
+  second_normals_.shrink_to_fit();
+  tri_normals_.shrink_to_fit();
+  area_scale_.shrink_to_fit();
+  slot_offsets_.shrink_to_fit();
+  slots_.shrink_to_fit();
+  tri_offsets_.shrink_to_fit();
+  triangles_.shrink_to_fit();
   slot_gradient_.assign(3 * slots_.size(), 0.0);
   centre_energy_.assign(centres_.size(), 0.0);
   current_ = start_;

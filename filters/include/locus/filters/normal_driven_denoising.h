@@ -125,7 +125,8 @@ public:
   bool setCurvatureModel(const CurvatureModel::ConstPtr& model);
   /// Forgets the model given (the next filter() estimates one).
   void resetCurvatureModel() { input_model_.reset(); }
-  /// The model the last outer iteration used (of the positions it started from).
+  /// The model the last outer iteration used (of the positions it started
+  /// from); null when the last filter() failed or was cancelled.
   CurvatureModel::ConstPtr getCurvatureModel() const { return last_model_; }
 
   /// \brief All options at once (NormalDenoisingOptions documents each field

@@ -564,7 +564,13 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computeFeature(
   }
   if (progress_)
     progress_(1.0);
+  // Peak memory: the pass caches go before the rows are packed, and the
+  // per-point rows once they are.
+  std::vector<NeighbourCache>().swap(caches);
   model_->setRows(minimum, region, weights);
+  std::vector<std::vector<std::uint32_t>>().swap(minimum);
+  std::vector<std::vector<std::uint32_t>>().swap(region);
+  std::vector<std::vector<float>>().swap(weights);
   if (same_surface)
     settleUmbilicFlags();
   for (std::size_t i = 0; i < n_out; ++i) {

@@ -257,9 +257,11 @@ NormalDrivenDenoising<PointT>::runRound(Working& work,
   report_.spacing = h;
   edge_mask_ = energy.edgePointMask();
   work.targets = energy.targetNormals();
-  last_model_ = model;
   work.seeds = coherent;
+  if (round + 1 == rounds)
+    last_model_ = model;
   if (round + 1 < rounds) {
+    // Peak memory: this round's model is gone before the next is estimated.
     // The next round re-estimates on the moved points, starting from the
     // target normals of this one.
     for (std::size_t i = 0; i < n; ++i)
