@@ -3,6 +3,7 @@
 // the `scale` field, determinism and bad options.
 #include "locus_test_support.h"
 
+#include <locus/common/fast_kd_tree.h>
 #include <locus/features/robust_curvature_core.h>
 
 #include <pcl/io/pcd_io.h>
@@ -12,6 +13,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <numeric>
 #include <random>
 #include <string>
@@ -376,5 +378,117 @@ TEST(NeighbourSort, IsTheFullSortByDistanceThenIndex)
     check(clustered, "clustered");
     check(tied, "tied");
     check(zeros, "zeros");
+  }
+}
+
+namespace {
+
+/// A search whose radius queries keep at most `cap` points (0: every point
+/// within the radius, whatever bound the caller asks for).
+class CappedSearch : public locus::FastKdTree<pcl::PointNormal>
+{
+public:
+  explicit CappedSearch(unsigned int cap) : cap_(cap) {}
+  int radiusSearch(const pcl::PointNormal& point,
+                   double radius,
+                   pcl::Indices& k_indices,
+                   std::vector<float>& k_sqr_distances,
+                   unsigned int) const override
+  {
+    return FastKdTree::radiusSearch(point, radius, k_indices, k_sqr_distances, cap_);
+  }
+  using FastKdTree::radiusSearch;
+
+private:
+  unsigned int cap_;
+};
+
+/// A lattice (exact distance ties at every cut) over a gently curved sheet,
+/// with a 16 x 16 block of points without a normal, duplicates, and
+/// outliers above the block (large h_i: regions of hundreds of points, most
+/// of the nearest without a normal).
+Cloud::Ptr
+tiedCloud()
+{
+  auto cloud = std::make_shared<Cloud>();
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  for (int i = 0; i < 60; ++i)
+    for (int j = 0; j < 60; ++j) {
+      pcl::PointNormal p;
+      p.x = 0.01f * static_cast<float>(i);
+      p.y = 0.01f * static_cast<float>(j);
+      p.z = 0.3f * (p.x * p.x - 0.5f * p.y * p.y);
+      const Eigen::Vector3f n(-0.6f * p.x, 0.3f * p.y, 1.f);
+      p.getNormalVector3fMap() = n.normalized();
+      if (i >= 20 && i < 36 && j >= 20 && j < 36)
+        p.normal_x = p.normal_y = p.normal_z = nan; // no normal
+      cloud->push_back(p);
+      if ((i * 7 + j) % 53 == 0)
+        cloud->push_back(p); // a duplicate
+    }
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(0.f, 1.f);
+  for (int k = 0; k < 40; ++k) {
+    pcl::PointNormal p;
+    p.x = 0.2f + 0.15f * u(rng), p.y = 0.2f + 0.15f * u(rng),
+    p.z = 0.06f + 0.3f * u(rng);
+    p.normal_x = 0.f, p.normal_y = 0.f, p.normal_z = 1.f;
+    cloud->push_back(p);
+  }
+  return cloud;
+}
+
+bool
+sameEstimates(const PointCloudOut& a, const PointCloudOut& b)
+{
+  if (a.size() != b.size())
+    return false;
+  for (std::size_t i = 0; i < a.size(); ++i)
+    if (!samePoint(a[i], b[i]))
+      return false;
+  return true;
+}
+
+} // namespace
+
+// The bounded region search keeps the nearest max_points plus a margin and
+// falls back to every point within the radius when it cannot prove the exact
+// order's neighbours (ties at the cut, neighbours without a normal): the
+// estimate must be bit-identical to one that always searches every point,
+// on a cloud where a search cut at the same bound without the fallback
+// gives another estimate (so the fallback is exercised).
+TEST(BoundedRegionSearch, GivesTheUnboundedSearchsEstimateExactly)
+{
+  const Cloud::Ptr cloud = tiedCloud();
+  // The bound of the operating region's search (at most kMaxRegionPoints used).
+  const auto cap = static_cast<unsigned int>(
+      locus::detail::regionSearchLimit(locus::detail::kMaxRegionPoints));
+  for (const bool select : {false, true}) {
+    locus::RobustCurvatureOptions o;
+    o.select_scale = select;
+    CurvatureEstimator bounded(2), unbounded(2), capped(2);
+    bounded.setOptions(o);
+    unbounded.setOptions(o);
+    capped.setOptions(o);
+    unbounded.setSearchMethod(std::make_shared<CappedSearch>(0));
+    capped.setSearchMethod(std::make_shared<CappedSearch>(cap));
+    const PointCloudOut a = estimate(cloud, bounded);
+    const PointCloudOut b = estimate(cloud, unbounded);
+    ASSERT_EQ(a.size(), b.size());
+    std::size_t estimated = 0;
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      ASSERT_TRUE(samePoint(a[i], b[i])) << "point " << i << ", select " << select;
+      estimated += std::isfinite(a[i].k1);
+    }
+    EXPECT_GT(estimated, a.size() / 2);
+    const locus::CurvatureModel& ma = *bounded.getModel();
+    const locus::CurvatureModel& mb = *unbounded.getModel();
+    for (std::size_t i = 0; i < ma.size(); ++i) {
+      const auto ra = ma.regionIndices(i), rb = mb.regionIndices(i);
+      ASSERT_EQ(std::vector<std::uint32_t>(ra.begin(), ra.end()),
+                std::vector<std::uint32_t>(rb.begin(), rb.end()));
+    }
+    EXPECT_FALSE(sameEstimates(estimate(cloud, capped), b))
+        << "the cloud does not exercise the fallback, select " << select;
   }
 }
