@@ -115,12 +115,57 @@ TEST(FastKdTree, AnIndexSubsetMapsBackToCloudIndices)
   expectSameKnn(fast, pcl_tree, *cloud, 16);
   expectSameRadius(fast, pcl_tree, *cloud, 0.1, 0);
   expectSameRadius(fast, pcl_tree, *cloud, 0.1, 10);
-  // The index overloads of pcl::search::Search reach the same queries.
+  // The index overloads of pcl::search::Search reach the same queries: by
+  // cloud and index, and by position in the subset.
   pcl::Indices ia, ib;
   std::vector<float> da, db;
   EXPECT_EQ(fast.nearestKSearch(*cloud, 3, 5, ia, da),
             pcl_tree.nearestKSearch(*cloud, 3, 5, ib, db));
   EXPECT_EQ(ia, ib);
+  EXPECT_EQ(da, db);
+  for (pcl::index_t r : {0, 1, 17}) {
+    EXPECT_EQ(fast.nearestKSearch(r, 6, ia, da), pcl_tree.nearestKSearch(r, 6, ib, db));
+    EXPECT_EQ(ia, ib);
+    EXPECT_EQ(da, db);
+    EXPECT_EQ(fast.radiusSearch(r, 0.08, ia, da, 0),
+              pcl_tree.radiusSearch(r, 0.08, ib, db, 0));
+    EXPECT_EQ(ia, ib);
+    EXPECT_EQ(da, db);
+  }
+}
+
+TEST(FastKdTree, PointXyzCloudsAndDegenerateKMatchPcl)
+{
+  const Cloud::Ptr normals = awkwardCloud();
+  auto cloud = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+  for (const auto& p : *normals)
+    cloud->push_back(pcl::PointXYZ(p.x, p.y, p.z));
+  pcl::search::KdTree<pcl::PointXYZ> pcl_tree; // both sorted by default
+  locus::FastKdTree<pcl::PointXYZ> fast;
+  EXPECT_TRUE(fast.getSortedResults());
+  pcl_tree.setInputCloud(cloud);
+  fast.setInputCloud(cloud);
+  pcl::Indices ia, ib;
+  std::vector<float> da, db;
+  for (std::size_t i = 0; i < cloud->size(); i += 11) {
+    const auto& q = (*cloud)[i];
+    if (!std::isfinite(q.y))
+      continue;
+    for (int k : {0, 1, 8}) {
+      ASSERT_EQ(fast.nearestKSearch(q, k, ia, da),
+                pcl_tree.nearestKSearch(q, k, ib, db));
+      ASSERT_EQ(ia, ib);
+      ASSERT_EQ(da, db);
+    }
+    ASSERT_EQ(fast.radiusSearch(q, 0.07, ia, da, 5),
+              pcl_tree.radiusSearch(q, 0.07, ib, db, 5));
+    ASSERT_EQ(ia, ib);
+    ASSERT_EQ(da, db);
+  }
+  // An empty cloud with indices finds nothing (and reads nothing).
+  pcl::IndicesPtr some(new pcl::Indices{0, 1, 2});
+  fast.setInputCloud(std::make_shared<pcl::PointCloud<pcl::PointXYZ>>(), some);
+  EXPECT_EQ(fast.nearestKSearch((*cloud)[0], 3, ia, da), 0);
 }
 
 TEST(FastKdTree, EmptyAndAllInvalidCloudsFindNothing)

@@ -388,7 +388,7 @@ namespace {
 class CappedSearch : public locus::FastKdTree<pcl::PointNormal>
 {
 public:
-  explicit CappedSearch(unsigned int cap) : cap_(cap) {}
+  explicit CappedSearch(unsigned int cap) : FastKdTree(false), cap_(cap) {}
   int radiusSearch(const pcl::PointNormal& point,
                    double radius,
                    pcl::Indices& k_indices,

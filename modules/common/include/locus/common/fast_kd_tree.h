@@ -43,8 +43,9 @@ public:
                unsigned int k,
                pcl::Indices& indices,
                std::vector<float>& sqr_distances) const;
-  /// Every point within `radius` (float of radius^2, inclusive), or only
-  /// the nearest `max_nn` of them (0: all); sorted by distance if `sorted`.
+  /// Every point nearer than `radius` (squared distance below the float of
+  /// radius^2, FLANN's strict test), or only the nearest `max_nn` of them
+  /// (0: all); sorted by distance if `sorted`.
   int radius(const float* q,
              double radius,
              unsigned int max_nn,
@@ -65,6 +66,8 @@ private:
 /// non-finite coordinate are left out of the tree, as PCL does), several
 /// times faster per query because each query goes straight to FLANN.
 /// The LOCUS stages use it unless setSearchMethod() gives another.
+/// Queries must have finite coordinates (as PCL's tree asserts); a k-NN
+/// query returns only the neighbours found, not PCL's padding.
 ///
 /// \code
 /// locus::FastKdTree<pcl::PointXYZ> tree;
@@ -83,8 +86,9 @@ public:
   using pcl::search::Search<PointT>::nearestKSearch;
   using pcl::search::Search<PointT>::radiusSearch;
 
-  /// `sorted`: radius results sorted by distance (k-NN results always are).
-  explicit FastKdTree(bool sorted = false) :
+  /// `sorted`: radius results sorted by distance (k-NN results always are);
+  /// true by default, as pcl::search::KdTree.
+  explicit FastKdTree(bool sorted = true) :
       pcl::search::Search<PointT>("FastKdTree", sorted)
   {}
 
@@ -95,7 +99,7 @@ public:
     this->indices_ = indices;
     std::vector<float> xyz;
     std::vector<pcl::index_t> ids;
-    if (cloud) {
+    if (cloud && !cloud->empty()) {
       const std::size_t n = indices ? indices->size() : cloud->size();
       xyz.reserve(3 * n);
       bool identity = !indices;
