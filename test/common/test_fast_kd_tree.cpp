@@ -48,10 +48,11 @@ awkwardCloud()
   return c;
 }
 
+template <typename PointT>
 void
-expectSameKnn(const pcl::search::Search<pcl::PointNormal>& a,
-              const pcl::search::Search<pcl::PointNormal>& b,
-              const Cloud& queries,
+expectSameKnn(const pcl::search::Search<PointT>& a,
+              const pcl::search::Search<PointT>& b,
+              const pcl::PointCloud<PointT>& queries,
               int k)
 {
   pcl::Indices ia, ib;
@@ -65,10 +66,11 @@ expectSameKnn(const pcl::search::Search<pcl::PointNormal>& a,
   }
 }
 
+template <typename PointT>
 void
-expectSameRadius(const pcl::search::Search<pcl::PointNormal>& a,
-                 const pcl::search::Search<pcl::PointNormal>& b,
-                 const Cloud& queries,
+expectSameRadius(const pcl::search::Search<PointT>& a,
+                 const pcl::search::Search<PointT>& b,
+                 const pcl::PointCloud<PointT>& queries,
                  double r,
                  unsigned int max_nn)
 {
@@ -145,23 +147,11 @@ TEST(FastKdTree, PointXyzCloudsAndDegenerateKMatchPcl)
   EXPECT_TRUE(fast.getSortedResults());
   pcl_tree.setInputCloud(cloud);
   fast.setInputCloud(cloud);
-  pcl::Indices ia, ib;
-  std::vector<float> da, db;
-  for (std::size_t i = 0; i < cloud->size(); i += 11) {
-    const auto& q = (*cloud)[i];
-    if (!std::isfinite(q.y))
-      continue;
-    for (int k : {0, 1, 8}) {
-      ASSERT_EQ(fast.nearestKSearch(q, k, ia, da),
-                pcl_tree.nearestKSearch(q, k, ib, db));
-      ASSERT_EQ(ia, ib);
-      ASSERT_EQ(da, db);
-    }
-    ASSERT_EQ(fast.radiusSearch(q, 0.07, ia, da, 5),
-              pcl_tree.radiusSearch(q, 0.07, ib, db, 5));
-    ASSERT_EQ(ia, ib);
-    ASSERT_EQ(da, db);
-  }
+  for (int k : {0, 1, 8})
+    expectSameKnn(fast, pcl_tree, *cloud, k);
+  expectSameRadius(fast, pcl_tree, *cloud, 0.07, 5);
+  pcl::Indices ia;
+  std::vector<float> da;
   // An empty cloud with indices finds nothing (and reads nothing).
   pcl::IndicesPtr some(new pcl::Indices{0, 1, 2});
   fast.setInputCloud(std::make_shared<pcl::PointCloud<pcl::PointXYZ>>(), some);

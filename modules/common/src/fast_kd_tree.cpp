@@ -20,24 +20,28 @@ struct FlannPointIndex::Impl
   std::vector<pcl::index_t> ids; ///< empty: the identity
   std::unique_ptr<FlannTree> tree;
 
-  /// Rows [0, n) of the result set into cloud indices and distances, by the
-  /// set's own copy (each class sorts or selects as FLANN does).
+  /// Searches `q` into `set`, then its nearest min(size, limit) rows into
+  /// cloud indices and distances by the set's own copy (each class sorts or
+  /// selects as FLANN does).
   template <typename Set>
-  void copyOut(Set& set,
-               std::size_t n,
-               bool sorted,
-               pcl::Indices& indices,
-               std::vector<float>& sqr_distances) const
+  int search(Set&& set,
+             const float* q,
+             std::size_t limit,
+             bool sorted,
+             pcl::Indices& indices,
+             std::vector<float>& sqr_distances) const
   {
+    tree->findNeighbors(set, q, flann::SearchParams(-1, 0.0f, sorted));
+    const std::size_t n = std::min<std::size_t>(set.size(), limit);
     thread_local std::vector<std::size_t> rows;
     rows.resize(n);
     sqr_distances.resize(n);
     indices.resize(n);
-    if (n == 0)
-      return;
-    set.copy(rows.data(), sqr_distances.data(), n, sorted);
+    if (n > 0)
+      set.copy(rows.data(), sqr_distances.data(), n, sorted);
     for (std::size_t r = 0; r < n; ++r)
       indices[r] = ids.empty() ? static_cast<pcl::index_t>(rows[r]) : ids[rows[r]];
+    return static_cast<int>(n);
   }
 };
 
@@ -73,21 +77,13 @@ FlannPointIndex::nearestK(const float* q,
     sqr_distances.clear();
     return 0;
   }
-  // pcl::KdTreeFLANN's k-NN parameters: exact, sorted, FLANN's choice of the
+  // pcl::KdTreeFLANN's k-NN search: exact, sorted, FLANN's choice of the
   // simple result set up to 250 neighbours and the heap beyond.
-  const flann::SearchParams params(-1, 0.0f, true);
-  if (k > 250) {
-    flann::KNNResultSet2<float> set(k);
-    impl_->tree->findNeighbors(set, q, params);
-    impl_->copyOut(
-        set, std::min<std::size_t>(set.size(), k), true, indices, sqr_distances);
-  } else {
-    flann::KNNSimpleResultSet<float> set(k);
-    impl_->tree->findNeighbors(set, q, params);
-    impl_->copyOut(
-        set, std::min<std::size_t>(set.size(), k), true, indices, sqr_distances);
-  }
-  return static_cast<int>(indices.size());
+  if (k > 250)
+    return impl_->search(
+        flann::KNNResultSet2<float>(k), q, k, true, indices, sqr_distances);
+  return impl_->search(
+      flann::KNNSimpleResultSet<float>(k), q, k, true, indices, sqr_distances);
 }
 
 int
@@ -104,18 +100,15 @@ FlannPointIndex::radius(const float* q,
     return 0;
   }
   const auto r2 = static_cast<float>(radius * radius);
-  const flann::SearchParams params(-1, 0.0f, sorted);
-  if (max_nn == 0 || max_nn >= rows_) {
-    flann::RadiusResultSet<float> set(r2);
-    impl_->tree->findNeighbors(set, q, params);
-    impl_->copyOut(set, set.size(), sorted, indices, sqr_distances);
-  } else {
-    flann::KNNRadiusResultSet<float> set(r2, max_nn);
-    impl_->tree->findNeighbors(set, q, params);
-    impl_->copyOut(
-        set, std::min<std::size_t>(set.size(), max_nn), sorted, indices, sqr_distances);
-  }
-  return static_cast<int>(indices.size());
+  if (max_nn == 0 || max_nn >= rows_)
+    return impl_->search(
+        flann::RadiusResultSet<float>(r2), q, rows_, sorted, indices, sqr_distances);
+  return impl_->search(flann::KNNRadiusResultSet<float>(r2, max_nn),
+                       q,
+                       max_nn,
+                       sorted,
+                       indices,
+                       sqr_distances);
 }
 
 } // namespace detail
