@@ -1254,3 +1254,32 @@ TEST(NormalDrivenDenoising, TransportTargetsSetterTakesEffect)
               without.motion / s.spacing);
   EXPECT_LT(with.motion, 0.6 * without.motion);
 }
+
+// Cancelled in a later outer round: the output is the input, the report says
+// cancelled, and no round's model is offered as the last one (each round's
+// model is released before the next is estimated); a full run offers it.
+TEST(NormalDrivenDenoising, CancelledInALaterRoundGivesTheInputAndNoModel)
+{
+  const auto cloud = toPcl(makeSynth("sphere", 3000, 0.5, false));
+  Denoiser d(2);
+  d.setInputCloud(cloud);
+  bool later_round = false;
+  d.setProgressCallback([&](double f) {
+    later_round = later_round || f > 0.4; // the second of three rounds
+    return !later_round;
+  });
+  pcl::PointCloud<pcl::PointNormal> out;
+  d.filter(out);
+  EXPECT_TRUE(later_round);
+  EXPECT_TRUE(d.getReport().cancelled);
+  EXPECT_FALSE(d.getReport().success);
+  ASSERT_EQ(out.size(), cloud->size());
+  for (std::size_t i = 0; i < out.size(); ++i)
+    ASSERT_TRUE(samePoint(out[i], (*cloud)[i])) << i;
+  EXPECT_EQ(d.getCurvatureModel(), nullptr);
+  d.setProgressCallback({});
+  d.filter(out);
+  EXPECT_TRUE(d.getReport().success);
+  ASSERT_NE(d.getCurvatureModel(), nullptr);
+  EXPECT_TRUE(d.getCurvatureModel()->size() == cloud->size());
+}
