@@ -391,6 +391,8 @@ struct CreaseChoice
 /// (mean rho above `gate` times the lower quartile over centres; every centre
 /// in a crease zone) and whose quadric leaves more than noise unexplained are
 /// flagged in `crease_centre`. False (nothing flagged) without any fit.
+/// Centres are visited in `order` (a permutation of the points; the results
+/// do not depend on it).
 bool
 gateCreaseCentres(const CreaseChoice& choice,
                   const std::vector<Eigen::Vector3d>& positions,
@@ -400,6 +402,7 @@ gateCreaseCentres(const CreaseChoice& choice,
                   const std::vector<std::uint8_t>& zone,
                   const CreaseTargetOptions& o,
                   unsigned int threads,
+                  const std::vector<std::uint32_t>& order,
                   std::vector<double>& offset,
                   std::vector<std::uint8_t>& crease_centre)
 {
@@ -420,7 +423,7 @@ gateCreaseCentres(const CreaseChoice& choice,
     std::vector<Eigen::Vector3d> rel;
 #pragma omp for schedule(dynamic, 128)
     for (std::ptrdiff_t ii = 0; ii < nn; ++ii) {
-      const auto i = static_cast<std::size_t>(ii);
+      const std::size_t i = order[static_cast<std::size_t>(ii)];
       if (!centre[i])
         continue;
       rel.clear();
@@ -542,7 +545,7 @@ NormalDenoisingEnergy::estimateNoiseScale(const std::vector<Eigen::Vector3d>& po
     std::vector<std::pair<double, double>> near;
 #pragma omp for schedule(dynamic, 256)
     for (std::ptrdiff_t ii = 0; ii < nn; ++ii) {
-      const auto i = static_cast<std::size_t>(ii);
+      const std::size_t i = order_[static_cast<std::size_t>(ii)];
       if (centre[i])
         mad[i] = regionHeightMad(positions,
                                  positions[i],
@@ -600,6 +603,7 @@ NormalDenoisingEnergy::chooseCreaseTargets(
                          zone_,
                          options.crease_options,
                          threads_,
+                         order_,
                          offset,
                          crease_centre))
     return;
@@ -627,7 +631,7 @@ NormalDenoisingEnergy::chooseCreaseTargets(
       std::vector<Eigen::Vector3d> rel, outl;
 #pragma omp for schedule(dynamic, 128)
       for (std::ptrdiff_t ii = 0; ii < nn; ++ii) {
-        const auto i = static_cast<std::size_t>(ii);
+        const std::size_t i = order_[static_cast<std::size_t>(ii)];
         if (!centre[i] || !crease_centre[i])
           continue;
         localSet(i, positions, model, local_points, rel);
@@ -701,7 +705,7 @@ NormalDenoisingEnergy::snapEdgePoints(std::vector<Eigen::Vector3d>& out,
     std::vector<std::uint8_t> side;
 #pragma omp for schedule(dynamic, 64)
     for (std::ptrdiff_t ii = 0; ii < nn; ++ii) {
-      const auto i = static_cast<std::size_t>(ii);
+      const std::size_t i = order_[static_cast<std::size_t>(ii)];
       if (!twoFace(i) || variable_[i] < 0 || !line_point_[i].allFinite() ||
           !finite(in[i]))
         continue;

@@ -7,12 +7,14 @@
 
 #include <locus/common/lbfgs.h>
 #include <locus/common/local_frame.h>
+#include <locus/common/morton_order.h>
 #include <locus/common/robust_statistics.h>
 #include <locus/filters/normal_denoising_energy.h>
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numeric>
 #include <utility>
 
 #ifdef _OPENMP
@@ -36,6 +38,17 @@ struct NormalDenoisingEnergy::Fan
   std::vector<std::pair<double, std::uint32_t>> near;
 };
 
+/// \brief The fans of consecutive points in Morton order, built by one thread
+/// and appended in order (buildFans).
+struct NormalDenoisingEnergy::FanChunk
+{
+  std::vector<std::uint32_t> centres;
+  std::vector<Eigen::Vector3d> normals, second_normals, tri_normals;
+  std::vector<double> area_scale;
+  std::vector<std::uint32_t> slot_counts, tri_counts, slots;
+  std::vector<DenoisingTriangle> triangles;
+};
+
 NormalDenoisingEnergy::NormalDenoisingEnergy(
     const std::vector<Eigen::Vector3d>& positions,
     const std::vector<std::uint8_t>& free,
@@ -55,6 +68,8 @@ NormalDenoisingEnergy::NormalDenoisingEnergy(
     threads_(threads == 0 ? 1 : threads)
 {
   const std::size_t n = positions.size();
+  for (std::size_t p : mortonOrder(positions))
+    order_.push_back(static_cast<std::uint32_t>(p));
   const std::vector<std::uint8_t> centre = initialTargets(positions, model, centre_ok);
   noise_neighbours_ = options.noise_neighbours > 0
                           ? static_cast<std::size_t>(options.noise_neighbours)
@@ -203,28 +218,78 @@ NormalDenoisingEnergy::buildFans(const std::vector<Eigen::Vector3d>& positions,
                                  double support,
                                  const NormalDenoisingOptions& options)
 {
-  const std::size_t n = positions.size();
+  const std::size_t n = std::min(positions.size(), model.size());
   // Fans: the centre is slot 0, its minimum neighbourhood the further slots.
-  slot_offsets_.push_back(0);
-  tri_offsets_.push_back(0);
-  Fan fan;
-  for (std::size_t i = 0; i < n && i < model.size(); ++i) {
-    if (!centre[i])
-      continue;
-    collectFan(i, positions, model, offset, crease_centre, support, options, fan);
-    const std::size_t tri_begin = triangles_.size();
-    addFanTriangles(i, model[i], crease_centre[i] != 0, options, fan);
-    if (triangles_.size() == tri_begin)
-      continue;
-    const CurvatureRecord& rec = model[i];
-    centres_.push_back(static_cast<std::uint32_t>(i));
-    normals_.push_back(targets_[i]);
-    second_normals_.push_back(twoFace(i) ? second_[i] : targets_[i]);
-    const double hi = std::isfinite(rec.h) && rec.h > 0 ? rec.h : 2.0 * spacing_;
-    area_scale_.push_back(std::max(options.degenerate_area, 1e-12) * hi * hi);
-    slots_.insert(slots_.end(), fan.slots.begin(), fan.slots.end());
-    slot_offsets_.push_back(slots_.size());
-    tri_offsets_.push_back(triangles_.size());
+  // Centres in Morton order, in chunks of consecutive points built in
+  // parallel and appended in order (a fan depends on its centre alone).
+  slot_offsets_.assign(1, 0);
+  tri_offsets_.assign(1, 0);
+  constexpr std::size_t kChunk = 2048;
+  const auto chunks =
+      static_cast<std::ptrdiff_t>((order_.size() + kChunk - 1) / kChunk);
+#pragma omp parallel num_threads(threads_)
+  {
+    Fan fan;
+    FanChunk out;
+#pragma omp for ordered schedule(dynamic, 1)
+    for (std::ptrdiff_t ck = 0; ck < chunks; ++ck) {
+      out = FanChunk();
+      const std::size_t begin = static_cast<std::size_t>(ck) * kChunk;
+      for (std::size_t k = begin; k < std::min(begin + kChunk, order_.size()); ++k) {
+        const std::size_t i = order_[k];
+        if (i >= n || !centre[i])
+          continue;
+        collectFan(i, positions, model, offset, crease_centre, support, options, fan);
+        const std::size_t tri_begin = out.triangles.size();
+        addFanTriangles(i,
+                        model[i],
+                        crease_centre[i] != 0,
+                        options,
+                        fan,
+                        out.triangles,
+                        out.tri_normals);
+        if (out.triangles.size() == tri_begin)
+          continue;
+        const CurvatureRecord& rec = model[i];
+        out.centres.push_back(static_cast<std::uint32_t>(i));
+        out.normals.push_back(targets_[i]);
+        out.second_normals.push_back(twoFace(i) ? second_[i] : targets_[i]);
+        const double hi = std::isfinite(rec.h) && rec.h > 0 ? rec.h : 2.0 * spacing_;
+        out.area_scale.push_back(std::max(options.degenerate_area, 1e-12) * hi * hi);
+        out.slots.insert(out.slots.end(), fan.slots.begin(), fan.slots.end());
+        out.slot_counts.push_back(static_cast<std::uint32_t>(fan.slots.size()));
+        out.tri_counts.push_back(
+            static_cast<std::uint32_t>(out.triangles.size() - tri_begin));
+      }
+#pragma omp ordered
+      appendFans(out);
+    }
+  }
+  // The sum order: centres by point.
+  centre_order_.resize(centres_.size());
+  std::iota(centre_order_.begin(), centre_order_.end(), 0u);
+  std::sort(
+      centre_order_.begin(),
+      centre_order_.end(),
+      [&](std::uint32_t a, std::uint32_t b) { return centres_[a] < centres_[b]; });
+}
+
+void
+NormalDenoisingEnergy::appendFans(const FanChunk& out)
+{
+  auto append = [](auto& to, const auto& from) {
+    to.insert(to.end(), from.begin(), from.end());
+  };
+  append(centres_, out.centres);
+  append(normals_, out.normals);
+  append(second_normals_, out.second_normals);
+  append(area_scale_, out.area_scale);
+  append(slots_, out.slots);
+  append(triangles_, out.triangles);
+  append(tri_normals_, out.tri_normals);
+  for (std::size_t c = 0; c < out.centres.size(); ++c) {
+    slot_offsets_.push_back(slot_offsets_.back() + out.slot_counts[c]);
+    tri_offsets_.push_back(tri_offsets_.back() + out.tri_counts[c]);
   }
 }
 
@@ -324,7 +389,9 @@ NormalDenoisingEnergy::addFanTriangles(std::size_t i,
                                        const CurvatureRecord& rec,
                                        bool crease_centre,
                                        const NormalDenoisingOptions& options,
-                                       const Fan& fan)
+                                       const Fan& fan,
+                                       std::vector<DenoisingTriangle>& triangles,
+                                       std::vector<Eigen::Vector3d>& tri_normals) const
 {
   const bool transport = options.transport_targets;
   const double min_angle = options.min_angle * kPi / 180.0;
@@ -379,7 +446,7 @@ NormalDenoisingEnergy::addFanTriangles(std::size_t i,
         t.weight = fan.conf[a] * fan.conf[b];
         if (!(t.weight > 0.f))
           continue;
-        triangles_.push_back(t);
+        triangles.push_back(t);
         if (transport) {
           // The target normal transported from p_i to the triangle's
           // centroid by the fitted tensor (dn = S dp, stage 1's model), so
@@ -395,7 +462,7 @@ NormalDenoisingEnergy::addFanTriangles(std::size_t i,
             if (m.allFinite() && m.norm() > 0.5)
               target = m.normalized();
           }
-          tri_normals_.push_back(target);
+          tri_normals.push_back(target);
         }
       }
 }
@@ -403,7 +470,8 @@ NormalDenoisingEnergy::addFanTriangles(std::size_t i,
 void
 NormalDenoisingEnergy::buildGatherLists()
 {
-  // Gather lists: the slots of each variable, ascending (a fixed order).
+  // Gather lists: the slots of each variable, its centres by point (a fixed
+  // order, the same for any layout of the centres).
   gather_offsets_.assign(free_points_.size() + 1, 0);
   for (std::uint32_t p : slots_)
     if (variable_[p] >= 0)
@@ -412,11 +480,17 @@ NormalDenoisingEnergy::buildGatherLists()
     gather_offsets_[v + 1] += gather_offsets_[v];
   gather_.resize(gather_offsets_.back());
   std::vector<std::uint64_t> fill(gather_offsets_.begin(), gather_offsets_.end() - 1);
-  for (std::size_t s = 0; s < slots_.size(); ++s) {
-    const std::int32_t v = variable_[slots_[s]];
-    if (v >= 0)
-      gather_[fill[static_cast<std::size_t>(v)]++] = s;
-  }
+  for (std::uint32_t c : centre_order_)
+    for (std::uint64_t s = slot_offsets_[c]; s < slot_offsets_[c + 1]; ++s) {
+      const std::int32_t v = variable_[slots_[s]];
+      if (v >= 0)
+        gather_[fill[static_cast<std::size_t>(v)]++] = s;
+    }
+  // The variables' loop order: Morton order of their points.
+  variable_order_.clear();
+  for (std::uint32_t p : order_)
+    if (variable_[p] >= 0)
+      variable_order_.push_back(static_cast<std::uint32_t>(variable_[p]));
 }
 
 void
@@ -428,85 +502,204 @@ NormalDenoisingEnergy::positions(const double* x,
     out[free_points_[v]] += displacement(x, v);
 }
 
+/// One centre's triangles in columns (evaluate): the edge vectors `a = q_j -
+/// p`, `b = q_k - p`, the target normal, the sign and fixed weight in; the
+/// term's energy and the gradients by `a` and `b` out.
+struct TriangleColumns
+{
+  std::vector<double> ax, ay, az, bx, by, bz, nx, ny, nz, sign, weight;
+  std::vector<double> len, energy, gax, gay, gaz, gbx, gby, gbz;
+  void resize(std::size_t m)
+  {
+    for (auto* v : {&ax,
+                    &ay,
+                    &az,
+                    &bx,
+                    &by,
+                    &bz,
+                    &nx,
+                    &ny,
+                    &nz,
+                    &sign,
+                    &weight,
+                    &len,
+                    &energy,
+                    &gax,
+                    &gay,
+                    &gaz,
+                    &gbx,
+                    &gby,
+                    &gbz})
+      if (v->size() < m)
+        v->resize(m);
+  }
+};
+
+namespace {
+
+/// The terms of `m` triangles (TriangleColumns), each on its own: a loop the
+/// compiler vectorises, in the scalar code's operations and order (the same
+/// digits). phi = (|n - s t|^2 + eps^2)^(1/4) - sqrt(eps), |n - s t|^2 = 2 -
+/// 2 s d, t the unit normal of c = a x b, times the smooth area ramp w = 3 r^2
+/// - 2 r^3, r = area / area_scale on [0, 1]. A collapsed triangle (len not
+/// above 0) is skipped by the caller.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+__attribute__((target_clones("avx2", "default")))
+#endif
+void
+triangleTerms(std::size_t m,
+              double eps2,
+              double sqrt_epsilon,
+              double area_scale,
+              TriangleColumns& col)
+{
+  const double* __restrict ax = col.ax.data();
+  const double* __restrict ay = col.ay.data();
+  const double* __restrict az = col.az.data();
+  const double* __restrict bx = col.bx.data();
+  const double* __restrict by = col.by.data();
+  const double* __restrict bz = col.bz.data();
+  const double* __restrict nx = col.nx.data();
+  const double* __restrict ny = col.ny.data();
+  const double* __restrict nz = col.nz.data();
+  const double* __restrict sg = col.sign.data();
+  const double* __restrict fw = col.weight.data();
+  double* __restrict len_out = col.len.data();
+  double* __restrict e_out = col.energy.data();
+  double* __restrict gax = col.gax.data();
+  double* __restrict gay = col.gay.data();
+  double* __restrict gaz = col.gaz.data();
+  double* __restrict gbx = col.gbx.data();
+  double* __restrict gby = col.gby.data();
+  double* __restrict gbz = col.gbz.data();
+#pragma omp simd
+  for (std::size_t t = 0; t < m; ++t) {
+    // c = a x b and its length (Eigen's cross and norm: (x^2 + y^2) + z^2).
+    const double cx = ay[t] * bz[t] - az[t] * by[t];
+    const double cy = az[t] * bx[t] - ax[t] * bz[t];
+    const double cz = ax[t] * by[t] - ay[t] * bx[t];
+    const double len = std::sqrt((cx * cx + cy * cy) + cz * cz);
+    const double tx = cx / len, ty = cy / len, tz = cz / len;
+    const double s = sg[t];
+    const double d = (nx[t] * tx + ny[t] * ty) + nz[t] * tz;
+    const double q = std::max(2.0 - 2.0 * s * d, 0.0) + eps2;
+    const double root = std::sqrt(std::sqrt(q));
+    const double f = root - sqrt_epsilon;
+    const double r = 0.5 * len / area_scale;
+    // Both ramp branches computed, then selected (no branch in the loop).
+    const double w_ramp = fw[t] * r * r * (3.0 - 2.0 * r);
+    const double dw_ramp = fw[t] * 6.0 * r * (1.0 - r) * 0.5 / area_scale;
+    const bool ramp = r < 1.0;
+    const double w = ramp ? w_ramp : fw[t];
+    const double dw_dlen = ramp ? dw_ramp : 0.0;
+    len_out[t] = len;
+    e_out[t] = w * f;
+    // dE/dd = w dphi/dd = -w s / (2 q^(3/4)); d(unit c)/dc = (I - t t^T)/|c|.
+    const double de_dd = -w * s / (2.0 * root * root * root);
+    const double k1 = de_dd / len, k2 = f * dw_dlen;
+    const double gx = k1 * (nx[t] - d * tx) + k2 * tx;
+    const double gy = k1 * (ny[t] - d * ty) + k2 * ty;
+    const double gz = k1 * (nz[t] - d * tz) + k2 * tz;
+    // c = a x b: dE/da = b x gc, dE/db = gc x a.
+    gax[t] = by[t] * gz - bz[t] * gy;
+    gay[t] = bz[t] * gx - bx[t] * gz;
+    gaz[t] = bx[t] * gy - by[t] * gx;
+    gbx[t] = gy * az[t] - gz * ay[t];
+    gby[t] = gz * ax[t] - gx * az[t];
+    gbz[t] = gx * ay[t] - gy * ax[t];
+  }
+}
+
+} // namespace
+
+bool
+NormalDenoisingEnergy::centreTerms(std::size_t c,
+                                   bool want_gradient,
+                                   TriangleBatch& batch) const
+{
+  TriangleColumns& col = *batch.columns;
+  const std::size_t s0 = slot_offsets_[c];
+  const std::size_t ns = slot_offsets_[c + 1] - s0;
+  const std::size_t t0 = tri_offsets_[c];
+  const std::size_t m = tri_offsets_[c + 1] - t0;
+  double* g = slot_gradient_.data() + 3 * s0;
+  if (want_gradient)
+    std::fill(g, g + 3 * ns, 0.0);
+  const Eigen::Vector3d& p = current_[slots_[s0]];
+  col.resize(m);
+  for (std::size_t k = 0; k < m; ++k) {
+    const DenoisingTriangle& tri = triangles_[t0 + k];
+    const Eigen::Vector3d& n = transport_ ? tri_normals_[t0 + k]
+                               : tri.face ? second_normals_[c]
+                                          : normals_[c];
+    const Eigen::Vector3d a = current_[slots_[s0 + tri.j]] - p;
+    const Eigen::Vector3d b = current_[slots_[s0 + tri.k]] - p;
+    col.ax[k] = a.x(), col.ay[k] = a.y(), col.az[k] = a.z();
+    col.bx[k] = b.x(), col.by[k] = b.y(), col.bz[k] = b.z();
+    col.nx[k] = n.x(), col.ny[k] = n.y(), col.nz[k] = n.z();
+    col.sign[k] = tri.sign;
+    col.weight[k] = tri.weight;
+  }
+  triangleTerms(m, epsilon_ * epsilon_, sqrt_epsilon_, area_scale_[c], col);
+  // The sums in the triangles' order.
+  bool ok = true;
+  double energy = 0.0;
+  for (std::size_t k = 0; k < m; ++k) {
+    // A collapsed triangle has weight 0 and (ramp'(0) = 0) no gradient.
+    if (!(col.len[k] > 0.0)) {
+      if (!std::isfinite(col.len[k]))
+        ok = false;
+      continue;
+    }
+    energy += col.energy[k];
+    if (!want_gradient)
+      continue;
+    const DenoisingTriangle& tri = triangles_[t0 + k];
+    double* gj = g + 3 * tri.j;
+    double* gk = g + 3 * tri.k;
+    const double ga[3] = {col.gax[k], col.gay[k], col.gaz[k]};
+    const double gb[3] = {col.gbx[k], col.gby[k], col.gbz[k]};
+    // dE/dp = -(dE/da + dE/db).
+    for (int e = 0; e < 3; ++e) {
+      gj[e] += ga[e];
+      gk[e] += gb[e];
+      g[e] -= ga[e] + gb[e];
+    }
+  }
+  centre_energy_[c] = energy;
+  return ok;
+}
+
+NormalDenoisingEnergy::TriangleBatch::TriangleBatch() :
+    columns(std::make_unique<TriangleColumns>())
+{}
+
+NormalDenoisingEnergy::TriangleBatch::~TriangleBatch() = default;
+
 bool
 NormalDenoisingEnergy::evaluate(const double* x, double* cost, double* gradient) const
 {
   const auto nv = static_cast<std::ptrdiff_t>(free_points_.size());
   const auto nc = static_cast<std::ptrdiff_t>(centres_.size());
-  const double eps2 = epsilon_ * epsilon_;
   const bool want_gradient = gradient != nullptr;
   bool ok = true;
 #pragma omp parallel num_threads(threads_) reduction(&& : ok)
   {
+    TriangleBatch batch;
 #pragma omp for schedule(static)
-    for (std::ptrdiff_t v = 0; v < nv; ++v) {
-      const auto u = static_cast<std::size_t>(v);
+    for (std::ptrdiff_t vi = 0; vi < nv; ++vi) {
+      const std::size_t u = variable_order_[static_cast<std::size_t>(vi)];
       current_[free_points_[u]] = start_[free_points_[u]] + displacement(x, u);
     }
 #pragma omp for schedule(dynamic, 256)
     for (std::ptrdiff_t ci = 0; ci < nc; ++ci) {
       const auto c = static_cast<std::size_t>(ci);
-      const std::size_t s0 = slot_offsets_[c];
-      const std::size_t ns = slot_offsets_[c + 1] - s0;
-      double* g = slot_gradient_.data() + 3 * s0;
-      if (want_gradient)
-        std::fill(g, g + 3 * ns, 0.0);
-      const Eigen::Vector3d& p = current_[slots_[s0]];
-      const double area_scale = area_scale_[c];
-      double energy = 0.0;
-      for (std::size_t t = tri_offsets_[c]; t < tri_offsets_[c + 1]; ++t) {
-        const DenoisingTriangle& tri = triangles_[t];
-        const Eigen::Vector3d& n = transport_ ? tri_normals_[t]
-                                   : tri.face ? second_normals_[c]
-                                              : normals_[c];
-        const Eigen::Vector3d a = current_[slots_[s0 + tri.j]] - p;
-        const Eigen::Vector3d b = current_[slots_[s0 + tri.k]] - p;
-        const Eigen::Vector3d cr = a.cross(b);
-        const double len = cr.norm();
-        // A collapsed triangle has weight 0 and (ramp'(0) = 0) no gradient.
-        if (!(len > 0.0)) {
-          if (!std::isfinite(len))
-            ok = false;
-          continue;
-        }
-        const Eigen::Vector3d tn = cr / len;
-        const double s = tri.sign;
-        const double d = n.dot(tn);
-        // phi = (|n - s t|^2 + eps^2)^(1/4) - sqrt(eps), |n - s t|^2 = 2 - 2 s d.
-        const double q = std::max(2.0 - 2.0 * s * d, 0.0) + eps2;
-        const double root = std::sqrt(std::sqrt(q));
-        const double f = root - sqrt_epsilon_;
-        // Smooth area ramp: w = 3 r^2 - 2 r^3, r = area / area_scale, on [0, 1].
-        const double r = 0.5 * len / area_scale;
-        const double fixed_weight = tri.weight;
-        double w = fixed_weight, dw_dlen = 0.0;
-        if (r < 1.0) {
-          w = fixed_weight * r * r * (3.0 - 2.0 * r);
-          dw_dlen = fixed_weight * 6.0 * r * (1.0 - r) * 0.5 / area_scale;
-        }
-        energy += w * f;
-        if (!want_gradient)
-          continue;
-        // dE/dd = w dphi/dd = -w s / (2 q^(3/4)); d(unit c)/dc = (I - t t^T)/|c|.
-        const double de_dd = -w * s / (2.0 * root * root * root);
-        const Eigen::Vector3d gc = (de_dd / len) * (n - d * tn) + (f * dw_dlen) * tn;
-        // c = a x b: dE/da = b x gc, dE/db = gc x a, dE/dp = -(dE/da + dE/db).
-        const Eigen::Vector3d ga = b.cross(gc);
-        const Eigen::Vector3d gb = gc.cross(a);
-        double* gj = g + 3 * tri.j;
-        double* gk = g + 3 * tri.k;
-        for (int e = 0; e < 3; ++e) {
-          gj[e] += ga[e];
-          gk[e] += gb[e];
-          g[e] -= ga[e] + gb[e];
-        }
-      }
-      centre_energy_[c] = energy;
+      ok = centreTerms(c, want_gradient, batch) && ok;
     }
     if (want_gradient) {
 #pragma omp for schedule(static)
-      for (std::ptrdiff_t v = 0; v < nv; ++v) {
-        const auto u = static_cast<std::size_t>(v);
+      for (std::ptrdiff_t vi = 0; vi < nv; ++vi) {
+        const std::size_t u = variable_order_[static_cast<std::size_t>(vi)];
         double sum[3] = {0.0, 0.0, 0.0};
         for (std::uint64_t k = gather_offsets_[u]; k < gather_offsets_[u + 1]; ++k) {
           const double* gs = slot_gradient_.data() + 3 * gather_[k];
@@ -535,9 +728,9 @@ NormalDenoisingEnergy::evaluate(const double* x, double* cost, double* gradient)
       }
     }
   }
-  double total = 0.0;
-  for (double e : centre_energy_)
-    total += e;
+  double total = 0.0; // centres by point: a fixed order
+  for (std::uint32_t c : centre_order_)
+    total += centre_energy_[c];
   if (cost)
     *cost = total;
   return ok && std::isfinite(total);

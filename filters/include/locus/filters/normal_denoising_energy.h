@@ -15,12 +15,15 @@
 #include <cstddef>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <utility>
 #include <vector>
 
 namespace locus {
 
 namespace detail {
+
+struct TriangleColumns; // evaluate's scratch (normal_denoising_energy.cpp)
 
 /// \brief One fan triangle `(p_i, q_j, q_k)`: `j`, `k` are slots of the centre's
 /// slot list (slot 0 is the centre itself), `sign` is `s = +-1`.
@@ -124,7 +127,8 @@ public:
   double noiseScale() const { return noise_scale_; }
 
 private:
-  struct Fan; // one centre's fan under construction (normal_denoising_energy.cpp)
+  struct Fan;      // one centre's fan under construction (normal_denoising_energy.cpp)
+  struct FanChunk; // the fans of consecutive centres (normal_denoising_energy.cpp)
   /// Sets the targets to the unit corrected normals; returns per point 1 where
   /// it may be a centre (a target and `centre_ok`).
   std::vector<std::uint8_t>
@@ -162,14 +166,29 @@ private:
                   double support,
                   const NormalDenoisingOptions& options,
                   Fan& fan) const;
-  /// Appends the triangles of centre `i`'s fan (and their transported target
-  /// normals with transport_targets).
+  /// Appends the triangles of centre `i`'s fan to `triangles` (and their
+  /// transported target normals to `tri_normals` with transport_targets).
   void addFanTriangles(std::size_t i,
                        const CurvatureRecord& rec,
                        bool crease_centre,
                        const NormalDenoisingOptions& options,
-                       const Fan& fan);
-  /// The gather lists: the slots of each variable, ascending.
+                       const Fan& fan,
+                       std::vector<DenoisingTriangle>& triangles,
+                       std::vector<Eigen::Vector3d>& tri_normals) const;
+  /// Per-thread scratch of evaluate: one centre's triangles in columns.
+  struct TriangleBatch
+  {
+    TriangleBatch();
+    ~TriangleBatch();
+    std::unique_ptr<TriangleColumns> columns;
+  };
+  /// The energy of centre `c` (into centre_energy_) and, with
+  /// `want_gradient`, its slots' gradients; false on a non-finite term.
+  bool centreTerms(std::size_t c, bool want_gradient, TriangleBatch& batch) const;
+  /// Appends one chunk's fans (buildFans).
+  void appendFans(const FanChunk& out);
+  /// The gather lists: the slots of each variable, in the order of their
+  /// centres' points.
   void buildGatherLists();
   void chooseCreaseTargets(const std::vector<Eigen::Vector3d>& positions,
                            const CurvatureModel& model,
@@ -210,6 +229,10 @@ private:
                           const std::vector<std::uint8_t>& centre);
 
   std::vector<Eigen::Vector3d> start_;
+  // The points in Morton order of their starting positions: the order of the
+  // per-point and per-centre loops (for the cache: each result depends on its
+  // own point alone, and every sum keeps the point order).
+  std::vector<std::uint32_t> order_;
   std::vector<Eigen::Vector3d> candidates_; // extra crease candidates per point
   std::vector<std::uint8_t> zone_;          // per point: in a crease zone
   std::size_t zone_points_{0};
@@ -230,7 +253,9 @@ private:
   double normal_bound_{1.0};
   std::size_t dims_{3};                         // variables per free point
   std::vector<std::int32_t> variable_;          // point -> variable or -1
-  std::vector<std::uint32_t> centres_;          // points with terms
+  std::vector<std::uint32_t> centres_;          // points with terms, Morton order
+  std::vector<std::uint32_t> centre_order_;     // centres by point (sum order)
+  std::vector<std::uint32_t> variable_order_;   // variables in Morton order
   std::vector<Eigen::Vector3d> normals_;        // n_i' per centre
   std::vector<Eigen::Vector3d> second_normals_; // second face per centre
   std::vector<Eigen::Vector3d> tri_normals_;    // per triangle (transport_)
@@ -245,7 +270,7 @@ private:
   std::vector<std::uint64_t> tri_offsets_;  // per centre, into triangles_
   std::vector<DenoisingTriangle> triangles_;
   std::vector<std::uint64_t> gather_offsets_; // per variable, into gather_
-  std::vector<std::uint64_t> gather_;         // slot ids, ascending
+  std::vector<std::uint64_t> gather_;         // slot ids, centres by point
   mutable std::vector<double> slot_gradient_; // 3 per slot
   mutable std::vector<double> centre_energy_;
   mutable std::vector<Eigen::Vector3d> current_;
