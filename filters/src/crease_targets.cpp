@@ -22,7 +22,6 @@
 
 namespace locus {
 namespace detail {
-
 namespace {
 
 /// The weighted least-squares plane of the points `q[k]` with `pick(k)`,
@@ -151,6 +150,58 @@ struct CreaseChoice
     return score;
   }
 
+  /// misfit, stopped (returning the partial sum) once it reaches `limit`: the
+  /// terms are non-negative, so a stopped sum is at least `limit` and at most
+  /// the full one.
+  double misfitBelow(const std::vector<double>& heights, double c, double limit) const
+  {
+    double score = 0.0;
+    for (std::size_t k = 0; k < heights.size(); ++k) {
+      const double e2 = (heights[k] - c) * (heights[k] - c) * inv_s2;
+      score += e2 / (1.0 + e2);
+      if ((k & 7) == 7 && score >= limit)
+        return score;
+    }
+    return score;
+  }
+
+  /// The score of candidate `t` if it can beat `best` (else at least `best`):
+  /// planeScore, with a lower bound of its anchored misfit first (the heights
+  /// `r` filled as it goes) and the misfit stopped at `best`. The offset lies
+  /// in [-2 s, 2 s], so each height is at least max(|h| - 2 s, 0) from it and
+  /// rho grows with that distance. The bound is trusted only when it exceeds
+  /// `best` by a relative 1e-9, far above its rounding, so that a candidate
+  /// that would win is never dropped: the same choice as with full scores.
+  double candidateScore(const std::vector<Eigen::Vector3d>& rel,
+                        const Eigen::Vector3d& t,
+                        double best,
+                        std::vector<double>& r,
+                        std::vector<double>& sorted,
+                        double& c) const
+  {
+    if (!anchor || !std::isfinite(best))
+      return planeScore(rel, t, r, sorted, c);
+    const double limit = best * (1.0 + 1e-9);
+    // The farthest points first (the local set is nearest first): a tilted
+    // plane's heights are largest there, so a poor candidate is out soonest.
+    const std::size_t m = rel.size();
+    r.resize(m);
+    double bound = 0.0;
+    for (std::size_t q = 0; q < m; ++q) {
+      const std::size_t k = m - 1 - q;
+      r[k] = rel[k].dot(t);
+      const double e = std::max(std::abs(r[k]) - 2.0 * s, 0.0);
+      const double e2 = e * e * inv_s2;
+      bound += e2 / (1.0 + e2);
+      if ((q & 3) == 3 && bound > limit)
+        return bound;
+    }
+    if (bound > limit)
+      return bound;
+    c = robustOffset(r, 0.0, -2.0 * s, 2.0 * s);
+    return misfitBelow(r, c, best);
+  }
+
   /// The misfit of the plane of normal `t` through `rel` (positions relative
   /// to the centre; heights into `r`), its offset `c` anchored at the centre
   /// or the median height.
@@ -219,7 +270,7 @@ struct CreaseChoice
     best = own;
     auto consider = [&](const Eigen::Vector3d& t) {
       double c = 0.0;
-      const double score = planeScore(rel, t, r, sorted, c);
+      const double score = candidateScore(rel, t, best_score, r, sorted, c);
       if (score < best_score) {
         best_score = score;
         best_offset = c;
