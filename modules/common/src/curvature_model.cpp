@@ -120,4 +120,68 @@ CurvatureModel::setRows(const std::vector<std::vector<std::uint32_t>>& minimum,
   }
 }
 
+CurvatureModel::Ptr
+CurvatureModel::permuted(const std::vector<std::uint32_t>& order,
+                         std::uint64_t fingerprint) const
+{
+  const std::size_t n = records_.size();
+  constexpr std::uint32_t kNone = 0xffffffffu;
+  std::vector<std::uint32_t> to_new(n, kNone);
+  if (order.size() != n)
+    throw std::invalid_argument("CurvatureModel::permuted: not a permutation");
+  for (std::size_t k = 0; k < n; ++k) {
+    if (order[k] >= n || to_new[order[k]] != kNone)
+      throw std::invalid_argument("CurvatureModel::permuted: not a permutation");
+    to_new[order[k]] = static_cast<std::uint32_t>(k);
+  }
+  auto out = std::make_shared<CurvatureModel>();
+  out->records_.resize(n);
+  out->fingerprint_ = fingerprint;
+  out->spacing_ = spacing_;
+  out->umbilic_regions_.resize(umbilic_regions_.size());
+  out->umbilic_region_count_ = umbilic_region_count_;
+  out->directions_smoothed_ = directions_smoothed_;
+  out->singular_regions_ = singular_regions_;
+  // Indices of other points (always below n) are renumbered; rows move.
+  auto renumber = [&](std::uint32_t j) { return j < n ? to_new[j] : j; };
+  auto moveRows = [&](const std::vector<std::uint64_t>& offsets,
+                      const std::vector<std::uint32_t>& indices,
+                      const std::vector<float>* weights,
+                      std::vector<std::uint64_t>& new_offsets,
+                      std::vector<std::uint32_t>& new_indices,
+                      std::vector<float>* new_weights) {
+    new_offsets.assign(n + 1, 0);
+    new_indices.reserve(indices.size());
+    if (new_weights)
+      new_weights->reserve(indices.size());
+    for (std::size_t k = 0; k < n; ++k) {
+      const std::size_t i = order[k];
+      for (std::uint64_t e = offsets[i]; e < offsets[i + 1]; ++e) {
+        new_indices.push_back(renumber(indices[e]));
+        if (new_weights)
+          new_weights->push_back((*weights)[e]);
+      }
+      new_offsets[k + 1] = new_indices.size();
+    }
+  };
+  moveRows(min_offsets_,
+           min_indices_,
+           nullptr,
+           out->min_offsets_,
+           out->min_indices_,
+           nullptr);
+  moveRows(region_offsets_,
+           region_indices_,
+           &region_weights_,
+           out->region_offsets_,
+           out->region_indices_,
+           &out->region_weights_);
+  for (std::size_t k = 0; k < n; ++k) {
+    out->records_[k] = records_[order[k]];
+    if (!umbilic_regions_.empty())
+      out->umbilic_regions_[k] = umbilic_regions_[order[k]];
+  }
+  return out;
+}
+
 } // namespace locus

@@ -4,6 +4,7 @@
 
 #include <locus/common/fast_kd_tree.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <vector>
@@ -83,7 +84,10 @@ template <typename PointT>
 double
 meanSpacing(const pcl::PointCloud<PointT>& cloud, std::size_t max_samples)
 {
-  const std::vector<double> d = nearestDistinctDistances(cloud, max_samples);
+  std::vector<double> d = nearestDistinctDistances(cloud, max_samples);
+  // Summed in ascending order: with every point sampled the value is the
+  // point set's, the same for any order of the cloud.
+  std::sort(d.begin(), d.end());
   double sum = 0.0;
   for (double v : d)
     sum += v;
@@ -100,9 +104,11 @@ robustSpacing(const pcl::PointCloud<PointT>& cloud, double cut)
     return std::numeric_limits<double>::quiet_NaN();
   std::vector<double> sorted(d);
   const double limit = cut * detail::median(sorted);
+  // Summed in ascending order (the same for any order of the cloud).
+  std::sort(sorted.begin(), sorted.end());
   double sum = 0.0;
   std::size_t count = 0;
-  for (double v : d)
+  for (double v : sorted)
     if (v <= limit) {
       sum += v;
       ++count;

@@ -185,18 +185,25 @@ private:
   /// The state the outer iterations share.
   struct Working
   {
+    /// Working point k is input point order[k]: the input in Morton order (for
+    /// the cache and the TLB).
+    std::vector<std::uint32_t> order;
     pcl::PointCloud<pcl::PointNormal>::Ptr cloud; ///< what the estimator sees
     std::vector<Eigen::Vector3d> positions, input_normals, targets;
     std::vector<std::uint8_t> valid, in_indices, duplicate, free, centre_ok;
     std::vector<std::uint8_t> seeds; ///< the crease zone's seeds
     double first_noise_scale{0.0};
+    std::uint64_t last_fingerprint{0}; ///< of the last round's start, input order
   };
-  /// Valid and duplicate points, the working cloud; false (report_.message)
-  /// below 7 distinct valid points.
+  /// Valid and duplicate points, the working cloud (the input in Morton
+  /// order); false (report_.message) below 7 distinct valid points.
   bool prepare(Working& work);
   /// One outer iteration (the estimate when `model` is null first); false
   /// (report_.message) when the estimate fails or the solve is cancelled.
   bool runRound(Working& work, CurvatureModel::ConstPtr& model, int round, int rounds);
+  /// Keeps the last round's model (round `round`), renumbered to the input's
+  /// order.
+  void lastModel(const Working& work, const CurvatureModel::ConstPtr& model, int round);
   /// The moved points and their target normals into `output`.
   void writeOutput(const Working& work, PointCloud& output) const;
 

@@ -4,6 +4,7 @@
 
 #include <locus/common/threads.h>
 
+#include <locus/common/morton_order.h>
 #include <locus/common/point_tests.h>
 
 #include <locus/features/curvature_model_estimation.h>
@@ -113,9 +114,33 @@ NormalDrivenDenoising<PointT>::prepare(Working& work)
               report_.message.c_str());
     return false;
   }
-  // The working cloud the estimator sees: xyz and normals of the input.
+  // The working cloud the estimator sees: xyz and normals of the input, in
+  // Morton order (neighbours near in memory and on the same pages). Every
+  // per-point array below is in this order.
+  pcl::Indices all(n);
+  std::iota(all.begin(), all.end(), 0);
+  const std::vector<std::size_t> morton = detail::mortonOrder(*input_, all);
+  work.order.resize(n);
+  for (std::size_t k = 0; k < n; ++k)
+    work.order[k] = static_cast<std::uint32_t>(morton[k]);
+  auto permute = [&](std::vector<std::uint8_t>& v) {
+    std::vector<std::uint8_t> out(n);
+    for (std::size_t k = 0; k < n; ++k)
+      out[k] = v[work.order[k]];
+    v.swap(out);
+  };
+  permute(work.valid);
+  permute(work.in_indices);
+  permute(work.duplicate);
   work.cloud = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
-  pcl::copyPointCloud(*input_, *work.cloud); // xyz and normals (curvature 0)
+  work.cloud->resize(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    const PointT& p = (*input_)[work.order[k]];
+    pcl::PointNormal& q = (*work.cloud)[k];
+    q.getVector3fMap() = p.getVector3fMap();
+    q.getNormalVector3fMap() = p.getNormalVector3fMap();
+    q.curvature = 0.f;
+  }
   work.cloud->is_dense =
       std::all_of(work.valid.begin(), work.valid.end(), [](bool v) { return v; });
   work.positions.resize(n);
@@ -157,6 +182,14 @@ NormalDrivenDenoising<PointT>::runRound(Working& work,
                 report_.message.c_str());
       return false;
     }
+  }
+  if (round + 1 == rounds) {
+    // The fingerprint of the cloud the last model is estimated on, in the
+    // input's order (getCurvatureModel()).
+    pcl::PointCloud<pcl::PointXYZ> start(n, 1);
+    for (std::size_t k = 0; k < n; ++k)
+      start[work.order[k]].getVector3fMap() = (*work.cloud)[k].getVector3fMap();
+    work.last_fingerprint = CurvatureModel::fingerprint(start);
   }
   std::size_t n_free = 0;
   for (std::size_t i = 0; i < n; ++i) {
@@ -223,8 +256,8 @@ NormalDrivenDenoising<PointT>::runRound(Working& work,
   if (round + 1 == rounds && crease.snap && options_.crease_targets && crease.wedge &&
       crease.two_face && options_.motion != DenoisingMotion::AlongNormal) {
     std::vector<Eigen::Vector3d> origin(n);
-    for (std::size_t i = 0; i < n; ++i)
-      origin[i] = (*input_)[i].getVector3fMap().template cast<double>();
+    for (std::size_t k = 0; k < n; ++k)
+      origin[k] = (*input_)[work.order[k]].getVector3fMap().template cast<double>();
     energy.snapEdgePoints(work.positions,
                           *model,
                           origin,
@@ -255,11 +288,14 @@ NormalDrivenDenoising<PointT>::runRound(Working& work,
   report_.zone_points = energy.numZonePoints();
   report_.fixed_points = n - n_free;
   report_.spacing = h;
-  edge_mask_ = energy.edgePointMask();
+  const std::vector<std::uint8_t> edge = energy.edgePointMask();
+  edge_mask_.assign(edge.size(), 0);
+  for (std::size_t k = 0; k < edge.size() && k < n; ++k)
+    edge_mask_[work.order[k]] = edge[k];
   work.targets = energy.targetNormals();
   work.seeds = coherent;
   if (round + 1 == rounds)
-    last_model_ = model;
+    lastModel(work, model, round);
   if (round + 1 < rounds) {
     // Peak memory: this round's model is gone before the next is estimated.
     // The next round re-estimates on the moved points, starting from the
@@ -275,20 +311,39 @@ NormalDrivenDenoising<PointT>::runRound(Working& work,
 
 template <typename PointT>
 void
+NormalDrivenDenoising<PointT>::lastModel(const Working& work,
+                                         const CurvatureModel::ConstPtr& model,
+                                         int round)
+{
+  // The model of the last round, on the input's order (a given model when
+  // the last round is the first).
+  if (!model || (round == 0 && input_model_)) {
+    last_model_ = model ? input_model_ : model;
+    return;
+  }
+  std::vector<std::uint32_t> back(work.order.size());
+  for (std::size_t k = 0; k < work.order.size(); ++k)
+    back[work.order[k]] = static_cast<std::uint32_t>(k);
+  last_model_ = model->permuted(back, work.last_fingerprint);
+}
+
+template <typename PointT>
+void
 NormalDrivenDenoising<PointT>::writeOutput(const Working& work,
                                            PointCloud& output) const
 {
-  for (std::size_t i = 0; i < output.size(); ++i) {
-    if (!work.free[i])
+  for (std::size_t k = 0; k < output.size(); ++k) {
+    if (!work.free[k])
       continue;
+    const std::size_t i = work.order[k];
     auto& o = output[i];
-    const auto& q = (*work.cloud)[i];
+    const auto& q = (*work.cloud)[k];
     o.x = q.x;
     o.y = q.y;
     o.z = q.z;
     const Eigen::Vector3f nrm =
-        work.targets[i].allFinite()
-            ? Eigen::Vector3f(work.targets[i].template cast<float>())
+        work.targets[k].allFinite()
+            ? Eigen::Vector3f(work.targets[k].template cast<float>())
             : Eigen::Vector3f((*last_model_)[i].corrected_normal);
     o.normal_x = nrm.x();
     o.normal_y = nrm.y();
@@ -320,7 +375,11 @@ NormalDrivenDenoising<PointT>::applyFilter(PointCloud& output)
   Working work;
   if (!prepare(work))
     return finish(false);
-  CurvatureModel::ConstPtr model = input_model_;
+  // A given model, renumbered to the working order.
+  CurvatureModel::ConstPtr model;
+  if (input_model_)
+    model =
+        input_model_->permuted(work.order, CurvatureModel::fingerprint(*work.cloud));
   const int rounds = std::max(options_.outer_iterations, 1);
   for (int round = 0; round < rounds; ++round)
     if (!runRound(work, model, round, rounds)) {

@@ -203,6 +203,14 @@ public:
   }
   void setDirectionsSmoothed(bool smoothed) { directions_smoothed_ = smoothed; }
 
+  /// \brief The same model on the cloud's points in another order: point `k`
+  /// of the result is point `order[k]` of this one (`order` a permutation of
+  /// 0 .. size() - 1), its rows' indices renumbered alike; `fingerprint` is
+  /// the reordered cloud's. Throws std::invalid_argument when `order` is not
+  /// a permutation.
+  Ptr permuted(const std::vector<std::uint32_t>& order,
+               std::uint64_t fingerprint) const;
+
   // ---- Building (used by the estimator) -----------------------------------
   /// Resets to `n` not-estimated records.
   void reset(std::size_t n, std::uint64_t fingerprint, double spacing);
