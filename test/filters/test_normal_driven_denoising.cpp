@@ -11,7 +11,9 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <numeric>
 #include <random>
+#include <stdexcept>
 
 using namespace locus_test;
 
@@ -809,6 +811,103 @@ TEST(NormalDrivenDenoising, InvariantToPlacementScaleAndOrder)
                 0.1 * static_cast<double>(ref.getReport().zone_points))
         << pl.name;
   }
+}
+
+// The filter works on the input in Morton order: any order of the same points
+// gives the same points, edge mask and last model, each at its own index.
+TEST(NormalDrivenDenoising, ShuffledInputGivesTheSameResultPointByPoint)
+{
+  for (const char* shape : {"cube", "torus"}) {
+    const auto cloud = toPcl(makeSynth(shape, 3000, 0.5, false));
+    std::vector<std::size_t> perm(cloud->size());
+    std::iota(perm.begin(), perm.end(), 0);
+    std::shuffle(perm.begin(), perm.end(), std::mt19937(3));
+    auto shuffled = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
+    for (const std::size_t p : perm)
+      shuffled->push_back((*cloud)[p]);
+    Denoiser a(2), b(2);
+    const auto out_a = denoise(cloud, 2, &a);
+    const auto out_b = denoise(shuffled, 2, &b);
+    ASSERT_TRUE(a.getReport().success && b.getReport().success) << shape;
+    const auto model_a = a.getCurvatureModel();
+    const auto model_b = b.getCurvatureModel();
+    ASSERT_TRUE(model_a && model_b);
+    ASSERT_EQ(model_b->size(), cloud->size());
+    std::vector<std::uint32_t> to_b(perm.size());
+    for (std::size_t k = 0; k < perm.size(); ++k)
+      to_b[perm[k]] = static_cast<std::uint32_t>(k);
+    for (std::size_t k = 0; k < perm.size(); ++k) {
+      const std::size_t i = perm[k];
+      ASSERT_EQ(out_b[k].x, out_a[i].x) << shape << " " << k;
+      ASSERT_EQ(out_b[k].y, out_a[i].y) << shape << " " << k;
+      ASSERT_EQ(out_b[k].z, out_a[i].z) << shape << " " << k;
+      ASSERT_EQ(out_b[k].normal_z, out_a[i].normal_z) << shape << " " << k;
+      ASSERT_EQ(b.getEdgePointMask()[k], a.getEdgePointMask()[i]) << shape << " " << k;
+      // The model's record and region, renumbered.
+      ASSERT_EQ((*model_b)[k].k1, (*model_a)[i].k1) << shape << " " << k;
+      const auto ra = model_a->regionIndices(i);
+      const auto rb = model_b->regionIndices(k);
+      ASSERT_EQ(ra.size(), rb.size()) << shape << " " << k;
+      for (std::size_t q = 0; q < ra.size(); ++q)
+        ASSERT_EQ(rb[q], to_b[ra[q]]) << shape << " " << k;
+    }
+    EXPECT_EQ(a.getReport().final_energy, b.getReport().final_energy) << shape;
+    if (std::string(shape) == "cube") {
+      EXPECT_GT(a.getReport().edge_points, 0u);
+    }
+  }
+}
+
+TEST(CurvatureModel, PermutedRenumbersRecordsRowsAndLabels)
+{
+  const auto cloud = toPcl(makeSynth("sphere", 1500, 0.25, false));
+  const auto model = modelOf(cloud, 2);
+  ASSERT_TRUE(model);
+  const std::size_t n = model->size();
+  std::vector<std::int32_t> labels(n);
+  for (std::size_t i = 0; i < n; ++i)
+    labels[i] = static_cast<std::int32_t>(i % 7) - 1;
+  auto labelled = std::make_shared<locus::CurvatureModel>(*model);
+  labelled->setUmbilicRegions(labels, 6);
+  std::vector<std::uint32_t> order(n);
+  std::iota(order.begin(), order.end(), 0u);
+  std::shuffle(order.begin(), order.end(), std::mt19937(9));
+  std::vector<std::uint32_t> to_new(n);
+  for (std::size_t k = 0; k < n; ++k)
+    to_new[order[k]] = static_cast<std::uint32_t>(k);
+  const auto p = labelled->permuted(order, 1234u);
+  ASSERT_EQ(p->size(), n);
+  EXPECT_EQ(p->spacing(), model->spacing());
+  EXPECT_EQ(p->umbilicRegionCount(), 6u);
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::size_t i = order[k];
+    ASSERT_EQ((*p)[k].k2, (*model)[i].k2);
+    ASSERT_EQ(p->umbilicRegion(k), labels[i]);
+    const auto ra = model->regionIndices(i), rb = p->regionIndices(k);
+    const auto wa = model->regionWeights(i), wb = p->regionWeights(k);
+    ASSERT_EQ(ra.size(), rb.size());
+    for (std::size_t q = 0; q < ra.size(); ++q) {
+      ASSERT_EQ(rb[q], to_new[ra[q]]);
+      ASSERT_EQ(wb[q], wa[q]);
+    }
+    const auto ma = model->minimumNeighbourhood(i), mb = p->minimumNeighbourhood(k);
+    ASSERT_EQ(ma.size(), mb.size());
+    for (std::size_t q = 0; q < ma.size(); ++q)
+      ASSERT_EQ(mb[q], to_new[ma[q]]);
+  }
+  // Back again: the same model.
+  const auto back = p->permuted(to_new, 99u);
+  for (std::size_t i = 0; i < n; i += 13)
+    ASSERT_EQ((*back)[i].k1, (*model)[i].k1);
+  // Not a permutation: refused.
+  std::vector<std::uint32_t> bad(order);
+  bad[0] = bad[1];
+  EXPECT_THROW(model->permuted(bad, 0u), std::invalid_argument);
+  EXPECT_THROW(model->permuted(std::vector<std::uint32_t>(n - 1), 0u),
+               std::invalid_argument);
+  std::vector<std::uint32_t> outside(order);
+  outside[0] = static_cast<std::uint32_t>(n);
+  EXPECT_THROW(model->permuted(outside, 0u), std::invalid_argument);
 }
 
 TEST(NormalDrivenDenoising, OneAndTwoThreadsIdentical)
