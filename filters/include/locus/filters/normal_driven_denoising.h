@@ -85,6 +85,9 @@ struct DenoisingReport : StageStatus
 ///    says why.
 ///  - Threads: OpenMP for the energy and the estimator; the result is
 ///    bit-identical for any thread count.
+///  - Order: the filter works on the input in Morton order (a given model is
+///    renumbered to it) and maps every result back, so any order of the same
+///    points gives the same result at each point, bit for bit.
 ///
 /// \code
 /// locus::NormalDrivenDenoising<pcl::PointNormal> denoise;
@@ -126,7 +129,8 @@ public:
   /// Forgets the model given (the next filter() estimates one).
   void resetCurvatureModel() { input_model_.reset(); }
   /// The model the last outer iteration used (of the positions it started
-  /// from); null when the last filter() failed or was cancelled.
+  /// from), in the input's order; null when the last filter() failed or was
+  /// cancelled.
   CurvatureModel::ConstPtr getCurvatureModel() const { return last_model_; }
 
   /// \brief All options at once (NormalDenoisingOptions documents each field
