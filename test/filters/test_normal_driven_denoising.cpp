@@ -819,9 +819,7 @@ TEST(NormalDrivenDenoising, ShuffledInputGivesTheSameResultPointByPoint)
 {
   for (const char* shape : {"cube", "torus"}) {
     const auto cloud = toPcl(makeSynth(shape, 3000, 0.5, false));
-    std::vector<std::size_t> perm(cloud->size());
-    std::iota(perm.begin(), perm.end(), 0);
-    std::shuffle(perm.begin(), perm.end(), std::mt19937(3));
+    const std::vector<std::size_t> perm = permutation(cloud->size(), 3);
     auto shuffled = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
     for (const std::size_t p : perm)
       shuffled->push_back((*cloud)[p]);
@@ -869,9 +867,9 @@ TEST(CurvatureModel, PermutedRenumbersRecordsRowsAndLabels)
     labels[i] = static_cast<std::int32_t>(i % 7) - 1;
   auto labelled = std::make_shared<locus::CurvatureModel>(*model);
   labelled->setUmbilicRegions(labels, 6);
-  std::vector<std::uint32_t> order(n);
-  std::iota(order.begin(), order.end(), 0u);
-  std::shuffle(order.begin(), order.end(), std::mt19937(9));
+  std::vector<std::uint32_t> order;
+  for (const std::size_t i : permutation(n, 9))
+    order.push_back(static_cast<std::uint32_t>(i));
   std::vector<std::uint32_t> to_new(n);
   for (std::size_t k = 0; k < n; ++k)
     to_new[order[k]] = static_cast<std::uint32_t>(k);

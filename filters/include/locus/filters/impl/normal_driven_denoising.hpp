@@ -317,8 +317,12 @@ NormalDrivenDenoising<PointT>::lastModel(const Working& work,
 {
   // The model of the last round, on the input's order (a given model when
   // the last round is the first).
-  if (!model || (round == 0 && input_model_)) {
-    last_model_ = model ? input_model_ : model;
+  if (!model) {
+    last_model_.reset();
+    return;
+  }
+  if (round == 0 && input_model_) {
+    last_model_ = input_model_;
     return;
   }
   std::vector<std::uint32_t> back(work.order.size());
