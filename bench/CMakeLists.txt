@@ -151,3 +151,8 @@ target_link_libraries(quad_mesh PRIVATE locus::surface locus::filters locus::syn
                                         locus::io locus_bench_lines)
 target_compile_definitions(quad_mesh PRIVATE LOCUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 locus_set_warnings(quad_mesh)
+
+# peak_rss: a command's seconds and peak resident memory (the larger of
+# ru_maxrss and VmRSS sampled every 10 ms), for bench/scale.sh.
+add_executable(peak_rss peak_rss.cpp)
+locus_set_warnings(peak_rss)

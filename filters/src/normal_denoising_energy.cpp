@@ -43,7 +43,8 @@ struct NormalDenoisingEnergy::Fan
 struct NormalDenoisingEnergy::FanChunk
 {
   std::vector<std::uint32_t> centres;
-  std::vector<Eigen::Vector3d> normals, second_normals, tri_normals;
+  std::vector<Eigen::Vector3d> normals, second_normals;
+  std::vector<TransportFrame> frames;
   std::vector<double> area_scale;
   std::vector<std::uint32_t> slot_counts, tri_counts, slots;
   std::vector<DenoisingTriangle> triangles;
@@ -100,7 +101,7 @@ NormalDenoisingEnergy::NormalDenoisingEnergy(
   centres_.shrink_to_fit();
   normals_.shrink_to_fit();
   second_normals_.shrink_to_fit();
-  tri_normals_.shrink_to_fit();
+  frames_.shrink_to_fit();
   area_scale_.shrink_to_fit();
   slot_offsets_.shrink_to_fit();
   slots_.shrink_to_fit();
@@ -241,16 +242,12 @@ NormalDenoisingEnergy::buildFans(const std::vector<Eigen::Vector3d>& positions,
           continue;
         collectFan(i, positions, model, offset, crease_centre, support, options, fan);
         const std::size_t tri_begin = out.triangles.size();
-        addFanTriangles(i,
-                        model[i],
-                        crease_centre[i] != 0,
-                        options,
-                        fan,
-                        out.triangles,
-                        out.tri_normals);
+        addFanTriangles(i, options, fan, out.triangles);
         if (out.triangles.size() == tri_begin)
           continue;
         const CurvatureRecord& rec = model[i];
+        if (options.transport_targets)
+          out.frames.push_back(transportFrame(i, rec, crease_centre[i] != 0, options));
         out.centres.push_back(static_cast<std::uint32_t>(i));
         out.normals.push_back(targets_[i]);
         out.second_normals.push_back(twoFace(i) ? second_[i] : targets_[i]);
@@ -286,7 +283,7 @@ NormalDenoisingEnergy::appendFans(const FanChunk& out)
   append(area_scale_, out.area_scale);
   append(slots_, out.slots);
   append(triangles_, out.triangles);
-  append(tri_normals_, out.tri_normals);
+  append(frames_, out.frames);
   for (std::size_t c = 0; c < out.centres.size(); ++c) {
     slot_offsets_.push_back(slot_offsets_.back() + out.slot_counts[c]);
     tri_offsets_.push_back(tri_offsets_.back() + out.tri_counts[c]);
@@ -384,44 +381,50 @@ NormalDenoisingEnergy::collectFan(std::size_t i,
   }
 }
 
-void
-NormalDenoisingEnergy::addFanTriangles(std::size_t i,
-                                       const CurvatureRecord& rec,
-                                       bool crease_centre,
-                                       const NormalDenoisingOptions& options,
-                                       const Fan& fan,
-                                       std::vector<DenoisingTriangle>& triangles,
-                                       std::vector<Eigen::Vector3d>& tri_normals) const
+NormalDenoisingEnergy::TransportFrame
+NormalDenoisingEnergy::transportFrame(std::size_t i,
+                                      const CurvatureRecord& rec,
+                                      bool crease_centre,
+                                      const NormalDenoisingOptions& options) const
 {
-  const bool transport = options.transport_targets;
-  const double min_angle = options.min_angle * kPi / 180.0;
-  const double max_angle = options.max_angle * kPi / 180.0;
+  TransportFrame frame;
   const double cos_turn = std::cos(options.crease_options.min_turn * kPi / 180.0);
   const Eigen::Vector3d ni = targets_[i];
   const bool edge = twoFace(i);
-  const Eigen::Vector3d nb = edge ? second_[i] : ni;
-  const std::vector<Eigen::Vector3d>& dirs = fan.dirs;
   // Transport by the tensor only where the target is (near) the corrected
   // normal: a retargeted centre's target is a face's plane (flat), and an
   // edge point's are two.
   const Eigen::Vector3d own = rec.corrected_normal.cast<double>().normalized();
   const bool near_own = !crease_centre || (!edge && ni.dot(own) > cos_turn);
-  const bool curved = transport && near_own && rec.u.allFinite() && rec.v.allFinite() &&
-                      std::isfinite(rec.s_uu) && std::isfinite(rec.s_uv) &&
-                      std::isfinite(rec.s_vv);
-  Eigen::Vector3d fu = Eigen::Vector3d::Zero(), fv = Eigen::Vector3d::Zero();
-  double s_uu = 0.0, s_uv = 0.0, s_vv = 0.0;
-  if (curved) {
-    fu = rec.u.cast<double>();
-    fv = rec.v.cast<double>();
+  frame.curved = near_own && rec.u.allFinite() && rec.v.allFinite() &&
+                 std::isfinite(rec.s_uu) && std::isfinite(rec.s_uv) &&
+                 std::isfinite(rec.s_vv);
+  if (frame.curved) {
+    frame.fu = rec.u.cast<double>();
+    frame.fv = rec.v.cast<double>();
     // The tensor belongs to the frame (u, v, w); with the target oriented
     // against w, dn flips with it.
     const double sgn =
         rec.w.allFinite() && rec.w.cast<double>().dot(ni) < 0 ? -1.0 : 1.0;
-    s_uu = sgn * rec.s_uu;
-    s_uv = sgn * rec.s_uv;
-    s_vv = sgn * rec.s_vv;
+    frame.s_uu = sgn * rec.s_uu;
+    frame.s_uv = sgn * rec.s_uv;
+    frame.s_vv = sgn * rec.s_vv;
   }
+  return frame;
+}
+
+void
+NormalDenoisingEnergy::addFanTriangles(std::size_t i,
+                                       const NormalDenoisingOptions& options,
+                                       const Fan& fan,
+                                       std::vector<DenoisingTriangle>& triangles) const
+{
+  const double min_angle = options.min_angle * kPi / 180.0;
+  const double max_angle = options.max_angle * kPi / 180.0;
+  const Eigen::Vector3d ni = targets_[i];
+  const bool edge = twoFace(i);
+  const Eigen::Vector3d nb = edge ? second_[i] : ni;
+  const std::vector<Eigen::Vector3d>& dirs = fan.dirs;
   for (std::uint8_t f = 0; f < (edge ? 2 : 1); ++f)
     for (std::size_t a = 1; a < fan.slots.size(); ++a)
       for (std::size_t b = a + 1; b < fan.slots.size(); ++b) {
@@ -447,23 +450,6 @@ NormalDenoisingEnergy::addFanTriangles(std::size_t i,
         if (!(t.weight > 0.f))
           continue;
         triangles.push_back(t);
-        if (transport) {
-          // The target normal transported from p_i to the triangle's
-          // centroid by the fitted tensor (dn = S dp, stage 1's model), so
-          // that a triangle inscribed in a curved surface is not asked to
-          // be parallel to the tangent plane at p_i (which flattens it).
-          Eigen::Vector3d target = nf;
-          if (curved) {
-            const Eigen::Vector3d c = (dirs[a] + dirs[b]) / 3.0;
-            const double cu = c.dot(fu), cv = c.dot(fv);
-            const Eigen::Vector3d dn =
-                (s_uu * cu + s_uv * cv) * fu + (s_uv * cu + s_vv * cv) * fv;
-            const Eigen::Vector3d m = nf + dn;
-            if (m.allFinite() && m.norm() > 0.5)
-              target = m.normalized();
-          }
-          tri_normals.push_back(target);
-        }
       }
 }
 
@@ -504,38 +490,78 @@ NormalDenoisingEnergy::positions(const double* x,
 
 /// One centre's triangles in columns (evaluate): the edge vectors `a = q_j -
 /// p`, `b = q_k - p`, the target normal, the sign and fixed weight in; the
-/// term's energy and the gradients by `a` and `b` out.
+/// term's energy and the gradients by `a` and `b` out. With a carried target
+/// (transport_targets), the edge vectors at the starting positions `sa`, `sb`
+/// in too.
 struct TriangleColumns
 {
   std::vector<double> ax, ay, az, bx, by, bz, nx, ny, nz, sign, weight;
   std::vector<double> len, energy, gax, gay, gaz, gbx, gby, gbz;
+  std::vector<double> sax, say, saz, sbx, sby, sbz;
   void resize(std::size_t m)
   {
-    for (auto* v : {&ax,
-                    &ay,
-                    &az,
-                    &bx,
-                    &by,
-                    &bz,
-                    &nx,
-                    &ny,
-                    &nz,
-                    &sign,
-                    &weight,
-                    &len,
-                    &energy,
-                    &gax,
-                    &gay,
-                    &gaz,
-                    &gbx,
-                    &gby,
-                    &gbz})
+    for (auto* v : {&sax,    &say, &saz, &sbx, &sby, &sbz, &ax,   &ay,     &az,
+                    &bx,     &by,  &bz,  &nx,  &ny,  &nz,  &sign, &weight, &len,
+                    &energy, &gax, &gay, &gaz, &gbx, &gby, &gbz})
       if (v->size() < m)
         v->resize(m);
   }
 };
 
 namespace {
+
+/// The targets of `m` triangles (TriangleColumns `n`, in and out) carried
+/// from their centre to their centroids by the centre's fitted tensor `s` =
+/// (s_uu, s_uv, s_vv) in the frame `fu`, `fv` (dn = S c, stage 1's model; c = (sa + sb)
+/// / 3 at the starting positions), so that a triangle inscribed in a curved surface is
+/// not asked to be parallel to the tangent plane at the centre (which flattens it); a
+/// target stays where the carried one is not finite or shorter than 1/2. In Eigen's
+/// operations and order for the same expressions (a dot product and a
+/// squared norm summed as (x + y) + z; m / sqrt(|m|^2)), so the digits are
+/// those of the per-triangle targets once stored.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+__attribute__((target_clones("avx2", "default")))
+#endif
+void
+carryTargets(std::size_t m,
+             const Eigen::Vector3d& fu,
+             const Eigen::Vector3d& fv,
+             const Eigen::Vector3d& s,
+             TriangleColumns& col)
+{
+  const double fux = fu.x(), fuy = fu.y(), fuz = fu.z();
+  const double fvx = fv.x(), fvy = fv.y(), fvz = fv.z();
+  const double s_uu = s.x(), s_uv = s.y(), s_vv = s.z();
+  const double* __restrict sax = col.sax.data();
+  const double* __restrict say = col.say.data();
+  const double* __restrict saz = col.saz.data();
+  const double* __restrict sbx = col.sbx.data();
+  const double* __restrict sby = col.sby.data();
+  const double* __restrict sbz = col.sbz.data();
+  double* __restrict nx = col.nx.data();
+  double* __restrict ny = col.ny.data();
+  double* __restrict nz = col.nz.data();
+#pragma omp simd
+  for (std::size_t t = 0; t < m; ++t) {
+    const double cx = (sax[t] + sbx[t]) / 3.0;
+    const double cy = (say[t] + sby[t]) / 3.0;
+    const double cz = (saz[t] + sbz[t]) / 3.0;
+    const double cu = (cx * fux + cy * fuy) + cz * fuz;
+    const double cv = (cx * fvx + cy * fvy) + cz * fvz;
+    const double a = s_uu * cu + s_uv * cv;
+    const double b = s_uv * cu + s_vv * cv;
+    const double mx = nx[t] + (a * fux + b * fvx);
+    const double my = ny[t] + (a * fuy + b * fvy);
+    const double mz = nz[t] + (a * fuz + b * fvz);
+    const double norm = std::sqrt((mx * mx + my * my) + mz * mz);
+    // x - x is 0 for a finite x, NaN otherwise.
+    const bool keep =
+        (mx - mx) == 0.0 && (my - my) == 0.0 && (mz - mz) == 0.0 && norm > 0.5;
+    nx[t] = keep ? mx / norm : nx[t];
+    ny[t] = keep ? my / norm : ny[t];
+    nz[t] = keep ? mz / norm : nz[t];
+  }
+}
 
 /// The terms of `m` triangles (TriangleColumns), each on its own: a loop the
 /// compiler vectorises, in the scalar code's operations and order (the same
@@ -626,12 +652,19 @@ NormalDenoisingEnergy::centreTerms(std::size_t c,
   if (want_gradient)
     std::fill(g, g + 3 * ns, 0.0);
   const Eigen::Vector3d& p = current_[slots_[s0]];
+  const Eigen::Vector3d& p0 = start_[slots_[s0]];
+  const bool carry = transport_ && frames_[c].curved;
   col.resize(m);
   for (std::size_t k = 0; k < m; ++k) {
     const DenoisingTriangle& tri = triangles_[t0 + k];
-    const Eigen::Vector3d& n = transport_ ? tri_normals_[t0 + k]
-                               : tri.face ? second_normals_[c]
-                                          : normals_[c];
+    const Eigen::Vector3d& n = tri.face ? second_normals_[c] : normals_[c];
+    if (carry) {
+      // From the starting positions, as the fan's directions were taken.
+      const Eigen::Vector3d sa = start_[slots_[s0 + tri.j]] - p0;
+      const Eigen::Vector3d sb = start_[slots_[s0 + tri.k]] - p0;
+      col.sax[k] = sa.x(), col.say[k] = sa.y(), col.saz[k] = sa.z();
+      col.sbx[k] = sb.x(), col.sby[k] = sb.y(), col.sbz[k] = sb.z();
+    }
     const Eigen::Vector3d a = current_[slots_[s0 + tri.j]] - p;
     const Eigen::Vector3d b = current_[slots_[s0 + tri.k]] - p;
     col.ax[k] = a.x(), col.ay[k] = a.y(), col.az[k] = a.z();
@@ -639,6 +672,10 @@ NormalDenoisingEnergy::centreTerms(std::size_t c,
     col.nx[k] = n.x(), col.ny[k] = n.y(), col.nz[k] = n.z();
     col.sign[k] = tri.sign;
     col.weight[k] = tri.weight;
+  }
+  if (carry) {
+    const TransportFrame& f = frames_[c];
+    carryTargets(m, f.fu, f.fv, Eigen::Vector3d(f.s_uu, f.s_uv, f.s_vv), col);
   }
   triangleTerms(m, epsilon_ * epsilon_, sqrt_epsilon_, area_scale_[c], col);
   // The sums in the triangles' order.

@@ -129,6 +129,19 @@ public:
 private:
   struct Fan;      // one centre's fan under construction (normal_denoising_energy.cpp)
   struct FanChunk; // the fans of consecutive centres (normal_denoising_energy.cpp)
+  /// The fitted tensor of a centre in its frame (`fu`, `fv`), oriented with
+  /// its target: a triangle's target is the centre's carried to the
+  /// triangle's centroid `c` by dn = S c (stage 1's model). Kept per centre
+  /// and the triangle's target computed in each evaluation, from the starting
+  /// positions, with the very operations that made it once (the same
+  /// digits), instead of 24 bytes per triangle (about 550 bytes per point).
+  struct TransportFrame
+  {
+    Eigen::Vector3d fu{Eigen::Vector3d::Zero()};
+    Eigen::Vector3d fv{Eigen::Vector3d::Zero()};
+    double s_uu{0.0}, s_uv{0.0}, s_vv{0.0};
+    bool curved{false};
+  };
   /// Sets the targets to the unit corrected normals; returns per point 1 where
   /// it may be a centre (a target and `centre_ok`).
   std::vector<std::uint8_t>
@@ -166,15 +179,18 @@ private:
                   double support,
                   const NormalDenoisingOptions& options,
                   Fan& fan) const;
-  /// Appends the triangles of centre `i`'s fan to `triangles` (and their
-  /// transported target normals to `tri_normals` with transport_targets).
+  /// Appends the triangles of centre `i`'s fan to `triangles`.
   void addFanTriangles(std::size_t i,
-                       const CurvatureRecord& rec,
-                       bool crease_centre,
                        const NormalDenoisingOptions& options,
                        const Fan& fan,
-                       std::vector<DenoisingTriangle>& triangles,
-                       std::vector<Eigen::Vector3d>& tri_normals) const;
+                       std::vector<DenoisingTriangle>& triangles) const;
+  /// The tensor that carries centre `i`'s target to its triangles'
+  /// centroids (transport_targets), or a frame with `curved` false where the
+  /// target is not carried (a retargeted centre, an edge point, no tensor).
+  TransportFrame transportFrame(std::size_t i,
+                                const CurvatureRecord& rec,
+                                bool crease_centre,
+                                const NormalDenoisingOptions& options) const;
   /// Per-thread scratch of evaluate: one centre's triangles in columns.
   struct TriangleBatch
   {
@@ -258,7 +274,7 @@ private:
   std::vector<std::uint32_t> variable_order_;   // variables in Morton order
   std::vector<Eigen::Vector3d> normals_;        // n_i' per centre
   std::vector<Eigen::Vector3d> second_normals_; // second face per centre
-  std::vector<Eigen::Vector3d> tri_normals_;    // per triangle (transport_)
+  std::vector<TransportFrame> frames_;          // per centre (transport_)
   bool transport_{false};
   std::vector<Eigen::Vector3d> second_; // per point, NaN = one face
   std::vector<double> second_offset_;
