@@ -1,9 +1,13 @@
 #!/usr/bin/env bash
 # Scale benchmark (issue 26): each stage and the chain of `locus` at several
 # cloud sizes, 1 and 2 threads, beside PCL's command-line peers in the same
-# run: seconds, points per second, peak resident memory (/usr/bin/time %M)
-# and bytes per point. The cloud is the reference torus with 0.25 h of noise
-# and 5% uniform outliers (locus synth); `--scan FILE` adds a real scan.
+# run: seconds, points per second, peak resident memory and bytes per point.
+# Peak memory is bench/peak_rss's (build/bench/peak_rss, built with the
+# benchmarks): the larger of ru_maxrss and VmRSS sampled every 10 ms. Without
+# it, /usr/bin/time %M (ru_maxrss alone), which misses peaks made of thread
+# arenas released with madvise: up to half of `locus run`'s (peak_rss.cpp).
+# The cloud is the reference torus with 0.25 h of noise and 5% uniform
+# outliers (locus synth); `--scan FILE` adds a real scan.
 # Usage: bench/scale.sh [--sizes "20000 200000 1000000"] [--threads "1 2"]
 #                       [--scan data/table_scene_lms400.pcd] [--locus PATH] [--out FILE.md]
 # PCL's tools are single-threaded. pcl_normal_estimation stands in for the
@@ -23,12 +27,17 @@ while [ $# -gt 0 ]; do
     --scan) scan="$2"; shift 2 ;;
     --locus) locus="$2"; shift 2 ;;
     --out) out="$2"; shift 2 ;;
-    -h|--help) sed -n '2,12p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,15p' "$0"; exit 0 ;;
     *) echo "scale.sh: unknown argument $1" >&2; exit 2 ;;
   esac
 done
 [ -x "$locus" ] || { echo "scale.sh: $locus not found (build first)" >&2; exit 1; }
-command -v /usr/bin/time >/dev/null || { echo "scale.sh: /usr/bin/time not found (apt-get install time)" >&2; exit 1; }
+peak_rss="$root/build/bench/peak_rss"
+if [ ! -x "$peak_rss" ]; then
+  command -v /usr/bin/time >/dev/null || { echo "scale.sh: neither $peak_rss nor /usr/bin/time found" >&2; exit 1; }
+  echo "scale.sh: $peak_rss not built (-DLOCUS_BUILD_BENCHMARKS=ON): peak memory from /usr/bin/time %M, which can miss thread arenas' peaks" >&2
+  peak_rss=""
+fi
 work="$(mktemp -d -t locus-scale.XXXXXX)"
 trap 'rm -rf "$work"' EXIT
 rows=()
@@ -36,11 +45,13 @@ rows=()
 measure() {
   local label="$1" n="$2" t="$3"; shift 3
   local log="$work/time.log"
-  if ! /usr/bin/time -f "%e %M" -o "$log" "$@" >/dev/null 2>"$work/err.log"; then
+  local timer=(/usr/bin/time -f "%e %M" -o "$log")
+  [ -n "$peak_rss" ] && timer=("$peak_rss" -o "$log" --)
+  if ! "${timer[@]}" "$@" >/dev/null 2>"$work/err.log"; then
     rows+=("| $label | $n | $t | failed: $(tail -n 1 "$work/err.log") | | | |")
     return
   fi
-  read -r secs kb <"$log"
+  read -r secs kb _ <"$log"
   rows+=("$(awk -v l="$label" -v n="$n" -v t="$t" -v s="$secs" -v k="$kb" 'BEGIN {
     printf "| %s | %d | %s | %.2f | %.0f | %.0f | %.0f |", l, n, t, s, (s > 0 ? n / s : 0), k / 1024, k * 1024 / n }')")
 }

@@ -110,6 +110,8 @@ NormalDenoisingEnergy::NormalDenoisingEnergy(
   slot_gradient_.assign(3 * slots_.size(), 0.0);
   centre_energy_.assign(centres_.size(), 0.0);
   current_ = start_;
+  if (bounded_ && dims_ == 3)
+    tanh_.assign(3 * free_points_.size(), 0.0);
 }
 
 std::vector<std::uint8_t>
@@ -726,7 +728,18 @@ NormalDenoisingEnergy::evaluate(const double* x, double* cost, double* gradient)
 #pragma omp for schedule(static)
     for (std::ptrdiff_t vi = 0; vi < nv; ++vi) {
       const std::size_t u = variable_order_[static_cast<std::size_t>(vi)];
-      current_[free_points_[u]] = start_[free_points_[u]] + displacement(x, u);
+      if (bounded_ && dims_ == 3) {
+        // displacement(x, u) with its three tanh kept for the gradient.
+        double* t = tanh_.data() + 3 * u;
+        for (std::size_t e = 0; e < 3; ++e)
+          t[e] = std::tanh(x[3 * u + e] / boundOf(u, e));
+        const Eigen::Vector3d* f = &directions_[3 * u];
+        current_[free_points_[u]] =
+            start_[free_points_[u]] +
+            spacing_ * (tangent_bound_ * t[0] * f[0] + boundOf(u, 1) * t[1] * f[1] +
+                        normal_bound_ * t[2] * f[2]);
+      } else
+        current_[free_points_[u]] = start_[free_points_[u]] + displacement(x, u);
     }
 #pragma omp for schedule(dynamic, 256)
     for (std::ptrdiff_t ci = 0; ci < nc; ++ci) {
@@ -754,8 +767,7 @@ NormalDenoisingEnergy::evaluate(const double* x, double* cost, double* gradient)
           // d/dx (b tanh(x / b)) = 1 - tanh^2(x / b).
           const Eigen::Vector3d g(sum[0], sum[1], sum[2]);
           for (std::size_t e = 0; e < 3; ++e) {
-            const double b = boundOf(u, e);
-            const double t = std::tanh(x[3 * u + e] / b);
+            const double t = tanh_[3 * u + e];
             gradient[3 * u + e] =
                 spacing_ * (1.0 - t * t) * g.dot(directions_[3 * u + e]);
           }

@@ -290,6 +290,7 @@ private:
   mutable std::vector<double> slot_gradient_; // 3 per slot
   mutable std::vector<double> centre_energy_;
   mutable std::vector<Eigen::Vector3d> current_;
+  mutable std::vector<double> tanh_; // Bounded: tanh(x / b) per variable axis
   double spacing_{1.0};
   double epsilon_{0.05};
   double sqrt_epsilon_{0.0};
