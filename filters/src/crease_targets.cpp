@@ -246,6 +246,43 @@ struct CreaseChoice
     }
   }
 
+  /// \brief The index in `normals` of the best-fitting plane through the
+  /// centre over `rel` (its offset into `offset`, its misfit into `score`):
+  /// `normals[0]`, the centre's own, unless another fits better by the
+  /// fraction `margin`; the first of equal scores wins. `bounded`: each later
+  /// candidate scored with the bound and the stopped misfit (candidateScore),
+  /// as the filter runs; otherwise in full (planeScore). Both pick the same.
+  std::size_t pickPlane(const std::vector<Eigen::Vector3d>& rel,
+                        const std::vector<Eigen::Vector3d>& normals,
+                        double margin,
+                        bool bounded,
+                        std::vector<double>& r,
+                        std::vector<double>& sorted,
+                        double& offset,
+                        double& score) const
+  {
+    double best_score = std::numeric_limits<double>::infinity();
+    std::size_t pick = 0;
+    offset = 0.0;
+    score = best_score;
+    for (std::size_t k = 0; k < normals.size(); ++k) {
+      double c = 0.0;
+      const double sc = bounded
+                            ? candidateScore(rel, normals[k], best_score, r, sorted, c)
+                            : planeScore(rel, normals[k], r, sorted, c);
+      if (sc < best_score) {
+        best_score = sc;
+        offset = c;
+        pick = k;
+        score = sc;
+      }
+      // Another normal must fit clearly better than the centre's own.
+      if (k == 0)
+        best_score *= 1.0 - margin;
+    }
+    return pick;
+  }
+
   /// \brief The best-fitting plane of centre `i` over its local set `rel`
   /// (into `best`, `best_offset`): the candidate normal (its own target first,
   /// then those of its region and its extra candidates turned by at least
@@ -265,21 +302,8 @@ struct CreaseChoice
   {
     const std::size_t n = targets.size();
     const Eigen::Vector3d& own = targets[i];
-    double best_score = std::numeric_limits<double>::infinity();
-    best_offset = 0.0;
-    best = own;
-    auto consider = [&](const Eigen::Vector3d& t) {
-      double c = 0.0;
-      const double score = candidateScore(rel, t, best_score, r, sorted, c);
-      if (score < best_score) {
-        best_score = score;
-        best_offset = c;
-        best = t;
-      }
-    };
-    consider(own);
-    // Another normal must fit clearly better than the centre's own.
-    best_score *= 1.0 - margin;
+    thread_local std::vector<Eigen::Vector3d> normals; // no allocation per centre
+    normals.assign(1, own);
     // Candidates turned by at least `min_turn` from the centre's own: near
     // a crease the faces are far apart, while on a smooth patch a slightly
     // tilted neighbour's plane can fit a little better by chance (a clean
@@ -288,7 +312,7 @@ struct CreaseChoice
     for (std::uint32_t j : model.regionIndices(i))
       if (j != i && j < n && targets[j].allFinite() &&
           targets[j].dot(corrected[i]) > 0 && targets[j].dot(own) <= cos_turn)
-        consider(targets[j]);
+        normals.push_back(targets[j]);
     if (candidates.size() == n)
       for (std::uint32_t j : model.regionIndices(i))
         if (j < n && candidates[j].allFinite()) {
@@ -296,8 +320,11 @@ struct CreaseChoice
                                         ? Eigen::Vector3d(-candidates[j])
                                         : candidates[j];
           if (t.dot(own) <= cos_turn)
-            consider(t);
+            normals.push_back(t);
         }
+    double score = 0.0;
+    best =
+        normals[pickPlane(rel, normals, margin, true, r, sorted, best_offset, score)];
     if (refine)
       refinePlane(rel, best, best_offset);
   }
@@ -614,6 +641,23 @@ NormalDenoisingEnergy::estimateNoiseScale(const std::vector<Eigen::Vector3d>& po
   if (all.empty())
     return;
   noise_scale_ = std::max(1.4826 * median(all), 0.05 * spacing_);
+}
+
+std::size_t
+pickCreasePlane(const std::vector<Eigen::Vector3d>& rel,
+                const std::vector<Eigen::Vector3d>& normals,
+                double s,
+                double margin,
+                bool bounded,
+                double& score)
+{
+  score = std::numeric_limits<double>::infinity();
+  if (normals.empty() || !(s > 0))
+    return 0;
+  const CreaseChoice choice(CreaseTargetOptions{}, s, s);
+  std::vector<double> r, sorted;
+  double offset = 0.0;
+  return choice.pickPlane(rel, normals, margin, bounded, r, sorted, offset, score);
 }
 
 void

@@ -312,6 +312,78 @@ driftOf(const locus::synth::SynthCloud& s,
 
 } // namespace
 
+// The crease choice's candidate bound skips only candidates that cannot win:
+// over random local sets (a noisy face, part of them on a second face at 20
+// to 90 degrees, a few outliers; nearest first, as the filter gathers them)
+// and candidate normals (the faces', perturbed ones, random ones, exact
+// repeats and the centre's own), the bounded scoring picks the same
+// candidate with the same misfit, digit for digit, as scoring every
+// candidate in full, with and without the margin.
+TEST(NormalDenoisingEnergy, CandidateBoundPicksAsFullScores)
+{
+  std::mt19937 rng(2026);
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  std::uniform_real_distribution<double> uni(-1.0, 1.0);
+  const double s = 0.01;
+  int others = 0, bounded_out = 0;
+  for (int trial = 0; trial < 400; ++trial) {
+    const double angle = (20.0 + 70.0 * (0.5 + 0.5 * uni(rng))) * M_PI / 180.0;
+    const Eigen::Vector3d n0(0, 0, 1);
+    const Eigen::Vector3d n1(std::sin(angle), 0, std::cos(angle));
+    const double edge = 0.05 * uni(rng); // the faces meet at x = edge
+    const int m = 12 + trial % 60;
+    std::vector<Eigen::Vector3d> rel;
+    for (int k = 0; k < m; ++k) {
+      Eigen::Vector3d p(0.2 * uni(rng), 0.2 * uni(rng), 0.0);
+      if (trial % 3 != 0 && p.x() > edge) // on the second face
+        p.z() = -(p.x() - edge) * std::tan(angle);
+      p.z() += s * gauss(rng);
+      if (k % 17 == 5)
+        p.z() += 0.1 * uni(rng); // an outlier
+      rel.push_back(p);
+    }
+    std::sort(rel.begin(), rel.end(), [](const auto& a, const auto& b) {
+      return a.squaredNorm() < b.squaredNorm();
+    });
+    std::vector<Eigen::Vector3d> normals{
+        (n0 + 0.05 * Eigen::Vector3d(gauss(rng), gauss(rng), 0)).normalized()};
+    for (int c = 0; c < 12; ++c) {
+      const Eigen::Vector3d& base = c % 3 == 0 ? n0 : n1;
+      const double tilt = c % 4 == 0 ? 0.0 : 0.02 * c;
+      normals.push_back(
+          (base + tilt * Eigen::Vector3d(gauss(rng), gauss(rng), gauss(rng)))
+              .normalized());
+      if (c % 5 == 4)
+        normals.push_back(Eigen::Vector3d(uni(rng), uni(rng), 1.0).normalized());
+    }
+    normals.push_back(normals[2]); // an exact tie: the first one wins
+    for (double margin : {0.0, 0.1}) {
+      double full = 0.0, bound = 0.0;
+      const std::size_t a =
+          locus::detail::pickCreasePlane(rel, normals, s, margin, false, full);
+      const std::size_t b =
+          locus::detail::pickCreasePlane(rel, normals, s, margin, true, bound);
+      ASSERT_EQ(a, b) << "trial " << trial << " margin " << margin;
+      ASSERT_EQ(full, bound) << "trial " << trial << " margin " << margin;
+      others += a != 0;
+      ASSERT_TRUE(std::isfinite(full));
+    }
+    // The bound does reject: some candidate scores far above the pick.
+    double worst = 0.0, best = 0.0;
+    for (const Eigen::Vector3d& t : normals) {
+      double score = 0.0;
+      locus::detail::pickCreasePlane(rel, {t}, s, 0.0, false, score);
+      worst = std::max(worst, score);
+    }
+    locus::detail::pickCreasePlane(rel, normals, s, 0.0, false, best);
+    bounded_out += worst > 2.0 * best;
+  }
+  // Both outcomes occur: the centre's own kept and another normal chosen.
+  EXPECT_GT(others, 100);
+  EXPECT_LT(others, 780);
+  EXPECT_GT(bounded_out, 100);
+}
+
 // The energy with edge points: a noisy cube corner, so that fans hold
 // triangles on a second face (per-triangle targets) and edge points move in
 // their wider frame; gradient against central differences.

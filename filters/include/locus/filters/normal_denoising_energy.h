@@ -310,6 +310,22 @@ LOCUS_EXPORTS double regionHeightMad(const std::vector<Eigen::Vector3d>& positio
                                      std::vector<std::pair<double, double>>& near,
                                      std::vector<double>& r);
 
+/// \brief The crease-aware choice's pick among candidate plane normals (the
+/// scoring of each centre's candidates, without the refit; exposed for
+/// tests): the index in `normals` of the best plane through the origin over
+/// the points `rel` at the robust noise scale `s` (CreaseTargetOptions'
+/// defaults otherwise), `normals[0]` unless another fits better by the
+/// fraction `margin`; `score` gets its misfit. `bounded`: as the filter
+/// runs, each later candidate first bounded below and its misfit stopped at
+/// the best so far; otherwise every candidate scored in full. Both must pick
+/// the same candidate with the same score.
+LOCUS_EXPORTS std::size_t pickCreasePlane(const std::vector<Eigen::Vector3d>& rel,
+                                          const std::vector<Eigen::Vector3d>& normals,
+                                          double s,
+                                          double margin,
+                                          bool bounded,
+                                          double& score);
+
 /// What one solve did.
 using NormalDenoisingSolveResult = LbfgsResult;
 
