@@ -282,22 +282,26 @@ requireMemory(const std::string& input,
               const std::string& stage,
               double limit_gb)
 {
-  // Peak resident bytes per point at the defaults, measured with one thread
-  // on the reference torus with 5% outliers (docs/tiles.md, "Memory"): 210k
-  // points, and 52.5k for lines and mesh. A margin of a quarter is added below.
-  static const std::map<std::string, double> per_point = {{"normals", 1190.0},
-                                                          {"curvature", 3240.0},
-                                                          {"outliers", 3130.0},
-                                                          {"denoise", 5250.0},
-                                                          {"directions", 5610.0},
-                                                          {"run", 4510.0},
-                                                          {"lines", 6700.0},
-                                                          {"mesh", 6700.0},
-                                                          {"tile", 920.0}};
+  // Peak resident memory at the defaults = a fixed part (the libraries and
+  // the process, 64 MiB) + bytes per point, the larger of 1 and 2 threads on
+  // the reference torus with 5% outliers (docs/tiles.md, "Memory"): 210k
+  // points, and 52.5k for run, lines and mesh. Peaks sampled from VmRSS
+  // (bench/peak_rss): ru_maxrss misses up to half of them. A margin of a
+  // quarter is added below.
+  static const std::map<std::string, double> per_point = {{"normals", 901.0},
+                                                          {"curvature", 2468.0},
+                                                          {"outliers", 2293.0},
+                                                          {"denoise", 3920.0},
+                                                          {"directions", 4835.0},
+                                                          {"run", 4871.0},
+                                                          {"lines", 4766.0},
+                                                          {"mesh", 4758.0},
+                                                          {"tile", 615.0}};
+  constexpr double kFixedBytes = 64.0 * 1024.0 * 1024.0;
   const auto it = per_point.find(stage);
   if (it == per_point.end())
     return;
-  const double need = it->second * 1.25 * static_cast<double>(points);
+  const double need = 1.25 * (kFixedBytes + it->second * static_cast<double>(points));
   const double have = limit_gb > 0 ? limit_gb * 1e9 : availableMemoryBytes();
   if (have > 0 && need > have) {
     char line[512];
