@@ -8,15 +8,14 @@
 /// /proc/PID/status sampled every N ms (default 10); MAXRSS_KB is ru_maxrss
 /// alone. The exit status is the command's.
 ///
-/// Why not `/usr/bin/time %M` alone: ru_maxrss comes from the kernel's
-/// high-water mark of the process's RSS, which is brought up to date when
-/// memory is unmapped, not when glibc returns a thread arena's pages with
-/// madvise(MADV_DONTNEED). OpenMP workers allocate in their own arenas, so
-/// a stage whose peak is made of worker allocations released that way is
-/// under-reported: `locus run --until field` on a 210k-point torus,
-/// 2 threads, gave ru_maxrss 549-602 MB where VmRSS, sampled, reached
-/// 1050 MB and the memory cgroup's peak was 986 MB (docs/algorithm.md,
-/// "Speed and memory"; kernel 6.18).
+/// Why not `/usr/bin/time %M` alone: ru_maxrss is the kernel's high-water
+/// mark of the process's RSS, and `locus run` resets that mark before each
+/// stage (`clear_refs`, for the per-stage peaks of its report.json), so at
+/// exit it holds the last stages' peak only: `locus run --until field` on a
+/// 210k-point torus, 2 threads, gave ru_maxrss 549-602 MB where VmRSS,
+/// sampled, reached 1050 MB (the memory cgroup's peak: 986 MB; report.json's
+/// own peak: 954 MB). The single-stage commands do not reset it, and there
+/// both agree (denoise: 958 MB either way).
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>

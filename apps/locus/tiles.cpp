@@ -286,8 +286,8 @@ requireMemory(const std::string& input,
   // the process, 64 MiB) + bytes per point, the larger of 1 and 2 threads on
   // the reference torus with 5% outliers (docs/tiles.md, "Memory"): 210k
   // points, and 52.5k for run, lines and mesh. Peaks sampled from VmRSS
-  // (bench/peak_rss): ru_maxrss misses up to half of them. A margin of a
-  // quarter is added below.
+  // (bench/peak_rss): `run` resets its high-water mark before each stage,
+  // so ru_maxrss misses its peak. A margin of a quarter is added below.
   static const std::map<std::string, double> per_point = {{"normals", 901.0},
                                                           {"curvature", 2468.0},
                                                           {"outliers", 2293.0},
