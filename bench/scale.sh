@@ -4,8 +4,8 @@
 # run: seconds, points per second, peak resident memory and bytes per point.
 # Peak memory is bench/peak_rss's (build/bench/peak_rss, built with the
 # benchmarks): the larger of ru_maxrss and VmRSS sampled every 10 ms. Without
-# it, /usr/bin/time %M (ru_maxrss alone), which misses peaks made of thread
-# arenas released with madvise: up to half of `locus run`'s (peak_rss.cpp).
+# it, /usr/bin/time %M (ru_maxrss alone), which misses `locus run`'s peak:
+# run resets the high-water mark before each stage (peak_rss.cpp).
 # The cloud is the reference torus with 0.25 h of noise and 5% uniform
 # outliers (locus synth); `--scan FILE` adds a real scan.
 # Usage: bench/scale.sh [--sizes "20000 200000 1000000"] [--threads "1 2"]
@@ -35,7 +35,7 @@ done
 peak_rss="$root/build/bench/peak_rss"
 if [ ! -x "$peak_rss" ]; then
   command -v /usr/bin/time >/dev/null || { echo "scale.sh: neither $peak_rss nor /usr/bin/time found" >&2; exit 1; }
-  echo "scale.sh: $peak_rss not built (-DLOCUS_BUILD_BENCHMARKS=ON): peak memory from /usr/bin/time %M, which can miss thread arenas' peaks" >&2
+  echo "scale.sh: $peak_rss not built (-DLOCUS_BUILD_BENCHMARKS=ON): peak memory from /usr/bin/time %M, which misses locus run's peak" >&2
   peak_rss=""
 fi
 work="$(mktemp -d -t locus-scale.XXXXXX)"
