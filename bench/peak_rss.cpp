@@ -12,10 +12,10 @@
 /// mark of the process's RSS, and `locus run` resets that mark before each
 /// stage (`clear_refs`, for the per-stage peaks of its report.json), so at
 /// exit it holds the last stages' peak only: `locus run --until field` on a
-/// 210k-point torus, 2 threads, gave ru_maxrss 549-602 MB where VmRSS,
-/// sampled, reached 1050 MB (the memory cgroup's peak: 986 MB; report.json's
-/// own peak: 954 MB). The single-stage commands do not reset it, and there
-/// both agree (denoise: 958 MB either way).
+/// 210k-point torus, 2 threads, gave ru_maxrss 505-588 MiB where VmRSS,
+/// sampled, reached 957-1026 MiB (the memory cgroup's peak: 941 MiB;
+/// report.json's own peak: 954 MiB). The single-stage commands do not reset
+/// it, and there both agree (denoise: 936 MiB either way).
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
