@@ -731,13 +731,8 @@ NormalDenoisingEnergy::evaluate(const double* x, double* cost, double* gradient)
       if (bounded_ && dims_ == 3) {
         // displacement(x, u) with its three tanh kept for the gradient.
         double* t = tanh_.data() + 3 * u;
-        for (std::size_t e = 0; e < 3; ++e)
-          t[e] = std::tanh(x[3 * u + e] / boundOf(u, e));
-        const Eigen::Vector3d* f = &directions_[3 * u];
-        current_[free_points_[u]] =
-            start_[free_points_[u]] +
-            spacing_ * (tangent_bound_ * t[0] * f[0] + boundOf(u, 1) * t[1] * f[1] +
-                        normal_bound_ * t[2] * f[2]);
+        boundedTanh(x, u, t);
+        current_[free_points_[u]] = start_[free_points_[u]] + boundedDisplacement(u, t);
       } else
         current_[free_points_[u]] = start_[free_points_[u]] + displacement(x, u);
     }

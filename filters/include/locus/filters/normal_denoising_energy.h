@@ -217,14 +217,25 @@ private:
     if (dims_ == 1)
       return spacing_ * x[v] * directions_[v];
     if (bounded_) {
-      const Eigen::Vector3d* f = &directions_[3 * v];
-      const double b1 = boundOf(v, 1);
-      return spacing_ *
-             (tangent_bound_ * std::tanh(x[3 * v] / tangent_bound_) * f[0] +
-              b1 * std::tanh(x[3 * v + 1] / b1) * f[1] +
-              normal_bound_ * std::tanh(x[3 * v + 2] / normal_bound_) * f[2]);
+      double t[3];
+      boundedTanh(x, v, t);
+      return boundedDisplacement(v, t);
     }
     return spacing_ * Eigen::Vector3d(x[3 * v], x[3 * v + 1], x[3 * v + 2]);
+  }
+  /// The bounded motion's tanh(x / b) of variable v's three frame axes.
+  void boundedTanh(const double* x, std::size_t v, double* t) const
+  {
+    for (std::size_t e = 0; e < 3; ++e)
+      t[e] = std::tanh(x[3 * v + e] / boundOf(v, e));
+  }
+  /// The bounded motion's displacement of variable v from its three tanh
+  /// (boundedTanh): h sum_e b_e tanh(x_e / b_e) f_e.
+  Eigen::Vector3d boundedDisplacement(std::size_t v, const double* t) const
+  {
+    const Eigen::Vector3d* f = &directions_[3 * v];
+    return spacing_ * (tangent_bound_ * t[0] * f[0] + boundOf(v, 1) * t[1] * f[1] +
+                       normal_bound_ * t[2] * f[2]);
   }
   /// Bound of frame axis e of variable v (an edge point's second axis, across
   /// the edge, takes the normal bound).
