@@ -1467,7 +1467,8 @@ consistent(const CurvatureRecord& narrow,
 } // namespace
 
 void
-widenShapeTest(const std::vector<Neighbour>& region,
+widenShapeTest(std::vector<Neighbour>& region,
+               const WideRegionSearch& search,
                std::size_t used,
                double h_i,
                double spacing,
@@ -1488,11 +1489,24 @@ widenShapeTest(const std::vector<Neighbour>& region,
   const double max_radius = opt.umbilic_max_factor * h_i;
   double radius = std::max(opt.region_factor * h_i, region[used - 1].p.norm());
   std::size_t m = used;
+  // The radius `region` is complete to (the widest unless it is searched
+  // here, scale by scale), and whether it holds the search's most points.
+  double covered = search ? 0.0 : max_radius;
+  bool full = !search;
   thread_local std::vector<NormalEquations> per_point;
   CurvatureRecord previous = record;
   double last_sigma = std::isfinite(record.sigma) ? double(record.sigma) : 0.0;
   while (keep && radius < max_radius * (1.0 - 1e-12)) {
     const double next_radius = std::min(radius * opt.umbilic_growth, max_radius);
+    if (!full && next_radius > covered) {
+      // A little beyond the radius, so that every point within it in double
+      // is found by the float search; the prefix below cuts it exactly. A
+      // search that holds its most points holds the nearest, which every
+      // wider search finds again.
+      covered = next_radius < max_radius ? std::min(1.01 * next_radius, max_radius)
+                                         : max_radius;
+      full = search(covered, region);
+    }
     const std::size_t next_m = regionPrefix(region, next_radius);
     radius = next_radius;
     if (next_m <= m)

@@ -14,9 +14,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -392,4 +394,136 @@ TEST(UmbilicSignificance, InvariantToScaleThreadsAndPlacement)
               (base.out[i].flags & (FLAG_UMBILIC | FLAG_FLAT));
     EXPECT_GT(static_cast<double>(same) / static_cast<double>(base.out.size()), 0.99);
   }
+}
+
+namespace {
+
+/// A noisy quadric patch z = a x^2 + b y^2 on a jittered unit grid around
+/// the origin (the centre, index 0), as relative neighbours with noisy
+/// normals, sorted by (distance, index) as the estimator's searches give
+/// them.
+std::vector<locus::detail::Neighbour>
+quadricNeighbours(double a, double b, double noise, std::mt19937& rng)
+{
+  std::uniform_real_distribution<double> jitter(-0.3, 0.3);
+  std::normal_distribution<double> gauss(0.0, noise);
+  std::vector<locus::detail::Neighbour> all;
+  all.push_back({Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitZ(), 0u});
+  std::uint32_t index = 1;
+  for (int i = -30; i <= 30; ++i)
+    for (int j = -30; j <= 30; ++j) {
+      if (i == 0 && j == 0)
+        continue;
+      const double x = i + jitter(rng), y = j + jitter(rng);
+      const Eigen::Vector3d n = Eigen::Vector3d(-2 * a * x, -2 * b * y, 1).normalized();
+      // Noisy normals as well (as PCA normals are): a tilt of about noise / 3.
+      const Eigen::Vector3d tilt(gauss(rng), gauss(rng), 0.0);
+      all.push_back({Eigen::Vector3d(x, y, a * x * x + b * y * y) + gauss(rng) * n,
+                     (n + tilt / 3.0).normalized(),
+                     index++});
+    }
+  std::sort(all.begin() + 1, all.end(), [](const auto& p, const auto& q) {
+    const double dp = p.p.squaredNorm(), dq = q.p.squaredNorm();
+    return dp < dq || (dp == dq && p.index < q.index);
+  });
+  return all;
+}
+
+} // namespace
+
+// The umbilic test across scales searches its wider regions only as far as
+// it goes (each scale's region a little beyond its radius): its flags must be
+// those of one search of the widest region up front, and it must stop
+// searching where the test stops.
+TEST(UmbilicSignificance, WideRegionsSearchedAsNeededGiveTheSameFlags)
+{
+  std::mt19937 rng(5);
+  // Curvatures from 1e-4 to 1e-2 per h, either sign: flat and round patches
+  // whose shape shows only over wider regions, and some clear at 3 h_i.
+  std::uniform_real_distribution<double> log_k(std::log(1e-4), std::log(1e-2));
+  std::bernoulli_distribution negative(0.5);
+  const auto curvature = [&](std::mt19937& g) {
+    return (negative(g) ? -1.0 : 1.0) * std::exp(log_k(g));
+  };
+  const locus::RobustCurvatureOptions opt;
+  std::size_t tested = 0, widest = 0, flags_cleared = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    const auto all =
+        quadricNeighbours(curvature(rng), curvature(rng), trial % 2 ? 0.25 : 0.1, rng);
+    std::vector<locus::detail::Neighbour> candidates(all.begin() + 1, all.begin() + 25);
+    // The region within `radius` (at most `max_points`, centre first); with
+    // `everything`, each wide search returns the widest region instead.
+    std::vector<double> searched;
+    bool everything = false;
+    const auto region_of = [&](double radius,
+                               std::vector<locus::detail::Neighbour>& out,
+                               std::size_t max_points) {
+      const bool wide = max_points > locus::detail::kMaxRegionPoints;
+      if (wide)
+        searched.push_back(radius);
+      const double r = wide && everything ? 1e9 : radius;
+      out.clear();
+      for (const auto& p : all)
+        if (p.p.norm() <= r && out.size() < max_points)
+          out.push_back(p);
+    };
+    locus::CurvatureRecord rec[2];
+    for (int pass = 0; pass < 2; ++pass) {
+      everything = pass == 1;
+      searched.clear();
+      locus::detail::CurvatureWorkspace ws;
+      std::vector<locus::detail::Neighbour> region;
+      std::vector<std::uint32_t> minimum, indices;
+      std::vector<float> weights;
+      ASSERT_TRUE(locus::detail::estimatePoint(Eigen::Vector3d::UnitZ(),
+                                               0u,
+                                               candidates,
+                                               region_of,
+                                               nullptr,
+                                               1.0,
+                                               opt,
+                                               ws,
+                                               region,
+                                               rec[pass],
+                                               minimum,
+                                               indices,
+                                               weights));
+      ASSERT_LE(searched.size(), 2u);
+      if (pass == 0 && !searched.empty()) {
+        ++tested;
+        widest += searched.size() == 2;
+        // A search a little beyond 6 h_i first, then the widest (12 h_i) if
+        // the test goes on.
+        Eigen::Vector3d w, u, v;
+        std::vector<int> chosen;
+        bool boundary = false;
+        double h_i = 0.0;
+        ASSERT_TRUE(locus::detail::localFrame(Eigen::Vector3d::UnitZ(),
+                                              candidates,
+                                              opt.boundary_radius,
+                                              w,
+                                              u,
+                                              v,
+                                              chosen,
+                                              boundary,
+                                              h_i));
+        const double six = opt.umbilic_growth * opt.region_factor * h_i;
+        EXPECT_GT(searched[0], six * (1.0 + 1e-3));
+        EXPECT_LT(searched[0], six * 1.02);
+        if (searched.size() == 2)
+          EXPECT_DOUBLE_EQ(searched[1], opt.umbilic_max_factor * h_i);
+      }
+    }
+
+    ASSERT_EQ(rec[0].flags, rec[1].flags) << trial;
+    ASSERT_EQ(rec[0].k1, rec[1].k1) << trial;
+    flags_cleared += (rec[0].flags & (FLAG_UMBILIC | FLAG_FLAT)) !=
+                     (locus::detail::shapeFlags(rec[0], 1.0, opt));
+  }
+  // The cases exercise every branch: tests that stop at 6 h_i, tests that go
+  // to the widest region, and flags the wider scales change.
+  EXPECT_GT(tested, 50u);
+  EXPECT_GT(widest, 10u);
+  EXPECT_LT(widest, tested); // some stop at 6 h_i
+  EXPECT_GT(flags_cleared, 5u);
 }

@@ -16,6 +16,7 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 namespace locus {
@@ -281,9 +282,17 @@ settleUmbilicComponents(CurvatureModel& model,
 /// fits over regions grown by `umbilic_growth` up to `umbilic_max_factor h_i`
 /// while each wider fit agrees with the narrower one within its error, and
 /// clears each flag some scale contradicts. Only the flags change.
-/// `region` holds the points within `umbilic_max_factor h_i`, sorted, the
-/// centre first.
-LOCUS_EXPORTS void widenShapeTest(const std::vector<Neighbour>& region,
+/// `region` holds the operating region first (sorted, the centre first).
+/// `search(radius, region)` fills it with the points within a radius (as
+/// `region_of` of estimatePoint, at most the same number of points each
+/// time) and returns true when it holds that most, so that a wider search
+/// would find the same points; it is called only as far as the test goes (a
+/// little beyond each scale's radius, as the search's cut is in float). An
+/// empty `search`: `region` already holds every point within
+/// `umbilic_max_factor h_i`.
+using WideRegionSearch = std::function<bool(double, std::vector<Neighbour>&)>;
+LOCUS_EXPORTS void widenShapeTest(std::vector<Neighbour>& region,
+                                  const WideRegionSearch& search,
                                   std::size_t used,
                                   double h_i,
                                   double spacing,
@@ -388,12 +397,20 @@ estimatePoint(const Eigen::Vector3d& normal,
       (record.flags & (FLAG_UMBILIC | FLAG_FLAT)) &&
       opt.umbilic_max_factor * h_i > region[used - 1].p.norm()) {
     const double grow = opt.umbilic_max_factor / maxRegionFactor(opt);
-    if (grow > 1.0)
-      region_of(opt.umbilic_max_factor * h_i,
-                region,
-                static_cast<std::size_t>(
-                    std::min(kMaxRegionPoints * grow * grow, kMaxWideRegionPoints)));
-    widenShapeTest(region, used, h_i, spacing, opt, ws, record);
+    const auto cap = static_cast<std::size_t>(
+        std::min(kMaxRegionPoints * grow * grow, kMaxWideRegionPoints));
+    const auto search = [&](double radius, std::vector<Neighbour>& out) {
+      region_of(radius, out, cap);
+      return out.size() >= cap;
+    };
+    widenShapeTest(region,
+                   grow > 1.0 ? WideRegionSearch(search) : WideRegionSearch(),
+                   used,
+                   h_i,
+                   spacing,
+                   opt,
+                   ws,
+                   record);
   }
   return true;
 }
