@@ -187,7 +187,11 @@ registerOutliers(CLI::App& root, Action& action)
     action = [opt]() {
       applyCommon(opt->common);
       opt->stage.component_removal = !opt->no_components;
-      opt->stage.compute_survivor_model = false; // the tool writes points only
+      // The tool writes points only: no survivor model, and no umbilic test
+      // across scales (it sets only the models' umbilic and flat flags, which
+      // the votes do not read).
+      opt->stage.compute_survivor_model = false;
+      opt->stage.curvature_options.umbilic_max_factor = 0.0;
       detail::OptionCheck check("outliers");
       detail::checkOptions(opt->stage, check);
       requireValid(check,

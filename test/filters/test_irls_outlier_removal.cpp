@@ -505,6 +505,40 @@ TEST(IRLSOutlierRemoval, OneVersusTwoThreadsIdentical)
   }
 }
 
+// The votes read no umbilic or flat flag, so the estimator's umbilic test
+// across scales (which sets only those) cannot change what is removed: the
+// pipeline and the tools switch it off for the filter's estimates.
+TEST(IRLSOutlierRemoval, UmbilicTestAcrossScalesChangesNothingRemoved)
+{
+  for (const char* shape : {"torus", "cube"}) {
+    const Synthetic s = makeCloud(shape, 3000, 0.1);
+    IRLSOutlierRemoval<pcl::PointNormal> wide(true), narrow(true);
+    locus::IRLSOutlierOptions o;
+    o.max_iterations = 2; // a second round on the survivors too
+    ASSERT_GT(o.curvature_options.umbilic_max_factor,
+              o.curvature_options.region_factor);
+    wide.setOptions(o);
+    o.curvature_options.umbilic_max_factor = 0.0;
+    narrow.setOptions(o);
+    pcl::Indices a, b;
+    for (auto* f : {&wide, &narrow}) {
+      f->setInputCloud(s.cloud);
+      f->setNumberOfThreads(2);
+      f->filter(f == &wide ? a : b);
+    }
+    EXPECT_EQ(a, b) << shape;
+    EXPECT_EQ(wide.getRemovalReasons(), narrow.getRemovalReasons()) << shape;
+    EXPECT_GT(wide.getRemovedIndices()->size(), 100u) << shape;
+    // The flags do differ: the test had work to skip.
+    const auto ma = wide.getInputModel(), mb = narrow.getInputModel();
+    ASSERT_TRUE(ma && mb);
+    std::size_t differ = 0;
+    for (std::size_t i = 0; i < ma->size(); ++i)
+      differ += (*ma)[i].flags != (*mb)[i].flags;
+    EXPECT_GT(differ, 0u) << shape;
+  }
+}
+
 TEST(IRLSOutlierRemoval, GivenModelGivesTheSameResult)
 {
   const Synthetic s = makeCloud("sphere", 2000, 0.05);
