@@ -224,9 +224,12 @@ chainReach(const std::string& chain,
   const NormalDenoisingOptions& den = options.denoising_options;
   const RobustCurvatureOptions& field = options.direction_options.curvature_options;
   // Outliers: each vote round's estimate, then the votes of the fits over
-  // their regions.
-  const double outliers = out.max_iterations * (estimatorReach(out.curvature_options) +
-                                                regionOf(out.curvature_options));
+  // their regions. The tools run those estimates without the umbilic test
+  // across scales (the votes read no umbilic flag), so it adds no reach.
+  RobustCurvatureOptions votes = out.curvature_options;
+  votes.umbilic_max_factor = 0.0;
+  const double outliers =
+      out.max_iterations * (estimatorReach(votes) + regionOf(votes));
   // Denoising: each outer iteration's estimate (values only) and the fans over
   // its regions.
   const double denoise = den.outer_iterations * (den.curvature_options.passes *

@@ -259,7 +259,11 @@ classifyOutliers(const CurvatureModel& model,
 /// until a round removes nothing or n rounds ran (measured: a few points more
 /// per round, at the cost of an estimate each; default 1). Finally the model is
 /// re-estimated on the survivors (`getCurvatureModel()`; skipped with
-/// `setComputeSurvivorModel(false)`): it matches the filtered cloud.
+/// `setComputeSurvivorModel(false)`): it matches the filtered cloud. The votes
+/// read no umbilic or flat flag: a caller that keeps no model (or reads none
+/// of those flags) can set `curvature_options.umbilic_max_factor = 0` for the
+/// same outliers in less time, which the pipeline and the tools do (up to 2.7
+/// times faster on a planar scan, docs/algorithm.md).
 ///
 /// **Lengths.** `h` is the mean nearest-neighbour distance of the points that
 /// survive the votes of the round (outliers inflate a raw cloud's spacing:
