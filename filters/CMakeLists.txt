@@ -11,5 +11,7 @@ locus_add_module(filters
 # the compiler may evaluate both sides of a select. Neither changes a value
 # (IEEE operations give the same digits in any vector width; no contraction:
 # neither target has FMA).
-set_source_files_properties(src/normal_denoising_energy.cpp PROPERTIES
+# The same for the crease choice's candidate bound (crease_targets.cpp).
+set_source_files_properties(src/normal_denoising_energy.cpp src/crease_targets.cpp
+  PROPERTIES
   COMPILE_OPTIONS "$<$<CXX_COMPILER_ID:GNU,Clang>:-fno-math-errno;-fno-trapping-math;-ffp-contract=off>")

@@ -64,6 +64,23 @@ weightedPlane(const std::vector<Eigen::Vector3d>& q,
   return true;
 }
 
+/// `out[i] = rho(max(|h[i]| - two_s, 0))` with rho(e) = e^2 / (s^2 + e^2)
+/// (`inv_s2` = 1 / s^2): a lower bound of each height's misfit about any
+/// offset within two_s of 0 (candidateScore). Element by element, so the
+/// loop vectorises (an AVX2 clone chosen at run time): the divisions, the
+/// bound's cost, four at a time.
+__attribute__((target_clones("avx2", "default"))) void
+excessMisfits(const double* h, std::size_t n, double two_s, double inv_s2, double* out)
+{
+#pragma omp simd
+  for (std::size_t i = 0; i < n; ++i) {
+    const double a = h[i] < 0.0 ? -h[i] : h[i];
+    const double e = a - two_s > 0.0 ? a - two_s : 0.0;
+    const double e2 = e * e * inv_s2;
+    out[i] = e2 / (1.0 + e2);
+  }
+}
+
 /// Heights of `rel` (positions relative to the centre) over the quadric of
 /// `rec` (stage 1's tensor) on the unit normal `normal` (detail::quadricHeight;
 /// S flipped with the normal). False without a finite tensor.
@@ -184,20 +201,27 @@ struct CreaseChoice
     const double limit = best * (1.0 + 1e-9);
     // The farthest points first (the local set is nearest first): a tilted
     // plane's heights are largest there, so a poor candidate is out soonest.
+    // In blocks of 8 from the far end: the heights, their terms (vectorised),
+    // then the block's sum added. Any order of summing gives a lower bound
+    // within rounding, far below the 1e-9 margin.
     const std::size_t m = rel.size();
     r.resize(m);
     double bound = 0.0;
-    for (std::size_t q = 0; q < m; ++q) {
-      const std::size_t k = m - 1 - q;
-      r[k] = rel[k].dot(t);
-      const double e = std::max(std::abs(r[k]) - 2.0 * s, 0.0);
-      const double e2 = e * e * inv_s2;
-      bound += e2 / (1.0 + e2);
-      if ((q & 3) == 3 && bound > limit)
+    constexpr std::size_t kBlock = 8;
+    double terms[kBlock];
+    for (std::size_t end = m; end > 0;) {
+      const std::size_t begin = end > kBlock ? end - kBlock : 0;
+      for (std::size_t k = begin; k < end; ++k)
+        r[k] = rel[k].dot(t);
+      const std::size_t nb = end - begin;
+      excessMisfits(r.data() + begin, nb, 2.0 * s, inv_s2, terms);
+      std::fill(terms + nb, terms + kBlock, 0.0);
+      bound += ((terms[0] + terms[1]) + (terms[2] + terms[3])) +
+               ((terms[4] + terms[5]) + (terms[6] + terms[7]));
+      if (bound > limit)
         return bound;
+      end = begin;
     }
-    if (bound > limit)
-      return bound;
     c = robustOffset(r, 0.0, -2.0 * s, 2.0 * s);
     return misfitBelow(r, c, best);
   }
