@@ -37,7 +37,9 @@ struct PipelineOptions
   OrientedNormalsOptions normal_options{};
   /// Outlier removal (it estimates the curvature it votes with). Its
   /// `compute_survivor_model` is ignored: the pipeline never re-estimates the
-  /// survivors there, as the next step estimates its own model.
+  /// survivors there, as the next step estimates its own model. So is its
+  /// `curvature_options.umbilic_max_factor`: the votes read no umbilic flag,
+  /// so its estimates skip the umbilic test across scales (same outliers).
   IRLSOutlierOptions outlier_options{};
   /// Denoising (it estimates its own model, one pass by default).
   NormalDenoisingOptions denoising_options{};
