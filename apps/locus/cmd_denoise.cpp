@@ -28,10 +28,9 @@ removeOutliers(const io::CloudData& data,
 {
   Progress progress(common, "outliers");
   IRLSOutlierRemoval<pcl::PointNormal> sor;
-  IRLSOutlierOptions options;
   // The survivor model goes to the denoiser, which reads no umbilic or flat
-  // flag, and the votes read none: no umbilic test across scales.
-  options.curvature_options.umbilic_max_factor = 0.0;
+  // flag (votesOnly).
+  IRLSOutlierOptions options = IRLSOutlierOptions().votesOnly();
   applyTile(tile, options);
   sor.setOptions(options);
   sor.setNumberOfThreads(static_cast<unsigned int>(common.threads));

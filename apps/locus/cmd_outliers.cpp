@@ -135,19 +135,124 @@ withOutlierFlags(const pcl::PCLPointCloud2& extra,
   return merged;
 }
 
+struct OutliersOptions
+{
+  std::string input, output, removed;
+  bool keep_all{false}, ascii{false}, no_components{false};
+  IRLSOutlierOptions stage; ///< the defaults are the filter's
+  Common common;
+};
+
+/// The action of `locus outliers` (registered below).
+void
+runOutliers(const std::shared_ptr<OutliersOptions>& opt)
+{
+  applyCommon(opt->common);
+  opt->stage.component_removal = !opt->no_components;
+  // The tool writes points only: no survivor model, no flag read (votesOnly).
+  opt->stage = opt->stage.votesOnly();
+  opt->stage.compute_survivor_model = false;
+  detail::OptionCheck check("outliers");
+  detail::checkOptions(opt->stage, check);
+  requireValid(check,
+               {{"vote_fraction", "--vote-fraction"},
+                {"max_iterations", "--iterations"},
+                {"spacing", "--spacing"}});
+  checkOutputPath(opt->output, "OUT");
+  if (!opt->removed.empty())
+    checkFolder(opt->removed, "--removed-indices");
+  const auto start = std::chrono::steady_clock::now();
+  io::CloudData data = readInput(opt->input, opt->common);
+  const std::size_t n = data.cloud->size();
+  requireMemory(opt->input, n, "outliers", opt->common.memory_limit_gb);
+  const TileContext tile =
+      loadTileContext(opt->common.manifest, opt->input, data.shift);
+  applyTile(tile, opt->stage);
+  const auto threads = static_cast<unsigned int>(opt->common.threads);
+
+  auto cloud = data.cloud;
+  const bool estimate_normals = !data.has_normals;
+  if (estimate_normals) {
+    OrientedNormalsOptions normal_options;
+    if (!opt->common.quiet)
+      std::fprintf(stderr,
+                   "%s has no normals: estimating oriented PCA normals (k = %d, "
+                   "minimum spanning tree orientation)\n",
+                   opt->input.c_str(),
+                   normal_options.k);
+    normal_options.threads = threads;
+    auto oriented = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
+    if (!estimateOrientedNormals(*data.cloud, *oriented, normal_options))
+      throw Error(opt->input + ": cannot estimate normals (too few valid points)");
+    cloud = oriented;
+  }
+
+  Progress progress(opt->common, "outliers");
+  IRLSOutlierRemoval<pcl::PointNormal> filter(true);
+  filter.setInputCloud(cloud);
+  filter.setNumberOfThreads(threads);
+  filter.setOptions(opt->stage);
+  filter.setProgressCallback(progress.callback());
+  pcl::Indices kept;
+  filter.filter(kept);
+  const IRLSOutlierReport& report = filter.getReport();
+  if (!report.success)
+    throw Error(opt->input + ": outlier removal failed: " + report.message);
+  progress.done();
+  const pcl::Indices& removed = *filter.getRemovedIndices();
+
+  pcl::PCLPointCloud2 blob;
+  if (opt->keep_all) {
+    std::vector<std::uint8_t> is_removed(n, 0);
+    for (const auto k : removed)
+      is_removed[static_cast<std::size_t>(k)] = 1;
+    blob = mergeFields(*cloud, withOutlierFlags(data.extra, n, is_removed));
+  } else {
+    pcl::PointCloud<pcl::PointNormal> survivors;
+    pcl::copyPointCloud(*cloud, kept, survivors);
+    pcl::PCLPointCloud2 extra;
+    if (!data.extra.fields.empty())
+      pcl::copyPointCloud(data.extra, kept, extra);
+    blob = mergeFields(survivors, extra);
+  }
+  writeKept(opt->output, blob, *data.cloud, !opt->ascii, opt->common.shift);
+  if (!opt->removed.empty())
+    writeIndexFile(opt->removed, removed);
+
+  std::printf("%s: %zu of %zu points kept, %zu removed (%zu non-finite, %zu voted "
+              "out, %zu isolated, %zu unsupported, %zu in %zu small components)%s\n",
+              opt->output.c_str(),
+              kept.size(),
+              n,
+              removed.size(),
+              report.non_finite,
+              report.voted_out,
+              report.isolated_boundary,
+              report.unsupported,
+              report.small_components,
+              report.components_removed,
+              opt->keep_all ? "; every point written, outliers flagged" : "");
+  nlohmann::json json = toJson(report);
+  json.update({{"command", "outliers"},
+               {"input", opt->input},
+               {"output", opt->output},
+               {"options", toJson(opt->stage)},
+               {"points", n},
+               {"kept", kept.size()},
+               {"normals_estimated", estimate_normals},
+               {"keep_all", opt->keep_all},
+               {"seconds", secondsSince(start)}});
+  if (!opt->removed.empty())
+    json["removed_indices"] = opt->removed;
+  writeReport(opt->common, json);
+}
+
 } // namespace
 
 void
 registerOutliers(CLI::App& root, Action& action)
 {
-  struct Options
-  {
-    std::string input, output, removed;
-    bool keep_all{false}, ascii{false}, no_components{false};
-    IRLSOutlierOptions stage; ///< the defaults are the filter's
-    Common common;
-  };
-  auto opt = std::make_shared<Options>();
+  auto opt = std::make_shared<OutliersOptions>();
   CLI::App* cmd = root.add_subcommand(
       "outliers",
       "remove outliers by the votes of the robust curvature fits (IRLS weights)");
@@ -183,111 +288,7 @@ registerOutliers(CLI::App& root, Action& action)
   cmd->add_flag("--ascii", opt->ascii, "ASCII instead of binary output");
   addCommonOptions(*cmd, opt->common);
   addManifestOption(*cmd, opt->common.manifest);
-  cmd->callback([opt, &action]() {
-    action = [opt]() {
-      applyCommon(opt->common);
-      opt->stage.component_removal = !opt->no_components;
-      // The tool writes points only: no survivor model, and no umbilic test
-      // across scales (it sets only the models' umbilic and flat flags, which
-      // the votes do not read).
-      opt->stage.compute_survivor_model = false;
-      opt->stage.curvature_options.umbilic_max_factor = 0.0;
-      detail::OptionCheck check("outliers");
-      detail::checkOptions(opt->stage, check);
-      requireValid(check,
-                   {{"vote_fraction", "--vote-fraction"},
-                    {"max_iterations", "--iterations"},
-                    {"spacing", "--spacing"}});
-      checkOutputPath(opt->output, "OUT");
-      if (!opt->removed.empty())
-        checkFolder(opt->removed, "--removed-indices");
-      const auto start = std::chrono::steady_clock::now();
-      io::CloudData data = readInput(opt->input, opt->common);
-      const std::size_t n = data.cloud->size();
-      requireMemory(opt->input, n, "outliers", opt->common.memory_limit_gb);
-      const TileContext tile =
-          loadTileContext(opt->common.manifest, opt->input, data.shift);
-      applyTile(tile, opt->stage);
-      const auto threads = static_cast<unsigned int>(opt->common.threads);
-
-      auto cloud = data.cloud;
-      const bool estimate_normals = !data.has_normals;
-      if (estimate_normals) {
-        OrientedNormalsOptions normal_options;
-        if (!opt->common.quiet)
-          std::fprintf(stderr,
-                       "%s has no normals: estimating oriented PCA normals (k = %d, "
-                       "minimum spanning tree orientation)\n",
-                       opt->input.c_str(),
-                       normal_options.k);
-        normal_options.threads = threads;
-        auto oriented = std::make_shared<pcl::PointCloud<pcl::PointNormal>>();
-        if (!estimateOrientedNormals(*data.cloud, *oriented, normal_options))
-          throw Error(opt->input + ": cannot estimate normals (too few valid points)");
-        cloud = oriented;
-      }
-
-      Progress progress(opt->common, "outliers");
-      IRLSOutlierRemoval<pcl::PointNormal> filter(true);
-      filter.setInputCloud(cloud);
-      filter.setNumberOfThreads(threads);
-      filter.setOptions(opt->stage);
-      filter.setProgressCallback(progress.callback());
-      pcl::Indices kept;
-      filter.filter(kept);
-      const IRLSOutlierReport& report = filter.getReport();
-      if (!report.success)
-        throw Error(opt->input + ": outlier removal failed: " + report.message);
-      progress.done();
-      const pcl::Indices& removed = *filter.getRemovedIndices();
-
-      pcl::PCLPointCloud2 blob;
-      if (opt->keep_all) {
-        std::vector<std::uint8_t> is_removed(n, 0);
-        for (const auto k : removed)
-          is_removed[static_cast<std::size_t>(k)] = 1;
-        blob = mergeFields(*cloud, withOutlierFlags(data.extra, n, is_removed));
-      } else {
-        pcl::PointCloud<pcl::PointNormal> survivors;
-        pcl::copyPointCloud(*cloud, kept, survivors);
-        pcl::PCLPointCloud2 extra;
-        if (!data.extra.fields.empty())
-          pcl::copyPointCloud(data.extra, kept, extra);
-        blob = mergeFields(survivors, extra);
-      }
-      writeKept(opt->output, blob, *data.cloud, !opt->ascii, opt->common.shift);
-      if (!opt->removed.empty())
-        writeIndexFile(opt->removed, removed);
-
-      std::printf(
-          "%s: %zu of %zu points kept, %zu removed (%zu non-finite, %zu voted "
-          "out, %zu isolated, %zu unsupported, %zu in %zu small components)%s\n",
-          opt->output.c_str(),
-          kept.size(),
-          n,
-          removed.size(),
-          report.non_finite,
-          report.voted_out,
-          report.isolated_boundary,
-          report.unsupported,
-          report.small_components,
-          report.components_removed,
-          opt->keep_all ? "; every point written, outliers flagged" : "");
-      nlohmann::json json = toJson(report);
-      json.update({{"command", "outliers"},
-                   {"input", opt->input},
-                   {"output", opt->output},
-                   {"options", toJson(opt->stage)},
-                   {"points", n},
-                   {"kept", kept.size()},
-                   {"normals_estimated", estimate_normals},
-                   {"keep_all", opt->keep_all},
-                   {"seconds", secondsSince(start)}});
-      if (!opt->removed.empty())
-        json["removed_indices"] = opt->removed;
-      writeReport(opt->common, json);
-    };
-  });
+  cmd->callback([opt, &action]() { action = [opt]() { runOutliers(opt); }; });
 }
 
 } // namespace app

@@ -225,9 +225,8 @@ chainReach(const std::string& chain,
   const RobustCurvatureOptions& field = options.direction_options.curvature_options;
   // Outliers: each vote round's estimate, then the votes of the fits over
   // their regions. The tools run those estimates without the umbilic test
-  // across scales (the votes read no umbilic flag), so it adds no reach.
-  RobustCurvatureOptions votes = out.curvature_options;
-  votes.umbilic_max_factor = 0.0;
+  // across scales (votesOnly), so it adds no reach.
+  const RobustCurvatureOptions votes = out.votesOnly().curvature_options;
   const double outliers =
       out.max_iterations * (estimatorReach(votes) + regionOf(votes));
   // Denoising: each outer iteration's estimate (values only) and the fans over

@@ -124,13 +124,10 @@ Pipeline::outliers(pcl::PointCloud<pcl::PointNormal>::Ptr& cloud, PipelineResult
   sor.setNumberOfThreads(threads_);
   // Every later step estimates its own model (the denoiser on the survivors,
   // the field on the denoised points): the filter's survivor model would be
-  // two passes of the estimator computed and thrown away. Nor is the umbilic
-  // test across scales run: it sets only the models' umbilic and flat flags,
-  // which the votes do not read (the same outliers, at about half the
-  // estimate's time on large smooth scans).
-  IRLSOutlierOptions o = options_.outlier_options;
+  // two passes of the estimator computed and thrown away. No flag of its
+  // models is read either (votesOnly).
+  IRLSOutlierOptions o = options_.outlier_options.votesOnly();
   o.compute_survivor_model = false;
-  o.curvature_options.umbilic_max_factor = 0.0;
   sor.setOptions(o);
   sor.setProgressCallback(part(0.05, 0.35));
   sor.setInputCloud(cloud);

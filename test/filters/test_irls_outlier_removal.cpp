@@ -507,7 +507,8 @@ TEST(IRLSOutlierRemoval, OneVersusTwoThreadsIdentical)
 
 // The votes read no umbilic or flat flag, so the estimator's umbilic test
 // across scales (which sets only those) cannot change what is removed: the
-// pipeline and the tools switch it off for the filter's estimates.
+// pipeline and the tools switch it off for the filter's estimates
+// (IRLSOutlierOptions::votesOnly).
 TEST(IRLSOutlierRemoval, UmbilicTestAcrossScalesChangesNothingRemoved)
 {
   for (const char* shape : {"torus", "cube"}) {
@@ -518,8 +519,10 @@ TEST(IRLSOutlierRemoval, UmbilicTestAcrossScalesChangesNothingRemoved)
     ASSERT_GT(o.curvature_options.umbilic_max_factor,
               o.curvature_options.region_factor);
     wide.setOptions(o);
-    o.curvature_options.umbilic_max_factor = 0.0;
-    narrow.setOptions(o);
+    const locus::IRLSOutlierOptions votes = o.votesOnly();
+    EXPECT_EQ(votes.curvature_options.umbilic_max_factor, 0.0);
+    EXPECT_EQ(votes.max_iterations, o.max_iterations); // the rest kept
+    narrow.setOptions(votes);
     pcl::Indices a, b;
     for (auto* f : {&wide, &narrow}) {
       f->setInputCloud(s.cloud);

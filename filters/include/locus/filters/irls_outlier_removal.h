@@ -156,6 +156,18 @@ struct IRLSOutlierOptions
   /// Options of the estimates the filter computes (the estimator's defaults,
   /// two passes: estimateCurvatureModel()).
   RobustCurvatureOptions curvature_options{};
+
+  /// \brief These options for a caller that reads no umbilic or flat flag of
+  /// the filter's models: without the estimator's umbilic test across scales
+  /// (`curvature_options.umbilic_max_factor = 0`), which sets only those
+  /// flags. The votes read none, so the outliers are the same, in less time
+  /// (the pipeline and the tools use it).
+  IRLSOutlierOptions votesOnly() const
+  {
+    IRLSOutlierOptions o = *this;
+    o.curvature_options.umbilic_max_factor = 0.0;
+    return o;
+  }
 };
 
 namespace detail {
@@ -261,8 +273,8 @@ classifyOutliers(const CurvatureModel& model,
 /// re-estimated on the survivors (`getCurvatureModel()`; skipped with
 /// `setComputeSurvivorModel(false)`): it matches the filtered cloud. The votes
 /// read no umbilic or flat flag: a caller that keeps no model (or reads none
-/// of those flags) can set `curvature_options.umbilic_max_factor = 0` for the
-/// same outliers in less time, which the pipeline and the tools do (up to 2.7
+/// of those flags) can use IRLSOutlierOptions::votesOnly() for the same
+/// outliers in less time, which the pipeline and the tools do (up to 2.7
 /// times faster on a planar scan, docs/algorithm.md).
 ///
 /// **Lengths.** `h` is the mean nearest-neighbour distance of the points that
