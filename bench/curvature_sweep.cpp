@@ -8,7 +8,8 @@
 ///                   [--threads N] [--exact] [--outliers F] [--seed S]
 ///                   [--config "name:key=value,key=value"]...
 /// Keys: passes, region, pairs, tolerance, iterations, equation (three|two),
-/// trim, candidates, floor (geometric_floor), select (0|1), scale_min,
+/// trim, candidates, floor (geometric_floor), select (0|1), first (0|1:
+/// first_order), scale_min,
 /// scale_max, scale_count, scale_threshold, scale_floor, scale_passes,
 /// inflation. See bench/README.md.
 #include "bench_common.h"
@@ -69,6 +70,8 @@ applyKey(LocusConfig& c, const std::string& key, const std::string& value)
     o.warm_start = v != 0.0;
   else if (key == "select")
     o.select_scale = v != 0.0;
+  else if (key == "first")
+    o.first_order = v != 0.0;
   else if (key == "scale_min")
     o.scale_min_factor = v;
   else if (key == "scale_max")

@@ -26,6 +26,9 @@ locus_add_test(test_robust_curvature_estimation
 locus_add_test(test_scale_selection
                SOURCES features/test_scale_selection.cpp
                DEPENDS locus::features locus::synth locus_test_support LABELS features)
+locus_add_test(test_first_order_tensor
+               SOURCES features/test_first_order_tensor.cpp
+               DEPENDS locus::features locus::synth locus_test_support LABELS features)
 locus_add_test(test_umbilic_significance
                SOURCES features/test_umbilic_significance.cpp
                DEPENDS locus::features locus::synth locus_test_support LABELS features)

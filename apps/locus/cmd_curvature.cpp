@@ -222,6 +222,7 @@ runCurvature(const std::shared_ptr<CurvatureCommandOptions>& opt)
                 {"boundary_radius", "--boundary-radius"},
                 {"scale_min_factor", "--scale-min"},
                 {"scale_max_factor", "--scale-max"},
+                {"first_order", "--first-order"},
                 {"tolerance", "--tolerance"},
                 {"spacing", "--spacing"},
                 {"max_opposed_normals", "--max-opposed-normals"},
@@ -349,6 +350,11 @@ registerCurvature(CLI::App& root, Action& action)
       "--two-row",
       opt->two_row,
       "the symmetric two-row sample equation instead of the paper's three rows");
+  cmd->add_flag("--first-order",
+                opt->stage.first_order,
+                "the tensor varies linearly over the region (fit at each pair's "
+                "midpoint): less bias on clean clouds with accurate normals, more "
+                "variance under noise; needs the fixed region (--scale fixed)");
   cmd->add_flag("--ascii", opt->ascii, "ASCII instead of binary output");
   addCommonOptions(*cmd, opt->common);
   addManifestOption(*cmd, opt->common.manifest);

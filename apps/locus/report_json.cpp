@@ -212,6 +212,7 @@ toJson(const RobustCurvatureOptions& o)
           {"flat_curvature", o.flat_curvature},
           {"max_pairs", o.max_pairs},
           {"select_scale", o.select_scale},
+          {"first_order", o.first_order},
           {"scale_min_factor", o.scale_min_factor},
           {"scale_max_factor", o.scale_max_factor},
           {"scale_count", o.scale_count},

@@ -822,6 +822,143 @@ robustFit(const Eigen::Matrix<double, 3, 2>& initial,
   return fit;
 }
 
+namespace {
+
+/// The weighted normal equations of the first-order model over the samples
+/// (weights `ws.w`): `M = sum w phi phi'`, `R = sum w phi b'`; the samples'
+/// midpoints in `ws.cu`, `ws.cv`.
+void
+firstOrderEquations(const CurvatureWorkspace& ws,
+                    Eigen::Matrix<double, 6, 6>& M,
+                    Eigen::Matrix<double, 6, 3>& R)
+{
+  M.setZero();
+  R.setZero();
+  for (std::size_t s = 0; s < ws.size(); ++s) {
+    const double wt = ws.w[s];
+    if (!(wt > 0.0))
+      continue;
+    const double x = ws.ax[s], y = ws.ay[s], mu = ws.cu[s], mv = ws.cv[s];
+    Eigen::Matrix<double, 6, 1> phi;
+    phi << x, y, mu * x, mu * y, mv * x, mv * y;
+    M.selfadjointView<Eigen::Lower>().rankUpdate(phi, wt);
+    R += (wt * phi) * Eigen::RowVector3d(ws.bx[s], ws.by[s], ws.bz[s]);
+  }
+  M = M.selfadjointView<Eigen::Lower>();
+}
+
+/// Squared residual norms |b - C phi|^2 of every sample into `r2`.
+void
+firstOrderResiduals(const FirstOrderTensor& C, const CurvatureWorkspace& ws, double* r2)
+{
+  for (std::size_t s = 0; s < ws.size(); ++s) {
+    const double x = ws.ax[s], y = ws.ay[s], mu = ws.cu[s], mv = ws.cv[s];
+    Eigen::Matrix<double, 6, 1> phi;
+    phi << x, y, mu * x, mu * y, mv * x, mv * y;
+    r2[s] = (Eigen::Vector3d(ws.bx[s], ws.by[s], ws.bz[s]) - C * phi).squaredNorm();
+  }
+}
+
+/// Solves the first-order normal equations; false when degenerate (the
+/// smallest eigenvalue of the scaled system below 1e-10 of the largest).
+bool
+solveFirstOrder(const Eigen::Matrix<double, 6, 6>& M,
+                const Eigen::Matrix<double, 6, 3>& R,
+                FirstOrderTensor& C)
+{
+  // Jacobi scaling: the midpoint columns are smaller by the region's radius.
+  const Eigen::Matrix<double, 6, 1> d = M.diagonal();
+  if (!(d.minCoeff() > 0.0) || !d.allFinite())
+    return false;
+  const Eigen::Matrix<double, 6, 1> inv = d.cwiseSqrt().cwiseInverse();
+  const Eigen::Matrix<double, 6, 6> Ms = inv.asDiagonal() * M * inv.asDiagonal();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> es(Ms);
+  const auto& ev = es.eigenvalues();
+  if (es.info() != Eigen::Success || !(ev(0) > 1e-10 * ev(5)))
+    return false;
+  const Eigen::Matrix<double, 6, 3> X =
+      es.eigenvectors() * (ev.cwiseInverse().asDiagonal() *
+                           (es.eigenvectors().transpose() * (inv.asDiagonal() * R)));
+  C = (inv.asDiagonal() * X).transpose();
+  return C.allFinite();
+}
+
+} // namespace
+
+bool
+firstOrderFit(const RobustCurvatureOptions& opt,
+              CurvatureWorkspace& ws,
+              FitResult& fit,
+              FirstOrderTensor& C)
+{
+  const std::size_t n = ws.size();
+  if (n < 12)
+    return false;
+  ws.cu.resize(n);
+  ws.cv.resize(n);
+  for (auto* a : {&ws.r, &ws.scratch, &ws.w, &ws.gm})
+    a->resize(n);
+  for (std::size_t s = 0; s < n; ++s) {
+    ws.cu[s] = 0.5 * (ws.qx[ws.pj[s]] + ws.qx[ws.pk[s]]);
+    ws.cv[s] = 0.5 * (ws.qy[ws.pj[s]] + ws.qy[ws.pk[s]]);
+  }
+  double mean_dn = 0.0; // the scale floor as robustFit's
+  for (std::size_t s = 0; s < n; ++s)
+    mean_dn +=
+        std::sqrt(ws.bx[s] * ws.bx[s] + ws.by[s] * ws.by[s] + ws.bz[s] * ws.bz[s]);
+  const double sigma_floor = std::max(opt.sigma_floor * mean_dn / double(n),
+                                      std::numeric_limits<double>::min());
+  FirstOrderTensor cur = FirstOrderTensor::Zero();
+  cur.leftCols<2>() = fit.G;
+  thread_local std::vector<double> w0, gm0; // the constant fit's weights
+  w0.assign(ws.w.begin(), ws.w.end());
+  gm0.assign(ws.gm.begin(), ws.gm.end());
+  Eigen::Matrix2d S_old = shapeOperator(fit.G);
+  double median = fit.sigma / 1.4826, sigma = fit.sigma;
+  const double inv_trim2 = opt.trim * opt.trim;
+  int iterations = 0;
+  bool solved = false;
+  for (int it = 0; it < std::max(opt.max_iterations, 1); ++it) {
+    firstOrderResiduals(cur, ws, ws.r.data());
+    median = medianRootNear(ws.r.data(), n, median, 0.2, ws.scratch);
+    sigma = std::max(1.4826 * median, sigma_floor);
+    for (std::size_t s = 0; s < n; ++s) {
+      const double x2 = (ws.r[s] / sigma) / sigma;
+      const double d = 1.0 + x2;
+      ws.gm[s] = x2 > inv_trim2 ? 0.0 : 2.0 / (d * d);
+      ws.w[s] = ws.geo[s] * ws.gm[s];
+    }
+    Eigen::Matrix<double, 6, 6> M;
+    Eigen::Matrix<double, 6, 3> R;
+    firstOrderEquations(ws, M, R);
+    FirstOrderTensor next;
+    if (!solveFirstOrder(M, R, next))
+      break;
+    solved = true;
+    cur = next;
+    iterations = it + 1;
+    const Eigen::Matrix2d S_new = shapeOperator(cur.leftCols<2>());
+    const double change = (S_new - S_old).norm() / std::max(S_old.norm(), 1e-300);
+    S_old = S_new;
+    if (change < opt.tolerance)
+      break;
+  }
+  if (!solved) {
+    std::copy(w0.begin(), w0.end(), ws.w.begin());
+    std::copy(gm0.begin(), gm0.end(), ws.gm.begin());
+    return false;
+  }
+  C = cur;
+  fit.G = cur.leftCols<2>();
+  fit.sigma = sigma;
+  fit.iterations += iterations;
+  double gm_sum = 0.0;
+  for (std::size_t s = 0; s < n; ++s)
+    gm_sum += ws.gm[s];
+  fit.confidence = gm_sum / (2.0 * static_cast<double>(n));
+  return true;
+}
+
 bool
 localFrame(const Eigen::Vector3d& normal,
            const std::vector<Neighbour>& candidates,
@@ -913,6 +1050,7 @@ correctedNormal(const std::vector<Neighbour>& region,
                 const Eigen::Vector3d& u,
                 const Eigen::Vector3d& v,
                 const Eigen::Matrix<double, 3, 2>& G,
+                const FirstOrderTensor* C,
                 CurvatureWorkspace& ws,
                 std::vector<float>& region_weights)
 {
@@ -934,7 +1072,16 @@ correctedNormal(const std::vector<Neighbour>& region,
     if (W <= 0.0)
       continue;
     const Eigen::Vector3d dp = -region[j].p; // p_i - p_j
-    const Eigen::Vector3d pred = G * Eigen::Vector2d(dp.dot(u), dp.dot(v));
+    const Eigen::Vector2d a(dp.dot(u), dp.dot(v));
+    Eigen::Vector3d pred;
+    if (C) {
+      // The tensor at the midpoint p_j / 2 (first_order).
+      const double mu = -0.5 * a.x(), mv = -0.5 * a.y();
+      Eigen::Matrix<double, 6, 1> phi;
+      phi << a.x(), a.y(), mu * a.x(), mu * a.y(), mv * a.x(), mv * a.y();
+      pred = *C * phi;
+    } else
+      pred = G * a;
     nsum += W * (region[j].n + pred.x() * u + pred.y() * v + pred.z() * w);
   }
   Eigen::Vector3d corrected = nsum.norm() > 0 ? nsum.normalized() : w;
@@ -1394,6 +1541,8 @@ estimateFromRegion(const Eigen::Vector3d& w,
   double radius = opt.region_factor * h_i;
   Eigen::Matrix3d cov;
   bool have_cov = false;
+  FirstOrderTensor first;
+  bool have_first = false;
   Rung rung;
   if (opt.select_scale && ws.fixed_factor > 0.0) {
     // An earlier pass chose this point's scale: the same hashed pairs.
@@ -1424,13 +1573,14 @@ estimateFromRegion(const Eigen::Vector3d& w,
     fit = robustFit(G0, opt, ws);
     if (!fit.ok)
       return false;
+    have_first = opt.first_order && firstOrderFit(opt, ws, fit, first);
     thread_local std::vector<NormalEquations> per_point;
     have_cov = final_pass &&
                jackknifeShapeCovariance(ws, m, opt.sample_equation, per_point, cov);
   }
   used = m;
-  const Eigen::Vector3d corrected =
-      correctedNormal(region, m, w, u, v, fit.G, ws, region_weights);
+  const Eigen::Vector3d corrected = correctedNormal(
+      region, m, w, u, v, fit.G, have_first ? &first : nullptr, ws, region_weights);
   writeRecord(fit,
               w,
               u,

@@ -57,6 +57,11 @@ checkOptions(const RobustCurvatureOptions& o, OptionCheck& check, const char* pr
   check.positive("scale_threshold", o.scale_threshold);
   check.atLeast("scale_select_passes", o.scale_select_passes, 1);
   check.nonNegative("scale_difference_floor", o.scale_difference_floor);
+  check.require(!o.first_order ||
+                    (o.sample_equation == SampleEquation::ThreeRow && !o.select_scale),
+                "first_order",
+                o.first_order,
+                "off with the two-row sample equation or select_scale");
   check.atLeast("passes", o.passes, 1);
   check.nonNegative("spacing", o.spacing);
   check.setPrefix(outer);

@@ -1170,4 +1170,10 @@ TEST(RobustCurvatureEstimation, EverySetterTakesEffect)
   const auto three = selectWith([](auto& e) { e.setScaleCount(3); });
   EXPECT_EQ(three.options.scale_count, 3);
   EXPECT_GT(changed(three.out, selected.out), n / 10);
+
+  // The first-order tensor changes most estimates.
+  const auto first = runWith(cloud, [](auto& e) { e.setFirstOrder(true); });
+  EXPECT_TRUE(first.options.first_order);
+  EXPECT_TRUE(first.report.success);
+  EXPECT_GT(changed(first.out, base.out), n / 2);
 }

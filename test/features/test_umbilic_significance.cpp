@@ -510,8 +510,9 @@ TEST(UmbilicSignificance, WideRegionsSearchedAsNeededGiveTheSameFlags)
         const double six = opt.umbilic_growth * opt.region_factor * h_i;
         EXPECT_GT(searched[0], six * (1.0 + 1e-3));
         EXPECT_LT(searched[0], six * 1.02);
-        if (searched.size() == 2)
+        if (searched.size() == 2) {
           EXPECT_DOUBLE_EQ(searched[1], opt.umbilic_max_factor * h_i);
+        }
       }
     }
 

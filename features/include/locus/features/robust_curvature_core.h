@@ -109,6 +109,8 @@ struct CurvatureWorkspace
   std::vector<int> chosen;           ///< minimum-neighbourhood positions
   /// Per-point coordinates in the frame (position, normal, squared distance).
   std::vector<double> qx, qy, qd2, mx, my, mz;
+  /// Pair midpoints in the frame per sample (the first-order tensor's).
+  std::vector<double> cu, cv;
   /// Per-rung final weights of the scale ladder (selectScale), rung after
   /// rung in one array.
   std::vector<double> keep_w, keep_gm;
@@ -151,6 +153,24 @@ struct FitResult
   double confidence{0.0};
   int iterations{0};
 };
+
+/// The first-order tensor of a fit (RobustCurvatureOptions::first_order):
+/// `dn = C phi`, `phi = (a_u, a_v, m_u a_u, m_u a_v, m_v a_u, m_v a_v)` for a
+/// sample's projected `dp = a` and midpoint `m`; the first two columns are the
+/// tensor `G` at the centre.
+using FirstOrderTensor = Eigen::Matrix<double, 3, 6>;
+
+/// \brief The IRLS of the first-order tensor model over the samples in `ws`
+/// (built by buildSamples), started from the constant fit `fit`, with the
+/// same weights, scale and trimming rules as robustFit. On success `fit`
+/// holds the centre tensor, scale, confidence and iterations, `ws.w` and
+/// `ws.gm` its final weights, and `C` the whole model; false (and `fit`, `ws`
+/// unchanged in meaning) when the first-order system is degenerate (the
+/// midpoints do not span the plane).
+LOCUS_EXPORTS bool firstOrderFit(const RobustCurvatureOptions& opt,
+                                 CurvatureWorkspace& ws,
+                                 FitResult& fit,
+                                 FirstOrderTensor& C);
 
 /// \brief Least squares (weights `w`, or all 1 when null) of the sample
 /// equation over the samples in `ws`; false when the system is degenerate.

@@ -204,6 +204,7 @@ public:
   void setMaxPairs(std::size_t pairs) { options_.max_pairs = pairs; }
   void setSelectScale(bool on) { options_.select_scale = on; }
   void setWarmStart(bool on) { options_.warm_start = on; }
+  void setFirstOrder(bool on) { options_.first_order = on; }
   void setScaleRange(double min_factor, double max_factor)
   {
     options_.scale_min_factor = min_factor;

@@ -133,6 +133,17 @@ struct RobustCurvatureOptions
   /// corrected normals, whose errors are shared over whole regions: the
   /// within-region variance no longer sees them.
   int scale_select_passes{1};
+  /// First-order tensor model, an extension beyond the paper (whose tensor is
+  /// constant over the operating region; docs/algorithm.md, "First-order
+  /// tensor"): each pair's equation uses the tensor at the pair's midpoint
+  /// `m`, `dn = (G + m_u G_u + m_v G_v) dp`, and the estimate is `G` at the
+  /// centre. The IRLS runs again with this model from the constant fit. Exact
+  /// for cubic height fields; on clean clouds with accurate normals it removes
+  /// most of the region's bias (the clean torus with exact normals 0.009 ->
+  /// 0.002 relRMS), under noise its six extra unknowns per row cost variance,
+  /// so it is off by default. Needs the three-row sample equation and the
+  /// fixed region (not select_scale).
+  bool first_order{false};
   /// Later passes start the IRLS from the previous pass's tensor (in the new
   /// frame) instead of the least-squares fit over the minimum neighbourhood.
   bool warm_start{true};
