@@ -152,6 +152,9 @@ makeMethods(const Args& a)
                                    : "LOCUS fixed region (3 h_i)",
         other,
         false);
+  LocusConfig first;
+  first.options.first_order = true;
+  locus("LOCUS first-order tensor", first, false);
   if (a.locus_options) {
     LocusConfig paper;
     paper.passes = 1;
@@ -442,7 +445,8 @@ cloudSpecs(const Args& a)
 }
 
 /// \brief Per cell without outliers (shape, noise, normals): LOCUS at its
-/// defaults and with the other region rule, CGAL d2 k64 and CGAL tuned (the
+/// defaults, with the other region rule and with the first-order tensor,
+/// CGAL d2 k64 and CGAL tuned (the
 /// best relRMS of its rows for that shape and noise: CGAL reads positions
 /// only, so exact-normal cells compare with the same CGAL rows), and the
 /// ratios to the tuned figure. Empty without CGAL rows.
@@ -452,19 +456,25 @@ summaryTable(const std::vector<Row>& rows)
   std::ostringstream out;
   bool any = false;
   out << "## Summary: relRMS / d1 error per cell, against CGAL tuned per cell\n\n"
-         "| shape | noise | normals | LOCUS defaults | LOCUS other region rule | CGAL "
-         "d2 k64 | CGAL tuned (row) | defaults / tuned | other / tuned |\n"
-         "|---|---|---|---|---|---|---|---|---|\n";
+         "| shape | noise | normals | LOCUS defaults | LOCUS other region rule | "
+         "LOCUS first-order tensor | CGAL d2 k64 | CGAL tuned (row) | defaults / "
+         "tuned | other / tuned | first-order / tuned |\n"
+         "|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const Row& cell : rows) {
     if (cell.method != "LOCUS defaults" || cell.outliers != 0.0)
       continue;
     const Row* other = nullptr;
-    for (const Row& r : rows)
+    const Row* first = nullptr;
+    for (const Row& r : rows) {
+      if (r.shape != cell.shape || r.noise != cell.noise || r.normals != cell.normals ||
+          r.outliers != 0.0)
+        continue;
       if (r.method.rfind("LOCUS per-point", 0) == 0 ||
           r.method.rfind("LOCUS fixed", 0) == 0)
-        if (r.shape == cell.shape && r.noise == cell.noise &&
-            r.normals == cell.normals && r.outliers == 0.0)
-          other = &r;
+        other = &r;
+      if (r.method.rfind("LOCUS first-order", 0) == 0)
+        first = &r;
+    }
     const Row* best = nullptr;
     const Row* k64 = nullptr;
     for (const Row& r : rows)
@@ -482,10 +492,11 @@ summaryTable(const std::vector<Row>& rows)
       return r ? fmt(r->rel_rms, 4) + " / " + fmt(r->d1, 2) : std::string("-");
     };
     out << "| " << cell.shape << " | " << cell.noise << " | " << cell.normals << " | "
-        << pair(&cell) << " | " << pair(other) << " | " << pair(k64) << " | "
-        << pair(best) << " (" << best->method.substr(9) << ") | "
+        << pair(&cell) << " | " << pair(other) << " | " << pair(first) << " | "
+        << pair(k64) << " | " << pair(best) << " (" << best->method.substr(9) << ") | "
         << fmt(cell.rel_rms / best->rel_rms, 2) << " | "
-        << (other ? fmt(other->rel_rms / best->rel_rms, 2) : "-") << " |\n";
+        << (other ? fmt(other->rel_rms / best->rel_rms, 2) : "-") << " | "
+        << (first ? fmt(first->rel_rms / best->rel_rms, 2) : "-") << " |\n";
   }
   return any ? out.str() + "\n" : std::string();
 }

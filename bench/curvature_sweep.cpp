@@ -72,6 +72,8 @@ applyKey(LocusConfig& c, const std::string& key, const std::string& value)
     o.select_scale = v != 0.0;
   else if (key == "first")
     o.first_order = v != 0.0;
+  else if (key == "first_t")
+    o.first_order_threshold = v;
   else if (key == "scale_min")
     o.scale_min_factor = v;
   else if (key == "scale_max")

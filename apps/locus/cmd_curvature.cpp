@@ -223,6 +223,7 @@ runCurvature(const std::shared_ptr<CurvatureCommandOptions>& opt)
                 {"scale_min_factor", "--scale-min"},
                 {"scale_max_factor", "--scale-max"},
                 {"first_order", "--first-order"},
+                {"first_order_threshold", "--first-order-threshold"},
                 {"tolerance", "--tolerance"},
                 {"spacing", "--spacing"},
                 {"max_opposed_normals", "--max-opposed-normals"},
@@ -352,9 +353,14 @@ registerCurvature(CLI::App& root, Action& action)
       "the symmetric two-row sample equation instead of the paper's three rows");
   cmd->add_flag("--first-order",
                 opt->stage.first_order,
-                "the tensor varies linearly over the region (fit at each pair's "
-                "midpoint): less bias on clean clouds with accurate normals, more "
-                "variance under noise; needs the fixed region (--scale fixed)");
+                "the tensor varies linearly over the region (each pair at its "
+                "midpoint), kept where it differs significantly from the constant "
+                "one: less bias where the curvature varies; needs --scale fixed");
+  cmd->add_option("--first-order-threshold",
+                  o.first_order_threshold,
+                  "with --first-order: the Wald statistic above which the first-order "
+                  "estimate is kept (0 = everywhere)")
+      ->capture_default_str();
   cmd->add_flag("--ascii", opt->ascii, "ASCII instead of binary output");
   addCommonOptions(*cmd, opt->common);
   addManifestOption(*cmd, opt->common.manifest);

@@ -213,6 +213,7 @@ toJson(const RobustCurvatureOptions& o)
           {"max_pairs", o.max_pairs},
           {"select_scale", o.select_scale},
           {"first_order", o.first_order},
+          {"first_order_threshold", o.first_order_threshold},
           {"scale_min_factor", o.scale_min_factor},
           {"scale_max_factor", o.scale_max_factor},
           {"scale_count", o.scale_count},

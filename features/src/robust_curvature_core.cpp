@@ -1291,13 +1291,86 @@ struct Rung
 /// times the samples per point (each normal enters about n / m samples, so
 /// the samples are that much less independent than they look).
 Eigen::Matrix3d
-noiseCovariance(const Rung& r, double var)
+shapeNoiseCovariance(const Eigen::Matrix2d& Minv, double var, double per_point)
 {
-  const double a = r.Minv(0, 0), b = r.Minv(0, 1), c = r.Minv(1, 1);
+  const double a = Minv(0, 0), b = Minv(0, 1), c = Minv(1, 1);
   Eigen::Matrix3d V;
   V << a, 0.5 * b, 0.0, 0.5 * b, 0.25 * (a + c), 0.5 * b, 0.0, 0.5 * b, c;
-  const double per_point = double(r.n) / double(std::max<std::size_t>(r.m, 1));
   return var * per_point * V;
+}
+
+Eigen::Matrix3d
+noiseCovariance(const Rung& r, double var)
+{
+  return shapeNoiseCovariance(
+      r.Minv, var, double(r.n) / double(std::max<std::size_t>(r.m, 1)));
+}
+
+/// \brief RobustCurvatureOptions::first_order_threshold: the first-order fit
+/// `C` (its final weights in `ws`) is kept when its centre tensor moved from
+/// the constant fit `G` (final weights `w_constant`) by more than the
+/// threshold allows, as a Wald statistic against the variance of the
+/// difference of the two nested estimates under noise alone, `(1 + floor)
+/// V_first - V_constant` (the scale ladder's rule, with the constant model as
+/// the larger region). The noise variance is pooled from the first-order
+/// fit's residuals (the less biased of the two).
+bool
+firstOrderSignificant(const Eigen::Matrix<double, 3, 2>& G,
+                      const std::vector<double>& w_constant,
+                      const FirstOrderTensor& C,
+                      const CurvatureWorkspace& ws,
+                      std::size_t m,
+                      double h_i,
+                      const RobustCurvatureOptions& opt)
+{
+  const std::size_t n = ws.size();
+  double m00 = 0.0, m01 = 0.0, m11 = 0.0, e2 = 0.0;
+  std::size_t used = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    const double x = ws.ax[k], y = ws.ay[k];
+    const double wc = w_constant[k];
+    m00 += wc * x * x;
+    m01 += wc * x * y;
+    m11 += wc * y * y;
+    const double wf = ws.w[k];
+    if (!(wf > 0.0))
+      continue;
+    const double mu = ws.cu[k], mv = ws.cv[k];
+    Eigen::Matrix<double, 6, 1> phi;
+    phi << x, y, mu * x, mu * y, mv * x, mv * y;
+    const Eigen::Vector3d e = Eigen::Vector3d(ws.bx[k], ws.by[k], ws.bz[k]) - C * phi;
+    e2 += wf * (e.x() * e.x() + e.y() * e.y());
+    ++used;
+  }
+  const double det = m00 * m11 - m01 * m01;
+  if (used < 8 || !(det > 1e-12 * (m00 + m11) * (m00 + m11)))
+    return true; // no variance to test against: keep the less biased fit
+  Eigen::Matrix2d Minv_constant;
+  Minv_constant << m11 / det, -m01 / det, -m01 / det, m00 / det;
+  Eigen::Matrix<double, 6, 6> M;
+  Eigen::Matrix<double, 6, 3> R;
+  firstOrderEquations(ws, M, R);
+  const Eigen::LDLT<Eigen::Matrix<double, 6, 6>> l6(M);
+  if (l6.info() != Eigen::Success || !l6.isPositive())
+    return true;
+  const Eigen::Matrix2d Minv_first =
+      l6.solve(Eigen::Matrix<double, 6, 6>::Identity()).topLeftCorner<2, 2>();
+  const double var = e2 / (2.0 * double(used) - 12.0);
+  const double per_point = double(n) / double(std::max<std::size_t>(m, 1));
+  const Eigen::Matrix3d Vf = shapeNoiseCovariance(Minv_first, var, per_point);
+  const Eigen::Matrix3d Vc = shapeNoiseCovariance(Minv_constant, var, per_point);
+  const double floor = 1e-6 / h_i;
+  Eigen::Matrix3d D = (1.0 + opt.scale_difference_floor) * Vf - Vc +
+                      floor * floor * Eigen::Matrix3d::Identity();
+  Eigen::LDLT<Eigen::Matrix3d> l(D);
+  if (l.info() != Eigen::Success || !l.isPositive()) {
+    D = opt.scale_difference_floor * Vf + floor * floor * Eigen::Matrix3d::Identity();
+    l.compute(D);
+  }
+  const Eigen::Vector3d d(C(0, 0) - G(0, 0),
+                          0.5 * (C(0, 1) + C(1, 0) - G(0, 1) - G(1, 0)),
+                          C(1, 1) - G(1, 1));
+  return d.dot(l.solve(d)) > opt.first_order_threshold;
 }
 
 /// \brief Lepski's test of a larger rung against a smaller one: the change
@@ -1510,6 +1583,36 @@ selectScale(const std::vector<Neighbour>& region,
   return true;
 }
 
+/// The first-order fit of RobustCurvatureOptions::first_order after the
+/// constant fit `fit` of the `m` region points (samples and final weights in
+/// `ws`): true when `fit`, `ws.w`, `ws.gm` and `C` hold it, false when they
+/// still hold the constant fit (degenerate, or, with first_order_threshold,
+/// not significantly different).
+bool
+firstOrderTensor(std::size_t m,
+                 double h_i,
+                 const RobustCurvatureOptions& opt,
+                 CurvatureWorkspace& ws,
+                 FitResult& fit,
+                 FirstOrderTensor& C)
+{
+  thread_local std::vector<double> w_constant, gm_constant;
+  const FitResult constant = fit;
+  if (opt.first_order_threshold > 0.0) {
+    w_constant.assign(ws.w.begin(), ws.w.end());
+    gm_constant.assign(ws.gm.begin(), ws.gm.end());
+  }
+  if (!firstOrderFit(opt, ws, fit, C))
+    return false;
+  if (!(opt.first_order_threshold > 0.0) ||
+      firstOrderSignificant(constant.G, w_constant, C, ws, m, h_i, opt))
+    return true;
+  fit = constant;
+  std::copy(w_constant.begin(), w_constant.end(), ws.w.begin());
+  std::copy(gm_constant.begin(), gm_constant.end(), ws.gm.begin());
+  return false;
+}
+
 } // namespace
 
 bool
@@ -1573,7 +1676,7 @@ estimateFromRegion(const Eigen::Vector3d& w,
     fit = robustFit(G0, opt, ws);
     if (!fit.ok)
       return false;
-    have_first = opt.first_order && firstOrderFit(opt, ws, fit, first);
+    have_first = opt.first_order && firstOrderTensor(m, h_i, opt, ws, fit, first);
     thread_local std::vector<NormalEquations> per_point;
     have_cov = final_pass &&
                jackknifeShapeCovariance(ws, m, opt.sample_equation, per_point, cov);

@@ -62,6 +62,7 @@ checkOptions(const RobustCurvatureOptions& o, OptionCheck& check, const char* pr
                 "first_order",
                 o.first_order,
                 "off with the two-row sample equation or select_scale");
+  check.nonNegative("first_order_threshold", o.first_order_threshold);
   check.atLeast("passes", o.passes, 1);
   check.nonNegative("spacing", o.spacing);
   check.setPrefix(outer);

@@ -93,7 +93,8 @@ TEST(Cli, HelpListsTheTestedFlags)
        common + " --corrected-normals --passes --candidates --region --boundary-radius"
                 " --scale --scale-min --scale-max --max-pairs --tolerance --spacing"
                 " --max-opposed-normals"
-                " --two-row --ascii --umbilic-rule --umbilic-confidence"
+                " --two-row --first-order --first-order-threshold --ascii"
+                " --umbilic-rule --umbilic-confidence"
                 " --flat-confidence --umbilic-floor --umbilic-max --umbilic-ratio"
                 " --flat-curvature --manifest"},
       {"outliers",
@@ -669,6 +670,44 @@ TEST(Cli, CurvatureOptions)
         ((*out.cloud)[i].getNormalVector3fMap() - (*in.cloud)[i].getNormalVector3fMap())
             .norm());
   EXPECT_GT(moved, 0.01);
+}
+
+// --first-order reaches the estimator (and its report), with its threshold;
+// on clean exact normals it lowers the error; with --scale select or the
+// two-row equation it is a usage error.
+TEST(Cli, CurvatureFirstOrder)
+{
+  const auto dir = scratch("curvature_first_order");
+  const std::string gt = (dir / "torus.pcd").string();
+  auto r = runLocus("synth torus '" + gt + "' --points 6000 --exact-normals -q");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string constant = (dir / "constant.pcd").string();
+  const std::string first = (dir / "first.pcd").string();
+  const std::string report = (dir / "f.json").string();
+  ASSERT_EQ(runLocus("curvature '" + gt + "' '" + constant + "' -q").code, 0);
+  r = runLocus("curvature '" + gt + "' '" + first +
+               "' --first-order --first-order-threshold 50 -q --report '" + report +
+               "'");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const Json o = readJson(report)["options"];
+  EXPECT_EQ(o["first_order"], true);
+  EXPECT_EQ(o["first_order_threshold"], 50.0);
+  const std::string ec = (dir / "ec.json").string(), ef = (dir / "ef.json").string();
+  ASSERT_EQ(
+      runLocus("eval '" + constant + "' '" + gt + "' -q --report '" + ec + "'").code,
+      0);
+  ASSERT_EQ(runLocus("eval '" + first + "' '" + gt + "' -q --report '" + ef + "'").code,
+            0);
+  const double rc = readJson(ec)["curvature"]["rel_rms"].get<double>();
+  const double rf = readJson(ef)["curvature"]["rel_rms"].get<double>();
+  EXPECT_LT(rf, 0.6 * rc) << rc << " " << rf;
+  r = runLocus("curvature '" + gt + "' '" + first + "' --first-order --scale select");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--first-order"), std::string::npos) << r.err;
+  r = runLocus("curvature '" + gt + "' '" + first + "' --first-order --two-row");
+  EXPECT_EQ(r.code, 2);
+  r = runLocus("curvature '" + gt + "' '" + first + "' --first-order-threshold -1");
+  EXPECT_EQ(r.code, 2);
 }
 
 TEST(Cli, Normals)

@@ -82,12 +82,15 @@ runShape(const std::string& shape,
          double noise,
          bool first_order,
          double region,
-         const std::map<std::string, double>& params = {})
+         bool exact = true,
+         double threshold = locus::RobustCurvatureOptions().first_order_threshold,
+         std::size_t points = 20000)
 {
-  const auto synth = makeSynth(shape, 20000, noise, true, 0.0, 7, params);
+  const auto synth = makeSynth(shape, points, noise, exact, 0.0, 7);
   CurvatureEstimator est(2);
   locus::RobustCurvatureOptions o;
   o.first_order = first_order;
+  o.first_order_threshold = threshold;
   o.region_factor = region;
   est.setOptions(o);
   const auto out = estimate(toPcl(synth), est);
@@ -184,8 +187,9 @@ TEST(FirstOrderTensor, DegenerateSamplesKeepTheConstantFit)
 }
 
 // Clean shapes with exact normals: most of the region's bias goes (measured
-// at 20k points: torus 0.0090 -> 0.0025; the default helicoid 0.0288 ->
-// 0.0119 at 3 h_i and 0.0060 at 2 h_i, under the clean target of 0.01).
+// at 20k points: torus 0.0090 -> 0.0029; the default helicoid 0.0288 ->
+// 0.0121 at 3 h_i and 0.0060 at 2 h_i with the first-order fit everywhere,
+// under the clean target of 0.01).
 TEST(FirstOrderTensor, LessBiasOnCleanShapesWithExactNormals)
 {
   const auto torus_constant = runShape("torus", 0.0, false, 3.0);
@@ -197,11 +201,30 @@ TEST(FirstOrderTensor, LessBiasOnCleanShapesWithExactNormals)
   EXPECT_LT(torus_first.rel_rms, 0.004);
   EXPECT_LT(torus_first.rel_rms, 0.4 * torus_constant.rel_rms);
   EXPECT_EQ(torus_first.estimated, torus_constant.estimated);
-  const auto helicoid = runShape("helicoid", 0.0, true, 2.0);
+  const auto helicoid = runShape("helicoid", 0.0, true, 2.0, true, 0.0);
   std::printf("[ measured ] default helicoid clean exact normals, first order at 2 "
               "h_i: %.4f (target 0.01)\n",
               helicoid.rel_rms);
   EXPECT_LT(helicoid.rel_rms, 0.008);
+}
+
+// Under noise with PCA normals the first-order fit everywhere is much worse
+// (its extra unknowns fit the normals' errors); the significance test keeps
+// the constant estimate there (measured, sphere at 0.25 h, 20k points:
+// constant 0.163, everywhere 0.321, with the test 0.163).
+TEST(FirstOrderTensor, SignificanceTestKeepsTheConstantFitUnderNoise)
+{
+  const double t = locus::RobustCurvatureOptions().first_order_threshold;
+  const auto constant = runShape("sphere", 0.25, false, 3.0, false, t, 6000);
+  const auto everywhere = runShape("sphere", 0.25, true, 3.0, false, 0.0, 6000);
+  const auto tested = runShape("sphere", 0.25, true, 3.0, false, t, 6000);
+  std::printf("[ measured ] sphere 0.25 h PCA normals: constant %.4f, first order "
+              "everywhere %.4f, where significant %.4f\n",
+              constant.rel_rms,
+              everywhere.rel_rms,
+              tested.rel_rms);
+  EXPECT_GT(everywhere.rel_rms, 1.5 * constant.rel_rms);
+  EXPECT_LT(tested.rel_rms, 1.02 * constant.rel_rms);
 }
 
 // The option needs the three-row equation and the fixed region: validate()

@@ -822,6 +822,7 @@ badEstimatorOptions()
        LOCUS_BAD(scale_threshold, 0.0, -1.0, kNaN),
        LOCUS_BAD(scale_difference_floor, -0.1, kNaN),
        LOCUS_BAD(scale_select_passes, 0),
+       LOCUS_BAD(first_order_threshold, -1.0, kNaN),
        LOCUS_BAD(passes, 0),
        LOCUS_BAD(spacing, -1.0, kNaN)});
 }
@@ -1171,9 +1172,17 @@ TEST(RobustCurvatureEstimation, EverySetterTakesEffect)
   EXPECT_EQ(three.options.scale_count, 3);
   EXPECT_GT(changed(three.out, selected.out), n / 10);
 
-  // The first-order tensor changes most estimates.
+  // The first-order tensor changes the estimates where it is significant
+  // (828 of 2000 here), and everywhere without the test.
   const auto first = runWith(cloud, [](auto& e) { e.setFirstOrder(true); });
   EXPECT_TRUE(first.options.first_order);
   EXPECT_TRUE(first.report.success);
-  EXPECT_GT(changed(first.out, base.out), n / 2);
+  EXPECT_GT(changed(first.out, base.out), n / 10);
+  const auto everywhere = runWith(cloud, [](auto& e) {
+    auto o = e.getOptions();
+    o.first_order = true;
+    o.first_order_threshold = 0.0;
+    e.setOptions(o);
+  });
+  EXPECT_GT(changed(everywhere.out, base.out), n * 9 / 10);
 }

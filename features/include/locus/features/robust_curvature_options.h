@@ -137,13 +137,24 @@ struct RobustCurvatureOptions
   /// constant over the operating region; docs/algorithm.md, "First-order
   /// tensor"): each pair's equation uses the tensor at the pair's midpoint
   /// `m`, `dn = (G + m_u G_u + m_v G_v) dp`, and the estimate is `G` at the
-  /// centre. The IRLS runs again with this model from the constant fit. Exact
-  /// for cubic height fields; on clean clouds with accurate normals it removes
-  /// most of the region's bias (the clean torus with exact normals 0.009 ->
-  /// 0.002 relRMS), under noise its six extra unknowns per row cost variance,
-  /// so it is off by default. Needs the three-row sample equation and the
-  /// fixed region (not select_scale).
+  /// centre, by IRLS again from the constant fit. Exact for cubic height
+  /// fields: it removes most of the region's bias where the curvature varies
+  /// (clean torus with exact normals 0.0090 -> 0.0029 relRMS), but its extra
+  /// unknowns cost variance, so it is kept only where it differs
+  /// significantly from the constant estimate (`first_order_threshold`). Off
+  /// by default. Needs the three-row sample equation and the fixed region
+  /// (not select_scale). The umbilic test's covariance stays the constant
+  /// tensor's jackknife (at the first-order fit's weights where it is kept).
   bool first_order{false};
+  /// With first_order: the first-order estimate is kept where the Wald
+  /// statistic of its difference from the constant one, against the
+  /// variance of the difference of the two nested estimates under noise alone
+  /// (the scale ladder's rule, noise pooled from the first-order residuals),
+  /// exceeds this; elsewhere the constant estimate (the lower variance) stays.
+  /// Tuned by simulation (bench/curvature_sweep; 100 gains more on clean
+  /// shapes and loses up to 3% under noise with PCA normals); 0 = the
+  /// first-order estimate everywhere (worse under noise).
+  double first_order_threshold{300.0};
   /// Later passes start the IRLS from the previous pass's tensor (in the new
   /// frame) instead of the least-squares fit over the minimum neighbourhood.
   bool warm_start{true};
