@@ -832,35 +832,59 @@ firstOrderEquations(const CurvatureWorkspace& ws,
                     Eigen::Matrix<double, 6, 6>& M,
                     Eigen::Matrix<double, 6, 3>& R)
 {
-  M.setZero();
-  R.setZero();
+  // Plain sums of the 21 lower entries and the 18 right-hand sides (Eigen's
+  // rank update does not unroll at this size).
+  double m[21] = {}, r[18] = {};
   for (std::size_t s = 0; s < ws.size(); ++s) {
     const double wt = ws.w[s];
     if (!(wt > 0.0))
       continue;
     const double x = ws.ax[s], y = ws.ay[s], mu = ws.cu[s], mv = ws.cv[s];
-    Eigen::Matrix<double, 6, 1> phi;
-    phi << x, y, mu * x, mu * y, mv * x, mv * y;
-    M.selfadjointView<Eigen::Lower>().rankUpdate(phi, wt);
-    R += (wt * phi) * Eigen::RowVector3d(ws.bx[s], ws.by[s], ws.bz[s]);
+    const double phi[6] = {x, y, mu * x, mu * y, mv * x, mv * y};
+    const double b[3] = {ws.bx[s], ws.by[s], ws.bz[s]};
+    int e = 0;
+    for (int i = 0; i < 6; ++i) {
+      const double wp = wt * phi[i];
+      for (int j = 0; j <= i; ++j)
+        m[e++] += wp * phi[j];
+      for (int c = 0; c < 3; ++c)
+        r[3 * i + c] += wp * b[c];
+    }
   }
-  M = M.selfadjointView<Eigen::Lower>();
+  int e = 0;
+  for (int i = 0; i < 6; ++i) {
+    for (int j = 0; j <= i; ++j, ++e)
+      M(i, j) = M(j, i) = m[e];
+    for (int c = 0; c < 3; ++c)
+      R(i, c) = r[3 * i + c];
+  }
 }
 
 /// Squared residual norms |b - C phi|^2 of every sample into `r2`.
 void
 firstOrderResiduals(const FirstOrderTensor& C, const CurvatureWorkspace& ws, double* r2)
 {
+  // Per row: the tensor's two columns at the midpoint, (g0 + mu gu + mv gv).
+  double c[3][6];
+  for (int i = 0; i < 3; ++i)
+    for (int k = 0; k < 6; ++k)
+      c[i][k] = C(i, k);
   for (std::size_t s = 0; s < ws.size(); ++s) {
     const double x = ws.ax[s], y = ws.ay[s], mu = ws.cu[s], mv = ws.cv[s];
-    Eigen::Matrix<double, 6, 1> phi;
-    phi << x, y, mu * x, mu * y, mv * x, mv * y;
-    r2[s] = (Eigen::Vector3d(ws.bx[s], ws.by[s], ws.bz[s]) - C * phi).squaredNorm();
+    const double b[3] = {ws.bx[s], ws.by[s], ws.bz[s]};
+    double sum = 0.0;
+    for (int i = 0; i < 3; ++i) {
+      const double a = c[i][0] + mu * c[i][2] + mv * c[i][4];
+      const double d = c[i][1] + mu * c[i][3] + mv * c[i][5];
+      const double e = b[i] - (a * x + d * y);
+      sum += e * e;
+    }
+    r2[s] = sum;
   }
 }
 
-/// Solves the first-order normal equations; false when degenerate (the
-/// smallest eigenvalue of the scaled system below 1e-10 of the largest).
+/// Solves the first-order normal equations; false when degenerate (a pivot of
+/// the Jacobi-scaled system below 1e-10).
 bool
 solveFirstOrder(const Eigen::Matrix<double, 6, 6>& M,
                 const Eigen::Matrix<double, 6, 3>& R,
@@ -872,13 +896,12 @@ solveFirstOrder(const Eigen::Matrix<double, 6, 6>& M,
     return false;
   const Eigen::Matrix<double, 6, 1> inv = d.cwiseSqrt().cwiseInverse();
   const Eigen::Matrix<double, 6, 6> Ms = inv.asDiagonal() * M * inv.asDiagonal();
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> es(Ms);
-  const auto& ev = es.eigenvalues();
-  if (es.info() != Eigen::Success || !(ev(0) > 1e-10 * ev(5)))
+  // The scaled system's diagonal is 1: a pivot below 1e-10 means the
+  // midpoints (or the dp) do not span the plane.
+  const Eigen::LDLT<Eigen::Matrix<double, 6, 6>> l(Ms);
+  if (l.info() != Eigen::Success || !(l.vectorD().minCoeff() > 1e-10))
     return false;
-  const Eigen::Matrix<double, 6, 3> X =
-      es.eigenvectors() * (ev.cwiseInverse().asDiagonal() *
-                           (es.eigenvectors().transpose() * (inv.asDiagonal() * R)));
+  const Eigen::Matrix<double, 6, 3> X = l.solve(inv.asDiagonal() * R);
   C = (inv.asDiagonal() * X).transpose();
   return C.allFinite();
 }
