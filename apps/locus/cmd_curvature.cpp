@@ -355,7 +355,8 @@ registerCurvature(CLI::App& root, Action& action)
                 opt->stage.first_order,
                 "the tensor varies linearly over the region (each pair at its "
                 "midpoint), kept where it differs significantly from the constant "
-                "one: less bias where the curvature varies; needs --scale fixed");
+                "one: less bias where the curvature varies; not with --scale select or "
+                "--two-row");
   cmd->add_option("--first-order-threshold",
                   o.first_order_threshold,
                   "with --first-order: the Wald statistic above which the first-order "

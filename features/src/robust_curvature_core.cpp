@@ -933,9 +933,10 @@ firstOrderFit(const RobustCurvatureOptions& opt,
                                       std::numeric_limits<double>::min());
   FirstOrderTensor cur = FirstOrderTensor::Zero();
   cur.leftCols<2>() = fit.G;
-  thread_local std::vector<double> w0, gm0; // the constant fit's weights
-  w0.assign(ws.w.begin(), ws.w.end());
-  gm0.assign(ws.gm.begin(), ws.gm.end());
+  // The constant fit's weights, then those of the last solve that succeeded.
+  thread_local std::vector<double> w_kept, gm_kept;
+  w_kept.assign(ws.w.begin(), ws.w.end());
+  gm_kept.assign(ws.gm.begin(), ws.gm.end());
   Eigen::Matrix2d S_old = shapeOperator(fit.G);
   double median = fit.sigma / 1.4826, sigma = fit.sigma;
   const double inv_trim2 = opt.trim * opt.trim;
@@ -944,9 +945,9 @@ firstOrderFit(const RobustCurvatureOptions& opt,
   for (int it = 0; it < std::max(opt.max_iterations, 1); ++it) {
     firstOrderResiduals(cur, ws, ws.r.data());
     median = medianRootNear(ws.r.data(), n, median, 0.2, ws.scratch);
-    sigma = std::max(1.4826 * median, sigma_floor);
+    const double sigma_it = std::max(1.4826 * median, sigma_floor);
     for (std::size_t s = 0; s < n; ++s) {
-      const double x2 = (ws.r[s] / sigma) / sigma;
+      const double x2 = (ws.r[s] / sigma_it) / sigma_it;
       const double d = 1.0 + x2;
       ws.gm[s] = x2 > inv_trim2 ? 0.0 : 2.0 / (d * d);
       ws.w[s] = ws.geo[s] * ws.gm[s];
@@ -959,18 +960,22 @@ firstOrderFit(const RobustCurvatureOptions& opt,
       break;
     solved = true;
     cur = next;
+    sigma = sigma_it;
     iterations = it + 1;
+    w_kept.assign(ws.w.begin(), ws.w.end());
+    gm_kept.assign(ws.gm.begin(), ws.gm.end());
     const Eigen::Matrix2d S_new = shapeOperator(cur.leftCols<2>());
     const double change = (S_new - S_old).norm() / std::max(S_old.norm(), 1e-300);
     S_old = S_new;
     if (change < opt.tolerance)
       break;
   }
-  if (!solved) {
-    std::copy(w0.begin(), w0.end(), ws.w.begin());
-    std::copy(gm0.begin(), gm0.end(), ws.gm.begin());
+  // The weights that made the kept tensor (the constant fit's when no solve
+  // succeeded), whatever a later failed iteration left.
+  std::copy(w_kept.begin(), w_kept.end(), ws.w.begin());
+  std::copy(gm_kept.begin(), gm_kept.end(), ws.gm.begin());
+  if (!solved)
     return false;
-  }
   C = cur;
   fit.G = cur.leftCols<2>();
   fit.sigma = sigma;
@@ -1331,15 +1336,17 @@ noiseCovariance(const Rung& r, double var)
 
 /// \brief RobustCurvatureOptions::first_order_threshold: the first-order fit
 /// `C` (its final weights in `ws`) is kept when its centre tensor moved from
-/// the constant fit `G` (final weights `w_constant`) by more than the
-/// threshold allows, as a Wald statistic against the variance of the
-/// difference of the two nested estimates under noise alone, `(1 + floor)
-/// V_first - V_constant` (the scale ladder's rule, with the constant model as
-/// the larger region). The noise variance is pooled from the first-order
-/// fit's residuals (the less biased of the two).
+/// the constant fit `G` by more than the threshold allows, as a Wald
+/// statistic against the variance of the difference of the two nested
+/// estimates under noise alone. At the first-order fit's weights that is
+/// `V_first - V_constant` exactly (the constant model's columns are the
+/// first two of the first-order one: the inverse of the whole normal matrix
+/// against the inverse of its leading block), plus a share
+/// `scale_difference_floor` of `V_first`; the noise is pooled from the
+/// first-order residuals (the less biased of the two). False (the constant
+/// estimate stays) when there is no variance to test against.
 bool
 firstOrderSignificant(const Eigen::Matrix<double, 3, 2>& G,
-                      const std::vector<double>& w_constant,
                       const FirstOrderTensor& C,
                       const CurvatureWorkspace& ws,
                       std::size_t m,
@@ -1347,49 +1354,42 @@ firstOrderSignificant(const Eigen::Matrix<double, 3, 2>& G,
                       const RobustCurvatureOptions& opt)
 {
   const std::size_t n = ws.size();
-  double m00 = 0.0, m01 = 0.0, m11 = 0.0, e2 = 0.0;
+  double e2 = 0.0;
   std::size_t used = 0;
   for (std::size_t k = 0; k < n; ++k) {
-    const double x = ws.ax[k], y = ws.ay[k];
-    const double wc = w_constant[k];
-    m00 += wc * x * x;
-    m01 += wc * x * y;
-    m11 += wc * y * y;
     const double wf = ws.w[k];
     if (!(wf > 0.0))
       continue;
-    const double mu = ws.cu[k], mv = ws.cv[k];
+    const double x = ws.ax[k], y = ws.ay[k], mu = ws.cu[k], mv = ws.cv[k];
     Eigen::Matrix<double, 6, 1> phi;
     phi << x, y, mu * x, mu * y, mv * x, mv * y;
     const Eigen::Vector3d e = Eigen::Vector3d(ws.bx[k], ws.by[k], ws.bz[k]) - C * phi;
     e2 += wf * (e.x() * e.x() + e.y() * e.y());
     ++used;
   }
-  const double det = m00 * m11 - m01 * m01;
-  if (used < 8 || !(det > 1e-12 * (m00 + m11) * (m00 + m11)))
-    return true; // no variance to test against: keep the less biased fit
-  Eigen::Matrix2d Minv_constant;
-  Minv_constant << m11 / det, -m01 / det, -m01 / det, m00 / det;
+  if (used < 12)
+    return false; // too few samples for a variance of 12 unknowns
   Eigen::Matrix<double, 6, 6> M;
   Eigen::Matrix<double, 6, 3> R;
   firstOrderEquations(ws, M, R);
   const Eigen::LDLT<Eigen::Matrix<double, 6, 6>> l6(M);
-  if (l6.info() != Eigen::Success || !l6.isPositive())
-    return true;
+  const Eigen::Matrix2d M2 = M.topLeftCorner<2, 2>();
+  const double det = M2.determinant();
+  if (l6.info() != Eigen::Success || !l6.isPositive() ||
+      !(det > 1e-12 * M2.trace() * M2.trace()))
+    return false;
   const Eigen::Matrix2d Minv_first =
       l6.solve(Eigen::Matrix<double, 6, 6>::Identity()).topLeftCorner<2, 2>();
   const double var = e2 / (2.0 * double(used) - 12.0);
   const double per_point = double(n) / double(std::max<std::size_t>(m, 1));
   const Eigen::Matrix3d Vf = shapeNoiseCovariance(Minv_first, var, per_point);
-  const Eigen::Matrix3d Vc = shapeNoiseCovariance(Minv_constant, var, per_point);
+  const Eigen::Matrix3d Vc = shapeNoiseCovariance(M2.inverse(), var, per_point);
   const double floor = 1e-6 / h_i;
-  Eigen::Matrix3d D = (1.0 + opt.scale_difference_floor) * Vf - Vc +
-                      floor * floor * Eigen::Matrix3d::Identity();
-  Eigen::LDLT<Eigen::Matrix3d> l(D);
-  if (l.info() != Eigen::Success || !l.isPositive()) {
-    D = opt.scale_difference_floor * Vf + floor * floor * Eigen::Matrix3d::Identity();
-    l.compute(D);
-  }
+  const Eigen::Matrix3d D = (1.0 + opt.scale_difference_floor) * Vf - Vc +
+                            floor * floor * Eigen::Matrix3d::Identity();
+  const Eigen::LDLT<Eigen::Matrix3d> l(D);
+  if (l.info() != Eigen::Success || !l.isPositive())
+    return false;
   const Eigen::Vector3d d(C(0, 0) - G(0, 0),
                           0.5 * (C(0, 1) + C(1, 0) - G(0, 1) - G(1, 0)),
                           C(1, 1) - G(1, 1));
@@ -1628,7 +1628,7 @@ firstOrderTensor(std::size_t m,
   if (!firstOrderFit(opt, ws, fit, C))
     return false;
   if (!(opt.first_order_threshold > 0.0) ||
-      firstOrderSignificant(constant.G, w_constant, C, ws, m, h_i, opt))
+      firstOrderSignificant(constant.G, C, ws, m, h_i, opt))
     return true;
   fit = constant;
   std::copy(w_constant.begin(), w_constant.end(), ws.w.begin());

@@ -75,6 +75,7 @@ struct ShapeErrors
 {
   double rel_rms;
   std::size_t estimated;
+  double normal_deg; ///< mean angle of the corrected normals to the input's
 };
 
 ShapeErrors
@@ -92,10 +93,22 @@ runShape(const std::string& shape,
   o.first_order = first_order;
   o.first_order_threshold = threshold;
   o.region_factor = region;
+  o.output_corrected_normals = true;
   est.setOptions(o);
   const auto out = estimate(toPcl(synth), est);
   EXPECT_TRUE(est.getReport().success) << est.getReport().message;
-  return {score(synth, out).rel_rms, est.getReport().estimated};
+  double angle = 0.0;
+  std::size_t counted = 0;
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    const Eigen::Vector3d a = out[i].getNormalVector3fMap().cast<double>();
+    if (!a.allFinite() || synth.points[i].truth.boundary)
+      continue;
+    angle += std::acos(std::min(1.0, a.normalized().dot(synth.points[i].normal)));
+    ++counted;
+  }
+  return {score(synth, out).rel_rms,
+          est.getReport().estimated,
+          counted ? angle / double(counted) * 180.0 / M_PI : 0.0};
 }
 
 } // namespace
@@ -180,10 +193,24 @@ TEST(FirstOrderTensor, DegenerateSamplesKeepTheConstantFit)
   EXPECT_EQ(fit.G, before.G);
   for (std::size_t s = 0; s < ws.size(); ++s)
     EXPECT_EQ(ws.w[s], 1.0);
-  // Fewer than 12 samples.
-  ws.ax.resize(5);
-  ws.ay.resize(5);
+  // Fewer than 12 samples, spread over the plane (10 pairs of 5 points,
+  // enough equations for the 6 unknowns of a row, too few to trust).
+  const auto spread = patchRegion(f, 5, 0.05);
+  locus::detail::buildSamples(spread,
+                              spread.size(),
+                              Eigen::Vector3d::UnitX(),
+                              Eigen::Vector3d::UnitY(),
+                              Eigen::Vector3d::UnitZ(),
+                              0.01,
+                              opt.geometric_floor,
+                              0,
+                              ws);
+  ASSERT_EQ(ws.size(), 10u);
+  ws.w.assign(ws.size(), 1.0);
+  ws.gm.assign(ws.size(), 1.0);
+  ws.r.assign(ws.size(), 0.0);
   EXPECT_FALSE(locus::detail::firstOrderFit(opt, ws, fit, C));
+  EXPECT_EQ(fit.G, before.G);
 }
 
 // Clean shapes with exact normals: most of the region's bias goes (measured
@@ -201,6 +228,14 @@ TEST(FirstOrderTensor, LessBiasOnCleanShapesWithExactNormals)
   EXPECT_LT(torus_first.rel_rms, 0.004);
   EXPECT_LT(torus_first.rel_rms, 0.4 * torus_constant.rel_rms);
   EXPECT_EQ(torus_first.estimated, torus_constant.estimated);
+  // The corrected normals predict each neighbour's normal with the tensor at
+  // the pair's midpoint: nearer the exact normals than the constant
+  // tensor's.
+  std::printf("[ measured ] torus corrected normals: constant %.4f deg, first order "
+              "%.4f deg\n",
+              torus_constant.normal_deg,
+              torus_first.normal_deg);
+  EXPECT_LT(torus_first.normal_deg, 0.5 * torus_constant.normal_deg);
   const auto helicoid = runShape("helicoid", 0.0, true, 2.0, true, 0.0);
   std::printf("[ measured ] default helicoid clean exact normals, first order at 2 "
               "h_i: %.4f (target 0.01)\n",

@@ -1173,11 +1173,13 @@ TEST(RobustCurvatureEstimation, EverySetterTakesEffect)
   EXPECT_GT(changed(three.out, selected.out), n / 10);
 
   // The first-order tensor changes the estimates where it is significant
-  // (828 of 2000 here), and everywhere without the test.
+  // (142 of 2000 on this noisy cloud: the constant estimate stays elsewhere),
+  // and everywhere without the test.
   const auto first = runWith(cloud, [](auto& e) { e.setFirstOrder(true); });
   EXPECT_TRUE(first.options.first_order);
   EXPECT_TRUE(first.report.success);
-  EXPECT_GT(changed(first.out, base.out), n / 10);
+  EXPECT_GT(changed(first.out, base.out), n / 40);
+  EXPECT_LT(changed(first.out, base.out), n / 2);
   const auto everywhere = runWith(cloud, [](auto& e) {
     auto o = e.getOptions();
     o.first_order = true;
