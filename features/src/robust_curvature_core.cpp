@@ -687,6 +687,42 @@ solveSampleEquation(const CurvatureWorkspace& ws,
 
 namespace {
 
+/// The Geman-McClure weights of the squared residuals `r2` at scale `sigma`
+/// (0 beyond `trim` sigma) into `ws.gm`, and times the geometric weights into
+/// `ws.w` (robustFit's and firstOrderFit's IRLS).
+void
+gemanMcClureWeights(
+    const double* r2, std::size_t n, double sigma, double trim, CurvatureWorkspace& ws)
+{
+  const double inv = 1.0 / sigma, trim2 = trim * trim;
+  const double* geo = ws.geo.data();
+  double* gms = ws.gm.data();
+  double* wts = ws.w.data();
+  for (std::size_t s = 0; s < n; ++s) {
+    const double x2 = r2[s] * inv * inv;
+    const double d = 1.0 + x2;
+    const double q = 2.0 / (d * d);
+    const double gm = x2 > trim2 ? 0.0 : q;
+    gms[s] = gm;
+    wts[s] = geo[s] * gm;
+  }
+}
+
+/// The floor of the IRLS scale: `sigma_floor` times the samples' mean |dn|
+/// (the normal component only in the three-row form; on clean data the
+/// median residual tends to zero).
+double
+scaleFloor(const RobustCurvatureOptions& opt, const CurvatureWorkspace& ws, bool three)
+{
+  const std::size_t n = ws.size();
+  double mean_dn = 0.0;
+  for (std::size_t s = 0; s < n; ++s)
+    mean_dn += std::sqrt(ws.bx[s] * ws.bx[s] + ws.by[s] * ws.by[s] +
+                         (three ? ws.bz[s] * ws.bz[s] : 0.0));
+  mean_dn /= static_cast<double>(std::max<std::size_t>(n, 1));
+  return std::max(opt.sigma_floor * mean_dn, std::numeric_limits<double>::min());
+}
+
 /// One IRLS sweep: the Geman-McClure weights of the squared residuals `r2`
 /// at scale `sigma` (0 beyond `trim` sigma), times the geometric weights,
 /// into `ws.gm`, `ws.w`, and the weighted normal equations. `(r2 / sigma) /
@@ -700,24 +736,14 @@ weighNormalEquations(const double* r2,
                      CurvatureWorkspace& ws,
                      NormalEquations& ne)
 {
-  const double inv = 1.0 / sigma, trim2 = trim * trim;
   const double* ax = ws.ax.data();
   const double* ay = ws.ay.data();
   const double* bx = ws.bx.data();
   const double* by = ws.by.data();
   const double* bz = ws.bz.data();
-  const double* geo = ws.geo.data();
-  double* gms = ws.gm.data();
-  double* wts = ws.w.data();
+  const double* wts = ws.w.data();
   // The weights first, in a loop of their own (no sums to carry).
-  for (std::size_t s = 0; s < n; ++s) {
-    const double x2 = r2[s] * inv * inv;
-    const double d = 1.0 + x2;
-    const double q = 2.0 / (d * d);
-    const double gm = x2 > trim2 ? 0.0 : q;
-    gms[s] = gm;
-    wts[s] = geo[s] * gm;
-  }
+  gemanMcClureWeights(r2, n, sigma, trim, ws);
   // Then the sums, two samples at a time in two fixed lanes (so the same for
   // any thread count), the odd last one after.
   using A2 = Eigen::Array2d;
@@ -773,15 +799,7 @@ robustFit(const Eigen::Matrix<double, 3, 2>& initial,
   ws.gm.resize(n);
   ws.scratch.resize(n);
   const bool three = opt.sample_equation == SampleEquation::ThreeRow;
-  // Scale floor: relative to the typical (mean) normal variation of the
-  // samples.
-  double mean_dn = 0.0;
-  for (std::size_t s = 0; s < n; ++s)
-    mean_dn += std::sqrt(ws.bx[s] * ws.bx[s] + ws.by[s] * ws.by[s] +
-                         (three ? ws.bz[s] * ws.bz[s] : 0.0));
-  mean_dn /= static_cast<double>(std::max<std::size_t>(n, 1));
-  const double sigma_floor =
-      std::max(opt.sigma_floor * mean_dn, std::numeric_limits<double>::min());
+  const double sigma_floor = scaleFloor(opt, ws, three);
   Eigen::Matrix2d S_old = shapeOperator(fit.G);
   bool have_weights = false;
   double previous_median = median_hint;
@@ -860,9 +878,13 @@ firstOrderEquations(const CurvatureWorkspace& ws,
   }
 }
 
-/// Squared residual norms |b - C phi|^2 of every sample into `r2`.
+/// Squared residual norms |b - C phi|^2 of every sample into `r2`, over the
+/// first `rows` rows (3: the IRLS's three-row norm; 2: the tangent part).
 void
-firstOrderResiduals(const FirstOrderTensor& C, const CurvatureWorkspace& ws, double* r2)
+firstOrderResiduals(const FirstOrderTensor& C,
+                    const CurvatureWorkspace& ws,
+                    int rows,
+                    double* r2)
 {
   // Per row: the tensor's two columns at the midpoint, (g0 + mu gu + mv gv).
   double c[3][6];
@@ -873,7 +895,7 @@ firstOrderResiduals(const FirstOrderTensor& C, const CurvatureWorkspace& ws, dou
     const double x = ws.ax[s], y = ws.ay[s], mu = ws.cu[s], mv = ws.cv[s];
     const double b[3] = {ws.bx[s], ws.by[s], ws.bz[s]};
     double sum = 0.0;
-    for (int i = 0; i < 3; ++i) {
+    for (int i = 0; i < rows; ++i) {
       const double a = c[i][0] + mu * c[i][2] + mv * c[i][4];
       const double d = c[i][1] + mu * c[i][3] + mv * c[i][5];
       const double e = b[i] - (a * x + d * y);
@@ -912,7 +934,8 @@ bool
 firstOrderFit(const RobustCurvatureOptions& opt,
               CurvatureWorkspace& ws,
               FitResult& fit,
-              FirstOrderTensor& C)
+              FirstOrderTensor& C,
+              Eigen::Matrix<double, 6, 6>* normal_matrix)
 {
   const std::size_t n = ws.size();
   if (n < 12)
@@ -925,12 +948,7 @@ firstOrderFit(const RobustCurvatureOptions& opt,
     ws.cu[s] = 0.5 * (ws.qx[ws.pj[s]] + ws.qx[ws.pk[s]]);
     ws.cv[s] = 0.5 * (ws.qy[ws.pj[s]] + ws.qy[ws.pk[s]]);
   }
-  double mean_dn = 0.0; // the scale floor as robustFit's
-  for (std::size_t s = 0; s < n; ++s)
-    mean_dn +=
-        std::sqrt(ws.bx[s] * ws.bx[s] + ws.by[s] * ws.by[s] + ws.bz[s] * ws.bz[s]);
-  const double sigma_floor = std::max(opt.sigma_floor * mean_dn / double(n),
-                                      std::numeric_limits<double>::min());
+  const double sigma_floor = scaleFloor(opt, ws, true);
   FirstOrderTensor cur = FirstOrderTensor::Zero();
   cur.leftCols<2>() = fit.G;
   // The constant fit's weights, then those of the last solve that succeeded.
@@ -939,19 +957,13 @@ firstOrderFit(const RobustCurvatureOptions& opt,
   gm_kept.assign(ws.gm.begin(), ws.gm.end());
   Eigen::Matrix2d S_old = shapeOperator(fit.G);
   double median = fit.sigma / 1.4826, sigma = fit.sigma;
-  const double inv_trim2 = opt.trim * opt.trim;
   int iterations = 0;
   bool solved = false;
   for (int it = 0; it < std::max(opt.max_iterations, 1); ++it) {
-    firstOrderResiduals(cur, ws, ws.r.data());
+    firstOrderResiduals(cur, ws, 3, ws.r.data());
     median = medianRootNear(ws.r.data(), n, median, 0.2, ws.scratch);
     const double sigma_it = std::max(1.4826 * median, sigma_floor);
-    for (std::size_t s = 0; s < n; ++s) {
-      const double x2 = (ws.r[s] / sigma_it) / sigma_it;
-      const double d = 1.0 + x2;
-      ws.gm[s] = x2 > inv_trim2 ? 0.0 : 2.0 / (d * d);
-      ws.w[s] = ws.geo[s] * ws.gm[s];
-    }
+    gemanMcClureWeights(ws.r.data(), n, sigma_it, opt.trim, ws);
     Eigen::Matrix<double, 6, 6> M;
     Eigen::Matrix<double, 6, 3> R;
     firstOrderEquations(ws, M, R);
@@ -961,6 +973,8 @@ firstOrderFit(const RobustCurvatureOptions& opt,
     solved = true;
     cur = next;
     sigma = sigma_it;
+    if (normal_matrix)
+      *normal_matrix = M;
     iterations = it + 1;
     w_kept.assign(ws.w.begin(), ws.w.end());
     gm_kept.assign(ws.gm.begin(), ws.gm.end());
@@ -1335,43 +1349,35 @@ noiseCovariance(const Rung& r, double var)
 }
 
 /// \brief RobustCurvatureOptions::first_order_threshold: the first-order fit
-/// `C` (its final weights in `ws`) is kept when its centre tensor moved from
-/// the constant fit `G` by more than the threshold allows, as a Wald
-/// statistic against the variance of the difference of the two nested
-/// estimates under noise alone. At the first-order fit's weights that is
-/// `V_first - V_constant` exactly (the constant model's columns are the
-/// first two of the first-order one: the inverse of the whole normal matrix
-/// against the inverse of its leading block), plus a share
-/// `scale_difference_floor` of `V_first`; the noise is pooled from the
+/// `C` (its final weights in `ws`, its normal matrix at them `M`) is kept when its
+/// centre tensor moved from the constant fit `G` by more than the threshold allows, as
+/// a Wald statistic against the variance of the difference of the two nested estimates
+/// under noise alone. At the first-order fit's weights that is `V_first - V_constant`
+/// exactly (the constant model's columns are the first two of the first-order one: the
+/// inverse of the whole normal matrix against the inverse of its leading block), plus a
+/// share `scale_difference_floor` of `V_first`; the noise is pooled from the
 /// first-order residuals (the less biased of the two). False (the constant
 /// estimate stays) when there is no variance to test against.
 bool
 firstOrderSignificant(const Eigen::Matrix<double, 3, 2>& G,
                       const FirstOrderTensor& C,
-                      const CurvatureWorkspace& ws,
+                      const Eigen::Matrix<double, 6, 6>& M,
+                      CurvatureWorkspace& ws,
                       std::size_t m,
                       double h_i,
                       const RobustCurvatureOptions& opt)
 {
   const std::size_t n = ws.size();
+  firstOrderResiduals(C, ws, 2, ws.scratch.data()); // the tangent rows' misfit
   double e2 = 0.0;
   std::size_t used = 0;
-  for (std::size_t k = 0; k < n; ++k) {
-    const double wf = ws.w[k];
-    if (!(wf > 0.0))
-      continue;
-    const double x = ws.ax[k], y = ws.ay[k], mu = ws.cu[k], mv = ws.cv[k];
-    Eigen::Matrix<double, 6, 1> phi;
-    phi << x, y, mu * x, mu * y, mv * x, mv * y;
-    const Eigen::Vector3d e = Eigen::Vector3d(ws.bx[k], ws.by[k], ws.bz[k]) - C * phi;
-    e2 += wf * (e.x() * e.x() + e.y() * e.y());
-    ++used;
-  }
+  for (std::size_t k = 0; k < n; ++k)
+    if (ws.w[k] > 0.0) {
+      e2 += ws.w[k] * ws.scratch[k];
+      ++used;
+    }
   if (used < 12)
     return false; // too few samples for a variance of 12 unknowns
-  Eigen::Matrix<double, 6, 6> M;
-  Eigen::Matrix<double, 6, 3> R;
-  firstOrderEquations(ws, M, R);
   const Eigen::LDLT<Eigen::Matrix<double, 6, 6>> l6(M);
   const Eigen::Matrix2d M2 = M.topLeftCorner<2, 2>();
   const double det = M2.determinant();
@@ -1625,10 +1631,11 @@ firstOrderTensor(std::size_t m,
     w_constant.assign(ws.w.begin(), ws.w.end());
     gm_constant.assign(ws.gm.begin(), ws.gm.end());
   }
-  if (!firstOrderFit(opt, ws, fit, C))
+  Eigen::Matrix<double, 6, 6> M;
+  if (!firstOrderFit(opt, ws, fit, C, &M))
     return false;
   if (!(opt.first_order_threshold > 0.0) ||
-      firstOrderSignificant(constant.G, C, ws, m, h_i, opt))
+      firstOrderSignificant(constant.G, C, M, ws, m, h_i, opt))
     return true;
   fit = constant;
   std::copy(w_constant.begin(), w_constant.end(), ws.w.begin());

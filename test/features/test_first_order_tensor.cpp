@@ -163,6 +163,23 @@ TEST(FirstOrderTensor, NearlyExactOnACubicHeightField)
 TEST(FirstOrderTensor, DegenerateSamplesKeepTheConstantFit)
 {
   const CubicPatch f;
+  const locus::RobustCurvatureOptions opt;
+  locus::detail::CurvatureWorkspace ws;
+  // Every pair of `points` as samples in the patch's frame, unit weights.
+  const auto samplesOf = [&](const std::vector<locus::detail::Neighbour>& points) {
+    locus::detail::buildSamples(points,
+                                points.size(),
+                                Eigen::Vector3d::UnitX(),
+                                Eigen::Vector3d::UnitY(),
+                                Eigen::Vector3d::UnitZ(),
+                                0.01,
+                                opt.geometric_floor,
+                                0,
+                                ws);
+    ws.w.assign(ws.size(), 1.0);
+    ws.gm.assign(ws.size(), 1.0);
+    ws.r.assign(ws.size(), 0.0);
+  };
   std::vector<locus::detail::Neighbour> line;
   line.push_back({Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitZ(), 0u});
   for (int k = 1; k <= 12; ++k) {
@@ -170,23 +187,10 @@ TEST(FirstOrderTensor, DegenerateSamplesKeepTheConstantFit)
     const double x = 0.004 * k;
     line.push_back({f.point(x, 0.0), f.normal(x, 0.0), static_cast<std::uint32_t>(k)});
   }
-  locus::RobustCurvatureOptions opt;
-  locus::detail::CurvatureWorkspace ws;
-  locus::detail::buildSamples(line,
-                              line.size(),
-                              Eigen::Vector3d::UnitX(),
-                              Eigen::Vector3d::UnitY(),
-                              Eigen::Vector3d::UnitZ(),
-                              0.01,
-                              opt.geometric_floor,
-                              0,
-                              ws);
+  samplesOf(line);
   locus::detail::FitResult fit;
   fit.ok = true;
   fit.G.setConstant(0.5);
-  ws.w.assign(ws.size(), 1.0);
-  ws.gm.assign(ws.size(), 1.0);
-  ws.r.assign(ws.size(), 0.0);
   const locus::detail::FitResult before = fit;
   locus::detail::FirstOrderTensor C;
   EXPECT_FALSE(locus::detail::firstOrderFit(opt, ws, fit, C));
@@ -195,20 +199,8 @@ TEST(FirstOrderTensor, DegenerateSamplesKeepTheConstantFit)
     EXPECT_EQ(ws.w[s], 1.0);
   // Fewer than 12 samples, spread over the plane (10 pairs of 5 points,
   // enough equations for the 6 unknowns of a row, too few to trust).
-  const auto spread = patchRegion(f, 5, 0.05);
-  locus::detail::buildSamples(spread,
-                              spread.size(),
-                              Eigen::Vector3d::UnitX(),
-                              Eigen::Vector3d::UnitY(),
-                              Eigen::Vector3d::UnitZ(),
-                              0.01,
-                              opt.geometric_floor,
-                              0,
-                              ws);
+  samplesOf(patchRegion(f, 5, 0.05));
   ASSERT_EQ(ws.size(), 10u);
-  ws.w.assign(ws.size(), 1.0);
-  ws.gm.assign(ws.size(), 1.0);
-  ws.r.assign(ws.size(), 0.0);
   EXPECT_FALSE(locus::detail::firstOrderFit(opt, ws, fit, C));
   EXPECT_EQ(fit.G, before.G);
 }

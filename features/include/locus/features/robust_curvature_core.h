@@ -166,11 +166,13 @@ using FirstOrderTensor = Eigen::Matrix<double, 3, 6>;
 /// holds the centre tensor, scale, confidence and iterations, `ws.w` and
 /// `ws.gm` its final weights, and `C` the whole model; false (and `fit`, `ws`
 /// unchanged in meaning) when the first-order system is degenerate (the
-/// midpoints do not span the plane).
+/// midpoints do not span the plane). `normal_matrix`, when given, receives
+/// the 6x6 normal matrix at the final weights.
 LOCUS_EXPORTS bool firstOrderFit(const RobustCurvatureOptions& opt,
                                  CurvatureWorkspace& ws,
                                  FitResult& fit,
-                                 FirstOrderTensor& C);
+                                 FirstOrderTensor& C,
+                                 Eigen::Matrix<double, 6, 6>* normal_matrix = nullptr);
 
 /// \brief Least squares (weights `w`, or all 1 when null) of the sample
 /// equation over the samples in `ws`; false when the system is degenerate.
