@@ -68,6 +68,12 @@ target_link_libraries(curvature_speed PRIVATE locus::features locus::synth
 locus_set_warnings(curvature_speed)
 
 # outlier_accuracy: IRLSOutlierRemoval against PCL SOR and ROR (best of a sweep).
+# lbfgs_heap: Ceres' own time per L-BFGS iteration with and without the heap
+# tuning of a large solve.
+add_executable(lbfgs_heap lbfgs_heap.cpp)
+target_link_libraries(lbfgs_heap PRIVATE locus::common benchmark::benchmark)
+locus_set_warnings(lbfgs_heap)
+
 add_executable(outlier_accuracy outlier_accuracy.cpp)
 target_link_libraries(outlier_accuracy PRIVATE locus::filters locus::synth)
 locus_set_warnings(outlier_accuracy)

@@ -8,7 +8,7 @@ target_link_libraries(locus_test_support PUBLIC locus::features locus::synth GTe
 locus_set_warnings(locus_test_support)
 
 locus_add_test(test_point_types SOURCES common/test_point_types.cpp common/test_stage_common.cpp
-               common/test_fast_kd_tree.cpp
+               common/test_fast_kd_tree.cpp common/test_lbfgs.cpp
                DEPENDS locus::common LABELS common)
 locus_add_test(test_io SOURCES io/test_io.cpp io/test_formats.cpp io/test_polyline_io.cpp
                DEPENDS locus::io dxflib::dxflib VTK::IOLegacy VTK::CommonDataModel

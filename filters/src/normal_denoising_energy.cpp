@@ -500,6 +500,8 @@ struct TriangleColumns
   std::vector<double> ax, ay, az, bx, by, bz, nx, ny, nz, sign, weight;
   std::vector<double> len, energy, gax, gay, gaz, gbx, gby, gbz;
   std::vector<double> sax, say, saz, sbx, sby, sbz;
+  /// Per slot: its point relative to the centre, now and at the start.
+  std::vector<Eigen::Vector3d> rel, start_rel;
   void resize(std::size_t m)
   {
     for (auto* v : {&sax,    &say, &saz, &sbx, &sby, &sbz, &ax,   &ay,     &az,
@@ -657,18 +659,27 @@ NormalDenoisingEnergy::centreTerms(std::size_t c,
   const Eigen::Vector3d& p0 = start_[slots_[s0]];
   const bool carry = transport_ && frames_[c].curved;
   col.resize(m);
+  // Each slot's point relative to the centre once (a slot is a corner of
+  // several triangles); carried targets from the starting positions, as the
+  // fan's directions were taken.
+  col.rel.resize(ns);
+  col.start_rel.resize(carry ? ns : 0);
+  for (std::size_t k = 0; k < ns; ++k) {
+    col.rel[k] = current_[slots_[s0 + k]] - p;
+    if (carry)
+      col.start_rel[k] = start_[slots_[s0 + k]] - p0;
+  }
   for (std::size_t k = 0; k < m; ++k) {
     const DenoisingTriangle& tri = triangles_[t0 + k];
     const Eigen::Vector3d& n = tri.face ? second_normals_[c] : normals_[c];
     if (carry) {
-      // From the starting positions, as the fan's directions were taken.
-      const Eigen::Vector3d sa = start_[slots_[s0 + tri.j]] - p0;
-      const Eigen::Vector3d sb = start_[slots_[s0 + tri.k]] - p0;
+      const Eigen::Vector3d& sa = col.start_rel[tri.j];
+      const Eigen::Vector3d& sb = col.start_rel[tri.k];
       col.sax[k] = sa.x(), col.say[k] = sa.y(), col.saz[k] = sa.z();
       col.sbx[k] = sb.x(), col.sby[k] = sb.y(), col.sbz[k] = sb.z();
     }
-    const Eigen::Vector3d a = current_[slots_[s0 + tri.j]] - p;
-    const Eigen::Vector3d b = current_[slots_[s0 + tri.k]] - p;
+    const Eigen::Vector3d& a = col.rel[tri.j];
+    const Eigen::Vector3d& b = col.rel[tri.k];
     col.ax[k] = a.x(), col.ay[k] = a.y(), col.az[k] = a.z();
     col.bx[k] = b.x(), col.by[k] = b.y(), col.bz[k] = b.z();
     col.nx[k] = n.x(), col.ny[k] = n.y(), col.nz[k] = n.z();

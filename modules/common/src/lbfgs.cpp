@@ -7,9 +7,27 @@
 #include <ceres/iteration_callback.h>
 
 #include <algorithm>
+#include <atomic>
+#include <cstddef>
+#include <limits>
 #include <memory>
 
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
+
 namespace locus {
+
+namespace {
+std::atomic<bool> g_heap_tuning{true};
+} // namespace
+
+void
+setLargeSolveHeapTuning(bool on)
+{
+  g_heap_tuning.store(on);
+}
+
 namespace detail {
 
 namespace {
@@ -54,6 +72,52 @@ private:
   int cap_;
 };
 
+/// glibc's heap during one large solve (lbfgs.h, setLargeSolveHeapTuning):
+/// Ceres allocates its line search's vectors (8 bytes per parameter each)
+/// afresh in every iteration; with glibc's default thresholds they are
+/// mapped, or trimmed from the top of the heap once freed, and faulted in
+/// again each time (measured: 70% of a 3M-parameter solve's time in the
+/// kernel). During the solve every block comes from the heap and nothing is
+/// trimmed (the peak is the solve's own either way: freed blocks are reused);
+/// after it the free memory goes back to the system (malloc_trim) and the
+/// thresholds are left where glibc's own adjustment ends (32 MB and 64 MB).
+class LargeSolveHeap
+{
+public:
+  explicit LargeSolveHeap(int parameters)
+  {
+#if defined(__GLIBC__)
+    const std::size_t bytes = sizeof(double) * static_cast<std::size_t>(parameters);
+    if (!g_heap_tuning.load() || bytes < kMinBytes)
+      return;
+    active_ = true;
+    mallopt(M_MMAP_THRESHOLD, kDuringSolve);
+    mallopt(M_TRIM_THRESHOLD, kDuringSolve);
+#else
+    (void)parameters;
+#endif
+  }
+  ~LargeSolveHeap()
+  {
+#if defined(__GLIBC__)
+    if (!active_)
+      return;
+    malloc_trim(0);
+    mallopt(M_MMAP_THRESHOLD, static_cast<int>(kMmapCeiling));
+    mallopt(M_TRIM_THRESHOLD, static_cast<int>(kTrimCeiling));
+#endif
+  }
+  LargeSolveHeap(const LargeSolveHeap&) = delete;
+  LargeSolveHeap& operator=(const LargeSolveHeap&) = delete;
+
+private:
+  static constexpr std::size_t kMinBytes = std::size_t{1} << 20;
+  static constexpr std::size_t kMmapCeiling = std::size_t{32} << 20;
+  static constexpr std::size_t kTrimCeiling = std::size_t{64} << 20;
+  static constexpr int kDuringSolve = std::numeric_limits<int>::max();
+  bool active_{false};
+};
+
 } // namespace
 
 LbfgsResult
@@ -90,7 +154,10 @@ minimizeLbfgs(int parameters,
   ceres::GradientProblem problem(new Energy(parameters, evaluate));
   ceres::GradientProblemSolver::Summary summary;
   const std::vector<double> x0 = x;
-  ceres::Solve(o, problem, x.data(), &summary);
+  {
+    const LargeSolveHeap heap(parameters);
+    ceres::Solve(o, problem, x.data(), &summary);
+  }
   result.cancelled = forwarder && forwarder->cancelled;
   result.usable = summary.IsSolutionUsable() && !result.cancelled;
   if (!result.usable && !(result.cancelled && settings.keep_partial_on_cancel))
