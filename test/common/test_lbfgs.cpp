@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <cstddef>
+#include <thread>
 #include <vector>
 
 namespace {
@@ -68,4 +69,17 @@ TEST(Lbfgs, HeapTuningKeepsTheResult)
   solve(300000, true, first);
   solve(300000, true, again);
   EXPECT_EQ(first, again);
+}
+
+TEST(Lbfgs, ConcurrentTunedSolvesKeepTheResult)
+{
+  // Two large solves at once: the first to end must not end the other's
+  // tuning in a way that changes anything but time.
+  std::vector<double> alone, a, b;
+  solve(300000, true, alone);
+  std::thread other([&] { solve(300000, true, a); });
+  solve(300000, true, b);
+  other.join();
+  EXPECT_EQ(a, alone);
+  EXPECT_EQ(b, alone);
 }

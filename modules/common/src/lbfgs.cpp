@@ -11,6 +11,7 @@
 #include <cstddef>
 #include <limits>
 #include <memory>
+#include <mutex>
 
 #if defined(__GLIBC__)
 #include <malloc.h>
@@ -76,8 +77,8 @@ private:
 /// Ceres allocates its line search's vectors (8 bytes per parameter each)
 /// afresh in every iteration; with glibc's default thresholds they are
 /// mapped, or trimmed from the top of the heap once freed, and faulted in
-/// again each time (measured: 70% of a 3M-parameter solve's time in the
-/// kernel). During the solve every block comes from the heap and nothing is
+/// again each time (bench/lbfgs_heap: a bare 3M-parameter solve 31.6 s,
+/// 9.3 s without). During the solve every block comes from the heap and nothing is
 /// trimmed (the peak is the solve's own either way: freed blocks are reused);
 /// after it the free memory goes back to the system (malloc_trim) and the
 /// thresholds are left where glibc's own adjustment ends (32 MB and 64 MB).
@@ -91,8 +92,11 @@ public:
     if (!g_heap_tuning.load() || bytes < kMinBytes)
       return;
     active_ = true;
-    mallopt(M_MMAP_THRESHOLD, kDuringSolve);
-    mallopt(M_TRIM_THRESHOLD, kDuringSolve);
+    const std::lock_guard<std::mutex> lock(mutex());
+    if (count()++ == 0) {
+      mallopt(M_MMAP_THRESHOLD, kDuringSolve);
+      mallopt(M_TRIM_THRESHOLD, kDuringSolve);
+    }
 #else
     (void)parameters;
 #endif
@@ -101,6 +105,10 @@ public:
   {
 #if defined(__GLIBC__)
     if (!active_)
+      return;
+    // The last of concurrent solves ends the tuning.
+    const std::lock_guard<std::mutex> lock(mutex());
+    if (--count() > 0)
       return;
     malloc_trim(0);
     mallopt(M_MMAP_THRESHOLD, static_cast<int>(kMmapCeiling));
@@ -111,6 +119,16 @@ public:
   LargeSolveHeap& operator=(const LargeSolveHeap&) = delete;
 
 private:
+  static std::mutex& mutex()
+  {
+    static std::mutex m;
+    return m;
+  }
+  static int& count()
+  {
+    static int running = 0;
+    return running;
+  }
   static constexpr std::size_t kMinBytes = std::size_t{1} << 20;
   static constexpr std::size_t kMmapCeiling = std::size_t{32} << 20;
   static constexpr std::size_t kTrimCeiling = std::size_t{64} << 20;

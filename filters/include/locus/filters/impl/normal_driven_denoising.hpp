@@ -225,9 +225,15 @@ NormalDrivenDenoising<PointT>::runRound(Working& work,
         zone_seeds,
         trial);
   };
-  if (round == 0 && zones)
-    work.seeds = makeEnergy({}, true).coherentEdgePoints(
-        *model, crease.zone_angle, crease.zone_support);
+  if (round == 0 && zones) {
+    const detail::NormalDenoisingEnergy trial = makeEnergy({}, true);
+    work.seeds =
+        trial.coherentEdgePoints(*model, crease.zone_angle, crease.zone_support);
+    // The trial estimated the noise scale on the same points, model and
+    // targets as the energy would again: it is given, not estimated twice.
+    if (!(round_options.noise_scale > 0) && trial.noiseScale() > 0)
+      round_options.noise_scale = trial.noiseScale();
+  }
   const detail::NormalDenoisingEnergy energy = makeEnergy(work.seeds, false);
   std::function<bool(double)> progress;
   if (progress_)

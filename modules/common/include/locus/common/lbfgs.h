@@ -16,14 +16,15 @@ namespace locus {
 /// glibc's heap while it runs (default on; process-wide, thread-safe).
 ///
 /// Ceres allocates the line search's vectors afresh in every iteration; with
-/// glibc's default thresholds each one is mapped (or trimmed) and faulted in
-/// again, which cost 70% of a 3M-parameter solve (1M points denoised) in the
-/// kernel. While such a solve runs, `mallopt` keeps every block in the heap
-/// and trims nothing (`M_MMAP_THRESHOLD` and `M_TRIM_THRESHOLD` at INT_MAX;
-/// freed blocks are reused, so the peak stays the solve's own); after it,
-/// `malloc_trim(0)` returns the free memory and the two thresholds are left at
-/// 32 MB and 64 MB, where glibc's own adjustment ends. Turn it off when the
-/// host program sets its own allocator policy. Nothing happens without glibc.
+/// glibc's default thresholds each one is mapped (or trimmed) and faulted in again:
+/// a bare 3M-parameter solve (the denoiser's on 1M points) took 31.6 s instead of
+/// 9.3 s (bench/lbfgs_heap). While such a solve runs, `mallopt` keeps every block
+/// in the heap and trims nothing (`M_MMAP_THRESHOLD` and `M_TRIM_THRESHOLD` at
+/// INT_MAX; freed blocks are reused, so the peak stays the solve's own); after it,
+/// `malloc_trim(0)` returns the free memory and the two thresholds are left at 32
+/// MB and 64 MB, where glibc's own adjustment ends (with concurrent solves, once
+/// the last one ends). Turn it off when the host program sets its own allocator
+/// policy. Nothing happens without glibc.
 LOCUS_EXPORTS void setLargeSolveHeapTuning(bool on);
 
 namespace detail {
