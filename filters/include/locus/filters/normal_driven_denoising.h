@@ -23,6 +23,11 @@
 
 namespace locus {
 
+namespace detail {
+class NormalDenoisingEnergy; // normal_denoising_energy.h
+struct LbfgsResult;          // lbfgs.h
+} // namespace detail
+
 /// \brief What the last NormalDrivenDenoising::filter() did.
 struct DenoisingReport : StageStatus
 {
@@ -207,6 +212,13 @@ private:
   bool runRound(Working& work, CurvatureModel::ConstPtr& model, int round, int rounds);
   /// Keeps the last round's model (round `round`), renumbered to the input's
   /// order.
+  /// The report and edge mask after outer round `round`.
+  void recordRound(const Working& work,
+                   const detail::NormalDenoisingEnergy& energy,
+                   const detail::LbfgsResult& result,
+                   int round,
+                   std::size_t fixed,
+                   double h);
   void lastModel(const Working& work, const CurvatureModel::ConstPtr& model, int round);
   /// The moved points and their target normals into `output`.
   void writeOutput(const Working& work, PointCloud& output) const;

@@ -278,26 +278,9 @@ NormalDrivenDenoising<PointT>::runRound(Working& work,
       q.getVector3fMap() = work.positions[i].template cast<float>();
       work.positions[i] = q.getVector3fMap().template cast<double>();
     }
-  if (round == 0) {
-    report_.initial_energy = result.initial_energy;
+  if (round == 0)
     work.first_noise_scale = energy.noiseScale();
-    report_.noise_scale = energy.noiseScale();
-  }
-  report_.final_energy = result.final_energy;
-  report_.iterations += result.iterations;
-  report_.outer_iterations = round + 1;
-  report_.solver_summary +=
-      "outer iteration " + std::to_string(round + 1) + ": " + result.summary + "\n";
-  report_.triangles = energy.numTriangles();
-  report_.retargeted = energy.numRetargeted();
-  report_.edge_points = energy.numEdgePoints();
-  report_.zone_points = energy.numZonePoints();
-  report_.fixed_points = n - n_free;
-  report_.spacing = h;
-  const std::vector<std::uint8_t> edge = energy.edgePointMask();
-  edge_mask_.assign(edge.size(), 0);
-  for (std::size_t k = 0; k < edge.size() && k < n; ++k)
-    edge_mask_[work.order[k]] = edge[k];
+  recordRound(work, energy, result, round, n - n_free, h);
   work.targets = energy.targetNormals();
   work.seeds = coherent;
   if (round + 1 == rounds)
@@ -313,6 +296,37 @@ NormalDrivenDenoising<PointT>::runRound(Working& work,
     model.reset();
   }
   return true;
+}
+
+template <typename PointT>
+void
+NormalDrivenDenoising<PointT>::recordRound(const Working& work,
+                                           const detail::NormalDenoisingEnergy& energy,
+                                           const detail::LbfgsResult& result,
+                                           int round,
+                                           std::size_t fixed,
+                                           double h)
+{
+  if (round == 0) {
+    report_.initial_energy = result.initial_energy;
+    report_.noise_scale = energy.noiseScale();
+  }
+  report_.final_energy = result.final_energy;
+  report_.iterations += result.iterations;
+  report_.outer_iterations = round + 1;
+  report_.solver_summary +=
+      "outer iteration " + std::to_string(round + 1) + ": " + result.summary + "\n";
+  report_.triangles = energy.numTriangles();
+  report_.retargeted = energy.numRetargeted();
+  report_.edge_points = energy.numEdgePoints();
+  report_.zone_points = energy.numZonePoints();
+  report_.fixed_points = fixed;
+  report_.spacing = h;
+  // The edge mask in the input's order.
+  const std::vector<std::uint8_t> edge = energy.edgePointMask();
+  edge_mask_.assign(edge.size(), 0);
+  for (std::size_t k = 0; k < edge.size() && k < work.order.size(); ++k)
+    edge_mask_[work.order[k]] = edge[k];
 }
 
 template <typename PointT>
