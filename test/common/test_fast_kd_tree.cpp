@@ -10,6 +10,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -101,6 +102,59 @@ TEST(FastKdTree, GivesPclKdTreesNeighboursExactly)
     for (double r : {0.0, 0.05, 0.0500001, 0.12, 0.5})
       for (unsigned int max_nn : {0u, 1u, 7u, 40u, 100000u})
         expectSameRadius(fast, pcl_tree, *cloud, r, max_nn);
+  }
+}
+
+// nearestWithin against the bounded radius search: the same count and the
+// same cut (largest distance kept), and the same points strictly nearer than
+// the cut (which of those tied at it are kept may differ), on the awkward
+// cloud (lattice ties, duplicates), with bounds that force several cuts of
+// its buffer, none, and none needed; on an index subset too.
+TEST(FastKdTree, NearestWithinKeepsTheNearestUpToTiesAtTheCut)
+{
+  const Cloud::Ptr cloud = awkwardCloud();
+  pcl::IndicesPtr subset(new pcl::Indices);
+  for (std::size_t i = 0; i < cloud->size(); i += 2)
+    subset->push_back(static_cast<pcl::index_t>(i));
+  for (const pcl::IndicesConstPtr& indices :
+       std::vector<pcl::IndicesConstPtr>{pcl::IndicesConstPtr(), subset}) {
+    locus::FastKdTree<pcl::PointNormal> fast(false);
+    fast.setInputCloud(cloud, indices);
+    pcl::Indices ia, ib;
+    std::vector<float> da, db;
+    const auto nearer = [](const pcl::Indices& i, const std::vector<float>& d, float cut) {
+      std::vector<pcl::index_t> out;
+      for (std::size_t k = 0; k < i.size(); ++k)
+        if (d[k] < cut)
+          out.push_back(i[k]);
+      std::sort(out.begin(), out.end());
+      return out;
+    };
+    for (double r : {0.0, 0.05, 0.12, 0.5, 3.0})
+      for (unsigned int max_nn : {0u, 1u, 7u, 40u, 300u, 5000u}) {
+        for (std::size_t q = 0; q < cloud->size(); q += 5) {
+          const auto& p = (*cloud)[q];
+          if (!std::isfinite(p.y))
+            continue;
+          const int na = fast.nearestWithin(p, r, max_nn, ia, da);
+          const int nb = fast.radiusSearch(p, r, ib, db, max_nn);
+          ASSERT_EQ(na, nb) << "r = " << r << ", max_nn = " << max_nn;
+          ASSERT_EQ(ia.size(), da.size());
+          if (na == 0)
+            continue;
+          const float cut_a = *std::max_element(da.begin(), da.end());
+          const float cut_b = *std::max_element(db.begin(), db.end());
+          ASSERT_EQ(cut_a, cut_b);
+          ASSERT_EQ(nearer(ia, da, cut_a), nearer(ib, db, cut_b));
+          if (max_nn == 0 || static_cast<std::size_t>(nb) < max_nn) {
+            // Every point within the radius: the same set.
+            std::vector<pcl::index_t> sa(ia.begin(), ia.end()), sb(ib.begin(), ib.end());
+            std::sort(sa.begin(), sa.end());
+            std::sort(sb.begin(), sb.end());
+            ASSERT_EQ(sa, sb);
+          }
+        }
+      }
   }
 }
 

@@ -14,15 +14,76 @@ namespace detail {
 
 using FlannTree = flann::KDTreeSingleIndex<flann::L2_Simple<float>>;
 
+namespace {
+
+/// \brief The nearest `capacity` points below a squared radius, kept in a
+/// buffer of twice the capacity that is cut back to the nearest `capacity`
+/// (std::nth_element) when it fills, instead of FLANN's heap
+/// (KNNRadiusResultSet), whose every insertion costs log(capacity) sift
+/// steps. The same points but for those tied at the largest distance kept
+/// (which of them is kept is unspecified); the cut, the largest distance
+/// kept, is the same.
+class NearestWithinSet : public flann::ResultSet<float>
+{
+public:
+  using Entry = flann::DistanceIndex<float>;
+
+  NearestWithinSet(float radius2, std::size_t capacity, std::vector<Entry>& buffer) :
+      worst_(radius2), capacity_(capacity), buffer_(buffer)
+  {
+    buffer_.clear();
+    buffer_.reserve(2 * capacity_);
+  }
+
+  bool full() const override { return true; }
+  float worstDist() const override { return worst_; }
+  void addPoint(float dist, std::size_t index) override
+  {
+    if (dist >= worst_)
+      return;
+    buffer_.emplace_back(dist, index);
+    if (buffer_.size() >= 2 * capacity_)
+      cut();
+  }
+
+  /// Cuts the buffer to the nearest `capacity` (if it holds more).
+  void cut()
+  {
+    if (buffer_.size() <= capacity_)
+      return;
+    const auto kth = buffer_.begin() + static_cast<std::ptrdiff_t>(capacity_ - 1);
+    std::nth_element(buffer_.begin(), kth, buffer_.end(), [](const Entry& a, const Entry& b) {
+      return a.dist_ < b.dist_;
+    });
+    buffer_.erase(kth + 1, buffer_.end());
+    worst_ = kth->dist_;
+  }
+
+  std::size_t size() const { return buffer_.size(); }
+  /// The first `n` entries (after cut()): rows and squared distances.
+  void copy(std::size_t* rows, float* dists, std::size_t n, bool /*sorted*/)
+  {
+    for (std::size_t r = 0; r < n; ++r) {
+      rows[r] = buffer_[r].index_;
+      dists[r] = buffer_[r].dist_;
+    }
+  }
+
+private:
+  float worst_;
+  std::size_t capacity_;
+  std::vector<Entry>& buffer_;
+};
+
+} // namespace
+
 struct FlannPointIndex::Impl
 {
   std::vector<float> xyz;
   std::vector<pcl::index_t> ids; ///< empty: the identity
   std::unique_ptr<FlannTree> tree;
 
-  /// Searches `q` into `set`, then its nearest min(size, limit) rows into
-  /// cloud indices and distances by the set's own copy (each class sorts or
-  /// selects as FLANN does).
+  /// Searches `q` into `set`, then copyRows.
   template <typename Set>
   int search(Set&& set,
              const float* q,
@@ -32,6 +93,19 @@ struct FlannPointIndex::Impl
              std::vector<float>& sqr_distances) const
   {
     tree->findNeighbors(set, q, flann::SearchParams(-1, 0.0f, sorted));
+    return copyRows(set, limit, indices, sqr_distances, sorted);
+  }
+
+  /// The nearest min(size, limit) rows of a searched `set` into cloud indices
+  /// and distances by the set's own copy (each class sorts or selects as
+  /// FLANN does).
+  template <typename Set>
+  int copyRows(Set& set,
+                  std::size_t limit,
+                  pcl::Indices& indices,
+                  std::vector<float>& sqr_distances,
+                  bool sorted = false) const
+  {
     const std::size_t n = std::min<std::size_t>(set.size(), limit);
     thread_local std::vector<std::size_t> rows;
     rows.resize(n);
@@ -109,6 +183,22 @@ FlannPointIndex::radius(const float* q,
                        sorted,
                        indices,
                        sqr_distances);
+}
+
+int
+FlannPointIndex::nearestWithin(const float* q,
+                               double radius,
+                               unsigned int max_nn,
+                               pcl::Indices& indices,
+                               std::vector<float>& sqr_distances) const
+{
+  if (max_nn == 0 || max_nn >= rows_ || !impl_->tree)
+    return this->radius(q, radius, max_nn, false, indices, sqr_distances);
+  thread_local std::vector<flann::DistanceIndex<float>> buffer;
+  NearestWithinSet set(static_cast<float>(radius * radius), max_nn, buffer);
+  impl_->tree->findNeighbors(set, q, flann::SearchParams(-1, 0.0f, false));
+  set.cut();
+  return impl_->copyRows(set, max_nn, indices, sqr_distances);
 }
 
 } // namespace detail

@@ -196,8 +196,16 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::searchRegion(
   // gathers and sorts thousands. Otherwise (invalid neighbours, ties at the
   // search's cut) every point within the radius is searched.
   const std::size_t limit = detail::regionSearchLimit(max_points);
-  tree_->radiusSearch(
-      q, radius, scratch.ri, scratch.rd2, static_cast<unsigned int>(limit));
+  // The k-d tree's own bounded search where it is ours: only the neighbours
+  // nearer than its cut are trusted below, so which of those tied at the cut
+  // it keeps does not matter.
+  const auto* fast = dynamic_cast<const FastKdTree<PointInT>*>(tree_.get());
+  if (fast)
+    fast->nearestWithin(
+        q, radius, static_cast<unsigned int>(limit), scratch.ri, scratch.rd2);
+  else
+    tree_->radiusSearch(
+        q, radius, scratch.ri, scratch.rd2, static_cast<unsigned int>(limit));
   gatherNeighbours(scratch.ri, self, centre, normals, scratch, out);
   if (scratch.ri.size() < limit)
     return std::numeric_limits<std::size_t>::max(); // every point within

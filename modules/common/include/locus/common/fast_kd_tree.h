@@ -52,6 +52,16 @@ public:
              bool sorted,
              pcl::Indices& indices,
              std::vector<float>& sqr_distances) const;
+  /// As radius() with `max_nn` (unsorted), but among points tied at the
+  /// largest distance kept, which are kept is unspecified: a buffer cut back
+  /// by selection instead of FLANN's heap, several times cheaper per point
+  /// found when `max_nn` is in the hundreds or thousands. The largest
+  /// distance returned is the same as radius()'s.
+  int nearestWithin(const float* q,
+                    double radius,
+                    unsigned int max_nn,
+                    pcl::Indices& indices,
+                    std::vector<float>& sqr_distances) const;
 
 private:
   struct Impl;
@@ -137,6 +147,21 @@ public:
     const float q[3] = {point.x, point.y, point.z};
     return index_.radius(
         q, radius, max_nn, this->sorted_results_, k_indices, k_sqr_distances);
+  }
+
+  /// The nearest `max_nn` of the points within `radius`, unsorted; the same
+  /// as radiusSearch() with `max_nn` except among the points tied at the
+  /// largest distance kept (see detail::FlannPointIndex::nearestWithin). For
+  /// callers that only trust the neighbours strictly nearer than that
+  /// distance (the curvature estimate's bounded regions).
+  int nearestWithin(const PointT& point,
+                    double radius,
+                    unsigned int max_nn,
+                    pcl::Indices& k_indices,
+                    std::vector<float>& k_sqr_distances) const
+  {
+    const float q[3] = {point.x, point.y, point.z};
+    return index_.nearestWithin(q, radius, max_nn, k_indices, k_sqr_distances);
   }
 
 private:
