@@ -243,15 +243,20 @@ runCurvature(const std::shared_ptr<CurvatureCommandOptions>& opt)
   const auto start = std::chrono::steady_clock::now();
   ensureNormals(data, opt->common, opt->input);
   Progress progress(opt->common, "curvature");
-  RobustCurvatureEstimation<pcl::PointNormal, pcl::PointNormal, PointCurvature> est(
-      static_cast<unsigned int>(opt->common.threads));
-  est.setInputCloud(data.cloud);
-  est.setInputNormals(data.cloud);
-  est.setOptions(opt->stage);
-  est.setProgressCallback(progress.callback());
   pcl::PointCloud<PointCurvature> out;
-  est.compute(out);
-  const CurvatureReport& report = est.getReport();
+  CurvatureReport report;
+  {
+    // The estimator, with its model and search tree, goes before the output
+    // is converted and written (the peak memory of a large cloud).
+    RobustCurvatureEstimation<pcl::PointNormal, pcl::PointNormal, PointCurvature> est(
+        static_cast<unsigned int>(opt->common.threads));
+    est.setInputCloud(data.cloud);
+    est.setInputNormals(data.cloud);
+    est.setOptions(opt->stage);
+    est.setProgressCallback(progress.callback());
+    est.compute(out);
+    report = est.getReport();
+  }
   if (!report.success || out.size() != data.cloud->size())
     throw Error(opt->input + ": curvature estimation failed: " + report.message);
   progress.done();

@@ -122,14 +122,15 @@ TEST(FastKdTree, NearestWithinKeepsTheNearestUpToTiesAtTheCut)
     fast.setInputCloud(cloud, indices);
     pcl::Indices ia, ib;
     std::vector<float> da, db;
-    const auto nearer = [](const pcl::Indices& i, const std::vector<float>& d, float cut) {
-      std::vector<pcl::index_t> out;
-      for (std::size_t k = 0; k < i.size(); ++k)
-        if (d[k] < cut)
-          out.push_back(i[k]);
-      std::sort(out.begin(), out.end());
-      return out;
-    };
+    const auto nearer =
+        [](const pcl::Indices& i, const std::vector<float>& d, float cut) {
+          std::vector<pcl::index_t> out;
+          for (std::size_t k = 0; k < i.size(); ++k)
+            if (d[k] < cut)
+              out.push_back(i[k]);
+          std::sort(out.begin(), out.end());
+          return out;
+        };
     for (double r : {0.0, 0.05, 0.12, 0.5, 3.0})
       for (unsigned int max_nn : {0u, 1u, 7u, 40u, 300u, 5000u}) {
         for (std::size_t q = 0; q < cloud->size(); q += 5) {
@@ -148,7 +149,8 @@ TEST(FastKdTree, NearestWithinKeepsTheNearestUpToTiesAtTheCut)
           ASSERT_EQ(nearer(ia, da, cut_a), nearer(ib, db, cut_b));
           if (max_nn == 0 || static_cast<std::size_t>(nb) < max_nn) {
             // Every point within the radius: the same set.
-            std::vector<pcl::index_t> sa(ia.begin(), ia.end()), sb(ib.begin(), ib.end());
+            std::vector<pcl::index_t> sa(ia.begin(), ia.end()),
+                sb(ib.begin(), ib.end());
             std::sort(sa.begin(), sa.end());
             std::sort(sb.begin(), sb.end());
             ASSERT_EQ(sa, sb);

@@ -52,9 +52,10 @@ public:
     if (buffer_.size() <= capacity_)
       return;
     const auto kth = buffer_.begin() + static_cast<std::ptrdiff_t>(capacity_ - 1);
-    std::nth_element(buffer_.begin(), kth, buffer_.end(), [](const Entry& a, const Entry& b) {
-      return a.dist_ < b.dist_;
-    });
+    std::nth_element(buffer_.begin(),
+                     kth,
+                     buffer_.end(),
+                     [](const Entry& a, const Entry& b) { return a.dist_ < b.dist_; });
     buffer_.erase(kth + 1, buffer_.end());
     worst_ = kth->dist_;
   }
@@ -101,10 +102,10 @@ struct FlannPointIndex::Impl
   /// FLANN does).
   template <typename Set>
   int copyRows(Set& set,
-                  std::size_t limit,
-                  pcl::Indices& indices,
-                  std::vector<float>& sqr_distances,
-                  bool sorted = false) const
+               std::size_t limit,
+               pcl::Indices& indices,
+               std::vector<float>& sqr_distances,
+               bool sorted = false) const
   {
     const std::size_t n = std::min<std::size_t>(set.size(), limit);
     thread_local std::vector<std::size_t> rows;

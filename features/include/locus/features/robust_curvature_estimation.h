@@ -313,6 +313,9 @@ private:
   void settleUmbilicFlags();
   /// Fills report_ from the model after a successful run.
   void countRecords(std::size_t n_out);
+  /// The output points from the model's records, the input's positions and
+  /// normals (is_dense false if any record is not estimated).
+  void writeOutput(PointCloudOut& output) const;
 
   RobustCurvatureOptions options_;
   unsigned int threads_{1};

@@ -509,9 +509,15 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computeFeature(
     if (options_.select_scale && pass >= options_.scale_select_passes &&
         fixed_factor.empty())
       fixed_factor = smoothedScaleFactors(minimum);
+    const bool final_pass = pass + 1 == passes;
 #pragma omp parallel num_threads(threads_)
     {
       Scratch scratch;
+      // An earlier pass's region rows are not read again (its minimum
+      // neighbourhoods are, by the scale smoothing): they go to a scratch
+      // row, so that the peak is not the caches and all rows at once.
+      std::vector<std::uint32_t> spare_region;
+      std::vector<float> spare_weights;
 #pragma omp for schedule(dynamic, 64)
       for (std::ptrdiff_t o = 0; o < static_cast<std::ptrdiff_t>(n_out); ++o) {
         if (cancel.load(std::memory_order_relaxed))
@@ -524,21 +530,27 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computeFeature(
             has_prior ? detail::recordTensor(rec) : Eigen::Matrix3d::Zero();
         scratch.ws.fixed_factor = fixed_factor.empty() ? 0.0 : fixed_factor[idx];
         scratch.ws.sigma_hint = has_prior && std::isfinite(rec.sigma) ? rec.sigma : 0.0;
+        std::vector<std::uint32_t>& region_row =
+            final_pass ? region[idx] : spare_region;
+        std::vector<float>& weight_row = final_pass ? weights[idx] : spare_weights;
         if (!computePointCurvature(static_cast<std::size_t>((*indices_)[idx]),
                                    normals,
                                    rec,
                                    minimum[idx],
-                                   region[idx],
-                                   weights[idx],
+                                   region_row,
+                                   weight_row,
                                    scratch,
                                    caches.empty() ? nullptr : &caches[idx],
                                    has_prior ? &prior : nullptr,
-                                   pass + 1 == passes)) {
+                                   final_pass)) {
           rec = CurvatureRecord();
           minimum[idx].clear();
-          region[idx].clear();
-          weights[idx].clear();
+          region_row.clear();
+          weight_row.clear();
         }
+        // The last pass is the last reader of this point's neighbourhoods.
+        if (final_pass && !caches.empty())
+          caches[idx] = NeighbourCache();
         const std::size_t d = done.fetch_add(1, std::memory_order_relaxed) + 1;
 #ifdef _OPENMP
         const bool master = omp_get_thread_num() == 0;
@@ -581,7 +593,19 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computeFeature(
   std::vector<std::vector<float>>().swap(weights);
   if (same_surface)
     settleUmbilicFlags();
-  for (std::size_t i = 0; i < n_out; ++i) {
+  writeOutput(output);
+  countRecords(n_out);
+  finish(true);
+}
+
+template <typename PointInT, typename PointNT, typename PointOutT>
+void
+RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::writeOutput(
+    PointCloudOut& output) const
+{
+  const bool same_surface = input_ == surface_;
+  const float qnan = std::numeric_limits<float>::quiet_NaN();
+  for (std::size_t i = 0; i < indices_->size(); ++i) {
     const auto index = static_cast<std::size_t>((*indices_)[i]);
     const auto& q = (*input_)[index];
     Eigen::Vector3f normal = Eigen::Vector3f::Constant(qnan);
@@ -598,8 +622,6 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computeFeature(
     if (!rec.estimated())
       output.is_dense = false;
   }
-  countRecords(n_out);
-  finish(true);
 }
 
 } // namespace locus
