@@ -158,11 +158,14 @@ void
 addUmbilicOptions(CLI::App& cmd, RobustCurvatureOptions& o)
 {
   const std::map<std::string, UmbilicRule> rules = {
-      {"significance", UmbilicRule::Significance}, {"ratio", UmbilicRule::Ratio}};
+      {"significance", UmbilicRule::Significance},
+      {"ratio", UmbilicRule::Ratio},
+      {"none", UmbilicRule::None}};
   cmd.add_option("--umbilic-rule",
                  o.umbilic_rule,
                  "significance (default: the anisotropy tested against the fit's "
-                 "error) or ratio (the paper's k2/k1 > ratio or flat below c/h)")
+                 "error), ratio (the paper's k2/k1 > ratio or flat below c/h) or "
+                 "none (no umbilic or flat flag and no covariance: faster)")
       ->transform(CLI::CheckedTransformer(rules, CLI::ignore_case));
   cmd.add_option("--umbilic-confidence",
                  o.umbilic_confidence,

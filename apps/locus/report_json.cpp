@@ -200,7 +200,9 @@ toJson(const RobustCurvatureOptions& o)
           {"sigma_floor", o.sigma_floor},
           {"geometric_floor", o.geometric_floor},
           {"umbilic_rule",
-           o.umbilic_rule == UmbilicRule::Significance ? "significance" : "ratio"},
+           o.umbilic_rule == UmbilicRule::Significance ? "significance"
+           : o.umbilic_rule == UmbilicRule::Ratio      ? "ratio"
+                                                       : "none"},
           {"umbilic_confidence", o.umbilic_confidence},
           {"flat_confidence", o.flat_confidence},
           {"umbilic_floor", o.umbilic_floor},

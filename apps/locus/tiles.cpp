@@ -198,13 +198,15 @@ passReach(const RobustCurvatureOptions& o)
 }
 
 /// The estimator's values and flags: each pass reads the corrected normals of
-/// the previous one over its region; the last pass's umbilic test looks up to
-/// umbilic_max_factor.
+/// the previous one over its region; the last pass's umbilic test across
+/// scales (the significance rule's only) looks up to umbilic_max_factor.
 double
 estimatorReach(const RobustCurvatureOptions& o)
 {
   const double pass = passReach(o);
-  return (o.passes - 1) * pass + std::max(pass, o.umbilic_max_factor + 1.0);
+  const double test =
+      o.umbilic_rule == UmbilicRule::Significance ? o.umbilic_max_factor + 1.0 : 0.0;
+  return (o.passes - 1) * pass + std::max(pass, test);
 }
 
 double

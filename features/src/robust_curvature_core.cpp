@@ -32,6 +32,38 @@ alignedTangentBasis(const Eigen::Vector3d& w,
   tangentBasis(w, u, v);
 }
 
+namespace {
+/// The sector by the formula (tangentSector's reference and its fallback).
+int
+sectorByAngle(double x, double y)
+{
+  double angle = std::atan2(y, x) + kPi / 6.0; // (-5pi/6, 7pi/6]
+  if (angle < 0)
+    angle += 2.0 * kPi;
+  const int sector = static_cast<int>(angle / (kPi / 3.0));
+  return std::min(std::max(sector, 0), 5);
+}
+} // namespace
+
+int
+tangentSector(double x, double y)
+{
+  // r sin(phi - theta) for the boundary angles theta = pi/6, pi/2, 5pi/6 (the
+  // lines through -5pi/6, -pi/2, -pi/6 too): each sector is one pattern of
+  // their signs.
+  constexpr double kCos30 = 0.86602540378443864676;
+  const double a = kCos30 * y - 0.5 * x;  // > 0: phi in (pi/6, 7pi/6)
+  const double c = -kCos30 * y - 0.5 * x; // > 0: phi in (5pi/6, 11pi/6)
+  const double size = std::abs(x) + std::abs(y);
+  const double margin = 1e-9 * size;
+  if (!(size > 1e-280) || !(std::abs(a) > margin) || !(std::abs(x) > margin) ||
+      !(std::abs(c) > margin))
+    return sectorByAngle(x, y);
+  // Index (a > 0, x > 0, c > 0) as bits 4, 2, 1; patterns 0 and 7 cannot occur.
+  static constexpr int kSector[8] = {0, 4, 0, 5, 2, 3, 1, 0};
+  return kSector[(a > 0.0) * 4 + (x > 0.0) * 2 + (c > 0.0)];
+}
+
 bool
 minimumNeighbourhood(const std::vector<Neighbour>& candidates,
                      const Eigen::Vector3d& u,
@@ -55,11 +87,7 @@ minimumNeighbourhood(const std::vector<Neighbour>& candidates,
     // Sectors centred on multiples of 60 degrees from u (the nearest
     // candidate's direction sits mid-sector, so a flipped normal, which
     // mirrors the angles, gives the same partition).
-    double angle = std::atan2(y, x) + kPi / 6.0; // (-5pi/6, 7pi/6]
-    if (angle < 0)
-      angle += 2.0 * kPi;
-    int sector = static_cast<int>(angle / (kPi / 3.0));
-    sector = std::min(std::max(sector, 0), 5);
+    const int sector = tangentSector(x, y);
     if (d2 < best_d2[static_cast<std::size_t>(sector)]) {
       best_d2[static_cast<std::size_t>(sector)] = d2;
       best[static_cast<std::size_t>(sector)] = static_cast<int>(c);
@@ -1171,6 +1199,8 @@ shapeFlags(const CurvatureRecord& r, double spacing, const RobustCurvatureOption
   const double k1 = r.k1, k2 = r.k2;
   if (!std::isfinite(k1) || !std::isfinite(k2))
     return 0u;
+  if (opt.umbilic_rule == UmbilicRule::None)
+    return 0u;
   const double amax = std::max(std::abs(k1), std::abs(k2));
   if (opt.umbilic_rule == UmbilicRule::Ratio) {
     const double amin = std::min(std::abs(k1), std::abs(k2));
@@ -1674,6 +1704,8 @@ estimateFromRegion(const Eigen::Vector3d& w,
   double radius = opt.region_factor * h_i;
   Eigen::Matrix3d cov;
   bool have_cov = false;
+  // The covariance decides the flags only (and only the last pass's are read).
+  const bool want_cov = final_pass && opt.umbilic_rule != UmbilicRule::None;
   FirstOrderTensor first;
   bool have_first = false;
   Rung rung;
@@ -1688,14 +1720,14 @@ estimateFromRegion(const Eigen::Vector3d& w,
     if (!fit.ok)
       return false;
     thread_local std::vector<NormalEquations> per_point;
-    have_cov = final_pass &&
+    have_cov = want_cov &&
                jackknifeShapeCovariance(ws, m, opt.sample_equation, per_point, cov);
   } else if (opt.select_scale && selectScale(region, w, u, v, h_i, G0, opt, ws, rung)) {
     fit = rung.fit;
     m = rung.m;
     radius = rung.radius;
     thread_local std::vector<NormalEquations> per_point;
-    have_cov = final_pass &&
+    have_cov = want_cov &&
                jackknifeShapeCovariance(ws, m, opt.sample_equation, per_point, cov);
   } else {
     // The paper's operating region: region_factor h_i.
@@ -1708,7 +1740,7 @@ estimateFromRegion(const Eigen::Vector3d& w,
       return false;
     have_first = opt.first_order && firstOrderTensor(m, h_i, opt, ws, fit, first);
     thread_local std::vector<NormalEquations> per_point;
-    have_cov = final_pass &&
+    have_cov = want_cov &&
                jackknifeShapeCovariance(ws, m, opt.sample_equation, per_point, cov);
   }
   used = m;

@@ -21,10 +21,11 @@ checkOptions(const RobustCurvatureOptions& o, OptionCheck& check, const char* pr
   check.nonNegative("sigma_floor", o.sigma_floor);
   check.positive("geometric_floor", o.geometric_floor);
   check.require(o.umbilic_rule == UmbilicRule::Significance ||
-                    o.umbilic_rule == UmbilicRule::Ratio,
+                    o.umbilic_rule == UmbilicRule::Ratio ||
+                    o.umbilic_rule == UmbilicRule::None,
                 "umbilic_rule",
                 static_cast<int>(o.umbilic_rule),
-                "Significance or Ratio");
+                "Significance, Ratio or None");
   check.require(o.umbilic_confidence > 0.0 && o.umbilic_confidence < 1.0,
                 "umbilic_confidence",
                 o.umbilic_confidence,

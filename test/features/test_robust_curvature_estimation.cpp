@@ -644,6 +644,86 @@ TEST(RobustCurvatureEstimation, SecondPassEqualsFreshRunOnCorrectedNormals)
   for (std::size_t i = 0; i < b.size(); ++i)
     same += (b[i].k1 == c[i].k1 && b[i].k2 == c[i].k2) ? 1 : 0;
   EXPECT_EQ(same, b.size());
+  // The model keeps the last pass's region rows and weights (an earlier
+  // pass's go to scratch).
+  const auto &mb = *two.getModel(), &mc = *second.getModel();
+  ASSERT_EQ(mb.size(), mc.size());
+  std::size_t rows = 0;
+  for (std::size_t i = 0; i < mb.size(); ++i) {
+    const auto ib = mb.regionIndices(i), ic = mc.regionIndices(i);
+    const auto wb = mb.regionWeights(i), wc = mc.regionWeights(i);
+    rows += std::equal(ib.begin(), ib.end(), ic.begin(), ic.end()) &&
+            std::equal(wb.begin(), wb.end(), wc.begin(), wc.end());
+  }
+  EXPECT_EQ(rows, mb.size());
+}
+
+// UmbilicRule::None skips the covariance and every flag test, and changes
+// nothing else: the records (flags but for umbilic and flat, the tensor, the
+// corrected normals, sigma, confidence), the region rows and their weights
+// are those of the significance rule, over both passes; s_cov is NaN.
+TEST(RobustCurvatureEstimation, NoUmbilicRuleChangesOnlyTheFlags)
+{
+  for (const char* shape : {"torus", "plane"}) {
+    const auto cloud = toPcl(makeSynth(shape, 3000, 0.25, false));
+    CurvatureEstimator with, without;
+    without.setUmbilicRule(locus::UmbilicRule::None);
+    const auto a = estimate(cloud, with);
+    const auto b = estimate(cloud, without);
+    const auto &ma = *with.getModel(), &mb = *without.getModel();
+    ASSERT_EQ(ma.size(), mb.size());
+    std::size_t flagged = 0;
+    for (std::size_t i = 0; i < ma.size(); ++i) {
+      const auto &ra = ma[i], &rb = mb[i];
+      const std::uint32_t shape_flags = locus::FLAG_UMBILIC | locus::FLAG_FLAT;
+      flagged += (ra.flags & shape_flags) != 0;
+      EXPECT_EQ(rb.flags & shape_flags, 0u) << i;
+      EXPECT_EQ(ra.flags & ~shape_flags, rb.flags) << i;
+      const float fa[] = {ra.s_uu,
+                          ra.s_uv,
+                          ra.s_vv,
+                          ra.k1,
+                          ra.k2,
+                          ra.sigma,
+                          ra.confidence,
+                          ra.h,
+                          ra.corrected_normal.x(),
+                          ra.corrected_normal.z(),
+                          ra.d1.y()};
+      const float fb[] = {rb.s_uu,
+                          rb.s_uv,
+                          rb.s_vv,
+                          rb.k1,
+                          rb.k2,
+                          rb.sigma,
+                          rb.confidence,
+                          rb.h,
+                          rb.corrected_normal.x(),
+                          rb.corrected_normal.z(),
+                          rb.d1.y()};
+      for (std::size_t f = 0; f < std::size(fa); ++f) {
+        if (!(std::isnan(fa[f]) && std::isnan(fb[f]))) {
+          ASSERT_EQ(fa[f], fb[f]) << shape << " " << i << " field " << f;
+        }
+      }
+      for (float c : rb.s_cov)
+        EXPECT_TRUE(std::isnan(c));
+      ASSERT_TRUE(std::equal(ma.regionIndices(i).begin(),
+                             ma.regionIndices(i).end(),
+                             mb.regionIndices(i).begin(),
+                             mb.regionIndices(i).end()));
+      ASSERT_TRUE(std::equal(ma.regionWeights(i).begin(),
+                             ma.regionWeights(i).end(),
+                             mb.regionWeights(i).begin(),
+                             mb.regionWeights(i).end()));
+      EXPECT_TRUE(std::isnan(b[i].aniso_sigma)) << i;
+    }
+    if (std::string(shape) == "plane") { // the test had work to skip
+      EXPECT_GT(flagged, ma.size() / 2);
+    }
+    EXPECT_EQ(without.getReport().umbilic, 0u);
+    EXPECT_EQ(without.getReport().flat, 0u);
+  }
 }
 
 // Warm-starting the second pass from the first changes little.
@@ -732,6 +812,60 @@ TEST(RobustCurvatureEstimation, MedianBySelection)
             << n << " " << hint;
     }
   }
+}
+
+// The minimum neighbourhood's sector by the signs against the boundary lines
+// is the atan2 formula's, to the last case: random directions at every
+// magnitude, directions within a few ulps of each boundary angle, the axes,
+// lattice directions and subnormal ones.
+TEST(RobustCurvatureEstimation, TangentSectorIsTheAngleFormulas)
+{
+  const double pi = 3.14159265358979323846;
+  const auto formula = [pi](double x, double y) {
+    double angle = std::atan2(y, x) + pi / 6.0;
+    if (angle < 0)
+      angle += 2.0 * pi;
+    return std::min(std::max(static_cast<int>(angle / (pi / 3.0)), 0), 5);
+  };
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> turn(-pi, pi), exponent(-300.0, 300.0);
+  std::size_t checked = 0;
+  const auto check = [&](double x, double y) {
+    if (x == 0.0 && y == 0.0)
+      return;
+    ASSERT_EQ(locus::detail::tangentSector(x, y), formula(x, y)) << x << " " << y;
+    ++checked;
+  };
+  for (int i = 0; i < 200000; ++i) {
+    const double a = turn(rng), r = std::pow(10.0, exponent(rng));
+    check(r * std::cos(a), r * std::sin(a));
+  }
+  // Near each boundary angle: steps of a few ulps in x and y either way.
+  for (int k = -6; k <= 6; ++k) {
+    const double a = pi / 6.0 + k * pi / 3.0;
+    for (double r : {1e-200, 1e-3, 1.0, 7.5e4, 1e250}) {
+      const double x0 = r * std::cos(a), y0 = r * std::sin(a);
+      double x = x0;
+      for (int sx = 0; sx < 40; ++sx, x = std::nextafter(x, 2.0 * x0 + 1.0)) {
+        double y = y0;
+        for (int sy = 0; sy < 40; ++sy, y = std::nextafter(y, -2.0 * y0 - 1.0))
+          check(x, y);
+      }
+      for (double e : {1e-12, 1e-10, 1e-9, 2e-9, 1e-8, 1e-6})
+        for (double side : {-1.0, 1.0}) {
+          check(r * std::cos(a + side * e), r * std::sin(a + side * e));
+        }
+    }
+  }
+  // Axes, lattice directions, subnormal and mixed-scale ones.
+  const double tiny = std::numeric_limits<double>::denorm_min();
+  for (double x : {-3.0, -1.0, -tiny, 0.0, tiny, 1e-310, 1.0, 2.0})
+    for (double y : {-2.0, -1.0, -1e-310, -tiny, 0.0, tiny, 1.0, 3.0, 1e300})
+      check(x, y);
+  for (int x = -20; x <= 20; ++x)
+    for (int y = -20; y <= 20; ++y)
+      check(x * 0.05, y * 0.05);
+  EXPECT_GT(checked, 300000u);
 }
 
 // The IRLS sweep: the final tensor solves the normal equations of the final

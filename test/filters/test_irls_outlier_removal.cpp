@@ -506,9 +506,9 @@ TEST(IRLSOutlierRemoval, OneVersusTwoThreadsIdentical)
 }
 
 // The votes read no umbilic or flat flag, so the estimator's umbilic test
-// across scales (which sets only those) cannot change what is removed: the
-// pipeline and the tools switch it off for the filter's estimates
-// (IRLSOutlierOptions::votesOnly).
+// (its covariance and the test across scales, which set only those) cannot
+// change what is removed: the pipeline and the tools switch it off for the
+// filter's estimates (IRLSOutlierOptions::votesOnly: UmbilicRule::None).
 TEST(IRLSOutlierRemoval, UmbilicTestAcrossScalesChangesNothingRemoved)
 {
   for (const char* shape : {"torus", "cube"}) {
@@ -521,6 +521,7 @@ TEST(IRLSOutlierRemoval, UmbilicTestAcrossScalesChangesNothingRemoved)
     wide.setOptions(o);
     const locus::IRLSOutlierOptions votes = o.votesOnly();
     EXPECT_EQ(votes.curvature_options.umbilic_max_factor, 0.0);
+    EXPECT_EQ(votes.curvature_options.umbilic_rule, locus::UmbilicRule::None);
     EXPECT_EQ(votes.max_iterations, o.max_iterations); // the rest kept
     narrow.setOptions(votes);
     pcl::Indices a, b;

@@ -133,6 +133,15 @@ LOCUS_EXPORTS void alignedTangentBasis(const Eigen::Vector3d& w,
                                        Eigen::Vector3d& u,
                                        Eigen::Vector3d& v);
 
+/// \brief The 60-degree sector (0-5) of the tangent-plane direction `(x, y)`,
+/// `(x, y) != 0`: sector `s` holds the angles `[s pi/3 - pi/6, s pi/3 + pi/6)`
+/// from `u`, as `floor((atan2(y, x) + pi/6) / (pi/3))` wrapped (sector 3 also
+/// holds the angle pi). Decided by the signs of the direction against the
+/// three sector boundary lines, which gives the atan2 formula's sector, digit
+/// for digit, wherever the direction is more than 1e-9 of its size from a
+/// boundary; nearer one (or for subnormal directions) it evaluates the formula.
+LOCUS_EXPORTS int tangentSector(double x, double y);
+
 /// \brief Six-sector minimum neighbourhood.
 /// \param candidates neighbours sorted by distance (centre excluded)
 /// \param w centre normal; \param threshold sector-emptiness radius (absolute)

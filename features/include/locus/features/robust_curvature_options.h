@@ -34,7 +34,13 @@ enum class UmbilicRule
   Significance,
   /// The paper's rule: umbilic when `k1 k2 > 0` and `min/max |k| >
   /// umbilic_ratio`, flat when `max |k| < flat_curvature / h`.
-  Ratio
+  Ratio,
+  /// No umbilic or flat flag and no covariance of the shape operator (`s_cov`
+  /// and the written `aniso_sigma` NaN; the jackknife, the test across scales
+  /// and the settling by region skipped): for estimates whose flags nobody
+  /// reads (the denoiser's and the outlier votes' own estimates). Every other
+  /// field is as with the other rules.
+  None
 };
 
 /// \brief Options of the estimator. Lengths in multiples of the spacing `h`

@@ -158,13 +158,16 @@ struct IRLSOutlierOptions
   RobustCurvatureOptions curvature_options{};
 
   /// \brief These options for a caller that reads no umbilic or flat flag of
-  /// the filter's models: without the estimator's umbilic test across scales
-  /// (`curvature_options.umbilic_max_factor = 0`), which sets only those
-  /// flags. The votes read none, so the outliers are the same, in less time
-  /// (the pipeline and the tools use it).
+  /// the filter's models: without the estimator's umbilic and flat flags
+  /// (`curvature_options.umbilic_rule = UmbilicRule::None`: no covariance, no
+  /// test across scales, and `umbilic_max_factor = 0`), which set only those
+  /// flags and `s_cov`. The votes
+  /// read none, so the outliers are the same, in less time (the pipeline and
+  /// the tools use it).
   IRLSOutlierOptions votesOnly() const
   {
     IRLSOutlierOptions o = *this;
+    o.curvature_options.umbilic_rule = UmbilicRule::None;
     o.curvature_options.umbilic_max_factor = 0.0;
     return o;
   }

@@ -101,14 +101,16 @@ struct NormalDenoisingOptions
   /// (docs/algorithm.md).
   RobustCurvatureOptions curvature_options{onePass()};
 
-  /// The estimator's defaults with one pass, and without the umbilic test
-  /// across scales (the filter uses no umbilic flag; the wider fits cost up to
-  /// 4x on flat surfaces).
+  /// The estimator's defaults with one pass, and without umbilic and flat
+  /// flags (UmbilicRule::None: no covariance, no test across scales): the
+  /// filter reads no such flag, and the wider fits cost up to 4x on flat
+  /// surfaces.
   static RobustCurvatureOptions onePass()
   {
     RobustCurvatureOptions o;
     o.passes = 1;
     o.umbilic_max_factor = 0.0;
+    o.umbilic_rule = UmbilicRule::None;
     return o;
   }
 };
