@@ -2,6 +2,7 @@
 /// \brief The vote rounds of IRLSOutlierRemoval (Kalogerakis et al. 2009,
 /// section 4.1; ALGORITHM.md stage 2) and the explicit instantiations.
 #include <locus/common/local_frame.h>
+#include <locus/common/morton_order.h>
 #include <locus/common/robust_statistics.h>
 #include <locus/common/threads.h>
 #include <locus/filters/impl/irls_outlier_removal.hpp>
@@ -26,14 +27,27 @@ namespace detail {
 
 namespace {
 
-/// w_j[p_i] and whether p_i is in p_j's operating region.
+/// w_j[p_i] and whether p_i is in p_j's operating region (its first entry).
+/// The row is scanned eight entries at a time (one vector compare) until a
+/// block holds `i`, then entry by entry: the votes look up every region
+/// neighbour's row, and an outlier's rows are long.
 inline float
 rowWeight(const CurvatureModel& model, std::size_t j, std::uint32_t i, bool& in_region)
 {
   const auto idx = model.regionIndices(j);
   const auto w = model.regionWeights(j);
-  for (std::size_t k = 0; k < idx.size(); ++k)
-    if (idx[k] == i) {
+  const std::uint32_t* p = idx.begin();
+  const std::size_t n = idx.size();
+  std::size_t k = 0;
+  for (; k + 8 <= n; k += 8) {
+    unsigned hit = 0;
+    for (std::size_t t = 0; t < 8; ++t)
+      hit |= static_cast<unsigned>(p[k + t] == i);
+    if (hit)
+      break;
+  }
+  for (; k < n; ++k)
+    if (p[k] == i) {
       in_region = true;
       return w[k];
     }
@@ -209,12 +223,14 @@ threadCount(unsigned int threads)
 }
 
 /// \brief Per fit: reliable or not (`reliable`), and the height model of its
-/// fitted surface (`height`; not with OutlierAcceptance::Weight).
+/// fitted surface (`height`; not with OutlierAcceptance::Weight). The fits in
+/// `order` (spatial: neighbours' records and rows stay in cache).
 void
 fitHeightModels(const CurvatureModel& model,
                 const std::vector<Eigen::Vector3f>& positions,
                 const std::vector<std::uint8_t>& active,
                 const IRLSOutlierOptions& rules,
+                const std::vector<std::size_t>& order,
                 int nthreads,
                 std::vector<std::uint8_t>& reliable,
                 std::vector<HeightModel>& height)
@@ -226,7 +242,7 @@ fitHeightModels(const CurvatureModel& model,
     HeightWorkspace ws;
 #pragma omp for schedule(dynamic, 256)
     for (std::ptrdiff_t s = 0; s < count; ++s) {
-      const auto j = static_cast<std::size_t>(s);
+      const std::size_t j = order[static_cast<std::size_t>(s)];
       const CurvatureRecord& r = model[j];
       reliable[j] = active[j] && r.estimated() &&
                     (rules.max_voter_scale <= 0 || r.sigma <= rules.max_voter_scale);
@@ -293,16 +309,17 @@ struct Acceptance
 };
 
 /// used[i]: some other active reliable fit accepts p_i (serial scatter over
-/// the fits: deterministic).
+/// the fits in `order`; an "or" over them, so the same for any order).
 std::vector<std::uint8_t>
 acceptedPoints(const CurvatureModel& model,
                const std::vector<std::uint8_t>& active,
                const std::vector<std::uint8_t>& reliable,
-               const Acceptance& accepts)
+               const Acceptance& accepts,
+               const std::vector<std::size_t>& order)
 {
   const std::size_t n = model.size();
   std::vector<std::uint8_t> used(n, 0);
-  for (std::size_t j = 0; j < n; ++j) {
+  for (const std::size_t j : order) {
     if (!reliable[j])
       continue;
     const auto idx = model.regionIndices(j);
@@ -317,13 +334,16 @@ acceptedPoints(const CurvatureModel& model,
 }
 
 /// \brief 1. Votes about p_i by the reliable points its fit uses: the share
-/// against into `against`, OutlierReason::Voted beyond the vote fraction.
+/// against into `against`, OutlierReason::Voted beyond the vote fraction. The
+/// points in `order` (spatial: the rows of their neighbours, which the votes
+/// look up, stay in cache); each point's result is its own.
 void
 voteOutliers(const CurvatureModel& model,
              const std::vector<std::uint8_t>& active,
              const std::vector<std::uint8_t>& reliable,
              const IRLSOutlierOptions& rules,
              const Acceptance& accepts,
+             const std::vector<std::size_t>& order,
              int nthreads,
              std::vector<float>& against_share,
              std::vector<OutlierReason>& reason)
@@ -333,7 +353,7 @@ voteOutliers(const CurvatureModel& model,
   against_share.assign(n, std::numeric_limits<float>::quiet_NaN());
 #pragma omp parallel for schedule(dynamic, 256) num_threads(nthreads)
   for (std::ptrdiff_t s = 0; s < count; ++s) {
-    const auto i = static_cast<std::size_t>(s);
+    const std::size_t i = order[static_cast<std::size_t>(s)];
     if (!active[i] || reason[i] != OutlierReason::Kept || !model[i].estimated())
       continue;
     const auto idx = model.regionIndices(i);
@@ -487,6 +507,7 @@ removeSmallComponents(const CurvatureModel& model,
                       const std::vector<Eigen::Vector3f>& positions,
                       const std::vector<std::uint8_t>& reliable,
                       const std::vector<std::uint32_t>& alive,
+                      const std::vector<std::size_t>& order,
                       std::size_t n_active,
                       double h,
                       const IRLSOutlierOptions& rules,
@@ -499,8 +520,14 @@ removeSmallComponents(const CurvatureModel& model,
   for (const auto i : alive)
     alive_mask[i] = 1;
   DisjointSets sets(n);
+  // The survivors in Morton order for the graph's edges (the same components).
+  std::vector<std::uint32_t> spatial;
+  spatial.reserve(alive.size());
+  for (const std::size_t i : order)
+    if (alive_mask[i])
+      spatial.push_back(static_cast<std::uint32_t>(i));
   supportComponents(
-      model, positions, reliable, alive, alive_mask, rules, accepts, sets);
+      model, positions, reliable, spatial, alive_mask, rules, accepts, sets);
   std::vector<std::uint32_t> size(n, 0);
   for (const auto i : alive)
     ++size[sets.find(i)];
@@ -593,12 +620,17 @@ classifyOutliers(const CurvatureModel& model,
   // Per fit: reliable or not, and the height model of its fitted surface.
   std::vector<std::uint8_t> reliable(n, 0);
   std::vector<HeightModel> height(n);
-  fitHeightModels(model, positions, active, rules, nthreads, reliable, height);
+  // Every per-point loop below visits the points in Morton order: each reads
+  // its neighbours' records and rows, which a cloud in scan or random order
+  // scatters over memory. No result depends on the order.
+  const std::vector<std::size_t> order =
+      mortonOrderOf(n, [&](std::size_t k) { return positions[k]; });
+  fitHeightModels(model, positions, active, rules, order, nthreads, reliable, height);
   const Acceptance accepts(model, positions, height, rules);
   const std::vector<std::uint8_t> used =
-      acceptedPoints(model, active, reliable, accepts);
+      acceptedPoints(model, active, reliable, accepts, order);
   voteOutliers(
-      model, active, reliable, rules, accepts, nthreads, result.against, reason);
+      model, active, reliable, rules, accepts, order, nthreads, result.against, reason);
   ruleOutliers(model, active, used, rules, reason);
 
   // Nearest-neighbour distance of every active point among the active points.
@@ -642,8 +674,17 @@ classifyOutliers(const CurvatureModel& model,
     return result;
 
   // 4. Components of the support graph among the survivors of the rules above.
-  result.components_removed += removeSmallComponents(
-      model, positions, reliable, alive, n_active, h, rules, accepts, nthreads, reason);
+  result.components_removed += removeSmallComponents(model,
+                                                     positions,
+                                                     reliable,
+                                                     alive,
+                                                     order,
+                                                     n_active,
+                                                     h,
+                                                     rules,
+                                                     accepts,
+                                                     nthreads,
+                                                     reason);
   return result;
 }
 

@@ -4,6 +4,8 @@
 
 #include <locus/common/fast_kd_tree.h>
 
+#include <omp.h>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -44,10 +46,13 @@ finiteBounds(const pcl::PointCloud<PointT>& cloud)
 namespace {
 
 /// The distance from every `stride`-th finite point to its nearest distinct
-/// neighbour, in order (points with only duplicates near are skipped).
+/// neighbour, in order (points with only duplicates near are skipped); the
+/// queries on `threads` threads (0 = OpenMP's default), the same values.
 template <typename PointT>
 std::vector<double>
-nearestDistinctDistances(const pcl::PointCloud<PointT>& cloud, std::size_t max_samples)
+nearestDistinctDistances(const pcl::PointCloud<PointT>& cloud,
+                         std::size_t max_samples,
+                         unsigned int threads)
 {
   std::vector<double> out;
   auto xyz = std::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
@@ -63,18 +68,32 @@ nearestDistinctDistances(const pcl::PointCloud<PointT>& cloud, std::size_t max_s
   const std::size_t stride =
       (max_samples > 0 && n > max_samples) ? (n + max_samples - 1) / max_samples : 1;
   constexpr int k = 8;
-  pcl::Indices idx(k);
-  std::vector<float> d2(k);
-  out.reserve(n / stride + 1);
-  for (std::size_t i = 0; i < n; i += stride) {
-    const int found = tree.nearestKSearch((*xyz)[i], k, idx, d2);
-    for (int j = 0; j < found; ++j) {
-      if (d2[j] > 0.f) {
-        out.push_back(std::sqrt(static_cast<double>(d2[j])));
-        break;
+  const std::size_t queries = (n + stride - 1) / stride;
+  // Each query's distance in its slot (negative: only duplicates near), then
+  // the found ones in order.
+  std::vector<double> slot(queries, -1.0);
+  const auto nq = static_cast<std::ptrdiff_t>(queries);
+  const int team = threads ? static_cast<int>(threads) : omp_get_max_threads();
+#pragma omp parallel num_threads(team)
+  {
+    pcl::Indices idx(k);
+    std::vector<float> d2(k);
+#pragma omp for schedule(static, 1024)
+    for (std::ptrdiff_t q = 0; q < nq; ++q) {
+      const auto i = static_cast<std::size_t>(q) * stride;
+      const int found = tree.nearestKSearch((*xyz)[i], k, idx, d2);
+      for (int j = 0; j < found; ++j) {
+        if (d2[j] > 0.f) {
+          slot[static_cast<std::size_t>(q)] = std::sqrt(static_cast<double>(d2[j]));
+          break;
+        }
       }
     }
   }
+  out.reserve(queries);
+  for (double d : slot)
+    if (d >= 0.0)
+      out.push_back(d);
   return out;
 }
 
@@ -82,9 +101,11 @@ nearestDistinctDistances(const pcl::PointCloud<PointT>& cloud, std::size_t max_s
 
 template <typename PointT>
 double
-meanSpacing(const pcl::PointCloud<PointT>& cloud, std::size_t max_samples)
+meanSpacing(const pcl::PointCloud<PointT>& cloud,
+            std::size_t max_samples,
+            unsigned int threads)
 {
-  std::vector<double> d = nearestDistinctDistances(cloud, max_samples);
+  std::vector<double> d = nearestDistinctDistances(cloud, max_samples, threads);
   // Summed in ascending order: with every point sampled the value is the
   // point set's, the same for any order of the cloud.
   std::sort(d.begin(), d.end());
@@ -97,9 +118,9 @@ meanSpacing(const pcl::PointCloud<PointT>& cloud, std::size_t max_samples)
 
 template <typename PointT>
 double
-robustSpacing(const pcl::PointCloud<PointT>& cloud, double cut)
+robustSpacing(const pcl::PointCloud<PointT>& cloud, double cut, unsigned int threads)
 {
-  const std::vector<double> d = nearestDistinctDistances(cloud, 0);
+  const std::vector<double> d = nearestDistinctDistances(cloud, 0, threads);
   if (d.empty())
     return std::numeric_limits<double>::quiet_NaN();
   std::vector<double> sorted(d);
@@ -117,12 +138,13 @@ robustSpacing(const pcl::PointCloud<PointT>& cloud, double cut)
                : std::numeric_limits<double>::quiet_NaN();
 }
 
-#define LOCUS_INSTANTIATE_SPACING(T)                                                 \
-  template LOCUS_EXPORTS double meanSpacing<T>(const pcl::PointCloud<T>&,            \
-                                               std::size_t);                         \
-  template LOCUS_EXPORTS double robustSpacing<T>(const pcl::PointCloud<T>&, double); \
-  template LOCUS_EXPORTS Eigen::AlignedBox3f finiteBounds<T>(                        \
-      const pcl::PointCloud<T>&);                                                    \
+#define LOCUS_INSTANTIATE_SPACING(T)                          \
+  template LOCUS_EXPORTS double meanSpacing<T>(               \
+      const pcl::PointCloud<T>&, std::size_t, unsigned int);  \
+  template LOCUS_EXPORTS double robustSpacing<T>(             \
+      const pcl::PointCloud<T>&, double, unsigned int);       \
+  template LOCUS_EXPORTS Eigen::AlignedBox3f finiteBounds<T>( \
+      const pcl::PointCloud<T>&);                             \
   template LOCUS_EXPORTS std::size_t countFinite<T>(const pcl::PointCloud<T>&);
 
 LOCUS_INSTANTIATE_SPACING(pcl::PointXYZ)

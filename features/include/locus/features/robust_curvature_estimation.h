@@ -17,6 +17,9 @@
 
 namespace locus {
 
+template <typename PointT>
+class FastKdTree;
+
 /// \brief What the last RobustCurvatureEstimation::compute() did.
 struct CurvatureReport : StageStatus
 {
@@ -323,6 +326,9 @@ private:
   /// The k-NN candidates of the run (options_.candidates unless PCL's k_ was
   /// set; 0 with a radius search): PCL's k_ itself is left as the user set it.
   int used_k_{0};
+  /// tree_ when it is a FastKdTree (its bounded search), else null; set with
+  /// the tree in initCompute().
+  const FastKdTree<PointInT>* fast_tree_{nullptr};
   ProgressCallback progress_;
   CurvatureReport report_;
   CurvatureModel::Ptr model_;

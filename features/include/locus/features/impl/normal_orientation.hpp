@@ -169,7 +169,7 @@ estimateOrientedNormals(const pcl::PointCloud<PointInT>& in,
   ne.setInputCloud(xyz);
   ne.setSearchMethod(std::make_shared<FastKdTree<pcl::PointXYZ>>(true));
   if (opt.radius_h > 0.0) {
-    const double h = meanSpacing(*xyz);
+    const double h = meanSpacing(*xyz, 0, threads);
     if (!std::isfinite(h) || !(h > 0.0)) {
       PCL_ERROR("[locus::estimateOrientedNormals] The spacing is undefined (fewer than "
                 "two distinct finite points).\n");

@@ -101,6 +101,7 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::initCompute()
   if (!tree_)
     tree_.reset(new FastKdTree<PointInT>(false));
   const bool ok = pcl::FeatureFromNormals<PointInT, PointNT, PointOutT>::initCompute();
+  fast_tree_ = dynamic_cast<const FastKdTree<PointInT>*>(tree_.get());
   used_k_ = search_radius_ > 0.0 ? 0 : k_;
   k_ = user_k;
   if (!ok)
@@ -199,9 +200,8 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::searchRegion(
   // The k-d tree's own bounded search where it is ours: only the neighbours
   // nearer than its cut are trusted below, so which of those tied at the cut
   // it keeps does not matter.
-  const auto* fast = dynamic_cast<const FastKdTree<PointInT>*>(tree_.get());
-  if (fast)
-    fast->nearestWithin(
+  if (fast_tree_)
+    fast_tree_->nearestWithin(
         q, radius, static_cast<unsigned int>(limit), scratch.ri, scratch.rd2);
   else
     tree_->radiusSearch(
@@ -461,7 +461,8 @@ RobustCurvatureEstimation<PointInT, PointNT, PointOutT>::computeFeature(
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   };
   const std::size_t n_out = indices_->size();
-  used_spacing_ = options_.spacing > 0 ? options_.spacing : meanSpacing(*surface_);
+  used_spacing_ =
+      options_.spacing > 0 ? options_.spacing : meanSpacing(*surface_, 0, threads_);
   model_ = std::make_shared<CurvatureModel>();
   model_->reset(n_out, CurvatureModel::fingerprint(*input_), used_spacing_);
   output.is_dense = true;
