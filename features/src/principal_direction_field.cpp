@@ -5,6 +5,7 @@
 /// with other point types define PCL_NO_PRECOMPILE.
 #include <locus/common/lbfgs.h>
 #include <locus/common/local_frame.h>
+#include <locus/common/morton_order.h>
 #include <locus/common/robust_statistics.h>
 #include <locus/features/impl/principal_direction_field.hpp>
 
@@ -794,6 +795,46 @@ findSingularities(const std::vector<Eigen::Vector3d>& positions,
 
 // ---- Smoothing energy ------------------------------------------------------
 
+void
+DirectionSmoothingEnergy::pairRow(const std::vector<Eigen::Vector3d>& positions,
+                                  const CurvatureModel& model,
+                                  const std::vector<std::int32_t>& variable,
+                                  std::size_t a,
+                                  bool fill)
+{
+  const std::size_t n = variable.size();
+  const std::size_t i = points_[a];
+  const CurvatureRecord& ri = model[i];
+  const Eigen::Vector3d ui = ri.u.cast<double>(), vi = ri.v.cast<double>(),
+                        wi = ri.w.cast<double>().normalized();
+  const auto idx = model.regionIndices(i);
+  const auto wts = model.regionWeights(i);
+  std::uint64_t p = fill ? pair_offsets_[a] : 0;
+  for (std::size_t k = 0; k < idx.size(); ++k) {
+    const std::uint32_t j = idx[k];
+    if (!(wts[k] > 0.f) || j == i || j >= n || variable[j] < 0)
+      continue;
+    const CurvatureRecord& rj = model[j];
+    const Eigen::Vector3d uj = rj.u.cast<double>(), vj = rj.v.cast<double>(),
+                          wj = rj.w.cast<double>().normalized();
+    const Eigen::Vector3d d = positions[i] - positions[j];
+    const Eigen::Vector3d ti = d - d.dot(wi) * wi;
+    const Eigen::Vector3d tj = -d + d.dot(wj) * wj;
+    if (!(ti.norm() > 1e-12) || !(tj.norm() > 1e-12))
+      continue;
+    if (!fill) {
+      ++pair_offsets_[a + 1];
+      continue;
+    }
+    const double phi_ij = std::atan2(ti.dot(vi), ti.dot(ui));
+    const double phi_ji = std::atan2(tj.dot(vj), tj.dot(uj));
+    pair_j_[p] = static_cast<std::uint32_t>(variable[j]);
+    pair_cos_[p] = std::cos(phi_ij - phi_ji);
+    pair_sin_[p] = std::sin(phi_ij - phi_ji);
+    ++p;
+  }
+}
+
 DirectionSmoothingEnergy::DirectionSmoothingEnergy(
     const std::vector<Eigen::Vector3d>& positions,
     const CurvatureModel& model,
@@ -804,10 +845,19 @@ DirectionSmoothingEnergy::DirectionSmoothingEnergy(
   const std::size_t n = std::min(positions.size(), model.size());
   std::vector<std::int32_t> variable(n, -1);
   const double clamp = std::max(options.anisotropy_clamp, 1.0);
-  for (std::size_t i = 0; i < n; ++i) {
+  // The variables numbered in Morton order of their points: every loop over
+  // them reads its partners' values, which are then near in memory too (in
+  // index order a scan's neighbours are scattered).
+  std::vector<std::uint32_t> usable;
+  for (std::size_t i = 0; i < n; ++i)
+    if (usableRecord(model[i]) && finite3(positions[i]))
+      usable.push_back(static_cast<std::uint32_t>(i));
+  for (const std::size_t k :
+       mortonOrderOf(usable.size(), [&](std::size_t k) -> Eigen::Vector3f {
+         return positions[usable[k]].cast<float>();
+       })) {
+    const std::size_t i = usable[k];
     const CurvatureRecord& r = model[i];
-    if (!usableRecord(r) || !finite3(positions[i]))
-      continue;
     variable[i] = static_cast<std::int32_t>(points_.size());
     points_.push_back(static_cast<std::uint32_t>(i));
     const Eigen::Vector3d d1 = r.d1.cast<double>();
@@ -825,34 +875,28 @@ DirectionSmoothingEnergy::DirectionSmoothingEnergy(
       c = 1.0;
     data_weight_.push_back((1.0 - alpha_) * c);
   }
-  pair_offsets_.push_back(0);
-  for (std::size_t a = 0; a < points_.size(); ++a) {
-    const std::size_t i = points_[a];
-    const CurvatureRecord& ri = model[i];
-    const Eigen::Vector3d ui = ri.u.cast<double>(), vi = ri.v.cast<double>(),
-                          wi = ri.w.cast<double>().normalized();
-    const auto idx = model.regionIndices(i);
-    const auto wts = model.regionWeights(i);
-    for (std::size_t k = 0; k < idx.size(); ++k) {
-      const std::uint32_t j = idx[k];
-      if (!(wts[k] > 0.f) || j == i || j >= n || variable[j] < 0)
-        continue;
-      const CurvatureRecord& rj = model[j];
-      const Eigen::Vector3d uj = rj.u.cast<double>(), vj = rj.v.cast<double>(),
-                            wj = rj.w.cast<double>().normalized();
-      const Eigen::Vector3d d = positions[i] - positions[j];
-      const Eigen::Vector3d ti = d - d.dot(wi) * wi;
-      const Eigen::Vector3d tj = -d + d.dot(wj) * wj;
-      if (!(ti.norm() > 1e-12) || !(tj.norm() > 1e-12))
-        continue;
-      const double phi_ij = std::atan2(ti.dot(vi), ti.dot(ui));
-      const double phi_ji = std::atan2(tj.dot(vj), tj.dot(uj));
-      pair_i_.push_back(static_cast<std::uint32_t>(a));
-      pair_j_.push_back(static_cast<std::uint32_t>(variable[j]));
-      pair_cos_.push_back(std::cos(phi_ij - phi_ji));
-      pair_sin_.push_back(std::sin(phi_ij - phi_ji));
+  // Each variable's own pairs: counted, then filled at their offsets, each row
+  // on its own (the same rows for any number of threads).
+  const auto nv = static_cast<std::ptrdiff_t>(points_.size());
+  pair_offsets_.assign(points_.size() + 1, 0);
+  for (int fill = 0; fill < 2; ++fill) {
+    if (fill) {
+      for (std::size_t a = 0; a < points_.size(); ++a)
+        pair_offsets_[a + 1] += pair_offsets_[a];
+      if (pair_offsets_.back() > std::numeric_limits<PairIndex>::max()) {
+        // More pairs than 32-bit pair indices hold: no energy (usable() false).
+        too_many_pairs_ = true;
+        points_.clear();
+        pair_offsets_.assign(1, 0);
+        return;
+      }
+      pair_j_.resize(pair_offsets_.back());
+      pair_cos_.resize(pair_offsets_.back());
+      pair_sin_.resize(pair_offsets_.back());
     }
-    pair_offsets_.push_back(pair_j_.size());
+#pragma omp parallel for num_threads(threads_) schedule(dynamic, 256)
+    for (std::ptrdiff_t sa = 0; sa < nv; ++sa)
+      pairRow(positions, model, variable, static_cast<std::size_t>(sa), fill != 0);
   }
   // Incoming pairs of each variable, in pair order (a fixed order).
   in_offsets_.assign(points_.size() + 1, 0);
@@ -863,7 +907,7 @@ DirectionSmoothingEnergy::DirectionSmoothingEnergy(
   in_pairs_.resize(in_offsets_.back());
   std::vector<std::uint64_t> fill(in_offsets_.begin(), in_offsets_.end() - 1);
   for (std::size_t p = 0; p < pair_j_.size(); ++p)
-    in_pairs_[fill[pair_j_[p]]++] = p;
+    in_pairs_[fill[pair_j_[p]]++] = static_cast<PairIndex>(p);
   energy_.assign(points_.size(), 0.0);
   gradient_own_.assign(points_.size(), 0.0);
   sin_.assign(points_.size(), 0.0);

@@ -167,6 +167,9 @@ public:
                            const DirectionFieldOptions& options,
                            unsigned int threads);
   int numParameters() const { return static_cast<int>(points_.size()); }
+  /// False when the pairs exceed 32-bit pair indices (over 4 billion; about
+  /// 100 million points): the energy then has no variables.
+  bool usable() const { return !too_many_pairs_; }
   std::size_t numPairs() const { return pair_j_.size(); }
   /// The start angles theta_0 (the current directions).
   const std::vector<double>& initialAngles() const { return theta0_; }
@@ -177,7 +180,17 @@ public:
   void apply(const double* x, CurvatureModel& model) const;
 
 private:
-  std::vector<std::uint32_t> points_;       // variable -> point
+  /// Pair indices: 32 bits while the pairs fit (about 100M points).
+  using PairIndex = std::uint32_t;
+  /// Variable `a`'s own pairs (rows of the region weights): counted into
+  /// pair_offsets_[a + 1], or (`fill`) written at pair_offsets_[a].
+  void pairRow(const std::vector<Eigen::Vector3d>& positions,
+               const CurvatureModel& model,
+               const std::vector<std::int32_t>& variable,
+               std::size_t a,
+               bool fill);
+
+  std::vector<std::uint32_t> points_;       // variable -> point (Morton order)
   std::vector<double> theta0_;              // per variable
   std::vector<double> data_weight_;         // (1 - alpha) c_i per variable
   std::vector<std::uint64_t> pair_offsets_; // own pairs of each variable
@@ -185,8 +198,7 @@ private:
   std::vector<double> pair_cos_;            // cos(phi_ij - phi_ji)
   std::vector<double> pair_sin_;            // sin(phi_ij - phi_ji)
   std::vector<std::uint64_t> in_offsets_;   // pairs naming the variable as j
-  std::vector<std::uint64_t> in_pairs_;
-  std::vector<std::uint32_t> pair_i_;         // owner of each pair
+  std::vector<PairIndex> in_pairs_;
   mutable std::vector<double> energy_;        // per variable, summed in order
   mutable std::vector<double> gradient_own_;  // per variable, own pairs
   mutable std::vector<double> pair_gradient_; // per pair, d/dq
@@ -194,6 +206,7 @@ private:
   mutable std::vector<double> cos_;           // per variable, cos theta
   double alpha_{0.0};
   unsigned int threads_{1};
+  bool too_many_pairs_{false};
 };
 
 /// What one smoothing solve did.

@@ -153,6 +153,9 @@ PrincipalDirectionField<PointT>::compute(CurvatureModel& output)
   if (options_.smoothing > 0.0) {
     const detail::DirectionSmoothingEnergy energy(
         positions, *model, options_, threads_);
+    if (!energy.usable())
+      PCL_WARN("[locus::PrincipalDirectionField::compute] more neighbour pairs than "
+               "32-bit indices hold: the unsmoothed field is kept\n");
     std::vector<double> x = energy.initialAngles();
     std::function<bool(double)> progress;
     if (progress_)
@@ -161,16 +164,17 @@ PrincipalDirectionField<PointT>::compute(CurvatureModel& output)
         detail::solveDirectionSmoothing(energy, options_, x, progress);
     if (result.cancelled)
       return cancelled();
+    const bool smoothed = result.usable && energy.usable();
     if (!result.usable)
       PCL_WARN("[locus::PrincipalDirectionField::compute] the smoothing solve "
                "failed (%s): the unsmoothed field is kept\n",
                result.summary.c_str());
-    else
+    else if (smoothed)
       energy.apply(x.data(), *model);
-    report_.smoothed = result.usable;
-    model->setDirectionsSmoothed(result.usable);
+    report_.smoothed = smoothed;
+    model->setDirectionsSmoothed(smoothed);
     report_.initial_energy = result.initial_energy;
-    report_.final_energy = result.usable ? result.final_energy : result.initial_energy;
+    report_.final_energy = smoothed ? result.final_energy : result.initial_energy;
     report_.iterations = result.iterations;
     report_.solver_summary = result.summary;
     singularities_ = detail::findSingularities(
