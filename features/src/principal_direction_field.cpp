@@ -887,6 +887,8 @@ DirectionSmoothingEnergy::DirectionSmoothingEnergy(
         // More pairs than 32-bit pair indices hold: no energy (usable() false).
         too_many_pairs_ = true;
         points_.clear();
+        theta0_.clear();
+        data_weight_.clear();
         pair_offsets_.assign(1, 0);
         return;
       }

@@ -75,6 +75,13 @@ TEST(Spacing, RegularGrid)
   EXPECT_NEAR(box.max().x(), 2.9f, 1e-5);
   // Subsampled queries agree on a regular grid.
   EXPECT_NEAR(locus::meanSpacing(grid, 100), 0.1, 1e-5);
+  // The queries' thread count does not change the value, to the last bit.
+  for (unsigned int threads : {1u, 2u, 3u})
+    EXPECT_EQ(locus::meanSpacing(with_dups, 0, threads),
+              locus::meanSpacing(with_dups, 0, 1))
+        << threads;
+  EXPECT_EQ(locus::robustSpacing(with_dups, 6.0, 3),
+            locus::robustSpacing(with_dups, 6.0, 1));
 }
 
 // Isolated outliers inflate the mean spacing, not the robust one: a 30 x 30

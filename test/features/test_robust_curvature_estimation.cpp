@@ -13,6 +13,7 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <functional>
@@ -679,28 +680,20 @@ TEST(RobustCurvatureEstimation, NoUmbilicRuleChangesOnlyTheFlags)
       flagged += (ra.flags & shape_flags) != 0;
       EXPECT_EQ(rb.flags & shape_flags, 0u) << i;
       EXPECT_EQ(ra.flags & ~shape_flags, rb.flags) << i;
-      const float fa[] = {ra.s_uu,
-                          ra.s_uv,
-                          ra.s_vv,
-                          ra.k1,
-                          ra.k2,
-                          ra.sigma,
-                          ra.confidence,
-                          ra.h,
-                          ra.corrected_normal.x(),
-                          ra.corrected_normal.z(),
-                          ra.d1.y()};
-      const float fb[] = {rb.s_uu,
-                          rb.s_uv,
-                          rb.s_vv,
-                          rb.k1,
-                          rb.k2,
-                          rb.sigma,
-                          rb.confidence,
-                          rb.h,
-                          rb.corrected_normal.x(),
-                          rb.corrected_normal.z(),
-                          rb.d1.y()};
+      const auto fields = [](const locus::CurvatureRecord& r) {
+        return std::array<float, 11>{r.s_uu,
+                                     r.s_uv,
+                                     r.s_vv,
+                                     r.k1,
+                                     r.k2,
+                                     r.sigma,
+                                     r.confidence,
+                                     r.h,
+                                     r.corrected_normal.x(),
+                                     r.corrected_normal.z(),
+                                     r.d1.y()};
+      };
+      const auto fa = fields(ra), fb = fields(rb);
       for (std::size_t f = 0; f < std::size(fa); ++f) {
         if (!(std::isnan(fa[f]) && std::isnan(fb[f]))) {
           ASSERT_EQ(fa[f], fb[f]) << shape << " " << i << " field " << f;
