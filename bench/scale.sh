@@ -7,9 +7,11 @@
 # it, /usr/bin/time %M (ru_maxrss alone), which misses `locus run`'s peak:
 # run resets the high-water mark before each stage (peak_rss.cpp).
 # The cloud is the reference torus with 0.25 h of noise and 5% uniform
-# outliers (locus synth); `--scan FILE` adds a real scan.
+# outliers (locus synth); `--scan FILE` adds a real scan. The whole pipeline's
+# row (`locus run` to the mesh) writes no pictures unless `--pictures`.
 # Usage: bench/scale.sh [--sizes "20000 200000 1000000"] [--threads "1 2"]
-#                       [--scan data/table_scene_lms400.pcd] [--locus PATH] [--out FILE.md]
+#                       [--scan data/table_scene_lms400.pcd] [--locus PATH]
+#                       [--pictures] [--out FILE.md]
 # PCL's tools are single-threaded. pcl_normal_estimation stands in for the
 # first half of PCL's normal estimation + principal curvatures (there is no
 # PCL tool for the second half; bench/curvature_speed has both in process).
@@ -18,6 +20,7 @@ root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 sizes="20000 200000 1000000"
 threads="1 2"
 scan=""
+pictures="--no-pictures"
 locus="$root/build/bin/locus"
 out=""
 while [ $# -gt 0 ]; do
@@ -27,7 +30,8 @@ while [ $# -gt 0 ]; do
     --scan) scan="$2"; shift 2 ;;
     --locus) locus="$2"; shift 2 ;;
     --out) out="$2"; shift 2 ;;
-    -h|--help) sed -n '2,15p' "$0"; exit 0 ;;
+    --pictures) pictures=""; shift ;;
+    -h|--help) sed -n '2,17p' "$0"; exit 0 ;;
     *) echo "scale.sh: unknown argument $1" >&2; exit 2 ;;
   esac
 done
@@ -63,6 +67,7 @@ run_all() {
     measure "LOCUS outliers ($name)" "$n" "$t" "$locus" outliers "$in" "$work/o.pcd" --threads "$t" -q
     measure "LOCUS denoise ($name)" "$n" "$t" "$locus" denoise "$in" "$work/d.pcd" --threads "$t" -q
     measure "LOCUS run --until field ($name)" "$n" "$t" "$locus" run "$in" "$work/r" --until field --no-pictures --force --threads "$t" -q
+    measure "LOCUS run, whole pipeline ($name)" "$n" "$t" "$locus" run "$in" "$work/r" --force --threads "$t" -q ${pictures:+"$pictures"}
   done
   local r4 r6
   r4=$(awk -v h="$h" 'BEGIN { printf "%.6g", 4 * h }')

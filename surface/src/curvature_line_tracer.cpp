@@ -10,12 +10,14 @@
 #include <pcl/conversions.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstring>
 #include <deque>
 #include <functional>
 #include <limits>
+#include <omp.h>
 
 namespace locus {
 
@@ -137,6 +139,7 @@ LineTracerEngine::reset()
   near_singularity_.clear();
   stop_regions_.clear();
   lines_ = 0;
+  split_ids_ = false;
 }
 
 bool
@@ -172,6 +175,7 @@ LineTracerEngine::prepare(const pcl::PointCloud<pcl::PointNormal>::ConstPtr& clo
   report.field_seconds = detail::secondsSince(start);
   start = std::chrono::steady_clock::now();
   cells_.setNumberOfThreads(threads);
+  threads_ = threads > 0 ? threads : static_cast<unsigned int>(omp_get_max_threads());
   cells_.setOptions(options.cell_options);
   if (!cells_.compute(*cloud, *model_)) {
     report.message = "the cells failed: " + cells_.getReport().message;
@@ -313,6 +317,7 @@ LineTracerEngine::clearLines()
 {
   cells_.clearSegments();
   lines_ = 0;
+  split_ids_ = false;
 }
 
 double
@@ -835,7 +840,7 @@ LineTracerEngine::trace(std::uint32_t seed,
 {
   const CurvatureLineTracerOptions options = resolve(given);
   CurvatureLine line;
-  line.id = lines_++;
+  line.id = newId(family);
   line.family = family;
   line.seed = seed;
   line.stop_start = line.stop_end = LineStop::InvalidSeed;
@@ -862,7 +867,7 @@ LineTracerEngine::traceAt(const Eigen::Vector3d& x,
                           const CurvatureLineTracerOptions& options)
 {
   CurvatureLine line;
-  line.id = lines_++;
+  line.id = newId(family);
   line.family = family;
   line.stop_start = line.stop_end = LineStop::InvalidSeed;
   const std::uint32_t site =
@@ -1107,15 +1112,89 @@ LineTracerEngine::traceNetwork(const CurvatureLineTracerOptions& given,
   const CurvatureLineTracerOptions options = resolve(given);
   report.spacing = options.spacing;
   const std::vector<std::uint32_t> order = seedOrder(options.seed_region_radius);
-  for (int family = 0; family < 2; ++family) {
-    std::function<bool(double)> part;
-    if (progress)
-      part = [&](double f) { return progress(0.5 * (family + f)); };
-    if (!traceFamily(family, order, options, part, lines, report))
+  if (threads_ > 1) {
+    if (!traceFamiliesAtOnce(order, options, progress, lines, report))
       return false;
-  }
+  } else
+    for (int family = 0; family < 2; ++family) {
+      std::function<bool(double)> part;
+      if (progress)
+        part = [&](double f) { return progress(0.5 * (family + f)); };
+      if (!traceFamily(family, order, options, part, lines, report))
+        return false;
+    }
   for (int family = 0; family < 2; ++family)
     report.coverage[family] = coverage(family, options);
+  return true;
+}
+
+bool
+LineTracerEngine::traceFamiliesAtOnce(const std::vector<std::uint32_t>& order,
+                                      const CurvatureLineTracerOptions& options,
+                                      const ProgressCallback& progress,
+                                      std::vector<CurvatureLine>& lines,
+                                      CurvatureLineTracerReport& report)
+{
+  // A line meets lines of its own family only: its stops, its seed test and its
+  // candidates query that family's registry, and the two registries are
+  // separate. So family 1 is traced beside family 0 (on a second thread)
+  // instead of after it, drawing ids from its own count; afterwards its ids
+  // move past family 0's, as the serial order numbers them. Only the line cap
+  // couples the families (family 1 may add max_lines less the lines before
+  // it): where family 1 reached that cap, it is traced again after family 0.
+  // Either way the lines, ids, registry and counts are the serial ones.
+  // `progress` is called from the calling thread only (family 0's).
+  std::vector<CurvatureLine> second;
+  CurvatureLineTracerReport second_report;
+  std::atomic<bool> stop{false};
+  std::atomic<double> second_done{0.0};
+  std::function<bool(double)> first_part, second_part;
+  if (progress) {
+    first_part = [&](double f) {
+      if (stop.load() || !progress(0.5 * (f + second_done.load())))
+        stop.store(true);
+      return !stop.load();
+    };
+    second_part = [&](double f) {
+      second_done.store(f);
+      return !stop.load();
+    };
+  }
+  split_ids_ = true;
+  family_ids_[0] = lines_;
+  family_ids_[1] = 0;
+  bool ok[2] = {true, true};
+#pragma omp parallel num_threads(2)
+  {
+    const int me = omp_get_thread_num();
+    if (me == 0)
+      ok[0] = traceFamily(0, order, options, first_part, lines, report);
+    if (me == 1 || omp_get_num_threads() == 1)
+      ok[1] = traceFamily(1, order, options, second_part, second, second_report);
+  }
+  split_ids_ = false;
+  lines_ = family_ids_[0];
+  if (!ok[0] || !ok[1])
+    return false;
+  const auto cap = static_cast<std::size_t>(std::max(options.max_lines, 0));
+  if (lines.size() + second.size() >= cap) {
+    // The cap may have stopped family 1 earlier in the serial order.
+    cells_.clearSegments(1);
+    std::function<bool(double)> part;
+    if (progress)
+      part = [&](double f) { return progress(0.5 * (1.0 + f)); };
+    return traceFamily(1, order, options, part, lines, report);
+  }
+  const std::uint32_t offset = lines_;
+  for (CurvatureLine& line : second)
+    line.id += offset;
+  cells_.offsetLineIds(1, offset);
+  lines_ += family_ids_[1];
+  report.seeds_tried += second_report.seeds_tried;
+  report.seeds_used += second_report.seeds_used;
+  lines.insert(lines.end(),
+               std::make_move_iterator(second.begin()),
+               std::make_move_iterator(second.end()));
   return true;
 }
 

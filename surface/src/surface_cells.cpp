@@ -540,10 +540,22 @@ SurfaceCells::splitSegment(const Eigen::Vector3f& a,
 void
 SurfaceCells::clearSegments()
 {
-  for (int f = 0; f < 2; ++f) {
-    segments_[f].clear();
-    std::fill(heads_[f].begin(), heads_[f].end(), kNone);
-  }
+  for (int f = 0; f < 2; ++f)
+    clearSegments(f);
+}
+
+void
+SurfaceCells::clearSegments(int family)
+{
+  segments_[family & 1].clear();
+  std::fill(heads_[family & 1].begin(), heads_[family & 1].end(), kNone);
+}
+
+void
+SurfaceCells::offsetLineIds(int family, std::uint32_t offset)
+{
+  for (FlowSegment& s : segments_[family & 1])
+    s.line += offset;
 }
 
 std::size_t

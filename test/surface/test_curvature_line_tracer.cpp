@@ -17,6 +17,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <thread>
 
 using namespace locus_test;
 
@@ -823,6 +824,95 @@ TEST(CurvatureLineTracer, NetworkDeterministicAndSpacingDiscriminates)
   ASSERT_TRUE(t.tracer->traceNetwork(wide));
   const double median = quantile(neighbourGaps(wide, 1, 60.0 * h, 0), 0.5);
   EXPECT_GT(median, 1.5 * 10.0 * h); // measured against S = 10 h
+}
+
+/// Every line, the registry and the seed counts of two networks, field by
+/// field.
+void
+expectSameNetwork(const locus::CurvatureLines& a,
+                  const locus::CurvatureLineTracerReport& ra,
+                  const locus::CurvatureLines& b,
+                  const locus::CurvatureLineTracerReport& rb)
+{
+  EXPECT_EQ(ra.seeds_tried, rb.seeds_tried);
+  EXPECT_EQ(ra.seeds_used, rb.seeds_used);
+  EXPECT_EQ(ra.coverage[0], rb.coverage[0]);
+  EXPECT_EQ(ra.coverage[1], rb.coverage[1]);
+  ASSERT_EQ(a.lines.size(), b.lines.size());
+  for (std::size_t k = 0; k < a.lines.size(); ++k) {
+    const locus::CurvatureLine &la = a.lines[k], &lb = b.lines[k];
+    ASSERT_EQ(la.id, lb.id);
+    ASSERT_EQ(la.family, lb.family);
+    ASSERT_EQ(la.seed, lb.seed);
+    ASSERT_EQ(la.closed, lb.closed);
+    ASSERT_EQ(la.stop_start, lb.stop_start);
+    ASSERT_EQ(la.stop_end, lb.stop_end);
+    ASSERT_EQ(la.samples.size(), lb.samples.size());
+    for (std::size_t i = 0; i < la.samples.size(); ++i) {
+      ASSERT_EQ(la.samples[i].position, lb.samples[i].position);
+      ASSERT_EQ(la.samples[i].direction, lb.samples[i].direction);
+    }
+  }
+  ASSERT_TRUE(a.cells && b.cells);
+  for (int family = 0; family < 2; ++family) {
+    ASSERT_EQ(a.cells->segmentCount(family), b.cells->segmentCount(family));
+    for (std::uint32_t s = 0; s < a.cells->segmentCount(family); ++s) {
+      const locus::FlowSegment& sa = a.cells->segment(family, s);
+      const locus::FlowSegment& sb = b.cells->segment(family, s);
+      ASSERT_EQ(sa.line, sb.line);
+      ASSERT_EQ(sa.cell, sb.cell);
+      ASSERT_EQ(sa.next, sb.next);
+      ASSERT_EQ(sa.a, sb.a);
+      ASSERT_EQ(sa.b, sb.b);
+    }
+  }
+}
+
+// With 2 threads the network traces its two families at once (one thread
+// each). Lines, ids, stops, seeds, the registry and the seed counts are those
+// of one thread, at every line cap: where the cap stops family 1 (traced again
+// after family 0), ends family 0 exactly, or leaves family 1 nothing.
+// Cancelling stops both families; the progress callback runs on the calling
+// thread only.
+TEST(CurvatureLineTracer, FamiliesAtOnceAreTheSerialNetwork)
+{
+  auto t = tracerOf("torus", 8000);
+  Tracer one(1), two(2);
+  for (Tracer* tracer : {&one, &two}) {
+    tracer->setInputCloud(t.cloud);
+    tracer->setSpacing(10.0);
+    ASSERT_TRUE(tracer->prepare());
+  }
+  locus::CurvatureLines full;
+  ASSERT_TRUE(one.traceNetwork(full));
+  const int n0 = static_cast<int>(one.getReport().lines_per_family[0]);
+  const int n = static_cast<int>(full.lines.size());
+  std::printf("lines %d (%d / %d)\n", n, n0, n - n0);
+  ASSERT_GT(n0, 2);
+  ASSERT_GT(n - n0, 2);
+  for (const int cap : {200000, n + 1, n, n - 1, n0 + 1, n0, n0 - 1, 1}) {
+    SCOPED_TRACE("max_lines " + std::to_string(cap));
+    locus::CurvatureLines a, b;
+    one.setMaxLines(cap);
+    two.setMaxLines(cap);
+    ASSERT_TRUE(one.traceNetwork(a));
+    ASSERT_TRUE(two.traceNetwork(b));
+    EXPECT_EQ(a.lines.size(), static_cast<std::size_t>(std::min(cap, n)));
+    expectSameNetwork(a, one.getReport(), b, two.getReport());
+  }
+  two.setMaxLines(200000);
+  const auto caller = std::this_thread::get_id();
+  int calls = 0;
+  bool foreign = false;
+  two.setProgressCallback([&](double) {
+    foreign = foreign || std::this_thread::get_id() != caller;
+    return ++calls < 2;
+  });
+  locus::CurvatureLines cancelled;
+  EXPECT_FALSE(two.traceNetwork(cancelled));
+  EXPECT_TRUE(two.getReport().cancelled);
+  EXPECT_EQ(calls, 2);
+  EXPECT_FALSE(foreign);
 }
 
 // Adaptive density (the paper's rule): the gap between neighbouring lines over

@@ -458,6 +458,19 @@ private:
                         const CurvatureLineTracerOptions& options) const;
   /// Registers the segment between the half's last two samples.
   void registerSegment(Half& half);
+  /// The id of a new line of `family`: lines so far, or (while the families
+  /// are traced at once) the family's own count, placed afterwards.
+  std::uint32_t newId(int family)
+  {
+    return split_ids_ ? family_ids_[family & 1]++ : lines_++;
+  }
+  /// Both families at once, one thread each (traceNetwork with 2 or more
+  /// threads), with the serial result.
+  bool traceFamiliesAtOnce(const std::vector<std::uint32_t>& order,
+                           const CurvatureLineTracerOptions& options,
+                           const ProgressCallback& progress,
+                           std::vector<CurvatureLine>& lines,
+                           CurvatureLineTracerReport& report);
 
   bool ready_{false};
   CurvatureModel::ConstPtr model_;
@@ -477,6 +490,9 @@ private:
   /// Per umbilic region: most of its points are FLAG_FLAT.
   std::vector<std::uint8_t> flat_regions_;
   std::uint32_t lines_{0};
+  unsigned int threads_{1};
+  bool split_ids_{false};
+  std::uint32_t family_ids_[2]{0, 0};
 };
 
 } // namespace detail
@@ -608,7 +624,9 @@ public:
     setNumberOfThreads(nr_threads);
   }
 
-  /// Threads (0 = all cores). Not an option: results do not depend on it.
+  /// Threads (0 = all cores) of the field, the cells and the network (with 2
+  /// or more, its two families are traced at once). Not an option: results do
+  /// not depend on it.
   void setNumberOfThreads(unsigned int nr_threads);
   unsigned int getNumberOfThreads() const { return threads_; }
 
@@ -649,7 +667,7 @@ public:
   /// The cells' options (forgets the field and the cells).
   void setCellOptions(const SurfaceCellsOptions& options);
   /// Progress in [0, 1] of the preparation and of reconstruct(); return false
-  /// to cancel.
+  /// to cancel. Called on the calling thread only.
   void setProgressCallback(ProgressCallback callback)
   {
     progress_ = std::move(callback);

@@ -134,8 +134,10 @@ struct SegmentHit
 /// the records); sites with a non-finite position or no normal get no cell
 /// (valid() false) and take no part. Deterministic for any thread count;
 /// every const query is thread-safe; addSegment() is not (one writer, no
-/// concurrent readers). Bad input (empty cloud, a model of another cloud, bad
-/// options): PCL_ERROR, compute() returns false, getReport().message says why.
+/// concurrent readers), but the two families' registries are separate: one
+/// thread may register and query family 0 while another does family 1. Bad input (empty
+/// cloud, a model of another cloud, bad options): PCL_ERROR, compute() returns false,
+/// getReport().message says why.
 ///
 /// \code
 /// locus::SurfaceCells cells;
@@ -221,6 +223,11 @@ public:
   // ---- Registry of flow segments --------------------------------------------
   /// Forgets every registered piece (the cells stay).
   void clearSegments();
+  /// Forgets the pieces of `family` (0 or 1) only.
+  void clearSegments(int family);
+  /// Adds `offset` to the line id of every piece of `family` (ids drawn in a
+  /// family's own numbering, then placed after another's).
+  void offsetLineIds(int family, std::uint32_t offset);
   /// \brief Registers the segment `a -> b` of line `line` of `family` (0 or 1),
   /// from position `s0` to `s1` along the line, `a` in cell `start`: split
   /// into per-cell pieces. Returns the pieces added.
