@@ -1141,8 +1141,9 @@ LineTracerEngine::traceFamiliesAtOnce(const std::vector<std::uint32_t>& order,
   // instead of after it, drawing ids from its own count; afterwards its ids
   // move past family 0's, as the serial order numbers them. Only the line cap
   // couples the families (family 1 may add max_lines less the lines before
-  // it): where family 1 reached that cap, it is traced again after family 0.
-  // Either way the lines, ids, registry and counts are the serial ones.
+  // it): where both families' lines together reach the cap, family 1 is traced
+  // again after family 0. Either way the lines, ids, registry and counts are
+  // the serial ones.
   // `progress` is called from the calling thread only (family 0's).
   std::vector<CurvatureLine> second;
   CurvatureLineTracerReport second_report;
