@@ -5,6 +5,7 @@
 #include <locus/surface/impl/curvature_line_tracer.hpp>
 
 #include <locus/common/local_frame.h>
+#include <locus/common/threads.h>
 
 #include <locus/common/fast_kd_tree.h>
 #include <pcl/conversions.h>
@@ -24,6 +25,16 @@ namespace locus {
 namespace {
 
 constexpr double kDegree = 3.14159265358979323846 / 180.0;
+
+/// Family `family`'s share of the network's progress when the families are
+/// traced one after the other: [0, 1/2] for family 0, [1/2, 1] for family 1.
+std::function<bool(double)>
+familyProgress(const ProgressCallback& progress, int family)
+{
+  if (!progress)
+    return {};
+  return [&progress, family](double f) { return progress(0.5 * (family + f)); };
+}
 
 } // namespace
 
@@ -175,7 +186,7 @@ LineTracerEngine::prepare(const pcl::PointCloud<pcl::PointNormal>::ConstPtr& clo
   report.field_seconds = detail::secondsSince(start);
   start = std::chrono::steady_clock::now();
   cells_.setNumberOfThreads(threads);
-  threads_ = threads > 0 ? threads : static_cast<unsigned int>(omp_get_max_threads());
+  threads_ = resolveThreads(threads);
   cells_.setOptions(options.cell_options);
   if (!cells_.compute(*cloud, *model_)) {
     report.message = "the cells failed: " + cells_.getReport().message;
@@ -1116,13 +1127,10 @@ LineTracerEngine::traceNetwork(const CurvatureLineTracerOptions& given,
     if (!traceFamiliesAtOnce(order, options, progress, lines, report))
       return false;
   } else
-    for (int family = 0; family < 2; ++family) {
-      std::function<bool(double)> part;
-      if (progress)
-        part = [&](double f) { return progress(0.5 * (family + f)); };
-      if (!traceFamily(family, order, options, part, lines, report))
+    for (int family = 0; family < 2; ++family)
+      if (!traceFamily(
+              family, order, options, familyProgress(progress, family), lines, report))
         return false;
-    }
   for (int family = 0; family < 2; ++family)
     report.coverage[family] = coverage(family, options);
   return true;
@@ -1181,10 +1189,7 @@ LineTracerEngine::traceFamiliesAtOnce(const std::vector<std::uint32_t>& order,
   if (lines.size() + second.size() >= cap) {
     // The cap may have stopped family 1 earlier in the serial order.
     cells_.clearSegments(1);
-    std::function<bool(double)> part;
-    if (progress)
-      part = [&](double f) { return progress(0.5 * (1.0 + f)); };
-    return traceFamily(1, order, options, part, lines, report);
+    return traceFamily(1, order, options, familyProgress(progress, 1), lines, report);
   }
   const std::uint32_t offset = lines_;
   for (CurvatureLine& line : second)

@@ -10,6 +10,7 @@
 #include <pcl/conversions.h>
 
 #include <gtest/gtest.h>
+#include <omp.h>
 
 #include "locus_test_support.h"
 
@@ -872,8 +873,8 @@ expectSameNetwork(const locus::CurvatureLines& a,
 // each). Lines, ids, stops, seeds, the registry and the seed counts are those
 // of one thread, at every line cap: where the cap stops family 1 (traced again
 // after family 0), ends family 0 exactly, or leaves family 1 nothing.
-// Cancelling stops both families; the progress callback runs on the calling
-// thread only.
+// Inside a parallel region (a team of one) the same. Cancelling stops both
+// families; the progress callback runs on the calling thread only.
 TEST(CurvatureLineTracer, FamiliesAtOnceAreTheSerialNetwork)
 {
   auto t = tracerOf("torus", 8000);
@@ -900,7 +901,20 @@ TEST(CurvatureLineTracer, FamiliesAtOnceAreTheSerialNetwork)
     EXPECT_EQ(a.lines.size(), static_cast<std::size_t>(std::min(cap, n)));
     expectSameNetwork(a, one.getReport(), b, two.getReport());
   }
+  // Called from inside a parallel region, the tracer's team has one thread:
+  // that thread traces both families, with the same network.
   two.setMaxLines(200000);
+  one.setMaxLines(200000);
+  {
+    locus::CurvatureLines a, b;
+    ASSERT_TRUE(one.traceNetwork(a));
+    bool ok = false;
+#pragma omp parallel num_threads(2)
+    if (omp_get_thread_num() == 0)
+      ok = two.traceNetwork(b);
+    ASSERT_TRUE(ok);
+    expectSameNetwork(a, one.getReport(), b, two.getReport());
+  }
   const auto caller = std::this_thread::get_id();
   int calls = 0;
   bool foreign = false;
